@@ -1,0 +1,45 @@
+"""quadlaw: nonlinear quadcopter simulation and control.
+
+The paper's corrected model (eqs. 1-7), the feedback-linearization inversion (10-11) with PD,
+backstepping and sliding-mode outer laws, the linearized-model PID baseline and a geometric
+SE(3) controller, flown by one fast batched simulator.
+"""
+
+from . import references as references
+from .control import (
+    AccelerationLimits,
+    Controller,
+    PythonController,
+    invert_thrust_attitude,
+    invert_torque,
+    limit_acceleration,
+    make_controller,
+)
+from .disturbances import Disturbance
+from .errors import EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
+from .params import QuadParams, preset
+from .sim import DivergenceBounds, Measurement, SimResult, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AccelerationLimits",
+    "Controller",
+    "Disturbance",
+    "DivergenceBounds",
+    "EulerSingularityError",
+    "Measurement",
+    "ParameterError",
+    "PythonController",
+    "QuadParams",
+    "QuadlawError",
+    "SimResult",
+    "UnknownNameError",
+    "invert_thrust_attitude",
+    "invert_torque",
+    "limit_acceleration",
+    "make_controller",
+    "preset",
+    "references",
+    "simulate",
+]

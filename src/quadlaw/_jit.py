@@ -1,0 +1,48 @@
+"""The one place that configures numba.
+
+Every compiled function of quadlaw is decorated with :func:`njit` (``cache=True`` so a second
+process loads machine code from disk instead of compiling). With the environment variable
+``NUMBA_DISABLE_JIT=1`` the same source runs as plain Python, which the test-suite uses to
+check that the compiled path computes what the source says.
+
+numba invalidates a cached function only when its own file changes, not when a function it
+calls (in another file) does. So the cache lives in a directory named after a hash of every
+source file of the package: any edit, or another installed version, gets a fresh cache.
+The root is ``$QUADLAW_CACHE_DIR`` or ``~/.cache/quadlaw``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numba
+
+
+def _source_hash() -> str:
+    h = hashlib.sha1()
+    root = Path(__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_dir() -> str:
+    base = os.environ.get("QUADLAW_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "quadlaw"
+    )
+    return os.path.join(base, f"numba-{numba.__version__}-{_source_hash()}")
+
+
+CACHE_DIR = _cache_dir()
+numba.config.CACHE_DIR = CACHE_DIR
+
+njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+"""Decorator: compile one function in nopython mode, cached on disk."""
+
+pjit = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+"""Decorator: like :func:`njit` with ``prange`` loops run on all cores."""
+
+prange = numba.prange

@@ -1,0 +1,36 @@
+"""Control: the feedback-linearization inversion, outer laws and the controllers."""
+
+from .controllers import (
+    DEFAULT_ATTITUDE_DERIVATIVES,
+    CompiledController,
+    Controller,
+    FeedbackLinearizationBackstepping,
+    FeedbackLinearizationPD,
+    FeedbackLinearizationSlidingMode,
+    FeedbackLinearizationSlidingModeEq,
+    GeometricSE3,
+    LQRTunedPID,
+    PythonController,
+    SmallAnglePID,
+    make_controller,
+)
+from .inversion import AccelerationLimits, invert_thrust_attitude, invert_torque, limit_acceleration
+
+__all__ = [
+    "AccelerationLimits",
+    "CompiledController",
+    "Controller",
+    "DEFAULT_ATTITUDE_DERIVATIVES",
+    "FeedbackLinearizationBackstepping",
+    "FeedbackLinearizationPD",
+    "FeedbackLinearizationSlidingMode",
+    "FeedbackLinearizationSlidingModeEq",
+    "GeometricSE3",
+    "LQRTunedPID",
+    "PythonController",
+    "SmallAnglePID",
+    "invert_thrust_attitude",
+    "invert_torque",
+    "limit_acceleration",
+    "make_controller",
+]

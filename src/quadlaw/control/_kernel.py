@@ -1,0 +1,407 @@
+"""Compiled controller step: outer laws, limits, inversion (eqs. 10-11), SE(3).
+
+One function per equation, shared by the simulator's inner loop and (through small batch
+loops) by the public functions of :mod:`quadlaw.control`. Layout constants: ``layout.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._jit import njit
+from ..model import _body_rates, _euler_rate_bias, _rotation_into, _thrust_axis
+from ..params import P_G, P_J, P_MASS
+from .layout import (
+    AUX_FLAGS,
+    AUX_PHI_C,
+    AUX_PSI_C,
+    AUX_THETA_C,
+    C_FILT,
+    C_INIT,
+    C_INT,
+    CHAN_SIZE,
+    DERIV_CLOSED_LOOP,
+    DERIV_FILTER,
+    DERIV_FLAT,
+    FAMILY_FL,
+    FAMILY_SE3,
+    FAMILY_SMALL_ANGLE,
+    G_ACCEL_MAX,
+    G_ATT_LAW,
+    G_CHAN,
+    G_DERIV,
+    G_DERIV_H,
+    G_DT,
+    G_FAMILY,
+    G_FILTER_WN,
+    G_I_MAX,
+    G_KI,
+    G_POS_LAW,
+    G_SE3,
+    G_TILT_MAX,
+    G_VERT_MIN,
+    LAW_BACKSTEPPING,
+    LAW_PD,
+    LAW_SMC,
+    LIMIT_THRUST,
+    LIMIT_TILT,
+    LIMIT_VERTICAL,
+)
+
+WS_SIZE = 48  # scratch floats a controller step needs
+
+
+@njit
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to (-pi, pi] (yaw errors, errata section 4)."""
+    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+
+
+@njit
+def sat(x: float) -> float:
+    """sat = clip(x, -1, 1): eq. (22) as corrected by erratum E9."""
+    return min(1.0, max(-1.0, x))
+
+
+@njit
+def outer_law(law: int, g: np.ndarray, k: int, e1: float, e2: float, sdd_d: float) -> float:
+    """Command u for one channel s'' = u (+ delta), with e1 = s - s_d, e2 = s' - s_d'.
+
+    g[k : k + CHAN_SIZE] holds the channel's parameters:
+    * PD, eqs. (13)-(15): (kp, kv); u = s_d'' - kp e1 - kv e2.
+    * backstepping, eqs. (20)-(26) with E9-E11, generalized: (c, kappa, Delta, eta_o, eps);
+      zeta = e2 + c e1, eta = Delta + eta_o,
+      u = s_d'' - (1 + c kappa) e1 - (c + kappa) e2 - eta sat(eta zeta / eps)  (c = 1: paper).
+    * sliding mode, eqs. (27)-(30) with E12: (alpha, Delta, beta_o, eps); S = alpha e1 + e2,
+      beta = |alpha e2 - s_d''| + Delta + beta_o, u = -beta sat(S / eps).
+    * sliding mode with equivalent control (errata section 3):
+      u = s_d'' - alpha e2 - (Delta + beta_o) sat(S / eps).
+    """
+    if law == LAW_PD:
+        return sdd_d - g[k] * e1 - g[k + 1] * e2
+    if law == LAW_BACKSTEPPING:
+        c, kappa, eta = g[k], g[k + 1], g[k + 2] + g[k + 3]
+        zeta = e2 + c * e1
+        return sdd_d - (1.0 + c * kappa) * e1 - (c + kappa) * e2 - eta * sat(eta * zeta / g[k + 4])
+    alpha = g[k]
+    S = alpha * e1 + e2
+    if law == LAW_SMC:
+        beta = abs(alpha * e2 - sdd_d) + g[k + 1] + g[k + 2]
+        return -beta * sat(S / g[k + 3])
+    return sdd_d - alpha * e2 - (g[k + 1] + g[k + 2]) * sat(S / g[k + 3])
+
+
+@njit
+def limit_acceleration(
+    ux: float, uy: float, uz: float, g: float, vert_min: float, tilt_max: float, accel_max: float
+):
+    """Explicit limits on a commanded world acceleration u (m/s^2), applied before inversion.
+
+    1. u_z >= vert_min (so a_z = u_z + g > 0; default -0.9 g);
+    2. tilt: |u_h| <= a_z tan(tilt_max) (horizontal part trimmed, direction kept);
+    3. thrust: |u + g e3| <= accel_max (= T_max / m): the horizontal part is trimmed first,
+       then the vertical part.
+    Returns (ux, uy, uz, flags) with flags bits LIMIT_VERTICAL | LIMIT_TILT | LIMIT_THRUST.
+    """
+    flags = 0
+    az = uz + g
+    amin = vert_min + g
+    if not az >= amin:
+        az, flags = amin, flags | LIMIT_VERTICAL
+    h = math.sqrt(ux * ux + uy * uy)
+    hmax = az * math.tan(tilt_max)
+    scale = 1.0
+    if h > hmax:
+        scale, flags = hmax / h, flags | LIMIT_TILT
+    hs = h * scale
+    if hs * hs + az * az > accel_max * accel_max:
+        flags |= LIMIT_THRUST
+        if az >= accel_max:
+            az, hs = accel_max, 0.0
+        else:
+            hs = math.sqrt(accel_max * accel_max - az * az)
+        scale = hs / h if h > 0.0 else 0.0
+    return ux * scale, uy * scale, az - g, flags
+
+
+@njit
+def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float, g: float):
+    """eq. (10) corrected (E6-E8), atan2 form: (phi_c, theta_c, T_c) with R(phi_c, theta_c, psi_c)
+    e3 T_c / m - g e3 = u exactly. a_z = u_z + g <= 0 is clamped to a tiny positive value
+    (the explicit limits keep it >= 0.1 g in the controllers); never NaN.
+    """
+    az = uz + g
+    if not az > 1e-9 * g:
+        az = 1e-9 * g
+    cp, sp = math.cos(psi_c), math.sin(psi_c)
+    y = ux * sp - uy * cp
+    a1 = ux * cp + uy * sp
+    phi = math.atan2(y, az)
+    theta = math.atan2(a1, az * math.cos(phi) + y * math.sin(phi))
+    T = m * math.sqrt(ux * ux + uy * uy + az * az)
+    return phi, theta, T
+
+
+@njit
+def small_angle_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float, g: float):
+    """The linearized-model cascade: phi = (ux s - uy c)/g, theta = (ux c + uy s)/g, T = m (g + uz)."""
+    cp, sp = math.cos(psi_c), math.sin(psi_c)
+    return (ux * sp - uy * cp) / g, (ux * cp + uy * sp) / g, m * (g + uz)
+
+
+@njit
+def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray, out: np.ndarray, k: int):
+    """eq. (11): tau = w x J w + J (A + R_omega u_eta), written to out[k:k+3] (N m).
+
+    J is the controller's nominal inertia, row-major (9,).
+    """
+    phi, theta = s[3], s[4]
+    wx, wy, wz = _body_rates(phi, theta, s[9], s[10], s[11])
+    hx = J[0] * wx + J[1] * wy + J[2] * wz
+    hy = J[3] * wx + J[4] * wy + J[5] * wz
+    hz = J[6] * wx + J[7] * wy + J[8] * wz
+    a0, a1, a2 = _euler_rate_bias(phi, theta, s[9], s[10], s[11])
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    v0 = a0 + ct * up - st * cf * us
+    v1 = a1 + ut + sf * us
+    v2 = a2 + st * up + cf * ct * us
+    out[k] = (wy * hz - wz * hy) + J[0] * v0 + J[1] * v1 + J[2] * v2
+    out[k + 1] = (wz * hx - wx * hz) + J[3] * v0 + J[4] * v1 + J[5] * v2
+    out[k + 2] = (wx * hy - wy * hx) + J[6] * v0 + J[7] * v1 + J[8] * v2
+
+
+@njit
+def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, ints: np.ndarray):
+    """Outer position law, limits and attitude map: (phi_c, theta_c, T_c, ux, uy, uz, flags).
+
+    s: (12,) state as the controller sees it; r: (4, 5) reference; ints: (3,) integrals.
+    """
+    law = int(g[G_POS_LAW])
+    k = G_CHAN
+    ux = outer_law(law, g, k, s[0] - r[0, 0], s[6] - r[0, 1], r[0, 2]) - g[G_KI] * ints[0]
+    k += CHAN_SIZE
+    uy = outer_law(law, g, k, s[1] - r[1, 0], s[7] - r[1, 1], r[1, 2]) - g[G_KI + 1] * ints[1]
+    k += CHAN_SIZE
+    uz = outer_law(law, g, k, s[2] - r[2, 0], s[8] - r[2, 1], r[2, 2]) - g[G_KI + 2] * ints[2]
+    m, grav = pn[P_MASS], pn[P_G]
+    ux, uy, uz, flags = limit_acceleration(
+        ux, uy, uz, grav, g[G_VERT_MIN], g[G_TILT_MAX], g[G_ACCEL_MAX]
+    )
+    psi_c = r[3, 0]
+    if int(g[G_FAMILY]) == FAMILY_SMALL_ANGLE:
+        phi, theta, T = small_angle_attitude(ux, uy, uz, psi_c, m, grav)
+    else:
+        phi, theta, T = invert_thrust_attitude(ux, uy, uz, psi_c, m, grav)
+    return phi, theta, T, ux, uy, uz, flags
+
+
+@njit
+def _shift_reference(r: np.ndarray, h: float, out: np.ndarray) -> None:
+    """Taylor-shift a (4, 5) reference by h seconds using its own derivatives."""
+    for a in range(4):
+        for k in range(5):
+            acc = 0.0
+            fact = 1.0
+            hp = 1.0
+            for n in range(5 - k):
+                if n > 0:
+                    fact *= n
+                    hp *= h
+                acc += r[a, k + n] * hp / fact
+            out[a, k] = acc
+
+
+@njit
+def _attitude_map(g: np.ndarray, pn: np.ndarray, ax: float, ay: float, az: float, psi: float):
+    """Feed-forward map of a world acceleration (no feedback) to (phi, theta)."""
+    if int(g[G_FAMILY]) == FAMILY_SMALL_ANGLE:
+        phi, theta, _ = small_angle_attitude(ax, ay, az, psi, pn[P_MASS], pn[P_G])
+    else:
+        phi, theta, _ = invert_thrust_attitude(ax, ay, az, psi, pn[P_MASS], pn[P_G])
+    return phi, theta
+
+
+@njit
+def attitude_reference_derivatives(
+    g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, ints: np.ndarray,
+    T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray, ws: np.ndarray,
+):
+    """First and second time derivatives of (phi_c, theta_c): (phid, phidd, thetad, thetadd).
+
+    Modes (G_DERIV): zero; flat (the attitude of the reference's own acceleration, differentiated
+    through its jerk and snap); closed-loop (the whole position chain of eq. 10 differentiated
+    along the motion the model predicts from the actual attitude and the commanded thrust); filter (a critically damped second-order
+    state-variable filter of bandwidth G_FILTER_WN). Flat and closed-loop use central
+    differences with step G_DERIV_H of the exact map along an analytic prediction.
+    ws: (WS_SIZE,) scratch.
+    """
+    mode = int(g[G_DERIV])
+    if mode == DERIV_FILTER:
+        wn, dt = g[G_FILTER_WN], g[G_DT]
+        if cstate[C_INIT] == 0.0:
+            cstate[C_FILT], cstate[C_FILT + 1] = phi_c, 0.0
+            cstate[C_FILT + 2], cstate[C_FILT + 3] = theta_c, 0.0
+            cstate[C_INIT] = 1.0
+        out = ws[0:4]
+        for a in range(2):
+            k = C_FILT + 2 * a
+            target = phi_c if a == 0 else theta_c
+            p, v = cstate[k], cstate[k + 1]
+            acc = wn * wn * (target - p) - 2.0 * wn * v
+            v = v + dt * acc  # semi-implicit Euler: stable for wn dt < 1
+            p = p + dt * v
+            cstate[k], cstate[k + 1] = p, v
+            out[2 * a] = v
+            out[2 * a + 1] = wn * wn * (target - p) - 2.0 * wn * v
+        return out[0], out[1], out[2], out[3]
+    if mode != DERIV_FLAT and mode != DERIV_CLOSED_LOOP:
+        return 0.0, 0.0, 0.0, 0.0
+    h = g[G_DERIV_H]
+    rs = ws[0:20].reshape((4, 5))
+    ph = ws[20:22]
+    th = ws[22:24]
+    if mode == DERIV_FLAT:
+        for n in range(2):
+            hh = h if n == 0 else -h
+            _shift_reference(r, hh, rs)
+            ph[n], th[n] = _attitude_map(g, pn, rs[0, 2], rs[1, 2], rs[2, 2], rs[3, 0])
+        ph0, th0 = _attitude_map(g, pn, r[0, 2], r[1, 2], r[2, 2], r[3, 0])
+    else:
+        # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
+        # axis b3 = R e3, and b3' = R (w x e3) = R [q, -p, 0] with the thrust held.
+        R = ws[36:45].reshape((3, 3))
+        _rotation_into(s[3], s[4], s[5], R)
+        wx, wy, _ = _body_rates(s[3], s[4], s[9], s[10], s[11])
+        t_over_m = T_c / pn[P_MASS]
+        sp = ws[24:36]
+        for n in range(2):
+            hh = h if n == 0 else -h
+            _shift_reference(r, hh, rs)
+            for i in range(12):
+                sp[i] = s[i]
+            for j in range(3):
+                a = R[j, 2] * t_over_m - (pn[P_G] if j == 2 else 0.0)
+                jerk = (R[j, 0] * wy - R[j, 1] * wx) * t_over_m
+                sp[j] = s[j] + hh * s[6 + j] + 0.5 * hh * hh * a + hh * hh * hh / 6.0 * jerk
+                sp[6 + j] = s[6 + j] + hh * a + 0.5 * hh * hh * jerk
+            ph[n], th[n], _, _, _, _, _ = _position_chain(g, pn, sp, rs, ints)
+        ph0, th0 = phi_c, theta_c
+    return (
+        (ph[0] - ph[1]) / (2.0 * h),
+        (ph[0] - 2.0 * ph0 + ph[1]) / (h * h),
+        (th[0] - th[1]) / (2.0 * h),
+        (th[0] - 2.0 * th0 + th[1]) / (h * h),
+    )
+
+
+@njit
+def _se3_step(
+    g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, wrench: np.ndarray,
+    aux: np.ndarray, ws: np.ndarray,
+):
+    """Geometric tracking controller on SE(3) (Lee, Leok & McClamroch 2010), z up.
+
+    u = a_d - kx e_x - kv e_v (then the same explicit limits), F = m (u + g e3),
+    b3_d = F/|F|, b1 from the desired yaw, T = F . b3, M = -kR e_R - kw e_w + w x J w,
+    e_R = vee(R_d^T R - R^T R_d)/2, e_w = w - R^T R_d w_d with w_d = (0, 0, psi_d').
+    Gains are per unit mass/inertia (kx, kv in 1/s^2, 1/s; kR, kw in 1/s^2, 1/s).
+    """
+    m, grav = pn[P_MASS], pn[P_G]
+    J = pn[P_J : P_J + 9]
+    u0 = ws[0:3]
+    for j in range(3):
+        u0[j] = r[j, 2] - g[G_SE3 + j] * (s[j] - r[j, 0]) - g[G_SE3 + 3 + j] * (s[6 + j] - r[j, 1])
+    ux, uy, uz, flags = limit_acceleration(
+        u0[0], u0[1], u0[2], grav, g[G_VERT_MIN], g[G_TILT_MAX], g[G_ACCEL_MAX]
+    )
+    fx, fy, fz = m * ux, m * uy, m * (uz + grav)
+    fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+    b3x, b3y, b3z = fx / fn, fy / fn, fz / fn
+    psi_d = r[3, 0]
+    c1x, c1y = math.cos(psi_d), math.sin(psi_d)
+    # b2_d = b3_d x b1_c / |.|, b1_d = b2_d x b3_d
+    b2x, b2y, b2z = -b3z * c1y, b3z * c1x, b3x * c1y - b3y * c1x
+    n2 = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
+    b2x, b2y, b2z = b2x / n2, b2y / n2, b2z / n2
+    b1x, b1y, b1z = b2y * b3z - b2z * b3y, b2z * b3x - b2x * b3z, b2x * b3y - b2y * b3x
+    Rd = ws[3:12].reshape((3, 3))
+    Rd[0, 0], Rd[1, 0], Rd[2, 0] = b1x, b1y, b1z
+    Rd[0, 1], Rd[1, 1], Rd[2, 1] = b2x, b2y, b2z
+    Rd[0, 2], Rd[1, 2], Rd[2, 2] = b3x, b3y, b3z
+    R = ws[12:21].reshape((3, 3))
+    _rotation_into(s[3], s[4], s[5], R)
+    RtRd = ws[21:30].reshape((3, 3))  # R^T R_d
+    for i in range(3):
+        for j in range(3):
+            RtRd[i, j] = R[0, i] * Rd[0, j] + R[1, i] * Rd[1, j] + R[2, i] * Rd[2, j]
+    # E = R_d^T R - R^T R_d = RtRd^T - RtRd; e_R = vee(E) / 2
+    eR = (
+        0.5 * (RtRd[1, 2] - RtRd[2, 1]),
+        0.5 * (RtRd[2, 0] - RtRd[0, 2]),
+        0.5 * (RtRd[0, 1] - RtRd[1, 0]),
+    )
+    wx, wy, wz = _body_rates(s[3], s[4], s[9], s[10], s[11])
+    # R^T R_d w_d with w_d = (0, 0, psi_d')
+    wd = r[3, 1]
+    ew = (wx - RtRd[0, 2] * wd, wy - RtRd[1, 2] * wd, wz - RtRd[2, 2] * wd)
+    b3a = _thrust_axis(s[3], s[4], s[5])
+    wrench[0] = fx * b3a[0] + fy * b3a[1] + fz * b3a[2]
+    hx = J[0] * wx + J[1] * wy + J[2] * wz
+    hy = J[3] * wx + J[4] * wy + J[5] * wz
+    hz = J[6] * wx + J[7] * wy + J[8] * wz
+    ax = -g[G_SE3 + 6] * eR[0] - g[G_SE3 + 9] * ew[0]
+    ay = -g[G_SE3 + 7] * eR[1] - g[G_SE3 + 10] * ew[1]
+    az = -g[G_SE3 + 8] * eR[2] - g[G_SE3 + 11] * ew[2]
+    wrench[1] = J[0] * ax + J[1] * ay + J[2] * az + (wy * hz - wz * hy)
+    wrench[2] = J[3] * ax + J[4] * ay + J[5] * az + (wz * hx - wx * hz)
+    wrench[3] = J[6] * ax + J[7] * ay + J[8] * az + (wx * hy - wy * hx)
+    aux[AUX_PHI_C] = math.asin(min(1.0, max(-1.0, Rd[2, 1])))
+    aux[AUX_THETA_C] = math.atan2(-Rd[2, 0], Rd[2, 2])
+    aux[AUX_PSI_C] = psi_d
+    aux[AUX_FLAGS] = flags
+
+
+@njit
+def controller_step(
+    g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray,
+) -> None:
+    """One control sample: write the commanded wrench (4,) and diagnostics aux (AUX_SIZE,).
+
+    g: gains vector (layout G_*); pn: the controller's nominal packed parameters;
+    s: (12,) state as measured; r: (4, 5) reference at t; cstate: controller state (C_*);
+    ws: (WS_SIZE,) scratch.
+    """
+    family = int(g[G_FAMILY])
+    if family == FAMILY_SE3:
+        _se3_step(g, pn, s, r, wrench, aux, ws)
+        return
+    ints = cstate[C_INT : C_INT + 3]
+    phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, ints)
+    # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
+    if family == FAMILY_SMALL_ANGLE and flags == 0:
+        imax, dt = g[G_I_MAX], g[G_DT]
+        for j in range(3):
+            if g[G_KI + j] != 0.0:
+                cstate[C_INT + j] = min(imax, max(-imax, cstate[C_INT + j] + dt * (s[j] - r[j, 0])))
+    phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
+        g, pn, s, r, ints, T, phi_c, theta_c, cstate, ws
+    )
+    law = int(g[G_ATT_LAW])
+    k = G_CHAN + 3 * CHAN_SIZE
+    u_phi = outer_law(law, g, k, s[3] - phi_c, s[9] - phid_c, phidd_c)
+    u_theta = outer_law(law, g, k + CHAN_SIZE, s[4] - theta_c, s[10] - thetad_c, thetadd_c)
+    u_psi = outer_law(law, g, k + 2 * CHAN_SIZE, wrap_angle(s[5] - r[3, 0]), s[11] - r[3, 1], r[3, 2])
+    wrench[0] = T
+    J = pn[P_J : P_J + 9]
+    if family == FAMILY_FL:
+        invert_torque(s, u_phi, u_theta, u_psi, J, wrench, 1)
+    else:  # small-angle cascade: tau = J u_eta (R_omega = I, no Coriolis term)
+        wrench[1] = J[0] * u_phi + J[1] * u_theta + J[2] * u_psi
+        wrench[2] = J[3] * u_phi + J[4] * u_theta + J[5] * u_psi
+        wrench[3] = J[6] * u_phi + J[7] * u_theta + J[8] * u_psi
+    aux[AUX_PHI_C], aux[AUX_THETA_C], aux[AUX_PSI_C] = phi_c, theta_c, r[3, 0]
+    aux[AUX_FLAGS] = flags

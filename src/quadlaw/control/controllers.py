@@ -1,0 +1,444 @@
+"""The controllers: feedback linearization with PD, backstepping and sliding-mode outer laws,
+the paper's linearized-model PID baseline (and an LQR-tuned variant), and geometric SE(3).
+
+A built-in controller is a frozen, validated dataclass. ``spec(params, dt)`` turns it into the
+flat gains vector (``layout.G_*``) that the compiled loop runs, so built-ins stay on the fast
+path. A user's own controller subclasses :class:`PythonController` and runs on a slower path.
+Defaults come from :mod:`quadlaw.control.gains`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import ParameterError, check_nonnegative, check_positive
+from ..params import QuadParams
+from ..registry import CONTROLLERS
+from . import gains as G
+from . import layout as L
+from .inversion import AccelerationLimits
+
+DEFAULT_ATTITUDE_DERIVATIVES = "closed-loop"
+"""Default source of the commanded-attitude derivatives (chosen by measurement; see docs)."""
+
+
+class Controller(ABC):
+    """Anything :func:`quadlaw.simulate` can fly."""
+
+    name: ClassVar[str] = "controller"
+    compiled: ClassVar[bool] = True
+
+    def describe(self) -> str:
+        """One line for reports."""
+        return self.name
+
+
+class CompiledController(Controller):
+    """A built-in controller that runs inside the compiled loop."""
+
+    @abstractmethod
+    def spec(self, params: QuadParams, dt: float) -> np.ndarray:
+        """Gains vector (G_SIZE,) for the controller's nominal vehicle and control period dt (s)."""
+
+    def gains_table(self, params: QuadParams) -> dict[str, Any]:
+        """Human-readable resolved gains for reports."""
+        return {}
+
+
+class PythonController(Controller):
+    """Base for a user's controller in pure Python (the slow path).
+
+    Override :meth:`compute`; it receives every running vehicle at once.
+    """
+
+    compiled: ClassVar[bool] = False
+    name: ClassVar[str] = "python"
+
+    def reset(self, n_vehicles: int, params: QuadParams) -> None:
+        """Called once before a simulation (params: the controller's nominal vehicle)."""
+
+    @abstractmethod
+    def compute(self, t: float, state: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """Wrench (N, 4) [T N, tau N m] for measured states (N, 12) and references (N, 4, 5)."""
+
+
+_DERIV_CODES = {name: code for code, name in enumerate(L.DERIV_NAMES)}
+
+
+def _derivative_code(mode: str) -> int:
+    try:
+        return _DERIV_CODES[mode]
+    except KeyError:
+        raise ParameterError(
+            f"attitude_derivatives must be one of {', '.join(L.DERIV_NAMES)}, got {mode!r}"
+        ) from None
+
+
+@dataclasses.dataclass(frozen=True)
+class _Cascade(CompiledController):
+    """Common fields: design bandwidths (rad/s; None = the default rule), damping, the
+    commanded-attitude derivative source, the dirty-derivative bandwidth and the limits."""
+
+    omega_position: float | None = None
+    omega_attitude: float | None = None
+    damping: float = G.DEFAULT_DAMPING
+    attitude_derivatives: str = DEFAULT_ATTITUDE_DERIVATIVES
+    filter_bandwidth: float = 40.0
+    limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
+
+    family: ClassVar[int] = L.FAMILY_FL
+    position_law: ClassVar[int] = L.LAW_PD
+    attitude_law: ClassVar[int] = L.LAW_PD
+
+    def __post_init__(self) -> None:
+        if self.omega_position is not None:
+            check_positive("omega_position", self.omega_position, "rad/s")
+        if self.omega_attitude is not None:
+            check_positive("omega_attitude", self.omega_attitude, "rad/s")
+        check_positive("damping", self.damping)
+        _derivative_code(self.attitude_derivatives)
+        check_positive("filter_bandwidth", self.filter_bandwidth, "rad/s")
+        if isinstance(self.limits, dict):
+            object.__setattr__(self, "limits", AccelerationLimits(**self.limits))
+        if not isinstance(self.limits, AccelerationLimits):
+            raise ParameterError(f"limits must be an AccelerationLimits, got {type(self.limits).__name__}")
+
+    def bandwidths(self, params: QuadParams) -> G.Bandwidths:
+        return G.Bandwidths.resolve(params, self.omega_position, self.omega_attitude, self.damping)
+
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
+        """Law parameters (CHAN_SIZE,) of one channel of ``group`` ('position'/'attitude')."""
+        kp, kv = G.pd_gains(omega, self.damping)
+        return [kp, kv]
+
+    def spec(self, params: QuadParams, dt: float) -> np.ndarray:
+        check_positive("dt", dt, "s")
+        bw = self.bandwidths(params)
+        if self.attitude_derivatives == "filter" and self.filter_bandwidth * dt >= 0.5:
+            raise ParameterError(
+                f"filter_bandwidth * control period must be < 0.5 for the sampled filter, got "
+                f"{self.filter_bandwidth} rad/s * {dt} s"
+            )
+        g = np.zeros(L.G_SIZE)
+        g[L.G_FAMILY] = self.family
+        g[L.G_POS_LAW] = self.position_law
+        g[L.G_ATT_LAW] = self.attitude_law
+        g[L.G_DERIV] = _derivative_code(self.attitude_derivatives)
+        g[L.G_FILTER_WN] = self.filter_bandwidth
+        g[L.G_DT] = dt
+        g[L.G_VERT_MIN], g[L.G_TILT_MAX], g[L.G_ACCEL_MAX] = self.limits.resolve(params)
+        g[L.G_DERIV_H] = 1e-3
+        g[L.G_I_MAX] = 0.0
+        for ch in range(6):
+            group, omega = ("position", bw.omega_position) if ch < 3 else ("attitude", bw.omega_attitude)
+            vals = self._channel_params(params, group, omega)
+            k = L.G_CHAN + ch * L.CHAN_SIZE
+            g[k : k + len(vals)] = vals
+        self._extra_spec(params, bw, g)
+        return g
+
+    def _extra_spec(self, params: QuadParams, bw: G.Bandwidths, g: np.ndarray) -> None:
+        """Hook for subclasses (integrator gains)."""
+
+    def gains_table(self, params: QuadParams) -> dict[str, Any]:
+        bw = self.bandwidths(params)
+        out: dict[str, Any] = {
+            "omega_position (rad/s)": bw.omega_position,
+            "omega_attitude (rad/s)": bw.omega_attitude,
+            "damping": bw.damping,
+            "attitude derivatives": self.attitude_derivatives,
+        }
+        names = {
+            L.LAW_PD: ("kp", "kv"),
+            L.LAW_BACKSTEPPING: ("c", "kappa", "Delta", "eta_o", "eps"),
+            L.LAW_SMC: ("alpha", "Delta", "beta_o", "eps"),
+            L.LAW_SMC_EQ: ("alpha", "Delta", "beta_o", "eps"),
+        }
+        for group, omega, law in (
+            ("position", bw.omega_position, self.position_law),
+            ("attitude", bw.omega_attitude, self.attitude_law),
+        ):
+            vals = self._channel_params(params, group, omega)
+            for n, v in zip(names[law], vals):
+                out[f"{group} {n}"] = round(float(v), 6)
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class FeedbackLinearizationPD(_Cascade):
+    """Feedback linearization (eqs. 10-11) with PD outer laws (eqs. 13-15)."""
+
+    name: ClassVar[str] = "fl-pd"
+
+
+@dataclasses.dataclass(frozen=True)
+class FeedbackLinearizationBackstepping(_Cascade):
+    """Feedback linearization with backstepping + Lyapunov redesign (eqs. 20-26, E9-E11).
+
+    delta_* : assumed disturbance bounds Delta (m/s^2, rad/s^2); eta_o_* : margins;
+    eps_* : boundary layers (None: ``eps = eta^2 / kappa``, see gains).
+    """
+
+    delta_position: float = G.DEFAULT_DELTA_POSITION
+    delta_attitude: float = G.DEFAULT_DELTA_ATTITUDE
+    eta_o_position: float = G.DEFAULT_MARGIN_POSITION
+    eta_o_attitude: float = G.DEFAULT_MARGIN_ATTITUDE
+    eps_position: float | None = None
+    eps_attitude: float | None = None
+
+    name: ClassVar[str] = "fl-backstepping"
+    position_law: ClassVar[int] = L.LAW_BACKSTEPPING
+    attitude_law: ClassVar[int] = L.LAW_BACKSTEPPING
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for f in ("delta_position", "delta_attitude"):
+            check_nonnegative(f, getattr(self, f))
+        for f in ("eta_o_position", "eta_o_attitude"):
+            check_positive(f, getattr(self, f))
+        for f in ("eps_position", "eps_attitude"):
+            if getattr(self, f) is not None:
+                check_positive(f, getattr(self, f))
+
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
+        kp, kv = G.pd_gains(omega, self.damping)
+        c, kappa = G.backstepping_constants(kp, kv)
+        delta = getattr(self, f"delta_{group}")
+        eta = delta + getattr(self, f"eta_o_{group}")
+        eps = getattr(self, f"eps_{group}")
+        if eps is None:
+            eps = eta * eta / kappa
+        return [c, kappa, delta, eta - delta, eps]
+
+
+@dataclasses.dataclass(frozen=True)
+class FeedbackLinearizationSlidingMode(_Cascade):
+    """Feedback linearization with sliding-mode outer laws (eqs. 27-30, E12).
+
+    ``equivalent_control=False`` is the paper's law (no feedforward, state-dependent beta);
+    True adds the equivalent-control term (``fl-smc-eq``). Sampled-loop rule: the in-layer gain
+    ``(Delta + beta_o) / eps`` times the control period must stay <= 0.5.
+    """
+
+    delta_position: float = G.DEFAULT_DELTA_POSITION
+    delta_attitude: float = G.DEFAULT_DELTA_ATTITUDE
+    beta_o_position: float = G.DEFAULT_MARGIN_POSITION
+    beta_o_attitude: float = G.DEFAULT_MARGIN_ATTITUDE
+    eps_position: float | None = None
+    eps_attitude: float | None = None
+    equivalent_control: bool = False
+
+    name: ClassVar[str] = "fl-smc"
+    position_law: ClassVar[int] = L.LAW_SMC
+    attitude_law: ClassVar[int] = L.LAW_SMC
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for f in ("delta_position", "delta_attitude"):
+            check_nonnegative(f, getattr(self, f))
+        for f in ("beta_o_position", "beta_o_attitude"):
+            check_positive(f, getattr(self, f))
+        for f in ("eps_position", "eps_attitude"):
+            if getattr(self, f) is not None:
+                check_positive(f, getattr(self, f))
+        if self.equivalent_control:
+            object.__setattr__(self, "position_law", L.LAW_SMC_EQ)
+            object.__setattr__(self, "attitude_law", L.LAW_SMC_EQ)
+
+    def describe(self) -> str:
+        return "fl-smc-eq" if self.equivalent_control else "fl-smc"
+
+    @property
+    def registry_name(self) -> str:
+        return self.describe()
+
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
+        delta = getattr(self, f"delta_{group}")
+        beta_o = getattr(self, f"beta_o_{group}")
+        eps = getattr(self, f"eps_{group}")
+        if eps is None:
+            eps = (delta + beta_o) / (2.0 * omega)
+        return [omega, delta, beta_o, eps]
+
+    def spec(self, params: QuadParams, dt: float) -> np.ndarray:
+        g = super().spec(params, dt)
+        bw = self.bandwidths(params)
+        for group, omega in (("position", bw.omega_position), ("attitude", bw.omega_attitude)):
+            alpha, delta, beta_o, eps = self._channel_params(params, group, omega)
+            if (delta + beta_o) / eps * dt > 0.5:
+                raise ParameterError(
+                    f"sliding mode {group}: (Delta + beta_o) / eps * dt must be <= 0.5 for the "
+                    f"sampled loop, got ({delta} + {beta_o}) / {eps:.4g} * {dt} = "
+                    f"{(delta + beta_o) / eps * dt:.3g}"
+                )
+        return g
+
+
+@dataclasses.dataclass(frozen=True)
+class SmallAnglePID(_Cascade):
+    """The conventional cascade designed on the small-angle linearized model (the baseline).
+
+    Same PD gains, feedforward and limits as ``fl-pd``, plus a position integrator with its
+    zero at omega_pos / integrator_ratio and anti-windup (conditional integration and a clamp
+    ki * I_max = 0.3 g); small-angle laws phi_d = (ux s - uy c)/g, theta_d = (ux c + uy s)/g,
+    T = m (g + uz), tau = J u_eta.
+    """
+
+    integrator_ratio: float = 5.0
+
+    name: ClassVar[str] = "pid"
+    family: ClassVar[int] = L.FAMILY_SMALL_ANGLE
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_positive("integrator_ratio", self.integrator_ratio)
+
+    def _position_pd(self, params: QuadParams, omega: float) -> tuple[float, float]:
+        return G.pd_gains(omega, self.damping)
+
+    def _extra_spec(self, params: QuadParams, bw: G.Bandwidths, g: np.ndarray) -> None:
+        kp, _ = self._position_pd(params, bw.omega_position)
+        ki = kp * bw.omega_position / self.integrator_ratio
+        g[L.G_KI : L.G_KI + 3] = ki
+        g[L.G_I_MAX] = 0.3 * params.g / ki
+
+    def gains_table(self, params: QuadParams) -> dict[str, Any]:
+        out = super().gains_table(params)
+        bw = self.bandwidths(params)
+        kp, _ = self._position_pd(params, bw.omega_position)
+        out["position ki"] = round(kp * bw.omega_position / self.integrator_ratio, 6)
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class LQRTunedPID(SmallAnglePID):
+    """The small-angle cascade with PD gains from LQR (python-control) on the double integrators
+    of ``linearize_hover``: cost ``(e / e_max)^2 + (e' / v_max)^2 + (u / u_max)^2`` (Bryson).
+    """
+
+    position_error_max: float = 0.25  # m
+    velocity_error_max: float = 1.0  # m/s
+    acceleration_max: float = 2.0  # m/s^2
+    attitude_error_max: float = 0.05  # rad
+    rate_error_max: float = 0.5  # rad/s
+    angular_acceleration_max: float = 30.0  # rad/s^2
+
+    name: ClassVar[str] = "pid-lqr"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for f in (
+            "position_error_max", "velocity_error_max", "acceleration_max",
+            "attitude_error_max", "rate_error_max", "angular_acceleration_max",
+        ):
+            check_positive(f, getattr(self, f))
+
+    def _lqr(self, group: str) -> tuple[float, float]:
+        import control
+
+        if group == "position":
+            e, v, u = self.position_error_max, self.velocity_error_max, self.acceleration_max
+        else:
+            e, v, u = self.attitude_error_max, self.rate_error_max, self.angular_acceleration_max
+        A = np.array([[0.0, 1.0], [0.0, 0.0]])
+        B = np.array([[0.0], [1.0]])
+        K, _, _ = control.lqr(A, B, np.diag([1 / e**2, 1 / v**2]), np.array([[1 / u**2]]))
+        return float(K[0, 0]), float(K[0, 1])
+
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
+        return list(self._lqr(group))
+
+    def _position_pd(self, params: QuadParams, omega: float) -> tuple[float, float]:
+        return self._lqr("position")
+
+    def closed_loop_poles(self) -> dict[str, np.ndarray]:
+        """Poles of the LQR double-integrator loops, per group (rad/s)."""
+        out = {}
+        for group in ("position", "attitude"):
+            kp, kv = self._lqr(group)
+            out[group] = np.roots([1.0, kv, kp])
+        return out
+
+    def gains_table(self, params: QuadParams) -> dict[str, Any]:
+        out = super().gains_table(params)
+        for group, poles in self.closed_loop_poles().items():
+            out[f"{group} LQR poles"] = ", ".join(f"{p:.3g}" for p in poles)
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class GeometricSE3(CompiledController):
+    """Geometric tracking on SE(3) (Lee, Leok & McClamroch 2010): the default of RotorPy and the
+    "geometric nonlinear control" the paper names as future work. Same pole-placement rule:
+    kx = omega_pos^2, kv = 2 zeta omega_pos (per unit mass), kR = omega_att^2,
+    kw = 2 zeta omega_att (per unit inertia); same explicit acceleration limits.
+    """
+
+    omega_position: float | None = None
+    omega_attitude: float | None = None
+    damping: float = G.DEFAULT_DAMPING
+    limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
+
+    name: ClassVar[str] = "se3"
+
+    def __post_init__(self) -> None:
+        for f in ("omega_position", "omega_attitude"):
+            if getattr(self, f) is not None:
+                check_positive(f, getattr(self, f), "rad/s")
+        check_positive("damping", self.damping)
+        if isinstance(self.limits, dict):
+            object.__setattr__(self, "limits", AccelerationLimits(**self.limits))
+
+    def spec(self, params: QuadParams, dt: float) -> np.ndarray:
+        check_positive("dt", dt, "s")
+        bw = G.Bandwidths.resolve(params, self.omega_position, self.omega_attitude, self.damping)
+        g = np.zeros(L.G_SIZE)
+        g[L.G_FAMILY] = L.FAMILY_SE3
+        g[L.G_DT] = dt
+        g[L.G_VERT_MIN], g[L.G_TILT_MAX], g[L.G_ACCEL_MAX] = self.limits.resolve(params)
+        kx, kv = G.pd_gains(bw.omega_position, bw.damping)
+        kr, kw = G.pd_gains(bw.omega_attitude, bw.damping)
+        g[L.G_SE3 : L.G_SE3 + 3] = kx
+        g[L.G_SE3 + 3 : L.G_SE3 + 6] = kv
+        g[L.G_SE3 + 6 : L.G_SE3 + 9] = kr
+        g[L.G_SE3 + 9 : L.G_SE3 + 12] = kw
+        return g
+
+    def gains_table(self, params: QuadParams) -> dict[str, Any]:
+        bw = G.Bandwidths.resolve(params, self.omega_position, self.omega_attitude, self.damping)
+        kx, kv = G.pd_gains(bw.omega_position, bw.damping)
+        kr, kw = G.pd_gains(bw.omega_attitude, bw.damping)
+        return {"kx (1/s^2)": kx, "kv (1/s)": kv, "kR (1/s^2)": kr, "kw (1/s)": kw}
+
+
+@dataclasses.dataclass(frozen=True)
+class FeedbackLinearizationSlidingModeEq(FeedbackLinearizationSlidingMode):
+    """Sliding mode with the equivalent-control term (errata section 3, Slotine & Li ch. 7):
+    u = s_d'' - alpha e2 - (Delta + beta_o) sat(S / eps)."""
+
+    equivalent_control: bool = True
+
+    name: ClassVar[str] = "fl-smc-eq"
+
+CONTROLLERS.register("fl-pd", FeedbackLinearizationPD, "feedback linearization + PD (eqs. 10-15)")
+CONTROLLERS.register(
+    "fl-backstepping", FeedbackLinearizationBackstepping,
+    "feedback linearization + backstepping/Lyapunov redesign (eqs. 20-26)",
+)
+CONTROLLERS.register(
+    "fl-smc", FeedbackLinearizationSlidingMode, "feedback linearization + sliding mode as printed (eqs. 27-30)"
+)
+CONTROLLERS.register("fl-smc-eq", FeedbackLinearizationSlidingModeEq, "feedback linearization + sliding mode with equivalent control")
+CONTROLLERS.register("pid", SmallAnglePID, "conventional cascade PID on the small-angle linearized model")
+CONTROLLERS.register("pid-lqr", LQRTunedPID, "small-angle cascade with LQR-designed gains")
+CONTROLLERS.register("se3", GeometricSE3, "geometric tracking controller on SE(3) (Lee et al. 2010)")
+
+
+def make_controller(name: str, **kwargs: Any) -> Controller:
+    """The registered controller ``name`` built with ``kwargs``."""
+    return CONTROLLERS.create(name, **kwargs)

@@ -1,0 +1,136 @@
+"""Public, vectorized feedback-linearization inversion (eqs. 10-11) and explicit limits.
+
+The inversion is exact and has no limits inside; :func:`limit_acceleration` is the separate,
+explicit step that every built-in controller runs first.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .._jit import njit
+from ..errors import ParameterError, check_range
+from ..params import QuadParams
+from . import _kernel as K
+
+
+@dataclasses.dataclass(frozen=True)
+class AccelerationLimits:
+    """Explicit limits on the commanded world acceleration u (m/s^2).
+
+    vertical_min_g : u_z >= vertical_min_g * g (default -0.9: at least 0.1 g of thrust), in
+        [-0.99, 0].
+    tilt_max_deg : acos(cos phi cos theta) of the commanded attitude <= this, in (0, 89] deg
+        (default 45): ``|u_h| <= (u_z + g) tan(tilt_max)``, the horizontal part trimmed.
+    thrust_fraction : ``m |u + g e3| <= thrust_fraction * T_max`` with T_max the rotors'
+        maximum thrust (default 1.0), in (0, 1]; horizontal part trimmed first. ``None``
+        disables the thrust limit.
+    """
+
+    vertical_min_g: float = -0.9
+    tilt_max_deg: float = 45.0
+    thrust_fraction: float | None = 1.0
+
+    def __post_init__(self) -> None:
+        check_range("vertical_min_g", self.vertical_min_g, -0.99, 0.0)
+        t = float(self.tilt_max_deg)
+        if not 0.0 < t <= 89.0:
+            raise ParameterError(f"tilt_max_deg must be in (0, 89] deg, got {self.tilt_max_deg!r}")
+        if self.thrust_fraction is not None:
+            f = float(self.thrust_fraction)
+            if not 0.0 < f <= 1.0:
+                raise ParameterError(f"thrust_fraction must be in (0, 1], got {self.thrust_fraction!r}")
+
+    def resolve(self, params: QuadParams) -> tuple[float, float, float]:
+        """(vertical_min m/s^2, tilt_max rad, accel_max m/s^2) for a vehicle."""
+        accel_max = (
+            math.inf if self.thrust_fraction is None else self.thrust_fraction * params.max_thrust / params.mass
+        )
+        return self.vertical_min_g * params.g, math.radians(self.tilt_max_deg), accel_max
+
+
+@njit
+def _invert_thrust_attitude_batch(u, psi, m, g, out):
+    for k in range(u.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2] = K.invert_thrust_attitude(u[k, 0], u[k, 1], u[k, 2], psi[k], m, g)
+
+
+@njit
+def _invert_torque_batch(s, ue, J, out):
+    for k in range(s.shape[0]):
+        K.invert_torque(s[k], ue[k, 0], ue[k, 1], ue[k, 2], J, out[k], 0)
+
+
+@njit
+def _limit_batch(u, g, vmin, tilt, amax, out, flags):
+    for k in range(u.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2], flags[k] = K.limit_acceleration(
+            u[k, 0], u[k, 1], u[k, 2], g, vmin, tilt, amax
+        )
+
+
+def _last(name: str, a: object, n: int) -> np.ndarray:
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != n:
+        raise ParameterError(f"{name} must have last axis of length {n}, got shape {arr.shape}")
+    return arr
+
+
+def invert_thrust_attitude(
+    u_xyz: object, psi_c: object, params: QuadParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """eq. (10) corrected (E6-E8): commanded (phi_c, theta_c, T_c) for world accelerations.
+
+    u_xyz : (..., 3) commanded accelerations [x'' y'' z''] (m/s^2); psi_c : (...) yaw (rad).
+    Returns phi_c, theta_c (rad) and T_c = m |u + g e3| (N), so that the model gives
+    r'' = u exactly. u_z + g <= 0 is clamped to a tiny positive value (never NaN).
+    """
+    u = _last("u_xyz", u_xyz, 3)
+    psi = np.asarray(psi_c, dtype=float)
+    shape = np.broadcast_shapes(u.shape[:-1], psi.shape)
+    uf = np.ascontiguousarray(np.broadcast_to(u, shape + (3,)).reshape(-1, 3))
+    pf = np.ascontiguousarray(np.broadcast_to(psi, shape).reshape(-1))
+    out = np.empty((uf.shape[0], 3))
+    _invert_thrust_attitude_batch(uf, pf, params.mass, params.g, out)
+    out = out.reshape(shape + (3,))
+    return out[..., 0], out[..., 1], out[..., 2]
+
+
+def invert_torque(state: object, u_euler: object, params: QuadParams) -> np.ndarray:
+    """eq. (11): body torques (..., 3) N m giving Euler-angle accelerations ``u_euler``.
+
+    tau = w x J w + J (A + R_omega u_eta), w = R_omega eta_dot: with this torque the model
+    reproduces eta'' = u_euler exactly (away from cos phi = 0).
+    """
+    s = _last("state", state, 12)
+    ue = _last("u_euler", u_euler, 3)
+    shape = np.broadcast_shapes(s.shape[:-1], ue.shape[:-1])
+    sf = np.ascontiguousarray(np.broadcast_to(s, shape + (12,)).reshape(-1, 12))
+    uf = np.ascontiguousarray(np.broadcast_to(ue, shape + (3,)).reshape(-1, 3))
+    out = np.empty((sf.shape[0], 3))
+    _invert_torque_batch(sf, uf, params.J.ravel(), out)
+    return out.reshape(shape + (3,))
+
+
+def limit_acceleration(
+    u_xyz: object, limits: AccelerationLimits, params: QuadParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Apply the explicit limits to commanded accelerations (..., 3) m/s^2.
+
+    Returns (u_limited (..., 3), flags (...) int): bit 1 vertical floor, 2 tilt, 4 thrust.
+    """
+    if not isinstance(limits, AccelerationLimits):
+        raise ParameterError(f"limits must be an AccelerationLimits, got {type(limits).__name__}")
+    u = _last("u_xyz", u_xyz, 3)
+    uf = np.ascontiguousarray(u.reshape(-1, 3))
+    out = np.empty_like(uf)
+    flags = np.empty(uf.shape[0], dtype=np.int64)
+    vmin, tilt, amax = limits.resolve(params)
+    _limit_batch(uf, params.g, vmin, tilt, amax, out, flags)
+    return out.reshape(u.shape), flags.reshape(u.shape[:-1])
+
+
+wrap_angle = np.vectorize(K.wrap_angle.py_func if hasattr(K.wrap_angle, "py_func") else K.wrap_angle)

@@ -1,0 +1,109 @@
+"""Disturbance base class and the combination of several into the compiled loop's table.
+
+A disturbance acts in the plant and is unknown to the controller. ``terms`` turns it into one
+or more compiled terms (a kind code and a parameter table, see ``_kernel.py``); several
+disturbances compose by summing their terms. Randomness comes in as one
+``numpy.random.Generator`` per vehicle.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import ClassVar
+
+import numpy as np
+
+from .._jit import njit
+from ..conventions import CHANNEL_NAMES
+from ..errors import ParameterError
+from ..params import QuadParams
+from ._kernel import DIST_SCRATCH, disturbance_into
+
+
+@dataclasses.dataclass(frozen=True)
+class Term:
+    """One compiled term: ``kind`` code and parameters ``prm`` of shape (n_vehicles or 1, L)."""
+
+    kind: int
+    prm: np.ndarray
+
+
+class Disturbance(ABC):
+    """Base class: something that adds accelerations to the channels of eqs. (16)-(17)."""
+
+    name: ClassVar[str] = "disturbance"
+
+    @abstractmethod
+    def terms(
+        self, n_vehicles: int, rngs: Sequence[np.random.Generator], params: Sequence[QuadParams]
+    ) -> list[Term]:
+        """Compiled terms for a batch (``rngs`` and ``params`` have one entry per vehicle)."""
+
+    def bound(self) -> np.ndarray:
+        """True hard bound (6,) of |delta| per channel (m/s^2, rad/s^2); inf if unbounded."""
+        return np.full(6, np.inf)
+
+    def describe(self) -> str:
+        """One line for reports."""
+        return self.name
+
+    def evaluate(
+        self, t: object, state: object, params: QuadParams, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """Channel accelerations (K, 6) at times t (K,) and states (K, 12), for one vehicle.
+
+        Runs the same compiled code as the simulator (for tests and plots).
+        """
+        kinds, offsets, prm = combine([self], 1, [rng or np.random.default_rng(0)], [params])
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        ss = np.broadcast_to(np.asarray(state, dtype=float), (tt.shape[0], 12)).copy()
+        out = np.empty((tt.shape[0], 6))
+        _evaluate(kinds, offsets, prm[0], tt, ss, params.packed, out)
+        return out
+
+
+@njit
+def _evaluate(kinds, offsets, prm, t, s, p, out):
+    ws = np.empty(DIST_SCRATCH)
+    R = np.empty((3, 3))
+    for k in range(t.shape[0]):
+        disturbance_into(kinds, offsets, prm, t[k], s[k], p, out[k], ws, R)
+
+
+def combine(
+    disturbances: Sequence[Disturbance],
+    n_vehicles: int,
+    rngs: Sequence[np.random.Generator],
+    params: Sequence[QuadParams],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(kinds (n_terms,), offsets (n_terms,), prm (n_vehicles or 1, L)) for the compiled loop."""
+    terms: list[Term] = []
+    for d in disturbances:
+        if not isinstance(d, Disturbance):
+            raise ParameterError(f"disturbance must be a Disturbance, got {type(d).__name__}")
+        terms.extend(d.terms(n_vehicles, rngs, params))
+    if not terms:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((1, 1))
+    rows = 1
+    for term in terms:
+        if term.prm.ndim != 2 or term.prm.shape[0] not in (1, n_vehicles):
+            raise ParameterError(f"term prm must have shape (1 or {n_vehicles}, L), got {term.prm.shape}")
+        rows = max(rows, term.prm.shape[0])
+    widths = [term.prm.shape[1] for term in terms]
+    offsets = np.concatenate([[0], np.cumsum(widths)[:-1]]).astype(np.int64)
+    prm = np.zeros((rows, max(1, int(sum(widths)))))
+    for term, o, w in zip(terms, offsets, widths):
+        prm[:, o : o + w] = term.prm  # broadcasts a shared row over the batch
+    kinds = np.array([t.kind for t in terms], dtype=np.int64)
+    return kinds, offsets, prm
+
+
+def channel_index(channel: str | int) -> int:
+    """Index 0-5 of a channel name (x y z phi theta psi) or index."""
+    if isinstance(channel, (int, np.integer)) and 0 <= int(channel) < 6:
+        return int(channel)
+    if channel in CHANNEL_NAMES:
+        return CHANNEL_NAMES.index(channel)  # type: ignore[arg-type]
+    raise ParameterError(f"channel must be one of {', '.join(CHANNEL_NAMES)}, got {channel!r}")

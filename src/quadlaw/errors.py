@@ -1,0 +1,60 @@
+"""Exceptions of quadlaw.
+
+A wrong argument is an exception; a diverged run is data (see :class:`quadlaw.SimResult`).
+Every message names the field, the rule and the offending value, e.g.
+``mass must be > 0 kg, got -1.0``.
+"""
+
+from __future__ import annotations
+
+
+class QuadlawError(Exception):
+    """Base class of every error raised on purpose by quadlaw."""
+
+
+class ParameterError(QuadlawError, ValueError):
+    """An invalid parameter or argument value (a ``ValueError``)."""
+
+
+class UnknownNameError(ParameterError, KeyError):
+    """A name that no registry knows (controller, reference, disturbance, preset)."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class EulerSingularityError(QuadlawError, FloatingPointError):
+    """The Z-X-Y Euler-rate map is singular (``cos(phi) = 0``, det R_omega = cos phi)."""
+
+
+def check_finite(name: str, value: float) -> float:
+    """Return ``float(value)`` or raise ParameterError if it is not finite."""
+    v = float(value)
+    if v != v or v in (float("inf"), float("-inf")):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def check_positive(name: str, value: float, unit: str = "") -> float:
+    """Return ``float(value)`` or raise unless it is finite and > 0."""
+    v = check_finite(name, value)
+    if not v > 0:
+        raise ParameterError(f"{name} must be > 0{(' ' + unit) if unit else ''}, got {value!r}")
+    return v
+
+
+def check_nonnegative(name: str, value: float, unit: str = "") -> float:
+    """Return ``float(value)`` or raise unless it is finite and >= 0."""
+    v = check_finite(name, value)
+    if not v >= 0:
+        raise ParameterError(f"{name} must be >= 0{(' ' + unit) if unit else ''}, got {value!r}")
+    return v
+
+
+def check_range(name: str, value: float, lo: float, hi: float, unit: str = "") -> float:
+    """Return ``float(value)`` or raise unless lo <= value <= hi."""
+    v = check_finite(name, value)
+    if not lo <= v <= hi:
+        u = f" {unit}" if unit else ""
+        raise ParameterError(f"{name} must be in [{lo}, {hi}]{u}, got {value!r}")
+    return v
