@@ -36,6 +36,7 @@ from .layout import (
     G_DT,
     G_FAMILY,
     G_FILTER_WN,
+    G_I_BAND,
     G_I_MAX,
     G_KI,
     G_POS_LAW,
@@ -306,7 +307,7 @@ def _se3_step(
 
     u = a_d - kx e_x - kv e_v (then the same explicit limits), F = m (u + g e3),
     b3_d = F/|F|, b1 from the desired yaw, T = F . b3, M = -kR e_R - kw e_w + w x J w,
-    e_R = vee(R_d^T R - R^T R_d)/2, e_w = w - R^T R_d w_d with w_d = (0, 0, psi_d').
+    e_R = vee(R_d^T R - R^T R_d)/2, e_w = w - R^T R_d w_d with w_d from the reference jerk.
     Gains are per unit mass/inertia (kx, kv in 1/s^2, 1/s; kR, kw in 1/s^2, 1/s).
     """
     m, grav = pn[P_MASS], pn[P_G]
@@ -344,9 +345,19 @@ def _se3_step(
         0.5 * (RtRd[0, 1] - RtRd[1, 0]),
     )
     wx, wy, wz = _body_rates(s[3], s[4], s[9], s[10], s[11])
-    # R^T R_d w_d with w_d = (0, 0, psi_d')
-    wd = r[3, 1]
-    ew = (wx - RtRd[0, 2] * wd, wy - RtRd[1, 2] * wd, wz - RtRd[2, 2] * wd)
+    # Desired body rates from differential flatness (Mellinger & Kumar 2011) with the
+    # reference jerk: h = (m / |F|) (j - (b3_d . j) b3_d), w_d = (-h . b2_d, h . b1_d, psi_d' b3_d,z).
+    jx, jy, jz = r[0, 3], r[1, 3], r[2, 3]
+    jb = jx * b3x + jy * b3y + jz * b3z
+    hx, hy, hz = (m / fn) * (jx - jb * b3x), (m / fn) * (jy - jb * b3y), (m / fn) * (jz - jb * b3z)
+    wd0 = -(hx * b2x + hy * b2y + hz * b2z)
+    wd1 = hx * b1x + hy * b1y + hz * b1z
+    wd2 = r[3, 1] * b3z
+    ew = (
+        wx - (RtRd[0, 0] * wd0 + RtRd[0, 1] * wd1 + RtRd[0, 2] * wd2),
+        wy - (RtRd[1, 0] * wd0 + RtRd[1, 1] * wd1 + RtRd[1, 2] * wd2),
+        wz - (RtRd[2, 0] * wd0 + RtRd[2, 1] * wd1 + RtRd[2, 2] * wd2),
+    )
     b3a = _thrust_axis(s[3], s[4], s[5])
     wrench[0] = fx * b3a[0] + fy * b3a[1] + fz * b3a[2]
     hx = J[0] * wx + J[1] * wy + J[2] * wz
@@ -381,15 +392,18 @@ def controller_step(
         return
     ints = cstate[C_INT : C_INT + 3]
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, ints)
-    # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
-    if family == FAMILY_SMALL_ANGLE and flags == 0:
-        imax, dt = g[G_I_MAX], g[G_DT]
-        for j in range(3):
-            if g[G_KI + j] != 0.0:
-                cstate[C_INT + j] = min(imax, max(-imax, cstate[C_INT + j] + dt * (s[j] - r[j, 0])))
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
         g, pn, s, r, ints, T, phi_c, theta_c, cstate, ws
     )
+    # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
+    # Updated after the derivatives so that they see the integral phi_c was computed with.
+    # Conditional integration: only within G_I_BAND of the reference (anti-windup on steps).
+    if family == FAMILY_SMALL_ANGLE and flags == 0:
+        imax, dt, band = g[G_I_MAX], g[G_DT], g[G_I_BAND]
+        for j in range(3):
+            e = s[j] - r[j, 0]
+            if g[G_KI + j] != 0.0 and abs(e) < band:
+                cstate[C_INT + j] = min(imax, max(-imax, cstate[C_INT + j] + dt * e))
     law = int(g[G_ATT_LAW])
     k = G_CHAN + 3 * CHAN_SIZE
     u_phi = outer_law(law, g, k, s[3] - phi_c, s[9] - phid_c, phidd_c)

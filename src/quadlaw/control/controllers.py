@@ -262,7 +262,7 @@ class FeedbackLinearizationSlidingMode(_Cascade):
         beta_o = getattr(self, f"beta_o_{group}")
         eps = getattr(self, f"eps_{group}")
         if eps is None:
-            eps = (delta + beta_o) / (2.0 * omega)
+            eps = (delta + beta_o) / (4.0 * omega)
         return [omega, delta, beta_o, eps]
 
     def spec(self, params: QuadParams, dt: float) -> np.ndarray:
@@ -284,12 +284,14 @@ class SmallAnglePID(_Cascade):
     """The conventional cascade designed on the small-angle linearized model (the baseline).
 
     Same PD gains, feedforward and limits as ``fl-pd``, plus a position integrator with its
-    zero at omega_pos / integrator_ratio and anti-windup (conditional integration and a clamp
-    ki * I_max = 0.3 g); small-angle laws phi_d = (ux s - uy c)/g, theta_d = (ux c + uy s)/g,
+    zero at omega_pos / integrator_ratio and anti-windup: conditional integration (only while
+    no limit is active and ``|e| < integrator_band`` m) and a clamp ki * I_max = 0.3 g.
+    Small-angle laws phi_d = (ux s - uy c)/g, theta_d = (ux c + uy s)/g,
     T = m (g + uz), tau = J u_eta.
     """
 
     integrator_ratio: float = 5.0
+    integrator_band: float = 0.1
 
     name: ClassVar[str] = "pid"
     family: ClassVar[int] = L.FAMILY_SMALL_ANGLE
@@ -297,6 +299,7 @@ class SmallAnglePID(_Cascade):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_positive("integrator_ratio", self.integrator_ratio)
+        check_positive("integrator_band", self.integrator_band, "m")
 
     def _position_pd(self, params: QuadParams, omega: float) -> tuple[float, float]:
         return G.pd_gains(omega, self.damping)
@@ -306,6 +309,7 @@ class SmallAnglePID(_Cascade):
         ki = kp * bw.omega_position / self.integrator_ratio
         g[L.G_KI : L.G_KI + 3] = ki
         g[L.G_I_MAX] = 0.3 * params.g / ki
+        g[L.G_I_BAND] = self.integrator_band
 
     def gains_table(self, params: QuadParams) -> dict[str, Any]:
         out = super().gains_table(params)

@@ -18,8 +18,9 @@ poles where their structure allows:
   gives the PD poles for the linear part; the robust term adds ``eta^2 / eps`` of gain on
   ``zeta`` inside the boundary layer, chosen equal to ``kappa`` (``eps = eta^2 / kappa``);
 * sliding mode: surface pole ``alpha = omega``; boundary layer ``eps = (Delta + beta_o) /
-  (2 omega)`` so that inside the layer the reaching dynamics have the pole ``2 omega``
-  (for the paper's law the state-dependent part of beta adds to it);
+  (4 omega)``, so that inside the layer, with beta at its minimum, the linear dynamics
+  ``s^2 + 4 omega s + 4 omega^2`` are critically damped with a double pole at ``2 omega``
+  (for the paper's law the state-dependent part of beta adds gain);
 * PID: the PD gains plus an integrator with its zero at ``omega_pos / 5``
   (``ki = kp omega_pos / 5``), clamped at ``ki * I_max = 0.3 g``.
 

@@ -1,0 +1,77 @@
+"""Evaluate a built-in controller outside the simulator (for tests, checks and analysis)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit import njit
+from ..errors import ParameterError
+from ..params import QuadParams
+from ._kernel import WS_SIZE, attitude_reference_derivatives, controller_step, _position_chain
+from .controllers import CompiledController
+from .layout import AUX_SIZE, C_SIZE
+
+
+@njit
+def _step_batch(g, pn, t, s, r, cstate, out, aux):
+    ws = np.empty(WS_SIZE)
+    for k in range(s.shape[0]):
+        controller_step(g, pn, t, s[k], r[k], cstate[k], out[k], aux[k], ws)
+
+
+@njit
+def _attitude_derivative_batch(g, pn, s, r, cstate, out):
+    ws = np.empty(WS_SIZE)
+    for k in range(s.shape[0]):
+        phi, theta, T, ux, uy, uz, flags = _position_chain(g, pn, s[k], r[k], cstate[k, 0:3])
+        d = attitude_reference_derivatives(g, pn, s[k], r[k], cstate[k, 0:3], T, phi, theta, cstate[k], ws)
+        out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
+        out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]
+
+
+def _inputs(state: object, reference: object) -> tuple[np.ndarray, np.ndarray]:
+    s = np.asarray(state, dtype=float)
+    r = np.asarray(reference, dtype=float)
+    if s.shape[-1:] != (12,):
+        raise ParameterError(f"state must have last axis 12, got shape {s.shape}")
+    if r.shape[-2:] != (4, 5):
+        raise ParameterError(f"reference must have trailing shape (4, 5), got {r.shape}")
+    shape = np.broadcast_shapes(s.shape[:-1], r.shape[:-2])
+    s = np.ascontiguousarray(np.broadcast_to(s, shape + (12,)).reshape(-1, 12))
+    r = np.ascontiguousarray(np.broadcast_to(r, shape + (4, 5)).reshape(-1, 4, 5))
+    return s, r
+
+
+def controller_output(
+    controller: CompiledController,
+    params: QuadParams,
+    state: object,
+    reference: object,
+    t: float = 0.0,
+    dt: float = 1e-3,
+    controller_state: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One control sample: (wrench (..., 4), aux (..., 4)) for states (..., 12) and
+    references (..., 4, 5). ``controller_state`` (n, C_SIZE) is updated in place if given."""
+    if not isinstance(controller, CompiledController):
+        raise ParameterError(f"controller must be a built-in CompiledController, got {type(controller).__name__}")
+    s, r = _inputs(state, reference)
+    shape = np.broadcast_shapes(np.shape(state)[:-1], np.shape(reference)[:-2])
+    cs = np.zeros((s.shape[0], C_SIZE)) if controller_state is None else controller_state
+    out = np.empty((s.shape[0], 4))
+    aux = np.empty((s.shape[0], AUX_SIZE))
+    _step_batch(controller.spec(params, dt), params.packed, float(t), s, r, cs, out, aux)
+    return out.reshape(shape + (4,)), aux.reshape(shape + (AUX_SIZE,))
+
+
+def commanded_attitude(
+    controller: CompiledController, params: QuadParams, state: object, reference: object, dt: float = 1e-3
+) -> np.ndarray:
+    """(..., 6): [phi_c, phi_c', phi_c'', theta_c, theta_c', theta_c''] as the controller computes
+    them (its attitude-derivative mode; the filter mode starts from rest)."""
+    s, r = _inputs(state, reference)
+    shape = np.broadcast_shapes(np.shape(state)[:-1], np.shape(reference)[:-2])
+    cs = np.zeros((s.shape[0], C_SIZE))
+    out = np.empty((s.shape[0], 6))
+    _attitude_derivative_batch(controller.spec(params, dt), params.packed, s, r, cs, out)
+    return out.reshape(shape + (6,))
