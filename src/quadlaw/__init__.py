@@ -15,6 +15,7 @@ from .control import (
     limit_acceleration,
     make_controller,
 )
+from .control.check import ControllerCheckError, check_controller
 from .disturbances import Disturbance
 from .errors import EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
 from .params import QuadParams, preset
@@ -25,6 +26,7 @@ __version__ = "0.1.0"
 __all__ = [
     "AccelerationLimits",
     "Controller",
+    "ControllerCheckError",
     "Disturbance",
     "DivergenceBounds",
     "EulerSingularityError",
@@ -35,6 +37,7 @@ __all__ = [
     "QuadlawError",
     "SimResult",
     "UnknownNameError",
+    "check_controller",
     "invert_thrust_attitude",
     "invert_torque",
     "limit_acceleration",

@@ -2,6 +2,8 @@
 
 from .base import Disturbance, Term, channel_index, combine
 from .channels import ConstantDelta, SinusoidDelta, StateSineDelta, StepDelta
+from .random import BandLimitedRandomDelta
+from .wind import ConstantWind, DrydenWind, Gust, RotorDrag
 
 __all__ = [
     "Disturbance",
@@ -12,4 +14,9 @@ __all__ = [
     "StepDelta",
     "SinusoidDelta",
     "StateSineDelta",
+    "BandLimitedRandomDelta",
+    "ConstantWind",
+    "Gust",
+    "DrydenWind",
+    "RotorDrag",
 ]

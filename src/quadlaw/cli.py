@@ -1,0 +1,421 @@
+"""The ``quadlaw`` command line.
+
+Commands::
+
+    quadlaw run SCENARIO.toml --out DIR [--seed N] [--duration S] [--quiet]
+        validate and fly a scenario file (schema: :mod:`quadlaw.scenario`); writes
+        DIR/result.npz, DIR/timeseries.csv (when logged), DIR/metrics.csv, DIR/trajectory.png
+    quadlaw check SCENARIO.toml [...]
+        validate scenario files without running them
+    quadlaw list [controllers|references|disturbances|presets]
+        every registered part with its parameters and defaults
+    quadlaw demo --out DIR
+        fl-pd against pid on a 5 m step along x (paper vehicle, 10 s); writes DIR/demo.png
+    quadlaw paper --out DIR [--quick]
+        the paper's figures (needs the ``quadlaw_experiments`` package)
+
+Every output file is written to a temporary file in the same directory and renamed over the
+old one, so an existing output is never half-overwritten. Errors (an invalid scenario, a bad
+value, a missing file) are one line on stderr, ``quadlaw: error: ...``, with exit code 2.
+A vehicle that diverges is a result, not an error: it is reported and the exit code is 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import inspect
+import os
+import secrets
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from . import __version__
+from .errors import ParameterError, QuadlawError
+
+PROG = "quadlaw"
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+KINDS = {"controllers": "CONTROLLERS", "references": "REFERENCES", "disturbances": "DISTURBANCES", "presets": "PRESETS"}
+KIND_ALIASES = {k[:-1]: k for k in KINDS}  # "controller" -> "controllers"
+
+DEMO_CONTROLLERS = ("fl-pd", "pid")
+DEMO_STEP = (5.0, 0.0, 0.0)  # m
+DEMO_DURATION = 10.0  # s
+
+
+class _CliError(Exception):
+    """An error that main() reports as one line with exit code 2."""
+
+
+# -- files --------------------------------------------------------------------------------------
+def atomic_write(path: str | os.PathLike, write: Callable[[str], Any]) -> Path:
+    """Write ``path`` by calling ``write(tmp)`` on a temporary file in the same directory, then
+    ``os.replace`` it over ``path``; on any failure the old file stays and the temporary goes."""
+    path = Path(path)
+    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # umask-respecting mode
+    try:
+        write(str(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.remove(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def _prepare_out(out: str) -> Path:
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise _CliError(f"--out {out}: exists and is not a directory")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+# -- plots --------------------------------------------------------------------------------------
+def _figure(figsize: tuple[float, float]):
+    """A matplotlib Figure on the Agg canvas (no pyplot, no global backend state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def plot_trajectory(result, path: str, title: str = "", vehicle: int = 0) -> None:
+    """x, y, z against t with the reference dashed (left) and the Euler angles with the
+    commanded attitude dashed (right), for one vehicle of a SimResult; PNG at ``path``."""
+    import numpy as np
+
+    t = result.t
+    x = result.state[vehicle]
+    ref = result.reference_of(vehicle)
+    fig = _figure((11.0, 7.5))
+    axes = fig.subplots(3, 2, sharex=True)
+    for a, name in enumerate(("x", "y", "z")):
+        ax = axes[a, 0]
+        ax.plot(t, x[:, a], color="C0", label="vehicle")
+        ax.plot(t, ref[:, a, 0], "k--", lw=1.0, label="reference")
+        ax.set_ylabel(f"{name} [m]")
+        ax.grid(alpha=0.3)
+    for a, name in enumerate(("phi (roll)", "theta (pitch)", "psi (yaw)")):
+        ax = axes[a, 1]
+        ax.plot(t, np.degrees(x[:, 3 + a]), color="C1", label="vehicle")
+        if result.attitude_cmd is not None:
+            ax.plot(t, np.degrees(result.attitude_cmd[vehicle, :, a]), "k--", lw=1.0, label="commanded")
+        ax.set_ylabel(f"{name} [deg]")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(loc="best", fontsize="small")
+    axes[0, 1].legend(loc="best", fontsize="small")
+    td = result.t_diverged[vehicle]
+    if np.isfinite(td):
+        for ax in axes.ravel():
+            ax.axvline(td, color="red", lw=1.0, ls=":")
+        title = f"{title}  (diverged at t = {td:.3f} s)"
+    fig.suptitle(title or "trajectory")
+    fig.savefig(path, format="png", dpi=120)
+
+
+def plot_demo(results: dict[str, Any], path: str, title: str) -> None:
+    """Compare controllers on one reference: x, position error, tilt and thrust against t."""
+    import numpy as np
+
+    fig = _figure((11.0, 7.0))
+    (ax_x, ax_e), (ax_tilt, ax_T) = fig.subplots(2, 2, sharex=True)
+    first = next(iter(results.values()))
+    ax_x.plot(first.t, first.reference_of(0)[:, 0, 0], "k--", lw=1.0, label="reference")
+    for i, (name, r) in enumerate(results.items()):
+        c = f"C{i}"
+        x = r.state[0]
+        ax_x.plot(r.t, x[:, 0], color=c, label=name)
+        ax_e.plot(r.t, np.linalg.norm(r.position_error(0), axis=1), color=c, label=name)
+        tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 3]) * np.cos(x[:, 4]), -1.0, 1.0)))
+        ax_tilt.plot(r.t, tilt, color=c, label=name)
+        ax_T.plot(r.t, r.wrench_applied[0, :, 0], color=c, label=name)
+        if np.isfinite(r.t_diverged[0]):
+            for ax in (ax_x, ax_e, ax_tilt, ax_T):
+                ax.axvline(r.t_diverged[0], color=c, lw=1.0, ls=":")
+    ax_x.set_ylabel("x [m]")
+    ax_e.set_ylabel("position error |p - p_ref| [m]")
+    ax_tilt.set_ylabel("tilt acos(cos phi cos theta) [deg]")
+    ax_T.set_ylabel("thrust T [N]")
+    for ax in (ax_x, ax_e, ax_tilt, ax_T):
+        ax.grid(alpha=0.3)
+    for ax in (ax_tilt, ax_T):
+        ax.set_xlabel("t [s]")
+    ax_x.legend(loc="best", fontsize="small")
+    fig.suptitle(title)
+    fig.savefig(path, format="png", dpi=120)
+
+
+# -- tables -------------------------------------------------------------------------------------
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (tuple, list)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    if isinstance(v, str):
+        return repr(v)
+    return repr(v)
+
+
+def results_table(rows: Sequence[tuple[str, Any]], title: str = "summary") -> Table:
+    """Status, RMSE and errors of every vehicle of one or more (label, SimResult) pairs."""
+    import numpy as np
+
+    table = Table(title=title, title_justify="left")
+    for col, kw in (("run", {"no_wrap": True}), ("status", {}), ("RMSE [m]", {"justify": "right"}),
+                    ("max error [m]", {"justify": "right"}), ("final error [m]", {"justify": "right"}),
+                    ("diverged at [s]", {"justify": "right"})):
+        table.add_column(col, **kw)
+    for label, r in rows:
+        for i in range(r.n_vehicles):
+            name = label if r.n_vehicles == 1 else f"{label}[{i}]"
+            ok = r.status[i] == "ok"
+            td = r.t_diverged[i]
+            table.add_row(
+                Text(name), Text(str(r.status[i]), style="green" if ok else "bold red"),
+                f"{r.metrics['rmse'][i]:.4g}", f"{r.metrics['max_error'][i]:.4g}",
+                f"{r.metrics['final_error'][i]:.4g}", "-" if not np.isfinite(td) else f"{td:.3f}",
+            )
+    return table
+
+
+def _registry(kind: str):
+    from . import control, disturbances, references  # noqa: F401  (register everything)
+    from . import registry
+
+    return getattr(registry, KINDS[kind])
+
+
+def _parameter_lines(entry, kind: str) -> list[str]:
+    if kind == "presets":
+        p = entry.factory()
+        out = []
+        for f in dataclasses.fields(p):
+            if f.name == "name":
+                continue
+            v = getattr(p, f.name)
+            if f.name == "inertia" and all(v[i][j] == 0 for i in range(3) for j in range(3) if i != j):
+                v = tuple(v[i][i] for i in range(3))
+                out.append(f"inertia = {_fmt(list(v))} (diagonal)")
+                continue
+            out.append(f"{f.name} = {_fmt(v)}")
+        return out
+    params = entry.parameters()
+    factories = {}
+    if inspect.isclass(entry.factory) and dataclasses.is_dataclass(entry.factory):
+        factories = {f.name: f.default_factory for f in dataclasses.fields(entry.factory)
+                     if f.default_factory is not dataclasses.MISSING}  # type: ignore[misc]
+    out = []
+    for name, default in params.items():
+        if name in factories:
+            default = factories[name]()
+        if default is inspect.Parameter.empty:
+            out.append(f"{name} (required)")
+        elif dataclasses.is_dataclass(default) and not isinstance(default, type):
+            out.extend(f"{name}.{f.name} = {_fmt(getattr(default, f.name))}" for f in dataclasses.fields(default))
+        else:
+            out.append(f"{name} = {_fmt(default)}")
+    return out or ["(none)"]
+
+
+def registry_table(kind: str) -> Table:
+    """One row per registered part: name, parameters with defaults, summary."""
+    reg = _registry(kind)
+    table = Table(title=f"{kind} ({len(reg.names())})", title_justify="left", show_lines=True)
+    table.add_column("name", no_wrap=True, style="bold")
+    table.add_column("parameters = defaults")
+    table.add_column("summary")
+    for entry in reg:
+        table.add_row(Text(entry.name), Text("\n".join(_parameter_lines(entry, kind))), Text(entry.summary))
+    return table
+
+
+# -- commands -----------------------------------------------------------------------------------
+def _cmd_run(args: argparse.Namespace, console: Console) -> int:
+    from .scenario import Scenario, load_scenario
+
+    sc = load_scenario(args.scenario)
+    changes = {k: v for k, v in (("seed", args.seed), ("duration", args.duration)) if v is not None}
+    if changes:  # re-validate with the command-line values
+        sc = Scenario.from_dict({**sc.config, **changes}, source=sc.source, name=sc.name)
+    out = _prepare_out(args.out)
+    for line in sc.describe():
+        console.print(Text(line))
+    result = sc.run()
+
+    written = [result.save(out / "result.npz")]
+    logged = result.state is not None
+    if logged:
+        written.append(atomic_write(out / "timeseries.csv", lambda tmp: result.to_pandas().to_csv(tmp, index=False)))
+    written.append(atomic_write(out / "metrics.csv", lambda tmp: result.metrics_frame().to_csv(tmp, index=False)))
+    if logged:
+        title = f"{sc.name}: {sc.controller.describe()} on {sc.vehicle.name}"
+        written.append(atomic_write(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp, title)))
+
+    console.print(results_table([(sc.name, result)]))
+    for i, msg in enumerate(result.message):
+        if result.status[i] != "ok":
+            console.print(Text(f"vehicle {i}: {msg}", style="red"))
+    if not logged:
+        console.print(Text("save_every = 0: no time series, so no timeseries.csv or trajectory.png"))
+    console.print(Text("wrote " + ", ".join(str(p) for p in written)))
+    return EXIT_OK
+
+
+def _cmd_check(args: argparse.Namespace, console: Console) -> int:
+    from .scenario import load_scenario
+
+    for path in args.scenarios:
+        sc = load_scenario(path)
+        console.print(Text(f"{path}: ok ({sc.name}: {sc.controller.describe()}, {sc.reference.describe()})"))
+    return EXIT_OK
+
+
+def _cmd_list(args: argparse.Namespace, console: Console) -> int:
+    kinds = [KIND_ALIASES.get(args.kind, args.kind)] if args.kind else list(KINDS)
+    counts = []
+    for kind in kinds:
+        console.print(registry_table(kind))
+        counts.append(f"{len(_registry(kind).names())} {kind}")
+    console.print(Text(", ".join(counts) + " registered"))
+    return EXIT_OK
+
+
+def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
+    from .params import preset
+    from .references import Step
+    from .sim import simulate
+
+    out = _prepare_out(args.out)
+    vehicle = preset("paper")
+    reference = Step(end=DEMO_STEP)
+    console.print(Text(f"demo: {', '.join(DEMO_CONTROLLERS)} on the {vehicle.name} vehicle, "
+                       f"{reference.describe()}, {DEMO_DURATION:g} s"))
+    results = {name: simulate(vehicle, name, reference, duration=DEMO_DURATION, seed=0) for name in DEMO_CONTROLLERS}
+    title = f"{' vs '.join(DEMO_CONTROLLERS)}: {DEMO_STEP[0]:g} m step along x ({vehicle.name} vehicle)"
+    path = atomic_write(out / "demo.png", lambda tmp: plot_demo(results, tmp, title))
+    console.print(results_table(list(results.items()), title="demo"))
+    for name, r in results.items():
+        if r.status[0] != "ok":
+            console.print(Text(f"{name}: {r.message[0]}", style="red"))
+    console.print(Text(f"wrote {path}"))
+    return EXIT_OK
+
+
+def _cmd_paper(args: argparse.Namespace, console: Console) -> int:
+    import importlib
+
+    try:
+        paper = importlib.import_module("quadlaw_experiments.paper")
+    except ModuleNotFoundError as exc:
+        _error(f"cannot import quadlaw_experiments.paper ({exc}); `quadlaw paper` needs the experiments package")
+        return EXIT_USAGE
+    out = _prepare_out(args.out)
+    code = paper.run(out, args.quick, console)  # run(out_dir, quick, console)
+    return int(code) if isinstance(code, int) else EXIT_OK
+
+
+# -- argument parsing ---------------------------------------------------------------------------
+def _nonnegative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not (v > 0 and v != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Nonlinear quadcopter simulation and control.",
+        epilog="Scenario file schema: python -c 'import quadlaw.scenario; help(quadlaw.scenario)'",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="validate and fly a scenario file",
+                       description="Validate and fly a scenario TOML file; write result.npz, timeseries.csv, "
+                                   "metrics.csv and trajectory.png into --out.")
+    p.add_argument("scenario", metavar="SCENARIO.toml")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
+    p.add_argument("--seed", type=_nonnegative_int, metavar="N", help="override the scenario's seed")
+    p.add_argument("--duration", type=_positive_float, metavar="S", help="override the duration (s)")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("check", help="validate scenario files without running them")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("list", help="registered controllers, references, disturbances and presets")
+    p.add_argument("kind", nargs="?", choices=[*KINDS, *KIND_ALIASES], metavar="KIND",
+                   help="one of: " + ", ".join(KINDS) + " (default: all)")
+    p.set_defaults(func=_cmd_list, quiet=False)
+
+    p = sub.add_parser("demo", help="fl-pd vs pid on a 5 m step; writes DIR/demo.png")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--quiet", "-q", action="store_true")
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("paper", help="reproduce the paper's figures (needs quadlaw_experiments)")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--quick", action="store_true", help="shorter, coarser runs")
+    p.add_argument("--quiet", "-q", action="store_true")
+    p.set_defaults(func=_cmd_paper)
+    return parser
+
+
+def _error(message: str) -> None:
+    line = " ".join(str(message).split())
+    print(f"{PROG}: error: {line}", file=sys.stderr, flush=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (0 ok, 2 usage or input error)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse has printed usage and its error (or --help)
+        return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_USAGE)
+    console = Console(highlight=False, quiet=bool(getattr(args, "quiet", False)))
+    try:
+        return args.func(args, console)
+    except (ParameterError, _CliError) as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except OSError as exc:
+        _error(f"{exc.strerror or exc}: {exc.filename}" if exc.filename else str(exc))
+        return EXIT_USAGE
+    except QuadlawError as exc:
+        _error(str(exc))
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":
+    sys.exit(main())
