@@ -102,6 +102,15 @@ def _allocate(p: np.ndarray, Minv: np.ndarray, wrench: np.ndarray, w_cmd: np.nda
         base[i] = Minv[i, 0] * T
         d_rp[i] = Minv[i, 1] * wrench[1] + Minv[i, 2] * wrench[2]
         d_y[i] = Minv[i, 3] * wrench[3]
+    feasible = True
+    for i in range(4):
+        w2 = base[i] + d_rp[i] + d_y[i]
+        if w2 < lo or w2 > hi:
+            feasible = False
+    if feasible:  # the whole (thrust-clipped) wrench fits: give it exactly
+        for i in range(4):
+            w_cmd[i] = math.sqrt(base[i] + d_rp[i] + d_y[i])
+        return flags
     lam = _max_fraction(base, d_rp, lo, hi)
     if lam < 1.0:
         flags |= 2
@@ -163,14 +172,14 @@ def allocate(params: QuadParams, wrench: object) -> tuple[np.ndarray, np.ndarray
     return w.reshape(u.shape), flags.reshape(u.shape[:-1])
 
 
-def motor_step(params: QuadParams, omega: object, omega_cmd: object, dt: float) -> np.ndarray:
+def motor_step(params: QuadParams, omega: object, omega_cmd: object, dt: object) -> np.ndarray:
     """Exact first-order lag over ``dt`` s with a held command: w_cmd + (w - w_cmd) e^(-dt/tau)."""
     w = np.asarray(omega, dtype=float)
     wc = np.asarray(omega_cmd, dtype=float)
     tau = params.motor_time_constant
     if tau == 0.0:
         return np.broadcast_to(wc, np.broadcast_shapes(w.shape, wc.shape)).copy()
-    return wc + (w - wc) * math.exp(-dt / tau)
+    return wc + (w - wc) * np.exp(-np.asarray(dt, dtype=float) / tau)
 
 
 __all__ = ["mixer_matrix", "wrench_from_rotor_speeds", "allocate", "motor_step", "SPIN"]

@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import inspect
+import json
 import os
 import secrets
 import sys
@@ -162,12 +163,18 @@ def plot_demo(results: dict[str, Any], path: str, title: str) -> None:
 
 # -- tables -------------------------------------------------------------------------------------
 def _fmt(v: Any) -> str:
+    """A default value as it would be written in a scenario file."""
+    if v is None:
+        return "(unset)"
+    if isinstance(v, bool):
+        return "true" if v else "false"
     if isinstance(v, float):
-        return f"{v:.6g}"
+        text = f"{v:.6g}"
+        return text if any(c in text for c in ".eEn") else text + ".0"
     if isinstance(v, (tuple, list)):
         return "[" + ", ".join(_fmt(x) for x in v) + "]"
     if isinstance(v, str):
-        return repr(v)
+        return json.dumps(v)
     return repr(v)
 
 
@@ -179,7 +186,7 @@ def results_table(rows: Sequence[tuple[str, Any]], title: str = "summary") -> Ta
     for col, kw in (("run", {"no_wrap": True}), ("status", {}), ("RMSE [m]", {"justify": "right"}),
                     ("max error [m]", {"justify": "right"}), ("final error [m]", {"justify": "right"}),
                     ("diverged at [s]", {"justify": "right"})):
-        table.add_column(col, **kw)
+        table.add_column(Text(col), **kw)
     for label, r in rows:
         for i in range(r.n_vehicles):
             name = label if r.n_vehicles == 1 else f"{label}[{i}]"
@@ -236,9 +243,9 @@ def registry_table(kind: str) -> Table:
     """One row per registered part: name, parameters with defaults, summary."""
     reg = _registry(kind)
     table = Table(title=f"{kind} ({len(reg.names())})", title_justify="left", show_lines=True)
-    table.add_column("name", no_wrap=True, style="bold")
-    table.add_column("parameters = defaults")
-    table.add_column("summary")
+    table.add_column(Text("name"), no_wrap=True, style="bold")
+    table.add_column(Text("parameters = defaults"))
+    table.add_column(Text("summary"))
     for entry in reg:
         table.add_row(Text(entry.name), Text("\n".join(_parameter_lines(entry, kind))), Text(entry.summary))
     return table
@@ -281,7 +288,7 @@ def _cmd_check(args: argparse.Namespace, console: Console) -> int:
 
     for path in args.scenarios:
         sc = load_scenario(path)
-        console.print(Text(f"{path}: ok ({sc.name}: {sc.controller.describe()}, {sc.reference.describe()})"))
+        console.print(Text(f"{path}: ok ({sc.name})"))
     return EXIT_OK
 
 
@@ -403,7 +410,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse has printed usage and its error (or --help)
         return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_USAGE)
-    console = Console(highlight=False, quiet=bool(getattr(args, "quiet", False)))
+    console = Console(highlight=False, soft_wrap=True, quiet=bool(getattr(args, "quiet", False)))
     try:
         return args.func(args, console)
     except (ParameterError, _CliError) as exc:

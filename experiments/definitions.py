@@ -1,0 +1,255 @@
+"""The paper's experiments as data: what to fly, with which controllers, for how long.
+
+Nothing here runs a simulation. :func:`paper_experiments` lists every figure's cases as
+:class:`Experiment` records; :func:`paper_sweep` defines the step-size sweep of claim C3;
+:data:`FIGURES` says which experiments make which figure. ``quick=True`` gives the same
+structure (every figure, every claim) with fewer controllers, shorter runs and a coarser sweep.
+
+Common setup (the paper's): vehicle preset ``paper``, hover start at rest, psi = 0,
+dt = 1 ms, control at 1 kHz, ideal actuators; every experiment is repeated with
+``actuators="rotors"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from quadlaw import references as refs
+
+PRESET = "paper"
+DT = 1e-3  # s, RK4 step
+CONTROL_RATE = 1000.0  # Hz
+ACTUATORS = ("ideal", "rotors")
+SAVE_EVERY = 10  # log every 10th step (10 ms) for the figures and the windowed metrics
+SEED = 20240607  # root of the per-experiment seeds (only the wind is random)
+
+ALL_CONTROLLERS = ("pid", "fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq", "pid-lqr", "se3")
+QUICK_CONTROLLERS = ("pid", "fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq")
+
+SMALL_STEP = 0.5  # m (fig. 4)
+LARGE_STEP = 5.0  # m (fig. 5)
+DIRECTIONS = {
+    "x": (1.0, 0.0, 0.0),
+    "y": (0.0, 1.0, 0.0),  # roll: phi heads for the Z-X-Y singularity at 90 deg
+    "diagonal": (math.sqrt(0.5), math.sqrt(0.5), 0.0),  # horizontal diagonal x = y
+}
+G = 9.81
+
+# fig. 7/8: the paper's z'' += sin(x), with x driven by a sinusoid reference (our reading).
+FIG7_REFERENCE = dict(amplitude=(2.0, 0.0, 0.0), frequency=(0.1, 0.1, 0.1))  # m, Hz
+FIG7_PERIOD = 10.0  # s, period of that reference
+TRUE_BOUND = 1.0  # m/s^2, |sin(.)| <= 1: the disturbance's true bound
+LOW_DELTA = 0.3  # m/s^2, an assumed Delta below the true bound
+
+# Experiment names the claims refer to.
+FIG7_MAIN = "fig7_sin_x"
+FIG7_LOW_DELTA = "fig7_sin_x_delta_0.3"
+FIG7_SIN_T = "fig7_sin_t"
+FIG8_MAIN = "fig8_sin_x"
+FIG8_LOW_DELTA = "fig8_sin_x_delta_0.3"
+FIG8_SIN_T = "fig8_sin_t"
+TRANSIENT_WINDOW = 3.0  # s, fig. 8 transient = IAE over [0, 3] s
+STEADY_WINDOW = 5.0  # s, fig. 8 steady state = RMS error over the last 5 s
+
+
+@dataclasses.dataclass(frozen=True)
+class DisturbanceSpec:
+    """A registered disturbance by name (``quadlaw.registry.DISTURBANCES``) and its keywords."""
+
+    name: str
+    params: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+
+    def key(self) -> tuple:
+        return (self.name, tuple(sorted((k, repr(v)) for k, v in self.params.items())))
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    """One case of one figure, flown by each of ``controllers`` with each actuator model.
+
+    name : unique; names the data folder and the metrics rows.
+    group : the figure it belongs to (``fig4`` ... ``mismatch``); case : panel title.
+    reference : a quadlaw reference (the vehicle starts at rest on it, "hover start").
+    controllers : registry names. disturbances : DisturbanceSpecs (they add up).
+    duration : s. scale : ``small``/``large`` for the claims, or "".
+    plot : what the panel shows: ``axis`` (distance along ``step_axis``), ``x``/``y``/``z``
+        (one coordinate), ``xy`` (ground track) or ``error`` (|position error|), all against t
+        except ``xy``.
+    step_axis : unit direction of a step (step metrics use the distance along it), or None.
+    step_size : m, for steps. assumed_delta : the Delta (m/s^2) the robust laws assume on the
+        position channels: a number, ``"3sigma"`` (the wind's ``robust_delta``), or None
+        (the controller default, 1.0 = the true bound of sin()).
+    mass_factor, inertia_factor : plant = nominal scaled by these; the controller believes
+        the nominal preset. period : s, reference period for the growth measure (fig. 7).
+    """
+
+    name: str
+    group: str
+    case: str
+    reference: refs.Reference
+    controllers: tuple[str, ...]
+    disturbances: tuple[DisturbanceSpec, ...] = ()
+    duration: float = 10.0
+    scale: str = ""
+    plot: str = "axis"
+    step_axis: tuple[float, float, float] | None = None
+    step_size: float | None = None
+    assumed_delta: float | str | None = None
+    mass_factor: float = 1.0
+    inertia_factor: float = 1.0
+    period: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Sweep:
+    """Step-size sweep along ``direction``: sizes ``base * 2**k`` up to ``max_size``, then
+    ``bisect_rounds`` rounds of ``bisect_points`` evenly spaced sizes between the last
+    survived and the first failed size. Survive = not diverged and |error| < ``tolerance`` m
+    at ``duration`` s."""
+
+    name: str
+    direction: tuple[float, float, float]
+    controllers: tuple[str, ...]
+    base: float = 0.25
+    max_size: float = 64.0
+    ratio: float = 2.0
+    duration: float = 20.0
+    tolerance: float = 0.05
+    bisect_rounds: int = 2
+    bisect_points: int = 7
+
+    def grid(self) -> list[float]:
+        out, s = [], self.base
+        while s <= self.max_size * (1 + 1e-12):
+            out.append(s)
+            s *= self.ratio
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class FigureSpec:
+    """A figure: its file stem, title, the experiment group it draws and a caption."""
+
+    stem: str
+    group: str
+    title: str
+    caption: str
+
+
+FIGURES = (
+    FigureSpec("fig4_small_steps", "fig4", "Fig. 4: small position steps (0.5 m)",
+               "Position along the step direction after a 0.5 m step along x, along y and along the "
+               "horizontal diagonal; reference dashed."),
+    FigureSpec("fig5_large_steps", "fig5", "Fig. 5: large position steps (5 m)",
+               "As fig. 4 with 5 m steps. A line that stops marks a run that diverged (the "
+               "simulator stops a vehicle that leaves the divergence bounds)."),
+    FigureSpec("sweep_step_size", "sweep", "Step-size sweep along x (claim C3)",
+               "RMSE over 20 s divided by the step size, against the step size (log x). Crosses: "
+               "runs that diverged (RMSE up to the divergence); star: largest survived step "
+               "(not diverged and |error| < 5 cm at 20 s)."),
+    FigureSpec("fig6_sinusoid_circle", "fig6", "Fig. 6: sinusoid and circle tracking",
+               "Sinusoids in x (x against t) and horizontal circles (ground track) at small and "
+               "large amplitude/frequency; the circles have centripetal accelerations of 0.02 g and 1 g."),
+    FigureSpec("fig7_disturbance_pid_vs_backstepping", "fig7",
+               "Fig. 7: z'' += sin(x), backstepping vs PID",
+               "Altitude z against t (reference z = 0 dashed) while x follows a 2 m, 0.1 Hz sinusoid; "
+               "rows: the true bound as Delta, an assumed Delta of 0.3 < 1, and z'' += sin(t)."),
+    FigureSpec("fig8_disturbance_smc_vs_backstepping", "fig8",
+               "Fig. 8: z'' += sin(x), sliding mode vs backstepping",
+               "As fig. 7 for the sliding-mode laws (paper's law and with equivalent control) "
+               "against backstepping."),
+    FigureSpec("wind_dryden", "wind", "Every controller in Dryden wind",
+               "Position error norm while hovering in a 5 m/s mean wind along x with Dryden "
+               "turbulence (same realization for every controller)."),
+    FigureSpec("mismatch_30pct", "mismatch", "Every controller with 30 % mass and inertia mismatch",
+               "Position error norm for a step to (2, 0, 1) m when the plant is 30 % heavier "
+               "(mass and inertia) than the model the controller uses."),
+)
+
+
+def _steps(group: str, size: float, controllers: tuple[str, ...], duration: float, scale: str) -> list[Experiment]:
+    out = []
+    for case, u in DIRECTIONS.items():
+        out.append(Experiment(
+            name=f"{group}_step_{case}_{size:g}m", group=group, case=f"{size:g} m step along {case}",
+            reference=refs.Step(start=(0.0, 0.0, 0.0), end=tuple(size * c for c in u)),
+            controllers=controllers, duration=duration, scale=scale, plot="axis",
+            step_axis=u, step_size=size,
+        ))
+    return out
+
+
+def _fig6(controllers: tuple[str, ...], duration: float) -> list[Experiment]:
+    f_1g = math.sqrt(G / 5.0) / (2 * math.pi)  # r w^2 = g at r = 5 m
+    f_sin_1g = math.sqrt(G / 0.5) / (2 * math.pi)  # A w^2 = g at A = 0.5 m
+    cases = [
+        ("sin_small", "sinusoid 0.5 m, 0.1 Hz (peak 0.02 g)", "small",
+         refs.Sinusoid(amplitude=(0.5, 0, 0), frequency=(0.1, 0.1, 0.1)), "x"),
+        ("sin_large_amplitude", "sinusoid 5 m, 0.1 Hz (peak 0.2 g)", "large",
+         refs.Sinusoid(amplitude=(5.0, 0, 0), frequency=(0.1, 0.1, 0.1)), "x"),
+        ("sin_large_frequency", f"sinusoid 0.5 m, {f_sin_1g:.3g} Hz (peak 1 g)", "large",
+         refs.Sinusoid(amplitude=(0.5, 0, 0), frequency=(f_sin_1g, 0.1, 0.1)), "x"),
+        ("circle_small", "circle r = 0.5 m, 0.1 Hz (0.02 g)", "small",
+         refs.Circle(radius=0.5, frequency=0.1), "xy"),
+        ("circle_large", f"circle r = 5 m, {f_1g:.3g} Hz (1 g)", "large",
+         refs.Circle(radius=5.0, frequency=f_1g), "xy"),
+    ]
+    return [
+        Experiment(name=f"fig6_{key}", group="fig6", case=case, reference=ref, controllers=controllers,
+                   duration=duration, scale=scale, plot=plot)
+        for key, case, scale, ref, plot in cases
+    ]
+
+
+def _disturbed(group: str, controllers: tuple[str, ...], duration: float) -> list[Experiment]:
+    ref = refs.Sinusoid(**FIG7_REFERENCE)
+    sin_x = DisturbanceSpec("state-sine", {"channel": "z", "variable": "x", "amplitude": 1.0, "wavenumber": 1.0})
+    sin_t = DisturbanceSpec("sinusoid", {"channel": "z", "amplitude": 1.0, "frequency": 1.0 / (2 * math.pi)})
+    cases = [
+        (f"{group}_sin_x", "z'' += sin(x), assumed Delta = 1 (true bound)", (sin_x,), None),
+        (f"{group}_sin_x_delta_0.3", "z'' += sin(x), assumed Delta = 0.3 < true bound 1", (sin_x,), LOW_DELTA),
+        (f"{group}_sin_t", "z'' += sin(t), assumed Delta = 1", (sin_t,), None),
+    ]
+    return [
+        Experiment(name=name, group=group, case=case, reference=ref, controllers=controllers,
+                   disturbances=dist, duration=duration, plot="z", assumed_delta=delta, period=FIG7_PERIOD)
+        for name, case, dist, delta in cases
+    ]
+
+
+def paper_experiments(quick: bool = False) -> list[Experiment]:
+    """Every experiment of the report (figures 4-8, wind, mismatch)."""
+    every = QUICK_CONTROLLERS if quick else ALL_CONTROLLERS
+    step_t = 6.0 if quick else 10.0
+    track_t = 12.0 if quick else 20.0
+    dist_t = 20.0 if quick else 30.0  # two or three reference periods
+    pair = ("pid", "fl-pd")
+    out: list[Experiment] = []
+    out += _steps("fig4", SMALL_STEP, pair if quick else every, step_t, "small")
+    out += _steps("fig5", LARGE_STEP, pair if quick else every, step_t, "large")
+    out += _fig6(pair if quick else every, track_t)
+    out += _disturbed("fig7", ("pid", "fl-backstepping"), dist_t)
+    out += _disturbed("fig8", ("fl-backstepping", "fl-smc", "fl-smc-eq"), dist_t)
+    out.append(Experiment(
+        name="wind_dryden_hover", group="wind", case="hover, Dryden wind, mean 5 m/s along x",
+        reference=refs.Hover(), controllers=every,
+        disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
+        duration=8.0 if quick else 20.0, plot="error", assumed_delta="3sigma",
+    ))
+    out.append(Experiment(
+        name="mismatch_step", group="mismatch", case="step to (2, 0, 1) m, plant mass and inertia x 1.3",
+        reference=refs.Step(end=(2.0, 0.0, 1.0)), controllers=every, duration=step_t, plot="error",
+        mass_factor=1.3, inertia_factor=1.3,
+    ))
+    return out
+
+
+def paper_sweep(quick: bool = False) -> Sweep:
+    """The step-size sweep along x of claim C3."""
+    if quick:
+        return Sweep("sweep_x", DIRECTIONS["x"], ("pid", "fl-pd"), ratio=4.0, duration=12.0,
+                     bisect_rounds=1, bisect_points=3)
+    return Sweep("sweep_x", DIRECTIONS["x"], ALL_CONTROLLERS)

@@ -1,0 +1,169 @@
+"""The report's figures, drawn only from the saved series in ``data/``.
+
+:func:`figure_lines` rebuilds every plotted line of one experiment from its files; the figure
+functions plot exactly those arrays (tests compare them with the Line2D data). Line keys are
+``"<controller> [<actuators>]"`` and ``"reference [<actuators>]"`` (and, for the sweep,
+``"... diverged"`` and ``"... largest survived"``).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from quadlaw.report import controller_color, new_figure, plot_tracking
+from quadlaw.sim import SimResult
+
+from . import definitions as D
+
+Lines = dict[str, tuple[np.ndarray, np.ndarray]]
+
+AXIS_LABELS = {
+    "axis": ("t (s)", "distance along step (m)"),
+    "x": ("t (s)", "x (m)"),
+    "y": ("t (s)", "y (m)"),
+    "z": ("t (s)", "z (m)"),
+    "xy": ("x (m)", "y (m)"),
+    "error": ("t (s)", "|position error| (m)"),
+    "sweep": ("step size (m)", "RMSE / step size (-)"),
+}
+_COORD = {"x": 0, "y": 1, "z": 2}
+
+
+def load_meta(experiment_name: str, data_dir: Path) -> dict:
+    return json.loads((Path(data_dir) / experiment_name / "experiment.json").read_text())
+
+
+def _xy(plot: str, meta: dict, t: np.ndarray, p: np.ndarray, p_ref: np.ndarray):
+    """(x, y) of the vehicle and of the reference for one plot kind; p, p_ref (S, 3) m."""
+    if plot == "axis":
+        u = np.asarray(meta["step_axis"], dtype=float)
+        s0 = np.asarray(meta["step_start"], dtype=float)
+        return (t, (p - s0) @ u), (t, (p_ref - s0) @ u)
+    if plot in _COORD:
+        k = _COORD[plot]
+        return (t, p[:, k]), (t, p_ref[:, k])
+    if plot == "xy":
+        return (p[:, 0], p[:, 1]), (p_ref[:, 0], p_ref[:, 1])
+    if plot == "error":
+        return (t, np.linalg.norm(p - p_ref, axis=1)), (t, np.zeros_like(t))
+    raise ValueError(f"unknown plot kind {plot!r}")
+
+
+def figure_lines(experiment_name: str, data_dir: str | Path) -> Lines:
+    """Every line of ``experiment_name``'s panels, rebuilt from the files in ``data_dir``.
+
+    Returns label -> (x, y) arrays, in plotting order (controllers as in the experiment,
+    actuator models ideal then rotors).
+    """
+    data_dir = Path(data_dir)
+    meta = load_meta(experiment_name, data_dir)
+    if meta["plot"] == "sweep":
+        return _sweep_lines(experiment_name, data_dir, meta)
+    out: Lines = {}
+    for act in D.ACTUATORS:
+        ref_line = None
+        for ctrl in meta["controllers"]:
+            path = data_dir / experiment_name / f"{ctrl}__{act}.npz"
+            if not path.exists():
+                continue
+            r = SimResult.load(path)
+            line, ref_line = _xy(meta["plot"], meta, r.t, r.state[0, :, 0:3], r.reference_of(0)[:, 0:3, 0])
+            out[f"{ctrl} [{act}]"] = line
+        if ref_line is not None:
+            out[f"reference [{act}]"] = ref_line
+    return out
+
+
+def _sweep_lines(name: str, data_dir: Path, meta: dict) -> Lines:
+    import pandas as pd
+
+    df = pd.read_csv(data_dir / name / "sweep.csv", na_values=["n/a"])
+    out: Lines = {}
+    for act in D.ACTUATORS:
+        for ctrl in meta["controllers"]:
+            d = df[(df.controller == ctrl) & (df.actuators == act)].sort_values("step_size", kind="stable")
+            if d.empty:
+                continue
+            s = d.step_size.to_numpy(float)
+            y = d.rmse.to_numpy(float) / s
+            out[f"{ctrl} [{act}]"] = (s, y)
+            div = d.diverged.to_numpy(bool)
+            if div.any():
+                out[f"{ctrl} [{act}] diverged"] = (s[div], y[div])
+            ok = d.survived.to_numpy(bool)
+            if ok.any():
+                k = int(np.flatnonzero(ok)[np.argmax(s[ok])])
+                out[f"{ctrl} [{act}] largest survived"] = (s[k : k + 1], y[k : k + 1])
+    return out
+
+
+def _legend(fig: Figure, axes) -> None:
+    handles, labels = {}, []
+    for ax in np.ravel(axes):
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in handles and not lab.startswith("_"):
+                handles[lab] = h
+                labels.append(lab)
+    fig.legend([handles[k] for k in labels], labels, loc="outside lower center", ncols=min(8, len(labels)),
+               fontsize="small", frameon=False)
+
+
+def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: str | Path) -> Figure:
+    """One row per experiment, one column per actuator model, drawn from ``figure_lines``."""
+    data_dir = Path(data_dir)
+    fig, axes = new_figure(len(experiments), len(D.ACTUATORS), panel_size=(5.2, 2.7))
+    fig.suptitle(spec.title)
+    for r, name in enumerate(experiments):
+        meta = load_meta(name, data_dir)
+        lines = figure_lines(name, data_dir)
+        xlabel, ylabel = AXIS_LABELS[meta["plot"]]
+        for c, act in enumerate(D.ACTUATORS):
+            suffix = f" [{act}]"
+            series = {k[: -len(suffix)]: v for k, v in lines.items()
+                      if k.endswith(suffix) and not k.startswith("reference")}
+            ax = axes[r, c]
+            plot_tracking(ax, series, lines.get("reference" + suffix), xlabel=xlabel, ylabel=ylabel,
+                          title=f"{meta['case']} ({act} actuators)", gid_suffix=suffix)
+            if meta["plot"] == "xy":
+                ax.set_aspect("equal", adjustable="datalim")
+    _legend(fig, axes)
+    return fig
+
+
+def draw_sweep(spec: D.FigureSpec, name: str, data_dir: str | Path) -> Figure:
+    """Relative RMSE against step size, one panel per actuator model."""
+    data_dir = Path(data_dir)
+    lines = figure_lines(name, data_dir)
+    meta = load_meta(name, data_dir)
+    fig, axes = new_figure(1, len(D.ACTUATORS), panel_size=(5.6, 3.6))
+    fig.suptitle(spec.title)
+    xlabel, ylabel = AXIS_LABELS["sweep"]
+    for c, act in enumerate(D.ACTUATORS):
+        ax = axes[0, c]
+        suffix = f" [{act}]"
+        series = {ctrl: lines[ctrl + suffix] for ctrl in meta["controllers"] if ctrl + suffix in lines}
+        plot_tracking(ax, series, None, xlabel=xlabel, ylabel=ylabel, title=f"{act} actuators",
+                      gid_suffix=suffix, marker=".")
+        for ctrl in series:
+            for what, style in (("diverged", dict(marker="x", markersize=8, linestyle="none")),
+                                ("largest survived", dict(marker="*", markersize=14, linestyle="none",
+                                                           markeredgecolor="k"))):
+                key = f"{ctrl}{suffix} {what}"
+                if key in lines:
+                    (ln,) = ax.plot(*lines[key], color=controller_color(ctrl), label=f"_{key}", **style)
+                    ln.set_gid(key)
+        ax.set_xscale("log", base=2)
+    _legend(fig, axes)
+    return fig
+
+
+def draw(spec: D.FigureSpec, experiments: Sequence[str], data_dir: str | Path) -> Figure:
+    """The figure ``spec`` for its experiments (the sweep figure takes the sweep's name)."""
+    if spec.group == "sweep":
+        return draw_sweep(spec, experiments[0], data_dir)
+    return draw_experiments(spec, experiments, data_dir)

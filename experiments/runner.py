@@ -1,0 +1,346 @@
+"""Run the experiments in batches, save each one's time series, and compute the metrics rows.
+
+One :func:`quadlaw.simulate` call flies every experiment that shares a controller, an actuator
+model, the disturbances and the duration (the references and plants are the batch). Each
+vehicle's series is then saved alone as ``data/<experiment>/<controller>__<actuators>.npz``
+(:meth:`quadlaw.SimResult.save`); figures are drawn from those files (:mod:`.figures`).
+
+Metrics (one row per experiment, controller and actuator model, see :data:`COLUMNS`):
+
+* rmse, iae, max_error, effort, chattering, time_limited/saturated: the simulator's running
+  metrics, accumulated at every control sample (1 kHz) on the true state, so nothing is lost
+  to the 10 ms logging. Error = |position - reference position| (3-D).
+* peak_effort / rms_effort: the commanded total thrust T (N); peak_torque / rms_torque: the
+  norm of the commanded body torques (N m).
+* chattering: total variation per second of the commanded wrench, summed over T and the
+  three torques (N/s + N m/s), as :func:`quadlaw.metrics.chattering_index`.
+* step metrics (overshoot %, rise 10-90 % s, settling 2 % s, steady-state error m): from the
+  logged series, on the distance along the step direction.
+* iae_first_3s, rms_last_5s (fig. 8) and growth (fig. 7: max |e| over the last reference
+  period / over the one before) from the logged series with :mod:`quadlaw.metrics`.
+* a diverged run has ``n/a`` for every performance metric (only diverged, t_diverged, message).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import zlib
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import quadlaw
+from quadlaw import metrics as M
+from quadlaw.errors import UnknownNameError
+from quadlaw.params import QuadParams
+from quadlaw.registry import CONTROLLERS, DISTURBANCES
+from quadlaw.sim import SimResult
+
+from . import definitions as D
+
+REQUIRED_COLUMNS = (
+    "experiment", "controller", "actuators",
+    "rmse", "iae", "max_error", "overshoot", "rise_time", "settling_time", "steady_state_error",
+    "peak_effort", "rms_effort", "time_limited", "time_saturated", "chattering", "diverged", "t_diverged",
+)
+EXTRA_COLUMNS = (
+    "group", "case", "scale", "step_size", "assumed_delta", "survived", "final_error",
+    "peak_torque", "rms_torque", "iae_first_3s", "rms_last_5s", "growth",
+    "max_tilt_deg", "max_tilt_cmd_deg", "message",
+)
+COLUMNS = REQUIRED_COLUMNS + EXTRA_COLUMNS
+PERFORMANCE = (
+    "rmse", "iae", "max_error", "overshoot", "rise_time", "settling_time", "steady_state_error",
+    "peak_effort", "rms_effort", "time_limited", "time_saturated", "chattering", "final_error",
+    "peak_torque", "rms_torque", "iae_first_3s", "rms_last_5s", "growth", "max_tilt_deg", "max_tilt_cmd_deg",
+)
+NAN = float("nan")
+Progress = Callable[[str], None]
+
+
+def vehicle() -> QuadParams:
+    return quadlaw.preset(D.PRESET)
+
+
+def series_path(data_dir: Path, experiment: str, controller: str, actuators: str) -> Path:
+    return Path(data_dir) / experiment / f"{controller}__{actuators}.npz"
+
+
+def accepts(controller: str, keyword: str) -> bool:
+    """True if the registered controller takes ``keyword`` (e.g. the robust laws' delta_position)."""
+    return keyword in CONTROLLERS.entry(controller).parameters()
+
+
+# ----------------------------------------------------------------------------- building
+@dataclasses.dataclass
+class Prepared:
+    """An experiment resolved into library objects (or skipped, with the reason)."""
+
+    exp: D.Experiment
+    disturbances: list[Any]
+    plant: QuadParams
+    nominal: QuadParams
+    delta: float | None  # the Delta given to robust laws (None: controller default)
+    skipped: str | None = None
+
+
+def prepare(exp: D.Experiment) -> Prepared:
+    nominal = vehicle()
+    plant = nominal.scaled(mass=exp.mass_factor, inertia=exp.inertia_factor) if (
+        exp.mass_factor != 1.0 or exp.inertia_factor != 1.0) else nominal
+    dists = []
+    for spec in exp.disturbances:
+        try:
+            dists.append(DISTURBANCES.create(spec.name, **dict(spec.params)))
+        except UnknownNameError as err:
+            return Prepared(exp, [], plant, nominal, None, skipped=f"disturbance {spec.name!r} is not available ({err})")
+    delta: float | None
+    if exp.assumed_delta == "3sigma":
+        robust = [d for d in dists if hasattr(d, "robust_delta")]
+        if not robust:
+            return Prepared(exp, dists, plant, nominal, None, skipped="no disturbance provides robust_delta (3 sigma)")
+        delta = float(max(np.max(np.asarray(d.robust_delta(nominal), dtype=float)[:3]) for d in robust))
+    else:
+        delta = None if exp.assumed_delta is None else float(exp.assumed_delta)
+    return Prepared(exp, dists, plant, nominal, delta)
+
+
+def make_controller(name: str, delta: float | None):
+    if delta is not None and accepts(name, "delta_position"):
+        return CONTROLLERS.create(name, delta_position=delta)
+    return CONTROLLERS.create(name)
+
+
+def experiment_seeds(names: Sequence[str]) -> list[np.random.SeedSequence]:
+    """One SeedSequence per experiment, from its name: the same wind for every controller."""
+    return [np.random.SeedSequence(D.SEED, spawn_key=(zlib.crc32(n.encode()),)) for n in names]
+
+
+def take(result: SimResult, i: int, experiment: str) -> SimResult:
+    """Vehicle i of a batched result as a result of its own."""
+    def sl(a):
+        return None if a is None else a[i : i + 1]
+
+    cfg = dict(result.config)
+    for key in ("vehicle", "reference"):
+        v = cfg.get(key)
+        if isinstance(v, list) and len(v) > 1:
+            cfg[key] = [v[i]]
+    cfg["n_vehicles"] = 1
+    cfg["experiment"] = experiment
+    return SimResult(
+        t=result.t, state=sl(result.state), wrench_cmd=sl(result.wrench_cmd),
+        wrench_applied=sl(result.wrench_applied), rotor_speed=sl(result.rotor_speed),
+        attitude_cmd=sl(result.attitude_cmd), limit_flags=sl(result.limit_flags),
+        reference=None if result.reference is None else result.reference_of(i),
+        final_state=sl(result.final_state), status=sl(result.status), message=[result.message[i]],
+        t_diverged=sl(result.t_diverged), metrics={k: v[i : i + 1] for k, v in result.metrics.items()},
+        config=cfg, seed_entropy=result.seed_entropy, spawn_keys=result.spawn_keys[i : i + 1],
+    )
+
+
+# ----------------------------------------------------------------------------- metrics
+def _running(result: SimResult, i: int) -> dict[str, float]:
+    m = {k: float(v[i]) for k, v in result.metrics.items()}
+    return {
+        "rmse": m["rmse"], "iae": m["iae"], "max_error": m["max_error"], "final_error": m["final_error"],
+        "peak_effort": m["peak_thrust"], "rms_effort": m["rms_thrust"],
+        "peak_torque": m["peak_torque"], "rms_torque": m["rms_torque"],
+        "time_limited": m["time_limited"], "time_saturated": m["time_saturated"],
+        "chattering": m["chattering_T"] + m["chattering_tau"],
+    }
+
+
+def _logged(exp: D.Experiment, r: SimResult) -> dict[str, float]:
+    """Metrics from the logged series of a single-vehicle, not diverged result."""
+    out: dict[str, float] = {}
+    t = r.t
+    e = r.position_error(0)
+    x = r.state[0]
+    tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 3]) * np.cos(x[:, 4]), -1.0, 1.0)))
+    att = r.attitude_cmd[0]
+    tilt_c = np.degrees(np.arccos(np.clip(np.cos(att[:, 0]) * np.cos(att[:, 1]), -1.0, 1.0)))
+    out["max_tilt_deg"] = float(np.max(tilt))
+    out["max_tilt_cmd_deg"] = float(np.max(tilt_c))
+    T = t[-1]
+    if T >= D.TRANSIENT_WINDOW:
+        out["iae_first_3s"] = M.iae(t, e, 0.0, D.TRANSIENT_WINDOW)
+    if T >= D.STEADY_WINDOW:
+        out["rms_last_5s"] = M.rmse(t, e, T - D.STEADY_WINDOW, T)
+    if exp.period is not None and T >= 2 * exp.period:
+        last = M.max_error(t, e, T - exp.period, T)
+        prev = M.max_error(t, e, T - 2 * exp.period, T - exp.period)
+        out["growth"] = last / prev if prev > 0 else NAN
+    if exp.step_axis is not None:
+        start = np.asarray(exp.reference.start)
+        u = np.asarray(exp.step_axis)
+        y = (x[:, 0:3] - start) @ u
+        target = float((np.asarray(exp.reference.end) - start) @ u)
+        info = M.step_info(t, y, y_final=target, y_initial=0.0)
+        out.update(overshoot=info.overshoot, rise_time=info.rise_time,
+                   settling_time=info.settling_time, steady_state_error=info.steady_state_error)
+    return out
+
+
+def metrics_row(exp: D.Experiment | None, controller: str, actuators: str, result: SimResult, i: int,
+                single: SimResult | None, **extra: Any) -> dict[str, Any]:
+    """One metrics.csv row for vehicle i of ``result`` (``single``: its logged series, or None)."""
+    row: dict[str, Any] = {c: NAN for c in COLUMNS}
+    row.update(experiment=extra.pop("experiment", exp.name if exp else ""), controller=controller,
+               actuators=actuators)
+    if exp is not None:
+        row.update(group=exp.group, case=exp.case, scale=exp.scale, step_size=exp.step_size)
+    row.update(extra)
+    diverged = bool(result.diverged[i])
+    row["diverged"] = diverged
+    row["t_diverged"] = float(result.t_diverged[i]) if diverged else NAN
+    row["message"] = result.message[i]
+    if not diverged:
+        row.update(_running(result, i))
+        if single is not None and exp is not None:
+            row.update(_logged(exp, single))
+    return row
+
+
+# ----------------------------------------------------------------------------- experiments
+def _write_meta(data_dir: Path, p: Prepared) -> None:
+    exp = p.exp
+    meta = {
+        "name": exp.name, "group": exp.group, "case": exp.case, "plot": exp.plot,
+        "reference": exp.reference.describe(), "controllers": list(exp.controllers),
+        "disturbances": [d.describe() for d in p.disturbances], "duration": exp.duration,
+        "step_axis": exp.step_axis,
+        "step_start": list(getattr(exp.reference, "start", (0.0, 0.0, 0.0))),
+        "assumed_delta": p.delta, "mass_factor": exp.mass_factor, "inertia_factor": exp.inertia_factor,
+        "skipped": p.skipped,
+    }
+    path = Path(data_dir) / exp.name / "experiment.json"
+    from quadlaw.report import write_text_atomic
+
+    write_text_atomic(path, json.dumps(meta, indent=1, default=list))
+
+
+def run_experiments(
+    experiments: Sequence[D.Experiment], data_dir: Path, actuators: Sequence[str] = D.ACTUATORS,
+    progress: Progress | None = None,
+) -> tuple[list[dict[str, Any]], list[Prepared]]:
+    """Fly every experiment, save its series and return (metrics rows, prepared experiments)."""
+    prepared = [prepare(e) for e in experiments]
+    for p in prepared:
+        _write_meta(data_dir, p)
+    # batch key: everything simulate() shares across a batch
+    batches: dict[tuple, list[Prepared]] = defaultdict(list)
+    for p in prepared:
+        if p.skipped:
+            continue
+        for c in p.exp.controllers:
+            key = (c, p.delta if accepts(c, "delta_position") else None,
+                   tuple(s.key() for s in p.exp.disturbances), p.exp.duration)
+            batches[key].append(p)
+    rows: list[dict[str, Any]] = []
+    for (ctrl_name, delta, _dist, duration), members in batches.items():
+        controller = make_controller(ctrl_name, delta)
+        for act in actuators:
+            res = quadlaw.simulate(
+                [m.plant for m in members], controller, [m.exp.reference for m in members],
+                members[0].disturbances or None, duration=duration, dt=D.DT, control_rate=D.CONTROL_RATE,
+                actuators=act, nominal=[m.nominal for m in members], save_every=D.SAVE_EVERY,
+                seed=experiment_seeds([m.exp.name for m in members]),
+            )
+            for i, m in enumerate(members):
+                single = take(res, i, m.exp.name)
+                single.save(series_path(data_dir, m.exp.name, ctrl_name, act))
+                rows.append(metrics_row(m.exp, ctrl_name, act, res, i, single,
+                                        assumed_delta=delta if delta is not None else (
+                                            _default_delta(ctrl_name))))
+            if progress:
+                n_div = int(res.diverged.sum())
+                progress(f"{ctrl_name:16s} {act:6s} {len(members):2d} experiment(s), {duration:g} s"
+                         + (f", {n_div} diverged" if n_div else ""))
+    order = {e.name: k for k, e in enumerate(experiments)}
+    ctrl_order = {c: k for k, c in enumerate(D.ALL_CONTROLLERS)}
+    rows.sort(key=lambda r: (order[r["experiment"]], ctrl_order.get(r["controller"], 99), r["actuators"]))
+    return rows, prepared
+
+
+def _default_delta(controller: str) -> float:
+    if accepts(controller, "delta_position"):
+        return float(CONTROLLERS.entry(controller).parameters()["delta_position"])
+    return NAN
+
+
+# ----------------------------------------------------------------------------- sweep
+def _sweep_batch(sweep: D.Sweep, controller: str, act: str, sizes: Sequence[float]):
+    u = np.asarray(sweep.direction)
+    refs_ = [quadlaw.references.Step(end=tuple(s * u)) for s in sizes]
+    res = quadlaw.simulate(vehicle(), controller, refs_, duration=sweep.duration, dt=D.DT,
+                           control_rate=D.CONTROL_RATE, actuators=act, save_every=0)
+    survived = res.success & (res.metrics["final_error"] < sweep.tolerance)
+    return res, survived
+
+
+def run_sweep(
+    sweep: D.Sweep, data_dir: Path, actuators: Sequence[str] = D.ACTUATORS, progress: Progress | None = None,
+) -> list[dict[str, Any]]:
+    """Coarse grid then bisection per controller and actuator model; rows for metrics.csv.
+
+    Also writes ``data/<sweep.name>/sweep.csv`` (every point with its raw RMSE, also for
+    diverged runs up to the divergence) that the sweep figure is drawn from.
+    """
+    rows: list[dict[str, Any]] = []
+    points: list[dict[str, Any]] = []
+    for act in actuators:
+        for ctrl in sweep.controllers:
+            evaluated: list[tuple[float, str, SimResult, int, bool]] = []
+            grid = sweep.grid()
+            res, surv = _sweep_batch(sweep, ctrl, act, grid)
+            evaluated += [(s, "grid", res, k, bool(surv[k])) for k, s in enumerate(grid)]
+            failed = [k for k in range(len(grid)) if not surv[k]]
+            if failed and failed[0] > 0:
+                lo, hi = grid[failed[0] - 1], grid[failed[0]]
+                for rnd in range(sweep.bisect_rounds):
+                    sizes = list(np.linspace(lo, hi, sweep.bisect_points + 2)[1:-1])
+                    res_b, surv_b = _sweep_batch(sweep, ctrl, act, sizes)
+                    evaluated += [(float(s), f"bisect {rnd + 1}", res_b, k, bool(surv_b[k])) for k, s in enumerate(sizes)]
+                    bad = [k for k in range(len(sizes)) if not surv_b[k]]
+                    if bad:
+                        hi = float(sizes[bad[0]])
+                        lo = float(sizes[bad[0] - 1]) if bad[0] > 0 else lo
+                    else:
+                        lo = float(sizes[-1])
+            for s, phase, r, k, ok in evaluated:
+                name = f"{sweep.name}_{s:.6g}m"
+                row = metrics_row(None, ctrl, act, r, k, None, experiment=name)
+                row.update(group="sweep", case=phase, step_size=float(s), survived=ok)
+                rows.append(row)
+                points.append({
+                    "controller": ctrl, "actuators": act, "step_size": float(s), "phase": phase,
+                    "diverged": bool(r.diverged[k]), "survived": ok,
+                    "rmse": float(r.metrics["rmse"][k]), "final_error": float(r.metrics["final_error"][k]),
+                    "message": r.message[k],
+                })
+            if progress:
+                best = max([s for s, *_rest, ok in evaluated if ok], default=NAN)
+                progress(f"sweep {ctrl:16s} {act:6s} largest survived {best:.4g} m ({len(evaluated)} runs)")
+    import pandas as pd
+
+    from quadlaw.report import write_text_atomic
+
+    df = pd.DataFrame(points).sort_values(["actuators", "controller", "step_size"], kind="stable")
+    write_text_atomic(Path(data_dir) / sweep.name / "sweep.csv", df.to_csv(index=False, na_rep="n/a"))
+    meta = {"name": sweep.name, "group": "sweep", "plot": "sweep", "controllers": list(sweep.controllers),
+            "direction": list(sweep.direction), "duration": sweep.duration, "tolerance": sweep.tolerance}
+    write_text_atomic(Path(data_dir) / sweep.name / "experiment.json", json.dumps(meta, indent=1))
+    return rows
+
+
+def is_finite(v: Any) -> bool:
+    try:
+        return math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False

@@ -1,0 +1,89 @@
+"""Figure helpers: tracking plots in the controller colours and atomic PNG + SVG output.
+
+Figures are built with :class:`matplotlib.figure.Figure` directly (no pyplot state, no GUI
+backend), so report generation works headless and in parallel processes.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from .colors import REFERENCE_COLOR, REFERENCE_LINESTYLE, controller_color
+from .files import atomic_path
+
+__all__ = ["new_figure", "plot_tracking", "save_figure"]
+
+Series = tuple[np.ndarray, np.ndarray]
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, panel_size: tuple[float, float] = (5.0, 2.8), **kwargs) -> tuple[Figure, np.ndarray]:
+    """A Figure and a 2-D array (nrows, ncols) of Axes, ``panel_size`` inches per panel."""
+    fig = Figure(figsize=(panel_size[0] * ncols, panel_size[1] * nrows), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(nrows, ncols, squeeze=False, **kwargs))
+    return fig, axes
+
+
+def plot_tracking(
+    ax: Axes,
+    series: Mapping[str, Series],
+    reference: Series | None = None,
+    *,
+    xlabel: str,
+    ylabel: str,
+    title: str | None = None,
+    gid_suffix: str = "",
+    marker: str | None = None,
+    linewidth: float = 1.4,
+) -> dict[str, Line2D]:
+    """Plot one line per controller (its registry colour) and the reference dashed.
+
+    series : controller registry name -> (x, y) arrays; the name is the legend label.
+    reference : (x, y) of the reference, drawn black dashed with label ``reference``.
+    xlabel, ylabel : axis labels, with units, e.g. ``"t (s)"``, ``"x (m)"``.
+    gid_suffix : appended to each line's gid (the gid is ``name + gid_suffix``, and
+        ``"reference" + gid_suffix`` for the reference) so tests can find lines again.
+    Returns gid -> Line2D.
+    """
+    lines: dict[str, Line2D] = {}
+    for name, (x, y) in series.items():
+        (ln,) = ax.plot(x, y, color=controller_color(name), label=name, linewidth=linewidth, marker=marker)
+        ln.set_gid(name + gid_suffix)
+        lines[name + gid_suffix] = ln
+    if reference is not None:
+        (ln,) = ax.plot(
+            reference[0], reference[1], color=REFERENCE_COLOR, linestyle=REFERENCE_LINESTYLE,
+            linewidth=1.0, label="reference",
+        )
+        ln.set_gid("reference" + gid_suffix)
+        lines["reference" + gid_suffix] = ln
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize="medium")
+    ax.grid(True, alpha=0.3)
+    return lines
+
+
+def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120) -> tuple[Path, Path]:
+    """Write ``fig`` as PNG and SVG next to each other (``path`` with either suffix or none).
+
+    Each file is written atomically (temporary file + :func:`os.replace`); metadata dates are
+    omitted so the same figure gives the same bytes. Returns (png_path, svg_path).
+    """
+    base = Path(path)
+    if base.suffix.lower() in (".png", ".svg"):
+        base = base.with_suffix("")
+    out = []
+    for fmt, meta in (("png", {"Software": None}), ("svg", {"Date": None})):
+        target = base.with_name(base.name + "." + fmt)
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta)
+        out.append(target)
+    return out[0], out[1]
