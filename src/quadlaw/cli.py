@@ -243,7 +243,7 @@ def registry_table(kind: str) -> Table:
     """One row per registered part: name, parameters with defaults, summary."""
     reg = _registry(kind)
     table = Table(title=f"{kind} ({len(reg.names())})", title_justify="left", show_lines=True)
-    table.add_column(Text("name"), no_wrap=True, style="bold")
+    table.add_column(Text("name"), no_wrap=True, style="bold", min_width=max(map(len, reg.names()), default=4))
     table.add_column(Text("parameters = defaults"))
     table.add_column(Text("summary"))
     for entry in reg:

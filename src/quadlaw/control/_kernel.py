@@ -124,7 +124,9 @@ def limit_acceleration(
         else:
             hs = math.sqrt(accel_max * accel_max - az * az)
         scale = hs / h if h > 0.0 else 0.0
-    return ux * scale, uy * scale, az - g, flags
+    # an untouched vertical command is returned bit for bit (no round trip through u_z + g)
+    uz_out = uz if az == uz + g and (flags & LIMIT_VERTICAL) == 0 else az - g
+    return ux * scale, uy * scale, uz_out, flags
 
 
 @njit

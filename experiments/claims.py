@@ -1,0 +1,360 @@
+"""The paper's claims C1-C6 as rules on the metrics table.
+
+Each claim is one pure function ``claim_cN(table, actuators="ideal") -> ClaimResult`` of the
+metrics table (a pandas DataFrame with the columns of ``metrics.csv``, ``n/a`` read as NaN).
+It returns the verdict (``supported`` / ``mixed`` / ``not supported``), the numbers it used,
+the rule in words (printed in the report) and notes that explain a failure where the table
+can tell. The thresholds are stated here, once, and nothing is tuned to make a claim hold.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any
+
+import pandas as pd
+
+from . import definitions as D
+
+SUPPORTED, MIXED, NOT_SUPPORTED = "supported", "mixed", "not supported"
+VERDICTS = (SUPPORTED, MIXED, NOT_SUPPORTED)
+
+BETTER_TOL = 0.01  # "better" = smaller by more than 1 % (ties are not "better")
+SLIGHTLY = 0.5  # "slightly better": FL's RMSE at least half of PID's (not more than 2x better)
+MUCH = 0.5  # "much better": FL's RMSE at most half of PID's, or PID diverged
+SIMILAR_HIGH = 1.25  # "similar": FL's RMSE at most 25 % above PID's
+GROWTH_MAX = 1.1  # bounded error: max |e| over the last period <= 1.1 x the period before
+FL, PID, BS, SMC = "fl-pd", "pid", "fl-backstepping", "fl-smc"
+
+
+@dataclasses.dataclass(frozen=True)
+class ClaimResult:
+    """Outcome of one claim's rule."""
+
+    claim: str  # "C1" ...
+    paper: str  # what the paper says
+    rule: str  # the rule in words
+    verdict: str  # one of VERDICTS
+    numbers: dict[str, Any]  # the numbers the rule used, by label
+    measured: str  # one line: what we measured
+    notes: tuple[str, ...] = ()  # why, where the data can tell
+
+
+# ----------------------------------------------------------------------------- helpers
+def _rows(table: pd.DataFrame, actuators: str, group: str | None = None, experiment: str | None = None) -> pd.DataFrame:
+    t = table[table["actuators"] == actuators]
+    if group is not None:
+        t = t[t["group"] == group]
+    if experiment is not None:
+        t = t[t["experiment"] == experiment]
+    return t
+
+
+def _get(t: pd.DataFrame, experiment: str, controller: str, column: str) -> float:
+    r = t[(t["experiment"] == experiment) & (t["controller"] == controller)]
+    if r.empty:
+        return math.nan
+    return _num(r.iloc[0][column])
+
+
+def _num(v: Any) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _diverged(t: pd.DataFrame, experiment: str, controller: str) -> bool:
+    r = t[(t["experiment"] == experiment) & (t["controller"] == controller)]
+    if r.empty:
+        return False
+    v = r.iloc[0]["diverged"]
+    return str(v).strip().lower() in ("true", "1", "yes", "1.0")
+
+
+def _better(a: float, b: float) -> bool:
+    """a is smaller than b by more than BETTER_TOL (relative); NaN is never better."""
+    return math.isfinite(a) and math.isfinite(b) and a < b * (1.0 - BETTER_TOL)
+
+
+def _fmt(v: float, unit: str = "") -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if not isinstance(v, (int, float)) or not math.isfinite(v):
+        return "n/a"
+    return f"{v:.3g}{unit}"
+
+
+def _ratio_cases(t: pd.DataFrame, experiments: list[str]) -> tuple[dict[str, Any], list[tuple[str, float, bool, bool]]]:
+    """Per experiment: (name, rmse_fl / rmse_pid, pid diverged, fl diverged) and the numbers."""
+    numbers: dict[str, Any] = {}
+    cases = []
+    for e in experiments:
+        fl, pid = _get(t, e, FL, "rmse"), _get(t, e, PID, "rmse")
+        pdiv, fdiv = _diverged(t, e, PID), _diverged(t, e, FL)
+        ratio = fl / pid if math.isfinite(fl) and math.isfinite(pid) and pid > 0 else math.nan
+        numbers[f"{e}: RMSE fl-pd / pid (m)"] = f"{_fmt(fl)} / {_fmt(pid)}" + (" (pid diverged)" if pdiv else "") + (
+            " (fl-pd diverged)" if fdiv else "")
+        numbers[f"{e}: ratio"] = ratio
+        cases.append((e, ratio, pdiv, fdiv))
+    return numbers, cases
+
+
+def _same_feedforward_note(t: pd.DataFrame, cases) -> list[str]:
+    close = [e for e, r, pdiv, fdiv in cases if math.isfinite(r) and abs(r - 1.0) <= 0.1]
+    if not close:
+        return []
+    return [f"In {len(close)} case(s) fl-pd and pid are within 10 % ({', '.join(close)}): the PID baseline "
+            "shares fl-pd's PD gains and reference feedforward and differs only by the small-angle attitude "
+            "map (phi, theta = u/g, T = m(g + u_z), tau = J u_eta), an O(tilt^2) difference at small tilt."]
+
+
+def _limit_notes(t: pd.DataFrame, experiments: list[str], controller: str) -> list[str]:
+    out = []
+    for e in experiments:
+        tl, dur = _get(t, e, controller, "time_limited"), _get(t, e, controller, "rmse")
+        if math.isfinite(tl) and tl > 0.5:
+            out.append(f"{controller} in {e}: an explicit acceleration limit (tilt 45 deg / thrust) was active "
+                       f"for {tl:.2f} s, so its tracking is limited by the limits, not by the control law.")
+    return out
+
+
+# ----------------------------------------------------------------------------- claims
+def claim_c1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """C1: on a small step FL+PD is slightly better than PID."""
+    t = _rows(table, actuators, group="fig4")
+    exps = list(dict.fromkeys(t["experiment"]))
+    numbers, cases = _ratio_cases(t, exps)
+    better = [e for e, r, pdiv, fdiv in cases if not fdiv and (pdiv or (math.isfinite(r) and r < 1 - BETTER_TOL))]
+    slight = [e for e, r, *_ in cases if e in better and math.isfinite(r) and r >= SLIGHTLY]
+    if cases and len(slight) == len(cases):
+        verdict = SUPPORTED
+    elif better:
+        verdict = MIXED
+    else:
+        verdict = NOT_SUPPORTED
+    notes = [] if verdict == SUPPORTED else _same_feedforward_note(t, cases)
+    return ClaimResult(
+        "C1", "Small step: feedback linearization slightly better than PID (fig. 4).",
+        f"RMSE of fl-pd / pid on every 0.5 m step (x, y, diagonal): supported if {SLIGHTLY:g} <= ratio < "
+        f"{1 - BETTER_TOL:g} in all of them; mixed if fl-pd is better (ratio < {1 - BETTER_TOL:g}) in some or "
+        f"much better (< {SLIGHTLY:g}); not supported if it is better in none.",
+        verdict, numbers,
+        "RMSE ratio fl-pd/pid: " + ", ".join(f"{e.split('_')[2]} {_fmt(r)}" for e, r, *_ in cases),
+        tuple(notes),
+    )
+
+
+def claim_c2(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """C2: on a large step FL+PD is much better than PID."""
+    t = _rows(table, actuators, group="fig5")
+    exps = list(dict.fromkeys(t["experiment"]))
+    numbers, cases = _ratio_cases(t, exps)
+    much = [e for e, r, pdiv, fdiv in cases if not fdiv and (pdiv or (math.isfinite(r) and r <= MUCH))]
+    if cases and len(much) == len(cases):
+        verdict = SUPPORTED
+    elif much:
+        verdict = MIXED
+    else:
+        verdict = NOT_SUPPORTED
+    notes = []
+    if verdict != SUPPORTED:
+        notes += _same_feedforward_note(t, cases) + _limit_notes(t, exps, FL)
+    for e, r, pdiv, fdiv in cases:
+        if pdiv:
+            r0 = t[(t.experiment == e) & (t.controller == PID)]
+            notes.append(f"pid in {e}: {r0.iloc[0]['message']}")
+    return ClaimResult(
+        "C2", "Large step: feedback linearization much better than PID (fig. 5).",
+        f"On every 5 m step (x, y, diagonal): fl-pd does not diverge and either pid diverges or RMSE fl-pd / pid "
+        f"<= {MUCH:g}. Supported if this holds in all cases, mixed in some, not supported in none.",
+        verdict, numbers,
+        "; ".join(f"{e.split('_')[2]}: " + ("pid diverged" if pdiv else f"ratio {_fmt(r)}") + (", fl-pd diverged" if fdiv else "")
+                  for e, r, pdiv, fdiv in cases),
+        tuple(notes),
+    )
+
+
+def largest_survived(t: pd.DataFrame, controller: str) -> float:
+    d = t[(t["controller"] == controller) & (t["survived"].astype(str).str.lower().isin(["true", "1", "1.0", "yes"]))]
+    return float(d["step_size"].astype(float).max()) if not d.empty else math.nan
+
+
+def first_divergence(t: pd.DataFrame, controller: str) -> tuple[float, str]:
+    d = t[(t["controller"] == controller) & (t["diverged"].astype(str).str.lower().isin(["true", "1", "1.0", "yes"]))]
+    if d.empty:
+        return math.nan, ""
+    d = d.sort_values("step_size")
+    return float(d.iloc[0]["step_size"]), str(d.iloc[0]["message"])
+
+
+def claim_c3(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """C3: larger steps drive PID unstable while FL stays fine (step-size sweep)."""
+    t = _rows(table, actuators, group="sweep")
+    sizes = t["step_size"].astype(float)
+    s_max = float(sizes.max()) if len(sizes) else math.nan
+    pid_best, fl_best = largest_survived(t, PID), largest_survived(t, FL)
+    pid_div, pid_msg = first_divergence(t, PID)
+    fl_div, _ = first_divergence(t, FL)
+    fl_all = math.isfinite(fl_best) and fl_best >= s_max and not math.isfinite(fl_div)
+    pid_unstable = math.isfinite(pid_div)
+    if pid_unstable and fl_all:
+        verdict = SUPPORTED
+    elif pid_unstable and (not math.isfinite(pid_best) or (math.isfinite(fl_best) and fl_best > pid_best)):
+        verdict = MIXED
+    else:
+        verdict = NOT_SUPPORTED
+    numbers = {
+        "largest step tried (m)": s_max, "pid largest survived (m)": pid_best, "pid first divergence (m)": pid_div,
+        "fl-pd largest survived (m)": fl_best, "fl-pd first divergence (m)": fl_div,
+    }
+    notes = []
+    if pid_msg:
+        notes.append(f"pid at {pid_div:.4g} m: {pid_msg}")
+    if not pid_unstable:
+        notes.append("pid never diverged in the sweep; a failure to survive (if any) was a residual error, "
+                     "not instability.")
+    return ClaimResult(
+        "C3", "Increasing the step drives PID unstable while feedback linearization stays excellent.",
+        "Step sizes 0.25 m x 2^k up to 64 m along x, then bisection; survive = not diverged and |e| < 5 cm at "
+        "the end. Supported if pid diverges at some size and fl-pd survives every size; mixed if pid diverges "
+        "and fl-pd survives a larger step than pid but not all; otherwise not supported.",
+        verdict, numbers,
+        f"pid survives up to {_fmt(pid_best, ' m')} (diverges from {_fmt(pid_div, ' m')}); "
+        f"fl-pd survives up to {_fmt(fl_best, ' m')} of {_fmt(s_max, ' m')}",
+        tuple(notes),
+    )
+
+
+def claim_c4(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """C4: sinusoid/circle similar (or slightly better) when small, much better with FL when large."""
+    t = _rows(table, actuators, group="fig6")
+    small = list(dict.fromkeys(t[t["scale"] == "small"]["experiment"]))
+    large = list(dict.fromkeys(t[t["scale"] == "large"]["experiment"]))
+    n_s, cs = _ratio_cases(t, small)
+    n_l, cl = _ratio_cases(t, large)
+    small_ok = [e for e, r, pdiv, fdiv in cs if not fdiv and (pdiv or (math.isfinite(r) and r <= SIMILAR_HIGH))]
+    large_ok = [e for e, r, pdiv, fdiv in cl if not fdiv and (pdiv or (math.isfinite(r) and r <= MUCH))]
+    s_all = bool(cs) and len(small_ok) == len(cs)
+    l_all = bool(cl) and len(large_ok) == len(cl)
+    if s_all and l_all:
+        verdict = SUPPORTED
+    elif small_ok or large_ok:
+        verdict = MIXED
+    else:
+        verdict = NOT_SUPPORTED
+    notes = []
+    for e, r, pdiv, fdiv in cl:
+        if e not in large_ok:
+            notes += _limit_notes(t, [e], FL)
+            fl_last, pid_last = _get(t, e, FL, "rms_last_5s"), _get(t, e, PID, "rms_last_5s")
+            if math.isfinite(fl_last) and math.isfinite(pid_last):
+                notes.append(f"{e}: over the last 5 s the RMS error is fl-pd {fl_last:.3g} m vs pid {pid_last:.3g} m "
+                             "(the whole-run RMSE also contains the start from rest while the reference moves).")
+        if pdiv:
+            r0 = t[(t.experiment == e) & (t.controller == PID)]
+            notes.append(f"pid in {e}: {r0.iloc[0]['message']}")
+    return ClaimResult(
+        "C4", "Sinusoid/circle: similar or slightly better when small, much better with FL when large (fig. 6).",
+        f"Small cases (0.02 g): RMSE fl-pd / pid <= {SIMILAR_HIGH:g} (similar or better). Large cases (0.2 g and "
+        f"1 g): pid diverges or the ratio <= {MUCH:g}; fl-pd must not diverge. Supported if every case holds, "
+        "mixed if some do, not supported if none.",
+        verdict, {**n_s, **n_l},
+        "small: " + ", ".join(f"{e[5:]} {_fmt(r)}" for e, r, *_ in cs) + "; large: "
+        + ", ".join(f"{e[5:]} " + ("pid diverged" if pdiv else _fmt(r)) for e, r, pdiv, _ in cl),
+        tuple(notes),
+    )
+
+
+def _bounded(t: pd.DataFrame, e: str, c: str) -> bool:
+    g = _get(t, e, c, "growth")
+    return not _diverged(t, e, c) and math.isfinite(g) and g <= GROWTH_MAX
+
+
+def claim_c5(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """C5 (fig. 7): under z'' += sin(x) backstepping converges where PID diverges."""
+    t = _rows(table, actuators)
+    e = D.FIG7_MAIN
+    bs_ok, pid_ok = _bounded(t, e, BS), _bounded(t, e, PID)
+    pid_div = _diverged(t, e, PID) or (not pid_ok and math.isfinite(_get(t, e, PID, "growth")))
+    bs_ss, pid_ss = _get(t, e, BS, "rms_last_5s"), _get(t, e, PID, "rms_last_5s")
+    if bs_ok and pid_div:
+        verdict = SUPPORTED
+    elif bs_ok and _better(bs_ss, pid_ss):
+        verdict = MIXED
+    else:
+        verdict = NOT_SUPPORTED
+    numbers: dict[str, Any] = {}
+    for ex in (D.FIG7_MAIN, D.FIG7_LOW_DELTA, D.FIG7_SIN_T):
+        for c in (PID, BS):
+            numbers[f"{ex}: {c} diverged / growth / RMS last 5 s (m)"] = (
+                f"{_fmt(_diverged(t, ex, c))} / {_fmt(_get(t, ex, c, 'growth'))} / {_fmt(_get(t, ex, c, 'rms_last_5s'))}")
+    notes = []
+    if not pid_div:
+        notes.append(f"pid does not diverge: its error stays bounded (growth {_fmt(_get(t, e, PID, 'growth'))}, "
+                     f"RMS over the last 5 s {_fmt(pid_ss, ' m')}). The disturbance is bounded (|sin x| <= 1 m/s^2) "
+                     "and enters a loop that is exponentially stable (same PD poles as fl-pd), so a bounded error "
+                     "is what linear theory predicts; backstepping only makes it smaller.")
+    lo = _get(t, D.FIG7_LOW_DELTA, BS, "rms_last_5s")
+    if math.isfinite(lo) and math.isfinite(bs_ss):
+        notes.append(f"With the assumed Delta = {D.LOW_DELTA:g} < 1, backstepping's RMS over the last 5 s is "
+                     f"{lo:.4g} m vs {bs_ss:.4g} m with Delta = 1: inside the boundary layer (eps = eta^2/kappa) "
+                     "the robust term is a linear gain kappa whatever Delta is, so Delta only matters outside it.")
+    return ClaimResult(
+        "C5", "Fig. 7: with z'' += sin(x) the error converges for backstepping and diverges for PID.",
+        f"Case {e} (x follows a 2 m, 0.1 Hz sinusoid). Bounded = not diverged and max |e| over the last reference "
+        f"period <= {GROWTH_MAX:g} x the period before; diverging = diverged or that growth > {GROWTH_MAX:g}. "
+        "Supported if fl-backstepping is bounded and pid diverges; mixed if both are bounded but backstepping's "
+        "RMS error over the last 5 s is smaller; otherwise not supported.",
+        verdict, numbers,
+        f"fl-backstepping growth {_fmt(_get(t, e, BS, 'growth'))}, RMS last 5 s {_fmt(bs_ss, ' m')}; pid "
+        + ("diverged" if _diverged(t, e, PID) else f"growth {_fmt(_get(t, e, PID, 'growth'))}, RMS last 5 s {_fmt(pid_ss, ' m')}"),
+        tuple(notes),
+    )
+
+
+def claim_c6(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """C6 (fig. 8): backstepping has the better transient, sliding mode the better steady state."""
+    t = _rows(table, actuators)
+    e = D.FIG8_MAIN
+
+    def val(c: str, col: str) -> float:
+        return math.inf if _diverged(t, e, c) else _get(t, e, c, col)
+
+    bs_tr, smc_tr = val(BS, "iae_first_3s"), val(SMC, "iae_first_3s")
+    bs_ss, smc_ss = val(BS, "rms_last_5s"), val(SMC, "rms_last_5s")
+    transient = (bs_tr < smc_tr * (1 - BETTER_TOL)) if math.isfinite(bs_tr) else False
+    steady = (smc_ss < bs_ss * (1 - BETTER_TOL)) if math.isfinite(smc_ss) else False
+    verdict = SUPPORTED if transient and steady else MIXED if transient or steady else NOT_SUPPORTED
+    numbers = {
+        "IAE over [0, 3] s, fl-backstepping / fl-smc (m s)": f"{_fmt(bs_tr)} / {_fmt(smc_tr)}",
+        "RMS error over the last 5 s, fl-backstepping / fl-smc (m)": f"{_fmt(bs_ss)} / {_fmt(smc_ss)}",
+        "fl-smc-eq IAE [0, 3] s / RMS last 5 s": f"{_fmt(val('fl-smc-eq', 'iae_first_3s'))} / {_fmt(val('fl-smc-eq', 'rms_last_5s'))}",
+        "chattering fl-backstepping / fl-smc / fl-smc-eq (N/s + N m/s)":
+            f"{_fmt(val(BS, 'chattering'))} / {_fmt(val(SMC, 'chattering'))} / {_fmt(val('fl-smc-eq', 'chattering'))}",
+    }
+    notes = []
+    if not transient:
+        notes.append("fl-smc's transient is not worse than backstepping's by this measure.")
+    if not steady:
+        notes.append("fl-smc's steady-state error is not smaller than backstepping's by this measure.")
+    return ClaimResult(
+        "C6", "Fig. 8: backstepping has the better transient, sliding mode the better steady state.",
+        f"Case {e}: transient = IAE of |e| over the first {D.TRANSIENT_WINDOW:g} s, steady state = RMS |e| over "
+        f"the last {D.STEADY_WINDOW:g} s (a diverged run counts as infinitely bad). 'Better' = smaller by more "
+        f"than {BETTER_TOL:.0%}. Supported if both hold, mixed if one does, not supported if neither.",
+        verdict, numbers,
+        f"IAE 0-3 s: backstepping {_fmt(bs_tr)} vs smc {_fmt(smc_tr)} m s; RMS last 5 s: backstepping "
+        f"{_fmt(bs_ss)} vs smc {_fmt(smc_ss)} m",
+        tuple(notes),
+    )
+
+
+CLAIMS: tuple[Callable[..., ClaimResult], ...] = (claim_c1, claim_c2, claim_c3, claim_c4, claim_c5, claim_c6)
+
+
+def evaluate_all(table: pd.DataFrame, actuators: str = "ideal") -> list[ClaimResult]:
+    """Every claim's result for one actuator model."""
+    return [c(table, actuators) for c in CLAIMS]

@@ -1,0 +1,108 @@
+"""Regenerate the paper's results from scratch: ``run(out_dir, quick=False) -> REPORT.md path``.
+
+    python -m quadlaw_experiments.paper OUT_DIR [--quick]
+
+Order: fly every experiment and save its series (``data/``), run the step-size sweep, write
+``metrics.csv``, draw each figure from the saved series, evaluate the claims on the metrics
+table, write ``REPORT.md``. Every file is written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from quadlaw.report import save_figure, write_text_atomic
+
+from . import claims as C
+from . import definitions as D
+from . import figures as F
+from . import runner as R
+from .report import FigureOut, build_report
+
+
+def metrics_frame(rows) -> pd.DataFrame:
+    return pd.DataFrame(rows, columns=list(R.COLUMNS))
+
+
+def write_metrics(table: pd.DataFrame, path: Path) -> Path:
+    return write_text_atomic(path, table.to_csv(index=False, na_rep="n/a", float_format="%.6g"))
+
+
+def read_metrics(path: Path) -> pd.DataFrame:
+    """metrics.csv back as a DataFrame (``n/a`` -> NaN)."""
+    return pd.read_csv(path, na_values=["n/a"], keep_default_na=False)
+
+
+def run(out_dir: Path, quick: bool = False, console=None) -> Path:
+    """Regenerate everything into ``out_dir``; returns the path of REPORT.md.
+
+    quick : fewer controllers and cases, shorter runs, a coarser sweep (every file and every
+        claim row is still produced). console : a ``rich.console.Console`` for progress, or None.
+    """
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    data_dir = out_dir / "data"
+    if data_dir.exists():
+        shutil.rmtree(data_dir)  # from scratch: no stale series from an earlier run
+
+    def say(msg: str) -> None:
+        if console is not None:
+            console.log(msg)
+
+    experiments = D.paper_experiments(quick)
+    sweep = D.paper_sweep(quick)
+    say(f"[bold]{len(experiments)} experiments[/] x {len(D.ACTUATORS)} actuator models ({'quick' if quick else 'full'})")
+    rows, prepared = R.run_experiments(experiments, data_dir, progress=say)
+    notes = [f"Experiment {p.exp.name} skipped: {p.skipped}." for p in prepared if p.skipped]
+    for n in notes:
+        say(f"[yellow]{n}")
+    say("[bold]step-size sweep[/]")
+    rows += R.run_sweep(sweep, data_dir, progress=say)
+    table = metrics_frame(rows)
+    metrics_path = write_metrics(table, out_dir / "metrics.csv")
+    table = read_metrics(metrics_path)  # the claims see exactly what the file says
+    say(f"wrote {metrics_path} ({len(table)} rows)")
+
+    figures: list[FigureOut] = []
+    for spec in D.FIGURES:
+        if spec.group == "sweep":
+            names = [sweep.name]
+        else:
+            names = [p.exp.name for p in prepared if p.exp.group == spec.group and not p.skipped]
+        if not names:
+            why = "; ".join(p.skipped or "" for p in prepared if p.exp.group == spec.group) or "no experiments"
+            figures.append(FigureOut(spec, None, None, why))
+            continue
+        fig = F.draw(spec, names, data_dir)
+        png, svg = save_figure(fig, out_dir / spec.stem)
+        figures.append(FigureOut(spec, png, svg))
+        say(f"figure {png.name}")
+
+    ideal = C.evaluate_all(table, "ideal")
+    rotors = C.evaluate_all(table, "rotors")
+    elapsed = time.perf_counter() - t0
+    text = build_report(out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes)
+    report = write_text_atomic(out_dir / "REPORT.md", text)
+    say(f"[bold green]wrote {report}[/] in {elapsed:.1f} s")
+    return report
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out_dir", type=Path)
+    ap.add_argument("--quick", action="store_true", help="fewer cases and a coarser sweep (CI)")
+    args = ap.parse_args(argv)
+    from rich.console import Console
+
+    run(args.out_dir, quick=args.quick, console=Console())
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

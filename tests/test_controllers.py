@@ -1,0 +1,281 @@
+"""Controllers: exact inversion (eqs. 10-11), limits, Lyapunov properties of the robust outer
+laws, closed-loop performance, attitude-reference derivatives and the linearized baseline."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import quadlaw
+from quadlaw.control import AccelerationLimits, invert_thrust_attitude, invert_torque, limit_acceleration
+from quadlaw.control import layout as L
+from quadlaw.control._kernel import outer_law
+from quadlaw.control.evaluate import commanded_attitude, controller_output
+from quadlaw.metrics import step_info
+from quadlaw.model import state_derivative
+from quadlaw.references import Circle, Hover, Step
+from quadlaw.registry import CONTROLLERS
+
+RNG = np.random.default_rng(3)
+
+
+# ----------------------------------------------------------------------------- inversion
+@pytest.mark.parametrize("vehicle", ["paper", "asymmetric"])
+def test_inversion_reproduces_commanded_accelerations(vehicle, request):
+    p = request.getfixturevalue(vehicle)
+    worst = 0.0
+    for _ in range(300):
+        psi = RNG.uniform(-np.pi, np.pi)
+        # accelerations whose attitude is within 60 deg of level
+        az = RNG.uniform(2.0, 15.0)
+        h = az * np.tan(np.radians(RNG.uniform(0, 60))) * np.array([np.cos(a := RNG.uniform(0, 2 * np.pi)), np.sin(a)])
+        u = np.array([h[0], h[1], az - p.g])
+        phi, theta, T = invert_thrust_attitude(u, psi, p)
+        s = np.zeros(12)
+        s[3:6] = phi, theta, psi
+        s[9:12] = RNG.normal(scale=1.0, size=3)
+        u_eta = RNG.normal(scale=5.0, size=3)
+        tau = invert_torque(s, u_eta, p)
+        d = state_derivative(s, [T, *tau], p)
+        worst = max(worst, np.abs(d[6:9] - u).max() / np.abs(u).max(), np.abs(d[9:12] - u_eta).max() / np.abs(u_eta).max())
+        assert np.arccos(np.cos(phi) * np.cos(theta)) <= np.radians(60) + 1e-12
+    assert worst < 1e-9
+
+
+def test_inversion_closed_form(paper):
+    for a in (-3.0, 0.5, 4.0):
+        phi, theta, T = invert_thrust_attitude([a, 0.0, 0.0], 0.0, paper)
+        assert phi == pytest.approx(0.0, abs=1e-15)
+        assert theta == pytest.approx(np.arctan(a / paper.g), rel=1e-14)
+        assert T == pytest.approx(paper.mass * np.hypot(a, paper.g), rel=1e-14)
+    # vectorized over a batch, and never NaN for u_z + g <= 0
+    phi, theta, T = invert_thrust_attitude([[1, 0.5, -12.0], [0, 0, -paper.g]], [0.0, 1.0], paper)
+    assert np.all(np.isfinite(phi)) and np.all(np.isfinite(theta)) and np.all(T >= 0)
+
+
+def test_limits_are_explicit_and_flagged(paper):
+    lim = AccelerationLimits()
+    u, f = limit_acceleration([[0, 0, -20.0], [30.0, 0, 0], [0, 0, 100.0], [1.0, 0.5, 0.2]], lim, paper)
+    g = paper.g
+    assert u[0, 2] == pytest.approx(-0.9 * g) and f[0] & L.LIMIT_VERTICAL
+    assert np.degrees(np.arctan2(np.hypot(*u[1, :2]), u[1, 2] + g)) == pytest.approx(45.0) and f[1] == L.LIMIT_TILT
+    assert paper.mass * np.linalg.norm(u[2] + [0, 0, g]) == pytest.approx(paper.max_thrust) and f[2] & L.LIMIT_THRUST
+    assert np.array_equal(u[3], [1.0, 0.5, 0.2]) and f[3] == 0
+    # thrust limit trims the horizontal part first
+    u, f = limit_acceleration([[15.0, 0, 15.0]], AccelerationLimits(tilt_max_deg=80), paper)
+    amax = paper.max_thrust / paper.mass
+    assert u[0, 2] == pytest.approx(15.0) and np.linalg.norm(u[0] + [0, 0, g]) == pytest.approx(amax)
+    with pytest.raises(quadlaw.ParameterError, match="tilt_max_deg must be in \\(0, 89\\] deg"):
+        AccelerationLimits(tilt_max_deg=95)
+
+
+# ----------------------------------------------------------------------------- registry
+@pytest.mark.parametrize("name", CONTROLLERS.names())
+def test_every_registered_controller_passes_the_checker(name, paper):
+    quadlaw.check_controller(CONTROLLERS.create(name), paper)
+
+
+def test_checker_catches_a_bad_controller(paper):
+    class Wrong(quadlaw.PythonController):
+        def compute(self, t, state, reference):
+            return np.tile([paper.hover_thrust * 1.01, 0, 0, 0], (state.shape[0], 1))
+
+    with pytest.raises(quadlaw.ControllerCheckError, match="not hover"):
+        quadlaw.check_controller(Wrong(), paper, fly=False)
+
+
+def test_registry_covers_the_issue_names():
+    assert {"fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq", "pid", "pid-lqr", "se3"} <= set(CONTROLLERS.names())
+    with pytest.raises(quadlaw.ParameterError, match="unknown parameter\\(s\\) omega for controller 'fl-pd'"):
+        CONTROLLERS.create("fl-pd", omega=3.0)
+    with pytest.raises(quadlaw.ParameterError, match="attitude_derivatives must be one of zero, flat, closed-loop, filter"):
+        CONTROLLERS.create("fl-pd", attitude_derivatives="magic")
+
+
+# ----------------------------------------------------------------------------- outer laws
+def _double_integrator(law_code, prm, delta, s0, duration=8.0, dt=1e-4, sdd=lambda t: (0.0, 0.0, 0.0)):
+    g = np.zeros(L.G_SIZE)
+    g[L.G_CHAN : L.G_CHAN + len(prm)] = prm
+    s, v = s0
+    out = []
+    for k in range(int(duration / dt)):
+        t = k * dt
+        r0, r1, r2 = sdd(t)
+        e1, e2 = s - r0, v - r1
+        u = outer_law(law_code, g, L.G_CHAN, e1, e2, r2)
+        d = delta(t, s)
+        out.append((t, e1, e2, u, d, r2))
+        # exact step of s'' = u + d for the held input (ZOH)
+        a = u + d
+        s, v = s + v * dt + 0.5 * a * dt * dt, v + a * dt
+    return np.array(out)
+
+
+def test_backstepping_lyapunov_decrease_and_ultimate_bound():
+    c, kappa, Delta, eta_o, eps = 2.0, 1.5, 0.5, 0.2, 0.05
+    eta = Delta + eta_o
+    traj = _double_integrator(L.LAW_BACKSTEPPING, [c, kappa, Delta, eta_o, eps],
+                              lambda t, s: 0.5 * np.sin(3 * t), (1.0, 0.0))
+    t, e1, e2, u, d, r2 = traj.T
+    zeta = e2 + c * e1
+    vdot = e1 * e2 + zeta * (u + d - r2 + c * e2)
+    outside = eta * np.abs(zeta) >= eps
+    assert outside.sum() > 100
+    bound = -c * e1**2 - kappa * zeta**2 - eta_o * np.abs(zeta)
+    assert np.all(vdot[outside] <= bound[outside] + 1e-9)
+    V = 0.5 * e1**2 + 0.5 * zeta**2
+    v_ult = eps / (8 * min(c, kappa))
+    assert V[-1] < v_ult and np.all(V[t > 6.0] < v_ult)
+
+
+def test_printed_backstepping_sign_would_fail():
+    """Erratum E11: with the printed sign of the robust term the bound is violated."""
+    c, kappa, Delta, eta_o, eps = 1.0, 1.5, 0.5, 0.2, 0.05
+    g = np.zeros(L.G_SIZE)
+    g[L.G_CHAN : L.G_CHAN + 5] = [c, kappa, Delta, eta_o, eps]
+    e1, e2 = 0.3, 0.4
+    zeta = e1 + e2
+    u_correct = outer_law(L.LAW_BACKSTEPPING, g, L.G_CHAN, e1, e2, 0.0)
+    u_printed = -(1 + kappa) * zeta + (Delta + eta_o) * np.sign(zeta)  # v with the printed sign
+    vdot = lambda u: e1 * e2 + zeta * (u + e2)  # delta = 0
+    bound = -e1**2 - kappa * zeta**2 - eta_o * abs(zeta)
+    assert vdot(u_correct) <= bound + 1e-12 < vdot(u_printed)
+
+
+@pytest.mark.parametrize("law", [L.LAW_SMC, L.LAW_SMC_EQ])
+def test_sliding_mode_reaches_the_layer_in_time_and_stays(law):
+    alpha, Delta, beta_o, eps = 2.0, 0.5, 0.3, 0.05
+    traj = _double_integrator(law, [alpha, Delta, beta_o, eps], lambda t, s: 0.5 * np.sin(2 * t + s),
+                              (2.0, -1.0), duration=20.0, sdd=lambda t: (np.sin(t), np.cos(t), -np.sin(t)))
+    t, e1, e2, u, d, r2 = traj.T
+    S = alpha * e1 + e2
+    t_reach = (abs(S[0]) - eps) / beta_o
+    inside = np.abs(S) <= eps * (1 + 1e-6)
+    k = np.argmax(inside)
+    assert inside[k] and t[k] <= t_reach
+    assert np.all(inside[k:])
+
+
+def test_sampled_sliding_mode_rule_is_enforced(paper):
+    with pytest.raises(quadlaw.ParameterError, match="\\(Delta \\+ beta_o\\) / eps \\* dt must be <= 0.5"):
+        CONTROLLERS.create("fl-smc", eps_position=1e-3).spec(paper, 1e-3)
+
+
+# ----------------------------------------------------------------------------- flights
+@pytest.mark.parametrize("name", CONTROLLERS.names())
+def test_step_and_circle_performance(name, paper):
+    ctrl = CONTROLLERS.create(name)
+    res = quadlaw.simulate(paper, ctrl, Step(end=(1.0, 0.0, 0.0)), duration=8.0, save_every=5)
+    info = step_info(res.t, res.state[0, :, 0], y_final=1.0, y_initial=0.0)
+    assert res.success[0]
+    assert info.overshoot <= 10.0
+    assert info.settling_time <= 5.0
+    circle = Circle(radius=1.0, frequency=0.2)
+    res = quadlaw.simulate(paper, ctrl, circle, duration=10.0, save_every=5)
+    e = np.linalg.norm(res.position_error(0), axis=1)
+    after = res.t >= 5.0
+    assert np.sqrt(np.mean(e[after] ** 2)) <= 0.05
+
+
+# ----------------------------------------------------------------------------- derivatives
+def _circle_run(paper, mode, on_reference=False):
+    circle = Circle(radius=1.0, frequency=0.2)
+    ctrl = CONTROLLERS.create("fl-pd", attitude_derivatives=mode)
+    x0 = circle.initial_state()
+    if on_reference:
+        r = circle.evaluate(0.0)
+        x0[6:9] = r[0:3, 1]
+        att = commanded_attitude(CONTROLLERS.create("fl-pd", attitude_derivatives="flat"), paper, x0, r)
+        x0[3], x0[4], x0[9], x0[10] = att[0], att[3], att[1], att[4]
+    res = quadlaw.simulate(paper, ctrl, circle, duration=5.0, initial_state=x0)
+    return ctrl, circle, res
+
+
+@pytest.mark.parametrize("mode, on_reference", [("closed-loop", False), ("flat", True)])
+def test_attitude_derivatives_match_finite_differences(paper, mode, on_reference):
+    ctrl, circle, res = _circle_run(paper, mode, on_reference)
+    t = res.t
+    est = commanded_attitude(ctrl, paper, res.state[0], res.reference)
+    for col, k in ((0, 0), (3, 1)):
+        ang = res.attitude_cmd[0, :, k]
+        assert np.allclose(est[:-1, col], ang[:-1], atol=1e-12)  # the last row holds the previous command
+        fd1 = np.gradient(ang, t)
+        fd2 = np.gradient(fd1, t)
+        sl = slice(500, -5)
+        scale1, scale2 = np.abs(fd1[sl]).max(), np.abs(fd2[sl]).max()
+        assert scale1 > 0.05
+        assert np.abs(est[sl, col + 1] - fd1[sl]).max() <= 0.02 * scale1
+        assert np.abs(est[sl, col + 2] - fd2[sl]).max() <= 0.05 * scale2
+
+
+def test_zero_and_filter_derivatives(paper):
+    ctrl, circle, res = _circle_run(paper, "zero")
+    est = commanded_attitude(ctrl, paper, res.state[0], res.reference)
+    assert np.all(est[:, [1, 2, 4, 5]] == 0)
+    ctrl, circle, res = _circle_run(paper, "filter")
+    cs = np.zeros((1, L.C_SIZE))
+    rates = []
+    for k in range(res.t.size):
+        controller_output(ctrl, paper, res.state[0, k][None], res.reference[k][None], controller_state=cs)
+        rates.append(cs[0, L.C_FILT + 3])  # theta_c filter velocity
+    rates = np.array(rates)
+    fd = np.gradient(res.attitude_cmd[0, :, 1], res.t)
+    sl = slice(1500, -5)
+    # a 40 rad/s critically damped filter lags a 1.26 rad/s signal by about 2 w / wf = 6 %
+    assert np.abs(rates[sl] - fd[sl]).max() <= 0.1 * np.abs(fd[sl]).max()
+
+
+def test_yaw_error_is_wrapped(paper):
+    s = np.zeros(12)
+    s[5] = np.pi - 0.01
+    r = Hover(yaw=-np.pi + 0.01).evaluate(0.0)
+    u, _ = controller_output(CONTROLLERS.create("fl-pd"), paper, s, r)
+    assert u[3] > 0  # the short way round is +0.02 rad, not -2 pi + 0.02
+
+
+# ----------------------------------------------------------------------------- baseline
+def _closed_loop_jacobian(name, paper, n_int):
+    ctrl = CONTROLLERS.create(name)
+    r = Hover().evaluate(0.0)
+
+    def f(z):
+        x = z[:12]
+        cs = np.zeros((1, L.C_SIZE))
+        cs[0, :3] = z[12:] if n_int else 0.0
+        u, _ = controller_output(ctrl, paper, x[None], r[None], controller_state=cs)
+        dx = state_derivative(x, u[0], paper)
+        return np.concatenate([dx, x[:3] - r[:3, 0]])[: 12 + n_int]
+
+    h = 1e-6
+    n = 12 + n_int
+    return np.column_stack([(f(h * e) - f(-h * e)) / (2 * h) for e in np.eye(n)])
+
+
+def test_pid_and_fl_pd_have_the_same_linearization_at_hover(paper):
+    J_fl = _closed_loop_jacobian("fl-pd", paper, 0)
+    J_pid = _closed_loop_jacobian("pid", paper, 3)
+    assert np.allclose(J_pid[:12, :12], J_fl, rtol=1e-6, atol=1e-6 * np.abs(J_fl).max())
+    ev_fl = np.sort_complex(np.linalg.eigvals(J_fl))
+    ev_pid_pd = np.sort_complex(np.linalg.eigvals(J_pid[:12, :12]))
+    assert np.allclose(ev_fl, ev_pid_pd, atol=1e-4)
+    assert np.all(ev_fl.real < 0)
+    # the integrator adds three stable poles
+    ev_pid = np.linalg.eigvals(J_pid)
+    assert ev_pid.size == 15 and np.all(ev_pid.real < 0)
+
+
+def test_pid_lqr_reports_its_poles():
+    poles = CONTROLLERS.create("pid-lqr").closed_loop_poles()
+    assert set(poles) == {"position", "attitude"}
+    assert all(np.all(p.real < 0) for p in poles.values())
+
+
+def test_default_gains_follow_the_rule(paper):
+    from quadlaw.control.gains import backstepping_constants, default_bandwidths
+
+    wp, wa = default_bandwidths(paper)
+    assert wa == pytest.approx(1 / (4 * paper.motor_time_constant)) and wp == pytest.approx(wa / 5)
+    c, kappa = backstepping_constants(wp**2, 2 * wp)
+    assert (1 + c * kappa, c + kappa) == pytest.approx((wp**2, 2 * wp))
+    with pytest.raises(quadlaw.ParameterError, match="kv\\^2 >= 4 \\(kp - 1\\)"):
+        backstepping_constants(9.0, 2.0)
