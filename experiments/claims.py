@@ -111,10 +111,24 @@ def _same_feedforward_note(t: pd.DataFrame, cases) -> list[str]:
             "map (phi, theta = u/g, T = m(g + u_z), tau = J u_eta), an O(tilt^2) difference at small tilt."]
 
 
+def _divergence_note(t: pd.DataFrame, e: str, controller: str) -> str:
+    """The simulator's reason, plus the largest commanded tilt before it (if logged)."""
+    r = t[(t["experiment"] == e) & (t["controller"] == controller)]
+    msg = str(r.iloc[0]["message"]) if not r.empty else ""
+    tc = _get(t, e, controller, "max_tilt_cmd_deg")
+    extra = ""
+    if math.isfinite(tc):
+        extra = (f"; its commanded tilt reached {tc:.0f} deg before that (the acceleration limit is 45 deg of tilt, "
+                 "but the small-angle map theta_c = u_x / g rad turns it into up to a_z / g rad = 57 deg at a_z = g, "
+                 "and T = m (g + u_z) without 1/cos(tilt) lets the vehicle sink, which raises u_z and theta_c further)"
+                 if controller.startswith("pid") else f"; its commanded tilt reached {tc:.0f} deg before that")
+    return f"{controller} in {e}: {msg}{extra}."
+
+
 def _limit_notes(t: pd.DataFrame, experiments: list[str], controller: str) -> list[str]:
     out = []
     for e in experiments:
-        tl, dur = _get(t, e, controller, "time_limited"), _get(t, e, controller, "rmse")
+        tl = _get(t, e, controller, "time_limited")
         if math.isfinite(tl) and tl > 0.5:
             out.append(f"{controller} in {e}: an explicit acceleration limit (tilt 45 deg / thrust) was active "
                        f"for {tl:.2f} s, so its tracking is limited by the limits, not by the control law.")
@@ -164,8 +178,7 @@ def claim_c2(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
         notes += _same_feedforward_note(t, cases) + _limit_notes(t, exps, FL)
     for e, r, pdiv, fdiv in cases:
         if pdiv:
-            r0 = t[(t.experiment == e) & (t.controller == PID)]
-            notes.append(f"pid in {e}: {r0.iloc[0]['message']}")
+            notes.append(_divergence_note(t, e, PID))
     return ClaimResult(
         "C2", "Large step: feedback linearization much better than PID (fig. 5).",
         f"On every 5 m step (x, y, diagonal): fl-pd does not diverge and either pid diverges or RMSE fl-pd / pid "
@@ -254,8 +267,7 @@ def claim_c4(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
                 notes.append(f"{e}: over the last 5 s the RMS error is fl-pd {fl_last:.3g} m vs pid {pid_last:.3g} m "
                              "(the whole-run RMSE also contains the start from rest while the reference moves).")
         if pdiv:
-            r0 = t[(t.experiment == e) & (t.controller == PID)]
-            notes.append(f"pid in {e}: {r0.iloc[0]['message']}")
+            notes.append(_divergence_note(t, e, PID))
     return ClaimResult(
         "C4", "Sinusoid/circle: similar or slightly better when small, much better with FL when large (fig. 6).",
         f"Small cases (0.02 g): RMSE fl-pd / pid <= {SIMILAR_HIGH:g} (similar or better). Large cases (0.2 g and "
@@ -287,7 +299,8 @@ def claim_c5(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     else:
         verdict = NOT_SUPPORTED
     numbers: dict[str, Any] = {}
-    for ex in (D.FIG7_MAIN, D.FIG7_LOW_DELTA, D.FIG7_SIN_T):
+    present = set(t["experiment"])
+    for ex in (x for x in (D.FIG7_MAIN, D.FIG7_LOW_DELTA, D.FIG7_SIN_T) if x in present):
         for c in (PID, BS):
             numbers[f"{ex}: {c} diverged / growth / RMS last 5 s (m)"] = (
                 f"{_fmt(_diverged(t, ex, c))} / {_fmt(_get(t, ex, c, 'growth'))} / {_fmt(_get(t, ex, c, 'rms_last_5s'))}")

@@ -144,8 +144,8 @@ FIGURES = (
                "Position along the step direction after a 0.5 m step along x, along y and along the "
                "horizontal diagonal; reference dashed."),
     FigureSpec("fig5_large_steps", "fig5", "Fig. 5: large position steps (5 m)",
-               "As fig. 4 with 5 m steps. A line that stops marks a run that diverged (the "
-               "simulator stops a vehicle that leaves the divergence bounds)."),
+               "As fig. 4 with 5 m steps. A cross marks where a run diverged (the simulator stops a "
+               "vehicle that leaves the divergence bounds, e.g. tilt > 85 deg)."),
     FigureSpec("sweep_step_size", "sweep", "Step-size sweep along x (claim C3)",
                "RMSE over 20 s divided by the step size, against the step size (log x). Crosses: "
                "runs that diverged (RMSE up to the divergence); star: largest survived step "
@@ -170,9 +170,11 @@ FIGURES = (
 )
 
 
-def _steps(group: str, size: float, controllers: tuple[str, ...], duration: float, scale: str) -> list[Experiment]:
+def _steps(group: str, size: float, controllers: tuple[str, ...], duration: float, scale: str,
+           directions: tuple[str, ...]) -> list[Experiment]:
     out = []
-    for case, u in DIRECTIONS.items():
+    for case in directions:
+        u = DIRECTIONS[case]
         out.append(Experiment(
             name=f"{group}_step_{case}_{size:g}m", group=group, case=f"{size:g} m step along {case}",
             reference=refs.Step(start=(0.0, 0.0, 0.0), end=tuple(size * c for c in u)),
@@ -182,7 +184,7 @@ def _steps(group: str, size: float, controllers: tuple[str, ...], duration: floa
     return out
 
 
-def _fig6(controllers: tuple[str, ...], duration: float) -> list[Experiment]:
+def _fig6(controllers: tuple[str, ...], duration: float, keys: tuple[str, ...] | None) -> list[Experiment]:
     f_1g = math.sqrt(G / 5.0) / (2 * math.pi)  # r w^2 = g at r = 5 m
     f_sin_1g = math.sqrt(G / 0.5) / (2 * math.pi)  # A w^2 = g at A = 0.5 m
     cases = [
@@ -200,11 +202,11 @@ def _fig6(controllers: tuple[str, ...], duration: float) -> list[Experiment]:
     return [
         Experiment(name=f"fig6_{key}", group="fig6", case=case, reference=ref, controllers=controllers,
                    duration=duration, scale=scale, plot=plot)
-        for key, case, scale, ref, plot in cases
+        for key, case, scale, ref, plot in cases if keys is None or key in keys
     ]
 
 
-def _disturbed(group: str, controllers: tuple[str, ...], duration: float) -> list[Experiment]:
+def _disturbed(group: str, controllers: tuple[str, ...], duration: float, with_sin_t: bool) -> list[Experiment]:
     ref = refs.Sinusoid(**FIG7_REFERENCE)
     sin_x = DisturbanceSpec("state-sine", {"channel": "z", "variable": "x", "amplitude": 1.0, "wavenumber": 1.0})
     sin_t = DisturbanceSpec("sinusoid", {"channel": "z", "amplitude": 1.0, "frequency": 1.0 / (2 * math.pi)})
@@ -216,7 +218,7 @@ def _disturbed(group: str, controllers: tuple[str, ...], duration: float) -> lis
     return [
         Experiment(name=name, group=group, case=case, reference=ref, controllers=controllers,
                    disturbances=dist, duration=duration, plot="z", assumed_delta=delta, period=FIG7_PERIOD)
-        for name, case, dist, delta in cases
+        for name, case, dist, delta in cases if with_sin_t or not name.endswith("_sin_t")
     ]
 
 
@@ -225,19 +227,23 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
     every = QUICK_CONTROLLERS if quick else ALL_CONTROLLERS
     step_t = 6.0 if quick else 10.0
     track_t = 12.0 if quick else 20.0
-    dist_t = 20.0 if quick else 30.0  # two or three reference periods
+    # fig. 7/8: six reference periods, so that the growth measure (last period against the one
+    # before) sees the steady periodic error, not the slow start of pid's integrator.
+    dist_t = 20.0 if quick else 60.0
     pair = ("pid", "fl-pd")
+    directions = ("x", "y") if quick else tuple(DIRECTIONS)
+    fig6_keys = ("sin_small", "sin_large_frequency", "circle_large") if quick else None
     out: list[Experiment] = []
-    out += _steps("fig4", SMALL_STEP, pair if quick else every, step_t, "small")
-    out += _steps("fig5", LARGE_STEP, pair if quick else every, step_t, "large")
-    out += _fig6(pair if quick else every, track_t)
-    out += _disturbed("fig7", ("pid", "fl-backstepping"), dist_t)
-    out += _disturbed("fig8", ("fl-backstepping", "fl-smc", "fl-smc-eq"), dist_t)
+    out += _steps("fig4", SMALL_STEP, pair if quick else every, step_t, "small", directions)
+    out += _steps("fig5", LARGE_STEP, pair if quick else every, step_t, "large", directions)
+    out += _fig6(pair if quick else every, track_t, fig6_keys)
+    out += _disturbed("fig7", ("pid", "fl-backstepping"), dist_t, not quick)
+    out += _disturbed("fig8", ("fl-backstepping", "fl-smc", "fl-smc-eq"), dist_t, not quick)
     out.append(Experiment(
         name="wind_dryden_hover", group="wind", case="hover, Dryden wind, mean 5 m/s along x",
         reference=refs.Hover(), controllers=every,
         disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
-        duration=8.0 if quick else 20.0, plot="error", assumed_delta="3sigma",
+        duration=4.0 if quick else 20.0, plot="error", assumed_delta="3sigma",
     ))
     out.append(Experiment(
         name="mismatch_step", group="mismatch", case="step to (2, 0, 1) m, plant mass and inertia x 1.3",
@@ -250,6 +256,5 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
 def paper_sweep(quick: bool = False) -> Sweep:
     """The step-size sweep along x of claim C3."""
     if quick:
-        return Sweep("sweep_x", DIRECTIONS["x"], ("pid", "fl-pd"), ratio=4.0, duration=12.0,
-                     bisect_rounds=1, bisect_points=3)
+        return Sweep("sweep_x", DIRECTIONS["x"], ("pid", "fl-pd"), ratio=4.0, bisect_rounds=1, bisect_points=3)
     return Sweep("sweep_x", DIRECTIONS["x"], ALL_CONTROLLERS)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 from quadlaw.report import controller_color, new_figure, plot_tracking
 from quadlaw.sim import SimResult
@@ -74,6 +75,11 @@ def figure_lines(experiment_name: str, data_dir: str | Path) -> Lines:
             r = SimResult.load(path)
             line, ref_line = _xy(meta["plot"], meta, r.t, r.state[0, :, 0:3], r.reference_of(0)[:, 0:3, 0])
             out[f"{ctrl} [{act}]"] = line
+            if r.diverged[0]:
+                ok = np.flatnonzero(np.isfinite(line[0]) & np.isfinite(line[1]))
+                if ok.size:
+                    k = int(ok[-1])
+                    out[f"{ctrl} [{act}] diverged"] = (line[0][k : k + 1], line[1][k : k + 1])
         if ref_line is not None:
             out[f"reference [{act}]"] = ref_line
     return out
@@ -102,15 +108,42 @@ def _sweep_lines(name: str, data_dir: Path, meta: dict) -> Lines:
     return out
 
 
-def _legend(fig: Figure, axes) -> None:
+MARKERS = {
+    "diverged": dict(marker="x", markersize=9, markeredgewidth=2, linestyle="none"),
+    "largest survived": dict(marker="*", markersize=14, linestyle="none", markeredgecolor="k"),
+}
+ACTUATOR_TITLES = {"ideal": "ideal actuators", "rotors": "rotor model"}
+
+
+def _markers(ax, lines: Lines, controllers, suffix: str) -> set[str]:
+    """Draw the 'diverged' / 'largest survived' markers of each controller; returns kinds drawn."""
+    drawn = set()
+    for ctrl in controllers:
+        for what, style in MARKERS.items():
+            key = f"{ctrl}{suffix} {what}"
+            if key in lines:
+                (ln,) = ax.plot(*lines[key], color=controller_color(ctrl), label=f"_{key}", **style)
+                ln.set_gid(key)
+                drawn.add(what)
+    return drawn
+
+
+def _legend(fig: Figure, axes, markers: set[str] = frozenset()) -> None:
+    from matplotlib.lines import Line2D
+
     handles, labels = {}, []
     for ax in np.ravel(axes):
         for h, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in handles and not lab.startswith("_"):
                 handles[lab] = h
                 labels.append(lab)
-    fig.legend([handles[k] for k in labels], labels, loc="outside lower center", ncols=min(8, len(labels)),
-               fontsize="small", frameon=False)
+    for what in MARKERS:
+        if what in markers:
+            style = {k: v for k, v in MARKERS[what].items()}
+            handles[what] = Line2D([], [], color="0.3", **style)
+            labels.append(what)
+    fig.legend([handles[k] for k in labels], labels, loc="lower center", bbox_to_anchor=(0.5, 0.0),
+               ncols=min(8, len(labels)), fontsize="small", frameon=False)
 
 
 def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: str | Path) -> Figure:
@@ -118,6 +151,7 @@ def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: s
     data_dir = Path(data_dir)
     fig, axes = new_figure(len(experiments), len(D.ACTUATORS), panel_size=(5.2, 2.7))
     fig.suptitle(spec.title)
+    drawn: set[str] = set()
     for r, name in enumerate(experiments):
         meta = load_meta(name, data_dir)
         lines = figure_lines(name, data_dir)
@@ -128,10 +162,11 @@ def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: s
                       if k.endswith(suffix) and not k.startswith("reference")}
             ax = axes[r, c]
             plot_tracking(ax, series, lines.get("reference" + suffix), xlabel=xlabel, ylabel=ylabel,
-                          title=f"{meta['case']} ({act} actuators)", gid_suffix=suffix)
+                          title=f"{meta['case']} ({ACTUATOR_TITLES.get(act, act)})", gid_suffix=suffix)
+            drawn |= _markers(ax, lines, list(series), suffix)
             if meta["plot"] == "xy":
                 ax.set_aspect("equal", adjustable="datalim")
-    _legend(fig, axes)
+    _legend(fig, axes, drawn)
     return fig
 
 
@@ -143,22 +178,17 @@ def draw_sweep(spec: D.FigureSpec, name: str, data_dir: str | Path) -> Figure:
     fig, axes = new_figure(1, len(D.ACTUATORS), panel_size=(5.6, 3.6))
     fig.suptitle(spec.title)
     xlabel, ylabel = AXIS_LABELS["sweep"]
+    drawn: set[str] = set()
     for c, act in enumerate(D.ACTUATORS):
         ax = axes[0, c]
         suffix = f" [{act}]"
         series = {ctrl: lines[ctrl + suffix] for ctrl in meta["controllers"] if ctrl + suffix in lines}
-        plot_tracking(ax, series, None, xlabel=xlabel, ylabel=ylabel, title=f"{act} actuators",
+        plot_tracking(ax, series, None, xlabel=xlabel, ylabel=ylabel, title=ACTUATOR_TITLES.get(act, act),
                       gid_suffix=suffix, marker=".")
-        for ctrl in series:
-            for what, style in (("diverged", dict(marker="x", markersize=8, linestyle="none")),
-                                ("largest survived", dict(marker="*", markersize=14, linestyle="none",
-                                                           markeredgecolor="k"))):
-                key = f"{ctrl}{suffix} {what}"
-                if key in lines:
-                    (ln,) = ax.plot(*lines[key], color=controller_color(ctrl), label=f"_{key}", **style)
-                    ln.set_gid(key)
+        drawn |= _markers(ax, lines, list(series), suffix)
         ax.set_xscale("log", base=2)
-    _legend(fig, axes)
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    _legend(fig, axes, drawn)
     return fig
 
 

@@ -105,11 +105,15 @@ def _sweep_section(table: pd.DataFrame, sweep: D.Sweep) -> list[str]:
 def _health_section(table: pd.DataFrame) -> list[str]:
     t = table[table["group"] != "sweep"]
     div = t[t["diverged"].map(_truthy)]
-    rows = [{"experiment": r.experiment, "controller": r.controller, "actuators": r.actuators, "message": r.message}
+    rows = [{"experiment": r.experiment, "controller": r.controller, "actuators": r.actuators, "message": r.message,
+             "max commanded tilt (deg)": _f(r.max_tilt_cmd_deg), "peak torque (N m)": _f(r.peak_torque),
+             "peak thrust (N)": _f(r.peak_effort)}
             for r in div.itertuples()]
     out = ["## Divergences, limits and chattering", "",
            f"{len(div)} of {len(t)} figure runs diverged (the simulator stops a vehicle that leaves the bounds "
-           "and records why):", "", markdown_table(rows, columns=["experiment", "controller", "actuators", "message"]), ""]
+           "and records why; tilt, torque and thrust are the maxima up to the divergence):", "",
+           markdown_table(rows, columns=["experiment", "controller", "actuators", "message", "max commanded tilt (deg)",
+                                         "peak torque (N m)", "peak thrust (N)"]), ""]
     lim = t[pd.to_numeric(t["time_limited"], errors="coerce") > 1.0]
     rows = [{"experiment": r.experiment, "controller": r.controller, "actuators": r.actuators,
              "time_limited (s)": float(r.time_limited), "time_saturated (s)": _f(r.time_saturated),
@@ -118,10 +122,15 @@ def _health_section(table: pd.DataFrame) -> list[str]:
     out += ["Runs with an explicit acceleration limit (vertical floor, 45 deg tilt, thrust) active for more than "
             "1 s:", "", markdown_table(rows, columns=["experiment", "controller", "actuators", "time_limited (s)",
                                                       "time_saturated (s)", "max tilt (deg)", "max commanded tilt (deg)"]), ""]
-    ch = t.assign(ch=pd.to_numeric(t["chattering"], errors="coerce")).groupby(["controller", "actuators"])["ch"].median()
-    rows = [{"controller": c, "actuators": a, "median chattering (N/s + N m/s)": v} for (c, a), v in ch.items()]
-    out += ["Chattering (total variation per second of the commanded wrench, T and torques summed), median over "
-            "the figure runs:", "", markdown_table(rows), ""]
+    num = t.assign(ch=pd.to_numeric(t["chattering"], errors="coerce"),
+                   pk=pd.to_numeric(t["peak_torque"], errors="coerce"))
+    g = num.groupby(["controller", "actuators"], sort=False)
+    rows = [{"controller": c, "actuators": a, "median chattering (N/s + N m/s)": v,
+             "max chattering": g["ch"].max()[(c, a)], "max peak torque (N m)": g["pk"].max()[(c, a)]}
+            for (c, a), v in g["ch"].median().items()]
+    out += ["Chattering (total variation per second of the commanded wrench, T and torques summed) and peak "
+            "commanded torque over the figure runs (peak torque includes runs up to their divergence):", "",
+            markdown_table(rows), ""]
     return out
 
 
@@ -138,7 +147,7 @@ def _setup_section(out_dir: Path, controllers: Sequence[str], prepared, quick: b
     vmin, tilt, amax = lim.resolve(p)
     b = DivergenceBounds()
     vehicle = [
-        {"quantity": "mass (kg)", "value": p.mass}, {"quantity": "inertia diag (kg m^2)", "value": str(tuple(p.J.diagonal()))},
+        {"quantity": "mass (kg)", "value": p.mass}, {"quantity": "inertia diag (kg m^2)", "value": ", ".join(f"{v:g}" for v in p.J.diagonal())},
         {"quantity": "arm length (m)", "value": p.arm_length}, {"quantity": "k_thrust (N/(rad/s)^2)", "value": p.k_thrust},
         {"quantity": "k_moment (N m/(rad/s)^2)", "value": p.k_moment}, {"quantity": "frame", "value": p.frame},
         {"quantity": "rotor speed range (rad/s)", "value": f"{p.rotor_speed_min:g} .. {p.rotor_speed_max:g}"},

@@ -18,7 +18,9 @@ Metrics (one row per experiment, controller and actuator model, see :data:`COLUM
   logged series, on the distance along the step direction.
 * iae_first_3s, rms_last_5s (fig. 8) and growth (fig. 7: max |e| over the last reference
   period / over the one before) from the logged series with :mod:`quadlaw.metrics`.
-* a diverged run has ``n/a`` for every performance metric (only diverged, t_diverged, message).
+* a diverged run has ``n/a`` for every error, RMS, chattering and step metric; it keeps the
+  diagnostics that are well defined up to the divergence (:data:`KEPT_ON_DIVERGENCE`: time
+  with a limit active, peak effort, max tilt and max commanded tilt) to show what happened.
 """
 
 from __future__ import annotations
@@ -59,6 +61,7 @@ PERFORMANCE = (
     "peak_effort", "rms_effort", "time_limited", "time_saturated", "chattering", "final_error",
     "peak_torque", "rms_torque", "iae_first_3s", "rms_last_5s", "growth", "max_tilt_deg", "max_tilt_cmd_deg",
 )
+KEPT_ON_DIVERGENCE = ("time_limited", "time_saturated", "peak_effort", "peak_torque", "max_tilt_deg", "max_tilt_cmd_deg")
 NAN = float("nan")
 Progress = Callable[[str], None]
 
@@ -158,15 +161,10 @@ def _running(result: SimResult, i: int) -> dict[str, float]:
 
 def _logged(exp: D.Experiment, r: SimResult) -> dict[str, float]:
     """Metrics from the logged series of a single-vehicle, not diverged result."""
-    out: dict[str, float] = {}
+    out = _tilts(r)
     t = r.t
     e = r.position_error(0)
     x = r.state[0]
-    tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 3]) * np.cos(x[:, 4]), -1.0, 1.0)))
-    att = r.attitude_cmd[0]
-    tilt_c = np.degrees(np.arccos(np.clip(np.cos(att[:, 0]) * np.cos(att[:, 1]), -1.0, 1.0)))
-    out["max_tilt_deg"] = float(np.max(tilt))
-    out["max_tilt_cmd_deg"] = float(np.max(tilt_c))
     T = t[-1]
     if T >= D.TRANSIENT_WINDOW:
         out["iae_first_3s"] = M.iae(t, e, 0.0, D.TRANSIENT_WINDOW)
@@ -187,6 +185,17 @@ def _logged(exp: D.Experiment, r: SimResult) -> dict[str, float]:
     return out
 
 
+def _tilts(r: SimResult) -> dict[str, float]:
+    """Max tilt acos(cos phi cos theta) of the vehicle and of the command, deg (NaN-safe)."""
+    out = {}
+    for key, ang in (("max_tilt_deg", r.state[0, :, 3:5]), ("max_tilt_cmd_deg", r.attitude_cmd[0, :, 0:2])):
+        ok = np.all(np.isfinite(ang), axis=1)
+        if ok.any():
+            c = np.clip(np.cos(ang[ok, 0]) * np.cos(ang[ok, 1]), -1.0, 1.0)
+            out[key] = float(np.degrees(np.max(np.arccos(c))))
+    return out
+
+
 def metrics_row(exp: D.Experiment | None, controller: str, actuators: str, result: SimResult, i: int,
                 single: SimResult | None, **extra: Any) -> dict[str, Any]:
     """One metrics.csv row for vehicle i of ``result`` (``single``: its logged series, or None)."""
@@ -204,6 +213,11 @@ def metrics_row(exp: D.Experiment | None, controller: str, actuators: str, resul
         row.update(_running(result, i))
         if single is not None and exp is not None:
             row.update(_logged(exp, single))
+    else:
+        run = _running(result, i)
+        row.update({k: run[k] for k in KEPT_ON_DIVERGENCE if k in run})
+        if single is not None:
+            row.update(_tilts(single))
     return row
 
 

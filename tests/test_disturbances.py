@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -29,7 +30,7 @@ from quadlaw.disturbances.wind import (
     dryden_spectrum,
 )
 from quadlaw.errors import ParameterError
-from quadlaw.params import QuadParams, preset
+from quadlaw.params import preset
 from quadlaw.registry import DISTURBANCES
 
 PAPER = preset("paper")
@@ -105,7 +106,10 @@ def test_random_delta_layout_and_per_vehicle_draws():
     np.testing.assert_array_equal(d.bound(), [0, 0, 0, 0, 0, 0.4])
 
 
-@pytest.mark.parametrize("dist", [BandLimitedRandomDelta("y", amplitude=0.5), DrydenWind()], ids=lambda d: d.name)
+RANDOM = [BandLimitedRandomDelta("y", amplitude=0.5), DrydenWind()]
+
+
+@pytest.mark.parametrize("dist", RANDOM, ids=lambda d: d.name)
 def test_same_seed_same_signal_different_seed_different(dist):
     t = np.linspace(0.0, 60.0, 3001)
     s = np.zeros(12)
@@ -188,27 +192,22 @@ def test_constant_wind_pushes_downwind():
 
 
 def test_no_drag_means_no_wind_effect():
-    still = dataclasses_replace(PAPER, drag=(0.0, 0.0, 0.0))
+    still = dataclasses.replace(PAPER, drag=(0.0, 0.0, 0.0))
     for d in (ConstantWind(), Gust(), DrydenWind(), RotorDrag()):
         a = d.evaluate(np.linspace(0, 5, 101), random_states(101), still)
         np.testing.assert_array_equal(a, 0.0)
 
 
-def dataclasses_replace(p: QuadParams, **kw) -> QuadParams:
-    import dataclasses
-
-    return dataclasses.replace(p, **kw)
-
-
 def test_drag_acts_in_body_axes():
-    p = dataclasses_replace(PAPER, drag=(0.1, 0.3, 0.2))
+    p = dataclasses.replace(PAPER, drag=(0.1, 0.3, 0.2))
     s = np.zeros(12)
     s[5] = math.pi / 2  # yawed 90 deg: body b2 points along world -x
     a = ConstantWind((3.0, 0.0, 0.0)).evaluate(0.0, s, p)[0]
     np.testing.assert_allclose(a[:3], [0.3 * 3.0 / p.mass, 0.0, 0.0], atol=1e-14)
     s[6:9] = (1.0, -2.0, 0.5)  # still air, level, yawed: world x ~ -b2, world y ~ b1
     a = RotorDrag().evaluate(0.0, s, p)[0]
-    np.testing.assert_allclose(a[:3], [-0.3 * 1.0 / p.mass, 0.1 * 2.0 / p.mass, -0.2 * 0.5 / p.mass], atol=1e-14)
+    expected = np.array([-0.3 * 1.0, 0.1 * 2.0, -0.2 * 0.5]) / p.mass
+    np.testing.assert_allclose(a[:3], expected, atol=1e-14)
     np.testing.assert_array_equal(RotorDrag().wind_samples([0.0, 1.0]), 0.0)
 
 
@@ -349,3 +348,14 @@ def test_dryden_through_the_simulator():
     assert res.status[0] == "ok"
     assert res.state[0, -1, 0] > 0  # mean wind along +x pushes downwind
     assert np.std(res.state[0, :, 2]) > 0  # vertical turbulence moves the vehicle
+
+
+def test_two_wind_terms_are_refused():
+    """Every wind term applies the drag of the full air velocity: two would double it."""
+    import quadlaw
+    from quadlaw.registry import DISTURBANCES
+
+    p = quadlaw.preset("paper")
+    with pytest.raises(quadlaw.ParameterError, match="at most one wind/drag disturbance"):
+        quadlaw.simulate(p, "fl-pd", "hover", [DISTURBANCES.create("wind"), DISTURBANCES.create("gust")],
+                         duration=0.1)

@@ -7,7 +7,8 @@ check that the compiled path computes what the source says.
 
 numba invalidates a cached function only when its own file changes, not when a function it
 calls (in another file) does. So the cache lives in a directory named after a hash of every
-source file of the package: any edit, or another installed version, gets a fresh cache.
+source file that holds compiled code: any edit there, or another installed version, gets a
+fresh cache.
 The root is ``$QUADLAW_CACHE_DIR`` or ``~/.cache/quadlaw``.
 """
 
@@ -21,11 +22,14 @@ import numba
 
 
 def _source_hash() -> str:
+    """Hash of every source file that holds compiled code (or the constants it inlines)."""
     h = hashlib.sha1()
     root = Path(__file__).parent
     for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
+        text = path.read_bytes()
+        if b"njit" in text or b"pjit" in text or path.name in ("layout.py", "params.py"):
+            h.update(str(path.relative_to(root)).encode())
+            h.update(text)
     return h.hexdigest()[:16]
 
 

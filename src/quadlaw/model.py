@@ -46,12 +46,18 @@ def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
 
 
 @njit
-def _thrust_axis(phi: float, theta: float, psi: float) -> tuple[float, float, float]:
-    """b3 = R_WB e3, the third column of eq. (1) corrected (= E7's corrected row)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
+def _thrust_axis_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float):
+    """b3 = R_WB e3 from the cosines and sines of (phi, theta, psi): the third column of
+    eq. (1) corrected (= the corrected row of E7)."""
     return cp * st + ct * sf * sp, sp * st - cp * ct * sf, cf * ct
+
+
+@njit
+def _thrust_axis(phi: float, theta: float, psi: float) -> tuple[float, float, float]:
+    """b3 = R_WB e3 for Euler angles in rad."""
+    return _thrust_axis_cs(
+        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
+    )
 
 
 @njit
@@ -65,18 +71,20 @@ def _euler_rate_matrix_into(phi: float, theta: float, Rw: np.ndarray) -> None:
 
 
 @njit
-def _body_rates(phi: float, theta: float, phid: float, thetad: float, psid: float):
-    """w_B = R_omega eta_dot, eq. (3); returns (p, q, r) in rad/s."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+def _body_rates_cs(cf: float, sf: float, ct: float, st: float, phid: float, thetad: float, psid: float):
+    """w_B = R_omega eta_dot, eq. (3), from cos/sin of (phi, theta); (p, q, r) in rad/s."""
     return ct * phid - st * cf * psid, thetad + sf * psid, st * phid + cf * ct * psid
 
 
 @njit
-def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid: float):
-    """The A term of eq. (4), (d/dt R_omega) eta_dot, in rad/s^2."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+def _body_rates(phi: float, theta: float, phid: float, thetad: float, psid: float):
+    """w_B = R_omega eta_dot, eq. (3); returns (p, q, r) in rad/s."""
+    return _body_rates_cs(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), phid, thetad, psid)
+
+
+@njit
+def _euler_rate_bias_cs(cf: float, sf: float, ct: float, st: float, phid: float, thetad: float, psid: float):
+    """The A term of eq. (4), (d/dt R_omega) eta_dot (rad/s^2), from cos/sin of (phi, theta)."""
     a0 = sf * st * phid * psid - ct * cf * thetad * psid - st * thetad * phid
     a1 = cf * phid * psid
     a2 = -sf * ct * phid * psid - st * cf * thetad * psid + ct * thetad * phid
@@ -84,10 +92,16 @@ def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid:
 
 
 @njit
-def _inverse_euler_rates(phi: float, theta: float, wx: float, wy: float, wz: float):
-    """eta_dot-space vector R_omega^-1 w (closed form, errata section 2); singular at cos(phi)=0."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid: float):
+    """The A term of eq. (4), (d/dt R_omega) eta_dot, in rad/s^2."""
+    return _euler_rate_bias_cs(
+        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), phid, thetad, psid
+    )
+
+
+@njit
+def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, wx: float, wy: float, wz: float):
+    """R_omega^-1 w (closed form, errata section 2); singular at cos(phi) = 0."""
     tf = sf / cf
     return (
         ct * wx + st * wz,
@@ -105,9 +119,11 @@ def _derivative_into(
     s : (12,) state; u : (4,) wrench [T N, tau N m]; p : packed QuadParams;
     d : (6,) additive channel accelerations (m/s^2, rad/s^2).
     """
-    phi, theta, psi = s[3], s[4], s[5]
+    cf, sf = math.cos(s[3]), math.sin(s[3])
+    ct, st = math.cos(s[4]), math.sin(s[4])
+    cp, sp = math.cos(s[5]), math.sin(s[5])
     phid, thetad, psid = s[9], s[10], s[11]
-    b1, b2, b3 = _thrust_axis(phi, theta, psi)
+    b1, b2, b3 = _thrust_axis_cs(cf, sf, ct, st, cp, sp)
     t_over_m = u[0] / p[P_MASS]
     for i in range(3):
         out[i] = s[6 + i]
@@ -115,21 +131,23 @@ def _derivative_into(
     out[6] = b1 * t_over_m + d[0]
     out[7] = b2 * t_over_m + d[1]
     out[8] = b3 * t_over_m - p[P_G] + d[2]
-    wx, wy, wz = _body_rates(phi, theta, phid, thetad, psid)
-    J = p[P_J : P_J + 9]
-    hx = J[0] * wx + J[1] * wy + J[2] * wz
-    hy = J[3] * wx + J[4] * wy + J[5] * wz
-    hz = J[6] * wx + J[7] * wy + J[8] * wz
+    wx, wy, wz = _body_rates_cs(cf, sf, ct, st, phid, thetad, psid)
+    J0, J1, J2, J3, J4, J5, J6, J7, J8 = (
+        p[P_J], p[P_J + 1], p[P_J + 2], p[P_J + 3], p[P_J + 4], p[P_J + 5], p[P_J + 6], p[P_J + 7], p[P_J + 8]
+    )
+    hx = J0 * wx + J1 * wy + J2 * wz
+    hy = J3 * wx + J4 * wy + J5 * wz
+    hz = J6 * wx + J7 * wy + J8 * wz
     # eq. (6): J w_dot = tau - w x (J w)
     rx = u[1] - (wy * hz - wz * hy)
     ry = u[2] - (wz * hx - wx * hz)
     rz = u[3] - (wx * hy - wy * hx)
-    Ji = p[P_JINV : P_JINV + 9]
-    ax, ay, az = _euler_rate_bias(phi, theta, phid, thetad, psid)
-    wdx = Ji[0] * rx + Ji[1] * ry + Ji[2] * rz - ax
-    wdy = Ji[3] * rx + Ji[4] * ry + Ji[5] * rz - ay
-    wdz = Ji[6] * rx + Ji[7] * ry + Ji[8] * rz - az
-    e0, e1, e2 = _inverse_euler_rates(phi, theta, wdx, wdy, wdz)
+    k = P_JINV
+    ax, ay, az = _euler_rate_bias_cs(cf, sf, ct, st, phid, thetad, psid)
+    wdx = p[k] * rx + p[k + 1] * ry + p[k + 2] * rz - ax
+    wdy = p[k + 3] * rx + p[k + 4] * ry + p[k + 5] * rz - ay
+    wdz = p[k + 6] * rx + p[k + 7] * ry + p[k + 8] * rz - az
+    e0, e1, e2 = _inverse_euler_rates_cs(cf, sf, ct, st, wdx, wdy, wdz)
     out[9] = e0 + d[3]
     out[10] = e1 + d[4]
     out[11] = e2 + d[5]

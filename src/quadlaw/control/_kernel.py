@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from .._jit import njit
-from ..model import _body_rates, _euler_rate_bias, _rotation_into, _thrust_axis
+from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _rotation_into
 from ..params import P_G, P_J, P_MASS
 from .layout import (
     AUX_FLAGS,
@@ -160,14 +160,13 @@ def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray,
 
     J is the controller's nominal inertia, row-major (9,).
     """
-    phi, theta = s[3], s[4]
-    wx, wy, wz = _body_rates(phi, theta, s[9], s[10], s[11])
+    cf, sf = math.cos(s[3]), math.sin(s[3])
+    ct, st = math.cos(s[4]), math.sin(s[4])
+    wx, wy, wz = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
     hx = J[0] * wx + J[1] * wy + J[2] * wz
     hy = J[3] * wx + J[4] * wy + J[5] * wz
     hz = J[6] * wx + J[7] * wy + J[8] * wz
-    a0, a1, a2 = _euler_rate_bias(phi, theta, s[9], s[10], s[11])
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+    a0, a1, a2 = _euler_rate_bias_cs(cf, sf, ct, st, s[9], s[10], s[11])
     v0 = a0 + ct * up - st * cf * us
     v1 = a1 + ut + sf * us
     v2 = a2 + st * up + cf * ct * us
@@ -360,7 +359,7 @@ def _se3_step(
         wy - (RtRd[1, 0] * wd0 + RtRd[1, 1] * wd1 + RtRd[1, 2] * wd2),
         wz - (RtRd[2, 0] * wd0 + RtRd[2, 1] * wd1 + RtRd[2, 2] * wd2),
     )
-    b3a = _thrust_axis(s[3], s[4], s[5])
+    b3a = (R[0, 2], R[1, 2], R[2, 2])  # actual thrust axis b3 = R e3
     wrench[0] = fx * b3a[0] + fy * b3a[1] + fz * b3a[2]
     hx = J[0] * wx + J[1] * wy + J[2] * wz
     hy = J[3] * wx + J[4] * wy + J[5] * wz

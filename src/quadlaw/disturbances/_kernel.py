@@ -16,7 +16,7 @@ Kinds and their parameter layouts:
   signal whose hard bound is the sum of the |amplitudes|
 * ``KIND_WIND_DRAG`` (wind (3), gust amplitude (3), gust start, gust length, K,
   then for each world axis K x (amplitude, omega, phase)): air velocity
-  ``w(t) = mean + (1 - cos) gust + sum of sines`` in the world frame, acting through the
+  ``w(t) = mean + (1 - cos) gust + sum of cosines`` in the world frame, acting through the
   plant's linear drag: ``a = -R diag(drag) R^T (v - w) / m``.
 """
 

@@ -19,7 +19,7 @@ from .._jit import njit
 from ..conventions import CHANNEL_NAMES
 from ..errors import ParameterError
 from ..params import QuadParams
-from ._kernel import DIST_SCRATCH, disturbance_into
+from ._kernel import DIST_SCRATCH, KIND_WIND_DRAG, disturbance_into
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,6 +86,12 @@ def combine(
         terms.extend(d.terms(n_vehicles, rngs, params))
     if not terms:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((1, 1))
+    n_drag = sum(term.kind == KIND_WIND_DRAG for term in terms)
+    if n_drag > 1:
+        # each wind term applies the airframe drag of the full air velocity: two would count it twice
+        raise ParameterError(
+            f"at most one wind/drag disturbance (wind, gust, dryden, rotor-drag) may act at once, got {n_drag}"
+        )
     rows = 1
     for term in terms:
         if term.prm.ndim != 2 or term.prm.shape[0] not in (1, n_vehicles):

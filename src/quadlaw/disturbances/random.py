@@ -65,7 +65,8 @@ class BandLimitedRandomDelta(Disturbance):
         f_max = check_positive("f_max", self.f_max, "Hz")
         if not f_min < f_max:
             raise ParameterError(f"f_min must be < f_max ({f_max} Hz), got {self.f_min!r}")
-        object.__setattr__(self, "n_components", _check_count("n_components", self.n_components, 1, MAX_COMPONENTS))
+        n = _check_count("n_components", self.n_components, 1, MAX_COMPONENTS)
+        object.__setattr__(self, "n_components", n)
 
     def components(self, rng: np.random.Generator) -> np.ndarray:
         """One draw of the components, (K, 3): amplitude, omega (rad/s), phase (rad)."""
@@ -78,7 +79,8 @@ class BandLimitedRandomDelta(Disturbance):
 
     def terms(self, n_vehicles, rngs, params) -> list[Term]:
         c = channel_index(self.channel)
-        rows = [np.concatenate([[c, self.n_components], self.components(rng).ravel()]) for rng in rngs[:n_vehicles]]
+        head = [c, self.n_components]
+        rows = [np.concatenate([head, self.components(rng).ravel()]) for rng in rngs[:n_vehicles]]
         if len(rows) != n_vehicles:
             raise ParameterError(f"need one random generator per vehicle ({n_vehicles}), got {len(rows)}")
         return [Term(K.KIND_SUM_OF_SINES, np.array(rows))]
@@ -96,5 +98,5 @@ class BandLimitedRandomDelta(Disturbance):
 
 
 DISTURBANCES.register(
-    "random", BandLimitedRandomDelta, "band-limited random delta on one channel with a hard bound (sum of sines)"
+    "random", BandLimitedRandomDelta, "band-limited random delta on one channel, hard bound (sum of sines)"
 )

@@ -138,7 +138,7 @@ class ConstantWind(_Wind):
 
 @dataclasses.dataclass(frozen=True)
 class Gust(_Wind):
-    """Discrete "1 - cosine" gust (MIL-F-8785C sec. 3.7.3 shape) on a steady ``mean`` wind.
+    """Discrete "1 - cosine" gust (the MIL-F-8785C discrete-gust shape) on a steady ``mean`` wind.
 
     ``w(t) = mean + 0.5 (1 - cos(2 pi (t - t_start) / length)) amplitude`` for
     ``t_start <= t <= t_start + length``, ``w = mean`` otherwise; peak ``mean + amplitude`` at
@@ -188,7 +188,7 @@ class RotorDrag(_Wind):
 
 # ----------------------------------------------------------------------------- Dryden
 def dryden_low_altitude(altitude: float, w20: float = 15.0 * KNOT) -> tuple[np.ndarray, np.ndarray]:
-    """Low-altitude Dryden intensities and scales, MIL-F-8785C sec. 3.7.2.3 (= MIL-HDBK-1797).
+    """Low-altitude Dryden intensities and scales, MIL-F-8785C (= MIL-HDBK-1797).
 
     altitude : h, m above ground (0 < h <= 1000 ft = 304.8 m); w20 : wind speed at 20 ft, m/s.
     With h in ft: L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2 (ft);
@@ -238,7 +238,9 @@ def _cdf_vw(x: np.ndarray) -> np.ndarray:
     return (2.0 * np.arctan(x) - x / (1.0 + x**2)) / np.pi
 
 
-def _invert(cdf: Callable[[np.ndarray], np.ndarray], target: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def _invert(
+    cdf: Callable[[np.ndarray], np.ndarray], target: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
     """x in [lo, hi] with cdf(x) = target, by bisection (cdf increasing)."""
     lo, hi = lo.copy(), hi.copy()
     for _ in range(80):
@@ -425,5 +427,7 @@ class DrydenWind(_Wind):
 
 DISTURBANCES.register("wind", ConstantWind, "steady wind acting through the vehicle's linear drag")
 DISTURBANCES.register("gust", Gust, "1-cos discrete gust on a mean wind, through the linear drag")
-DISTURBANCES.register("dryden", DrydenWind, "Dryden turbulence (MIL-F-8785C low altitude) through the linear drag")
+DISTURBANCES.register(
+    "dryden", DrydenWind, "Dryden turbulence (MIL-F-8785C low altitude) through the linear drag"
+)
 DISTURBANCES.register("rotor-drag", RotorDrag, "linear airframe drag in still air (unmodelled dynamics)")

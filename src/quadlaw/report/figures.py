@@ -23,10 +23,23 @@ __all__ = ["new_figure", "plot_tracking", "save_figure"]
 Series = tuple[np.ndarray, np.ndarray]
 
 
-def new_figure(nrows: int = 1, ncols: int = 1, panel_size: tuple[float, float] = (5.0, 2.8), **kwargs) -> tuple[Figure, np.ndarray]:
-    """A Figure and a 2-D array (nrows, ncols) of Axes, ``panel_size`` inches per panel."""
-    fig = Figure(figsize=(panel_size[0] * ncols, panel_size[1] * nrows), layout="constrained")
+def new_figure(
+    nrows: int = 1, ncols: int = 1, panel_size: tuple[float, float] = (5.0, 2.8),
+    margins: tuple[float, float, float, float] = (0.75, 0.2, 0.6, 0.85), **kwargs,
+) -> tuple[Figure, np.ndarray]:
+    """A Figure and a 2-D array (nrows, ncols) of Axes.
+
+    panel_size : (width, height) inches per panel, labels included. margins : (left, right,
+    top, bottom) inches around the grid (room for the suptitle above and a legend below).
+    The layout is fixed (no constrained layout, which costs more than the drawing itself).
+    """
+    left, right, top, bottom = margins
+    width = panel_size[0] * ncols + left + right
+    height = panel_size[1] * nrows + top + bottom
+    fig = Figure(figsize=(width, height))
     axes = np.atleast_2d(fig.subplots(nrows, ncols, squeeze=False, **kwargs))
+    fig.subplots_adjust(left=left / width, right=1 - right / width, top=1 - top / height,
+                        bottom=bottom / height, hspace=0.55, wspace=0.28)
     return fig, axes
 
 

@@ -70,31 +70,32 @@ def _normal(rng: np.ndarray, i: int) -> float:
 
 @njit
 def _plant_rhs(
-    t: float, y: np.ndarray, mode: int, ucmd: np.ndarray, wcmd: np.ndarray, p: np.ndarray,
-    M: np.ndarray, dk: np.ndarray, do: np.ndarray, dprm: np.ndarray, out: np.ndarray,
-    d6: np.ndarray, wr: np.ndarray, dws: np.ndarray, R: np.ndarray,
+    t: float, y: np.ndarray, w: np.ndarray, mode: int, ucmd: np.ndarray, wcmd: np.ndarray,
+    p: np.ndarray, M: np.ndarray, dk: np.ndarray, do: np.ndarray, dprm: np.ndarray,
+    dy: np.ndarray, dw: np.ndarray, d6: np.ndarray, wr: np.ndarray, dws: np.ndarray, R: np.ndarray,
 ) -> None:
-    """d/dt of the plant state y (16,) = [state (12), rotor speeds (4)]."""
+    """d/dt of the plant: state y (12,) -> dy, rotor speeds w (4,) -> dw."""
     if mode == MODE_IDEAL:
         for c in range(4):
             wr[c] = ucmd[c]
-            out[12 + c] = 0.0
     elif mode == MODE_ROTORS:
-        _wrench_from_speeds(M, y[12:16], wr)
-        _motor_derivative(p, y[12:16], wcmd, out[12:16])
+        _wrench_from_speeds(M, w, wr)
+        _motor_derivative(p, w, wcmd, dw)
     else:
         _wrench_from_speeds(M, wcmd, wr)
-        for c in range(4):
-            out[12 + c] = 0.0
-    disturbance_into(dk, do, dprm, t, y[0:12], p, d6, dws, R)
-    _derivative_into(y[0:12], wr, p, d6, out[0:12])
+    if dk.shape[0] > 0:
+        disturbance_into(dk, do, dprm, t, y, p, d6, dws, R)
+    _derivative_into(y, wr, p, d6, dy)
 
 
 @njit
-def _check(y: np.ndarray, bounds: np.ndarray) -> int:
-    """Divergence reason for state y (0 = fine)."""
-    for c in range(16):
+def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray) -> int:
+    """Divergence reason for state y and rotor speeds w (0 = fine)."""
+    for c in range(12):
         if not math.isfinite(y[c]):
+            return REASON_NONFINITE
+    for c in range(4):
+        if not math.isfinite(w[c]):
             return REASON_NONFINITE
     cphi = math.cos(y[3])
     if abs(cphi) < bounds[B_COS_PHI]:
@@ -123,10 +124,14 @@ def _run_vehicle(
     log_x: np.ndarray, log_ucmd: np.ndarray, log_uapp: np.ndarray, log_w: np.ndarray,
     log_aux: np.ndarray,
 ) -> None:
-    """Advance vehicle i from step k0 to k1 (the body of ``run_batch``)."""
-    dtc = dt * ctrl_every
+    """Advance vehicle i from step k0 to k1 (the body of ``run_batch``).
+
+    The vehicle's rows are copied into local arrays first and written back at the end, so
+    the inner loop touches no row views of the batch arrays.
+    """
     if status[i] != STATUS_OK:
         return
+    dtc = dt * ctrl_every
     p = plant_p[i if plant_p.shape[0] > 1 else 0]
     pn = ctrl_p[i if ctrl_p.shape[0] > 1 else 0]
     g = gains[i if gains.shape[0] > 1 else 0]
@@ -136,22 +141,25 @@ def _run_vehicle(
     M = np.empty((4, 4))
     _mixer_into(p, M)
     Minv = np.linalg.inv(M)
-    y = np.empty(16)
-    ytmp = np.empty(16)
-    k1s, k2s, k3s, k4s = np.empty(16), np.empty(16), np.empty(16), np.empty(16)
-    d6, wr = np.empty(6), np.empty(4)
+    # local state
+    y, w = x[i].copy(), wrot[i].copy()
+    uc, wc = ucmd[i].copy(), wcmd[i].copy()
+    cs, ax, mt = cstate[i].copy(), aux[i].copy(), metrics[i].copy()
+    sat = sat_flags[i]
+    # scratch
+    yt, wt = np.empty(12), np.empty(4)
+    ky1, ky2, ky3, ky4 = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
+    kw1, kw2, kw3, kw4 = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
+    d6, wr = np.zeros(6), np.empty(4)
     dws, Rs = np.empty(DIST_SCRATCH), np.empty((3, 3))
     ws = np.empty(WS_SIZE)
     sm = np.empty(12)
-    for c in range(12):
-        y[c] = x[i, c]
-    for c in range(4):
-        y[12 + c] = wrot[i, c]
     has_noise = False
     for c in range(12):
         if noise_std[c] > 0.0:
             has_noise = True
     nb = delay + 1
+    h2, h6 = 0.5 * dt, dt / 6.0
     for k in range(k0, k1):
         t = k * dt
         if delay > 0:
@@ -172,21 +180,20 @@ def _run_vehicle(
                 for c in range(12):
                     if noise_std[c] > 0.0:
                         sm[c] += noise_std[c] * _normal(rng, i)
-            u_prev0, u_prev1, u_prev2, u_prev3 = ucmd[i, 0], ucmd[i, 1], ucmd[i, 2], ucmd[i, 3]
+            u0, u1, u2, u3 = uc[0], uc[1], uc[2], uc[3]
             if external:
                 for c in range(4):
-                    ucmd[i, c] = ext_wrench[i, c]
+                    uc[c] = ext_wrench[i, c]
                 for c in range(AUX_SIZE):
-                    aux[i, c] = 0.0
+                    ax[c] = 0.0
             else:
-                controller_step(g, pn, t, sm, r, cstate[i], ucmd[i], aux[i], ws)
+                controller_step(g, pn, t, sm, r, cs, uc, ax, ws)
             if mode != MODE_IDEAL:
-                sat_flags[i] = _allocate(p, Minv, ucmd[i], wcmd[i], ws)
+                sat = _allocate(p, Minv, uc, wc, ws)
                 if mode == MODE_ROTORS_INSTANT:
                     for c in range(4):
-                        y[12 + c] = wcmd[i, c]
+                        w[c] = wc[c]
             # running metrics on the true state
-            mt = metrics[i]
             ex, ey, ez = y[0] - r[0, 0], y[1] - r[1, 0], y[2] - r[2, 0]
             e2 = ex * ex + ey * ey + ez * ez
             e = math.sqrt(e2)
@@ -195,51 +202,56 @@ def _run_vehicle(
             mt[M_MAXE] = max(mt[M_MAXE], e)
             mt[M_LAST_E] = e
             mt[M_TIME] += dtc
-            if aux[i, AUX_FLAGS] != 0.0:
+            if ax[AUX_FLAGS] != 0.0:
                 mt[M_T_LIMITED] += dtc
                 mt[M_N_LIMITED] += 1.0
-            if sat_flags[i] != 0:
+            if sat != 0:
                 mt[M_T_SATURATED] += dtc
             if k > 0:
-                mt[M_TV] += abs(ucmd[i, 0] - u_prev0)
-                mt[M_TV + 1] += abs(ucmd[i, 1] - u_prev1)
-                mt[M_TV + 2] += abs(ucmd[i, 2] - u_prev2)
-                mt[M_TV + 3] += abs(ucmd[i, 3] - u_prev3)
-            T = ucmd[i, 0]
-            tau2 = ucmd[i, 1] ** 2 + ucmd[i, 2] ** 2 + ucmd[i, 3] ** 2
+                mt[M_TV] += abs(uc[0] - u0)
+                mt[M_TV + 1] += abs(uc[1] - u1)
+                mt[M_TV + 2] += abs(uc[2] - u2)
+                mt[M_TV + 3] += abs(uc[3] - u3)
+            T = uc[0]
+            tau2 = uc[1] * uc[1] + uc[2] * uc[2] + uc[3] * uc[3]
             mt[M_PEAK_T] = max(mt[M_PEAK_T], abs(T))
             mt[M_SS_T] += T * T * dtc
             mt[M_PEAK_TAU] = max(mt[M_PEAK_TAU], math.sqrt(tau2))
             mt[M_SS_TAU] += tau2 * dtc
         if save_every > 0 and k % save_every == 0:
-            _log(i, k // save_every, y, mode, ucmd[i], wcmd[i], M, aux[i], wr,
-                 log_x, log_ucmd, log_uapp, log_w, log_aux)
-        # classical RK4 with the wrench (or rotor command) held over the step
-        _plant_rhs(t, y, mode, ucmd[i], wcmd[i], p, M, dk, do, dp, k1s, d6, wr, dws, Rs)
-        for c in range(16):
-            ytmp[c] = y[c] + 0.5 * dt * k1s[c]
-        _plant_rhs(t + 0.5 * dt, ytmp, mode, ucmd[i], wcmd[i], p, M, dk, do, dp, k2s, d6, wr, dws, Rs)
-        for c in range(16):
-            ytmp[c] = y[c] + 0.5 * dt * k2s[c]
-        _plant_rhs(t + 0.5 * dt, ytmp, mode, ucmd[i], wcmd[i], p, M, dk, do, dp, k3s, d6, wr, dws, Rs)
-        for c in range(16):
-            ytmp[c] = y[c] + dt * k3s[c]
-        _plant_rhs(t + dt, ytmp, mode, ucmd[i], wcmd[i], p, M, dk, do, dp, k4s, d6, wr, dws, Rs)
-        for c in range(16):
-            y[c] += dt / 6.0 * (k1s[c] + 2.0 * k2s[c] + 2.0 * k3s[c] + k4s[c])
-        why = _check(y, bounds)
+            _log(i, k // save_every, y, w, mode, uc, M, ax, wr, log_x, log_ucmd, log_uapp, log_w, log_aux)
+        # classical RK4 with the wrench (or the rotor command) held over the step
+        _plant_rhs(t, y, w, mode, uc, wc, p, M, dk, do, dp, ky1, kw1, d6, wr, dws, Rs)
+        for c in range(12):
+            yt[c] = y[c] + h2 * ky1[c]
+        for c in range(4):
+            wt[c] = w[c] + h2 * kw1[c]
+        _plant_rhs(t + h2, yt, wt, mode, uc, wc, p, M, dk, do, dp, ky2, kw2, d6, wr, dws, Rs)
+        for c in range(12):
+            yt[c] = y[c] + h2 * ky2[c]
+        for c in range(4):
+            wt[c] = w[c] + h2 * kw2[c]
+        _plant_rhs(t + h2, yt, wt, mode, uc, wc, p, M, dk, do, dp, ky3, kw3, d6, wr, dws, Rs)
+        for c in range(12):
+            yt[c] = y[c] + dt * ky3[c]
+        for c in range(4):
+            wt[c] = w[c] + dt * kw3[c]
+        _plant_rhs(t + dt, yt, wt, mode, uc, wc, p, M, dk, do, dp, ky4, kw4, d6, wr, dws, Rs)
+        for c in range(12):
+            y[c] += h6 * (ky1[c] + 2.0 * ky2[c] + 2.0 * ky3[c] + ky4[c])
+        for c in range(4):
+            w[c] += h6 * (kw1[c] + 2.0 * kw2[c] + 2.0 * kw3[c] + kw4[c])
+        why = _check(y, w, bounds)
         if why != REASON_NONE:
             status[i] = STATUS_DIVERGED
             reason[i] = why
             t_div[i] = (k + 1) * dt
             break
     if status[i] == STATUS_OK and save_every > 0 and k1 == n_total and n_total % save_every == 0:
-        _log(i, n_total // save_every, y, mode, ucmd[i], wcmd[i], M, aux[i], wr,
-             log_x, log_ucmd, log_uapp, log_w, log_aux)
-    for c in range(12):
-        x[i, c] = y[c]
-    for c in range(4):
-        wrot[i, c] = y[12 + c]
+        _log(i, n_total // save_every, y, w, mode, uc, M, ax, wr, log_x, log_ucmd, log_uapp, log_w, log_aux)
+    x[i], wrot[i], ucmd[i], wcmd[i] = y, w, uc, wc
+    cstate[i], aux[i], metrics[i] = cs, ax, mt
+    sat_flags[i] = sat
 
 
 @pjit
@@ -269,7 +281,7 @@ def run_batch(
 
 @njit
 def _log(
-    i: int, j: int, y: np.ndarray, mode: int, ucmd: np.ndarray, wcmd: np.ndarray, M: np.ndarray,
+    i: int, j: int, y: np.ndarray, w: np.ndarray, mode: int, ucmd: np.ndarray, M: np.ndarray,
     aux: np.ndarray, wr: np.ndarray, log_x: np.ndarray, log_ucmd: np.ndarray,
     log_uapp: np.ndarray, log_w: np.ndarray, log_aux: np.ndarray,
 ) -> None:
@@ -280,10 +292,10 @@ def _log(
         for c in range(4):
             wr[c] = ucmd[c]
     else:
-        _wrench_from_speeds(M, y[12:16], wr)
+        _wrench_from_speeds(M, w, wr)
     for c in range(4):
         log_ucmd[i, j, c] = ucmd[c]
         log_uapp[i, j, c] = wr[c]
-        log_w[i, j, c] = y[12 + c]
+        log_w[i, j, c] = w[c]
     for c in range(aux.shape[0]):
         log_aux[i, j, c] = aux[c]
