@@ -103,11 +103,12 @@ def prepare(exp: D.Experiment) -> Prepared:
         except UnknownNameError as err:
             return Prepared(exp, [], plant, nominal, None, skipped=f"disturbance {spec.name!r} is not available ({err})")
     delta: float | None
-    if exp.assumed_delta == "3sigma":
+    if exp.assumed_delta in ("3sigma", "3sigma+mean"):
         robust = [d for d in dists if hasattr(d, "robust_delta")]
         if not robust:
             return Prepared(exp, dists, plant, nominal, None, skipped="no disturbance provides robust_delta (3 sigma)")
-        delta = float(max(np.max(np.asarray(d.robust_delta(nominal), dtype=float)[:3]) for d in robust))
+        kw = {"include_mean": True} if exp.assumed_delta == "3sigma+mean" else {}
+        delta = float(max(np.max(np.asarray(d.robust_delta(nominal, **kw), dtype=float)[:3]) for d in robust))
     else:
         delta = None if exp.assumed_delta is None else float(exp.assumed_delta)
     return Prepared(exp, dists, plant, nominal, delta)

@@ -1,0 +1,151 @@
+"""quadlaw benchmarks: medians of several runs, printed as a table (``--json``: one JSON
+object on the last line).
+
+(a) one closed-loop 10 s flight at 1 kHz, FL+PD, ideal actuators, full log, warm;
+(b) closed-loop batch throughput (same controller and plant, final state and running metrics
+    only) in vehicle-steps per second for N = 1, 100, 10 000 and 100 000;
+(c) cold start: a fresh process from ``import quadlaw`` to the first result, with a warm
+    compile cache and with an empty one.
+Baseline in the same process: the same flight through the Python-controller slow path
+(``PythonController`` wrapping the same built-in controller), so the ratio says what the
+compiled loop buys.
+
+    python benchmarks/bench.py [--json] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import quadlaw
+from quadlaw.control.evaluate import controller_output
+from quadlaw.references import Step
+
+DT = 1e-3
+REFERENCE = Step(end=(1.0, 0.0, 0.0))
+COLD_SCRIPT = (
+    "import time; t0 = time.perf_counter(); import quadlaw; "
+    "quadlaw.simulate(quadlaw.preset('paper'), 'fl-pd', 'hover', duration=0.01, save_every=0); "
+    "print(time.perf_counter() - t0)"
+)
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def single_flight_ms(params, controller, repeats: int) -> float:
+    quadlaw.simulate(params, controller, REFERENCE, duration=0.1)  # warm
+    return 1e3 * _median_time(lambda: quadlaw.simulate(params, controller, REFERENCE, duration=10.0), repeats)
+
+
+def python_path_ms(params, controller, duration: float) -> float:
+    class Wrapped(quadlaw.PythonController):
+        def compute(self, t, state, reference):
+            return controller_output(controller, params, state, reference)[0]
+
+    t = _median_time(lambda: quadlaw.simulate(params, Wrapped(), REFERENCE, duration=duration), 1)
+    return 1e3 * t * (10.0 / duration)
+
+
+def throughput(params, controller, n: int, repeats: int) -> tuple[float, float]:
+    duration = {1: 10.0, 100: 10.0, 10_000: 1.0, 100_000: 0.2}.get(n, 1.0)
+    quadlaw.simulate(params, controller, REFERENCE, duration=0.01, n_vehicles=n, save_every=0)
+    t = _median_time(
+        lambda: quadlaw.simulate(params, controller, REFERENCE, duration=duration, n_vehicles=n, save_every=0),
+        repeats,
+    )
+    return n * round(duration / DT) / t, duration
+
+
+def cold_start_s(repeats: int) -> tuple[float, float]:
+    warm = []
+    for _ in range(repeats):
+        out = subprocess.run([sys.executable, "-c", COLD_SCRIPT], capture_output=True, text=True, check=True)
+        warm.append(float(out.stdout.strip().splitlines()[-1]))
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, QUADLAW_CACHE_DIR=tmp)
+        out = subprocess.run([sys.executable, "-c", COLD_SCRIPT], capture_output=True, text=True, check=True, env=env)
+        first = float(out.stdout.strip().splitlines()[-1])
+    return statistics.median(warm), first
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON object on the last line")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, no N = 100 000")
+    args = ap.parse_args(argv)
+    repeats = 3 if args.quick else 7
+    params = quadlaw.preset("paper")
+    controller = quadlaw.make_controller("fl-pd")
+    sizes = (1, 100, 10_000) if args.quick else (1, 100, 10_000, 100_000)
+
+    single = single_flight_ms(params, controller, repeats)
+    slow = python_path_ms(params, controller, duration=1.0)
+    rates = {}
+    for n in sizes:
+        rates[str(n)], _ = throughput(params, controller, n, 3 if n >= 10_000 else repeats)
+    warm, first = cold_start_s(3 if not args.quick else 1)
+
+    rows = [
+        ("(a) single 10 s flight, full log (warm)", f"{single:.1f} ms", "< 20 ms"),
+        ("    same flight, Python-controller path", f"{slow:.0f} ms", f"x{slow / single:.0f} slower"),
+    ]
+    for n, r in rates.items():
+        rows.append((f"(b) throughput N = {int(n):,}", f"{r / 1e6:.2f} M vehicle-steps/s", ">= 5 M at 10 000"))
+    rows.append(("(c) cold start, warm compile cache", f"{warm:.2f} s", "< 2 s"))
+    rows.append(("    cold start, empty compile cache", f"{first:.1f} s", "< 15 s"))
+    try:
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(title="quadlaw benchmarks (medians)")
+        for col in ("measure", "value", "target / ratio"):
+            table.add_column(col)
+        for r in rows:
+            table.add_row(*r)
+        Console().print(table)
+    except ImportError:  # pragma: no cover
+        for r in rows:
+            print(" | ".join(r))
+    result = {
+        "single_flight_ms": single,
+        "vehicle_steps_per_s": rates,
+        "cold_start_s": {"warm_cache": warm, "empty_cache": first},
+        "python_path_single_flight_ms": slow,
+        "config": {
+            "controller": "fl-pd (closed-loop attitude derivatives)",
+            "vehicle": "paper",
+            "reference": REFERENCE.describe(),
+            "dt_s": DT,
+            "control_rate_hz": 1.0 / DT,
+            "actuators": "ideal",
+            "single_flight": "10 s, full log (save_every=1), median of %d" % repeats,
+            "throughput": "save_every=0 (final state and running metrics), durations 10/10/1/0.2 s for N = 1/100/1e4/1e5",
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+            "numba_threads": int(__import__("numba").get_num_threads()),
+            "quadlaw": quadlaw.__version__,
+        },
+    }
+    if args.json:
+        print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
