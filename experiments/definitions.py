@@ -80,8 +80,9 @@ class Experiment:
         except ``xy``.
     step_axis : unit direction of a step (step metrics use the distance along it), or None.
     step_size : m, for steps. assumed_delta : the Delta (m/s^2) the robust laws assume on the
-        position channels: a number, ``"3sigma"`` (the wind's ``robust_delta``), or None
-        (the controller default, 1.0 = the true bound of sin()).
+        position channels: a number, ``"3sigma"`` (the wind's ``robust_delta``),
+        ``"3sigma+mean"`` (plus the mean wind's steady drag) or None (the controller default,
+        1.0 = the true bound of sin()).
     mass_factor, inertia_factor : plant = nominal scaled by these; the controller believes
         the nominal preset. period : s, reference period for the growth measure (fig. 7).
     """
@@ -163,7 +164,9 @@ FIGURES = (
                "against backstepping."),
     FigureSpec("wind_dryden", "wind", "Every controller in Dryden wind",
                "Position error norm while hovering in a 5 m/s mean wind along x with Dryden "
-               "turbulence (same realization for every controller)."),
+               "turbulence (same realization for every controller). Top: the robust laws assume "
+               "Delta = 3 sigma of the turbulence; bottom (full mode only): Delta also covers the "
+               "mean wind's steady drag."),
     FigureSpec("mismatch_30pct", "mismatch", "Every controller with 30 % mass and inertia mismatch",
                "Position error norm for a step to (2, 0, 1) m when the plant is 30 % heavier "
                "(mass and inertia) than the model the controller uses."),
@@ -211,9 +214,9 @@ def _disturbed(group: str, controllers: tuple[str, ...], duration: float, with_s
     sin_x = DisturbanceSpec("state-sine", {"channel": "z", "variable": "x", "amplitude": 1.0, "wavenumber": 1.0})
     sin_t = DisturbanceSpec("sinusoid", {"channel": "z", "amplitude": 1.0, "frequency": 1.0 / (2 * math.pi)})
     cases = [
-        (f"{group}_sin_x", "z'' += sin(x), assumed Delta = 1 (true bound)", (sin_x,), None),
-        (f"{group}_sin_x_delta_0.3", "z'' += sin(x), assumed Delta = 0.3 < true bound 1", (sin_x,), LOW_DELTA),
-        (f"{group}_sin_t", "z'' += sin(t), assumed Delta = 1", (sin_t,), None),
+        (f"{group}_sin_x", "z'' += sin(x), Delta = 1 (the true bound)", (sin_x,), None),
+        (f"{group}_sin_x_delta_0.3", "z'' += sin(x), Delta = 0.3 < true bound 1", (sin_x,), LOW_DELTA),
+        (f"{group}_sin_t", "z'' += sin(t), Delta = 1", (sin_t,), None),
     ]
     return [
         Experiment(name=name, group=group, case=case, reference=ref, controllers=controllers,
@@ -240,11 +243,19 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
     out += _disturbed("fig7", ("pid", "fl-backstepping"), dist_t, not quick)
     out += _disturbed("fig8", ("fl-backstepping", "fl-smc", "fl-smc-eq"), dist_t, not quick)
     out.append(Experiment(
-        name="wind_dryden_hover", group="wind", case="hover, Dryden wind, mean 5 m/s along x",
+        name="wind_dryden_hover", group="wind", case="hover, Dryden wind 5 m/s along x, Delta = 3 sigma",
         reference=refs.Hover(), controllers=every,
         disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
         duration=4.0 if quick else 20.0, plot="error", assumed_delta="3sigma",
     ))
+    if not quick:  # the robust laws again, now with the mean wind's steady drag inside Delta
+        out.append(Experiment(
+            name="wind_dryden_hover_delta_mean", group="wind",
+            case="same wind, robust laws' Delta = 3 sigma + mean-wind drag",
+            reference=refs.Hover(), controllers=("fl-backstepping", "fl-smc", "fl-smc-eq"),
+            disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
+            duration=20.0, plot="error", assumed_delta="3sigma+mean",
+        ))
     out.append(Experiment(
         name="mismatch_step", group="mismatch", case="step to (2, 0, 1) m, plant mass and inertia x 1.3",
         reference=refs.Step(end=(2.0, 0.0, 1.0)), controllers=every, duration=step_t, plot="error",

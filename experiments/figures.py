@@ -113,6 +113,7 @@ MARKERS = {
     "largest survived": dict(marker="*", markersize=14, linestyle="none", markeredgecolor="k"),
 }
 ACTUATOR_TITLES = {"ideal": "ideal actuators", "rotors": "rotor model"}
+LEGEND_COLUMNS = 10
 
 
 def _markers(ax, lines: Lines, controllers, suffix: str) -> set[str]:
@@ -143,7 +144,7 @@ def _legend(fig: Figure, axes, markers: set[str] = frozenset()) -> None:
             handles[what] = Line2D([], [], color="0.3", **style)
             labels.append(what)
     fig.legend([handles[k] for k in labels], labels, loc="lower center", bbox_to_anchor=(0.5, 0.0),
-               ncols=min(8, len(labels)), fontsize="small", frameon=False)
+               ncols=min(LEGEND_COLUMNS, len(labels)), fontsize="small", frameon=False)
 
 
 def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: str | Path) -> Figure:

@@ -159,10 +159,15 @@ def _setup_section(out_dir: Path, controllers: Sequence[str], prepared, quick: b
     keys = list(dict.fromkeys(k for g in gains.values() for k in g))
     gain_rows = [{"gain": k, **{c: gains[c].get(k) for c in controllers}} for k in keys]
     wind = [q for q in prepared if q.exp.assumed_delta == "3sigma" and not q.skipped]
+    wind_m = [q for q in prepared if q.exp.assumed_delta == "3sigma+mean" and not q.skipped]
     wind_txt = (f"The wind experiment gives the robust laws Delta = {wind[0].delta:.4g} m/s^2 = max over axes of "
                 "`DrydenWind.robust_delta(params)` (3 sigma of the turbulence drag acceleration; the steady drag of "
-                "the mean wind is not included, the library's default)." if wind else
-                "The wind experiment did not run (see Figures).")
+                "the mean wind is not included, the library's default)" if wind else
+                "The wind experiment did not run (see Figures)")
+    if wind_m:
+        wind_txt += (f"; a second case adds the mean wind's steady drag (`include_mean=True`): Delta = "
+                     f"{wind_m[0].delta:.4g} m/s^2")
+    wind_txt += "."
     return [
         "## Setup", "",
         f"- Vehicle: preset `{D.PRESET}` (table below), hover start at rest on the reference, psi = 0.",

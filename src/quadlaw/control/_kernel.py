@@ -96,12 +96,13 @@ def outer_law(law: int, g: np.ndarray, k: int, e1: float, e2: float, sdd_d: floa
 
 @njit
 def limit_acceleration(
-    ux: float, uy: float, uz: float, g: float, vert_min: float, tilt_max: float, accel_max: float
+    ux: float, uy: float, uz: float, g: float, vert_min: float, tan_tilt_max: float, accel_max: float
 ):
     """Explicit limits on a commanded world acceleration u (m/s^2), applied before inversion.
 
     1. u_z >= vert_min (so a_z = u_z + g > 0; default -0.9 g);
-    2. tilt: |u_h| <= a_z tan(tilt_max) (horizontal part trimmed, direction kept);
+    2. tilt: |u_h| <= a_z tan(tilt_max) (horizontal part trimmed, direction kept; the caller
+       passes tan(tilt_max));
     3. thrust: |u + g e3| <= accel_max (= T_max / m): the horizontal part is trimmed first,
        then the vertical part.
     Returns (ux, uy, uz, flags) with flags bits LIMIT_VERTICAL | LIMIT_TILT | LIMIT_THRUST.
@@ -112,7 +113,7 @@ def limit_acceleration(
     if not az >= amin:
         az, flags = amin, flags | LIMIT_VERTICAL
     h = math.sqrt(ux * ux + uy * uy)
-    hmax = az * math.tan(tilt_max)
+    hmax = az * tan_tilt_max
     scale = 1.0
     if h > hmax:
         scale, flags = hmax / h, flags | LIMIT_TILT
@@ -202,18 +203,21 @@ def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
 
 @njit
 def _shift_reference(r: np.ndarray, h: float, out: np.ndarray) -> None:
-    """Taylor-shift a (4, 5) reference by h seconds using its own derivatives."""
-    for a in range(4):
-        for k in range(5):
-            acc = 0.0
-            fact = 1.0
-            hp = 1.0
-            for n in range(5 - k):
-                if n > 0:
-                    fact *= n
-                    hp *= h
-                acc += r[a, k + n] * hp / fact
-            out[a, k] = acc
+    """Taylor-shift what the position chain reads of a (4, 5) reference by h seconds:
+    position, velocity and acceleration of x, y, z (through snap) and the yaw angle."""
+    h2, h3, h4 = 0.5 * h * h, h * h * h / 6.0, h * h * h * h / 24.0
+    for a in range(3):
+        r0, r1, r2, r3, r4 = r[a, 0], r[a, 1], r[a, 2], r[a, 3], r[a, 4]
+        out[a, 0] = r0 + h * r1 + h2 * r2 + h3 * r3 + h4 * r4
+        out[a, 1] = r1 + h * r2 + h2 * r3 + h3 * r4
+        out[a, 2] = r2 + h * r3 + h2 * r4
+        out[a, 3] = r3 + h * r4
+        out[a, 4] = r4
+    out[3, 0] = r[3, 0] + h * r[3, 1] + h2 * r[3, 2]
+    out[3, 1] = r[3, 1] + h * r[3, 2]
+    out[3, 2] = r[3, 2]
+    out[3, 3] = 0.0
+    out[3, 4] = 0.0
 
 
 @njit

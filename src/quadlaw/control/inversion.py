@@ -45,11 +45,12 @@ class AccelerationLimits:
                 raise ParameterError(f"thrust_fraction must be in (0, 1], got {self.thrust_fraction!r}")
 
     def resolve(self, params: QuadParams) -> tuple[float, float, float]:
-        """(vertical_min m/s^2, tilt_max rad, accel_max m/s^2) for a vehicle."""
+        """(vertical_min m/s^2, tan(tilt_max), accel_max m/s^2) for a vehicle, as the compiled
+        limit function takes them."""
         accel_max = (
             math.inf if self.thrust_fraction is None else self.thrust_fraction * params.max_thrust / params.mass
         )
-        return self.vertical_min_g * params.g, math.radians(self.tilt_max_deg), accel_max
+        return self.vertical_min_g * params.g, math.tan(math.radians(self.tilt_max_deg)), accel_max
 
 
 @njit

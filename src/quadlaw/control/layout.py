@@ -34,7 +34,7 @@ G_DERIV = 3
 G_FILTER_WN = 4  # rad/s, bandwidth of the dirty-derivative filter
 G_DT = 5  # s, control period
 G_VERT_MIN = 6  # m/s^2, u_z >= this
-G_TILT_MAX = 7  # rad
+G_TILT_MAX = 7  # tan(tilt_max) of the commanded attitude
 G_ACCEL_MAX = 8  # m/s^2, |u + g e3| <= this (thrust limit / nominal mass)
 G_KI = 9  # 3 entries, 1/s^3: integral gains of the small-angle cascade
 G_I_MAX = 12  # m s, anti-windup clamp on each position-error integral

@@ -25,7 +25,7 @@ Series = tuple[np.ndarray, np.ndarray]
 
 def new_figure(
     nrows: int = 1, ncols: int = 1, panel_size: tuple[float, float] = (5.0, 2.8),
-    margins: tuple[float, float, float, float] = (0.75, 0.2, 0.6, 0.85), **kwargs,
+    margins: tuple[float, float, float, float] = (0.75, 0.2, 0.6, 0.9), **kwargs,
 ) -> tuple[Figure, np.ndarray]:
     """A Figure and a 2-D array (nrows, ncols) of Axes.
 
@@ -79,7 +79,7 @@ def plot_tracking(
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
-        ax.set_title(title, fontsize="medium")
+        ax.set_title(title, fontsize="small")
     ax.grid(True, alpha=0.3)
     return lines
 

@@ -29,7 +29,7 @@ STATUS_OK = 0
 STATUS_DIVERGED = 1
 REASON_NONE, REASON_NONFINITE, REASON_TILT, REASON_SINGULAR, REASON_SPEED, REASON_DISTANCE = range(6)
 
-# Bounds vector.
+# Bounds vector: cos(max tilt), min |cos phi|, max speed (m/s), max distance (m).
 B_TILT, B_COS_PHI, B_SPEED, B_DISTANCE = range(4)
 
 # Running metrics (per vehicle), accumulated at control samples on the true state.
@@ -75,16 +75,16 @@ def _plant_rhs(
     dy: np.ndarray, dw: np.ndarray, d6: np.ndarray, wr: np.ndarray, dws: np.ndarray, R: np.ndarray,
 ) -> None:
     """d/dt of the plant: state y (12,) -> dy, rotor speeds w (4,) -> dw."""
+    if dk.shape[0] > 0:
+        disturbance_into(dk, do, dprm, t, y, p, d6, dws, R)
     if mode == MODE_IDEAL:
-        for c in range(4):
-            wr[c] = ucmd[c]
-    elif mode == MODE_ROTORS:
+        _derivative_into(y, ucmd, p, d6, dy)
+        return
+    if mode == MODE_ROTORS:
         _wrench_from_speeds(M, w, wr)
         _motor_derivative(p, w, wcmd, dw)
     else:
         _wrench_from_speeds(M, wcmd, wr)
-    if dk.shape[0] > 0:
-        disturbance_into(dk, do, dprm, t, y, p, d6, dws, R)
     _derivative_into(y, wr, p, d6, dy)
 
 
@@ -101,7 +101,7 @@ def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray) -> int:
     if abs(cphi) < bounds[B_COS_PHI]:
         return REASON_SINGULAR
     ctilt = cphi * math.cos(y[4])
-    if ctilt < math.cos(bounds[B_TILT]):
+    if ctilt < bounds[B_TILT]:
         return REASON_TILT
     if y[6] * y[6] + y[7] * y[7] + y[8] * y[8] > bounds[B_SPEED] ** 2:
         return REASON_SPEED

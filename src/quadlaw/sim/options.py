@@ -35,7 +35,7 @@ class DivergenceBounds:
         check_positive("distance", self.distance, "m")
 
     def packed(self) -> np.ndarray:
-        return np.array([math.radians(self.tilt_deg), self.cos_phi_min, self.speed, self.distance])
+        return np.array([math.cos(math.radians(self.tilt_deg)), self.cos_phi_min, self.speed, self.distance])
 
 
 @dataclasses.dataclass(frozen=True)
