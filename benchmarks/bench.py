@@ -25,8 +25,6 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-
 import quadlaw
 from quadlaw.control.evaluate import controller_output
 from quadlaw.references import Step
@@ -96,6 +94,10 @@ def main(argv: list[str] | None = None) -> int:
     sizes = (1, 100, 10_000) if args.quick else (1, 100, 10_000, 100_000)
 
     single = single_flight_ms(params, controller, repeats)
+    per_mode = {
+        mode: single_flight_ms(params, quadlaw.make_controller("fl-pd", attitude_derivatives=mode), repeats)
+        for mode in ("zero", "flat", "closed-loop", "filter")
+    }
     slow = python_path_ms(params, controller, duration=1.0)
     rates = {}
     for n in sizes:
@@ -106,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         ("(a) single 10 s flight, full log (warm)", f"{single:.1f} ms", "< 20 ms"),
         ("    same flight, Python-controller path", f"{slow:.0f} ms", f"x{slow / single:.0f} slower"),
     ]
+    for mode, ms in per_mode.items():
+        rows.append((f"    same flight, attitude derivatives '{mode}'", f"{ms:.1f} ms", f"x{ms / single:.2f}"))
     for n, r in rates.items():
         rows.append((f"(b) throughput N = {int(n):,}", f"{r / 1e6:.2f} M vehicle-steps/s", ">= 5 M at 10 000"))
     rows.append(("(c) cold start, warm compile cache", f"{warm:.2f} s", "< 2 s"))
@@ -128,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         "vehicle_steps_per_s": rates,
         "cold_start_s": {"warm_cache": warm, "empty_cache": first},
         "python_path_single_flight_ms": slow,
+        "single_flight_ms_by_derivative_mode": per_mode,
         "config": {
             "controller": "fl-pd (closed-loop attitude derivatives)",
             "vehicle": "paper",
