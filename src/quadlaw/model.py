@@ -29,11 +29,9 @@ SINGULARITY_COS_PHI = 1e-6
 
 # --------------------------------------------------------------------------- compiled core
 @njit
-def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
-    """Fill ``R`` (3, 3) with R_WB = Rz(psi) Rx(phi) Ry(theta), eq. (1) corrected (E1, E2)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
+def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, R: np.ndarray) -> None:
+    """Fill ``R`` (3, 3) with R_WB = Rz(psi) Rx(phi) Ry(theta), eq. (1) corrected (E1, E2),
+    from the cosines and sines of (phi, theta, psi)."""
     R[0, 0] = cp * ct - sf * sp * st
     R[0, 1] = -cf * sp
     R[0, 2] = cp * st + ct * sf * sp
@@ -43,6 +41,14 @@ def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
     R[2, 0] = -cf * st
     R[2, 1] = sf
     R[2, 2] = cf * ct
+
+
+@njit
+def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
+    """Fill ``R`` (3, 3) with R_WB for Euler angles in rad."""
+    _rotation_cs_into(
+        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi), R
+    )
 
 
 @njit

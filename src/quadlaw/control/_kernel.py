@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from .._jit import njit
-from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _rotation_into
+from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _rotation_cs_into, _rotation_into
 from ..params import P_G, P_J, P_MASS
 from .layout import (
     AUX_FLAGS,
@@ -143,8 +143,10 @@ def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: flo
     y = ux * sp - uy * cp
     a1 = ux * cp + uy * sp
     phi = math.atan2(y, az)
-    theta = math.atan2(a1, az * math.cos(phi) + y * math.sin(phi))
-    T = m * math.sqrt(ux * ux + uy * uy + az * az)
+    # theta's denominator a_z cos(phi) + y sin(phi) is sqrt(y^2 + a_z^2) (errata section 4)
+    rho = math.sqrt(y * y + az * az)
+    theta = math.atan2(a1, rho)
+    T = m * math.sqrt(a1 * a1 + rho * rho)
     return phi, theta, T
 
 
@@ -279,8 +281,10 @@ def attitude_reference_derivatives(
         # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
         # axis b3 = R e3, and b3' = R (w x e3) = R [q, -p, 0] with the thrust held.
         R = ws[36:45].reshape((3, 3))
-        _rotation_into(s[3], s[4], s[5], R)
-        wx, wy, _ = _body_rates(s[3], s[4], s[9], s[10], s[11])
+        cf, sf = math.cos(s[3]), math.sin(s[3])
+        ct, st = math.cos(s[4]), math.sin(s[4])
+        _rotation_cs_into(cf, sf, ct, st, math.cos(s[5]), math.sin(s[5]), R)
+        wx, wy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
         t_over_m = T_c / pn[P_MASS]
         sp = ws[24:36]
         for n in range(2):

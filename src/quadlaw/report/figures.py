@@ -10,6 +10,7 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -87,8 +88,9 @@ def plot_tracking(
 def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120) -> tuple[Path, Path]:
     """Write ``fig`` as PNG and SVG next to each other (``path`` with either suffix or none).
 
-    Each file is written atomically (temporary file + :func:`os.replace`); metadata dates are
-    omitted so the same figure gives the same bytes. Returns (png_path, svg_path).
+    Each file is written atomically (temporary file + :func:`os.replace`); dates are omitted
+    and SVG ids use a fixed salt, so the same figure gives the same bytes. Returns
+    (png_path, svg_path).
     """
     base = Path(path)
     if base.suffix.lower() in (".png", ".svg"):
@@ -96,7 +98,7 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120) -> tuple[P
     out = []
     for fmt, meta in (("png", {"Software": None}), ("svg", {"Date": None})):
         target = base.with_name(base.name + "." + fmt)
-        with atomic_path(target) as tmp:
+        with atomic_path(target) as tmp, matplotlib.rc_context({"svg.hashsalt": "quadlaw"}):
             fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta)
         out.append(target)
     return out[0], out[1]

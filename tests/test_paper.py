@@ -1,0 +1,285 @@
+"""Tests of the paper-reproduction layer (``experiments/`` = ``quadlaw_experiments``).
+
+One quick run of the whole pipeline (module fixture), then: every file exists, the report
+lists C1-C6 with verdicts, figure lines equal the saved series, and each claim's verdict
+flips when the number its rule reads does.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+
+def _import_experiments():
+    """``quadlaw_experiments`` as installed (pip install -e .), else straight from experiments/."""
+    try:
+        return importlib.import_module("quadlaw_experiments")
+    except ImportError:
+        root = Path(__file__).resolve().parents[1] / "experiments"
+        spec = importlib.util.spec_from_file_location(
+            "quadlaw_experiments", root / "__init__.py", submodule_search_locations=[str(root)]
+        )
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["quadlaw_experiments"] = module
+        spec.loader.exec_module(module)
+        return module
+
+
+_import_experiments()
+from quadlaw_experiments import claims as C  # noqa: E402
+from quadlaw_experiments import definitions as D  # noqa: E402
+from quadlaw_experiments import figures as F  # noqa: E402
+from quadlaw_experiments import paper, runner  # noqa: E402
+
+from quadlaw.registry import CONTROLLERS  # noqa: E402
+from quadlaw.sim import SimResult  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    report = paper.run(out, quick=True)
+    return out, report
+
+
+# ----------------------------------------------------------------------------- the run
+def test_run_writes_every_file(quick_run):
+    out, report = quick_run
+    assert report == out / "REPORT.md" and report.exists()
+    text = report.read_text()
+    table = paper.read_metrics(out / "metrics.csv")
+    assert list(table.columns[: len(runner.REQUIRED_COLUMNS)]) == list(runner.REQUIRED_COLUMNS)
+    assert set(table["controller"]) <= set(CONTROLLERS.names())
+    assert {"pid", "fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq"} <= set(table["controller"])
+    assert set(table["actuators"]) == set(D.ACTUATORS)
+    # every figure the report references exists, and every figure of the paper is referenced
+    pngs = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text)
+    svgs = re.findall(r"\[SVG\]\(([^)]+\.svg)\)", text)
+    assert pngs and len(pngs) == len(svgs)
+    for rel in pngs + svgs:
+        assert (out / rel).is_file(), rel
+    for spec in D.FIGURES:
+        if (out / f"{spec.stem}.png").exists():
+            assert f"{spec.stem}.png" in pngs and (out / f"{spec.stem}.svg").exists()
+        else:  # only a figure whose disturbance is unavailable may be missing, and the report says so
+            assert spec.group == "wind" and "Not drawn" in text
+    # no temporary files left behind
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp") or ".tmp." in p.name]
+
+
+def test_report_lists_every_claim_with_a_verdict(quick_run):
+    text = quick_run[1].read_text()
+    for n in range(1, 7):
+        m = re.search(rf"^\| C{n} \|.*\*\*(supported|mixed|not supported)\*\*", text, re.M)
+        assert m, f"claim C{n} has no verdict row"
+        assert re.search(rf"^### C{n}: (supported|mixed|not supported)$", text, re.M)
+    assert "*Rule:*" in text and "errata" in text and "3 sigma" in text and "assumption" in text
+
+
+def test_metrics_na_where_undefined(quick_run):
+    out, _ = quick_run
+    table = paper.read_metrics(out / "metrics.csv")
+    raw = (out / "metrics.csv").read_text()
+    assert "n/a" in raw
+    circle = table[table["experiment"] == "fig6_circle_large"]
+    assert circle["overshoot"].isna().all()  # no step metrics off a step
+    steps = table[(table["group"] == "fig4") & (table["diverged"] == False)]  # noqa: E712
+    assert steps["overshoot"].notna().all() and steps["rise_time"].notna().all()
+    div = table[table["diverged"] == True]  # noqa: E712
+    assert not div.empty  # pid diverges on the 5 m step and the 1 g circle
+    assert div["rmse"].isna().all() and div["overshoot"].isna().all() and div["t_diverged"].notna().all()
+    ok = table[table["diverged"] == False]  # noqa: E712
+    assert ok["t_diverged"].isna().all() and ok["rmse"].notna().all()
+
+
+def test_figure_lines_equal_plotted_lines(quick_run):
+    out, _ = quick_run
+    data = out / "data"
+    for spec in D.FIGURES:
+        names = [D.paper_sweep(True).name] if spec.group == "sweep" else sorted(
+            p.name for p in data.iterdir()
+            if p.is_dir() and F.load_meta(p.name, data).get("group") == spec.group and not F.load_meta(p.name, data).get("skipped")
+        )
+        if not names:
+            continue
+        fig = F.draw(spec, names, data)
+        ncols = len(D.ACTUATORS)
+        assert len(fig.axes) == ncols * len(names)
+        for row, name in enumerate(names):  # one row of panels per experiment
+            expected = F.figure_lines(name, data)
+            plotted = {ln.get_gid(): ln for ax in fig.axes[row * ncols : (row + 1) * ncols]
+                       for ln in ax.get_lines() if ln.get_gid()}
+            assert set(plotted) == set(expected), (spec.stem, name)
+            for key, (x, y) in expected.items():
+                np.testing.assert_array_equal(plotted[key].get_xdata(), x, err_msg=key)
+                np.testing.assert_array_equal(plotted[key].get_ydata(), y, err_msg=key)
+                assert plotted[key].axes.get_xlabel() and plotted[key].axes.get_ylabel()
+
+
+def test_figure_lines_are_the_saved_series(quick_run):
+    out, _ = quick_run
+    data = out / "data"
+    name = "fig5_step_x_5m"
+    lines = F.figure_lines(name, data)
+    r = SimResult.load(data / name / "fl-pd__ideal.npz")
+    np.testing.assert_array_equal(lines["fl-pd [ideal]"][0], r.t)
+    np.testing.assert_array_equal(lines["fl-pd [ideal]"][1], r.state[0, :, 0])  # along x from the origin
+    np.testing.assert_array_equal(lines["reference [ideal]"][1], r.reference_of(0)[:, 0, 0])
+    # pid diverges on this step: its line stops and a marker sits on its last point
+    assert "pid [ideal] diverged" in lines
+    x, y = lines["pid [ideal]"]
+    last = np.flatnonzero(np.isfinite(y))[-1]
+    assert lines["pid [ideal] diverged"][0][0] == x[last]
+    # the sweep's lines come from its CSV
+    sw = pd.read_csv(data / "sweep_x" / "sweep.csv", na_values=["n/a"])
+    d = sw[(sw.controller == "pid") & (sw.actuators == "ideal")].sort_values("step_size")
+    s, rel = F.figure_lines("sweep_x", data)["pid [ideal]"]
+    np.testing.assert_allclose(s, d.step_size)
+    np.testing.assert_allclose(rel, d.rmse / d.step_size)
+
+
+# ----------------------------------------------------------------------------- claim rules
+def _table(rows):
+    """A metrics table with every column (NaN where a row does not say)."""
+    full = [{c: r.get(c, math.nan) for c in runner.COLUMNS} for r in rows]
+    for r in full:
+        if not isinstance(r["diverged"], bool):
+            r["diverged"] = False
+        if not isinstance(r["actuators"], str):
+            r["actuators"] = "ideal"
+    return pd.DataFrame(full)
+
+
+def _pairs(group, names, fl, pid, scale="", pid_div=()):
+    rows = []
+    for n, a, b in zip(names, fl, pid):
+        rows.append(dict(experiment=n, controller="fl-pd", group=group, scale=scale, rmse=a))
+        if n in pid_div:
+            rows.append(dict(experiment=n, controller="pid", group=group, scale=scale, diverged=True,
+                             message="diverged at t = 0.3 s because ..."))
+        else:
+            rows.append(dict(experiment=n, controller="pid", group=group, scale=scale, rmse=b))
+    return rows
+
+
+STEPS = ["s_x", "s_y", "s_diagonal"]
+
+
+def test_c1_flips():
+    base = dict(group="fig4", names=STEPS, pid=[1.0, 1.0, 1.0])
+    assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 0.9], **base))).verdict == C.SUPPORTED
+    assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 1.0], **base))).verdict == C.MIXED
+    assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 0.3], **base))).verdict == C.MIXED  # much, not slightly
+    assert C.claim_c1(_table(_pairs(fl=[1.0, 1.0, 1.0], **base))).verdict == C.NOT_SUPPORTED
+    # the rotor rows are judged separately
+    rows = _pairs(fl=[0.9, 0.9, 0.9], **base)
+    rot = [dict(r, actuators="rotors", rmse=1.0 if r["controller"] == "fl-pd" else r["rmse"]) for r in rows]
+    t = _table(rows + rot)
+    assert C.claim_c1(t, "ideal").verdict == C.SUPPORTED
+    assert C.claim_c1(t, "rotors").verdict == C.NOT_SUPPORTED
+
+
+def test_c2_flips():
+    base = dict(group="fig5", names=STEPS, pid=[1.0, 1.0, 1.0])
+    assert C.claim_c2(_table(_pairs(fl=[0.4, 0.4, 0.4], **base))).verdict == C.SUPPORTED
+    assert C.claim_c2(_table(_pairs(fl=[0.4, 0.4, 0.6], **base))).verdict == C.MIXED
+    assert C.claim_c2(_table(_pairs(fl=[0.9, 0.9, 0.9], **base, pid_div=("s_x", "s_y", "s_diagonal")))).verdict == C.SUPPORTED
+    assert C.claim_c2(_table(_pairs(fl=[0.9, 0.9, 0.9], **base))).verdict == C.NOT_SUPPORTED
+
+
+def _sweep_rows(ctrl, sizes, survived, diverged):
+    return [dict(experiment=f"sweep_x_{s:g}m", controller=ctrl, group="sweep", step_size=s, survived=ok,
+                 diverged=dv, message="diverged at ..." if dv else "ok")
+            for s, ok, dv in zip(sizes, survived, diverged)]
+
+
+def test_c3_flips():
+    sizes = [1.0, 2.0, 4.0, 8.0]
+    pid_fail = _sweep_rows("pid", sizes, [True, True, False, False], [False, False, True, True])
+    fl_ok = _sweep_rows("fl-pd", sizes, [True] * 4, [False] * 4)
+    fl_fail = _sweep_rows("fl-pd", sizes, [True, True, True, False], [False] * 4)
+    pid_ok = _sweep_rows("pid", sizes, [True] * 4, [False] * 4)
+    assert C.claim_c3(_table(pid_fail + fl_ok)).verdict == C.SUPPORTED
+    assert C.claim_c3(_table(pid_fail + fl_fail)).verdict == C.MIXED
+    assert C.claim_c3(_table(pid_ok + fl_ok)).verdict == C.NOT_SUPPORTED
+    res = C.claim_c3(_table(pid_fail + fl_ok))
+    assert res.numbers["pid largest survived (m)"] == 2.0 and res.numbers["pid first divergence (m)"] == 4.0
+
+
+def test_c4_flips():
+    small = _pairs("fig6", ["fig6_a", "fig6_b"], [0.9, 1.1], [1.0, 1.0], scale="small")
+    large = _pairs("fig6", ["fig6_c", "fig6_d"], [0.3, 0.4], [1.0, 1.0], scale="large")
+    assert C.claim_c4(_table(small + large)).verdict == C.SUPPORTED
+    large_bad = _pairs("fig6", ["fig6_c", "fig6_d"], [0.3, 0.8], [1.0, 1.0], scale="large")
+    assert C.claim_c4(_table(small + large_bad)).verdict == C.MIXED
+    small_bad = _pairs("fig6", ["fig6_a", "fig6_b"], [1.5, 1.5], [1.0, 1.0], scale="small")
+    large_none = _pairs("fig6", ["fig6_c", "fig6_d"], [0.9, 0.9], [1.0, 1.0], scale="large")
+    assert C.claim_c4(_table(small_bad + large_none)).verdict == C.NOT_SUPPORTED
+
+
+def _fig7(bs_growth=1.0, pid_growth=1.0, pid_div=False, bs_rms=0.07, pid_rms=0.2):
+    pid = dict(experiment=D.FIG7_MAIN, controller="pid", group="fig7", growth=pid_growth, rms_last_5s=pid_rms)
+    if pid_div:
+        pid = dict(experiment=D.FIG7_MAIN, controller="pid", group="fig7", diverged=True, message="diverged ...")
+    bs = dict(experiment=D.FIG7_MAIN, controller="fl-backstepping", group="fig7", growth=bs_growth, rms_last_5s=bs_rms)
+    return _table([pid, bs])
+
+
+def test_c5_flips():
+    assert C.claim_c5(_fig7(pid_div=True)).verdict == C.SUPPORTED
+    assert C.claim_c5(_fig7(pid_growth=1.5)).verdict == C.SUPPORTED
+    assert C.claim_c5(_fig7()).verdict == C.MIXED  # both bounded, backstepping smaller
+    assert C.claim_c5(_fig7(pid_rms=0.07)).verdict == C.NOT_SUPPORTED
+    assert C.claim_c5(_fig7(bs_growth=1.5, pid_div=True)).verdict == C.NOT_SUPPORTED
+
+
+def _fig8(bs_tr=0.3, smc_tr=0.5, bs_ss=0.07, smc_ss=0.03, smc_div=False):
+    rows = [dict(experiment=D.FIG8_MAIN, controller="fl-backstepping", group="fig8", iae_first_3s=bs_tr, rms_last_5s=bs_ss)]
+    if smc_div:
+        rows.append(dict(experiment=D.FIG8_MAIN, controller="fl-smc", group="fig8", diverged=True, message="d"))
+    else:
+        rows.append(dict(experiment=D.FIG8_MAIN, controller="fl-smc", group="fig8", iae_first_3s=smc_tr, rms_last_5s=smc_ss))
+    return _table(rows)
+
+
+def test_c6_flips():
+    assert C.claim_c6(_fig8()).verdict == C.SUPPORTED
+    assert C.claim_c6(_fig8(smc_ss=0.08)).verdict == C.MIXED
+    assert C.claim_c6(_fig8(bs_tr=0.6)).verdict == C.MIXED
+    assert C.claim_c6(_fig8(bs_tr=0.6, smc_ss=0.08)).verdict == C.NOT_SUPPORTED
+    assert C.claim_c6(_fig8(smc_div=True)).verdict == C.MIXED  # better transient; a diverged smc has no better steady state
+
+
+def test_every_claim_reports_rule_and_numbers():
+    t = _table(_pairs("fig4", STEPS, [0.9] * 3, [1.0] * 3))
+    for res in C.evaluate_all(t):
+        assert res.verdict in C.VERDICTS and res.rule and res.paper and isinstance(res.numbers, dict)
+
+
+# ----------------------------------------------------------------------------- definitions
+def test_definitions_are_consistent():
+    for quick in (False, True):
+        exps = D.paper_experiments(quick)
+        names = [e.name for e in exps]
+        assert len(names) == len(set(names))
+        for e in exps:
+            assert set(e.controllers) <= set(CONTROLLERS.names())
+            assert e.plot in F.AXIS_LABELS
+        groups = {e.group for e in exps} | {"sweep"}
+        assert {f.group for f in D.FIGURES} <= groups
+        for n in (D.FIG7_MAIN, D.FIG8_MAIN):
+            assert n in names
+    full = {e.name: e for e in D.paper_experiments(False)}
+    circles = [e.reference for e in full.values() if e.group == "fig6" and e.plot == "xy"]
+    acc = sorted(c.centripetal_acceleration for c in circles)
+    assert acc[0] == pytest.approx(0.197, rel=0.01) and acc[-1] == pytest.approx(9.81, rel=1e-6)
+    assert D.paper_sweep(False).grid() == [0.25 * 2**k for k in range(9)]
