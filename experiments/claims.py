@@ -43,7 +43,9 @@ class ClaimResult:
 
 
 # ----------------------------------------------------------------------------- helpers
-def _rows(table: pd.DataFrame, actuators: str, group: str | None = None, experiment: str | None = None) -> pd.DataFrame:
+def _rows(
+    table: pd.DataFrame, actuators: str, group: str | None = None, experiment: str | None = None
+) -> pd.DataFrame:
     t = table[table["actuators"] == actuators]
     if group is not None:
         t = t[t["group"] == group]
@@ -79,6 +81,12 @@ def _better(a: float, b: float) -> bool:
     return math.isfinite(a) and math.isfinite(b) and a < b * (1.0 - BETTER_TOL)
 
 
+def _short(e: str) -> str:
+    """An experiment's name without its figure prefix, for one-line summaries."""
+    head, _, rest = e.partition("_")
+    return rest if head.startswith("fig") and rest else e
+
+
 def _fmt(v: float, unit: str = "") -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
@@ -87,7 +95,9 @@ def _fmt(v: float, unit: str = "") -> str:
     return f"{v:.3g}{unit}"
 
 
-def _ratio_cases(t: pd.DataFrame, experiments: list[str]) -> tuple[dict[str, Any], list[tuple[str, float, bool, bool]]]:
+def _ratio_cases(
+    t: pd.DataFrame, experiments: list[str]
+) -> tuple[dict[str, Any], list[tuple[str, float, bool, bool]]]:
     """Per experiment: (name, rmse_fl / rmse_pid, pid diverged, fl diverged) and the numbers."""
     numbers: dict[str, Any] = {}
     cases = []
@@ -95,8 +105,11 @@ def _ratio_cases(t: pd.DataFrame, experiments: list[str]) -> tuple[dict[str, Any
         fl, pid = _get(t, e, FL, "rmse"), _get(t, e, PID, "rmse")
         pdiv, fdiv = _diverged(t, e, PID), _diverged(t, e, FL)
         ratio = fl / pid if math.isfinite(fl) and math.isfinite(pid) and pid > 0 else math.nan
-        numbers[f"{e}: RMSE fl-pd / pid (m)"] = f"{_fmt(fl)} / {_fmt(pid)}" + (" (pid diverged)" if pdiv else "") + (
-            " (fl-pd diverged)" if fdiv else "")
+        numbers[f"{e}: RMSE fl-pd / pid (m)"] = (
+            f"{_fmt(fl)} / {_fmt(pid)}"
+            + (" (pid diverged)" if pdiv else "")
+            + (" (fl-pd diverged)" if fdiv else "")
+        )
         numbers[f"{e}: ratio"] = ratio
         cases.append((e, ratio, pdiv, fdiv))
     return numbers, cases
@@ -106,9 +119,13 @@ def _same_feedforward_note(t: pd.DataFrame, cases) -> list[str]:
     close = [e for e, r, pdiv, fdiv in cases if math.isfinite(r) and abs(r - 1.0) <= 0.1]
     if not close:
         return []
-    return [f"In {len(close)} case(s) fl-pd and pid are within 10 % ({', '.join(close)}): the PID baseline "
+    return [
+        (
+            f"In {len(close)} case(s) fl-pd and pid are within 10 % ({', '.join(close)}): the PID baseline "
             "shares fl-pd's PD gains and reference feedforward and differs only by the small-angle attitude "
-            "map (phi, theta = u/g, T = m(g + u_z), tau = J u_eta), an O(tilt^2) difference at small tilt."]
+            "map (phi, theta = u/g, T = m(g + u_z), tau = J u_eta), an O(tilt^2) difference at small tilt."
+        )
+    ]
 
 
 def _divergence_note(t: pd.DataFrame, e: str, controller: str) -> str:
@@ -118,10 +135,13 @@ def _divergence_note(t: pd.DataFrame, e: str, controller: str) -> str:
     tc = _get(t, e, controller, "max_tilt_cmd_deg")
     extra = ""
     if math.isfinite(tc):
-        extra = (f"; its commanded tilt reached {tc:.0f} deg before that (the acceleration limit is 45 deg of tilt, "
-                 "but the small-angle map theta_c = u_x / g rad turns it into up to a_z / g rad = 57 deg at a_z = g, "
-                 "and T = m (g + u_z) without 1/cos(tilt) lets the vehicle sink, which raises u_z and theta_c further)"
-                 if controller.startswith("pid") else f"; its commanded tilt reached {tc:.0f} deg before that")
+        extra = (
+            f"; its commanded tilt reached {tc:.0f} deg before that (the acceleration limit is 45 deg of tilt, "
+            "but the small-angle map theta_c = u_x / g rad turns it into up to a_z / g rad = 57 deg at a_z = g, "
+            "and T = m (g + u_z) without 1/cos(tilt) lets the vehicle sink, which raises u_z and theta_c further)"
+            if controller.startswith("pid")
+            else f"; its commanded tilt reached {tc:.0f} deg before that"
+        )
     return f"{controller} in {e}: {msg}{extra}."
 
 
@@ -130,8 +150,10 @@ def _limit_notes(t: pd.DataFrame, experiments: list[str], controller: str) -> li
     for e in experiments:
         tl = _get(t, e, controller, "time_limited")
         if math.isfinite(tl) and tl > 0.5:
-            out.append(f"{controller} in {e}: an explicit acceleration limit (tilt 45 deg / thrust) was active "
-                       f"for {tl:.2f} s, so its tracking is limited by the limits, not by the control law.")
+            out.append(
+                f"{controller} in {e}: an explicit acceleration limit (tilt 45 deg / thrust) was active "
+                f"for {tl:.2f} s, so its tracking is limited by the limits, not by the control law."
+            )
     return out
 
 
@@ -141,7 +163,9 @@ def claim_c1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     t = _rows(table, actuators, group="fig4")
     exps = list(dict.fromkeys(t["experiment"]))
     numbers, cases = _ratio_cases(t, exps)
-    better = [e for e, r, pdiv, fdiv in cases if not fdiv and (pdiv or (math.isfinite(r) and r < 1 - BETTER_TOL))]
+    better = [
+        e for e, r, pdiv, fdiv in cases if not fdiv and (pdiv or (math.isfinite(r) and r < 1 - BETTER_TOL))
+    ]
     slight = [e for e, r, *_ in cases if e in better and math.isfinite(r) and r >= SLIGHTLY]
     if cases and len(slight) == len(cases):
         verdict = SUPPORTED
@@ -151,12 +175,14 @@ def claim_c1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
         verdict = NOT_SUPPORTED
     notes = [] if verdict == SUPPORTED else _same_feedforward_note(t, cases)
     return ClaimResult(
-        "C1", "Small step: feedback linearization slightly better than PID (fig. 4).",
+        "C1",
+        "Small step: feedback linearization slightly better than PID (fig. 4).",
         f"RMSE of fl-pd / pid on every 0.5 m step (x, y, diagonal): supported if {SLIGHTLY:g} <= ratio < "
         f"{1 - BETTER_TOL:g} in all of them; mixed if fl-pd is better (ratio < {1 - BETTER_TOL:g}) in some or "
         f"much better (< {SLIGHTLY:g}); not supported if it is better in none.",
-        verdict, numbers,
-        "RMSE ratio fl-pd/pid: " + ", ".join(f"{e.split('_')[2]} {_fmt(r)}" for e, r, *_ in cases),
+        verdict,
+        numbers,
+        "RMSE ratio fl-pd/pid: " + ", ".join(f"{_short(e)} {_fmt(r)}" for e, r, *_ in cases),
         tuple(notes),
     )
 
@@ -180,23 +206,35 @@ def claim_c2(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
         if pdiv:
             notes.append(_divergence_note(t, e, PID))
     return ClaimResult(
-        "C2", "Large step: feedback linearization much better than PID (fig. 5).",
+        "C2",
+        "Large step: feedback linearization much better than PID (fig. 5).",
         f"On every 5 m step (x, y, diagonal): fl-pd does not diverge and either pid diverges or RMSE fl-pd / pid "
         f"<= {MUCH:g}. Supported if this holds in all cases, mixed in some, not supported in none.",
-        verdict, numbers,
-        "; ".join(f"{e.split('_')[2]}: " + ("pid diverged" if pdiv else f"ratio {_fmt(r)}") + (", fl-pd diverged" if fdiv else "")
-                  for e, r, pdiv, fdiv in cases),
+        verdict,
+        numbers,
+        "; ".join(
+            f"{_short(e)}: "
+            + ("pid diverged" if pdiv else f"ratio {_fmt(r)}")
+            + (", fl-pd diverged" if fdiv else "")
+            for e, r, pdiv, fdiv in cases
+        ),
         tuple(notes),
     )
 
 
 def largest_survived(t: pd.DataFrame, controller: str) -> float:
-    d = t[(t["controller"] == controller) & (t["survived"].astype(str).str.lower().isin(["true", "1", "1.0", "yes"]))]
+    d = t[
+        (t["controller"] == controller)
+        & (t["survived"].astype(str).str.lower().isin(["true", "1", "1.0", "yes"]))
+    ]
     return float(d["step_size"].astype(float).max()) if not d.empty else math.nan
 
 
 def first_divergence(t: pd.DataFrame, controller: str) -> tuple[float, str]:
-    d = t[(t["controller"] == controller) & (t["diverged"].astype(str).str.lower().isin(["true", "1", "1.0", "yes"]))]
+    d = t[
+        (t["controller"] == controller)
+        & (t["diverged"].astype(str).str.lower().isin(["true", "1", "1.0", "yes"]))
+    ]
     if d.empty:
         return math.nan, ""
     d = d.sort_values("step_size")
@@ -220,21 +258,28 @@ def claim_c3(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     else:
         verdict = NOT_SUPPORTED
     numbers = {
-        "largest step tried (m)": s_max, "pid largest survived (m)": pid_best, "pid first divergence (m)": pid_div,
-        "fl-pd largest survived (m)": fl_best, "fl-pd first divergence (m)": fl_div,
+        "largest step tried (m)": s_max,
+        "pid largest survived (m)": pid_best,
+        "pid first divergence (m)": pid_div,
+        "fl-pd largest survived (m)": fl_best,
+        "fl-pd first divergence (m)": fl_div,
     }
     notes = []
     if pid_msg:
         notes.append(f"pid at {pid_div:.4g} m: {pid_msg}")
     if not pid_unstable:
-        notes.append("pid never diverged in the sweep; a failure to survive (if any) was a residual error, "
-                     "not instability.")
+        notes.append(
+            "pid never diverged in the sweep; a failure to survive (if any) was a residual error, "
+            "not instability."
+        )
     return ClaimResult(
-        "C3", "Increasing the step drives PID unstable while feedback linearization stays excellent.",
+        "C3",
+        "Increasing the step drives PID unstable while feedback linearization stays excellent.",
         "Step sizes 0.25 m x 2^k up to 64 m along x, then bisection; survive = not diverged and |e| < 5 cm at "
         "the end. Supported if pid diverges at some size and fl-pd survives every size; mixed if pid diverges "
         "and fl-pd survives a larger step than pid but not all; otherwise not supported.",
-        verdict, numbers,
+        verdict,
+        numbers,
         f"pid survives up to {_fmt(pid_best, ' m')} (diverges from {_fmt(pid_div, ' m')}); "
         f"fl-pd survives up to {_fmt(fl_best, ' m')} of {_fmt(s_max, ' m')}",
         tuple(notes),
@@ -248,7 +293,9 @@ def claim_c4(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     large = list(dict.fromkeys(t[t["scale"] == "large"]["experiment"]))
     n_s, cs = _ratio_cases(t, small)
     n_l, cl = _ratio_cases(t, large)
-    small_ok = [e for e, r, pdiv, fdiv in cs if not fdiv and (pdiv or (math.isfinite(r) and r <= SIMILAR_HIGH))]
+    small_ok = [
+        e for e, r, pdiv, fdiv in cs if not fdiv and (pdiv or (math.isfinite(r) and r <= SIMILAR_HIGH))
+    ]
     large_ok = [e for e, r, pdiv, fdiv in cl if not fdiv and (pdiv or (math.isfinite(r) and r <= MUCH))]
     s_all = bool(cs) and len(small_ok) == len(cs)
     l_all = bool(cl) and len(large_ok) == len(cl)
@@ -264,18 +311,24 @@ def claim_c4(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
             notes += _limit_notes(t, [e], FL)
             fl_last, pid_last = _get(t, e, FL, "rms_last_5s"), _get(t, e, PID, "rms_last_5s")
             if math.isfinite(fl_last) and math.isfinite(pid_last):
-                notes.append(f"{e}: over the last 5 s the RMS error is fl-pd {fl_last:.3g} m vs pid {pid_last:.3g} m "
-                             "(the whole-run RMSE also contains the start from rest while the reference moves).")
+                notes.append(
+                    f"{e}: over the last 5 s the RMS error is fl-pd {fl_last:.3g} m vs pid {pid_last:.3g} m "
+                    "(the whole-run RMSE also contains the start from rest while the reference moves)."
+                )
         if pdiv:
             notes.append(_divergence_note(t, e, PID))
     return ClaimResult(
-        "C4", "Sinusoid/circle: similar or slightly better when small, much better with FL when large (fig. 6).",
+        "C4",
+        "Sinusoid/circle: similar or slightly better when small, much better with FL when large (fig. 6).",
         f"Small cases (0.02 g): RMSE fl-pd / pid <= {SIMILAR_HIGH:g} (similar or better). Large cases (0.2 g and "
         f"1 g): pid diverges or the ratio <= {MUCH:g}; fl-pd must not diverge. Supported if every case holds, "
         "mixed if some do, not supported if none.",
-        verdict, {**n_s, **n_l},
-        "small: " + ", ".join(f"{e[5:]} {_fmt(r)}" for e, r, *_ in cs) + "; large: "
-        + ", ".join(f"{e[5:]} " + ("pid diverged" if pdiv else _fmt(r)) for e, r, pdiv, _ in cl),
+        verdict,
+        {**n_s, **n_l},
+        "small: "
+        + ", ".join(f"{_short(e)} {_fmt(r)}" for e, r, *_ in cs)
+        + "; large: "
+        + ", ".join(f"{_short(e)} " + ("pid diverged" if pdiv else _fmt(r)) for e, r, pdiv, _ in cl),
         tuple(notes),
     )
 
@@ -303,27 +356,38 @@ def claim_c5(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     for ex in (x for x in (D.FIG7_MAIN, D.FIG7_LOW_DELTA, D.FIG7_SIN_T) if x in present):
         for c in (PID, BS):
             numbers[f"{ex}: {c} diverged / growth / RMS last 5 s (m)"] = (
-                f"{_fmt(_diverged(t, ex, c))} / {_fmt(_get(t, ex, c, 'growth'))} / {_fmt(_get(t, ex, c, 'rms_last_5s'))}")
+                f"{_fmt(_diverged(t, ex, c))} / {_fmt(_get(t, ex, c, 'growth'))} / {_fmt(_get(t, ex, c, 'rms_last_5s'))}"
+            )
     notes = []
     if not pid_div:
-        notes.append(f"pid does not diverge: its error stays bounded (growth {_fmt(_get(t, e, PID, 'growth'))}, "
-                     f"RMS over the last 5 s {_fmt(pid_ss, ' m')}). The disturbance is bounded (|sin x| <= 1 m/s^2) "
-                     "and enters a loop that is exponentially stable (same PD poles as fl-pd), so a bounded error "
-                     "is what linear theory predicts; backstepping only makes it smaller.")
+        notes.append(
+            f"pid does not diverge: its error stays bounded (growth {_fmt(_get(t, e, PID, 'growth'))}, "
+            f"RMS over the last 5 s {_fmt(pid_ss, ' m')}). The disturbance is bounded (|sin x| <= 1 m/s^2) "
+            "and enters a loop that is exponentially stable (same PD poles as fl-pd), so a bounded error "
+            "is what linear theory predicts; backstepping only makes it smaller."
+        )
     lo = _get(t, D.FIG7_LOW_DELTA, BS, "rms_last_5s")
     if math.isfinite(lo) and math.isfinite(bs_ss):
-        notes.append(f"With the assumed Delta = {D.LOW_DELTA:g} < 1, backstepping's RMS over the last 5 s is "
-                     f"{lo:.4g} m vs {bs_ss:.4g} m with Delta = 1: inside the boundary layer (eps = eta^2/kappa) "
-                     "the robust term is a linear gain kappa whatever Delta is, so Delta only matters outside it.")
+        notes.append(
+            f"With the assumed Delta = {D.LOW_DELTA:g} < 1, backstepping's RMS over the last 5 s is "
+            f"{lo:.4g} m vs {bs_ss:.4g} m with Delta = 1: inside the boundary layer (eps = eta^2/kappa) "
+            "the robust term is a linear gain kappa whatever Delta is, so Delta only matters outside it."
+        )
     return ClaimResult(
-        "C5", "Fig. 7: with z'' += sin(x) the error converges for backstepping and diverges for PID.",
+        "C5",
+        "Fig. 7: with z'' += sin(x) the error converges for backstepping and diverges for PID.",
         f"Case {e} (x follows a 2 m, 0.1 Hz sinusoid). Bounded = not diverged and max |e| over the last reference "
         f"period <= {GROWTH_MAX:g} x the period before; diverging = diverged or that growth > {GROWTH_MAX:g}. "
         "Supported if fl-backstepping is bounded and pid diverges; mixed if both are bounded but backstepping's "
         "RMS error over the last 5 s is smaller; otherwise not supported.",
-        verdict, numbers,
+        verdict,
+        numbers,
         f"fl-backstepping growth {_fmt(_get(t, e, BS, 'growth'))}, RMS last 5 s {_fmt(bs_ss, ' m')}; pid "
-        + ("diverged" if _diverged(t, e, PID) else f"growth {_fmt(_get(t, e, PID, 'growth'))}, RMS last 5 s {_fmt(pid_ss, ' m')}"),
+        + (
+            "diverged"
+            if _diverged(t, e, PID)
+            else f"growth {_fmt(_get(t, e, PID, 'growth'))}, RMS last 5 s {_fmt(pid_ss, ' m')}"
+        ),
         tuple(notes),
     )
 
@@ -345,8 +409,7 @@ def claim_c6(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
         "IAE over [0, 3] s, fl-backstepping / fl-smc (m s)": f"{_fmt(bs_tr)} / {_fmt(smc_tr)}",
         "RMS error over the last 5 s, fl-backstepping / fl-smc (m)": f"{_fmt(bs_ss)} / {_fmt(smc_ss)}",
         "fl-smc-eq IAE [0, 3] s / RMS last 5 s": f"{_fmt(val('fl-smc-eq', 'iae_first_3s'))} / {_fmt(val('fl-smc-eq', 'rms_last_5s'))}",
-        "chattering fl-backstepping / fl-smc / fl-smc-eq (N/s + N m/s)":
-            f"{_fmt(val(BS, 'chattering'))} / {_fmt(val(SMC, 'chattering'))} / {_fmt(val('fl-smc-eq', 'chattering'))}",
+        "chattering fl-backstepping / fl-smc / fl-smc-eq (N/s + N m/s)": f"{_fmt(val(BS, 'chattering'))} / {_fmt(val(SMC, 'chattering'))} / {_fmt(val('fl-smc-eq', 'chattering'))}",
     }
     notes = []
     if not transient:
@@ -354,11 +417,13 @@ def claim_c6(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     if not steady:
         notes.append("fl-smc's steady-state error is not smaller than backstepping's by this measure.")
     return ClaimResult(
-        "C6", "Fig. 8: backstepping has the better transient, sliding mode the better steady state.",
+        "C6",
+        "Fig. 8: backstepping has the better transient, sliding mode the better steady state.",
         f"Case {e}: transient = IAE of |e| over the first {D.TRANSIENT_WINDOW:g} s, steady state = RMS |e| over "
         f"the last {D.STEADY_WINDOW:g} s (a diverged run counts as infinitely bad). 'Better' = smaller by more "
         f"than {BETTER_TOL:.0%}. Supported if both hold, mixed if one does, not supported if neither.",
-        verdict, numbers,
+        verdict,
+        numbers,
         f"IAE 0-3 s: backstepping {_fmt(bs_tr)} vs smc {_fmt(smc_tr)} m s; RMS last 5 s: backstepping "
         f"{_fmt(bs_ss)} vs smc {_fmt(smc_ss)} m",
         tuple(notes),

@@ -39,7 +39,7 @@ DIRECTIONS = {
 G = 9.81
 
 # fig. 7/8: the paper's z'' += sin(x), with x driven by a sinusoid reference (our reading).
-FIG7_REFERENCE = dict(amplitude=(2.0, 0.0, 0.0), frequency=(0.1, 0.1, 0.1))  # m, Hz
+FIG7_REFERENCE = {"amplitude": (2.0, 0.0, 0.0), "frequency": (0.1, 0.1, 0.1)}  # m, Hz
 FIG7_PERIOD = 10.0  # s, period of that reference
 TRUE_BOUND = 1.0  # m/s^2, |sin(.)| <= 1: the disturbance's true bound
 LOW_DELTA = 0.3  # m/s^2, an assumed Delta below the true bound
@@ -141,49 +141,92 @@ class FigureSpec:
 
 
 FIGURES = (
-    FigureSpec("fig4_small_steps", "fig4", "Fig. 4: small position steps (0.5 m)",
-               "Position along the step direction after a 0.5 m step along x, along y and along the "
-               "horizontal diagonal; reference dashed."),
-    FigureSpec("fig5_large_steps", "fig5", "Fig. 5: large position steps (5 m)",
-               "As fig. 4 with 5 m steps. A cross marks where a run diverged (the simulator stops a "
-               "vehicle that leaves the divergence bounds, e.g. tilt > 85 deg)."),
-    FigureSpec("sweep_step_size", "sweep", "Step-size sweep along x (claim C3)",
-               "RMSE over 20 s divided by the step size, against the step size (log x). Crosses: "
-               "runs that diverged (RMSE up to the divergence); star: largest survived step "
-               "(not diverged and |error| < 5 cm at 20 s)."),
-    FigureSpec("fig6_sinusoid_circle", "fig6", "Fig. 6: sinusoid and circle tracking",
-               "Sinusoids in x (x against t) and horizontal circles (ground track) at small and "
-               "large amplitude/frequency; the circles have centripetal accelerations of 0.02 g and 1 g."),
-    FigureSpec("fig7_disturbance_pid_vs_backstepping", "fig7",
-               "Fig. 7: z'' += sin(x), backstepping vs PID",
-               "Altitude z against t (reference z = 0 dashed) while x follows a 2 m, 0.1 Hz sinusoid; "
-               "rows: the true bound as Delta, an assumed Delta of 0.3 < 1, and z'' += sin(t)."),
-    FigureSpec("fig8_disturbance_smc_vs_backstepping", "fig8",
-               "Fig. 8: z'' += sin(x), sliding mode vs backstepping",
-               "As fig. 7 for the sliding-mode laws (paper's law and with equivalent control) "
-               "against backstepping."),
-    FigureSpec("wind_dryden", "wind", "Every controller in Dryden wind",
-               "Position error norm while hovering in a 5 m/s mean wind along x with Dryden "
-               "turbulence (same realization for every controller). Top: the robust laws assume "
-               "Delta = 3 sigma of the turbulence; bottom (full mode only): Delta also covers the "
-               "mean wind's steady drag."),
-    FigureSpec("mismatch_30pct", "mismatch", "Every controller with 30 % mass and inertia mismatch",
-               "Position error norm for a step to (2, 0, 1) m when the plant is 30 % heavier "
-               "(mass and inertia) than the model the controller uses."),
+    FigureSpec(
+        "fig4_small_steps",
+        "fig4",
+        "Fig. 4: small position steps (0.5 m)",
+        "Position along the step direction after a 0.5 m step along x, along y and along the "
+        "horizontal diagonal; reference dashed.",
+    ),
+    FigureSpec(
+        "fig5_large_steps",
+        "fig5",
+        "Fig. 5: large position steps (5 m)",
+        "As fig. 4 with 5 m steps. A cross marks where a run diverged (the simulator stops a "
+        "vehicle that leaves the divergence bounds, e.g. tilt > 85 deg).",
+    ),
+    FigureSpec(
+        "sweep_step_size",
+        "sweep",
+        "Step-size sweep along x (claim C3)",
+        "RMSE over 20 s divided by the step size, against the step size (log x). Crosses: "
+        "runs that diverged (RMSE up to the divergence); star: largest survived step "
+        "(not diverged and |error| < 5 cm at 20 s).",
+    ),
+    FigureSpec(
+        "fig6_sinusoid_circle",
+        "fig6",
+        "Fig. 6: sinusoid and circle tracking",
+        "Sinusoids in x (x against t) and horizontal circles (ground track) at small and "
+        "large amplitude/frequency; the circles have centripetal accelerations of 0.02 g and 1 g.",
+    ),
+    FigureSpec(
+        "fig7_disturbance_pid_vs_backstepping",
+        "fig7",
+        "Fig. 7: z'' += sin(x), backstepping vs PID",
+        "Altitude z against t (reference z = 0 dashed) while x follows a 2 m, 0.1 Hz sinusoid; "
+        "rows: the true bound as Delta, an assumed Delta of 0.3 < 1, and z'' += sin(t).",
+    ),
+    FigureSpec(
+        "fig8_disturbance_smc_vs_backstepping",
+        "fig8",
+        "Fig. 8: z'' += sin(x), sliding mode vs backstepping",
+        "As fig. 7 for the sliding-mode laws (paper's law and with equivalent control) against backstepping.",
+    ),
+    FigureSpec(
+        "wind_dryden",
+        "wind",
+        "Every controller in Dryden wind",
+        "Position error norm while hovering in a 5 m/s mean wind along x with Dryden "
+        "turbulence (same realization for every controller). Top: the robust laws assume "
+        "Delta = 3 sigma of the turbulence; bottom (full mode only): Delta also covers the "
+        "mean wind's steady drag.",
+    ),
+    FigureSpec(
+        "mismatch_30pct",
+        "mismatch",
+        "Every controller with 30 % mass and inertia mismatch",
+        "Position error norm for a step to (2, 0, 1) m when the plant is 30 % heavier "
+        "(mass and inertia) than the model the controller uses.",
+    ),
 )
 
 
-def _steps(group: str, size: float, controllers: tuple[str, ...], duration: float, scale: str,
-           directions: tuple[str, ...]) -> list[Experiment]:
+def _steps(
+    group: str,
+    size: float,
+    controllers: tuple[str, ...],
+    duration: float,
+    scale: str,
+    directions: tuple[str, ...],
+) -> list[Experiment]:
     out = []
     for case in directions:
         u = DIRECTIONS[case]
-        out.append(Experiment(
-            name=f"{group}_step_{case}_{size:g}m", group=group, case=f"{size:g} m step along {case}",
-            reference=refs.Step(start=(0.0, 0.0, 0.0), end=tuple(size * c for c in u)),
-            controllers=controllers, duration=duration, scale=scale, plot="axis",
-            step_axis=u, step_size=size,
-        ))
+        out.append(
+            Experiment(
+                name=f"{group}_step_{case}_{size:g}m",
+                group=group,
+                case=f"{size:g} m step along {case}",
+                reference=refs.Step(start=(0.0, 0.0, 0.0), end=tuple(size * c for c in u)),
+                controllers=controllers,
+                duration=duration,
+                scale=scale,
+                plot="axis",
+                step_axis=u,
+                step_size=size,
+            )
+        )
     return out
 
 
@@ -191,27 +234,65 @@ def _fig6(controllers: tuple[str, ...], duration: float, keys: tuple[str, ...] |
     f_1g = math.sqrt(G / 5.0) / (2 * math.pi)  # r w^2 = g at r = 5 m
     f_sin_1g = math.sqrt(G / 0.5) / (2 * math.pi)  # A w^2 = g at A = 0.5 m
     cases = [
-        ("sin_small", "sinusoid 0.5 m, 0.1 Hz (peak 0.02 g)", "small",
-         refs.Sinusoid(amplitude=(0.5, 0, 0), frequency=(0.1, 0.1, 0.1)), "x"),
-        ("sin_large_amplitude", "sinusoid 5 m, 0.1 Hz (peak 0.2 g)", "large",
-         refs.Sinusoid(amplitude=(5.0, 0, 0), frequency=(0.1, 0.1, 0.1)), "x"),
-        ("sin_large_frequency", f"sinusoid 0.5 m, {f_sin_1g:.3g} Hz (peak 1 g)", "large",
-         refs.Sinusoid(amplitude=(0.5, 0, 0), frequency=(f_sin_1g, 0.1, 0.1)), "x"),
-        ("circle_small", "circle r = 0.5 m, 0.1 Hz (0.02 g)", "small",
-         refs.Circle(radius=0.5, frequency=0.1), "xy"),
-        ("circle_large", f"circle r = 5 m, {f_1g:.3g} Hz (1 g)", "large",
-         refs.Circle(radius=5.0, frequency=f_1g), "xy"),
+        (
+            "sin_small",
+            "sinusoid 0.5 m, 0.1 Hz (peak 0.02 g)",
+            "small",
+            refs.Sinusoid(amplitude=(0.5, 0, 0), frequency=(0.1, 0.1, 0.1)),
+            "x",
+        ),
+        (
+            "sin_large_amplitude",
+            "sinusoid 5 m, 0.1 Hz (peak 0.2 g)",
+            "large",
+            refs.Sinusoid(amplitude=(5.0, 0, 0), frequency=(0.1, 0.1, 0.1)),
+            "x",
+        ),
+        (
+            "sin_large_frequency",
+            f"sinusoid 0.5 m, {f_sin_1g:.3g} Hz (peak 1 g)",
+            "large",
+            refs.Sinusoid(amplitude=(0.5, 0, 0), frequency=(f_sin_1g, 0.1, 0.1)),
+            "x",
+        ),
+        (
+            "circle_small",
+            "circle r = 0.5 m, 0.1 Hz (0.02 g)",
+            "small",
+            refs.Circle(radius=0.5, frequency=0.1),
+            "xy",
+        ),
+        (
+            "circle_large",
+            f"circle r = 5 m, {f_1g:.3g} Hz (1 g)",
+            "large",
+            refs.Circle(radius=5.0, frequency=f_1g),
+            "xy",
+        ),
     ]
     return [
-        Experiment(name=f"fig6_{key}", group="fig6", case=case, reference=ref, controllers=controllers,
-                   duration=duration, scale=scale, plot=plot)
-        for key, case, scale, ref, plot in cases if keys is None or key in keys
+        Experiment(
+            name=f"fig6_{key}",
+            group="fig6",
+            case=case,
+            reference=ref,
+            controllers=controllers,
+            duration=duration,
+            scale=scale,
+            plot=plot,
+        )
+        for key, case, scale, ref, plot in cases
+        if keys is None or key in keys
     ]
 
 
-def _disturbed(group: str, controllers: tuple[str, ...], duration: float, with_sin_t: bool) -> list[Experiment]:
+def _disturbed(
+    group: str, controllers: tuple[str, ...], duration: float, with_sin_t: bool
+) -> list[Experiment]:
     ref = refs.Sinusoid(**FIG7_REFERENCE)
-    sin_x = DisturbanceSpec("state-sine", {"channel": "z", "variable": "x", "amplitude": 1.0, "wavenumber": 1.0})
+    sin_x = DisturbanceSpec(
+        "state-sine", {"channel": "z", "variable": "x", "amplitude": 1.0, "wavenumber": 1.0}
+    )
     sin_t = DisturbanceSpec("sinusoid", {"channel": "z", "amplitude": 1.0, "frequency": 1.0 / (2 * math.pi)})
     cases = [
         (f"{group}_sin_x", "z'' += sin(x), Delta = 1 (the true bound)", (sin_x,), None),
@@ -219,9 +300,20 @@ def _disturbed(group: str, controllers: tuple[str, ...], duration: float, with_s
         (f"{group}_sin_t", "z'' += sin(t), Delta = 1", (sin_t,), None),
     ]
     return [
-        Experiment(name=name, group=group, case=case, reference=ref, controllers=controllers,
-                   disturbances=dist, duration=duration, plot="z", assumed_delta=delta, period=FIG7_PERIOD)
-        for name, case, dist, delta in cases if with_sin_t or not name.endswith("_sin_t")
+        Experiment(
+            name=name,
+            group=group,
+            case=case,
+            reference=ref,
+            controllers=controllers,
+            disturbances=dist,
+            duration=duration,
+            plot="z",
+            assumed_delta=delta,
+            period=FIG7_PERIOD,
+        )
+        for name, case, dist, delta in cases
+        if with_sin_t or not name.endswith("_sin_t")
     ]
 
 
@@ -242,30 +334,53 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
     out += _fig6(pair if quick else every, track_t, fig6_keys)
     out += _disturbed("fig7", ("pid", "fl-backstepping"), dist_t, not quick)
     out += _disturbed("fig8", ("fl-backstepping", "fl-smc", "fl-smc-eq"), dist_t, not quick)
-    out.append(Experiment(
-        name="wind_dryden_hover", group="wind", case="hover, Dryden wind 5 m/s along x, Delta = 3 sigma",
-        reference=refs.Hover(), controllers=every,
-        disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
-        duration=4.0 if quick else 20.0, plot="error", assumed_delta="3sigma",
-    ))
-    if not quick:  # the robust laws again, now with the mean wind's steady drag inside Delta
-        out.append(Experiment(
-            name="wind_dryden_hover_delta_mean", group="wind",
-            case="same wind, robust laws' Delta = 3 sigma + mean-wind drag",
-            reference=refs.Hover(), controllers=("fl-backstepping", "fl-smc", "fl-smc-eq"),
+    out.append(
+        Experiment(
+            name="wind_dryden_hover",
+            group="wind",
+            case="hover, Dryden wind 5 m/s along x, Delta = 3 sigma",
+            reference=refs.Hover(),
+            controllers=every,
             disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
-            duration=20.0, plot="error", assumed_delta="3sigma+mean",
-        ))
-    out.append(Experiment(
-        name="mismatch_step", group="mismatch", case="step to (2, 0, 1) m, plant mass and inertia x 1.3",
-        reference=refs.Step(end=(2.0, 0.0, 1.0)), controllers=every, duration=step_t, plot="error",
-        mass_factor=1.3, inertia_factor=1.3,
-    ))
+            duration=4.0 if quick else 20.0,
+            plot="error",
+            assumed_delta="3sigma",
+        )
+    )
+    if not quick:  # the robust laws again, now with the mean wind's steady drag inside Delta
+        out.append(
+            Experiment(
+                name="wind_dryden_hover_delta_mean",
+                group="wind",
+                case="same wind, robust laws' Delta = 3 sigma + mean-wind drag",
+                reference=refs.Hover(),
+                controllers=("fl-backstepping", "fl-smc", "fl-smc-eq"),
+                disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
+                duration=20.0,
+                plot="error",
+                assumed_delta="3sigma+mean",
+            )
+        )
+    out.append(
+        Experiment(
+            name="mismatch_step",
+            group="mismatch",
+            case="step to (2, 0, 1) m, plant mass and inertia x 1.3",
+            reference=refs.Step(end=(2.0, 0.0, 1.0)),
+            controllers=every,
+            duration=step_t,
+            plot="error",
+            mass_factor=1.3,
+            inertia_factor=1.3,
+        )
+    )
     return out
 
 
 def paper_sweep(quick: bool = False) -> Sweep:
     """The step-size sweep along x of claim C3."""
     if quick:
-        return Sweep("sweep_x", DIRECTIONS["x"], ("pid", "fl-pd"), ratio=4.0, bisect_rounds=1, bisect_points=3)
+        return Sweep(
+            "sweep_x", DIRECTIONS["x"], ("pid", "fl-pd"), ratio=4.0, bisect_rounds=1, bisect_points=3
+        )
     return Sweep("sweep_x", DIRECTIONS["x"], ALL_CONTROLLERS)

@@ -109,8 +109,8 @@ def _sweep_lines(name: str, data_dir: Path, meta: dict) -> Lines:
 
 
 MARKERS = {
-    "diverged": dict(marker="x", markersize=9, markeredgewidth=2, linestyle="none"),
-    "largest survived": dict(marker="*", markersize=14, linestyle="none", markeredgecolor="k"),
+    "diverged": {"marker": "x", "markersize": 9, "markeredgewidth": 2, "linestyle": "none"},
+    "largest survived": {"marker": "*", "markersize": 14, "linestyle": "none", "markeredgecolor": "k"},
 }
 ACTUATOR_TITLES = {"ideal": "ideal actuators", "rotors": "rotor model"}
 LEGEND_COLUMNS = 10
@@ -138,13 +138,19 @@ def _legend(fig: Figure, axes, markers: set[str] = frozenset()) -> None:
             if lab not in handles and not lab.startswith("_"):
                 handles[lab] = h
                 labels.append(lab)
-    for what in MARKERS:
+    for what, style in MARKERS.items():
         if what in markers:
-            style = {k: v for k, v in MARKERS[what].items()}
             handles[what] = Line2D([], [], color="0.3", **style)
             labels.append(what)
-    fig.legend([handles[k] for k in labels], labels, loc="lower center", bbox_to_anchor=(0.5, 0.0),
-               ncols=min(LEGEND_COLUMNS, len(labels)), fontsize="small", frameon=False)
+    fig.legend(
+        [handles[k] for k in labels],
+        labels,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncols=min(LEGEND_COLUMNS, len(labels)),
+        fontsize="small",
+        frameon=False,
+    )
 
 
 def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: str | Path) -> Figure:
@@ -159,11 +165,21 @@ def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: s
         xlabel, ylabel = AXIS_LABELS[meta["plot"]]
         for c, act in enumerate(D.ACTUATORS):
             suffix = f" [{act}]"
-            series = {k[: -len(suffix)]: v for k, v in lines.items()
-                      if k.endswith(suffix) and not k.startswith("reference")}
+            series = {
+                k[: -len(suffix)]: v
+                for k, v in lines.items()
+                if k.endswith(suffix) and not k.startswith("reference")
+            }
             ax = axes[r, c]
-            plot_tracking(ax, series, lines.get("reference" + suffix), xlabel=xlabel, ylabel=ylabel,
-                          title=f"{meta['case']} ({ACTUATOR_TITLES.get(act, act)})", gid_suffix=suffix)
+            plot_tracking(
+                ax,
+                series,
+                lines.get("reference" + suffix),
+                xlabel=xlabel,
+                ylabel=ylabel,
+                title=f"{meta['case']} ({ACTUATOR_TITLES.get(act, act)})",
+                gid_suffix=suffix,
+            )
             drawn |= _markers(ax, lines, list(series), suffix)
             if meta["plot"] == "xy":
                 ax.set_aspect("equal", adjustable="datalim")
@@ -184,8 +200,16 @@ def draw_sweep(spec: D.FigureSpec, name: str, data_dir: str | Path) -> Figure:
         ax = axes[0, c]
         suffix = f" [{act}]"
         series = {ctrl: lines[ctrl + suffix] for ctrl in meta["controllers"] if ctrl + suffix in lines}
-        plot_tracking(ax, series, None, xlabel=xlabel, ylabel=ylabel, title=ACTUATOR_TITLES.get(act, act),
-                      gid_suffix=suffix, marker=".")
+        plot_tracking(
+            ax,
+            series,
+            None,
+            xlabel=xlabel,
+            ylabel=ylabel,
+            title=ACTUATOR_TITLES.get(act, act),
+            gid_suffix=suffix,
+            marker=".",
+        )
         drawn |= _markers(ax, lines, list(series), suffix)
         ax.set_xscale("log", base=2)
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))

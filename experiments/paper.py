@@ -57,7 +57,9 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
 
     experiments = D.paper_experiments(quick)
     sweep = D.paper_sweep(quick)
-    say(f"[bold]{len(experiments)} experiments[/] x {len(D.ACTUATORS)} actuator models ({'quick' if quick else 'full'})")
+    say(
+        f"[bold]{len(experiments)} experiments[/] x {len(D.ACTUATORS)} actuator models ({'quick' if quick else 'full'})"
+    )
     rows, prepared = R.run_experiments(experiments, data_dir, progress=say)
     notes = [f"Experiment {p.exp.name} skipped: {p.skipped}." for p in prepared if p.skipped]
     for n in notes:
@@ -76,7 +78,9 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         else:
             names = [p.exp.name for p in prepared if p.exp.group == spec.group and not p.skipped]
         if not names:
-            why = "; ".join(p.skipped or "" for p in prepared if p.exp.group == spec.group) or "no experiments"
+            why = (
+                "; ".join(p.skipped or "" for p in prepared if p.exp.group == spec.group) or "no experiments"
+            )
             figures.append(FigureOut(spec, None, None, why))
             continue
         fig = F.draw(spec, names, data_dir)

@@ -36,7 +36,11 @@ def _truthy(v: Any) -> bool:
 def errata_link(out_dir: Path) -> str:
     """Markdown link to the errata, relative to the report if the file is found."""
     root = Path(__file__).resolve().parents[1]
-    for cand in (root / "docs" / "errata.md", root / "ERRATA.md", root.parent / "shared" / "paper" / "errata.md"):
+    for cand in (
+        root / "docs" / "errata.md",
+        root / "ERRATA.md",
+        root.parent / "shared" / "paper" / "errata.md",
+    ):
         if cand.exists():
             return f"[errata]({Path(os.path.relpath(cand, out_dir.resolve())).as_posix()})"
     return "the errata (`errata.md` next to the paper)"
@@ -44,19 +48,34 @@ def errata_link(out_dir: Path) -> str:
 
 def _claims_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult]) -> list[str]:
     rows = [
-        {"claim": a.claim, "paper says": a.paper, "we measured (ideal actuators)": a.measured,
-         "verdict (ideal, as in the paper)": f"**{a.verdict}**", "verdict (rotors)": b.verdict}
+        {
+            "claim": a.claim,
+            "paper says": a.paper,
+            "we measured (ideal actuators)": a.measured,
+            "verdict (ideal, as in the paper)": f"**{a.verdict}**",
+            "verdict (rotors)": b.verdict,
+        }
         for a, b in zip(ideal, rotors)
     ]
-    out = ["## Claims", "",
-           "Verdicts are computed from `metrics.csv` by the rules in `experiments/claims.py` (one pure function "
-           "per claim); nothing was tuned to make a claim hold. The primary verdict uses the paper's ideal "
-           "actuators; the same rule on the rotor-actuator runs is shown beside it.", "",
-           markdown_table(rows)]
+    out = [
+        "## Claims",
+        "",
+        (
+            "Verdicts are computed from `metrics.csv` by the rules in `experiments/claims.py` (one pure function "
+            "per claim); nothing was tuned to make a claim hold. The primary verdict uses the paper's ideal "
+            "actuators; the same rule on the rotor-actuator runs is shown beside it."
+        ),
+        "",
+        markdown_table(rows),
+    ]
     for a, b in zip(ideal, rotors):
         out += [f"### {a.claim}: {a.verdict}", "", f"*Paper:* {a.paper}", "", f"*Rule:* {a.rule}", ""]
         keys = list(dict.fromkeys(list(a.numbers) + list(b.numbers)))
-        out.append(markdown_table([{"number": k, "ideal": a.numbers.get(k), "rotors": b.numbers.get(k)} for k in keys]))
+        out.append(
+            markdown_table(
+                [{"number": k, "ideal": a.numbers.get(k), "rotors": b.numbers.get(k)} for k in keys]
+            )
+        )
         notes = list(dict.fromkeys(list(a.notes) + [f"(rotors) {n}" for n in b.notes if n not in a.notes]))
         if notes:
             out += ["Why, from the data:", ""] + [f"- {n}" for n in notes] + [""]
@@ -64,10 +83,16 @@ def _claims_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult])
 
 
 def _figures_section(figs: Sequence[FigureOut], out_dir: Path) -> list[str]:
-    out = ["## Figures", "",
-           "Drawn from the saved series in `data/` (`experiments.figures.figure_lines`). Reference dashed black; "
-           "one colour per controller in every figure; left column ideal actuators (the paper's), right column "
-           "the rotor model (allocation, rotor-speed saturation, 20 ms motor lag).", ""]
+    out = [
+        "## Figures",
+        "",
+        (
+            "Drawn from the saved series in `data/` (`experiments.figures.figure_lines`). Reference dashed black; "
+            "one colour per controller in every figure; left column ideal actuators (the paper's), right column "
+            "the rotor model (allocation, rotor-speed saturation, 20 ms motor lag)."
+        ),
+        "",
+    ]
     for f in figs:
         out.append(f"### {f.spec.title}")
         out.append("")
@@ -91,46 +116,125 @@ def _sweep_section(table: pd.DataFrame, sweep: D.Sweep) -> list[str]:
             if ta[ta.controller == c].empty:
                 continue
             s_div, msg = first_divergence(ta, c)
-            rows.append({"controller": c, "actuators": act, "largest survived (m)": largest_survived(ta, c),
-                         "first divergence (m)": s_div, "runs": int((ta.controller == c).sum()),
-                         "why it failed": msg or "n/a"})
-    return ["## Step-size sweep (C3)", "",
+            rows.append(
+                {
+                    "controller": c,
+                    "actuators": act,
+                    "largest survived (m)": largest_survived(ta, c),
+                    "first divergence (m)": s_div,
+                    "runs": int((ta.controller == c).sum()),
+                    "why it failed": msg or "n/a",
+                }
+            )
+    return [
+        "## Step-size sweep (C3)",
+        "",
+        (
             f"Steps along x of {sweep.base:g} m x {sweep.ratio:g}^k up to {sweep.max_size:g} m, then "
             f"{sweep.bisect_rounds} round(s) of {sweep.bisect_points} evenly spaced sizes between the last survived "
             f"and the first failed size. Survive = not diverged and |error| < {sweep.tolerance * 100:g} cm at "
-            f"{sweep.duration:g} s. Every point is a row of `metrics.csv` (group `sweep`).", "",
-            markdown_table(rows), ""]
+            f"{sweep.duration:g} s. Every point is a row of `metrics.csv` (group `sweep`)."
+        ),
+        "",
+        markdown_table(rows),
+        "",
+    ]
 
 
 def _health_section(table: pd.DataFrame) -> list[str]:
     t = table[table["group"] != "sweep"]
     div = t[t["diverged"].map(_truthy)]
-    rows = [{"experiment": r.experiment, "controller": r.controller, "actuators": r.actuators, "message": r.message,
-             "max commanded tilt (deg)": _f(r.max_tilt_cmd_deg), "peak torque (N m)": _f(r.peak_torque),
-             "peak thrust (N)": _f(r.peak_effort)}
-            for r in div.itertuples()]
-    out = ["## Divergences, limits and chattering", "",
-           f"{len(div)} of {len(t)} figure runs diverged (the simulator stops a vehicle that leaves the bounds "
-           "and records why; tilt, torque and thrust are the maxima up to the divergence):", "",
-           markdown_table(rows, columns=["experiment", "controller", "actuators", "message", "max commanded tilt (deg)",
-                                         "peak torque (N m)", "peak thrust (N)"]), ""]
+    rows = [
+        {
+            "experiment": r.experiment,
+            "controller": r.controller,
+            "actuators": r.actuators,
+            "message": r.message,
+            "max commanded tilt (deg)": _f(r.max_tilt_cmd_deg),
+            "peak torque (N m)": _f(r.peak_torque),
+            "peak thrust (N)": _f(r.peak_effort),
+        }
+        for r in div.itertuples()
+    ]
+    out = [
+        "## Divergences, limits and chattering",
+        "",
+        (
+            f"{len(div)} of {len(t)} figure runs diverged (the simulator stops a vehicle that leaves the bounds "
+            "and records why; tilt, torque and thrust are the maxima up to the divergence):"
+        ),
+        "",
+        markdown_table(
+            rows,
+            columns=[
+                "experiment",
+                "controller",
+                "actuators",
+                "message",
+                "max commanded tilt (deg)",
+                "peak torque (N m)",
+                "peak thrust (N)",
+            ],
+        ),
+        "",
+    ]
     lim = t[pd.to_numeric(t["time_limited"], errors="coerce") > 1.0]
-    rows = [{"experiment": r.experiment, "controller": r.controller, "actuators": r.actuators,
-             "time_limited (s)": float(r.time_limited), "time_saturated (s)": _f(r.time_saturated),
-             "max tilt (deg)": _f(r.max_tilt_deg), "max commanded tilt (deg)": _f(r.max_tilt_cmd_deg)}
-            for r in lim.itertuples()]
-    out += ["Runs with an explicit acceleration limit (vertical floor, 45 deg tilt, thrust) active for more than "
-            "1 s:", "", markdown_table(rows, columns=["experiment", "controller", "actuators", "time_limited (s)",
-                                                      "time_saturated (s)", "max tilt (deg)", "max commanded tilt (deg)"]), ""]
-    num = t.assign(ch=pd.to_numeric(t["chattering"], errors="coerce"),
-                   pk=pd.to_numeric(t["peak_torque"], errors="coerce"))
+    rows = [
+        {
+            "experiment": r.experiment,
+            "controller": r.controller,
+            "actuators": r.actuators,
+            "time_limited (s)": float(r.time_limited),
+            "time_saturated (s)": _f(r.time_saturated),
+            "max tilt (deg)": _f(r.max_tilt_deg),
+            "max commanded tilt (deg)": _f(r.max_tilt_cmd_deg),
+        }
+        for r in lim.itertuples()
+    ]
+    out += [
+        (
+            "Runs with an explicit acceleration limit (vertical floor, 45 deg tilt, thrust) active for more than "
+            "1 s:"
+        ),
+        "",
+        markdown_table(
+            rows,
+            columns=[
+                "experiment",
+                "controller",
+                "actuators",
+                "time_limited (s)",
+                "time_saturated (s)",
+                "max tilt (deg)",
+                "max commanded tilt (deg)",
+            ],
+        ),
+        "",
+    ]
+    num = t.assign(
+        ch=pd.to_numeric(t["chattering"], errors="coerce"),
+        pk=pd.to_numeric(t["peak_torque"], errors="coerce"),
+    )
     g = num.groupby(["controller", "actuators"], sort=False)
-    rows = [{"controller": c, "actuators": a, "median chattering (N/s + N m/s)": v,
-             "max chattering": g["ch"].max()[(c, a)], "max peak torque (N m)": g["pk"].max()[(c, a)]}
-            for (c, a), v in g["ch"].median().items()]
-    out += ["Chattering (total variation per second of the commanded wrench, T and torques summed) and peak "
-            "commanded torque over the figure runs (peak torque includes runs up to their divergence):", "",
-            markdown_table(rows), ""]
+    rows = [
+        {
+            "controller": c,
+            "actuators": a,
+            "median chattering (N/s + N m/s)": v,
+            "max chattering": g["ch"].max()[(c, a)],
+            "max peak torque (N m)": g["pk"].max()[(c, a)],
+        }
+        for (c, a), v in g["ch"].median().items()
+    ]
+    out += [
+        (
+            "Chattering (total variation per second of the commanded wrench, T and torques summed) and peak "
+            "commanded torque over the figure runs (peak torque includes runs up to their divergence):"
+        ),
+        "",
+        markdown_table(rows),
+        "",
+    ]
     return out
 
 
@@ -144,15 +248,21 @@ def _f(v: Any) -> float:
 def _setup_section(out_dir: Path, controllers: Sequence[str], prepared, quick: bool) -> list[str]:
     p = quadlaw.preset(D.PRESET)
     lim = AccelerationLimits()
-    vmin, tilt, amax = lim.resolve(p)
+    vmin, _tilt, amax = lim.resolve(p)
     b = DivergenceBounds()
     vehicle = [
-        {"quantity": "mass (kg)", "value": p.mass}, {"quantity": "inertia diag (kg m^2)", "value": ", ".join(f"{v:g}" for v in p.J.diagonal())},
-        {"quantity": "arm length (m)", "value": p.arm_length}, {"quantity": "k_thrust (N/(rad/s)^2)", "value": p.k_thrust},
-        {"quantity": "k_moment (N m/(rad/s)^2)", "value": p.k_moment}, {"quantity": "frame", "value": p.frame},
+        {"quantity": "mass (kg)", "value": p.mass},
+        {"quantity": "inertia diag (kg m^2)", "value": ", ".join(f"{v:g}" for v in p.J.diagonal())},
+        {"quantity": "arm length (m)", "value": p.arm_length},
+        {"quantity": "k_thrust (N/(rad/s)^2)", "value": p.k_thrust},
+        {"quantity": "k_moment (N m/(rad/s)^2)", "value": p.k_moment},
+        {"quantity": "frame", "value": p.frame},
         {"quantity": "rotor speed range (rad/s)", "value": f"{p.rotor_speed_min:g} .. {p.rotor_speed_max:g}"},
         {"quantity": "motor time constant (s, rotors only)", "value": p.motor_time_constant},
-        {"quantity": "max thrust (N) / thrust-to-weight", "value": f"{p.max_thrust:.4g} / {p.thrust_to_weight:.3g}"},
+        {
+            "quantity": "max thrust (N) / thrust-to-weight",
+            "value": f"{p.max_thrust:.4g} / {p.thrust_to_weight:.3g}",
+        },
         {"quantity": "linear drag (N s/m, acts only through the wind)", "value": str(p.drag)},
     ]
     gains: dict[str, dict[str, Any]] = {c: CONTROLLERS.create(c).gains_table(p) for c in controllers}
@@ -160,46 +270,73 @@ def _setup_section(out_dir: Path, controllers: Sequence[str], prepared, quick: b
     gain_rows = [{"gain": k, **{c: gains[c].get(k) for c in controllers}} for k in keys]
     wind = [q for q in prepared if q.exp.assumed_delta == "3sigma" and not q.skipped]
     wind_m = [q for q in prepared if q.exp.assumed_delta == "3sigma+mean" and not q.skipped]
-    wind_txt = (f"The wind experiment gives the robust laws Delta = {wind[0].delta:.4g} m/s^2 = max over axes of "
-                "`DrydenWind.robust_delta(params)` (3 sigma of the turbulence drag acceleration; the steady drag of "
-                "the mean wind is not included, the library's default)" if wind else
-                "The wind experiment did not run (see Figures)")
+    wind_txt = (
+        f"The wind experiment gives the robust laws Delta = {wind[0].delta:.4g} m/s^2 = max over axes of "
+        "`DrydenWind.robust_delta(params)` (3 sigma of the turbulence drag acceleration; the steady drag of "
+        "the mean wind is not included, the library's default)"
+        if wind
+        else "The wind experiment did not run (see Figures)"
+    )
     if wind_m:
-        wind_txt += (f"; a second case adds the mean wind's steady drag (`include_mean=True`): Delta = "
-                     f"{wind_m[0].delta:.4g} m/s^2")
+        wind_txt += (
+            f"; a second case adds the mean wind's steady drag (`include_mean=True`): Delta = "
+            f"{wind_m[0].delta:.4g} m/s^2"
+        )
     wind_txt += "."
     return [
-        "## Setup", "",
+        "## Setup",
+        "",
         f"- Vehicle: preset `{D.PRESET}` (table below), hover start at rest on the reference, psi = 0.",
-        f"- RK4 with dt = {D.DT * 1e3:g} ms, controller sampled at {D.CONTROL_RATE:g} Hz (zero-order hold). "
-        "Ideal actuators (the commanded wrench is applied, as in the paper) and, repeated, `actuators=\"rotors\"`.",
-        f"- Explicit acceleration limits of every controller (library defaults, `AccelerationLimits`): "
-        f"u_z >= {lim.vertical_min_g:g} g ({vmin:.3g} m/s^2), commanded tilt <= {lim.tilt_max_deg:g} deg, "
-        f"|u + g e3| <= {lim.thrust_fraction:g} T_max / m = {amax:.4g} m/s^2.",
-        f"- Divergence bounds: tilt {b.tilt_deg:g} deg, |cos phi| >= {b.cos_phi_min:g}, speed {b.speed:g} m/s, "
-        f"distance {b.distance:g} m.",
-        "- Metrics: see the docstring of `experiments/runner.py`. Error = |position - reference| (3-D), "
-        "accumulated at every 1 kHz control sample; effort = commanded total thrust T (peak, RMS, N) with the "
-        "torque norm in `peak_torque`/`rms_torque`; chattering = total variation per second of the commanded "
-        "wrench; step metrics from the distance along the step direction; `n/a` where undefined "
-        "(step metrics off steps, anything of a diverged run).",
-        "- **Fig. 7/8 interpretation (our assumption):** the caption's z'' += sin(x) vanishes at hover "
-        "(x = 0), so x is made to move: the reference is a 2 m, 0.1 Hz sinusoid in x. z'' += sin(t) is shown as "
-        "well, and a case where the assumed Delta (0.3) is below the true bound (1).",
+        (
+            f"- RK4 with dt = {D.DT * 1e3:g} ms, controller sampled at {D.CONTROL_RATE:g} Hz (zero-order hold). "
+            'Ideal actuators (the commanded wrench is applied, as in the paper) and, repeated, `actuators="rotors"`.'
+        ),
+        (
+            f"- Explicit acceleration limits of every controller (library defaults, `AccelerationLimits`): "
+            f"u_z >= {lim.vertical_min_g:g} g ({vmin:.3g} m/s^2), commanded tilt <= {lim.tilt_max_deg:g} deg, "
+            f"|u + g e3| <= {lim.thrust_fraction:g} T_max / m = {amax:.4g} m/s^2."
+        ),
+        (
+            f"- Divergence bounds: tilt {b.tilt_deg:g} deg, |cos phi| >= {b.cos_phi_min:g}, speed {b.speed:g} m/s, "
+            f"distance {b.distance:g} m."
+        ),
+        (
+            "- Metrics: see the docstring of `experiments/runner.py`. Error = |position - reference| (3-D), "
+            "accumulated at every 1 kHz control sample; effort = commanded total thrust T (peak, RMS, N) with the "
+            "torque norm in `peak_torque`/`rms_torque`; chattering = total variation per second of the commanded "
+            "wrench; step metrics from the distance along the step direction; `n/a` where undefined "
+            "(step metrics off steps, anything of a diverged run)."
+        ),
+        (
+            "- **Fig. 7/8 interpretation (our assumption):** the caption's z'' += sin(x) vanishes at hover "
+            "(x = 0), so x is made to move: the reference is a 2 m, 0.1 Hz sinusoid in x. z'' += sin(t) is shown as "
+            "well, and a case where the assumed Delta (0.3) is below the true bound (1)."
+        ),
         "- **Wind:** Dryden turbulence is Gaussian, hence unbounded; the robust laws use 3 sigma as their Delta. "
         + wind_txt,
         "- **Mismatch:** the plant's mass and inertia are 1.3 x the preset, the controller believes the preset.",
         f"- The model and laws are the paper's with the corrections of the {errata_link(out_dir)} (E1-E13).",
-        f"- Mode: {'quick (fewer controllers, shorter runs, coarser sweep)' if quick else 'full'}.", "",
-        markdown_table(vehicle), "",
-        "Gains per controller (`controller.gains_table(params)`):", "",
-        markdown_table(gain_rows), "",
+        f"- Mode: {'quick (fewer controllers, shorter runs, coarser sweep)' if quick else 'full'}.",
+        "",
+        markdown_table(vehicle),
+        "",
+        "Gains per controller (`controller.gains_table(params)`):",
+        "",
+        markdown_table(gain_rows),
+        "",
     ]
 
 
 def build_report(
-    out_dir: Path, table: pd.DataFrame, ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult],
-    figures: Sequence[FigureOut], prepared, sweep: D.Sweep, quick: bool, elapsed: float,
+    out_dir: Path,
+    table: pd.DataFrame,
+    ideal: Sequence[ClaimResult],
+    rotors: Sequence[ClaimResult],
+    figures: Sequence[FigureOut],
+    prepared,
+    sweep: D.Sweep,
+    quick: bool,
+    elapsed: float,
     notes: Sequence[str] = (),
 ) -> str:
     """The text of REPORT.md."""
@@ -207,12 +344,16 @@ def build_report(
     lines = [
         "# Reproduction of the paper's simulation results",
         "",
-        "*Control System Analysis and Design of Quadcopter in the Presence of Unmodelled Dynamics and "
-        "Disturbances*: figures 4-8 and claims C1-C6, regenerated from scratch by "
-        f"`quadlaw_experiments.paper.run` ({'quick' if quick else 'full'} mode, {elapsed:.1f} s).",
+        (
+            "*Control System Analysis and Design of Quadcopter in the Presence of Unmodelled Dynamics and "
+            "Disturbances*: figures 4-8 and claims C1-C6, regenerated from scratch by "
+            f"`quadlaw_experiments.paper.run` ({'quick' if quick else 'full'} mode, {elapsed:.1f} s)."
+        ),
         "",
-        "Files: `metrics.csv` (one row per experiment, controller and actuator model), `data/<experiment>/` "
-        "(the saved series each figure is drawn from), the figures as PNG and SVG.",
+        (
+            "Files: `metrics.csv` (one row per experiment, controller and actuator model), `data/<experiment>/` "
+            "(the saved series each figure is drawn from), the figures as PNG and SVG."
+        ),
         "",
     ]
     if notes:

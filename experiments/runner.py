@@ -46,22 +46,72 @@ from quadlaw.sim import SimResult
 from . import definitions as D
 
 REQUIRED_COLUMNS = (
-    "experiment", "controller", "actuators",
-    "rmse", "iae", "max_error", "overshoot", "rise_time", "settling_time", "steady_state_error",
-    "peak_effort", "rms_effort", "time_limited", "time_saturated", "chattering", "diverged", "t_diverged",
+    "experiment",
+    "controller",
+    "actuators",
+    "rmse",
+    "iae",
+    "max_error",
+    "overshoot",
+    "rise_time",
+    "settling_time",
+    "steady_state_error",
+    "peak_effort",
+    "rms_effort",
+    "time_limited",
+    "time_saturated",
+    "chattering",
+    "diverged",
+    "t_diverged",
 )
 EXTRA_COLUMNS = (
-    "group", "case", "scale", "step_size", "assumed_delta", "survived", "final_error",
-    "peak_torque", "rms_torque", "iae_first_3s", "rms_last_5s", "growth",
-    "max_tilt_deg", "max_tilt_cmd_deg", "message",
+    "group",
+    "case",
+    "scale",
+    "step_size",
+    "assumed_delta",
+    "survived",
+    "final_error",
+    "peak_torque",
+    "rms_torque",
+    "iae_first_3s",
+    "rms_last_5s",
+    "growth",
+    "max_tilt_deg",
+    "max_tilt_cmd_deg",
+    "message",
 )
 COLUMNS = REQUIRED_COLUMNS + EXTRA_COLUMNS
 PERFORMANCE = (
-    "rmse", "iae", "max_error", "overshoot", "rise_time", "settling_time", "steady_state_error",
-    "peak_effort", "rms_effort", "time_limited", "time_saturated", "chattering", "final_error",
-    "peak_torque", "rms_torque", "iae_first_3s", "rms_last_5s", "growth", "max_tilt_deg", "max_tilt_cmd_deg",
+    "rmse",
+    "iae",
+    "max_error",
+    "overshoot",
+    "rise_time",
+    "settling_time",
+    "steady_state_error",
+    "peak_effort",
+    "rms_effort",
+    "time_limited",
+    "time_saturated",
+    "chattering",
+    "final_error",
+    "peak_torque",
+    "rms_torque",
+    "iae_first_3s",
+    "rms_last_5s",
+    "growth",
+    "max_tilt_deg",
+    "max_tilt_cmd_deg",
 )
-KEPT_ON_DIVERGENCE = ("time_limited", "time_saturated", "peak_effort", "peak_torque", "max_tilt_deg", "max_tilt_cmd_deg")
+KEPT_ON_DIVERGENCE = (
+    "time_limited",
+    "time_saturated",
+    "peak_effort",
+    "peak_torque",
+    "max_tilt_deg",
+    "max_tilt_cmd_deg",
+)
 NAN = float("nan")
 Progress = Callable[[str], None]
 
@@ -94,19 +144,26 @@ class Prepared:
 
 def prepare(exp: D.Experiment) -> Prepared:
     nominal = vehicle()
-    plant = nominal.scaled(mass=exp.mass_factor, inertia=exp.inertia_factor) if (
-        exp.mass_factor != 1.0 or exp.inertia_factor != 1.0) else nominal
+    plant = (
+        nominal.scaled(mass=exp.mass_factor, inertia=exp.inertia_factor)
+        if (exp.mass_factor != 1.0 or exp.inertia_factor != 1.0)
+        else nominal
+    )
     dists = []
     for spec in exp.disturbances:
         try:
             dists.append(DISTURBANCES.create(spec.name, **dict(spec.params)))
         except UnknownNameError as err:
-            return Prepared(exp, [], plant, nominal, None, skipped=f"disturbance {spec.name!r} is not available ({err})")
+            return Prepared(
+                exp, [], plant, nominal, None, skipped=f"disturbance {spec.name!r} is not available ({err})"
+            )
     delta: float | None
     if exp.assumed_delta in ("3sigma", "3sigma+mean"):
         robust = [d for d in dists if hasattr(d, "robust_delta")]
         if not robust:
-            return Prepared(exp, dists, plant, nominal, None, skipped="no disturbance provides robust_delta (3 sigma)")
+            return Prepared(
+                exp, dists, plant, nominal, None, skipped="no disturbance provides robust_delta (3 sigma)"
+            )
         kw = {"include_mean": True} if exp.assumed_delta == "3sigma+mean" else {}
         delta = float(max(np.max(np.asarray(d.robust_delta(nominal, **kw), dtype=float)[:3]) for d in robust))
     else:
@@ -127,6 +184,7 @@ def experiment_seeds(names: Sequence[str]) -> list[np.random.SeedSequence]:
 
 def take(result: SimResult, i: int, experiment: str) -> SimResult:
     """Vehicle i of a batched result as a result of its own."""
+
     def sl(a):
         return None if a is None else a[i : i + 1]
 
@@ -138,13 +196,22 @@ def take(result: SimResult, i: int, experiment: str) -> SimResult:
     cfg["n_vehicles"] = 1
     cfg["experiment"] = experiment
     return SimResult(
-        t=result.t, state=sl(result.state), wrench_cmd=sl(result.wrench_cmd),
-        wrench_applied=sl(result.wrench_applied), rotor_speed=sl(result.rotor_speed),
-        attitude_cmd=sl(result.attitude_cmd), limit_flags=sl(result.limit_flags),
+        t=result.t,
+        state=sl(result.state),
+        wrench_cmd=sl(result.wrench_cmd),
+        wrench_applied=sl(result.wrench_applied),
+        rotor_speed=sl(result.rotor_speed),
+        attitude_cmd=sl(result.attitude_cmd),
+        limit_flags=sl(result.limit_flags),
         reference=None if result.reference is None else result.reference_of(i),
-        final_state=sl(result.final_state), status=sl(result.status), message=[result.message[i]],
-        t_diverged=sl(result.t_diverged), metrics={k: v[i : i + 1] for k, v in result.metrics.items()},
-        config=cfg, seed_entropy=result.seed_entropy, spawn_keys=result.spawn_keys[i : i + 1],
+        final_state=sl(result.final_state),
+        status=sl(result.status),
+        message=[result.message[i]],
+        t_diverged=sl(result.t_diverged),
+        metrics={k: v[i : i + 1] for k, v in result.metrics.items()},
+        config=cfg,
+        seed_entropy=result.seed_entropy,
+        spawn_keys=result.spawn_keys[i : i + 1],
     )
 
 
@@ -152,10 +219,16 @@ def take(result: SimResult, i: int, experiment: str) -> SimResult:
 def _running(result: SimResult, i: int) -> dict[str, float]:
     m = {k: float(v[i]) for k, v in result.metrics.items()}
     return {
-        "rmse": m["rmse"], "iae": m["iae"], "max_error": m["max_error"], "final_error": m["final_error"],
-        "peak_effort": m["peak_thrust"], "rms_effort": m["rms_thrust"],
-        "peak_torque": m["peak_torque"], "rms_torque": m["rms_torque"],
-        "time_limited": m["time_limited"], "time_saturated": m["time_saturated"],
+        "rmse": m["rmse"],
+        "iae": m["iae"],
+        "max_error": m["max_error"],
+        "final_error": m["final_error"],
+        "peak_effort": m["peak_thrust"],
+        "rms_effort": m["rms_thrust"],
+        "peak_torque": m["peak_torque"],
+        "rms_torque": m["rms_torque"],
+        "time_limited": m["time_limited"],
+        "time_saturated": m["time_saturated"],
         "chattering": m["chattering_T"] + m["chattering_tau"],
     }
 
@@ -181,8 +254,12 @@ def _logged(exp: D.Experiment, r: SimResult) -> dict[str, float]:
         y = (x[:, 0:3] - start) @ u
         target = float((np.asarray(exp.reference.end) - start) @ u)
         info = M.step_info(t, y, y_final=target, y_initial=0.0)
-        out.update(overshoot=info.overshoot, rise_time=info.rise_time,
-                   settling_time=info.settling_time, steady_state_error=info.steady_state_error)
+        out.update(
+            overshoot=info.overshoot,
+            rise_time=info.rise_time,
+            settling_time=info.settling_time,
+            steady_state_error=info.steady_state_error,
+        )
     return out
 
 
@@ -197,12 +274,22 @@ def _tilts(r: SimResult) -> dict[str, float]:
     return out
 
 
-def metrics_row(exp: D.Experiment | None, controller: str, actuators: str, result: SimResult, i: int,
-                single: SimResult | None, **extra: Any) -> dict[str, Any]:
+def metrics_row(
+    exp: D.Experiment | None,
+    controller: str,
+    actuators: str,
+    result: SimResult,
+    i: int,
+    single: SimResult | None,
+    **extra: Any,
+) -> dict[str, Any]:
     """One metrics.csv row for vehicle i of ``result`` (``single``: its logged series, or None)."""
     row: dict[str, Any] = {c: NAN for c in COLUMNS}
-    row.update(experiment=extra.pop("experiment", exp.name if exp else ""), controller=controller,
-               actuators=actuators)
+    row.update(
+        experiment=extra.pop("experiment", exp.name if exp else ""),
+        controller=controller,
+        actuators=actuators,
+    )
     if exp is not None:
         row.update(group=exp.group, case=exp.case, scale=exp.scale, step_size=exp.step_size)
     row.update(extra)
@@ -226,12 +313,19 @@ def metrics_row(exp: D.Experiment | None, controller: str, actuators: str, resul
 def _write_meta(data_dir: Path, p: Prepared) -> None:
     exp = p.exp
     meta = {
-        "name": exp.name, "group": exp.group, "case": exp.case, "plot": exp.plot,
-        "reference": exp.reference.describe(), "controllers": list(exp.controllers),
-        "disturbances": [d.describe() for d in p.disturbances], "duration": exp.duration,
+        "name": exp.name,
+        "group": exp.group,
+        "case": exp.case,
+        "plot": exp.plot,
+        "reference": exp.reference.describe(),
+        "controllers": list(exp.controllers),
+        "disturbances": [d.describe() for d in p.disturbances],
+        "duration": exp.duration,
         "step_axis": exp.step_axis,
         "step_start": list(getattr(exp.reference, "start", (0.0, 0.0, 0.0))),
-        "assumed_delta": p.delta, "mass_factor": exp.mass_factor, "inertia_factor": exp.inertia_factor,
+        "assumed_delta": p.delta,
+        "mass_factor": exp.mass_factor,
+        "inertia_factor": exp.inertia_factor,
         "skipped": p.skipped,
     }
     path = Path(data_dir) / exp.name / "experiment.json"
@@ -241,7 +335,9 @@ def _write_meta(data_dir: Path, p: Prepared) -> None:
 
 
 def run_experiments(
-    experiments: Sequence[D.Experiment], data_dir: Path, actuators: Sequence[str] = D.ACTUATORS,
+    experiments: Sequence[D.Experiment],
+    data_dir: Path,
+    actuators: Sequence[str] = D.ACTUATORS,
     progress: Progress | None = None,
 ) -> tuple[list[dict[str, Any]], list[Prepared]]:
     """Fly every experiment, save its series and return (metrics rows, prepared experiments)."""
@@ -254,29 +350,50 @@ def run_experiments(
         if p.skipped:
             continue
         for c in p.exp.controllers:
-            key = (c, p.delta if accepts(c, "delta_position") else None,
-                   tuple(s.key() for s in p.exp.disturbances), p.exp.duration)
+            key = (
+                c,
+                p.delta if accepts(c, "delta_position") else None,
+                tuple(s.key() for s in p.exp.disturbances),
+                p.exp.duration,
+            )
             batches[key].append(p)
     rows: list[dict[str, Any]] = []
     for (ctrl_name, delta, _dist, duration), members in batches.items():
         controller = make_controller(ctrl_name, delta)
         for act in actuators:
             res = quadlaw.simulate(
-                [m.plant for m in members], controller, [m.exp.reference for m in members],
-                members[0].disturbances or None, duration=duration, dt=D.DT, control_rate=D.CONTROL_RATE,
-                actuators=act, nominal=[m.nominal for m in members], save_every=D.SAVE_EVERY,
+                [m.plant for m in members],
+                controller,
+                [m.exp.reference for m in members],
+                members[0].disturbances or None,
+                duration=duration,
+                dt=D.DT,
+                control_rate=D.CONTROL_RATE,
+                actuators=act,
+                nominal=[m.nominal for m in members],
+                save_every=D.SAVE_EVERY,
                 seed=experiment_seeds([m.exp.name for m in members]),
             )
             for i, m in enumerate(members):
                 single = take(res, i, m.exp.name)
                 single.save(series_path(data_dir, m.exp.name, ctrl_name, act))
-                rows.append(metrics_row(m.exp, ctrl_name, act, res, i, single,
-                                        assumed_delta=delta if delta is not None else (
-                                            _default_delta(ctrl_name))))
+                rows.append(
+                    metrics_row(
+                        m.exp,
+                        ctrl_name,
+                        act,
+                        res,
+                        i,
+                        single,
+                        assumed_delta=delta if delta is not None else (_default_delta(ctrl_name)),
+                    )
+                )
             if progress:
                 n_div = int(res.diverged.sum())
-                progress(f"{ctrl_name:16s} {act:6s} {len(members):2d} experiment(s), {duration:g} s"
-                         + (f", {n_div} diverged" if n_div else ""))
+                progress(
+                    f"{ctrl_name:16s} {act:6s} {len(members):2d} experiment(s), {duration:g} s"
+                    + (f", {n_div} diverged" if n_div else "")
+                )
     order = {e.name: k for k, e in enumerate(experiments)}
     ctrl_order = {c: k for k, c in enumerate(D.ALL_CONTROLLERS)}
     rows.sort(key=lambda r: (order[r["experiment"]], ctrl_order.get(r["controller"], 99), r["actuators"]))
@@ -293,14 +410,25 @@ def _default_delta(controller: str) -> float:
 def _sweep_batch(sweep: D.Sweep, controller: str, act: str, sizes: Sequence[float]):
     u = np.asarray(sweep.direction)
     refs_ = [quadlaw.references.Step(end=tuple(s * u)) for s in sizes]
-    res = quadlaw.simulate(vehicle(), controller, refs_, duration=sweep.duration, dt=D.DT,
-                           control_rate=D.CONTROL_RATE, actuators=act, save_every=0)
+    res = quadlaw.simulate(
+        vehicle(),
+        controller,
+        refs_,
+        duration=sweep.duration,
+        dt=D.DT,
+        control_rate=D.CONTROL_RATE,
+        actuators=act,
+        save_every=0,
+    )
     survived = res.success & (res.metrics["final_error"] < sweep.tolerance)
     return res, survived
 
 
 def run_sweep(
-    sweep: D.Sweep, data_dir: Path, actuators: Sequence[str] = D.ACTUATORS, progress: Progress | None = None,
+    sweep: D.Sweep,
+    data_dir: Path,
+    actuators: Sequence[str] = D.ACTUATORS,
+    progress: Progress | None = None,
 ) -> list[dict[str, Any]]:
     """Coarse grid then bisection per controller and actuator model; rows for metrics.csv.
 
@@ -321,7 +449,10 @@ def run_sweep(
                 for rnd in range(sweep.bisect_rounds):
                     sizes = list(np.linspace(lo, hi, sweep.bisect_points + 2)[1:-1])
                     res_b, surv_b = _sweep_batch(sweep, ctrl, act, sizes)
-                    evaluated += [(float(s), f"bisect {rnd + 1}", res_b, k, bool(surv_b[k])) for k, s in enumerate(sizes)]
+                    evaluated += [
+                        (float(s), f"bisect {rnd + 1}", res_b, k, bool(surv_b[k]))
+                        for k, s in enumerate(sizes)
+                    ]
                     bad = [k for k in range(len(sizes)) if not surv_b[k]]
                     if bad:
                         hi = float(sizes[bad[0]])
@@ -333,12 +464,19 @@ def run_sweep(
                 row = metrics_row(None, ctrl, act, r, k, None, experiment=name)
                 row.update(group="sweep", case=phase, step_size=float(s), survived=ok)
                 rows.append(row)
-                points.append({
-                    "controller": ctrl, "actuators": act, "step_size": float(s), "phase": phase,
-                    "diverged": bool(r.diverged[k]), "survived": ok,
-                    "rmse": float(r.metrics["rmse"][k]), "final_error": float(r.metrics["final_error"][k]),
-                    "message": r.message[k],
-                })
+                points.append(
+                    {
+                        "controller": ctrl,
+                        "actuators": act,
+                        "step_size": float(s),
+                        "phase": phase,
+                        "diverged": bool(r.diverged[k]),
+                        "survived": ok,
+                        "rmse": float(r.metrics["rmse"][k]),
+                        "final_error": float(r.metrics["final_error"][k]),
+                        "message": r.message[k],
+                    }
+                )
             if progress:
                 best = max([s for s, *_rest, ok in evaluated if ok], default=NAN)
                 progress(f"sweep {ctrl:16s} {act:6s} largest survived {best:.4g} m ({len(evaluated)} runs)")
@@ -348,8 +486,15 @@ def run_sweep(
 
     df = pd.DataFrame(points).sort_values(["actuators", "controller", "step_size"], kind="stable")
     write_text_atomic(Path(data_dir) / sweep.name / "sweep.csv", df.to_csv(index=False, na_rep="n/a"))
-    meta = {"name": sweep.name, "group": "sweep", "plot": "sweep", "controllers": list(sweep.controllers),
-            "direction": list(sweep.direction), "duration": sweep.duration, "tolerance": sweep.tolerance}
+    meta = {
+        "name": sweep.name,
+        "group": "sweep",
+        "plot": "sweep",
+        "controllers": list(sweep.controllers),
+        "direction": list(sweep.direction),
+        "duration": sweep.duration,
+        "tolerance": sweep.tolerance,
+    }
     write_text_atomic(Path(data_dir) / sweep.name / "experiment.json", json.dumps(meta, indent=1))
     return rows
 

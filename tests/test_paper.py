@@ -35,13 +35,13 @@ def _import_experiments():
 
 
 _import_experiments()
-from quadlaw_experiments import claims as C  # noqa: E402
-from quadlaw_experiments import definitions as D  # noqa: E402
-from quadlaw_experiments import figures as F  # noqa: E402
-from quadlaw_experiments import paper, runner  # noqa: E402
+from quadlaw_experiments import claims as C
+from quadlaw_experiments import definitions as D
+from quadlaw_experiments import figures as F
+from quadlaw_experiments import paper, runner
 
-from quadlaw.registry import CONTROLLERS  # noqa: E402
-from quadlaw.sim import SimResult  # noqa: E402
+from quadlaw.registry import CONTROLLERS
+from quadlaw.sim import SimResult
 
 
 @pytest.fixture(scope="module")
@@ -79,9 +79,9 @@ def test_run_writes_every_file(quick_run):
 def test_report_lists_every_claim_with_a_verdict(quick_run):
     text = quick_run[1].read_text()
     for n in range(1, 7):
-        m = re.search(rf"^\| C{n} \|.*\*\*(supported|mixed|not supported)\*\*", text, re.M)
+        m = re.search(rf"^\| C{n} \|.*\*\*(supported|mixed|not supported)\*\*", text, re.MULTILINE)
         assert m, f"claim C{n} has no verdict row"
-        assert re.search(rf"^### C{n}: (supported|mixed|not supported)$", text, re.M)
+        assert re.search(rf"^### C{n}: (supported|mixed|not supported)$", text, re.MULTILINE)
     assert "*Rule:*" in text and "errata" in text and "3 sigma" in text and "assumption" in text
 
 
@@ -92,12 +92,12 @@ def test_metrics_na_where_undefined(quick_run):
     assert "n/a" in raw
     circle = table[table["experiment"] == "fig6_circle_large"]
     assert circle["overshoot"].isna().all()  # no step metrics off a step
-    steps = table[(table["group"] == "fig4") & (table["diverged"] == False)]  # noqa: E712
+    steps = table[(table["group"] == "fig4") & (table["diverged"] == False)]
     assert steps["overshoot"].notna().all() and steps["rise_time"].notna().all()
-    div = table[table["diverged"] == True]  # noqa: E712
+    div = table[table["diverged"] == True]
     assert not div.empty  # pid diverges on the 5 m step and the 1 g circle
     assert div["rmse"].isna().all() and div["overshoot"].isna().all() and div["t_diverged"].notna().all()
-    ok = table[table["diverged"] == False]  # noqa: E712
+    ok = table[table["diverged"] == False]
     assert ok["t_diverged"].isna().all() and ok["rmse"].notna().all()
 
 
@@ -105,9 +105,16 @@ def test_figure_lines_equal_plotted_lines(quick_run):
     out, _ = quick_run
     data = out / "data"
     for spec in D.FIGURES:
-        names = [D.paper_sweep(True).name] if spec.group == "sweep" else sorted(
-            p.name for p in data.iterdir()
-            if p.is_dir() and F.load_meta(p.name, data).get("group") == spec.group and not F.load_meta(p.name, data).get("skipped")
+        names = (
+            [D.paper_sweep(True).name]
+            if spec.group == "sweep"
+            else sorted(
+                p.name
+                for p in data.iterdir()
+                if p.is_dir()
+                and F.load_meta(p.name, data).get("group") == spec.group
+                and not F.load_meta(p.name, data).get("skipped")
+            )
         )
         if not names:
             continue
@@ -116,8 +123,12 @@ def test_figure_lines_equal_plotted_lines(quick_run):
         assert len(fig.axes) == ncols * len(names)
         for row, name in enumerate(names):  # one row of panels per experiment
             expected = F.figure_lines(name, data)
-            plotted = {ln.get_gid(): ln for ax in fig.axes[row * ncols : (row + 1) * ncols]
-                       for ln in ax.get_lines() if ln.get_gid()}
+            plotted = {
+                ln.get_gid(): ln
+                for ax in fig.axes[row * ncols : (row + 1) * ncols]
+                for ln in ax.get_lines()
+                if ln.get_gid()
+            }
             assert set(plotted) == set(expected), (spec.stem, name)
             for key, (x, y) in expected.items():
                 np.testing.assert_array_equal(plotted[key].get_xdata(), x, err_msg=key)
@@ -162,12 +173,20 @@ def _table(rows):
 def _pairs(group, names, fl, pid, scale="", pid_div=()):
     rows = []
     for n, a, b in zip(names, fl, pid):
-        rows.append(dict(experiment=n, controller="fl-pd", group=group, scale=scale, rmse=a))
+        rows.append({"experiment": n, "controller": "fl-pd", "group": group, "scale": scale, "rmse": a})
         if n in pid_div:
-            rows.append(dict(experiment=n, controller="pid", group=group, scale=scale, diverged=True,
-                             message="diverged at t = 0.3 s because ..."))
+            rows.append(
+                {
+                    "experiment": n,
+                    "controller": "pid",
+                    "group": group,
+                    "scale": scale,
+                    "diverged": True,
+                    "message": "diverged at t = 0.3 s because ...",
+                }
+            )
         else:
-            rows.append(dict(experiment=n, controller="pid", group=group, scale=scale, rmse=b))
+            rows.append({"experiment": n, "controller": "pid", "group": group, "scale": scale, "rmse": b})
     return rows
 
 
@@ -175,7 +194,7 @@ STEPS = ["s_x", "s_y", "s_diagonal"]
 
 
 def test_c1_flips():
-    base = dict(group="fig4", names=STEPS, pid=[1.0, 1.0, 1.0])
+    base = {"group": "fig4", "names": STEPS, "pid": [1.0, 1.0, 1.0]}
     assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 0.9], **base))).verdict == C.SUPPORTED
     assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 1.0], **base))).verdict == C.MIXED
     assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 0.3], **base))).verdict == C.MIXED  # much, not slightly
@@ -189,17 +208,29 @@ def test_c1_flips():
 
 
 def test_c2_flips():
-    base = dict(group="fig5", names=STEPS, pid=[1.0, 1.0, 1.0])
+    base = {"group": "fig5", "names": STEPS, "pid": [1.0, 1.0, 1.0]}
     assert C.claim_c2(_table(_pairs(fl=[0.4, 0.4, 0.4], **base))).verdict == C.SUPPORTED
     assert C.claim_c2(_table(_pairs(fl=[0.4, 0.4, 0.6], **base))).verdict == C.MIXED
-    assert C.claim_c2(_table(_pairs(fl=[0.9, 0.9, 0.9], **base, pid_div=("s_x", "s_y", "s_diagonal")))).verdict == C.SUPPORTED
+    assert (
+        C.claim_c2(_table(_pairs(fl=[0.9, 0.9, 0.9], **base, pid_div=("s_x", "s_y", "s_diagonal")))).verdict
+        == C.SUPPORTED
+    )
     assert C.claim_c2(_table(_pairs(fl=[0.9, 0.9, 0.9], **base))).verdict == C.NOT_SUPPORTED
 
 
 def _sweep_rows(ctrl, sizes, survived, diverged):
-    return [dict(experiment=f"sweep_x_{s:g}m", controller=ctrl, group="sweep", step_size=s, survived=ok,
-                 diverged=dv, message="diverged at ..." if dv else "ok")
-            for s, ok, dv in zip(sizes, survived, diverged)]
+    return [
+        {
+            "experiment": f"sweep_x_{s:g}m",
+            "controller": ctrl,
+            "group": "sweep",
+            "step_size": s,
+            "survived": ok,
+            "diverged": dv,
+            "message": "diverged at ..." if dv else "ok",
+        }
+        for s, ok, dv in zip(sizes, survived, diverged)
+    ]
 
 
 def test_c3_flips():
@@ -227,10 +258,28 @@ def test_c4_flips():
 
 
 def _fig7(bs_growth=1.0, pid_growth=1.0, pid_div=False, bs_rms=0.07, pid_rms=0.2):
-    pid = dict(experiment=D.FIG7_MAIN, controller="pid", group="fig7", growth=pid_growth, rms_last_5s=pid_rms)
+    pid = {
+        "experiment": D.FIG7_MAIN,
+        "controller": "pid",
+        "group": "fig7",
+        "growth": pid_growth,
+        "rms_last_5s": pid_rms,
+    }
     if pid_div:
-        pid = dict(experiment=D.FIG7_MAIN, controller="pid", group="fig7", diverged=True, message="diverged ...")
-    bs = dict(experiment=D.FIG7_MAIN, controller="fl-backstepping", group="fig7", growth=bs_growth, rms_last_5s=bs_rms)
+        pid = {
+            "experiment": D.FIG7_MAIN,
+            "controller": "pid",
+            "group": "fig7",
+            "diverged": True,
+            "message": "diverged ...",
+        }
+    bs = {
+        "experiment": D.FIG7_MAIN,
+        "controller": "fl-backstepping",
+        "group": "fig7",
+        "growth": bs_growth,
+        "rms_last_5s": bs_rms,
+    }
     return _table([pid, bs])
 
 
@@ -243,11 +292,35 @@ def test_c5_flips():
 
 
 def _fig8(bs_tr=0.3, smc_tr=0.5, bs_ss=0.07, smc_ss=0.03, smc_div=False):
-    rows = [dict(experiment=D.FIG8_MAIN, controller="fl-backstepping", group="fig8", iae_first_3s=bs_tr, rms_last_5s=bs_ss)]
+    rows = [
+        {
+            "experiment": D.FIG8_MAIN,
+            "controller": "fl-backstepping",
+            "group": "fig8",
+            "iae_first_3s": bs_tr,
+            "rms_last_5s": bs_ss,
+        }
+    ]
     if smc_div:
-        rows.append(dict(experiment=D.FIG8_MAIN, controller="fl-smc", group="fig8", diverged=True, message="d"))
+        rows.append(
+            {
+                "experiment": D.FIG8_MAIN,
+                "controller": "fl-smc",
+                "group": "fig8",
+                "diverged": True,
+                "message": "d",
+            }
+        )
     else:
-        rows.append(dict(experiment=D.FIG8_MAIN, controller="fl-smc", group="fig8", iae_first_3s=smc_tr, rms_last_5s=smc_ss))
+        rows.append(
+            {
+                "experiment": D.FIG8_MAIN,
+                "controller": "fl-smc",
+                "group": "fig8",
+                "iae_first_3s": smc_tr,
+                "rms_last_5s": smc_ss,
+            }
+        )
     return _table(rows)
 
 
@@ -256,7 +329,9 @@ def test_c6_flips():
     assert C.claim_c6(_fig8(smc_ss=0.08)).verdict == C.MIXED
     assert C.claim_c6(_fig8(bs_tr=0.6)).verdict == C.MIXED
     assert C.claim_c6(_fig8(bs_tr=0.6, smc_ss=0.08)).verdict == C.NOT_SUPPORTED
-    assert C.claim_c6(_fig8(smc_div=True)).verdict == C.MIXED  # better transient; a diverged smc has no better steady state
+    assert (
+        C.claim_c6(_fig8(smc_div=True)).verdict == C.MIXED
+    )  # better transient; a diverged smc has no better steady state
 
 
 def test_every_claim_reports_rule_and_numbers():

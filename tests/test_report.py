@@ -30,7 +30,9 @@ def test_colours_distinct_and_one_per_registered_controller():
     assert len(set(CONTROLLER_COLORS.values())) == len(CONTROLLER_COLORS)
     names = CONTROLLERS.names()
     colours = [controller_color(n) for n in names]
-    assert len(set(colours)) == len(names), "every registered controller needs its own entry in CONTROLLER_COLORS"
+    assert len(set(colours)) == len(names), (
+        "every registered controller needs its own entry in CONTROLLER_COLORS"
+    )
     assert REFERENCE_COLOR not in colours
 
 
@@ -55,10 +57,9 @@ def test_write_text_atomic_leaves_no_temp_files(tmp_path):
 def test_atomic_path_failure_keeps_old_file(tmp_path):
     target = tmp_path / "table.csv"
     write_text_atomic(target, "old")
-    with pytest.raises(RuntimeError):
-        with atomic_path(target) as tmp:
-            tmp.write_text("half writ")
-            raise RuntimeError("crash while writing")
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half writ")
+        raise RuntimeError("crash while writing")
     assert target.read_text() == "old"
     assert os.listdir(tmp_path) == ["table.csv"]
 
@@ -102,10 +103,16 @@ def test_markdown_table_sequences_columns_and_align():
 
 # ----------------------------------------------------------------------------- figures
 def test_plot_tracking_colours_gids_and_reference():
-    fig, axes = new_figure(1, 1)
+    _fig, axes = new_figure(1, 1)
     t = np.linspace(0, 1, 11)
-    lines = plot_tracking(axes[0, 0], {"pid": (t, t**2), "fl-pd": (t, t)}, (t, np.ones_like(t)),
-                          xlabel="t (s)", ylabel="x (m)", gid_suffix=" [ideal]")
+    lines = plot_tracking(
+        axes[0, 0],
+        {"pid": (t, t**2), "fl-pd": (t, t)},
+        (t, np.ones_like(t)),
+        xlabel="t (s)",
+        ylabel="x (m)",
+        gid_suffix=" [ideal]",
+    )
     assert set(lines) == {"pid [ideal]", "fl-pd [ideal]", "reference [ideal]"}
     assert lines["pid [ideal]"].get_color() == CONTROLLER_COLORS["pid"]
     assert lines["reference [ideal]"].get_linestyle() == REFERENCE_LINESTYLE

@@ -25,8 +25,11 @@ Series = tuple[np.ndarray, np.ndarray]
 
 
 def new_figure(
-    nrows: int = 1, ncols: int = 1, panel_size: tuple[float, float] = (5.0, 2.8),
-    margins: tuple[float, float, float, float] = (0.75, 0.2, 0.6, 0.9), **kwargs,
+    nrows: int = 1,
+    ncols: int = 1,
+    panel_size: tuple[float, float] = (5.0, 2.8),
+    margins: tuple[float, float, float, float] = (0.75, 0.2, 0.6, 0.9),
+    **kwargs,
 ) -> tuple[Figure, np.ndarray]:
     """A Figure and a 2-D array (nrows, ncols) of Axes.
 
@@ -39,8 +42,14 @@ def new_figure(
     height = panel_size[1] * nrows + top + bottom
     fig = Figure(figsize=(width, height))
     axes = np.atleast_2d(fig.subplots(nrows, ncols, squeeze=False, **kwargs))
-    fig.subplots_adjust(left=left / width, right=1 - right / width, top=1 - top / height,
-                        bottom=bottom / height, hspace=0.55, wspace=0.28)
+    fig.subplots_adjust(
+        left=left / width,
+        right=1 - right / width,
+        top=1 - top / height,
+        bottom=bottom / height,
+        hspace=0.55,
+        wspace=0.28,
+    )
     return fig, axes
 
 
@@ -72,8 +81,12 @@ def plot_tracking(
         lines[name + gid_suffix] = ln
     if reference is not None:
         (ln,) = ax.plot(
-            reference[0], reference[1], color=REFERENCE_COLOR, linestyle=REFERENCE_LINESTYLE,
-            linewidth=1.0, label="reference",
+            reference[0],
+            reference[1],
+            color=REFERENCE_COLOR,
+            linestyle=REFERENCE_LINESTYLE,
+            linewidth=1.0,
+            label="reference",
         )
         ln.set_gid("reference" + gid_suffix)
         lines["reference" + gid_suffix] = ln

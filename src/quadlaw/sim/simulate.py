@@ -45,20 +45,71 @@ def _batch_size(**lengths: int) -> int:
     return n
 
 
-def _seed_sequences(seed: Any, n: int) -> tuple[list[np.random.SeedSequence], int]:
-    if isinstance(seed, (list, tuple)):
-        seqs = list(seed)
-        if len(seqs) != n or not all(isinstance(s, np.random.SeedSequence) for s in seqs):
-            raise ParameterError(f"seed as a list must hold N = {n} SeedSequence objects")
-        return seqs, int(seqs[0].entropy)
-    if isinstance(seed, np.random.SeedSequence):
-        if n == 1 and seed.spawn_key:
-            return [seed], int(seed.entropy)
-        return seed.spawn(n), int(seed.entropy)
-    if seed is None or isinstance(seed, (int, np.integer)):
-        root = np.random.SeedSequence(seed)
-        return root.spawn(n), int(root.entropy)
-    raise ParameterError(f"seed must be an int, a SeedSequence or a list of them, got {type(seed).__name__}")
+class _Seeds(Sequence):
+    """Per-vehicle SeedSequences, made only when asked for (a batch of 100 000 would spend a
+    second spawning them). Child i equals ``SeedSequence(seed).spawn(n)[i]``."""
+
+    def __init__(self, seed: Any, n: int) -> None:
+        self.n = n
+        self.explicit: list[np.random.SeedSequence] | None = None
+        if isinstance(seed, (list, tuple)):
+            seqs = list(seed)
+            if len(seqs) != n or not all(isinstance(q, np.random.SeedSequence) for q in seqs):
+                raise ParameterError(f"seed as a list must hold N = {n} SeedSequence objects")
+            self.explicit = seqs
+            self.entropy = int(seqs[0].entropy)
+            return
+        if isinstance(seed, np.random.SeedSequence):
+            if n == 1 and seed.spawn_key:
+                self.explicit, self.entropy = [seed], int(seed.entropy)
+                return
+            root = seed
+        elif seed is None or isinstance(seed, (int, np.integer)):
+            root = np.random.SeedSequence(seed)
+        else:
+            raise ParameterError(f"seed must be an int, a SeedSequence or a list of them, got {type(seed).__name__}")
+        self.entropy = int(root.entropy)
+        self.base = tuple(root.spawn_key)
+        self.first = root.n_children_spawned
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i: int) -> np.random.SeedSequence:  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self.n))]
+        if self.explicit is not None:
+            return self.explicit[i]
+        return np.random.SeedSequence(self.entropy, spawn_key=self.base + (self.first + i,))
+
+    def spawn_keys(self) -> np.ndarray:
+        if self.explicit is not None:
+            return np.array([q.spawn_key for q in self.explicit], dtype=np.int64).reshape(self.n, -1)
+        idx = self.first + np.arange(self.n, dtype=np.int64)[:, None]
+        return np.hstack([np.tile(np.array(self.base, dtype=np.int64), (self.n, 1)), idx])
+
+
+class _Generators(Sequence):
+    """One numpy Generator per vehicle, created on first use."""
+
+    def __init__(self, seeds: _Seeds) -> None:
+        self.seeds = seeds
+        self.cache: dict[int, np.random.Generator] = {}
+
+    def __len__(self) -> int:
+        return len(self.seeds)
+
+    def __getitem__(self, i: int) -> np.random.Generator:  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if i not in self.cache:
+            self.cache[i] = np.random.default_rng(self.seeds[i])
+        return self.cache[i]
+
+
+def _same(items: list) -> bool:
+    first = items[0]
+    return all(x is first for x in items)
 
 
 def simulate(
@@ -161,9 +212,13 @@ def simulate(
         x0 = np.stack([r.initial_state() for r in references])
     x = np.ascontiguousarray(np.broadcast_to(x0, (n, 12))).copy()
 
-    seqs, entropy = _seed_sequences(seed, n)
-    rngs = [np.random.default_rng(s) for s in seqs]
-    counters = np.array([s.generate_state(1, np.uint64)[0] for s in seqs], dtype=np.uint64)
+    seeds = _Seeds(seed, n)
+    rngs = _Generators(seeds)
+    noise = measurement.noise_std()
+    # per-vehicle counters of the compiled noise generator, from each vehicle's own seed
+    counters = np.zeros(n, dtype=np.uint64)
+    if np.any(noise > 0):
+        counters[:] = [seeds[i].generate_state(1, np.uint64)[0] for i in range(n)]
     plants_n = plants if len(plants) == n else plants * n
     kinds, offsets, dprm = combine(disturbances, n, rngs, plants_n)
 
@@ -174,7 +229,8 @@ def simulate(
     ref_table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in references]))
 
     if isinstance(controller, CompiledController):
-        gains = np.ascontiguousarray(np.stack([controller.spec(p, dtc) for p in nominals]))
+        unique = nominals[:1] if _same(nominals) else nominals
+        gains = np.ascontiguousarray(np.stack([controller.spec(p, dtc) for p in unique]))
     elif isinstance(controller, PythonController):
         if measurement.delay > 0:
             raise ParameterError("measurement delay is supported for built-in controllers only")
@@ -184,8 +240,8 @@ def simulate(
     else:
         raise ParameterError(f"controller {type(controller).__name__} is neither compiled nor a PythonController")
 
-    plant_p = np.ascontiguousarray(np.stack([p.packed for p in plants]))
-    ctrl_p = np.ascontiguousarray(np.stack([p.packed for p in nominals]))
+    plant_p = np.ascontiguousarray(np.stack([p.packed for p in (plants[:1] if _same(plants) else plants)]))
+    ctrl_p = np.ascontiguousarray(np.stack([p.packed for p in (nominals[:1] if _same(nominals) else nominals)]))
     mode = K.MODE_IDEAL
     if actuators == "rotors":
         lagged = [p.motor_time_constant > 0 for p in plants]
@@ -212,7 +268,6 @@ def simulate(
     metrics = np.zeros((n, K.M_SIZE))
     delay = measurement.delay_steps(dt)
     meas_buf = np.zeros((n, delay + 1, 12))
-    noise = measurement.noise_std()
     ext = np.zeros((n, 4))
 
     n_save = n_steps // save_every + 1 if save_every > 0 else 0
@@ -316,6 +371,6 @@ def simulate(
         t_diverged=t_div,
         metrics=met,
         config=config,
-        seed_entropy=entropy,
-        spawn_keys=np.array([s.spawn_key for s in seqs], dtype=np.int64).reshape(n, -1),
+        seed_entropy=seeds.entropy,
+        spawn_keys=seeds.spawn_keys(),
     )
