@@ -145,6 +145,19 @@ def _divergence_note(t: pd.DataFrame, e: str, controller: str) -> str:
     return f"{controller} in {e}: {msg}{extra}."
 
 
+def _step_metric_notes(t: pd.DataFrame, experiments: list[str]) -> list[str]:
+    """Overshoot and settling time of fl-pd and pid (not used by the rules, shown beside them)."""
+    out = []
+    for e in experiments:
+        vals = {c: (_get(t, e, c, "overshoot"), _get(t, e, c, "settling_time")) for c in (FL, PID)}
+        if all(math.isfinite(v) for pair in vals.values() for v in pair):
+            out.append(
+                f"{e} (not part of the rule): overshoot fl-pd {vals[FL][0]:.2g} % vs pid {vals[PID][0]:.2g} %, "
+                f"2 % settling time {vals[FL][1]:.3g} s vs {vals[PID][1]:.3g} s."
+            )
+    return out
+
+
 def _limit_notes(t: pd.DataFrame, experiments: list[str], controller: str) -> list[str]:
     out = []
     for e in experiments:
@@ -174,6 +187,7 @@ def claim_c1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     else:
         verdict = NOT_SUPPORTED
     notes = [] if verdict == SUPPORTED else _same_feedforward_note(t, cases)
+    notes += _step_metric_notes(t, exps)
     return ClaimResult(
         "C1",
         "Small step: feedback linearization slightly better than PID (fig. 4).",

@@ -7,6 +7,7 @@ flips when the number its rule reads does.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.util
 import math
@@ -358,3 +359,10 @@ def test_definitions_are_consistent():
     acc = sorted(c.centripetal_acceleration for c in circles)
     assert acc[0] == pytest.approx(0.197, rel=0.01) and acc[-1] == pytest.approx(9.81, rel=1e-6)
     assert D.paper_sweep(False).grid() == [0.25 * 2**k for k in range(9)]
+
+
+def test_missing_disturbance_is_skipped_not_fatal():
+    wind = next(e for e in D.paper_experiments(True) if e.group == "wind")
+    ghost = dataclasses.replace(wind, disturbances=(D.DisturbanceSpec("no-such-wind", {}),))
+    prepared = runner.prepare(ghost)
+    assert prepared.skipped and "not available" in prepared.skipped

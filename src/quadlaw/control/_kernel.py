@@ -235,7 +235,7 @@ def _attitude_map(g: np.ndarray, pn: np.ndarray, ax: float, ay: float, az: float
 @njit
 def attitude_reference_derivatives(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, ints: np.ndarray,
-    T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray, ws: np.ndarray,
+    T_c: float, phi_c: float, theta_c: float, flags_c: int, cstate: np.ndarray, ws: np.ndarray,
 ):
     """First and second time derivatives of (phi_c, theta_c): (phid, phidd, thetad, thetadd).
 
@@ -297,8 +297,21 @@ def attitude_reference_derivatives(
                 jerk = (R[j, 0] * wy - R[j, 1] * wx) * t_over_m
                 sp[j] = s[j] + hh * s[6 + j] + 0.5 * hh * hh * a + hh * hh * hh / 6.0 * jerk
                 sp[6 + j] = s[6 + j] + hh * a + 0.5 * hh * hh * jerk
-            ph[n], th[n], _, _, _, _, _ = _position_chain(g, pn, sp, rs, ints)
+            ph[n], th[n], _, _, _, _, fl = _position_chain(g, pn, sp, rs, ints)
+            if n == 0:
+                f_plus = fl
+            else:
+                f_minus = fl
         ph0, th0 = phi_c, theta_c
+        # A limit switching on or off inside the stencil is a kink of phi_c(t): a central
+        # second difference across it is a spike of size (slope jump) / h. Use the one-sided
+        # first difference on the side that shares the centre's limits and no second derivative.
+        if f_plus != flags_c or f_minus != flags_c:
+            if f_minus == flags_c:
+                return (ph0 - ph[1]) / h, 0.0, (th0 - th[1]) / h, 0.0
+            if f_plus == flags_c:
+                return (ph[0] - ph0) / h, 0.0, (th[0] - th0) / h, 0.0
+            return (ph[0] - ph[1]) / (2.0 * h), 0.0, (th[0] - th[1]) / (2.0 * h), 0.0
     return (
         (ph[0] - ph[1]) / (2.0 * h),
         (ph[0] - 2.0 * ph0 + ph[1]) / (h * h),
@@ -402,7 +415,7 @@ def controller_step(
     ints = cstate[C_INT : C_INT + 3]
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, ints)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
-        g, pn, s, r, ints, T, phi_c, theta_c, cstate, ws
+        g, pn, s, r, ints, T, phi_c, theta_c, flags, cstate, ws
     )
     # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
     # Updated after the derivatives so that they see the integral phi_c was computed with.

@@ -181,7 +181,8 @@ class FeedbackLinearizationBackstepping(_Cascade):
     """Feedback linearization with backstepping + Lyapunov redesign (eqs. 20-26, E9-E11).
 
     delta_* : assumed disturbance bounds Delta (m/s^2, rad/s^2); eta_o_* : margins;
-    eps_* : boundary layers (None: ``eps = eta^2 / kappa``, see gains).
+    eps_* : boundary layers (None: ``eps = eta_default^2 / kappa`` with the default Delta, see
+    gains).
     """
 
     delta_position: float = G.DEFAULT_DELTA_POSITION
@@ -209,11 +210,12 @@ class FeedbackLinearizationBackstepping(_Cascade):
         kp, kv = G.pd_gains(omega, self.damping)
         c, kappa = G.backstepping_constants(kp, kv)
         delta = getattr(self, f"delta_{group}")
-        eta = delta + getattr(self, f"eta_o_{group}")
+        eta_o = getattr(self, f"eta_o_{group}")
         eps = getattr(self, f"eps_{group}")
-        if eps is None:
-            eps = eta * eta / kappa
-        return [c, kappa, delta, eta - delta, eps]
+        if eps is None:  # fixed by the default bound, so that a larger Delta really adds gain
+            eta_default = getattr(G, f"DEFAULT_DELTA_{group.upper()}") + eta_o
+            eps = eta_default * eta_default / kappa
+        return [c, kappa, delta, eta_o, eps]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -261,8 +263,8 @@ class FeedbackLinearizationSlidingMode(_Cascade):
         delta = getattr(self, f"delta_{group}")
         beta_o = getattr(self, f"beta_o_{group}")
         eps = getattr(self, f"eps_{group}")
-        if eps is None:
-            eps = (delta + beta_o) / (4.0 * omega)
+        if eps is None:  # fixed by the default bound, so that a larger Delta really adds gain
+            eps = (getattr(G, f"DEFAULT_DELTA_{group.upper()}") + beta_o) / (4.0 * omega)
         return [omega, delta, beta_o, eps]
 
     def spec(self, params: QuadParams, dt: float) -> np.ndarray:

@@ -16,9 +16,12 @@ poles where their structure allows:
 * PD (eqs. 13-15): ``kp = omega^2, kv = 2 zeta omega``;
 * backstepping: c and kappa are the roots of ``x^2 - kv x + (kp - 1)`` (c the larger), which
   gives the PD poles for the linear part; the robust term adds ``eta^2 / eps`` of gain on
-  ``zeta`` inside the boundary layer, chosen equal to ``kappa`` (``eps = eta^2 / kappa``);
-* sliding mode: surface pole ``alpha = omega``; boundary layer ``eps = (Delta + beta_o) /
-  (4 omega)``, so that inside the layer, with beta at its minimum, the linear dynamics
+  ``zeta`` inside the boundary layer, equal to ``kappa`` at the default bound
+  (``eps = (Delta_default + eta_o)^2 / kappa``, fixed, so that assuming a larger Delta
+  really adds gain);
+* sliding mode: surface pole ``alpha = omega``; boundary layer ``eps = (Delta_default +
+  beta_o) / (4 omega)``, so that inside the layer, with beta at its minimum and the default
+  bound, the linear dynamics
   ``s^2 + 4 omega s + 4 omega^2`` are critically damped with a double pole at ``2 omega``
   (for the paper's law the state-dependent part of beta adds gain);
 * PID: the PD gains plus an integrator with its zero at ``omega_pos / 5``
