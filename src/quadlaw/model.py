@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import njit, njit_inline
 from .errors import EulerSingularityError, ParameterError
 from .params import P_G, P_J, P_JINV, P_MASS, QuadParams
 
@@ -116,7 +116,7 @@ def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, wx: floa
     )
 
 
-@njit
+@njit_inline
 def _derivative_into(
     s: np.ndarray, u: np.ndarray, p: np.ndarray, d: np.ndarray, out: np.ndarray
 ) -> None:

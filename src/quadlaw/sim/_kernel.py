@@ -1,18 +1,21 @@
 """The compiled simulation loop: fixed-step RK4, zero-order-hold control, monitoring, logging.
 
 Physics only computes derivatives (``model._derivative_into``); this module steps them.
-``run_batch`` advances every vehicle of a batch from step ``k0`` to ``k1`` in parallel
-(``prange``); everything a vehicle needs to continue lives in the in/out arrays, so the slow
+``run_batch`` advances every vehicle of a batch from step ``k0`` to ``k1``, in parallel
+over threads; everything a vehicle needs to continue lives in the in/out arrays, so the slow
 path for a user's Python controller calls it once per control period, the fast path once.
 """
 
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .._jit import njit, pjit, prange
+import numba
+
+from .._jit import njit, njit_inline
 from ..actuators import _allocate, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control._kernel import WS_SIZE, controller_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE, FAMILY_EXTERNAL, G_FAMILY
@@ -68,7 +71,7 @@ def _normal(rng: np.ndarray, i: int) -> float:
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit
+@njit_inline
 def _plant_rhs(
     t: float, y: np.ndarray, w: np.ndarray, mode: int, ucmd: np.ndarray, wcmd: np.ndarray,
     p: np.ndarray, M: np.ndarray, dk: np.ndarray, do: np.ndarray, dprm: np.ndarray,
@@ -254,8 +257,34 @@ def _run_vehicle(
     sat_flags[i] = sat
 
 
-@pjit
+@njit
+def _run_range(
+    i0: int, i1: int,
+    k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int, mode: int,
+    x: np.ndarray, wrot: np.ndarray, wcmd: np.ndarray, ucmd: np.ndarray, cstate: np.ndarray,
+    aux: np.ndarray, sat_flags: np.ndarray,
+    status: np.ndarray, reason: np.ndarray, t_div: np.ndarray, metrics: np.ndarray,
+    plant_p: np.ndarray, ctrl_p: np.ndarray, gains: np.ndarray, ref: np.ndarray,
+    dk: np.ndarray, do: np.ndarray, dprm: np.ndarray,
+    noise_std: np.ndarray, delay: int, rng: np.ndarray, meas_buf: np.ndarray,
+    bounds: np.ndarray, ext_wrench: np.ndarray,
+    log_x: np.ndarray, log_ucmd: np.ndarray, log_uapp: np.ndarray, log_w: np.ndarray,
+    log_aux: np.ndarray,
+) -> None:
+    """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch)."""
+    for i in range(i0, i1):
+        _run_vehicle(i, k0, k1, n_total, dt, ctrl_every, save_every, mode, x, wrot, wcmd, ucmd, cstate, aux, sat_flags, status, reason, t_div, metrics, plant_p, ctrl_p, gains, ref, dk, do, dprm, noise_std, delay, rng, meas_buf, bounds, ext_wrench, log_x, log_ucmd, log_uapp, log_w, log_aux)
+
+
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _threads() -> int:
+    return max(1, int(numba.config.NUMBA_NUM_THREADS))
+
+
 def run_batch(
+
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int, mode: int,
     x: np.ndarray, wrot: np.ndarray, wcmd: np.ndarray, ucmd: np.ndarray, cstate: np.ndarray,
     aux: np.ndarray, sat_flags: np.ndarray,
@@ -272,11 +301,23 @@ def run_batch(
     Shapes: x (N, 12); wrot, wcmd, ucmd (N, 4); cstate (N, C_SIZE); aux (N, AUX_SIZE);
     plant_p, ctrl_p (N or 1, PACKED_SIZE); gains (N or 1, G_SIZE); ref (N or 1, K, 4, 5) at
     control samples; dprm (N or 1, L); meas_buf (N, delay + 1, 12); logs (N, n_save, ...).
+    The vehicles are split into contiguous shares, one per thread (``NUMBA_NUM_THREADS``);
+    the compiled code releases the GIL, and vehicles never interact, so the result does not
+    depend on the number of threads.
     """
-    for i in prange(x.shape[0]):
-        _run_vehicle(
-            np.int64(i), k0, k1, n_total, dt, ctrl_every, save_every, mode, x, wrot, wcmd, ucmd, cstate, aux, sat_flags, status, reason, t_div, metrics, plant_p, ctrl_p, gains, ref, dk, do, dprm, noise_std, delay, rng, meas_buf, bounds, ext_wrench, log_x, log_ucmd, log_uapp, log_w, log_aux,
-        )
+    global _POOL
+    n = x.shape[0]
+    workers = min(_threads(), n)
+    args = (k0, k1, n_total, dt, ctrl_every, save_every, mode, x, wrot, wcmd, ucmd, cstate, aux, sat_flags, status, reason, t_div, metrics, plant_p, ctrl_p, gains, ref, dk, do, dprm, noise_std, delay, rng, meas_buf, bounds, ext_wrench, log_x, log_ucmd, log_uapp, log_w, log_aux)
+    if workers <= 1:
+        _run_range(0, n, *args)
+        return
+    if _POOL is None or _POOL._max_workers < workers:
+        _POOL = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="quadlaw")
+    edges = [n * w // workers for w in range(workers + 1)]
+    futures = [_POOL.submit(_run_range, edges[w], edges[w + 1], *args) for w in range(workers)]
+    for f in futures:
+        f.result()
 
 
 @njit
