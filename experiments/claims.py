@@ -384,8 +384,9 @@ def claim_c5(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     if math.isfinite(lo) and math.isfinite(bs_ss):
         notes.append(
             f"With the assumed Delta = {D.LOW_DELTA:g} < 1, backstepping's RMS over the last 5 s is "
-            f"{lo:.4g} m vs {bs_ss:.4g} m with Delta = 1: inside the boundary layer (eps = eta^2/kappa) "
-            "the robust term is a linear gain kappa whatever Delta is, so Delta only matters outside it."
+            f"{lo:.4g} m vs {bs_ss:.4g} m with Delta = 1: the boundary layer eps is fixed by the default "
+            "bound, so inside it the robust term is a linear gain (Delta + eta_o)^2 / eps on zeta, which "
+            "shrinks with the assumed Delta (and outside it the term no longer dominates the disturbance)."
         )
     return ClaimResult(
         "C5",

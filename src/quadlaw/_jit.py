@@ -48,8 +48,3 @@ njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 njit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 """Decorator: like :func:`njit`, inlined into its callers at numba IR level (hot, small code)."""
-
-pjit = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-"""Decorator: like :func:`njit` with ``prange`` loops run on all cores."""
-
-prange = numba.prange
