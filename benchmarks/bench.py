@@ -61,11 +61,13 @@ def python_path_ms(params, controller, duration: float) -> float:
     return 1e3 * t * (10.0 / duration)
 
 
-def throughput(params, controller, n: int, repeats: int) -> tuple[float, float]:
+def throughput(params, controller, n: int, repeats: int, **kw) -> tuple[float, float]:
     duration = {1: 10.0, 100: 10.0, 10_000: 1.0, 100_000: 0.2}.get(n, 1.0)
-    quadlaw.simulate(params, controller, REFERENCE, duration=0.01, n_vehicles=n, save_every=0)
+    quadlaw.simulate(params, controller, REFERENCE, duration=0.01, n_vehicles=n, save_every=0, **kw)
     t = _median_time(
-        lambda: quadlaw.simulate(params, controller, REFERENCE, duration=duration, n_vehicles=n, save_every=0),
+        lambda: quadlaw.simulate(
+            params, controller, REFERENCE, duration=duration, n_vehicles=n, save_every=0, **kw
+        ),
         repeats,
     )
     return n * round(duration / DT) / t, duration
@@ -102,6 +104,12 @@ def main(argv: list[str] | None = None) -> int:
     rates = {}
     for n in sizes:
         rates[str(n)], _ = throughput(params, controller, n, 3 if n >= 10_000 else repeats)
+    context = {
+        "N=10000, control at 100 Hz": throughput(params, controller, 10_000, 3, control_rate=100.0)[0],
+        "N=10000, attitude derivatives 'zero'": throughput(
+            params, quadlaw.make_controller("fl-pd", attitude_derivatives="zero"), 10_000, 3
+        )[0],
+    }
     warm, first = cold_start_s(3 if not args.quick else 1)
 
     rows = [
@@ -112,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((f"    same flight, attitude derivatives '{mode}'", f"{ms:.1f} ms", f"x{ms / single:.2f}"))
     for n, r in rates.items():
         rows.append((f"(b) throughput N = {int(n):,}", f"{r / 1e6:.2f} M vehicle-steps/s", ">= 5 M at 10 000"))
+    for label, r in context.items():
+        rows.append((f"    {label}", f"{r / 1e6:.2f} M vehicle-steps/s", "context"))
     rows.append(("(c) cold start, warm compile cache", f"{warm:.2f} s", "< 2 s"))
     rows.append(("    cold start, empty compile cache", f"{first:.1f} s", "< 15 s"))
     try:
@@ -133,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         "cold_start_s": {"warm_cache": warm, "empty_cache": first},
         "python_path_single_flight_ms": slow,
         "single_flight_ms_by_derivative_mode": per_mode,
+        "vehicle_steps_per_s_context": context,
         "config": {
             "controller": "fl-pd (closed-loop attitude derivatives)",
             "vehicle": "paper",

@@ -151,8 +151,7 @@ def _run_vehicle(
     sat = sat_flags[i]
     # scratch
     yt, wt = np.empty(12), np.empty(4)
-    ky1, ky2, ky3, ky4 = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
-    kw1, kw2, kw3, kw4 = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
+    ky, ya, kw, wa = np.empty(12), np.empty(12), np.zeros(4), np.empty(4)
     d6, wr = np.zeros(6), np.empty(4)
     dws, Rs = np.empty(DIST_SCRATCH), np.empty((3, 3))
     ws = np.empty(WS_SIZE)
@@ -223,27 +222,29 @@ def _run_vehicle(
             mt[M_SS_TAU] += tau2 * dtc
         if save_every > 0 and k % save_every == 0:
             _log(i, k // save_every, y, w, mode, uc, M, ax, wr, log_x, log_ucmd, log_uapp, log_w, log_aux)
-        # classical RK4 with the wrench (or the rotor command) held over the step
-        _plant_rhs(t, y, w, mode, uc, wc, p, M, dk, do, dp, ky1, kw1, d6, wr, dws, Rs)
+        # classical RK4 with the wrench (or the rotor command) held over the step; one call
+        # site of the (inlined) plant derivative, stage by stage
         for c in range(12):
-            yt[c] = y[c] + h2 * ky1[c]
+            yt[c] = y[c]
+            ya[c] = y[c]
         for c in range(4):
-            wt[c] = w[c] + h2 * kw1[c]
-        _plant_rhs(t + h2, yt, wt, mode, uc, wc, p, M, dk, do, dp, ky2, kw2, d6, wr, dws, Rs)
+            wt[c] = w[c]
+            wa[c] = w[c]
+        for st in range(4):
+            ts = t if st == 0 else (t + dt if st == 3 else t + h2)
+            _plant_rhs(ts, yt, wt, mode, uc, wc, p, M, dk, do, dp, ky, kw, d6, wr, dws, Rs)
+            wgt = h6 if st == 0 or st == 3 else 2.0 * h6
+            nxt = h2 if st < 2 else dt
+            for c in range(12):
+                ya[c] += wgt * ky[c]
+                yt[c] = y[c] + nxt * ky[c]
+            for c in range(4):
+                wa[c] += wgt * kw[c]
+                wt[c] = w[c] + nxt * kw[c]
         for c in range(12):
-            yt[c] = y[c] + h2 * ky2[c]
+            y[c] = ya[c]
         for c in range(4):
-            wt[c] = w[c] + h2 * kw2[c]
-        _plant_rhs(t + h2, yt, wt, mode, uc, wc, p, M, dk, do, dp, ky3, kw3, d6, wr, dws, Rs)
-        for c in range(12):
-            yt[c] = y[c] + dt * ky3[c]
-        for c in range(4):
-            wt[c] = w[c] + dt * kw3[c]
-        _plant_rhs(t + dt, yt, wt, mode, uc, wc, p, M, dk, do, dp, ky4, kw4, d6, wr, dws, Rs)
-        for c in range(12):
-            y[c] += h6 * (ky1[c] + 2.0 * ky2[c] + 2.0 * ky3[c] + ky4[c])
-        for c in range(4):
-            w[c] += h6 * (kw1[c] + 2.0 * kw2[c] + 2.0 * kw3[c] + kw4[c])
+            w[c] = wa[c]
         why = _check(y, w, bounds)
         if why != REASON_NONE:
             status[i] = STATUS_DIVERGED
