@@ -8,7 +8,7 @@ import pytest
 import quadlaw
 from quadlaw.references import Hover
 
-from test_model import _rx, _ry, _rz, rotation_and_derivatives, vee
+from test_model import rotation_and_derivatives, vee
 
 
 def _spin_state(rates_deg=(40.0, -25.0, 60.0)):

@@ -206,3 +206,8 @@ def test_bad_shapes_are_refused(paper):
         state_derivative(np.zeros(12), [1, 0, 0], paper)
     with pytest.raises(quadlaw.ParameterError, match="params must be a QuadParams"):
         state_derivative(np.zeros(12), [1, 0, 0, 0], {"mass": 1})
+
+
+def test_non_finite_angles_are_refused():
+    with pytest.raises(quadlaw.ParameterError, match="angle must be finite"):
+        rotation(np.nan, 0.0, 0.0)

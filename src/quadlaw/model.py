@@ -188,6 +188,8 @@ def _derivative_batch(s: np.ndarray, u: np.ndarray, p: np.ndarray, d: np.ndarray
 # --------------------------------------------------------------------------- public API
 def _as_float(name: str, a: object) -> np.ndarray:
     arr = np.asarray(a, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite (rad), got {arr.ravel()[~np.isfinite(arr.ravel())][0]!r}")
     return arr
 
 

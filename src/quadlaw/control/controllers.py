@@ -10,7 +10,6 @@ Defaults come from :mod:`quadlaw.control.gains`.
 from __future__ import annotations
 
 import dataclasses
-import math
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 

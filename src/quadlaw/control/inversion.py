@@ -133,5 +133,3 @@ def limit_acceleration(
     _limit_batch(uf, params.g, vmin, tilt, amax, out, flags)
     return out.reshape(u.shape), flags.reshape(u.shape[:-1])
 
-
-wrap_angle = np.vectorize(K.wrap_angle.py_func if hasattr(K.wrap_angle, "py_func") else K.wrap_angle)

@@ -7,14 +7,12 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
 
-from ..conventions import CHANNEL_NAMES, STATE_NAMES
+from ..conventions import STATE_NAMES
 from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
-from ..params import QuadParams
 from ..registry import DISTURBANCES
 from . import _kernel as K
 from .base import Disturbance, Term, channel_index

@@ -6,7 +6,6 @@ rotor actuators, fixed-step RK4 with the controller sampled at its own rate (zer
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
