@@ -36,7 +36,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|")
     for name in CONTROLLERS.names():
         info, s_rmse, c_rmse, f_rmse, chat = step_and_circle(p, CONTROLLERS.create(name))
-        print(f"| {name} | {info.overshoot:.2f} | {info.rise_time:.2f} | {info.settling_time:.2f} | {s_rmse:.3f} | {c_rmse:.2e} | {f_rmse:.2e} | {chat:.3g} |")
+        fast = "diverged" if np.isnan(f_rmse) else f"{f_rmse:.2e}"
+        print(f"| {name} | {info.overshoot:.2f} | {info.rise_time:.2f} | {info.settling_time:.2f} | {s_rmse:.3f} | {c_rmse:.2e} | {fast} | {chat:.3g} |")
     print()
     print("# attitude-reference derivative modes, fl-pd")
     print("| mode | settling 2 % s | step RMSE m | circle RMSE m | 1 g circle RMSE m |")
