@@ -39,3 +39,12 @@ def test_readme_quickstart_has_two_lines_and_ci_runs_the_test_line():
     lines = [l for l in block.strip().splitlines() if l.strip()]
     assert len(lines) == 2
     assert lines[1] in (ROOT / ".ci" / "run").read_text()
+
+
+def test_readme_python_example_runs():
+    readme = (ROOT / "README.md").read_text()
+    code = readme.split("```python", 1)[1].split("```", 1)[0]
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)
+    assert namespace["res"].success[0]
+    assert 0 < int(namespace["batch"].diverged.sum()) < 1000
