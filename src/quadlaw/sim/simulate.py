@@ -338,7 +338,10 @@ def simulate(
     }
     if n_save:
         t_log = np.arange(n_save) * (dt * save_every)
-        reference_log = np.stack([r.evaluate(t_log) for r in references])
+        if save_every == ctrl_every:  # the log times are the control samples
+            reference_log = ref_table
+        else:
+            reference_log = np.stack([r.evaluate(t_log) for r in references])
         reference_log = reference_log[0] if len(references) == 1 else reference_log
         attitude = log_aux[:, :, 0:3]
         flags = np.where(np.isnan(log_aux[:, :, 3]), -1, log_aux[:, :, 3]).astype(np.int64)
