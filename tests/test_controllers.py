@@ -279,3 +279,12 @@ def test_default_gains_follow_the_rule(paper):
     assert (1 + c * kappa, c + kappa) == pytest.approx((wp**2, 2 * wp))
     with pytest.raises(quadlaw.ParameterError, match="kv\\^2 >= 4 \\(kp - 1\\)"):
         backstepping_constants(9.0, 2.0)
+
+
+def test_limit_acceleration_two_argument_form(paper):
+    u = [[30.0, 0, 0], [0.5, 0.2, 0.1]]
+    a, fa = limit_acceleration(u, AccelerationLimits().for_vehicle(paper))
+    b, fb = limit_acceleration(u, AccelerationLimits(), paper)
+    assert np.array_equal(a, b) and np.array_equal(fa, fb)
+    with pytest.raises(quadlaw.ParameterError, match="needs the vehicle"):
+        limit_acceleration(u, AccelerationLimits())

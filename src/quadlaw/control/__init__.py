@@ -14,7 +14,13 @@ from .controllers import (
     SmallAnglePID,
     make_controller,
 )
-from .inversion import AccelerationLimits, invert_thrust_attitude, invert_torque, limit_acceleration
+from .inversion import (
+    AccelerationLimits,
+    VehicleLimits,
+    invert_thrust_attitude,
+    invert_torque,
+    limit_acceleration,
+)
 
 __all__ = [
     "AccelerationLimits",
@@ -29,6 +35,7 @@ __all__ = [
     "LQRTunedPID",
     "PythonController",
     "SmallAnglePID",
+    "VehicleLimits",
     "invert_thrust_attitude",
     "invert_torque",
     "limit_acceleration",

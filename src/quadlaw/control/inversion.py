@@ -52,6 +52,22 @@ class AccelerationLimits:
         )
         return self.vertical_min_g * params.g, math.tan(math.radians(self.tilt_max_deg)), accel_max
 
+    def for_vehicle(self, params: QuadParams) -> VehicleLimits:
+        """The limits in absolute units for one vehicle (what ``limit_acceleration`` applies)."""
+        vmin, _, amax = self.resolve(params)
+        return VehicleLimits(vmin, math.radians(self.tilt_max_deg), amax, params.g)
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleLimits:
+    """Explicit limits resolved for one vehicle: u_z >= vertical_min (m/s^2), commanded tilt
+    <= tilt_max (rad), |u + g e3| <= accel_max (m/s^2, = thrust limit / mass), with g (m/s^2)."""
+
+    vertical_min: float
+    tilt_max: float
+    accel_max: float
+    g: float
+
 
 @njit
 def _invert_thrust_attitude_batch(u, psi, m, g, out):
@@ -117,19 +133,27 @@ def invert_torque(state: object, u_euler: object, params: QuadParams) -> np.ndar
 
 
 def limit_acceleration(
-    u_xyz: object, limits: AccelerationLimits, params: QuadParams
+    u_xyz: object, limits: VehicleLimits | AccelerationLimits, params: QuadParams | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Apply the explicit limits to commanded accelerations (..., 3) m/s^2.
 
+    ``limits`` is a VehicleLimits (``AccelerationLimits(...).for_vehicle(params)``), or an
+    AccelerationLimits together with the vehicle's ``params``.
     Returns (u_limited (..., 3), flags (...) int): bit 1 vertical floor, 2 tilt, 4 thrust.
     """
-    if not isinstance(limits, AccelerationLimits):
-        raise ParameterError(f"limits must be an AccelerationLimits, got {type(limits).__name__}")
+    if isinstance(limits, AccelerationLimits):
+        if not isinstance(params, QuadParams):
+            raise ParameterError(
+                "limit_acceleration needs the vehicle for an AccelerationLimits (g and the thrust "
+                "limit): pass params, or limits.for_vehicle(params)"
+            )
+        limits = limits.for_vehicle(params)
+    if not isinstance(limits, VehicleLimits):
+        raise ParameterError(f"limits must be a VehicleLimits or an AccelerationLimits, got {type(limits).__name__}")
     u = _last("u_xyz", u_xyz, 3)
     uf = np.ascontiguousarray(u.reshape(-1, 3))
     out = np.empty_like(uf)
     flags = np.empty(uf.shape[0], dtype=np.int64)
-    vmin, tilt, amax = limits.resolve(params)
-    _limit_batch(uf, params.g, vmin, tilt, amax, out, flags)
+    _limit_batch(uf, limits.g, limits.vertical_min, math.tan(limits.tilt_max), limits.accel_max, out, flags)
     return out.reshape(u.shape), flags.reshape(u.shape[:-1])
 
