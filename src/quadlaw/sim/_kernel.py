@@ -162,6 +162,7 @@ def _run_vehicle(
             has_noise = True
     nb = delay + 1
     h2, h6 = 0.5 * dt, dt / 6.0
+    lagged = mode == MODE_ROTORS  # only then do the rotor speeds have dynamics
     for k in range(k0, k1):
         t = k * dt
         if delay > 0:
@@ -238,9 +239,10 @@ def _run_vehicle(
             for c in range(12):
                 ya[c] += wgt * ky[c]
                 yt[c] = y[c] + nxt * ky[c]
-            for c in range(4):
-                wa[c] += wgt * kw[c]
-                wt[c] = w[c] + nxt * kw[c]
+            if lagged:
+                for c in range(4):
+                    wa[c] += wgt * kw[c]
+                    wt[c] = w[c] + nxt * kw[c]
         for c in range(12):
             y[c] = ya[c]
         for c in range(4):
