@@ -211,3 +211,19 @@ def test_compiled_path_equals_the_same_source_uncompiled():
         runs.append(json.loads(out.stdout))
     for key in runs[0]:
         assert np.allclose(runs[0][key], runs[1][key], rtol=1e-12, atol=1e-12), key
+
+
+def test_batches_work_in_a_forked_child(paper):
+    """The worker-thread pool of the parent does not survive fork; the child makes its own."""
+    import multiprocessing as mp
+
+    quadlaw.simulate(paper, "fl-pd", Hover(), duration=0.05, n_vehicles=4, save_every=0)  # parent pool
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        out = pool.apply_async(_child_run).get(timeout=120)
+    assert out == 4
+
+
+def _child_run():
+    p = quadlaw.preset("paper")
+    return int(quadlaw.simulate(p, "fl-pd", Hover(), duration=0.05, n_vehicles=4, save_every=0).success.sum())

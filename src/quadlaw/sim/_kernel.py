@@ -9,6 +9,7 @@ path for a user's Python controller calls it once per control period, the fast p
 from __future__ import annotations
 
 import math
+import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -279,7 +280,7 @@ def _run_range(
         _run_vehicle(i, k0, k1, n_total, dt, ctrl_every, save_every, mode, x, wrot, wcmd, ucmd, cstate, aux, sat_flags, status, reason, t_div, metrics, plant_p, ctrl_p, gains, ref, dk, do, dprm, noise_std, delay, rng, meas_buf, bounds, ext_wrench, log_x, log_ucmd, log_uapp, log_w, log_aux)
 
 
-_POOL: ThreadPoolExecutor | None = None
+_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
 
 
 def _threads() -> int:
@@ -315,10 +316,11 @@ def run_batch(
     if workers <= 1:
         _run_range(0, n, *args)
         return
-    if _POOL is None or _POOL._max_workers < workers:
-        _POOL = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="quadlaw")
+    # a pool inherited through fork has no threads in the child: make a new one there
+    if _POOL is None or _POOL[0] != os.getpid() or _POOL[1]._max_workers < workers:
+        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=workers, thread_name_prefix="quadlaw"))
     edges = [n * w // workers for w in range(workers + 1)]
-    futures = [_POOL.submit(_run_range, edges[w], edges[w + 1], *args) for w in range(workers)]
+    futures = [_POOL[1].submit(_run_range, edges[w], edges[w + 1], *args) for w in range(workers)]
     for f in futures:
         f.result()
 
