@@ -48,3 +48,13 @@ def test_readme_python_example_runs():
     exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["res"].success[0]
     assert 0 < int(namespace["batch"].diverged.sum()) < 1000
+
+
+def test_disturbance_page_lists_every_registered_part():
+    from quadlaw.registry import DISTURBANCES, REFERENCES
+
+    page = (ROOT / "docs" / "disturbances.md").read_text()
+    for name in DISTURBANCES.names():
+        assert f"### `{name}`" in page, name
+    for name in REFERENCES.names():
+        assert f"- `{name}`:" in page, name
