@@ -264,10 +264,20 @@ def test_pid_and_fl_pd_have_the_same_linearization_at_hover(paper):
     assert ev_pid.size == 15 and np.all(ev_pid.real < 0)
 
 
-def test_pid_lqr_reports_its_poles():
-    poles = CONTROLLERS.create("pid-lqr").closed_loop_poles()
+def test_pid_lqr_reports_its_poles(paper):
+    import control
+
+    ctrl = CONTROLLERS.create("pid-lqr")
+    poles = ctrl.closed_loop_poles(paper)
     assert set(poles) == {"position", "attitude"}
     assert all(np.all(p.real < 0) for p in poles.values())
+    # the linearize_hover blocks give the gains of the plain double-integrator LQR
+    A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
+    K, _, _ = control.lqr(A, B, np.diag([1 / 0.25**2, 1.0]), np.array([[1 / 2.0**2]]))
+    kp, kv = ctrl._lqr("position", paper)
+    assert (kp, kv) == pytest.approx((K[0, 0], K[0, 1]), rel=1e-9)
+    table = ctrl.gains_table(paper)
+    assert "position LQR poles" in table and "attitude LQR poles" in table
 
 
 def test_default_gains_follow_the_rule(paper):

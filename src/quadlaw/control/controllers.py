@@ -322,8 +322,8 @@ class SmallAnglePID(_Cascade):
 
 @dataclasses.dataclass(frozen=True)
 class LQRTunedPID(SmallAnglePID):
-    """The small-angle cascade with PD gains from LQR (python-control) on the double integrators
-    of ``linearize_hover``: cost ``(e / e_max)^2 + (e' / v_max)^2 + (u / u_max)^2`` (Bryson).
+    """The small-angle cascade with PD gains from LQR (python-control) on blocks of
+    ``linearize_hover``: cost ``(e / e_max)^2 + (e' / v_max)^2 + (u / u_max)^2`` (Bryson).
     """
 
     position_error_max: float = 0.25  # m
@@ -343,35 +343,46 @@ class LQRTunedPID(SmallAnglePID):
         ):
             check_positive(f, getattr(self, f))
 
-    def _lqr(self, group: str) -> tuple[float, float]:
+    def _lqr(self, group: str, params: QuadParams) -> tuple[float, float]:
+        """(kp, kv) in acceleration units from LQR on a block of ``linearize_hover``.
+
+        Position: the (x, x') block with the pitch angle as its input (x'' = g theta); attitude:
+        the (theta, theta') block with tau_theta as input (theta'' = tau / Jyy). Bryson weights
+        with the acceleration limits converted to the block's input (theta_max = u_max / g,
+        tau_max = Jyy alpha_max); the gains are then rescaled to u = s''.
+        """
         import control
 
+        from ..model import linearize_hover
+
+        A, B = linearize_hover(params)
         if group == "position":
             e, v, u = self.position_error_max, self.velocity_error_max, self.acceleration_max
+            idx, b = [0, 6], A[[0, 6], 4:5]  # input: theta (rad)
         else:
             e, v, u = self.attitude_error_max, self.rate_error_max, self.angular_acceleration_max
-        A = np.array([[0.0, 1.0], [0.0, 0.0]])
-        B = np.array([[0.0], [1.0]])
-        K, _, _ = control.lqr(A, B, np.diag([1 / e**2, 1 / v**2]), np.array([[1 / u**2]]))
-        return float(K[0, 0]), float(K[0, 1])
+            idx, b = [4, 10], B[[4, 10], 2:3]  # input: tau_theta (N m)
+        gain = float(b[1, 0])  # s'' = gain * input
+        K, _, _ = control.lqr(A[np.ix_(idx, idx)], b, np.diag([1 / e**2, 1 / v**2]), np.array([[(gain / u) ** 2]]))
+        return float(K[0, 0]) * gain, float(K[0, 1]) * gain
 
     def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
-        return list(self._lqr(group))
+        return list(self._lqr(group, params))
 
     def _position_pd(self, params: QuadParams, omega: float) -> tuple[float, float]:
-        return self._lqr("position")
+        return self._lqr("position", params)
 
-    def closed_loop_poles(self) -> dict[str, np.ndarray]:
-        """Poles of the LQR double-integrator loops, per group (rad/s)."""
+    def closed_loop_poles(self, params: QuadParams) -> dict[str, np.ndarray]:
+        """Poles of the LQR-designed loops s'' = u, per group (rad/s)."""
         out = {}
         for group in ("position", "attitude"):
-            kp, kv = self._lqr(group)
+            kp, kv = self._lqr(group, params)
             out[group] = np.roots([1.0, kv, kp])
         return out
 
     def gains_table(self, params: QuadParams) -> dict[str, Any]:
         out = super().gains_table(params)
-        for group, poles in self.closed_loop_poles().items():
+        for group, poles in self.closed_loop_poles(params).items():
             out[f"{group} LQR poles"] = ", ".join(f"{p:.3g}" for p in poles)
         return out
 
