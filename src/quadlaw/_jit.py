@@ -9,7 +9,8 @@ numba invalidates a cached function only when its own file changes, not when a f
 calls (in another file) does. So the cache lives in a directory named after a hash of every
 source file that holds compiled code: any edit there, or another installed version, gets a
 fresh cache.
-The root is ``$QUADLAW_CACHE_DIR`` or ``~/.cache/quadlaw``.
+The root is ``$QUADLAW_CACHE_DIR`` or ``~/.cache/quadlaw`` (a temporary directory if that is
+not writable).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ def _source_hash() -> str:
     root = Path(__file__).parent
     for path in sorted(root.rglob("*.py")):
         text = path.read_bytes()
-        if b"njit" in text or b"pjit" in text or path.name in ("layout.py", "params.py"):
+        if b"njit" in text or path.name in ("layout.py", "params.py"):
             h.update(str(path.relative_to(root)).encode())
             h.update(text)
     return h.hexdigest()[:16]
@@ -40,7 +41,19 @@ def _cache_dir() -> str:
     return os.path.join(base, f"numba-{numba.__version__}-{_source_hash()}")
 
 
+def _writable(path: str) -> bool:
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(path, os.W_OK)
+
+
 CACHE_DIR = _cache_dir()
+if not _writable(CACHE_DIR):  # e.g. a read-only home on a cluster node
+    import tempfile
+
+    CACHE_DIR = os.path.join(tempfile.gettempdir(), f"quadlaw-{os.getuid()}", os.path.basename(CACHE_DIR))
 numba.config.CACHE_DIR = CACHE_DIR
 
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
