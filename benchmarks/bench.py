@@ -110,6 +110,13 @@ def main(argv: list[str] | None = None) -> int:
             params, quadlaw.make_controller("fl-pd", attitude_derivatives="zero"), 10_000, 3
         )[0],
     }
+    # Cost split per vehicle-step per thread, from two rows above: at 1 kHz control a step costs
+    # plant + controller, at 100 Hz plant + controller / 10.
+    threads = int(__import__("numba").config.NUMBA_NUM_THREADS)
+    t_1k = threads / rates["10000"]
+    t_100 = threads / context["N=10000, control at 100 Hz"]
+    controller_ns = 1e9 * (t_1k - t_100) / 0.9
+    split = {"plant_ns_per_step": 1e9 * t_1k - controller_ns, "controller_ns_per_sample": controller_ns}
     warm, first = cold_start_s(3 if not args.quick else 1)
 
     rows = [
@@ -122,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((f"(b) throughput N = {int(n):,}", f"{r / 1e6:.2f} M vehicle-steps/s", ">= 5 M at 10 000"))
     for label, r in context.items():
         rows.append((f"    {label}", f"{r / 1e6:.2f} M vehicle-steps/s", "context"))
+    rows.append(("    per thread: plant per RK4 step", f"{split['plant_ns_per_step']:.0f} ns", "derived"))
+    rows.append(("    per thread: controller per sample", f"{split['controller_ns_per_sample']:.0f} ns", "derived"))
     rows.append(("(c) cold start, warm compile cache", f"{warm:.2f} s", "< 2 s"))
     rows.append(("    cold start, empty compile cache", f"{first:.1f} s", "< 15 s"))
     try:
@@ -144,6 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         "python_path_single_flight_ms": slow,
         "single_flight_ms_by_derivative_mode": per_mode,
         "vehicle_steps_per_s_context": context,
+        "cost_split_per_thread": split,
         "config": {
             "controller": "fl-pd (closed-loop attitude derivatives)",
             "vehicle": "paper",

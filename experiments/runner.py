@@ -82,28 +82,6 @@ EXTRA_COLUMNS = (
     "message",
 )
 COLUMNS = REQUIRED_COLUMNS + EXTRA_COLUMNS
-PERFORMANCE = (
-    "rmse",
-    "iae",
-    "max_error",
-    "overshoot",
-    "rise_time",
-    "settling_time",
-    "steady_state_error",
-    "peak_effort",
-    "rms_effort",
-    "time_limited",
-    "time_saturated",
-    "chattering",
-    "final_error",
-    "peak_torque",
-    "rms_torque",
-    "iae_first_3s",
-    "rms_last_5s",
-    "growth",
-    "max_tilt_deg",
-    "max_tilt_cmd_deg",
-)
 KEPT_ON_DIVERGENCE = (
     "time_limited",
     "time_saturated",

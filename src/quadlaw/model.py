@@ -59,14 +59,6 @@ def _thrust_axis_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: f
 
 
 @njit
-def _thrust_axis(phi: float, theta: float, psi: float) -> tuple[float, float, float]:
-    """b3 = R_WB e3 for Euler angles in rad."""
-    return _thrust_axis_cs(
-        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
-    )
-
-
-@njit
 def _euler_rate_matrix_into(phi: float, theta: float, Rw: np.ndarray) -> None:
     """Fill ``Rw`` (3, 3) with R_omega of eq. (3): w_B = R_omega eta_dot."""
     cf, sf = math.cos(phi), math.sin(phi)

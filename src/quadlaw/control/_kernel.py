@@ -158,13 +158,27 @@ def small_angle_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float
 
 
 @njit
+def state_trig(s: np.ndarray) -> tuple[float, float, float, float]:
+    """(cos phi, sin phi, cos theta, sin theta) of a state, computed once per control sample."""
+    return math.cos(s[3]), math.sin(s[3]), math.cos(s[4]), math.sin(s[4])
+
+
+@njit
 def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray, out: np.ndarray, k: int):
     """eq. (11): tau = w x J w + J (A + R_omega u_eta), written to out[k:k+3] (N m).
 
     J is the controller's nominal inertia, row-major (9,).
     """
-    cf, sf = math.cos(s[3]), math.sin(s[3])
-    ct, st = math.cos(s[4]), math.sin(s[4])
+    invert_torque_cs(s, state_trig(s), up, ut, us, J, out, k)
+
+
+@njit
+def invert_torque_cs(
+    s: np.ndarray, trig: tuple[float, float, float, float], up: float, ut: float, us: float,
+    J: np.ndarray, out: np.ndarray, k: int,
+):
+    """eq. (11) with the state's (cos phi, sin phi, cos theta, sin theta) given."""
+    cf, sf, ct, st = trig
     wx, wy, wz = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
     hx = J[0] * wx + J[1] * wy + J[2] * wz
     hy = J[3] * wx + J[4] * wy + J[5] * wz
@@ -236,6 +250,7 @@ def _attitude_map(g: np.ndarray, pn: np.ndarray, ax: float, ay: float, az: float
 def attitude_reference_derivatives(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, ints: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, flags_c: int, cstate: np.ndarray, ws: np.ndarray,
+    trig: tuple[float, float, float, float],
 ):
     """First and second time derivatives of (phi_c, theta_c): (phid, phidd, thetad, thetadd).
 
@@ -244,7 +259,7 @@ def attitude_reference_derivatives(
     along the motion the model predicts from the actual attitude and the commanded thrust); filter (a critically damped second-order
     state-variable filter of bandwidth G_FILTER_WN). Flat and closed-loop use central
     differences with step G_DERIV_H of the exact map along an analytic prediction.
-    ws: (WS_SIZE,) scratch.
+    ws: (WS_SIZE,) scratch; trig: :func:`state_trig` of ``s``.
     """
     mode = int(g[G_DERIV])
     if mode == DERIV_FILTER:
@@ -281,8 +296,7 @@ def attitude_reference_derivatives(
         # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
         # axis b3 = R e3, and b3' = R (w x e3) = R [q, -p, 0] with the thrust held.
         R = ws[36:45].reshape((3, 3))
-        cf, sf = math.cos(s[3]), math.sin(s[3])
-        ct, st = math.cos(s[4]), math.sin(s[4])
+        cf, sf, ct, st = trig
         _rotation_cs_into(cf, sf, ct, st, math.cos(s[5]), math.sin(s[5]), R)
         wx, wy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
         t_over_m = T_c / pn[P_MASS]
@@ -413,9 +427,10 @@ def controller_step(
         _se3_step(g, pn, s, r, wrench, aux, ws)
         return
     ints = cstate[C_INT : C_INT + 3]
+    trig = state_trig(s)  # shared by the derivatives and the torque inversion
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, ints)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
-        g, pn, s, r, ints, T, phi_c, theta_c, flags, cstate, ws
+        g, pn, s, r, ints, T, phi_c, theta_c, flags, cstate, ws, trig
     )
     # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
     # Updated after the derivatives so that they see the integral phi_c was computed with.
@@ -434,7 +449,7 @@ def controller_step(
     wrench[0] = T
     J = pn[P_J : P_J + 9]
     if family == FAMILY_FL:
-        invert_torque(s, u_phi, u_theta, u_psi, J, wrench, 1)
+        invert_torque_cs(s, trig, u_phi, u_theta, u_psi, J, wrench, 1)
     else:  # small-angle cascade: tau = J u_eta (R_omega = I, no Coriolis term)
         wrench[1] = J[0] * u_phi + J[1] * u_theta + J[2] * u_psi
         wrench[2] = J[3] * u_phi + J[4] * u_theta + J[5] * u_psi

@@ -7,7 +7,7 @@ import numpy as np
 from .._jit import njit
 from ..errors import ParameterError
 from ..params import QuadParams
-from ._kernel import WS_SIZE, attitude_reference_derivatives, controller_step, _position_chain
+from ._kernel import WS_SIZE, _position_chain, attitude_reference_derivatives, controller_step, state_trig
 from .controllers import CompiledController
 from .layout import AUX_SIZE, C_SIZE
 
@@ -24,7 +24,9 @@ def _attitude_derivative_batch(g, pn, s, r, cstate, out):
     ws = np.empty(WS_SIZE)
     for k in range(s.shape[0]):
         phi, theta, T, ux, uy, uz, flags = _position_chain(g, pn, s[k], r[k], cstate[k, 0:3])
-        d = attitude_reference_derivatives(g, pn, s[k], r[k], cstate[k, 0:3], T, phi, theta, flags, cstate[k], ws)
+        d = attitude_reference_derivatives(
+            g, pn, s[k], r[k], cstate[k, 0:3], T, phi, theta, flags, cstate[k], ws, state_trig(s[k])
+        )
         out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
         out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]
 
