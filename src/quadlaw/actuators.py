@@ -54,6 +54,39 @@ def _mixer_into(p: np.ndarray, M: np.ndarray) -> None:
 
 
 @njit
+def _inverse4_into(M: np.ndarray, out: np.ndarray) -> None:
+    """out = M^-1 for a non-singular (4, 4) matrix: Gauss-Jordan with partial pivoting.
+
+    Written out because ``np.linalg.inv`` in compiled code costs about half a second of
+    compile for a matrix the mixer makes once per vehicle.
+    """
+    a = np.empty((4, 8))
+    for r in range(4):
+        for c in range(4):
+            a[r, c] = M[r, c]
+            a[r, 4 + c] = 1.0 if r == c else 0.0
+    for c in range(4):
+        piv = c
+        for r in range(c + 1, 4):
+            if abs(a[r, c]) > abs(a[piv, c]):
+                piv = r
+        if piv != c:
+            for k in range(8):
+                a[c, k], a[piv, k] = a[piv, k], a[c, k]
+        inv_p = 1.0 / a[c, c]
+        for k in range(8):
+            a[c, k] *= inv_p
+        for r in range(4):
+            if r != c:
+                f = a[r, c]
+                for k in range(8):
+                    a[r, k] -= f * a[c, k]
+    for r in range(4):
+        for c in range(4):
+            out[r, c] = a[r, 4 + c]
+
+
+@njit
 def _wrench_from_speeds(M: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
     """wrench (4,) = M @ w^2 for rotor speeds w (4,) rad/s and mixer M (4, 4)."""
     for r in range(4):

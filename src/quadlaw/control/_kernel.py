@@ -52,6 +52,9 @@ from .layout import (
 )
 
 WS_SIZE = 48  # scratch floats a controller step needs
+WM_SIZE = 4  # scratch 3x3 matrices a controller step needs: ``np.empty((WM_SIZE, 3, 3))``
+
+# Scratch comes in ready-shaped arrays: a reshape in compiled code costs seconds of compile.
 
 
 @njit
@@ -250,7 +253,7 @@ def _attitude_map(g: np.ndarray, pn: np.ndarray, ax: float, ay: float, az: float
 def attitude_reference_derivatives(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, ints: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, flags_c: int, cstate: np.ndarray, ws: np.ndarray,
-    trig: tuple[float, float, float, float],
+    rs: np.ndarray, wm: np.ndarray, trig: tuple[float, float, float, float],
 ):
     """First and second time derivatives of (phi_c, theta_c): (phid, phidd, thetad, thetadd).
 
@@ -259,7 +262,7 @@ def attitude_reference_derivatives(
     along the motion the model predicts from the actual attitude and the commanded thrust); filter (a critically damped second-order
     state-variable filter of bandwidth G_FILTER_WN). Flat and closed-loop use central
     differences with step G_DERIV_H of the exact map along an analytic prediction.
-    ws: (WS_SIZE,) scratch; trig: :func:`state_trig` of ``s``.
+    ws: (WS_SIZE,), rs: (4, 5) and wm: (WM_SIZE, 3, 3) scratch; trig: :func:`state_trig` of ``s``.
     """
     mode = int(g[G_DERIV])
     if mode == DERIV_FILTER:
@@ -283,7 +286,6 @@ def attitude_reference_derivatives(
     if mode != DERIV_FLAT and mode != DERIV_CLOSED_LOOP:
         return 0.0, 0.0, 0.0, 0.0
     h = g[G_DERIV_H]
-    rs = ws[0:20].reshape((4, 5))
     ph = ws[20:22]
     th = ws[22:24]
     if mode == DERIV_FLAT:
@@ -295,7 +297,7 @@ def attitude_reference_derivatives(
     else:
         # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
         # axis b3 = R e3, and b3' = R (w x e3) = R [q, -p, 0] with the thrust held.
-        R = ws[36:45].reshape((3, 3))
+        R = wm[0]
         cf, sf, ct, st = trig
         _rotation_cs_into(cf, sf, ct, st, math.cos(s[5]), math.sin(s[5]), R)
         wx, wy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
@@ -337,7 +339,7 @@ def attitude_reference_derivatives(
 @njit
 def _se3_step(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, wrench: np.ndarray,
-    aux: np.ndarray, ws: np.ndarray,
+    aux: np.ndarray, ws: np.ndarray, wm: np.ndarray,
 ):
     """Geometric tracking controller on SE(3) (Lee, Leok & McClamroch 2010), z up.
 
@@ -364,13 +366,13 @@ def _se3_step(
     n2 = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
     b2x, b2y, b2z = b2x / n2, b2y / n2, b2z / n2
     b1x, b1y, b1z = b2y * b3z - b2z * b3y, b2z * b3x - b2x * b3z, b2x * b3y - b2y * b3x
-    Rd = ws[3:12].reshape((3, 3))
+    Rd = wm[0]
     Rd[0, 0], Rd[1, 0], Rd[2, 0] = b1x, b1y, b1z
     Rd[0, 1], Rd[1, 1], Rd[2, 1] = b2x, b2y, b2z
     Rd[0, 2], Rd[1, 2], Rd[2, 2] = b3x, b3y, b3z
-    R = ws[12:21].reshape((3, 3))
+    R = wm[1]
     _rotation_into(s[3], s[4], s[5], R)
-    RtRd = ws[21:30].reshape((3, 3))  # R^T R_d
+    RtRd = wm[2]  # R^T R_d
     for i in range(3):
         for j in range(3):
             RtRd[i, j] = R[0, i] * Rd[0, j] + R[1, i] * Rd[1, j] + R[2, i] * Rd[2, j]
@@ -414,23 +416,24 @@ def _se3_step(
 @njit
 def controller_step(
     g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
-    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, rs: np.ndarray,
+    wm: np.ndarray,
 ) -> None:
     """One control sample: write the commanded wrench (4,) and diagnostics aux (AUX_SIZE,).
 
     g: gains vector (layout G_*); pn: the controller's nominal packed parameters;
     s: (12,) state as measured; r: (4, 5) reference at t; cstate: controller state (C_*);
-    ws: (WS_SIZE,) scratch.
+    ws: (WS_SIZE,), rs: (4, 5) and wm: (WM_SIZE, 3, 3) scratch.
     """
     family = int(g[G_FAMILY])
     if family == FAMILY_SE3:
-        _se3_step(g, pn, s, r, wrench, aux, ws)
+        _se3_step(g, pn, s, r, wrench, aux, ws, wm)
         return
     ints = cstate[C_INT : C_INT + 3]
     trig = state_trig(s)  # shared by the derivatives and the torque inversion
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, ints)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
-        g, pn, s, r, ints, T, phi_c, theta_c, flags, cstate, ws, trig
+        g, pn, s, r, ints, T, phi_c, theta_c, flags, cstate, ws, rs, wm, trig
     )
     # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
     # Updated after the derivatives so that they see the integral phi_c was computed with.

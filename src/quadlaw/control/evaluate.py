@@ -7,25 +7,25 @@ import numpy as np
 from .._jit import njit
 from ..errors import ParameterError
 from ..params import QuadParams
-from ._kernel import WS_SIZE, _position_chain, attitude_reference_derivatives, controller_step, state_trig
+from ._kernel import WM_SIZE, WS_SIZE, _position_chain, attitude_reference_derivatives, controller_step, state_trig
 from .controllers import CompiledController
 from .layout import AUX_SIZE, C_SIZE
 
 
 @njit
 def _step_batch(g, pn, t, s, r, cstate, out, aux):
-    ws = np.empty(WS_SIZE)
+    ws, rs, wm = np.empty(WS_SIZE), np.empty((4, 5)), np.empty((WM_SIZE, 3, 3))
     for k in range(s.shape[0]):
-        controller_step(g, pn, t, s[k], r[k], cstate[k], out[k], aux[k], ws)
+        controller_step(g, pn, t, s[k], r[k], cstate[k], out[k], aux[k], ws, rs, wm)
 
 
 @njit
 def _attitude_derivative_batch(g, pn, s, r, cstate, out):
-    ws = np.empty(WS_SIZE)
+    ws, rs, wm = np.empty(WS_SIZE), np.empty((4, 5)), np.empty((WM_SIZE, 3, 3))
     for k in range(s.shape[0]):
         phi, theta, T, ux, uy, uz, flags = _position_chain(g, pn, s[k], r[k], cstate[k, 0:3])
         d = attitude_reference_derivatives(
-            g, pn, s[k], r[k], cstate[k, 0:3], T, phi, theta, flags, cstate[k], ws, state_trig(s[k])
+            g, pn, s[k], r[k], cstate[k, 0:3], T, phi, theta, flags, cstate[k], ws, rs, wm, state_trig(s[k])
         )
         out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
         out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]

@@ -17,8 +17,8 @@ import numpy as np
 import numba
 
 from .._jit import njit, njit_inline
-from ..actuators import _allocate, _mixer_into, _motor_derivative, _wrench_from_speeds
-from ..control._kernel import WS_SIZE, controller_step
+from ..actuators import _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
+from ..control._kernel import WM_SIZE, WS_SIZE, controller_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE, FAMILY_EXTERNAL, G_FAMILY
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..model import _derivative_into
@@ -144,7 +144,8 @@ def _run_vehicle(
     external = int(g[G_FAMILY]) == FAMILY_EXTERNAL
     M = np.empty((4, 4))
     _mixer_into(p, M)
-    Minv = np.linalg.inv(M)
+    Minv = np.empty((4, 4))
+    _inverse4_into(M, Minv)
     # local state
     y, w = x[i].copy(), wrot[i].copy()
     uc, wc = ucmd[i].copy(), wcmd[i].copy()
@@ -155,7 +156,7 @@ def _run_vehicle(
     ky, ya, kw, wa = np.empty(12), np.empty(12), np.zeros(4), np.empty(4)
     d6, wr = np.zeros(6), np.empty(4)
     dws, Rs = np.empty(DIST_SCRATCH), np.empty((3, 3))
-    ws = np.empty(WS_SIZE)
+    ws, rs, wm = np.empty(WS_SIZE), np.empty((4, 5)), np.empty((WM_SIZE, 3, 3))
     sm = np.empty(12)
     has_noise = False
     for c in range(12):
@@ -191,7 +192,7 @@ def _run_vehicle(
                 for c in range(AUX_SIZE):
                     ax[c] = 0.0
             else:
-                controller_step(g, pn, t, sm, r, cs, uc, ax, ws)
+                controller_step(g, pn, t, sm, r, cs, uc, ax, ws, rs, wm)
             if mode != MODE_IDEAL:
                 sat = _allocate(p, Minv, uc, wc, ws)
                 if mode == MODE_ROTORS_INSTANT:
@@ -256,9 +257,22 @@ def _run_vehicle(
             break
     if status[i] == STATUS_OK and save_every > 0 and k1 == n_total and n_total % save_every == 0:
         _log(i, n_total // save_every, y, w, mode, uc, M, ax, wr, log_x, log_ucmd, log_uapp, log_w, log_aux)
-    x[i], wrot[i], ucmd[i], wcmd[i] = y, w, uc, wc
-    cstate[i], aux[i], metrics[i] = cs, ax, mt
+    # element loops, not row assignment: a broadcasting setitem costs seconds of compile
+    _store_row(x, i, y)
+    _store_row(wrot, i, w)
+    _store_row(ucmd, i, uc)
+    _store_row(wcmd, i, wc)
+    _store_row(cstate, i, cs)
+    _store_row(aux, i, ax)
+    _store_row(metrics, i, mt)
     sat_flags[i] = sat
+
+
+@njit
+def _store_row(a: np.ndarray, i: int, v: np.ndarray) -> None:
+    """a[i, :] = v, element by element."""
+    for c in range(v.shape[0]):
+        a[i, c] = v[c]
 
 
 @njit
