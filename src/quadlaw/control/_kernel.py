@@ -419,16 +419,31 @@ def controller_step(
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, rs: np.ndarray,
     wm: np.ndarray,
 ) -> None:
-    """One control sample: write the commanded wrench (4,) and diagnostics aux (AUX_SIZE,).
+    """One control sample of any built-in family: write the commanded wrench (4,) and
+    diagnostics aux (AUX_SIZE,).
 
     g: gains vector (layout G_*); pn: the controller's nominal packed parameters;
     s: (12,) state as measured; r: (4, 5) reference at t; cstate: controller state (C_*);
-    ws: (WS_SIZE,), rs: (4, 5) and wm: (WM_SIZE, 3, 3) scratch.
+    ws: (WS_SIZE,), rs: (4, 5) and wm: (WM_SIZE, 3, 3) scratch. (The simulator calls the
+    family's own step, so that a flight compiles only the family it flies.)
+    """
+    if int(g[G_FAMILY]) == FAMILY_SE3:
+        _se3_step(g, pn, s, r, wrench, aux, ws, wm)
+    else:
+        cascade_step(g, pn, t, s, r, cstate, wrench, aux, ws, rs, wm)
+
+
+@njit
+def cascade_step(
+    g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, rs: np.ndarray,
+    wm: np.ndarray,
+) -> None:
+    """One control sample of the cascade families (exact FL, eqs. 10-11, or the small-angle
+    PID): position law, limits, attitude map, attitude law, torque map. Arguments as for
+    :func:`controller_step`.
     """
     family = int(g[G_FAMILY])
-    if family == FAMILY_SE3:
-        _se3_step(g, pn, s, r, wrench, aux, ws, wm)
-        return
     ints = cstate[C_INT : C_INT + 3]
     trig = state_trig(s)  # shared by the derivatives and the torque inversion
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, ints)

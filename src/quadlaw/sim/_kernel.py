@@ -16,10 +16,10 @@ import numpy as np
 
 import numba
 
-from .._jit import njit, njit_inline
+from .._jit import njit
 from ..actuators import _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
-from ..control._kernel import WM_SIZE, WS_SIZE, controller_step
-from ..control.layout import AUX_FLAGS, AUX_SIZE, FAMILY_EXTERNAL, G_FAMILY
+from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
+from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..model import _derivative_into
 
@@ -72,26 +72,6 @@ def _normal(rng: np.ndarray, i: int) -> float:
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit_inline
-def _plant_rhs(
-    t: float, y: np.ndarray, w: np.ndarray, mode: int, ucmd: np.ndarray, wcmd: np.ndarray,
-    p: np.ndarray, M: np.ndarray, dk: np.ndarray, do: np.ndarray, dprm: np.ndarray,
-    dy: np.ndarray, dw: np.ndarray, d6: np.ndarray, wr: np.ndarray, dws: np.ndarray, R: np.ndarray,
-) -> None:
-    """d/dt of the plant: state y (12,) -> dy, rotor speeds w (4,) -> dw."""
-    if dk.shape[0] > 0:
-        disturbance_into(dk, do, dprm, t, y, p, d6, dws, R)
-    if mode == MODE_IDEAL:
-        _derivative_into(y, ucmd, p, d6, dy)
-        return
-    if mode == MODE_ROTORS:
-        _wrench_from_speeds(M, w, wr)
-        _motor_derivative(p, w, wcmd, dw)
-    else:
-        _wrench_from_speeds(M, wcmd, wr)
-    _derivative_into(y, wr, p, d6, dy)
-
-
 @njit
 def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray) -> int:
     """Divergence reason for state y and rotor speeds w (0 = fine)."""
@@ -116,23 +96,21 @@ def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray) -> int:
 
 @njit
 def _run_vehicle(
-    i: int,
-    k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int, mode: int,
-    x: np.ndarray, wrot: np.ndarray, wcmd: np.ndarray, ucmd: np.ndarray, cstate: np.ndarray,
-    aux: np.ndarray, sat_flags: np.ndarray,
-    status: np.ndarray, reason: np.ndarray, t_div: np.ndarray, metrics: np.ndarray,
-    plant_p: np.ndarray, ctrl_p: np.ndarray, gains: np.ndarray, ref: np.ndarray,
-    dk: np.ndarray, do: np.ndarray, dprm: np.ndarray,
-    noise_std: np.ndarray, delay: int, rng: np.ndarray, meas_buf: np.ndarray,
-    bounds: np.ndarray, ext_wrench: np.ndarray,
-    log_x: np.ndarray, log_ucmd: np.ndarray, log_uapp: np.ndarray, log_w: np.ndarray,
-    log_aux: np.ndarray,
+    i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3,
 ) -> None:
-    """Advance vehicle i from step k0 to k1 (the body of ``run_batch``).
+    """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
 
     The vehicle's rows are copied into local arrays first and written back at the end, so
-    the inner loop touches no row views of the batch arrays.
+    the inner loop touches no row views of the batch arrays. An optional group that is None
+    is pruned before compilation: a flight without disturbances, rotors or SE(3) compiles
+    none of their code (about 1-2 s of first compile each).
     """
+    x, wrot, wcmd, ucmd, cstate, aux, sat_flags, metrics = run
+    status, reason, t_div = outcome
+    plant_p, ctrl_p, gains, ref, bounds = model
+    delay, meas_buf, noise_std, rng, ext = sensing
+    external = ext.shape[0] > 0
     if status[i] != STATUS_OK:
         return
     dtc = dt * ctrl_every
@@ -140,12 +118,6 @@ def _run_vehicle(
     pn = ctrl_p[i if ctrl_p.shape[0] > 1 else 0]
     g = gains[i if gains.shape[0] > 1 else 0]
     rr = ref[i if ref.shape[0] > 1 else 0]
-    dp = dprm[i if dprm.shape[0] > 1 else 0]
-    external = int(g[G_FAMILY]) == FAMILY_EXTERNAL
-    M = np.empty((4, 4))
-    _mixer_into(p, M)
-    Minv = np.empty((4, 4))
-    _inverse4_into(M, Minv)
     # local state
     y, w = x[i].copy(), wrot[i].copy()
     uc, wc = ucmd[i].copy(), wcmd[i].copy()
@@ -155,16 +127,24 @@ def _run_vehicle(
     yt, wt = np.empty(12), np.empty(4)
     ky, ya, kw, wa = np.empty(12), np.empty(12), np.zeros(4), np.empty(4)
     d6, wr = np.zeros(6), np.empty(4)
-    dws, Rs = np.empty(DIST_SCRATCH), np.empty((3, 3))
     ws, rs, wm = np.empty(WS_SIZE), np.empty((4, 5)), np.empty((WM_SIZE, 3, 3))
     sm = np.empty(12)
     has_noise = False
     for c in range(12):
         if noise_std[c] > 0.0:
             has_noise = True
+    if dist is not None:
+        kinds, offsets, dprm = dist
+        dp = dprm[i if dprm.shape[0] > 1 else 0]
+        dws, Rs = np.empty(DIST_SCRATCH), np.empty((3, 3))
+    lagged = False
+    if rotors is not None:
+        M, Minv = np.empty((4, 4)), np.empty((4, 4))
+        _mixer_into(p, M)
+        _inverse4_into(M, Minv)
+        lagged = rotors == MODE_ROTORS  # only then do the rotor speeds have dynamics
     nb = delay + 1
     h2, h6 = 0.5 * dt, dt / 6.0
-    lagged = mode == MODE_ROTORS  # only then do the rotor speeds have dynamics
     for k in range(k0, k1):
         t = k * dt
         if delay > 0:
@@ -188,14 +168,16 @@ def _run_vehicle(
             u0, u1, u2, u3 = uc[0], uc[1], uc[2], uc[3]
             if external:
                 for c in range(4):
-                    uc[c] = ext_wrench[i, c]
+                    uc[c] = ext[i, c]
                 for c in range(AUX_SIZE):
                     ax[c] = 0.0
+            elif se3 is not None:
+                _se3_step(g, pn, sm, r, uc, ax, ws, wm)
             else:
-                controller_step(g, pn, t, sm, r, cs, uc, ax, ws, rs, wm)
-            if mode != MODE_IDEAL:
+                cascade_step(g, pn, t, sm, r, cs, uc, ax, ws, rs, wm)
+            if rotors is not None:
                 sat = _allocate(p, Minv, uc, wc, ws)
-                if mode == MODE_ROTORS_INSTANT:
+                if not lagged:
                     for c in range(4):
                         w[c] = wc[c]
             # running metrics on the true state
@@ -223,8 +205,13 @@ def _run_vehicle(
             mt[M_SS_T] += T * T * dtc
             mt[M_PEAK_TAU] = max(mt[M_PEAK_TAU], math.sqrt(tau2))
             mt[M_SS_TAU] += tau2 * dtc
-        if save_every > 0 and k % save_every == 0:
-            _log(i, k // save_every, y, w, mode, uc, M, ax, wr, log_x, log_ucmd, log_uapp, log_w, log_aux)
+        if save_every > 0:
+            if k % save_every == 0:
+                if rotors is not None:
+                    _wrench_from_speeds(M, w, wr)
+                    _log(i, k // save_every, y, w, uc, wr, ax, logs)
+                else:
+                    _log(i, k // save_every, y, w, uc, uc, ax, logs)
         # classical RK4 with the wrench (or the rotor command) held over the step; one call
         # site of the (inlined) plant derivative, stage by stage
         for c in range(12):
@@ -235,7 +222,17 @@ def _run_vehicle(
             wa[c] = w[c]
         for st in range(4):
             ts = t if st == 0 else (t + dt if st == 3 else t + h2)
-            _plant_rhs(ts, yt, wt, mode, uc, wc, p, M, dk, do, dp, ky, kw, d6, wr, dws, Rs)
+            if dist is not None:
+                disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
+            if rotors is None:
+                _derivative_into(yt, uc, p, d6, ky)
+            else:
+                if lagged:
+                    _wrench_from_speeds(M, wt, wr)
+                    _motor_derivative(p, wt, wc, kw)
+                else:
+                    _wrench_from_speeds(M, wc, wr)
+                _derivative_into(yt, wr, p, d6, ky)
             wgt = h6 if st == 0 or st == 3 else 2.0 * h6
             nxt = h2 if st < 2 else dt
             for c in range(12):
@@ -255,8 +252,13 @@ def _run_vehicle(
             reason[i] = why
             t_div[i] = (k + 1) * dt
             break
-    if status[i] == STATUS_OK and save_every > 0 and k1 == n_total and n_total % save_every == 0:
-        _log(i, n_total // save_every, y, w, mode, uc, M, ax, wr, log_x, log_ucmd, log_uapp, log_w, log_aux)
+    if save_every > 0:
+        if status[i] == STATUS_OK and k1 == n_total and n_total % save_every == 0:
+            if rotors is not None:
+                _wrench_from_speeds(M, w, wr)
+                _log(i, n_total // save_every, y, w, uc, wr, ax, logs)
+            else:
+                _log(i, n_total // save_every, y, w, uc, uc, ax, logs)
     # element loops, not row assignment: a broadcasting setitem costs seconds of compile
     _store_row(x, i, y)
     _store_row(wrot, i, w)
@@ -277,21 +279,12 @@ def _store_row(a: np.ndarray, i: int, v: np.ndarray) -> None:
 
 @njit
 def _run_range(
-    i0: int, i1: int,
-    k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int, mode: int,
-    x: np.ndarray, wrot: np.ndarray, wcmd: np.ndarray, ucmd: np.ndarray, cstate: np.ndarray,
-    aux: np.ndarray, sat_flags: np.ndarray,
-    status: np.ndarray, reason: np.ndarray, t_div: np.ndarray, metrics: np.ndarray,
-    plant_p: np.ndarray, ctrl_p: np.ndarray, gains: np.ndarray, ref: np.ndarray,
-    dk: np.ndarray, do: np.ndarray, dprm: np.ndarray,
-    noise_std: np.ndarray, delay: int, rng: np.ndarray, meas_buf: np.ndarray,
-    bounds: np.ndarray, ext_wrench: np.ndarray,
-    log_x: np.ndarray, log_ucmd: np.ndarray, log_uapp: np.ndarray, log_w: np.ndarray,
-    log_aux: np.ndarray,
+    i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch)."""
     for i in range(i0, i1):
-        _run_vehicle(i, k0, k1, n_total, dt, ctrl_every, save_every, mode, x, wrot, wcmd, ucmd, cstate, aux, sat_flags, status, reason, t_div, metrics, plant_p, ctrl_p, gains, ref, dk, do, dprm, noise_std, delay, rng, meas_buf, bounds, ext_wrench, log_x, log_ucmd, log_uapp, log_w, log_aux)
+        _run_vehicle(i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3)
 
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
@@ -302,31 +295,40 @@ def _threads() -> int:
 
 
 def run_batch(
-
-    k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int, mode: int,
-    x: np.ndarray, wrot: np.ndarray, wcmd: np.ndarray, ucmd: np.ndarray, cstate: np.ndarray,
-    aux: np.ndarray, sat_flags: np.ndarray,
-    status: np.ndarray, reason: np.ndarray, t_div: np.ndarray, metrics: np.ndarray,
-    plant_p: np.ndarray, ctrl_p: np.ndarray, gains: np.ndarray, ref: np.ndarray,
-    dk: np.ndarray, do: np.ndarray, dprm: np.ndarray,
-    noise_std: np.ndarray, delay: int, rng: np.ndarray, meas_buf: np.ndarray,
-    bounds: np.ndarray, ext_wrench: np.ndarray,
-    log_x: np.ndarray, log_ucmd: np.ndarray, log_uapp: np.ndarray, log_w: np.ndarray,
-    log_aux: np.ndarray,
+    k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple,
+    dist: tuple | None = None, rotors: int | None = None, se3: bool | None = None,
 ) -> None:
     """Advance every running vehicle from step k0 to k1 (time k dt); see the module docstring.
 
-    Shapes: x (N, 12); wrot, wcmd, ucmd (N, 4); cstate (N, C_SIZE); aux (N, AUX_SIZE);
-    plant_p, ctrl_p (N or 1, PACKED_SIZE); gains (N or 1, G_SIZE); ref (N or 1, K, 4, 5) at
-    control samples; dprm (N or 1, L); meas_buf (N, delay + 1, 12); logs (N, n_save, ...).
+    Groups of arrays (N vehicles):
+
+    * run: per-vehicle running state, updated in place: x (N, 12), wrot, wcmd, ucmd (N, 4),
+      cstate (N, C_SIZE), aux (N, AUX_SIZE), sat_flags (N,) int64, metrics (N, M_SIZE);
+    * outcome: status, reason (N,) int64 and t_div (N,) float;
+    * model: plant_p, ctrl_p (N or 1, PACKED_SIZE), gains (N or 1, G_SIZE), ref (N or 1, K,
+      4, 5) at the control samples, bounds (4,);
+    * sensing: what the controller sees and where its command comes from: delay in steps,
+      meas_buf (N, delay + 1, 12), noise_std (12,), the noise generators' counters (N,)
+      uint64, and ext (N, 4), the wrench of a Python controller held for the call ((0, 4):
+      a built-in controller);
+    * logs: (log_x, log_ucmd, log_uapp, log_w, log_aux), each (N, n_save, ...), written every
+      save_every steps (save_every = 0: none).
+
+    Optional groups, None when not used (then compiled out):
+
+    * dist: (kinds, offsets, prm (N or 1, L)) of :mod:`quadlaw.disturbances._kernel`;
+    * rotors: MODE_ROTORS or MODE_ROTORS_INSTANT (None: ideal actuators);
+    * se3: True for the SE(3) controller family.
+
     The vehicles are split into contiguous shares, one per thread (``NUMBA_NUM_THREADS``);
     the compiled code releases the GIL, and vehicles never interact, so the result does not
     depend on the number of threads.
     """
     global _POOL
-    n = x.shape[0]
+    n = run[0].shape[0]
     workers = min(_threads(), n)
-    args = (k0, k1, n_total, dt, ctrl_every, save_every, mode, x, wrot, wcmd, ucmd, cstate, aux, sat_flags, status, reason, t_div, metrics, plant_p, ctrl_p, gains, ref, dk, do, dprm, noise_std, delay, rng, meas_buf, bounds, ext_wrench, log_x, log_ucmd, log_uapp, log_w, log_aux)
+    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3)
     if workers <= 1:
         _run_range(0, n, *args)
         return
@@ -341,21 +343,16 @@ def run_batch(
 
 @njit
 def _log(
-    i: int, j: int, y: np.ndarray, w: np.ndarray, mode: int, ucmd: np.ndarray, M: np.ndarray,
-    aux: np.ndarray, wr: np.ndarray, log_x: np.ndarray, log_ucmd: np.ndarray,
-    log_uapp: np.ndarray, log_w: np.ndarray, log_aux: np.ndarray,
+    i: int, j: int, y: np.ndarray, w: np.ndarray, ucmd: np.ndarray, uapp: np.ndarray,
+    aux: np.ndarray, logs: tuple,
 ) -> None:
-    """Write one log row (state, commanded and applied wrench, rotor speeds, aux)."""
+    """Write log row j of vehicle i: state, commanded and applied wrench, rotor speeds, aux."""
+    log_x, log_ucmd, log_uapp, log_w, log_aux = logs
     for c in range(12):
         log_x[i, j, c] = y[c]
-    if mode == MODE_IDEAL:
-        for c in range(4):
-            wr[c] = ucmd[c]
-    else:
-        _wrench_from_speeds(M, w, wr)
     for c in range(4):
         log_ucmd[i, j, c] = ucmd[c]
-        log_uapp[i, j, c] = wr[c]
+        log_uapp[i, j, c] = uapp[c]
         log_w[i, j, c] = w[c]
     for c in range(aux.shape[0]):
         log_aux[i, j, c] = aux[c]

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import references as refs
 from ..control.controllers import CompiledController, Controller, PythonController
-from ..control.layout import AUX_SIZE, C_SIZE, FAMILY_EXTERNAL, G_FAMILY, G_SIZE
+from ..control.layout import AUX_SIZE, C_SIZE, FAMILY_EXTERNAL, FAMILY_SE3, G_FAMILY, G_SIZE
 from ..disturbances.base import Disturbance, combine
 from ..errors import ParameterError, check_positive
 from ..params import QuadParams
@@ -267,7 +267,7 @@ def simulate(
     metrics = np.zeros((n, K.M_SIZE))
     delay = measurement.delay_steps(dt)
     meas_buf = np.zeros((n, delay + 1, 12))
-    ext = np.zeros((n, 4))
+    ext = np.zeros((n if isinstance(controller, PythonController) else 0, 4))
 
     n_save = n_steps // save_every + 1 if save_every > 0 else 0
     rows = n if n_save else 0
@@ -283,11 +283,17 @@ def simulate(
     log_w = np.full((rows, n_save, 4), np.nan)
     log_aux = np.full((rows, n_save, AUX_SIZE), np.nan)
 
-    args = [
-        x, wrot, wcmd, ucmd, cstate, aux, sat_flags, status, reason, t_div, metrics,
-        plant_p, ctrl_p, gains, ref_table, kinds, offsets, dprm, noise, delay, counters,
-        meas_buf, bounds.packed(), ext, log_x, log_ucmd, log_uapp, log_w, log_aux,
-    ]
+    groups = dict(
+        run=(x, wrot, wcmd, ucmd, cstate, aux, sat_flags, metrics),
+        outcome=(status, reason, t_div),
+        model=(plant_p, ctrl_p, gains, ref_table, bounds.packed()),
+        sensing=(delay, meas_buf, noise, counters, ext),
+        logs=(log_x, log_ucmd, log_uapp, log_w, log_aux),
+        # optional groups: None compiles their code out of the loop
+        dist=(kinds, offsets, dprm) if kinds.shape[0] > 0 else None,
+        rotors=None if mode == K.MODE_IDEAL else mode,
+        se3=True if int(gains[0, G_FAMILY]) == FAMILY_SE3 else None,
+    )
     if isinstance(controller, PythonController):
         for j in range(n_ctrl):
             k0 = j * ctrl_every
@@ -307,9 +313,9 @@ def simulate(
                     f"{type(controller).__name__}.compute must return shape ({int(run.sum())}, 4), got {w.shape}"
                 )
             ext[run] = w
-            K.run_batch(k0, min(k0 + ctrl_every, n_steps), n_steps, dt, ctrl_every, save_every, mode, *args)
+            K.run_batch(k0, min(k0 + ctrl_every, n_steps), n_steps, dt, ctrl_every, save_every, **groups)
     else:
-        K.run_batch(0, n_steps, n_steps, dt, ctrl_every, save_every, mode, *args)
+        K.run_batch(0, n_steps, n_steps, dt, ctrl_every, save_every, **groups)
 
     messages = []
     btxt = {"tilt": bounds.tilt_deg, "cos_phi": bounds.cos_phi_min, "speed": bounds.speed, "distance": bounds.distance}
