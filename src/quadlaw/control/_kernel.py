@@ -196,18 +196,19 @@ def invert_torque_cs(
 
 
 @njit
-def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, ints: np.ndarray):
+def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray):
     """Outer position law, limits and attitude map: (phi_c, theta_c, T_c, ux, uy, uz, flags).
 
-    s: (12,) state as the controller sees it; r: (4, 5) reference; ints: (3,) integrals.
+    s: (12,) state as the controller sees it; r: (4, 5) reference; cstate: controller state
+    (the position-error integrals at C_INT; read in place, a view costs reference counting).
     """
     law = int(g[G_POS_LAW])
     k = G_CHAN
-    ux = outer_law(law, g, k, s[0] - r[0, 0], s[6] - r[0, 1], r[0, 2]) - g[G_KI] * ints[0]
+    ux = outer_law(law, g, k, s[0] - r[0, 0], s[6] - r[0, 1], r[0, 2]) - g[G_KI] * cstate[C_INT]
     k += CHAN_SIZE
-    uy = outer_law(law, g, k, s[1] - r[1, 0], s[7] - r[1, 1], r[1, 2]) - g[G_KI + 1] * ints[1]
+    uy = outer_law(law, g, k, s[1] - r[1, 0], s[7] - r[1, 1], r[1, 2]) - g[G_KI + 1] * cstate[C_INT + 1]
     k += CHAN_SIZE
-    uz = outer_law(law, g, k, s[2] - r[2, 0], s[8] - r[2, 1], r[2, 2]) - g[G_KI + 2] * ints[2]
+    uz = outer_law(law, g, k, s[2] - r[2, 0], s[8] - r[2, 1], r[2, 2]) - g[G_KI + 2] * cstate[C_INT + 2]
     m, grav = pn[P_MASS], pn[P_G]
     ux, uy, uz, flags = limit_acceleration(
         ux, uy, uz, grav, g[G_VERT_MIN], g[G_TILT_MAX], g[G_ACCEL_MAX]
@@ -251,7 +252,7 @@ def _attitude_map(g: np.ndarray, pn: np.ndarray, ax: float, ay: float, az: float
 
 @njit
 def attitude_reference_derivatives(
-    g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, ints: np.ndarray,
+    g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, flags_c: int, cstate: np.ndarray, ws: np.ndarray,
     rs: np.ndarray, wm: np.ndarray, trig: tuple[float, float, float, float],
 ):
@@ -313,7 +314,7 @@ def attitude_reference_derivatives(
                 jerk = (R[j, 0] * wy - R[j, 1] * wx) * t_over_m
                 sp[j] = s[j] + hh * s[6 + j] + 0.5 * hh * hh * a + hh * hh * hh / 6.0 * jerk
                 sp[6 + j] = s[6 + j] + hh * a + 0.5 * hh * hh * jerk
-            ph[n], th[n], _, _, _, _, fl = _position_chain(g, pn, sp, rs, ints)
+            ph[n], th[n], _, _, _, _, fl = _position_chain(g, pn, sp, rs, cstate)
             if n == 0:
                 f_plus = fl
             else:
@@ -444,11 +445,10 @@ def cascade_step(
     :func:`controller_step`.
     """
     family = int(g[G_FAMILY])
-    ints = cstate[C_INT : C_INT + 3]
     trig = state_trig(s)  # shared by the derivatives and the torque inversion
-    phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, ints)
+    phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, cstate)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
-        g, pn, s, r, ints, T, phi_c, theta_c, flags, cstate, ws, rs, wm, trig
+        g, pn, s, r, T, phi_c, theta_c, flags, cstate, ws, rs, wm, trig
     )
     # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
     # Updated after the derivatives so that they see the integral phi_c was computed with.
