@@ -61,3 +61,9 @@ njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 njit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 """Decorator: like :func:`njit`, inlined into its callers at numba IR level (hot, small code)."""
+
+njit_borrow = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+"""Decorator: like :func:`njit`, for a function that allocates no array. It is compiled without
+reference counting: its array arguments are borrowed from the caller instead of being counted
+in and out, which saves two atomic operations per array argument per call (measured: about a
+sixth of the controller's cost; ``benchmarks/kernel_costs.py``)."""

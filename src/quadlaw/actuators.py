@@ -27,14 +27,14 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import njit, njit_borrow
 from .errors import ParameterError
 from .params import P_ARM, P_FRAME, P_KF, P_KM, P_TAU_M, P_WMAX, P_WMIN, QuadParams
 
 SPIN = (1.0, -1.0, 1.0, -1.0)  # +1: clockwise seen from above -> +kM w^2 about b3
 
 
-@njit
+@njit_borrow
 def _mixer_into(p: np.ndarray, M: np.ndarray) -> None:
     """Fill M (4, 4) so that wrench = M @ w^2 (rad^2/s^2)."""
     l, kf, km = p[P_ARM], p[P_KF], p[P_KM]
@@ -86,7 +86,7 @@ def _inverse4_into(M: np.ndarray, out: np.ndarray) -> None:
             out[r, c] = a[r, 4 + c]
 
 
-@njit
+@njit_borrow
 def _wrench_from_speeds(M: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
     """wrench (4,) = M @ w^2 for rotor speeds w (4,) rad/s and mixer M (4, 4)."""
     for r in range(4):
@@ -96,7 +96,7 @@ def _wrench_from_speeds(M: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
         out[r] = acc
 
 
-@njit
+@njit_borrow
 def _max_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
     """Largest lam in [0, 1] with lo <= base + lam delta <= hi (base assumed inside)."""
     lam = 1.0
@@ -112,7 +112,7 @@ def _max_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> 
     return lam
 
 
-@njit
+@njit_borrow
 def _allocate(p: np.ndarray, Minv: np.ndarray, wrench: np.ndarray, w_cmd: np.ndarray, ws: np.ndarray) -> int:
     """Rotor speed commands (4,) rad/s for a wrench, with saturation priority.
 
@@ -158,7 +158,7 @@ def _allocate(p: np.ndarray, Minv: np.ndarray, wrench: np.ndarray, w_cmd: np.nda
     return flags
 
 
-@njit
+@njit_borrow
 def _motor_derivative(p: np.ndarray, w: np.ndarray, w_cmd: np.ndarray, out: np.ndarray) -> None:
     """First-order lag dw/dt = (w_cmd - w) / tau_m (rad/s^2); requires tau_m > 0."""
     tau = p[P_TAU_M]

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit, njit_inline
+from ._jit import njit, njit_borrow, njit_inline
 from .errors import EulerSingularityError, ParameterError
 from .params import P_G, P_J, P_JINV, P_MASS, QuadParams
 
@@ -28,7 +28,7 @@ SINGULARITY_COS_PHI = 1e-6
 
 
 # --------------------------------------------------------------------------- compiled core
-@njit
+@njit_borrow
 def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, R: np.ndarray) -> None:
     """Fill ``R`` (3, 3) with R_WB = Rz(psi) Rx(phi) Ry(theta), eq. (1) corrected (E1, E2),
     from the cosines and sines of (phi, theta, psi)."""
@@ -43,7 +43,7 @@ def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp:
     R[2, 2] = cf * ct
 
 
-@njit
+@njit_borrow
 def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
     """Fill ``R`` (3, 3) with R_WB for Euler angles in rad."""
     _rotation_cs_into(
@@ -51,14 +51,14 @@ def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
     )
 
 
-@njit
+@njit_borrow
 def _thrust_axis_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float):
     """b3 = R_WB e3 from the cosines and sines of (phi, theta, psi): the third column of
     eq. (1) corrected (= the corrected row of E7)."""
     return cp * st + ct * sf * sp, sp * st - cp * ct * sf, cf * ct
 
 
-@njit
+@njit_borrow
 def _euler_rate_matrix_into(phi: float, theta: float, Rw: np.ndarray) -> None:
     """Fill ``Rw`` (3, 3) with R_omega of eq. (3): w_B = R_omega eta_dot."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -68,19 +68,19 @@ def _euler_rate_matrix_into(phi: float, theta: float, Rw: np.ndarray) -> None:
     Rw[2, 0], Rw[2, 1], Rw[2, 2] = st, 0.0, cf * ct
 
 
-@njit
+@njit_borrow
 def _body_rates_cs(cf: float, sf: float, ct: float, st: float, phid: float, thetad: float, psid: float):
     """w_B = R_omega eta_dot, eq. (3), from cos/sin of (phi, theta); (p, q, r) in rad/s."""
     return ct * phid - st * cf * psid, thetad + sf * psid, st * phid + cf * ct * psid
 
 
-@njit
+@njit_borrow
 def _body_rates(phi: float, theta: float, phid: float, thetad: float, psid: float):
     """w_B = R_omega eta_dot, eq. (3); returns (p, q, r) in rad/s."""
     return _body_rates_cs(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), phid, thetad, psid)
 
 
-@njit
+@njit_borrow
 def _euler_rate_bias_cs(cf: float, sf: float, ct: float, st: float, phid: float, thetad: float, psid: float):
     """The A term of eq. (4), (d/dt R_omega) eta_dot (rad/s^2), from cos/sin of (phi, theta)."""
     a0 = sf * st * phid * psid - ct * cf * thetad * psid - st * thetad * phid
@@ -89,7 +89,7 @@ def _euler_rate_bias_cs(cf: float, sf: float, ct: float, st: float, phid: float,
     return a0, a1, a2
 
 
-@njit
+@njit_borrow
 def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid: float):
     """The A term of eq. (4), (d/dt R_omega) eta_dot, in rad/s^2."""
     return _euler_rate_bias_cs(
@@ -97,7 +97,7 @@ def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid:
     )
 
 
-@njit
+@njit_borrow
 def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, wx: float, wy: float, wz: float):
     """R_omega^-1 w (closed form, errata section 2); singular at cos(phi) = 0."""
     tf = sf / cf

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit_borrow
 from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _rotation_cs_into, _rotation_into
 from ..params import P_G, P_J, P_MASS
 from .layout import (
@@ -57,19 +57,19 @@ WM_SIZE = 4  # scratch 3x3 matrices a controller step needs: ``np.empty((WM_SIZE
 # Scratch comes in ready-shaped arrays: a reshape in compiled code costs seconds of compile.
 
 
-@njit
+@njit_borrow
 def wrap_angle(a: float) -> float:
     """Wrap an angle to (-pi, pi] (yaw errors, errata section 4)."""
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
-@njit
+@njit_borrow
 def sat(x: float) -> float:
     """sat = clip(x, -1, 1): eq. (22) as corrected by erratum E9."""
     return min(1.0, max(-1.0, x))
 
 
-@njit
+@njit_borrow
 def outer_law(law: int, g: np.ndarray, k: int, e1: float, e2: float, sdd_d: float) -> float:
     """Command u for one channel s'' = u (+ delta), with e1 = s - s_d, e2 = s' - s_d'.
 
@@ -97,7 +97,7 @@ def outer_law(law: int, g: np.ndarray, k: int, e1: float, e2: float, sdd_d: floa
     return sdd_d - alpha * e2 - (g[k + 1] + g[k + 2]) * sat(S / g[k + 3])
 
 
-@njit
+@njit_borrow
 def limit_acceleration(
     ux: float, uy: float, uz: float, g: float, vert_min: float, tan_tilt_max: float, accel_max: float
 ):
@@ -133,7 +133,7 @@ def limit_acceleration(
     return ux * scale, uy * scale, uz_out, flags
 
 
-@njit
+@njit_borrow
 def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float, g: float):
     """eq. (10) corrected (E6-E8), atan2 form: (phi_c, theta_c, T_c) with R(phi_c, theta_c, psi_c)
     e3 T_c / m - g e3 = u exactly. a_z = u_z + g <= 0 is clamped to a tiny positive value
@@ -153,20 +153,20 @@ def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: flo
     return phi, theta, T
 
 
-@njit
+@njit_borrow
 def small_angle_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float, g: float):
     """The linearized-model cascade: phi = (ux s - uy c)/g, theta = (ux c + uy s)/g, T = m (g + uz)."""
     cp, sp = math.cos(psi_c), math.sin(psi_c)
     return (ux * sp - uy * cp) / g, (ux * cp + uy * sp) / g, m * (g + uz)
 
 
-@njit
+@njit_borrow
 def state_trig(s: np.ndarray) -> tuple[float, float, float, float]:
     """(cos phi, sin phi, cos theta, sin theta) of a state, computed once per control sample."""
     return math.cos(s[3]), math.sin(s[3]), math.cos(s[4]), math.sin(s[4])
 
 
-@njit
+@njit_borrow
 def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray, out: np.ndarray, k: int):
     """eq. (11): tau = w x J w + J (A + R_omega u_eta), written to out[k:k+3] (N m).
 
@@ -175,7 +175,7 @@ def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray,
     invert_torque_cs(s, state_trig(s), up, ut, us, J, out, k)
 
 
-@njit
+@njit_borrow
 def invert_torque_cs(
     s: np.ndarray, trig: tuple[float, float, float, float], up: float, ut: float, us: float,
     J: np.ndarray, out: np.ndarray, k: int,
@@ -195,7 +195,7 @@ def invert_torque_cs(
     out[k + 2] = (wx * hy - wy * hx) + J[6] * v0 + J[7] * v1 + J[8] * v2
 
 
-@njit
+@njit_borrow
 def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray):
     """Outer position law, limits and attitude map: (phi_c, theta_c, T_c, ux, uy, uz, flags).
 
@@ -221,7 +221,7 @@ def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     return phi, theta, T, ux, uy, uz, flags
 
 
-@njit
+@njit_borrow
 def _shift_reference(r: np.ndarray, h: float, out: np.ndarray) -> None:
     """Taylor-shift what the position chain reads of a (4, 5) reference by h seconds:
     position, velocity and acceleration of x, y, z (through snap) and the yaw angle."""
@@ -240,7 +240,7 @@ def _shift_reference(r: np.ndarray, h: float, out: np.ndarray) -> None:
     out[3, 4] = 0.0
 
 
-@njit
+@njit_borrow
 def _attitude_map(g: np.ndarray, pn: np.ndarray, ax: float, ay: float, az: float, psi: float):
     """Feed-forward map of a world acceleration (no feedback) to (phi, theta)."""
     if int(g[G_FAMILY]) == FAMILY_SMALL_ANGLE:
@@ -250,7 +250,7 @@ def _attitude_map(g: np.ndarray, pn: np.ndarray, ax: float, ay: float, az: float
     return phi, theta
 
 
-@njit
+@njit_borrow
 def attitude_reference_derivatives(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, flags_c: int, cstate: np.ndarray, ws: np.ndarray,
@@ -337,7 +337,7 @@ def attitude_reference_derivatives(
     )
 
 
-@njit
+@njit_borrow
 def _se3_step(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, wrench: np.ndarray,
     aux: np.ndarray, ws: np.ndarray, wm: np.ndarray,
@@ -414,7 +414,7 @@ def _se3_step(
     aux[AUX_FLAGS] = flags
 
 
-@njit
+@njit_borrow
 def controller_step(
     g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, rs: np.ndarray,
@@ -434,7 +434,7 @@ def controller_step(
         cascade_step(g, pn, t, s, r, cstate, wrench, aux, ws, rs, wm)
 
 
-@njit
+@njit_borrow
 def cascade_step(
     g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, rs: np.ndarray,

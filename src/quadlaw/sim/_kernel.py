@@ -16,7 +16,7 @@ import numpy as np
 
 import numba
 
-from .._jit import njit
+from .._jit import njit, njit_borrow
 from ..actuators import _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
@@ -53,7 +53,7 @@ M_TIME = 15  # s of metric time accumulated
 M_SIZE = 16
 
 
-@njit
+@njit_borrow
 def _splitmix_next(rng: np.ndarray, i: int) -> float:
     """Uniform (0, 1) from a per-vehicle splitmix64 counter (deterministic, thread-safe)."""
     z = rng[i] + np.uint64(0x9E3779B97F4A7C15)
@@ -64,7 +64,7 @@ def _splitmix_next(rng: np.ndarray, i: int) -> float:
     return (float(z >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
 
 
-@njit
+@njit_borrow
 def _normal(rng: np.ndarray, i: int) -> float:
     """Standard normal sample (Box-Muller) from the vehicle's counter."""
     u1 = _splitmix_next(rng, i)
@@ -72,7 +72,7 @@ def _normal(rng: np.ndarray, i: int) -> float:
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit
+@njit_borrow
 def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray) -> int:
     """Divergence reason for state y and rotor speeds w (0 = fine)."""
     for c in range(12):
@@ -114,10 +114,14 @@ def _run_vehicle(
     if status[i] != STATUS_OK:
         return
     dtc = dt * ctrl_every
-    p = plant_p[i if plant_p.shape[0] > 1 else 0]
-    pn = ctrl_p[i if ctrl_p.shape[0] > 1 else 0]
-    g = gains[i if gains.shape[0] > 1 else 0]
+    # Private copies of the rows shared by the whole batch: a compiled call takes a reference
+    # to each array it is passed, and references to one shared array from two threads make
+    # its counter's cache line bounce between the cores (measured: most of the cost of a step).
+    p = plant_p[i if plant_p.shape[0] > 1 else 0].copy()
+    pn = ctrl_p[i if ctrl_p.shape[0] > 1 else 0].copy()
+    g = gains[i if gains.shape[0] > 1 else 0].copy()
     rr = ref[i if ref.shape[0] > 1 else 0]
+    r = np.empty((4, 5))
     # local state
     y, w = x[i].copy(), wrot[i].copy()
     uc, wc = ucmd[i].copy(), wcmd[i].copy()
@@ -135,7 +139,7 @@ def _run_vehicle(
             has_noise = True
     if dist is not None:
         kinds, offsets, dprm = dist
-        dp = dprm[i if dprm.shape[0] > 1 else 0]
+        dp = dprm[i if dprm.shape[0] > 1 else 0].copy()
         dws, Rs = np.empty(DIST_SCRATCH), np.empty((3, 3))
     lagged = False
     if rotors is not None:
@@ -152,7 +156,10 @@ def _run_vehicle(
                 meas_buf[i, k % nb, c] = y[c]
         if k % ctrl_every == 0:
             j = k // ctrl_every
-            r = rr[min(j, rr.shape[0] - 1)]
+            jr = min(j, rr.shape[0] - 1)
+            for a in range(4):
+                for b in range(5):
+                    r[a, b] = rr[jr, a, b]
             # what the controller sees: delayed, noisy state
             if delay > 0:
                 kk = max(k - delay, 0)
@@ -270,7 +277,7 @@ def _run_vehicle(
     sat_flags[i] = sat
 
 
-@njit
+@njit_borrow
 def _store_row(a: np.ndarray, i: int, v: np.ndarray) -> None:
     """a[i, :] = v, element by element."""
     for c in range(v.shape[0]):
@@ -341,7 +348,7 @@ def run_batch(
         f.result()
 
 
-@njit
+@njit_borrow
 def _log(
     i: int, j: int, y: np.ndarray, w: np.ndarray, ucmd: np.ndarray, uapp: np.ndarray,
     aux: np.ndarray, logs: tuple,
