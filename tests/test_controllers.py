@@ -3,6 +3,8 @@ laws, closed-loop performance, attitude-reference derivatives and the linearized
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -206,6 +208,89 @@ def test_attitude_derivatives_match_finite_differences(paper, mode, on_reference
         assert scale1 > 0.05
         assert np.abs(est[sl, col + 1] - fd1[sl]).max() <= 0.02 * scale1
         assert np.abs(est[sl, col + 2] - fd2[sl]).max() <= 0.05 * scale2
+
+
+def _rotation(phi, theta, psi):
+    """R_WB = Rz(psi) Rx(phi) Ry(theta), written out here independently of the package."""
+    cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    Rz = np.array([[cp, -sp, 0], [sp, cp, 0], [0, 0, 1]])
+    Rx = np.array([[1, 0, 0], [0, cf, -sf], [0, sf, cf]])
+    Ry = np.array([[ct, 0, st], [0, 1, 0], [-st, 0, ct]])
+    return Rz @ Rx @ Ry
+
+
+def _predicted(s, r, T, m, g, h):
+    """State and reference h seconds ahead along the closed-loop mode's prediction: attitude
+    and rates held, thrust T held along the rotating thrust axis, the reference Taylor-shifted."""
+    R = _rotation(*s[3:6])
+    phi, theta = s[3], s[4]
+    w = np.array([  # body rates w = R_omega eta_dot, eq. (3)
+        np.cos(theta) * s[9] - np.sin(theta) * np.cos(phi) * s[11],
+        s[10] + np.sin(phi) * s[11],
+        np.sin(theta) * s[9] + np.cos(phi) * np.cos(theta) * s[11],
+    ])
+    a = R[:, 2] * T / m - np.array([0, 0, g])
+    jerk = R @ np.cross(w, [0, 0, 1]) * T / m
+    sp = s.copy()
+    sp[0:3] = s[0:3] + h * s[6:9] + h**2 / 2 * a + h**3 / 6 * jerk
+    sp[6:9] = s[6:9] + h * a + h**2 / 2 * jerk
+    rp = r.copy()
+    for k in range(5):
+        rp[:, k] = sum(r[:, k + n] * h**n / np.prod(np.arange(1, n + 1)) for n in range(5 - k))
+    rp[3, 3:] = 0.0
+    return sp, rp
+
+
+_REGIMES = [(n, r) for n in ("fl-pd", "fl-backstepping", "pid") for r in ("free", "tilt", "thrust", "vertical")]
+# the sliding-mode commands stay within a few m/s^2: they reach no thrust or vertical limit
+_REGIMES += [(n, r) for n in ("fl-smc", "fl-smc-eq") for r in ("free", "tilt")]
+
+
+@pytest.mark.parametrize("name, regime", _REGIMES)
+def test_closed_loop_derivatives_are_exact(paper, name, regime):
+    """The jets through the position chain equal Richardson-extrapolated central differences
+    of the commanded attitude along the mode's own prediction, with and without active limits.
+    Samples with a kink inside the stencil (a limit or a sat/abs switching) are skipped."""
+    ctrl = CONTROLLERS.create(name)
+    rng = np.random.default_rng(zlib.crc32(f"{name} {regime}".encode()))
+    checked = 0
+    for _ in range(60):
+        s = np.zeros(12)
+        s[0:3] = rng.normal(scale={"free": 0.05, "tilt": 3.0, "thrust": 0.3, "vertical": 0.3}[regime], size=3)
+        if regime == "thrust":
+            s[2] = -rng.uniform(2.0, 4.0)  # far below: full thrust
+        if regime == "vertical":
+            s[2] = rng.uniform(3.0, 6.0)  # far above: the vertical floor
+        s[3:6] = rng.uniform(-0.4, 0.4, size=3)
+        s[6:9] = rng.normal(scale=6.0 if regime == "tilt" else 0.5, size=3)
+        s[9:12] = rng.normal(scale=0.5, size=3)
+        r = np.zeros((4, 5))
+        r[0:3, :] = rng.normal(scale=0.3, size=(3, 5))
+        r[3, 0:3] = rng.normal(scale=[0.5, 0.2, 0.1])
+        u, aux = controller_output(ctrl, paper, s, r)
+        flags = int(aux[L.AUX_FLAGS])
+        want = {"free": 0, "tilt": L.LIMIT_TILT, "thrust": L.LIMIT_THRUST, "vertical": L.LIMIT_VERTICAL}[regime]
+        if (flags & want) != want or (regime == "free" and flags != 0):
+            continue
+
+        def phi_theta(h):
+            sp, rp = _predicted(s, r, u[0], paper.mass, paper.g, h)
+            a = commanded_attitude(ctrl, paper, sp, rp)
+            return np.array([a[0], a[3]])
+
+        est = commanded_attitude(ctrl, paper, s, r)
+        fp = {h: phi_theta(h) for h in (2e-4, -2e-4, 1e-4, -1e-4, 1e-6, -1e-6)}
+        f0 = phi_theta(0.0)
+        d1 = {h: (fp[h] - fp[-h]) / (2 * h) for h in (2e-4, 1e-4, 1e-6)}
+        if not np.allclose(d1[1e-4], d1[1e-6], rtol=1e-4, atol=1e-5):
+            continue  # not smooth across the stencil: a difference quotient is no derivative there
+        d2 = {h: (fp[h] - 2 * f0 + fp[-h]) / h**2 for h in (2e-4, 1e-4)}
+        fd1 = (4 * d1[1e-4] - d1[2e-4]) / 3
+        fd2 = (4 * d2[1e-4] - d2[2e-4]) / 3
+        assert np.allclose(est[[1, 4]], fd1, rtol=1e-5, atol=1e-6), (est[[1, 4]], fd1)
+        assert np.allclose(est[[2, 5]], fd2, rtol=1e-3, atol=1e-3), (est[[2, 5]], fd2)
+        checked += 1
+    assert checked >= 5
 
 
 def test_zero_and_filter_derivatives(paper):

@@ -11,7 +11,8 @@ import math
 import numpy as np
 
 from .._jit import njit_borrow
-from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _rotation_cs_into, _rotation_into
+from ._jets import Jet, jabs, jadd, jatan2_rates, jcos_sin, jdiv, jmul, jsat, jscale, jsqrt, jsub
+from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _rotation_into, _thrust_axis_cs
 from ..params import P_G, P_J, P_MASS
 from .layout import (
     AUX_FLAGS,
@@ -32,7 +33,6 @@ from .layout import (
     G_ATT_LAW,
     G_CHAN,
     G_DERIV,
-    G_DERIV_H,
     G_DT,
     G_FAMILY,
     G_FILTER_WN,
@@ -51,8 +51,8 @@ from .layout import (
     LIMIT_VERTICAL,
 )
 
-WS_SIZE = 48  # scratch floats a controller step needs
-WM_SIZE = 4  # scratch 3x3 matrices a controller step needs: ``np.empty((WM_SIZE, 3, 3))``
+WS_SIZE = 4  # scratch floats a controller step needs
+WM_SIZE = 3  # scratch 3x3 matrices a controller step needs: ``np.empty((WM_SIZE, 3, 3))``
 
 # Scratch comes in ready-shaped arrays: a reshape in compiled code costs seconds of compile.
 
@@ -222,48 +222,90 @@ def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
 
 
 @njit_borrow
-def _shift_reference(r: np.ndarray, h: float, out: np.ndarray) -> None:
-    """Taylor-shift what the position chain reads of a (4, 5) reference by h seconds:
-    position, velocity and acceleration of x, y, z (through snap) and the yaw angle."""
-    h2, h3, h4 = 0.5 * h * h, h * h * h / 6.0, h * h * h * h / 24.0
-    for a in range(3):
-        r0, r1, r2, r3, r4 = r[a, 0], r[a, 1], r[a, 2], r[a, 3], r[a, 4]
-        out[a, 0] = r0 + h * r1 + h2 * r2 + h3 * r3 + h4 * r4
-        out[a, 1] = r1 + h * r2 + h2 * r3 + h3 * r4
-        out[a, 2] = r2 + h * r3 + h2 * r4
-        out[a, 3] = r3 + h * r4
-        out[a, 4] = r4
-    out[3, 0] = r[3, 0] + h * r[3, 1] + h2 * r[3, 2]
-    out[3, 1] = r[3, 1] + h * r[3, 2]
-    out[3, 2] = r[3, 2]
-    out[3, 3] = 0.0
-    out[3, 4] = 0.0
+def outer_law_jet(law: int, g: np.ndarray, k: int, e1: Jet, e2: Jet, sdd_d: Jet) -> Jet:
+    """Jet of :func:`outer_law`: the command and its first two time derivatives, from the jets
+    of e1, e2 and s_d'' (same laws, same parameters)."""
+    if law == LAW_PD:
+        return jsub(jsub(sdd_d, jscale(g[k], e1)), jscale(g[k + 1], e2))
+    if law == LAW_BACKSTEPPING:
+        c, kappa, eta = g[k], g[k + 1], g[k + 2] + g[k + 3]
+        zeta = jadd(e2, jscale(c, e1))
+        lin = jsub(jsub(sdd_d, jscale(1.0 + c * kappa, e1)), jscale(c + kappa, e2))
+        return jsub(lin, jscale(eta, jsat(jscale(eta / g[k + 4], zeta))))
+    alpha = g[k]
+    S = jadd(jscale(alpha, e1), e2)
+    sat_s = jsat(jscale(1.0 / g[k + 3], S))
+    if law == LAW_SMC:
+        b = jabs(jsub(jscale(alpha, e2), sdd_d))
+        beta = (b[0] + g[k + 1] + g[k + 2], b[1], b[2])
+        return jscale(-1.0, jmul(beta, sat_s))
+    return jsub(jsub(sdd_d, jscale(alpha, e2)), jscale(g[k + 1] + g[k + 2], sat_s))
 
 
 @njit_borrow
-def _attitude_map(g: np.ndarray, pn: np.ndarray, ax: float, ay: float, az: float, psi: float):
-    """Feed-forward map of a world acceleration (no feedback) to (phi, theta)."""
-    if int(g[G_FAMILY]) == FAMILY_SMALL_ANGLE:
-        phi, theta, _ = small_angle_attitude(ax, ay, az, psi, pn[P_MASS], pn[P_G])
-    else:
-        phi, theta, _ = invert_thrust_attitude(ax, ay, az, psi, pn[P_MASS], pn[P_G])
-    return phi, theta
+def limit_acceleration_jet(
+    ux: Jet, uy: Jet, uz: Jet, g: float, vert_min: float, tan_tilt_max: float, accel_max: float
+) -> tuple[Jet, Jet, Jet]:
+    """Jets through :func:`limit_acceleration`: the branch taken is the one the values take
+    (the same tests on the same numbers), differentiated."""
+    zero = (0.0, 0.0, 0.0)
+    az = (uz[0] + g, uz[1], uz[2])
+    amin = vert_min + g
+    if not az[0] >= amin:
+        az = (amin, 0.0, 0.0)
+    h2 = jadd(jmul(ux, ux), jmul(uy, uy))
+    h = math.sqrt(h2[0])
+    hmax = az[0] * tan_tilt_max
+    scale = (1.0, 0.0, 0.0)
+    tilt = h > hmax
+    hj = jsqrt(h2) if h > 0.0 else zero
+    if tilt:
+        scale = jdiv(jscale(tan_tilt_max, az), hj)
+    hs = h * scale[0]
+    if hs * hs + az[0] * az[0] > accel_max * accel_max:
+        if az[0] >= accel_max:
+            az, scale = (accel_max, 0.0, 0.0), zero
+        else:
+            hs_j = jsqrt(jsub((accel_max * accel_max, 0.0, 0.0), jmul(az, az)))
+            scale = jdiv(hs_j, hj) if h > 0.0 else zero
+    elif not tilt:
+        return ux, uy, (az[0] - g, az[1], az[2])
+    return jmul(ux, scale), jmul(uy, scale), (az[0] - g, az[1], az[2])
+
+
+@njit_borrow
+def attitude_rates(family: int, ux: Jet, uy: Jet, uz: Jet, psi_c: Jet, g: float) -> tuple[float, float, float, float]:
+    """(phid, phidd, thetad, thetadd) of the attitude map applied to an acceleration jet:
+    eq. (10) corrected (:func:`invert_thrust_attitude`) or the small-angle map."""
+    cp, sp = jcos_sin(psi_c)
+    y = jsub(jmul(ux, sp), jmul(uy, cp))
+    a1 = jadd(jmul(ux, cp), jmul(uy, sp))
+    if family == FAMILY_SMALL_ANGLE:
+        return y[1] / g, y[2] / g, a1[1] / g, a1[2] / g
+    az = (uz[0] + g, uz[1], uz[2])
+    if not az[0] > 1e-9 * g:
+        az = (1e-9 * g, 0.0, 0.0)
+    phid, phidd = jatan2_rates(y, az)
+    rho = jsqrt(jadd(jmul(y, y), jmul(az, az)))
+    thetad, thetadd = jatan2_rates(a1, rho)
+    return phid, phidd, thetad, thetadd
 
 
 @njit_borrow
 def attitude_reference_derivatives(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
-    T_c: float, phi_c: float, theta_c: float, flags_c: int, cstate: np.ndarray, ws: np.ndarray,
-    rs: np.ndarray, wm: np.ndarray, trig: tuple[float, float, float, float],
+    T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
+    trig: tuple[float, float, float, float],
 ):
     """First and second time derivatives of (phi_c, theta_c): (phid, phidd, thetad, thetadd).
 
-    Modes (G_DERIV): zero; flat (the attitude of the reference's own acceleration, differentiated
-    through its jerk and snap); closed-loop (the whole position chain of eq. 10 differentiated
-    along the motion the model predicts from the actual attitude and the commanded thrust); filter (a critically damped second-order
-    state-variable filter of bandwidth G_FILTER_WN). Flat and closed-loop use central
-    differences with step G_DERIV_H of the exact map along an analytic prediction.
-    ws: (WS_SIZE,), rs: (4, 5) and wm: (WM_SIZE, 3, 3) scratch; trig: :func:`state_trig` of ``s``.
+    Modes (G_DERIV): zero; flat (the attitude of the reference's own acceleration,
+    differentiated through its jerk and snap); closed-loop (the whole position chain of
+    eq. 10, limits included, differentiated along the motion the model predicts from the
+    actual attitude, the body rates and the commanded thrust); filter (a critically damped
+    second-order state-variable filter of bandwidth G_FILTER_WN). Flat and closed-loop are
+    exact: second-order jets through the chain (:mod:`quadlaw.control._jets`).
+    trig: :func:`state_trig` of ``s``.
     """
     mode = int(g[G_DERIV])
     if mode == DERIV_FILTER:
@@ -272,69 +314,57 @@ def attitude_reference_derivatives(
             cstate[C_FILT], cstate[C_FILT + 1] = phi_c, 0.0
             cstate[C_FILT + 2], cstate[C_FILT + 3] = theta_c, 0.0
             cstate[C_INIT] = 1.0
-        out = ws[0:4]
-        for a in range(2):
-            k = C_FILT + 2 * a
-            target = phi_c if a == 0 else theta_c
-            p, v = cstate[k], cstate[k + 1]
-            acc = wn * wn * (target - p) - 2.0 * wn * v
-            v = v + dt * acc  # semi-implicit Euler: stable for wn dt < 1
-            p = p + dt * v
-            cstate[k], cstate[k + 1] = p, v
-            out[2 * a] = v
-            out[2 * a + 1] = wn * wn * (target - p) - 2.0 * wn * v
-        return out[0], out[1], out[2], out[3]
+        p0, v0 = _filter_update(cstate, C_FILT, phi_c, wn, dt)
+        p1, v1 = _filter_update(cstate, C_FILT + 2, theta_c, wn, dt)
+        return v0, wn * wn * (phi_c - p0) - 2.0 * wn * v0, v1, wn * wn * (theta_c - p1) - 2.0 * wn * v1
     if mode != DERIV_FLAT and mode != DERIV_CLOSED_LOOP:
         return 0.0, 0.0, 0.0, 0.0
-    h = g[G_DERIV_H]
-    ph = ws[20:22]
-    th = ws[22:24]
+    family = int(g[G_FAMILY])
+    grav = pn[P_G]
+    psi_c = (r[3, 0], r[3, 1], r[3, 2])
     if mode == DERIV_FLAT:
-        for n in range(2):
-            hh = h if n == 0 else -h
-            _shift_reference(r, hh, rs)
-            ph[n], th[n] = _attitude_map(g, pn, rs[0, 2], rs[1, 2], rs[2, 2], rs[3, 0])
-        ph0, th0 = _attitude_map(g, pn, r[0, 2], r[1, 2], r[2, 2], r[3, 0])
-    else:
-        # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
-        # axis b3 = R e3, and b3' = R (w x e3) = R [q, -p, 0] with the thrust held.
-        R = wm[0]
-        cf, sf, ct, st = trig
-        _rotation_cs_into(cf, sf, ct, st, math.cos(s[5]), math.sin(s[5]), R)
-        wx, wy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
-        t_over_m = T_c / pn[P_MASS]
-        sp = ws[24:36]
-        for n in range(2):
-            hh = h if n == 0 else -h
-            _shift_reference(r, hh, rs)
-            for i in range(12):
-                sp[i] = s[i]
-            for j in range(3):
-                a = R[j, 2] * t_over_m - (pn[P_G] if j == 2 else 0.0)
-                jerk = (R[j, 0] * wy - R[j, 1] * wx) * t_over_m
-                sp[j] = s[j] + hh * s[6 + j] + 0.5 * hh * hh * a + hh * hh * hh / 6.0 * jerk
-                sp[6 + j] = s[6 + j] + hh * a + 0.5 * hh * hh * jerk
-            ph[n], th[n], _, _, _, _, fl = _position_chain(g, pn, sp, rs, cstate)
-            if n == 0:
-                f_plus = fl
-            else:
-                f_minus = fl
-        ph0, th0 = phi_c, theta_c
-        # A limit switching on or off inside the stencil is a kink of phi_c(t): a central
-        # second difference across it is a spike of size (slope jump) / h. Use the one-sided
-        # first difference on the side that shares the centre's limits and no second derivative.
-        if f_plus != flags_c or f_minus != flags_c:
-            if f_minus == flags_c:
-                return (ph0 - ph[1]) / h, 0.0, (th0 - th[1]) / h, 0.0
-            if f_plus == flags_c:
-                return (ph[0] - ph0) / h, 0.0, (th[0] - th0) / h, 0.0
-            return (ph[0] - ph[1]) / (2.0 * h), 0.0, (th[0] - th[1]) / (2.0 * h), 0.0
-    return (
-        (ph[0] - ph[1]) / (2.0 * h),
-        (ph[0] - 2.0 * ph0 + ph[1]) / (h * h),
-        (th[0] - th[1]) / (2.0 * h),
-        (th[0] - 2.0 * th0 + th[1]) / (h * h),
-    )
+        return attitude_rates(
+            family, (r[0, 2], r[0, 3], r[0, 4]), (r[1, 2], r[1, 3], r[1, 4]), (r[2, 2], r[2, 3], r[2, 4]),
+            psi_c, grav,
+        )
+    # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
+    # axis b3 = R e3, and b3' = R (w x e3) = R [q, -p, 0] with the thrust held.
+    cf, sf, ct, st = trig
+    cp, sp = math.cos(s[5]), math.sin(s[5])
+    wx, wy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    t_over_m = T_c / pn[P_MASS]
+    # columns of R_WB, eq. (1) corrected: b1 = R e1, b2 = R e2, b3 = R e3
+    b1 = (cp * ct - sf * sp * st, ct * sp + cp * sf * st, -cf * st)
+    b2 = (-cf * sp, cf * cp, sf)
+    b3 = _thrust_axis_cs(cf, sf, ct, st, cp, sp)
+    law = int(g[G_POS_LAW])
+    ux = uy = uz = (0.0, 0.0, 0.0)
+    for j in range(3):
+        a = b3[j] * t_over_m - (grav if j == 2 else 0.0)
+        jerk = (b1[j] * wy - b2[j] * wx) * t_over_m
+        e1 = (s[j] - r[j, 0], s[6 + j] - r[j, 1], a - r[j, 2])
+        e2 = (s[6 + j] - r[j, 1], a - r[j, 2], jerk - r[j, 3])
+        uj = outer_law_jet(law, g, G_CHAN + j * CHAN_SIZE, e1, e2, (r[j, 2], r[j, 3], r[j, 4]))
+        uj = (uj[0] - g[G_KI + j] * cstate[C_INT + j], uj[1], uj[2])  # integrals held
+        if j == 0:
+            ux = uj
+        elif j == 1:
+            uy = uj
+        else:
+            uz = uj
+    ux, uy, uz = limit_acceleration_jet(ux, uy, uz, grav, g[G_VERT_MIN], g[G_TILT_MAX], g[G_ACCEL_MAX])
+    return attitude_rates(family, ux, uy, uz, psi_c, grav)
+
+
+@njit_borrow
+def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: float) -> tuple[float, float]:
+    """One semi-implicit Euler step (stable for wn dt < 1) of the critically damped filter
+    whose (position, velocity) live at cstate[k : k + 2]; returns the new pair."""
+    p, v = cstate[k], cstate[k + 1]
+    v = v + dt * (wn * wn * (target - p) - 2.0 * wn * v)
+    p = p + dt * v
+    cstate[k], cstate[k + 1] = p, v
+    return p, v
 
 
 @njit_borrow
@@ -417,28 +447,26 @@ def _se3_step(
 @njit_borrow
 def controller_step(
     g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
-    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, rs: np.ndarray,
-    wm: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, wm: np.ndarray,
 ) -> None:
     """One control sample of any built-in family: write the commanded wrench (4,) and
     diagnostics aux (AUX_SIZE,).
 
     g: gains vector (layout G_*); pn: the controller's nominal packed parameters;
     s: (12,) state as measured; r: (4, 5) reference at t; cstate: controller state (C_*);
-    ws: (WS_SIZE,), rs: (4, 5) and wm: (WM_SIZE, 3, 3) scratch. (The simulator calls the
+    ws: (WS_SIZE,) and wm: (WM_SIZE, 3, 3) scratch. (The simulator calls the
     family's own step, so that a flight compiles only the family it flies.)
     """
     if int(g[G_FAMILY]) == FAMILY_SE3:
         _se3_step(g, pn, s, r, wrench, aux, ws, wm)
     else:
-        cascade_step(g, pn, t, s, r, cstate, wrench, aux, ws, rs, wm)
+        cascade_step(g, pn, t, s, r, cstate, wrench, aux)
 
 
 @njit_borrow
 def cascade_step(
     g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
-    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, rs: np.ndarray,
-    wm: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
 ) -> None:
     """One control sample of the cascade families (exact FL, eqs. 10-11, or the small-angle
     PID): position law, limits, attitude map, attitude law, torque map. Arguments as for
@@ -448,7 +476,7 @@ def cascade_step(
     trig = state_trig(s)  # shared by the derivatives and the torque inversion
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, cstate)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
-        g, pn, s, r, T, phi_c, theta_c, flags, cstate, ws, rs, wm, trig
+        g, pn, s, r, T, phi_c, theta_c, cstate, trig
     )
     # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
     # Updated after the derivatives so that they see the integral phi_c was computed with.

@@ -131,7 +131,6 @@ class _Cascade(CompiledController):
         g[L.G_FILTER_WN] = self.filter_bandwidth
         g[L.G_DT] = dt
         g[L.G_VERT_MIN], g[L.G_TILT_MAX], g[L.G_ACCEL_MAX] = self.limits.resolve(params)
-        g[L.G_DERIV_H] = 1e-3
         g[L.G_I_MAX] = 0.0
         for ch in range(6):
             group, omega = ("position", bw.omega_position) if ch < 3 else ("attitude", bw.omega_attitude)

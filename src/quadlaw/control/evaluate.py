@@ -14,18 +14,17 @@ from .layout import AUX_SIZE, C_SIZE
 
 @njit
 def _step_batch(g, pn, t, s, r, cstate, out, aux):
-    ws, rs, wm = np.empty(WS_SIZE), np.empty((4, 5)), np.empty((WM_SIZE, 3, 3))
+    ws, wm = np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3))
     for k in range(s.shape[0]):
-        controller_step(g, pn, t, s[k], r[k], cstate[k], out[k], aux[k], ws, rs, wm)
+        controller_step(g, pn, t, s[k], r[k], cstate[k], out[k], aux[k], ws, wm)
 
 
 @njit
 def _attitude_derivative_batch(g, pn, s, r, cstate, out):
-    ws, rs, wm = np.empty(WS_SIZE), np.empty((4, 5)), np.empty((WM_SIZE, 3, 3))
     for k in range(s.shape[0]):
         phi, theta, T, ux, uy, uz, flags = _position_chain(g, pn, s[k], r[k], cstate[k])
         d = attitude_reference_derivatives(
-            g, pn, s[k], r[k], T, phi, theta, flags, cstate[k], ws, rs, wm, state_trig(s[k])
+            g, pn, s[k], r[k], T, phi, theta, cstate[k], state_trig(s[k])
         )
         out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
         out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]

@@ -38,7 +38,7 @@ G_TILT_MAX = 7  # tan(tilt_max) of the commanded attitude
 G_ACCEL_MAX = 8  # m/s^2, |u + g e3| <= this (thrust limit / nominal mass)
 G_KI = 9  # 3 entries, 1/s^3: integral gains of the small-angle cascade
 G_I_MAX = 12  # m s, anti-windup clamp on each position-error integral
-G_DERIV_H = 13  # s, step of the central differences of the commanded attitude
+# 13: unused (was the finite-difference step before the derivatives became exact jets)
 G_I_BAND = 14  # m, integrate a position error only while |e| < this (conditional integration)
 G_CHAN = 16  # 6 channels x CHAN_SIZE parameters: x y z phi theta psi
 CHAN_SIZE = 6

@@ -131,7 +131,7 @@ def _run_vehicle(
     yt, wt = np.empty(12), np.empty(4)
     ky, ya, kw, wa = np.empty(12), np.empty(12), np.zeros(4), np.empty(4)
     d6, wr = np.zeros(6), np.empty(4)
-    ws, rs, wm = np.empty(WS_SIZE), np.empty((4, 5)), np.empty((WM_SIZE, 3, 3))
+    ws, wm = np.empty(max(WS_SIZE, 12)), np.empty((WM_SIZE, 3, 3))  # the allocation needs 12
     sm = np.empty(12)
     has_noise = False
     for c in range(12):
@@ -181,7 +181,7 @@ def _run_vehicle(
             elif se3 is not None:
                 _se3_step(g, pn, sm, r, uc, ax, ws, wm)
             else:
-                cascade_step(g, pn, t, sm, r, cs, uc, ax, ws, rs, wm)
+                cascade_step(g, pn, t, sm, r, cs, uc, ax)
             if rotors is not None:
                 sat = _allocate(p, Minv, uc, wc, ws)
                 if not lagged:
