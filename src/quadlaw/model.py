@@ -108,6 +108,13 @@ def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, wx: floa
     )
 
 
+@njit_borrow
+def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a state (12,): computed
+    once and shared where the same state is used more than once (plant, checks, controller)."""
+    return math.cos(s[3]), math.sin(s[3]), math.cos(s[4]), math.sin(s[4]), math.cos(s[5]), math.sin(s[5])
+
+
 @njit_inline
 def _derivative_into(
     s: np.ndarray, u: np.ndarray, p: np.ndarray, d: np.ndarray, out: np.ndarray
@@ -117,9 +124,16 @@ def _derivative_into(
     s : (12,) state; u : (4,) wrench [T N, tau N m]; p : packed QuadParams;
     d : (6,) additive channel accelerations (m/s^2, rad/s^2).
     """
-    cf, sf = math.cos(s[3]), math.sin(s[3])
-    ct, st = math.cos(s[4]), math.sin(s[4])
-    cp, sp = math.cos(s[5]), math.sin(s[5])
+    _derivative_trig_into(s, _euler_trig(s), u, p, d, out)
+
+
+@njit_inline
+def _derivative_trig_into(
+    s: np.ndarray, trig: tuple[float, float, float, float, float, float], u: np.ndarray,
+    p: np.ndarray, d: np.ndarray, out: np.ndarray,
+) -> None:
+    """:func:`_derivative_into` with the state's :func:`_euler_trig` given."""
+    cf, sf, ct, st, cp, sp = trig
     phid, thetad, psid = s[9], s[10], s[11]
     b1, b2, b3 = _thrust_axis_cs(cf, sf, ct, st, cp, sp)
     t_over_m = u[0] / p[P_MASS]

@@ -12,7 +12,7 @@ import numpy as np
 
 from .._jit import njit_borrow
 from ._jets import Jet, jabs, jadd, jatan2_rates, jcos_sin, jdiv, jmul, jsat, jscale, jsqrt, jsub
-from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _rotation_into, _thrust_axis_cs
+from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _euler_trig, _rotation_into, _thrust_axis_cs
 from ..params import P_G, P_J, P_MASS
 from .layout import (
     AUX_FLAGS,
@@ -161,27 +161,21 @@ def small_angle_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float
 
 
 @njit_borrow
-def state_trig(s: np.ndarray) -> tuple[float, float, float, float]:
-    """(cos phi, sin phi, cos theta, sin theta) of a state, computed once per control sample."""
-    return math.cos(s[3]), math.sin(s[3]), math.cos(s[4]), math.sin(s[4])
-
-
-@njit_borrow
 def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray, out: np.ndarray, k: int):
     """eq. (11): tau = w x J w + J (A + R_omega u_eta), written to out[k:k+3] (N m).
 
     J is the controller's nominal inertia, row-major (9,).
     """
-    invert_torque_cs(s, state_trig(s), up, ut, us, J, out, k)
+    invert_torque_cs(s, _euler_trig(s), up, ut, us, J, out, k)
 
 
 @njit_borrow
 def invert_torque_cs(
-    s: np.ndarray, trig: tuple[float, float, float, float], up: float, ut: float, us: float,
+    s: np.ndarray, trig: tuple[float, float, float, float, float, float], up: float, ut: float, us: float,
     J: np.ndarray, out: np.ndarray, k: int,
 ):
-    """eq. (11) with the state's (cos phi, sin phi, cos theta, sin theta) given."""
-    cf, sf, ct, st = trig
+    """eq. (11) with the state's :func:`quadlaw.model._euler_trig` given."""
+    cf, sf, ct, st = trig[0], trig[1], trig[2], trig[3]
     wx, wy, wz = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
     hx = J[0] * wx + J[1] * wy + J[2] * wz
     hy = J[3] * wx + J[4] * wy + J[5] * wz
@@ -295,7 +289,7 @@ def attitude_rates(family: int, ux: Jet, uy: Jet, uz: Jet, psi_c: Jet, g: float)
 def attitude_reference_derivatives(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
-    trig: tuple[float, float, float, float],
+    trig: tuple[float, float, float, float, float, float],
 ):
     """First and second time derivatives of (phi_c, theta_c): (phid, phidd, thetad, thetadd).
 
@@ -305,7 +299,7 @@ def attitude_reference_derivatives(
     actual attitude, the body rates and the commanded thrust); filter (a critically damped
     second-order state-variable filter of bandwidth G_FILTER_WN). Flat and closed-loop are
     exact: second-order jets through the chain (:mod:`quadlaw.control._jets`).
-    trig: :func:`state_trig` of ``s``.
+    trig: :func:`quadlaw.model._euler_trig` of ``s``.
     """
     mode = int(g[G_DERIV])
     if mode == DERIV_FILTER:
@@ -329,8 +323,7 @@ def attitude_reference_derivatives(
         )
     # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
     # axis b3 = R e3, and b3' = R (w x e3) = R [q, -p, 0] with the thrust held.
-    cf, sf, ct, st = trig
-    cp, sp = math.cos(s[5]), math.sin(s[5])
+    cf, sf, ct, st, cp, sp = trig
     wx, wy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
     t_over_m = T_c / pn[P_MASS]
     # columns of R_WB, eq. (1) corrected: b1 = R e1, b2 = R e2, b3 = R e3
@@ -460,20 +453,21 @@ def controller_step(
     if int(g[G_FAMILY]) == FAMILY_SE3:
         _se3_step(g, pn, s, r, wrench, aux, ws, wm)
     else:
-        cascade_step(g, pn, t, s, r, cstate, wrench, aux)
+        cascade_step(g, pn, t, s, r, cstate, wrench, aux, _euler_trig(s))
 
 
 @njit_borrow
 def cascade_step(
     g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
+    trig: tuple[float, float, float, float, float, float],
 ) -> None:
     """One control sample of the cascade families (exact FL, eqs. 10-11, or the small-angle
     PID): position law, limits, attitude map, attitude law, torque map. Arguments as for
-    :func:`controller_step`.
+    :func:`controller_step`; trig is :func:`quadlaw.model._euler_trig` of ``s`` (shared with
+    the plant when the controller sees the true state).
     """
     family = int(g[G_FAMILY])
-    trig = state_trig(s)  # shared by the derivatives and the torque inversion
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, cstate)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
         g, pn, s, r, T, phi_c, theta_c, cstate, trig

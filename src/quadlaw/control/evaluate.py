@@ -7,7 +7,8 @@ import numpy as np
 from .._jit import njit
 from ..errors import ParameterError
 from ..params import QuadParams
-from ._kernel import WM_SIZE, WS_SIZE, _position_chain, attitude_reference_derivatives, controller_step, state_trig
+from ..model import _euler_trig
+from ._kernel import WM_SIZE, WS_SIZE, _position_chain, attitude_reference_derivatives, controller_step
 from .controllers import CompiledController
 from .layout import AUX_SIZE, C_SIZE
 
@@ -24,7 +25,7 @@ def _attitude_derivative_batch(g, pn, s, r, cstate, out):
     for k in range(s.shape[0]):
         phi, theta, T, ux, uy, uz, flags = _position_chain(g, pn, s[k], r[k], cstate[k])
         d = attitude_reference_derivatives(
-            g, pn, s[k], r[k], T, phi, theta, cstate[k], state_trig(s[k])
+            g, pn, s[k], r[k], T, phi, theta, cstate[k], _euler_trig(s[k])
         )
         out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
         out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]

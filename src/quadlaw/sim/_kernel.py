@@ -21,7 +21,7 @@ from ..actuators import _allocate, _inverse4_into, _mixer_into, _motor_derivativ
 from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
-from ..model import _derivative_into
+from ..model import _derivative_trig_into, _euler_trig
 
 # Actuator modes.
 MODE_IDEAL = 0  # wrench applied as commanded (the paper)
@@ -73,18 +73,18 @@ def _normal(rng: np.ndarray, i: int) -> float:
 
 
 @njit_borrow
-def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray) -> int:
-    """Divergence reason for state y and rotor speeds w (0 = fine)."""
+def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray, cphi: float, ctheta: float) -> int:
+    """Divergence reason for state y and rotor speeds w (0 = fine); cphi, ctheta: cos(y[3]),
+    cos(y[4])."""
     for c in range(12):
         if not math.isfinite(y[c]):
             return REASON_NONFINITE
     for c in range(4):
         if not math.isfinite(w[c]):
             return REASON_NONFINITE
-    cphi = math.cos(y[3])
     if abs(cphi) < bounds[B_COS_PHI]:
         return REASON_SINGULAR
-    ctilt = cphi * math.cos(y[4])
+    ctilt = cphi * ctheta
     if ctilt < bounds[B_TILT]:
         return REASON_TILT
     if y[6] * y[6] + y[7] * y[7] + y[8] * y[8] > bounds[B_SPEED] ** 2:
@@ -149,6 +149,8 @@ def _run_vehicle(
         lagged = rotors == MODE_ROTORS  # only then do the rotor speeds have dynamics
     nb = delay + 1
     h2, h6 = 0.5 * dt, dt / 6.0
+    exact = delay == 0 and not has_noise  # the controller sees y itself
+    trig = _euler_trig(y)  # of y, kept up to date: the plant, the check and the controller share it
     for k in range(k0, k1):
         t = k * dt
         if delay > 0:
@@ -181,7 +183,7 @@ def _run_vehicle(
             elif se3 is not None:
                 _se3_step(g, pn, sm, r, uc, ax, ws, wm)
             else:
-                cascade_step(g, pn, t, sm, r, cs, uc, ax)
+                cascade_step(g, pn, t, sm, r, cs, uc, ax, trig if exact else _euler_trig(sm))
             if rotors is not None:
                 sat = _allocate(p, Minv, uc, wc, ws)
                 if not lagged:
@@ -229,17 +231,19 @@ def _run_vehicle(
             wa[c] = w[c]
         for st in range(4):
             ts = t if st == 0 else (t + dt if st == 3 else t + h2)
+            if st > 0:
+                trig = _euler_trig(yt)
             if dist is not None:
                 disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
             if rotors is None:
-                _derivative_into(yt, uc, p, d6, ky)
+                _derivative_trig_into(yt, trig, uc, p, d6, ky)
             else:
                 if lagged:
                     _wrench_from_speeds(M, wt, wr)
                     _motor_derivative(p, wt, wc, kw)
                 else:
                     _wrench_from_speeds(M, wc, wr)
-                _derivative_into(yt, wr, p, d6, ky)
+                _derivative_trig_into(yt, trig, wr, p, d6, ky)
             wgt = h6 if st == 0 or st == 3 else 2.0 * h6
             nxt = h2 if st < 2 else dt
             for c in range(12):
@@ -253,7 +257,8 @@ def _run_vehicle(
             y[c] = ya[c]
         for c in range(4):
             w[c] = wa[c]
-        why = _check(y, w, bounds)
+        trig = _euler_trig(y)
+        why = _check(y, w, bounds, trig[0], trig[2])
         if why != REASON_NONE:
             status[i] = STATUS_DIVERGED
             reason[i] = why
