@@ -100,11 +100,12 @@ def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid:
 @njit_borrow
 def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, wx: float, wy: float, wz: float):
     """R_omega^-1 w (closed form, errata section 2); singular at cos(phi) = 0."""
-    tf = sf / cf
+    icf = 1.0 / cf
+    tf = sf * icf
     return (
         ct * wx + st * wz,
         st * tf * wx + wy - ct * tf * wz,
-        (-st * wx + ct * wz) / cf,
+        (-st * wx + ct * wz) * icf,
     )
 
 

@@ -70,9 +70,8 @@ def jatan2_rates(y: Jet, x: Jet) -> tuple[float, float]:
 
 
 @njit_borrow
-def jcos_sin(a: Jet) -> tuple[Jet, Jet]:
-    """(cos a, sin a) as jets."""
-    c, s = math.cos(a[0]), math.sin(a[0])
+def jcos_sin(c: float, s: float, a: Jet) -> tuple[Jet, Jet]:
+    """(cos a, sin a) as jets, given c = cos(a[0]) and s = sin(a[0])."""
     d1sq = a[1] * a[1]
     return (c, -s * a[1], -s * a[2] - c * d1sq), (s, c * a[1], c * a[2] - s * d1sq)
 

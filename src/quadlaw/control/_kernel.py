@@ -139,10 +139,15 @@ def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: flo
     e3 T_c / m - g e3 = u exactly. a_z = u_z + g <= 0 is clamped to a tiny positive value
     (the explicit limits keep it >= 0.1 g in the controllers); never NaN.
     """
+    return invert_thrust_attitude_cs(ux, uy, uz, math.cos(psi_c), math.sin(psi_c), m, g)
+
+
+@njit_borrow
+def invert_thrust_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: float, m: float, g: float):
+    """:func:`invert_thrust_attitude` with (cos psi_c, sin psi_c) given."""
     az = uz + g
     if not az > 1e-9 * g:
         az = 1e-9 * g
-    cp, sp = math.cos(psi_c), math.sin(psi_c)
     y = ux * sp - uy * cp
     a1 = ux * cp + uy * sp
     phi = math.atan2(y, az)
@@ -156,7 +161,12 @@ def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: flo
 @njit_borrow
 def small_angle_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float, g: float):
     """The linearized-model cascade: phi = (ux s - uy c)/g, theta = (ux c + uy s)/g, T = m (g + uz)."""
-    cp, sp = math.cos(psi_c), math.sin(psi_c)
+    return small_angle_attitude_cs(ux, uy, uz, math.cos(psi_c), math.sin(psi_c), m, g)
+
+
+@njit_borrow
+def small_angle_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: float, m: float, g: float):
+    """:func:`small_angle_attitude` with (cos psi_c, sin psi_c) given."""
     return (ux * sp - uy * cp) / g, (ux * cp + uy * sp) / g, m * (g + uz)
 
 
@@ -190,11 +200,14 @@ def invert_torque_cs(
 
 
 @njit_borrow
-def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray):
+def _position_chain(
+    g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray, yaw: tuple[float, float]
+):
     """Outer position law, limits and attitude map: (phi_c, theta_c, T_c, ux, uy, uz, flags).
 
     s: (12,) state as the controller sees it; r: (4, 5) reference; cstate: controller state
-    (the position-error integrals at C_INT; read in place, a view costs reference counting).
+    (the position-error integrals at C_INT; read in place, a view costs reference counting);
+    yaw: (cos, sin) of the commanded yaw r[3, 0].
     """
     law = int(g[G_POS_LAW])
     k = G_CHAN
@@ -207,11 +220,10 @@ def _position_chain(g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     ux, uy, uz, flags = limit_acceleration(
         ux, uy, uz, grav, g[G_VERT_MIN], g[G_TILT_MAX], g[G_ACCEL_MAX]
     )
-    psi_c = r[3, 0]
     if int(g[G_FAMILY]) == FAMILY_SMALL_ANGLE:
-        phi, theta, T = small_angle_attitude(ux, uy, uz, psi_c, m, grav)
+        phi, theta, T = small_angle_attitude_cs(ux, uy, uz, yaw[0], yaw[1], m, grav)
     else:
-        phi, theta, T = invert_thrust_attitude(ux, uy, uz, psi_c, m, grav)
+        phi, theta, T = invert_thrust_attitude_cs(ux, uy, uz, yaw[0], yaw[1], m, grav)
     return phi, theta, T, ux, uy, uz, flags
 
 
@@ -268,10 +280,13 @@ def limit_acceleration_jet(
 
 
 @njit_borrow
-def attitude_rates(family: int, ux: Jet, uy: Jet, uz: Jet, psi_c: Jet, g: float) -> tuple[float, float, float, float]:
+def attitude_rates(
+    family: int, ux: Jet, uy: Jet, uz: Jet, psi_c: Jet, yaw: tuple[float, float], g: float
+) -> tuple[float, float, float, float]:
     """(phid, phidd, thetad, thetadd) of the attitude map applied to an acceleration jet:
-    eq. (10) corrected (:func:`invert_thrust_attitude`) or the small-angle map."""
-    cp, sp = jcos_sin(psi_c)
+    eq. (10) corrected (:func:`invert_thrust_attitude`) or the small-angle map; yaw is
+    (cos, sin) of psi_c's value."""
+    cp, sp = jcos_sin(yaw[0], yaw[1], psi_c)
     y = jsub(jmul(ux, sp), jmul(uy, cp))
     a1 = jadd(jmul(ux, cp), jmul(uy, sp))
     if family == FAMILY_SMALL_ANGLE:
@@ -289,7 +304,7 @@ def attitude_rates(family: int, ux: Jet, uy: Jet, uz: Jet, psi_c: Jet, g: float)
 def attitude_reference_derivatives(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
-    trig: tuple[float, float, float, float, float, float],
+    trig: tuple[float, float, float, float, float, float], yaw: tuple[float, float],
 ):
     """First and second time derivatives of (phi_c, theta_c): (phid, phidd, thetad, thetadd).
 
@@ -299,7 +314,7 @@ def attitude_reference_derivatives(
     actual attitude, the body rates and the commanded thrust); filter (a critically damped
     second-order state-variable filter of bandwidth G_FILTER_WN). Flat and closed-loop are
     exact: second-order jets through the chain (:mod:`quadlaw.control._jets`).
-    trig: :func:`quadlaw.model._euler_trig` of ``s``.
+    trig: :func:`quadlaw.model._euler_trig` of ``s``; yaw: (cos, sin) of r[3, 0].
     """
     mode = int(g[G_DERIV])
     if mode == DERIV_FILTER:
@@ -319,7 +334,7 @@ def attitude_reference_derivatives(
     if mode == DERIV_FLAT:
         return attitude_rates(
             family, (r[0, 2], r[0, 3], r[0, 4]), (r[1, 2], r[1, 3], r[1, 4]), (r[2, 2], r[2, 3], r[2, 4]),
-            psi_c, grav,
+            psi_c, yaw, grav,
         )
     # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
     # axis b3 = R e3, and b3' = R (w x e3) = R [q, -p, 0] with the thrust held.
@@ -346,7 +361,7 @@ def attitude_reference_derivatives(
         else:
             uz = uj
     ux, uy, uz = limit_acceleration_jet(ux, uy, uz, grav, g[G_VERT_MIN], g[G_TILT_MAX], g[G_ACCEL_MAX])
-    return attitude_rates(family, ux, uy, uz, psi_c, grav)
+    return attitude_rates(family, ux, uy, uz, psi_c, yaw, grav)
 
 
 @njit_borrow
@@ -468,9 +483,10 @@ def cascade_step(
     the plant when the controller sees the true state).
     """
     family = int(g[G_FAMILY])
-    phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, cstate)
+    yaw = (math.cos(r[3, 0]), math.sin(r[3, 0]))  # shared by the map and its derivatives
+    phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(g, pn, s, r, cstate, yaw)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
-        g, pn, s, r, T, phi_c, theta_c, cstate, trig
+        g, pn, s, r, T, phi_c, theta_c, cstate, trig, yaw
     )
     # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
     # Updated after the derivatives so that they see the integral phi_c was computed with.

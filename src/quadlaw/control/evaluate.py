@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._jit import njit
@@ -23,9 +25,10 @@ def _step_batch(g, pn, t, s, r, cstate, out, aux):
 @njit
 def _attitude_derivative_batch(g, pn, s, r, cstate, out):
     for k in range(s.shape[0]):
-        phi, theta, T, ux, uy, uz, flags = _position_chain(g, pn, s[k], r[k], cstate[k])
+        yaw = (math.cos(r[k, 3, 0]), math.sin(r[k, 3, 0]))
+        phi, theta, T, ux, uy, uz, flags = _position_chain(g, pn, s[k], r[k], cstate[k], yaw)
         d = attitude_reference_derivatives(
-            g, pn, s[k], r[k], T, phi, theta, cstate[k], _euler_trig(s[k])
+            g, pn, s[k], r[k], T, phi, theta, cstate[k], _euler_trig(s[k]), yaw
         )
         out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
         out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]

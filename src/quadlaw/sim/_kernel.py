@@ -45,7 +45,7 @@ M_T_SATURATED = 4  # s with rotor saturation (rotor modes)
 M_TV = 5  # 4 entries: total variation of the commanded wrench (N, N m)
 M_PEAK_T = 9  # N
 M_SS_T = 10  # integral of T^2 dt
-M_PEAK_TAU = 11  # N m, max |tau|
+M_PEAK_TAU = 11  # N^2 m^2, max |tau|^2 (simulate reports its root)
 M_SS_TAU = 12  # integral of |tau|^2 dt
 M_N_LIMITED = 13  # number of limited control samples
 M_LAST_E = 14  # |e| at the last control sample, m
@@ -151,13 +151,13 @@ def _run_vehicle(
     h2, h6 = 0.5 * dt, dt / 6.0
     exact = delay == 0 and not has_noise  # the controller sees y itself
     trig = _euler_trig(y)  # of y, kept up to date: the plant, the check and the controller share it
+    phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
     for k in range(k0, k1):
         t = k * dt
         if delay > 0:
             for c in range(12):
                 meas_buf[i, k % nb, c] = y[c]
-        if k % ctrl_every == 0:
-            j = k // ctrl_every
+        if phase == 0:
             jr = min(j, rr.shape[0] - 1)
             for a in range(4):
                 for b in range(5):
@@ -212,7 +212,7 @@ def _run_vehicle(
             tau2 = uc[1] * uc[1] + uc[2] * uc[2] + uc[3] * uc[3]
             mt[M_PEAK_T] = max(mt[M_PEAK_T], abs(T))
             mt[M_SS_T] += T * T * dtc
-            mt[M_PEAK_TAU] = max(mt[M_PEAK_TAU], math.sqrt(tau2))
+            mt[M_PEAK_TAU] = max(mt[M_PEAK_TAU], tau2)
             mt[M_SS_TAU] += tau2 * dtc
         if save_every > 0:
             if k % save_every == 0:
@@ -259,6 +259,9 @@ def _run_vehicle(
             w[c] = wa[c]
         trig = _euler_trig(y)
         why = _check(y, w, bounds, trig[0], trig[2])
+        phase += 1
+        if phase == ctrl_every:
+            phase, j = 0, j + 1
         if why != REASON_NONE:
             status[i] = STATUS_DIVERGED
             reason[i] = why

@@ -338,7 +338,7 @@ def simulate(
         "chattering_tau": metrics[:, K.M_TV + 1 : K.M_TV + 4].sum(axis=1) / span,
         "peak_thrust": metrics[:, K.M_PEAK_T],
         "rms_thrust": np.sqrt(metrics[:, K.M_SS_T] / T),
-        "peak_torque": metrics[:, K.M_PEAK_TAU],
+        "peak_torque": np.sqrt(metrics[:, K.M_PEAK_TAU]),
         "rms_torque": np.sqrt(metrics[:, K.M_SS_TAU] / T),
         "n_limited": metrics[:, K.M_N_LIMITED].astype(np.int64),
     }
