@@ -41,9 +41,10 @@ def jmul(a: Jet, b: Jet) -> Jet:
 @njit_borrow
 def jdiv(a: Jet, b: Jet) -> Jet:
     """a / b, from a = q b differentiated twice."""
-    q0 = a[0] / b[0]
-    q1 = (a[1] - q0 * b[1]) / b[0]
-    q2 = (a[2] - 2.0 * q1 * b[1] - q0 * b[2]) / b[0]
+    ib = 1.0 / b[0]
+    q0 = a[0] * ib
+    q1 = (a[1] - q0 * b[1]) * ib
+    q2 = (a[2] - 2.0 * q1 * b[1] - q0 * b[2]) * ib
     return q0, q1, q2
 
 
@@ -51,8 +52,9 @@ def jdiv(a: Jet, b: Jet) -> Jet:
 def jsqrt(a: Jet) -> Jet:
     """sqrt(a) for a > 0, from r^2 = a differentiated twice."""
     r0 = math.sqrt(a[0])
-    r1 = a[1] / (2.0 * r0)
-    r2 = (a[2] - 2.0 * r1 * r1) / (2.0 * r0)
+    i2r = 0.5 / r0
+    r1 = a[1] * i2r
+    r2 = (a[2] - 2.0 * r1 * r1) * i2r
     return r0, r1, r2
 
 
@@ -63,10 +65,10 @@ def jatan2_rates(y: Jet, x: Jet) -> tuple[float, float]:
     theta' = (x y' - y x') / rho and theta'' = (x y'' - y x'') / rho - (x y' - y x') rho' / rho^2
     with rho = x^2 + y^2.
     """
-    rho = x[0] * x[0] + y[0] * y[0]
-    num = x[0] * y[1] - y[0] * x[1]
+    irho = 1.0 / (x[0] * x[0] + y[0] * y[0])
+    d1 = (x[0] * y[1] - y[0] * x[1]) * irho
     rho1 = 2.0 * (x[0] * x[1] + y[0] * y[1])
-    return num / rho, (x[0] * y[2] - y[0] * x[2]) / rho - num * rho1 / (rho * rho)
+    return d1, ((x[0] * y[2] - y[0] * x[2]) - d1 * rho1) * irho
 
 
 @njit_borrow

@@ -264,16 +264,18 @@ def limit_acceleration_jet(
     hmax = az[0] * tan_tilt_max
     scale = (1.0, 0.0, 0.0)
     tilt = h > hmax
-    hj = jsqrt(h2) if h > 0.0 else zero
+    hs = h
     if tilt:
-        scale = jdiv(jscale(tan_tilt_max, az), hj)
-    hs = h * scale[0]
+        scale = jdiv(jscale(tan_tilt_max, az), jsqrt(h2))  # h > hmax >= 0
+        hs = h * (hmax / h)  # the value limit_acceleration tests, bit for bit
     if hs * hs + az[0] * az[0] > accel_max * accel_max:
         if az[0] >= accel_max:
             az, scale = (accel_max, 0.0, 0.0), zero
-        else:
+        elif h > 0.0:
             hs_j = jsqrt(jsub((accel_max * accel_max, 0.0, 0.0), jmul(az, az)))
-            scale = jdiv(hs_j, hj) if h > 0.0 else zero
+            scale = jdiv(hs_j, jsqrt(h2))
+        else:
+            scale = zero
     elif not tilt:
         return ux, uy, (az[0] - g, az[1], az[2])
     return jmul(ux, scale), jmul(uy, scale), (az[0] - g, az[1], az[2])
