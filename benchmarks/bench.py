@@ -57,6 +57,7 @@ def python_path_ms(params, controller, duration: float) -> float:
         def compute(self, t, state, reference):
             return controller_output(controller, params, state, reference)[0]
 
+    quadlaw.simulate(params, Wrapped(), REFERENCE, duration=0.01)  # warm: load its compiled code
     t = _median_time(lambda: quadlaw.simulate(params, Wrapped(), REFERENCE, duration=duration), 1)
     return 1e3 * t * (10.0 / duration)
 

@@ -64,6 +64,7 @@ njit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="al
 
 njit_borrow = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 """Decorator: like :func:`njit`, for a function that allocates no array. It is compiled without
-reference counting: its array arguments are borrowed from the caller instead of being counted
-in and out, which saves two atomic operations per array argument per call (measured: about a
-sixth of the controller's cost; ``benchmarks/kernel_costs.py``)."""
+reference counting (numba's ``_nrt=False``): its array arguments are borrowed from the caller
+instead of being counted in on entry and out on exit, two atomic operations per array
+argument per call. The hot path (model, controller, actuators, disturbances, checks) is built
+from such functions; only the loop that allocates its scratch arrays counts references."""
