@@ -101,3 +101,18 @@ def test_motor_lag_has_its_time_constant(paper, constant_wrench):
     p0 = dataclasses.replace(paper, motor_time_constant=0.0)
     r0 = quadlaw.simulate(p0, constant_wrench([T1, 0, 0, 0]), Hover(), duration=0.01, actuators="rotors")
     assert r0.rotor_speed[0, 0, 0] == pytest.approx(w1)
+
+
+@pytest.mark.parametrize("frame", ["+", "x"])
+def test_compiled_mixer_inverse(paper, frame):
+    """The loop's Gauss-Jordan inverse of the mixer equals LAPACK's, also for a matrix that
+    needs row pivoting."""
+    from quadlaw.actuators import _inverse4_into
+
+    M = mixer_matrix(dataclasses.replace(paper, frame=frame))
+    rng = np.random.default_rng(7)
+    for A in (M, M[[3, 1, 0, 2]], rng.normal(size=(4, 4)) + 4 * np.eye(4)):
+        out = np.empty((4, 4))
+        _inverse4_into(np.ascontiguousarray(A), out)
+        assert np.allclose(out, np.linalg.inv(A), rtol=1e-12, atol=1e-12 * np.abs(np.linalg.inv(A)).max())
+        assert np.allclose(out @ A, np.eye(4), atol=1e-12)

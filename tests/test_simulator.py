@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import quadlaw
+from quadlaw.control.evaluate import controller_output
 from quadlaw.disturbances import SinusoidDelta, StateSineDelta
 from quadlaw.references import Circle, Hover, Step
 
@@ -100,6 +101,30 @@ def test_control_rate_is_a_zero_order_hold(paper):
     assert len(steps) >= 90
     with pytest.raises(quadlaw.ParameterError, match="control_rate"):
         quadlaw.simulate(paper, "fl-pd", Circle(), duration=1.0, control_rate=300.0)
+
+
+@pytest.mark.parametrize("name", ["fl-pd", "fl-backstepping", "se3"])  # no controller state
+@pytest.mark.parametrize("delay_steps", [0, 3])
+def test_the_controller_sees_the_measured_state(paper, name, delay_steps):
+    """Each logged command is the controller's output for the state it was given: the true
+    state (whose sin/cos the loop shares with the plant) or the one delay_steps earlier."""
+    ctrl = quadlaw.make_controller(name)
+    res = quadlaw.simulate(paper, ctrl, Circle(), duration=0.3, save_every=1,
+                           measurement=quadlaw.Measurement(delay=delay_steps * 1e-3))
+    for k in (0, 1, 5, 57, 150, 299):
+        seen = res.state[0, max(k - delay_steps, 0)]
+        u, _ = controller_output(ctrl, paper, seen, res.reference[k])
+        assert np.allclose(res.wrench_cmd[0, k], u, rtol=1e-13, atol=1e-13), k
+
+
+@pytest.mark.parametrize("actuators", ["ideal", "rotors"])
+def test_a_null_disturbance_changes_nothing(paper, actuators):
+    """The loop with the disturbance group (compiled separately) and without it fly alike."""
+    kw = dict(duration=1.0, save_every=10, actuators=actuators)
+    plain = quadlaw.simulate(paper, "fl-pd", Circle(), **kw)
+    nulled = quadlaw.simulate(paper, "fl-pd", Circle(), SinusoidDelta(amplitude=0.0), **kw)
+    assert np.array_equal(plain.state, nulled.state)
+    assert np.array_equal(plain.wrench_applied, nulled.wrench_applied)
 
 
 def test_logging_choices(paper):
