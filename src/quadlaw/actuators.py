@@ -31,6 +31,7 @@ from ._jit import njit, njit_borrow
 from .errors import ParameterError
 from .params import P_ARM, P_FRAME, P_KF, P_KM, P_TAU_M, P_WMAX, P_WMIN, QuadParams
 
+ALLOC_SCRATCH = 12  # floats of scratch :func:`_allocate` needs
 SPIN = (1.0, -1.0, 1.0, -1.0)  # +1: clockwise seen from above -> +kM w^2 about b3
 
 
@@ -119,7 +120,7 @@ def _allocate(p: np.ndarray, Minv: np.ndarray, wrench: np.ndarray, w_cmd: np.nda
     Priority when the rotors cannot give the wrench: thrust first (clipped to the rotors'
     range), then roll and pitch torque (scaled down together, keeping their direction),
     then yaw torque (scaled down). Returns bit flags: 1 thrust clipped, 2 roll/pitch scaled,
-    4 yaw scaled (0 = the wrench is given exactly). Minv is the inverse mixer; ws a (12,)
+    4 yaw scaled (0 = the wrench is given exactly). Minv is the inverse mixer; ws an (ALLOC_SCRATCH,)
     scratch array.
     """
     lo, hi = p[P_WMIN] ** 2, p[P_WMAX] ** 2
@@ -199,7 +200,7 @@ def allocate(params: QuadParams, wrench: object) -> tuple[np.ndarray, np.ndarray
     flags = np.empty(flat.shape[0], dtype=np.int64)
     p = params.packed
     Minv = np.linalg.inv(mixer_matrix(params))
-    ws = np.empty(12)
+    ws = np.empty(ALLOC_SCRATCH)
     for k in range(flat.shape[0]):
         flags[k] = _allocate(p, Minv, np.ascontiguousarray(flat[k]), w[k], ws)
     return w.reshape(u.shape), flags.reshape(u.shape[:-1])

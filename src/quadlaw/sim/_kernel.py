@@ -17,7 +17,7 @@ import numpy as np
 import numba
 
 from .._jit import njit, njit_borrow
-from ..actuators import _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
+from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
@@ -131,7 +131,7 @@ def _run_vehicle(
     yt, wt = np.empty(12), np.empty(4)
     ky, ya, kw, wa = np.empty(12), np.empty(12), np.zeros(4), np.empty(4)
     d6, wr = np.zeros(6), np.empty(4)
-    ws, wm = np.empty(max(WS_SIZE, 12)), np.empty((WM_SIZE, 3, 3))  # the allocation needs 12
+    ws, wm = np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3))
     sm = np.empty(12)
     has_noise = False
     for c in range(12):
@@ -143,7 +143,7 @@ def _run_vehicle(
         dws, Rs = np.empty(DIST_SCRATCH), np.empty((3, 3))
     lagged = False
     if rotors is not None:
-        M, Minv = np.empty((4, 4)), np.empty((4, 4))
+        M, Minv, aws = np.empty((4, 4)), np.empty((4, 4)), np.empty(ALLOC_SCRATCH)
         _mixer_into(p, M)
         _inverse4_into(M, Minv)
         lagged = rotors == MODE_ROTORS  # only then do the rotor speeds have dynamics
@@ -185,7 +185,7 @@ def _run_vehicle(
             else:
                 cascade_step(g, pn, t, sm, r, cs, uc, ax, trig if exact else _euler_trig(sm))
             if rotors is not None:
-                sat = _allocate(p, Minv, uc, wc, ws)
+                sat = _allocate(p, Minv, uc, wc, aws)
                 if not lagged:
                     for c in range(4):
                         w[c] = wc[c]
