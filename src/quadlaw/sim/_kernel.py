@@ -303,6 +303,7 @@ def _run_range(
 
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
+CHUNKS_PER_THREAD = 8  # load balancing across threads (a chunk costs a few microseconds to start)
 
 
 def _threads() -> int:
@@ -336,9 +337,10 @@ def run_batch(
     * rotors: MODE_ROTORS or MODE_ROTORS_INSTANT (None: ideal actuators);
     * se3: True for the SE(3) controller family.
 
-    The vehicles are split into contiguous shares, one per thread (``NUMBA_NUM_THREADS``);
-    the compiled code releases the GIL, and vehicles never interact, so the result does not
-    depend on the number of threads.
+    The vehicles are split into contiguous chunks, CHUNKS_PER_THREAD per worker thread
+    (``NUMBA_NUM_THREADS``), which the threads take in turn, so that a thread whose vehicles
+    diverged early takes more of the rest. The compiled code releases the GIL, and vehicles
+    never interact, so the result does not depend on the number of threads or chunks.
     """
     global _POOL
     n = run[0].shape[0]
@@ -350,8 +352,9 @@ def run_batch(
     # a pool inherited through fork has no threads in the child: make a new one there
     if _POOL is None or _POOL[0] != os.getpid() or _POOL[1]._max_workers < workers:
         _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=workers, thread_name_prefix="quadlaw"))
-    edges = [n * w // workers for w in range(workers + 1)]
-    futures = [_POOL[1].submit(_run_range, edges[w], edges[w + 1], *args) for w in range(workers)]
+    chunks = min(n, workers * CHUNKS_PER_THREAD)
+    edges = [n * c // chunks for c in range(chunks + 1)]
+    futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args) for c in range(chunks)]
     for f in futures:
         f.result()
 
