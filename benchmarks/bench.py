@@ -6,6 +6,8 @@ object on the last line).
     only) in vehicle-steps per second for N = 1, 100, 10 000 and 100 000;
 (c) cold start: a fresh process from ``import quadlaw`` to the first result, with a warm
     compile cache and with an empty one.
+Context rows: control at 100 Hz, 'zero' attitude derivatives, and a batch half of which
+diverges at once (one fixed share per thread against chunks taken in turn).
 Baseline in the same process: the same flight through the Python-controller slow path
 (``PythonController`` wrapping the same built-in controller), so the ratio says what the
 compiled loop buys.
@@ -74,6 +76,26 @@ def throughput(params, controller, n: int, repeats: int, **kw) -> tuple[float, f
     return n * round(duration / DT) / t, duration
 
 
+def half_diverging_s(params, controller, chunks_per_thread: int, repeats: int) -> float:
+    """1 s of N = 10 000 where the first half of the vehicles tips over at once: how well the
+    threads share what is left (``CHUNKS_PER_THREAD`` = 1 is one fixed share per thread)."""
+    import numpy as np
+
+    from quadlaw.sim import _kernel
+
+    n = 10_000
+    x0 = np.zeros((n, 12))
+    x0[: n // 2, 3], x0[: n // 2, 9] = np.radians(84.0), 20.0
+    kept = _kernel.CHUNKS_PER_THREAD
+    _kernel.CHUNKS_PER_THREAD = chunks_per_thread
+    try:
+        run = lambda d: quadlaw.simulate(params, controller, REFERENCE, duration=d, initial_state=x0, save_every=0)  # noqa: E731
+        run(0.01)
+        return _median_time(lambda: run(1.0), repeats)
+    finally:
+        _kernel.CHUNKS_PER_THREAD = kept
+
+
 def cold_start_s(repeats: int) -> tuple[float, float]:
     warm = []
     for _ in range(repeats):
@@ -84,6 +106,12 @@ def cold_start_s(repeats: int) -> tuple[float, float]:
         out = subprocess.run([sys.executable, "-c", COLD_SCRIPT], capture_output=True, text=True, check=True, env=env)
         first = float(out.stdout.strip().splitlines()[-1])
     return statistics.median(warm), first
+
+
+def _default_chunks() -> int:
+    from quadlaw.sim import _kernel
+
+    return _kernel.CHUNKS_PER_THREAD
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,6 +139,10 @@ def main(argv: list[str] | None = None) -> int:
             params, quadlaw.make_controller("fl-pd", attitude_derivatives="zero"), 10_000, 3
         )[0],
     }
+    balance = {
+        "one share per thread": half_diverging_s(params, controller, 1, 3),
+        "chunks taken in turn (default)": half_diverging_s(params, controller, _default_chunks(), 3),
+    }
     # Cost split per vehicle-step per thread, from two rows above: at 1 kHz control a step costs
     # plant + controller, at 100 Hz plant + controller / 10.
     threads = int(__import__("numba").config.NUMBA_NUM_THREADS)
@@ -130,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((f"(b) throughput N = {int(n):,}", f"{r / 1e6:.2f} M vehicle-steps/s", ">= 5 M at 10 000"))
     for label, r in context.items():
         rows.append((f"    {label}", f"{r / 1e6:.2f} M vehicle-steps/s", "context"))
+    for label, t in balance.items():
+        rows.append((f"    N=10000, half diverging at once, {label}", f"{t:.2f} s", "context"))
     rows.append(("    per thread: plant per RK4 step", f"{split['plant_ns_per_step']:.0f} ns", "derived"))
     rows.append(("    per thread: controller per sample", f"{split['controller_ns_per_sample']:.0f} ns", "derived"))
     rows.append(("(c) cold start, warm compile cache", f"{warm:.2f} s", "< 2 s"))
@@ -155,6 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         "single_flight_ms_by_derivative_mode": per_mode,
         "vehicle_steps_per_s_context": context,
         "cost_split_per_thread": split,
+        "half_diverging_batch_s": balance,
         "config": {
             "controller": "fl-pd (closed-loop attitude derivatives)",
             "vehicle": "paper",
