@@ -114,9 +114,8 @@ def _run_vehicle(
     if status[i] != STATUS_OK:
         return
     dtc = dt * ctrl_every
-    # Private copies of the rows shared by the whole batch: a compiled call takes a reference
-    # to each array it is passed, and references to one shared array from two threads make
-    # its counter's cache line bounce between the cores (measured: most of the cost of a step).
+    # Private copies of the rows the whole batch shares, so that two threads never update the
+    # reference count of one shared array (its cache line would bounce between the cores).
     p = plant_p[i if plant_p.shape[0] > 1 else 0].copy()
     pn = ctrl_p[i if ctrl_p.shape[0] > 1 else 0].copy()
     g = gains[i if gains.shape[0] > 1 else 0].copy()
@@ -226,9 +225,10 @@ def _run_vehicle(
         for c in range(12):
             yt[c] = y[c]
             ya[c] = y[c]
-        for c in range(4):
-            wt[c] = w[c]
-            wa[c] = w[c]
+        if lagged:
+            for c in range(4):
+                wt[c] = w[c]
+                wa[c] = w[c]
         for st in range(4):
             ts = t if st == 0 else (t + dt if st == 3 else t + h2)
             if st > 0:
@@ -255,8 +255,9 @@ def _run_vehicle(
                     wt[c] = w[c] + nxt * kw[c]
         for c in range(12):
             y[c] = ya[c]
-        for c in range(4):
-            w[c] = wa[c]
+        if lagged:
+            for c in range(4):
+                w[c] = wa[c]
         trig = _euler_trig(y)
         why = _check(y, w, bounds, trig[0], trig[2])
         phase += 1
