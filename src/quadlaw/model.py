@@ -29,18 +29,22 @@ SINGULARITY_COS_PHI = 1e-6
 
 # --------------------------------------------------------------------------- compiled core
 @njit_borrow
+def _rotation_columns_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float):
+    """The columns (b1, b2, b3) of R_WB = Rz(psi) Rx(phi) Ry(theta), eq. (1) corrected (E1, E2),
+    from the cosines and sines of (phi, theta, psi): the body axes in the world frame."""
+    b1 = (cp * ct - sf * sp * st, ct * sp + cp * sf * st, -cf * st)
+    b2 = (-cf * sp, cf * cp, sf)
+    b3 = (cp * st + ct * sf * sp, sp * st - cp * ct * sf, cf * ct)
+    return b1, b2, b3
+
+
+@njit_borrow
 def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, R: np.ndarray) -> None:
-    """Fill ``R`` (3, 3) with R_WB = Rz(psi) Rx(phi) Ry(theta), eq. (1) corrected (E1, E2),
-    from the cosines and sines of (phi, theta, psi)."""
-    R[0, 0] = cp * ct - sf * sp * st
-    R[0, 1] = -cf * sp
-    R[0, 2] = cp * st + ct * sf * sp
-    R[1, 0] = ct * sp + cp * sf * st
-    R[1, 1] = cf * cp
-    R[1, 2] = sp * st - cp * ct * sf
-    R[2, 0] = -cf * st
-    R[2, 1] = sf
-    R[2, 2] = cf * ct
+    """Fill ``R`` (3, 3) with R_WB from the cosines and sines of (phi, theta, psi)."""
+    b1, b2, b3 = _rotation_columns_cs(cf, sf, ct, st, cp, sp)
+    R[0, 0], R[1, 0], R[2, 0] = b1
+    R[0, 1], R[1, 1], R[2, 1] = b2
+    R[0, 2], R[1, 2], R[2, 2] = b3
 
 
 @njit_borrow
@@ -55,7 +59,7 @@ def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
 def _thrust_axis_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float):
     """b3 = R_WB e3 from the cosines and sines of (phi, theta, psi): the third column of
     eq. (1) corrected (= the corrected row of E7)."""
-    return cp * st + ct * sf * sp, sp * st - cp * ct * sf, cf * ct
+    return _rotation_columns_cs(cf, sf, ct, st, cp, sp)[2]
 
 
 @njit_borrow

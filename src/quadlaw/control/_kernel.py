@@ -12,7 +12,7 @@ import numpy as np
 
 from .._jit import njit_borrow
 from ._jets import Jet, jabs, jadd, jatan2_rates, jcos_sin, jdiv, jmul, jsat, jscale, jsqrt, jsub
-from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _euler_trig, _rotation_into, _thrust_axis_cs
+from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _euler_trig, _rotation_columns_cs, _rotation_into
 from ..params import P_G, P_J, P_MASS
 from .layout import (
     AUX_FLAGS,
@@ -343,10 +343,7 @@ def attitude_reference_derivatives(
     cf, sf, ct, st, cp, sp = trig
     wx, wy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
     t_over_m = T_c / pn[P_MASS]
-    # columns of R_WB, eq. (1) corrected: b1 = R e1, b2 = R e2, b3 = R e3
-    b1 = (cp * ct - sf * sp * st, ct * sp + cp * sf * st, -cf * st)
-    b2 = (-cf * sp, cf * cp, sf)
-    b3 = _thrust_axis_cs(cf, sf, ct, st, cp, sp)
+    b1, b2, b3 = _rotation_columns_cs(cf, sf, ct, st, cp, sp)
     law = int(g[G_POS_LAW])
     ux = uy = uz = (0.0, 0.0, 0.0)
     for j in range(3):
