@@ -67,4 +67,5 @@ njit_borrow = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False
 reference counting (numba's ``_nrt=False``): its array arguments are borrowed from the caller
 instead of being counted in on entry and out on exit, two atomic operations per array
 argument per call. The hot path (model, controller, actuators, disturbances, checks) is built
-from such functions; only the loop that allocates its scratch arrays counts references."""
+from such functions; only the loop that allocates its scratch arrays counts references.
+Allocating inside one is a compile-time typing error, not a silent leak."""
