@@ -96,6 +96,26 @@ def half_diverging_s(params, controller, chunks_per_thread: int, repeats: int) -
         _kernel.CHUNKS_PER_THREAD = kept
 
 
+def machine_probe_ns(repeats: int) -> float:
+    """ns per sin+cos pair (one libm sincos) in compiled code: a yardstick for the machine's
+    speed at the time of the run (a step of the plant needs twelve)."""
+    import math
+
+    import numba
+
+    @numba.njit(cache=False)
+    def loop(n: int) -> float:
+        acc = 0.0
+        for i in range(n):
+            a = 0.3 + i * 1e-7
+            acc += math.sin(a) + math.cos(a)
+        return acc
+
+    n = 5_000_000
+    loop(10)
+    return 1e9 * _median_time(lambda: loop(n), repeats) / n
+
+
 def cold_start_s(repeats: int) -> tuple[float, float]:
     warm = []
     for _ in range(repeats):
@@ -151,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     controller_ns = 1e9 * (t_1k - t_100) / 0.9
     split = {"plant_ns_per_step": 1e9 * t_1k - controller_ns, "controller_ns_per_sample": controller_ns}
     warm, first = cold_start_s(3 if not args.quick else 1)
+    probe = machine_probe_ns(repeats)
 
     rows = [
         ("(a) single 10 s flight, full log (warm)", f"{single:.1f} ms", "< 20 ms"),
@@ -166,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((f"    N=10000, half diverging at once, {label}", f"{t:.2f} s", "context"))
     rows.append(("    per thread: plant per RK4 step", f"{split['plant_ns_per_step']:.0f} ns", "derived"))
     rows.append(("    per thread: controller per sample", f"{split['controller_ns_per_sample']:.0f} ns", "derived"))
+    rows.append(("    machine probe: one sin+cos in compiled code", f"{probe:.1f} ns", "yardstick"))
     rows.append(("(c) cold start, warm compile cache", f"{warm:.2f} s", "< 2 s"))
     rows.append(("    cold start, empty compile cache", f"{first:.1f} s", "< 15 s"))
     try:
@@ -190,6 +212,7 @@ def main(argv: list[str] | None = None) -> int:
         "vehicle_steps_per_s_context": context,
         "cost_split_per_thread": split,
         "half_diverging_batch_s": balance,
+        "machine_probe_sincos_ns": probe,
         "config": {
             "controller": "fl-pd (closed-loop attitude derivatives)",
             "vehicle": "paper",
