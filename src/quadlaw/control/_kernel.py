@@ -159,14 +159,9 @@ def invert_thrust_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: fl
 
 
 @njit_borrow
-def small_angle_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float, g: float):
-    """The linearized-model cascade: phi = (ux s - uy c)/g, theta = (ux c + uy s)/g, T = m (g + uz)."""
-    return small_angle_attitude_cs(ux, uy, uz, math.cos(psi_c), math.sin(psi_c), m, g)
-
-
-@njit_borrow
 def small_angle_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: float, m: float, g: float):
-    """:func:`small_angle_attitude` with (cos psi_c, sin psi_c) given."""
+    """The linearized-model cascade, with (cp, sp) = (cos psi_c, sin psi_c):
+    phi = (ux sp - uy cp)/g, theta = (ux cp + uy sp)/g, T = m (g + uz)."""
     return (ux * sp - uy * cp) / g, (ux * cp + uy * sp) / g, m * (g + uz)
 
 
