@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import quadlaw
+from quadlaw import metrics as qmetrics
 from quadlaw.control.evaluate import controller_output
 from quadlaw.disturbances import SinusoidDelta, StateSineDelta
 from quadlaw.references import Circle, Hover, Step
@@ -139,11 +140,18 @@ def test_logging_choices(paper):
     assert none.metrics["rmse"][0] == full.metrics["rmse"][0]
 
 
-def test_running_metrics_match_the_logged_series(paper):
-    res = quadlaw.simulate(paper, "fl-pd", Step(end=(1, 0, 0)), duration=3.0)
-    e = np.linalg.norm(res.position_error(0), axis=1)
-    dt = res.t[1] - res.t[0]
-    assert res.metrics["iae"][0] == pytest.approx(np.sum(e[:-1]) * dt, rel=1e-9)
+@pytest.mark.parametrize("control_rate", [None, 100.0])
+def test_running_metrics_match_the_logged_series(paper, control_rate):
+    """One RMSE definition: the kernel's running sums equal quadlaw.metrics (trapezoid) on a
+    log taken at the control samples."""
+    save = 1 if control_rate is None else 10
+    res = quadlaw.simulate(paper, "fl-pd", Step(end=(1, 0, 0)), duration=3.0, control_rate=control_rate,
+                           save_every=save)
+    err = res.position_error(0)
+    e = np.linalg.norm(err, axis=1)
+    assert res.metrics["rmse"][0] == pytest.approx(qmetrics.rmse(res.t, err), rel=1e-12)
+    assert res.metrics["iae"][0] == pytest.approx(qmetrics.iae(res.t, err), rel=1e-12)
+    assert res.metrics["final_error"][0] == pytest.approx(e[-1], rel=1e-12)
     assert res.metrics["max_error"][0] == pytest.approx(e.max(), rel=1e-12)
     tv = np.abs(np.diff(res.wrench_cmd[0, :-1, 0])).sum() / 3.0
     assert res.metrics["chattering_T"][0] == pytest.approx(tv, rel=1e-9)

@@ -19,7 +19,8 @@ from .control.check import ControllerCheckError, check_controller
 from .disturbances import Disturbance
 from .errors import EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
 from .params import QuadParams, preset
-from .sim import DivergenceBounds, Measurement, SimResult, simulate
+from .control.user import Layout, UserController
+from .sim import DivergenceBounds, Measurement, SimResult, Simulation, simulate
 
 __version__ = "0.1.0"
 
@@ -30,13 +31,16 @@ __all__ = [
     "Disturbance",
     "DivergenceBounds",
     "EulerSingularityError",
+    "Layout",
     "Measurement",
     "ParameterError",
     "PythonController",
     "QuadParams",
     "QuadlawError",
     "SimResult",
+    "Simulation",
     "UnknownNameError",
+    "UserController",
     "check_controller",
     "invert_thrust_attitude",
     "invert_torque",

@@ -1,7 +1,8 @@
-"""Simulation: the compiled RK4 loop, its options and results."""
+"""Simulation: the compiled RK4 stepping kernel, the stepping object, options and results."""
 
 from .options import DivergenceBounds, Measurement
 from .result import SimResult
 from .simulate import simulate
+from .stepping import Simulation
 
-__all__ = ["simulate", "SimResult", "DivergenceBounds", "Measurement"]
+__all__ = ["simulate", "Simulation", "SimResult", "DivergenceBounds", "Measurement"]

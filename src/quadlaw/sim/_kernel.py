@@ -1,9 +1,20 @@
-"""The compiled simulation loop: fixed-step RK4, zero-order-hold control, monitoring, logging.
+"""The compiled stepping kernel: fixed-step RK4, zero-order-hold control, monitoring, logging.
 
-Physics only computes derivatives (``model._derivative_into``); this module steps them.
-``run_batch`` advances every vehicle of a batch from step ``k0`` to ``k1``, in parallel
-over threads; everything a vehicle needs to continue lives in the in/out arrays, so the slow
-path for a user's Python controller calls it once per control period, the fast path once.
+Physics only computes derivatives (``model._derivative_trig_into``); this module steps them.
+``run_batch`` advances every running vehicle of a batch from step ``k0`` to ``k1`` (time
+``k dt``), in parallel over threads. Everything a vehicle needs to continue lives in the
+in/out arrays, so a flight can be advanced in one call or in any number of chunks with the
+same bits (``quadlaw.Simulation``).
+
+Where the command comes from, per call (``SOURCE_*``):
+
+* the built-in controller (a family's compiled step) or a user's compiled step function;
+* ``SOURCE_EXTERNAL``: a Python controller. At each control sample the kernel takes the
+  measurement (delay buffer, noise: the same streams as the compiled path), writes it to
+  ``meas_out`` and pauses there (``pending = 1``); the caller computes the wrench, puts it in
+  ``ext`` and calls again, and the kernel applies it and goes on to the next sample;
+* ``SOURCE_COMMAND_WRENCH`` / ``SOURCE_COMMAND_ROTORS``: ``ext`` overrides the controller
+  (a wrench, or rotor-speed commands for the rotor plant) for the whole call.
 """
 
 from __future__ import annotations
@@ -22,11 +33,18 @@ from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..model import _derivative_trig_into, _euler_trig
+from ..params import P_WMAX, P_WMIN
 
 # Actuator modes.
 MODE_IDEAL = 0  # wrench applied as commanded (the paper)
 MODE_ROTORS = 1  # allocation with saturation, rotor speeds with first-order lag
 MODE_ROTORS_INSTANT = 2  # allocation with saturation, no motor lag
+
+# Where the command comes from (one value per call).
+SOURCE_CONTROLLER = 0  # the built-in family, or the user's compiled step function
+SOURCE_EXTERNAL = 1  # a Python controller: pause at each control sample for its wrench
+SOURCE_COMMAND_WRENCH = 2  # ext holds a wrench (N, N m) that overrides the controller
+SOURCE_COMMAND_ROTORS = 3  # ext holds rotor-speed commands (rad/s), rotor plant only
 
 # Status and divergence reasons.
 STATUS_OK = 0
@@ -36,7 +54,10 @@ REASON_NONE, REASON_NONFINITE, REASON_TILT, REASON_SINGULAR, REASON_SPEED, REASO
 # Bounds vector: cos(max tilt), min |cos phi|, max speed (m/s), max distance (m).
 B_TILT, B_COS_PHI, B_SPEED, B_DISTANCE = range(4)
 
-# Running metrics (per vehicle), accumulated at control samples on the true state.
+# Running metrics (per vehicle), accumulated on the true state at the control samples.
+# Position-error integrals use the trapezoidal rule over the samples and the final state (the
+# definition of :mod:`quadlaw.metrics`); the command is held between samples, so the effort
+# integrals (rectangles) are exact.
 M_SSE = 0  # integral of |e|^2 dt, m^2 s (e = position - reference)
 M_IAE = 1  # integral of |e| dt, m s
 M_MAXE = 2  # max |e|, m
@@ -48,9 +69,11 @@ M_SS_T = 10  # integral of T^2 dt
 M_PEAK_TAU = 11  # N^2 m^2, max |tau|^2 (simulate reports its root)
 M_SS_TAU = 12  # integral of |tau|^2 dt
 M_N_LIMITED = 13  # number of limited control samples
-M_LAST_E = 14  # |e| at the last control sample, m
-M_TIME = 15  # s of metric time accumulated
-M_SIZE = 16
+M_LAST_E = 14  # |e| at the last sample (control sample, or the final state), m
+M_TIME = 15  # s of error integral accumulated (trapezoid intervals)
+M_LAST_E2 = 16  # |e|^2 at the last control sample (the open end of the trapezoid)
+M_EFFORT_TIME = 17  # s of effort integral accumulated (one control period per sample)
+M_SIZE = 18
 
 
 @njit_borrow
@@ -73,14 +96,14 @@ def _normal(rng: np.ndarray, i: int) -> float:
 
 
 @njit_borrow
-def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray, cphi: float, ctheta: float) -> int:
-    """Divergence reason for state y and rotor speeds w (0 = fine); cphi, ctheta: cos(y[3]),
+def _check(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: float, ctheta: float) -> int:
+    """Divergence reason for state y and rotor speeds (0 = fine); cphi, ctheta: cos(y[3]),
     cos(y[4])."""
     for c in range(12):
         if not math.isfinite(y[c]):
             return REASON_NONFINITE
     for c in range(4):
-        if not math.isfinite(w[c]):
+        if not math.isfinite(rotor_speed[c]):
             return REASON_NONFINITE
     if abs(cphi) < bounds[B_COS_PHI]:
         return REASON_SINGULAR
@@ -94,23 +117,92 @@ def _check(y: np.ndarray, w: np.ndarray, bounds: np.ndarray, cphi: float, ctheta
     return REASON_NONE
 
 
+@njit_borrow
+def _measure(
+    i: int, k: int, y: np.ndarray, delay: int, meas_buf: np.ndarray, noise_std: np.ndarray,
+    has_noise: bool, rng: np.ndarray, out: np.ndarray,
+) -> None:
+    """What the controller sees at step k: the state ``delay`` steps ago (the buffer holds the
+    last delay + 1 states; before t = delay dt, the initial state), plus white noise drawn
+    from the vehicle's counter."""
+    if delay > 0:
+        nb = delay + 1
+        kk = max(k - delay, 0)
+        for c in range(12):
+            out[c] = meas_buf[i, kk % nb, c]
+    else:
+        for c in range(12):
+            out[c] = y[c]
+    if has_noise:
+        for c in range(12):
+            if noise_std[c] > 0.0:
+                out[c] += noise_std[c] * _normal(rng, i)
+
+
+@njit_borrow
+def _position_error(y: np.ndarray, ref: np.ndarray, j: int) -> float:
+    """|e|^2 of the position against reference row j (rows: (4, 5) samples)."""
+    ex, ey, ez = y[0] - ref[j, 0, 0], y[1] - ref[j, 1, 0], y[2] - ref[j, 2, 0]
+    return ex * ex + ey * ey + ez * ez
+
+
+@njit_borrow
+def _sample_metrics(
+    mt: np.ndarray, k: int, e2: float, uc: np.ndarray, u_prev: np.ndarray, flags: float, sat: int, dtc: float
+) -> None:
+    """Accumulate the running metrics at the control sample of step k (e2: |e|^2 there)."""
+    e = math.sqrt(e2)
+    if k > 0:  # trapezoid over the interval since the previous sample
+        mt[M_SSE] += 0.5 * (mt[M_LAST_E2] + e2) * dtc
+        mt[M_IAE] += 0.5 * (mt[M_LAST_E] + e) * dtc
+        mt[M_TIME] += dtc
+        for c in range(4):
+            mt[M_TV + c] += abs(uc[c] - u_prev[c])
+    mt[M_MAXE] = max(mt[M_MAXE], e)
+    mt[M_LAST_E] = e
+    mt[M_LAST_E2] = e2
+    mt[M_EFFORT_TIME] += dtc
+    if flags != 0.0:
+        mt[M_T_LIMITED] += dtc
+        mt[M_N_LIMITED] += 1.0
+    if sat != 0:
+        mt[M_T_SATURATED] += dtc
+    T = uc[0]
+    tau2 = uc[1] * uc[1] + uc[2] * uc[2] + uc[3] * uc[3]
+    mt[M_PEAK_T] = max(mt[M_PEAK_T], abs(T))
+    mt[M_SS_T] += T * T * dtc
+    mt[M_PEAK_TAU] = max(mt[M_PEAK_TAU], tau2)
+    mt[M_SS_TAU] += tau2 * dtc
+
+
+@njit_borrow
+def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
+    """Close the trapezoid with the final state (e2: its |e|^2; span: s since the last sample)."""
+    e = math.sqrt(e2)
+    mt[M_SSE] += 0.5 * (mt[M_LAST_E2] + e2) * span
+    mt[M_IAE] += 0.5 * (mt[M_LAST_E] + e) * span
+    mt[M_TIME] += span
+    mt[M_MAXE] = max(mt[M_MAXE], e)
+    mt[M_LAST_E] = e
+    mt[M_LAST_E2] = e2
+
+
 @njit
 def _run_vehicle(
     i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
 ) -> None:
     """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
 
     The vehicle's rows are copied into local arrays first and written back at the end, so
     the inner loop touches no row views of the batch arrays. An optional group that is None
-    is pruned before compilation: a flight without disturbances, rotors or SE(3) compiles
-    none of their code (about 1-2 s of first compile each).
+    is pruned before compilation: a flight without disturbances, rotors, SE(3) or a user's
+    step function compiles none of their code (about 1-2 s of first compile each).
     """
-    x, wrot, wcmd, ucmd, cstate, aux, sat_flags, metrics = run
+    x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics = run
     status, reason, t_div = outcome
     plant_p, ctrl_p, gains, ref, bounds = model
-    delay, meas_buf, noise_std, rng, ext = sensing
-    external = ext.shape[0] > 0
+    delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
     if status[i] != STATUS_OK:
         return
     dtc = dt * ctrl_every
@@ -118,12 +210,12 @@ def _run_vehicle(
     # reference count of one shared array (its cache line would bounce between the cores).
     p = plant_p[i if plant_p.shape[0] > 1 else 0].copy()
     pn = ctrl_p[i if ctrl_p.shape[0] > 1 else 0].copy()
-    g = gains[i if gains.shape[0] > 1 else 0].copy()
+    gn = gains[i if gains.shape[0] > 1 else 0].copy()
     rr = ref[i if ref.shape[0] > 1 else 0]
     r = np.empty((4, 5))
     # local state
-    y, w = x[i].copy(), wrot[i].copy()
-    uc, wc = ucmd[i].copy(), wcmd[i].copy()
+    y, w = x[i].copy(), rotor_speed[i].copy()
+    uc, wc = ucmd[i].copy(), rotor_cmd[i].copy()
     cs, ax, mt = cstate[i].copy(), aux[i].copy(), metrics[i].copy()
     sat = sat_flags[i]
     # scratch
@@ -131,7 +223,7 @@ def _run_vehicle(
     ky, ya, kw, wa = np.empty(12), np.empty(12), np.zeros(4), np.empty(4)
     d6, wr = np.zeros(6), np.empty(4)
     ws, wm = np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3))
-    sm = np.empty(12)
+    sm, u_prev = np.empty(12), np.empty(4)
     has_noise = False
     for c in range(12):
         if noise_std[c] > 0.0:
@@ -151,68 +243,63 @@ def _run_vehicle(
     exact = delay == 0 and not has_noise  # the controller sees y itself
     trig = _euler_trig(y)  # of y, kept up to date: the plant, the check and the controller share it
     phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
+    k_end = k1  # where this call stops: k1, the step of divergence, or a pause for a command
     for k in range(k0, k1):
         t = k * dt
         if delay > 0:
             for c in range(12):
                 meas_buf[i, k % nb, c] = y[c]
         if phase == 0:
-            jr = min(j, rr.shape[0] - 1)
             for a in range(4):
                 for b in range(5):
-                    r[a, b] = rr[jr, a, b]
-            # what the controller sees: delayed, noisy state
-            if delay > 0:
-                kk = max(k - delay, 0)
-                for c in range(12):
-                    sm[c] = meas_buf[i, kk % nb, c]
-            else:
-                for c in range(12):
-                    sm[c] = y[c]
-            if has_noise:
-                for c in range(12):
-                    if noise_std[c] > 0.0:
-                        sm[c] += noise_std[c] * _normal(rng, i)
-            u0, u1, u2, u3 = uc[0], uc[1], uc[2], uc[3]
-            if external:
+                    r[a, b] = rr[j, a, b]
+            for c in range(4):
+                u_prev[c] = uc[c]
+            if source == SOURCE_CONTROLLER:
+                if not exact:
+                    _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
+                if se3 is not None:
+                    _se3_step(gn, pn, y if exact else sm, r, uc, ax, ws, wm)
+                elif step_fn is not None:
+                    if exact:
+                        for c in range(12):
+                            sm[c] = y[c]
+                    step_fn(t, sm, r, pn, gn, cs, uc, ax)
+                else:
+                    cascade_step(gn, pn, t, y if exact else sm, r, cs, uc, ax, trig if exact else _euler_trig(sm))
+            elif source == SOURCE_EXTERNAL:
+                if pending[i] == 0:  # measure, hand it to the caller and wait for its command
+                    _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
+                    for c in range(12):
+                        meas_out[i, c] = sm[c]
+                    pending[i] = 1
+                    k_end = k
+                    break
+                pending[i] = 0
                 for c in range(4):
                     uc[c] = ext[i, c]
                 for c in range(AUX_SIZE):
                     ax[c] = 0.0
-            elif se3 is not None:
-                _se3_step(g, pn, sm, r, uc, ax, ws, wm)
-            else:
-                cascade_step(g, pn, t, sm, r, cs, uc, ax, trig if exact else _euler_trig(sm))
+            else:  # a command overrides the controller for this call
+                for c in range(AUX_SIZE):
+                    ax[c] = 0.0
+                if source == SOURCE_COMMAND_WRENCH or rotors is None:
+                    for c in range(4):
+                        uc[c] = ext[i, c]
             if rotors is not None:
-                sat = _allocate(p, Minv, uc, wc, aws)
+                if source == SOURCE_COMMAND_ROTORS:
+                    sat = 0
+                    for c in range(4):
+                        wc[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
+                        if wc[c] != ext[i, c]:
+                            sat = 1
+                    _wrench_from_speeds(M, wc, uc)
+                else:
+                    sat = _allocate(p, Minv, uc, wc, aws)
                 if not lagged:
                     for c in range(4):
                         w[c] = wc[c]
-            # running metrics on the true state
-            ex, ey, ez = y[0] - r[0, 0], y[1] - r[1, 0], y[2] - r[2, 0]
-            e2 = ex * ex + ey * ey + ez * ez
-            e = math.sqrt(e2)
-            mt[M_SSE] += e2 * dtc
-            mt[M_IAE] += e * dtc
-            mt[M_MAXE] = max(mt[M_MAXE], e)
-            mt[M_LAST_E] = e
-            mt[M_TIME] += dtc
-            if ax[AUX_FLAGS] != 0.0:
-                mt[M_T_LIMITED] += dtc
-                mt[M_N_LIMITED] += 1.0
-            if sat != 0:
-                mt[M_T_SATURATED] += dtc
-            if k > 0:
-                mt[M_TV] += abs(uc[0] - u0)
-                mt[M_TV + 1] += abs(uc[1] - u1)
-                mt[M_TV + 2] += abs(uc[2] - u2)
-                mt[M_TV + 3] += abs(uc[3] - u3)
-            T = uc[0]
-            tau2 = uc[1] * uc[1] + uc[2] * uc[2] + uc[3] * uc[3]
-            mt[M_PEAK_T] = max(mt[M_PEAK_T], abs(T))
-            mt[M_SS_T] += T * T * dtc
-            mt[M_PEAK_TAU] = max(mt[M_PEAK_TAU], tau2)
-            mt[M_SS_TAU] += tau2 * dtc
+            _sample_metrics(mt, k, _position_error(y, rr, j), uc, u_prev, ax[AUX_FLAGS], sat, dtc)
         if save_every > 0:
             if k % save_every == 0:
                 if rotors is not None:
@@ -267,9 +354,13 @@ def _run_vehicle(
             status[i] = STATUS_DIVERGED
             reason[i] = why
             t_div[i] = (k + 1) * dt
+            k_end = k + 1
             break
-    if save_every > 0:
-        if status[i] == STATUS_OK and k1 == n_total and n_total % save_every == 0:
+    if k0 < k1 and k_end == n_total and status[i] == STATUS_OK:
+        # the final state closes the error integral (the table's last row is t = n_total dt)
+        last = (n_total - 1) // ctrl_every  # the last control sample
+        _final_metrics(mt, _position_error(y, rr, rr.shape[0] - 1), (n_total - last * ctrl_every) * dt)
+        if save_every > 0 and n_total % save_every == 0:
             if rotors is not None:
                 _wrench_from_speeds(M, w, wr)
                 _log(i, n_total // save_every, y, w, uc, wr, ax, logs)
@@ -277,9 +368,9 @@ def _run_vehicle(
                 _log(i, n_total // save_every, y, w, uc, uc, ax, logs)
     # element loops, not row assignment: a broadcasting setitem costs seconds of compile
     _store_row(x, i, y)
-    _store_row(wrot, i, w)
+    _store_row(rotor_speed, i, w)
     _store_row(ucmd, i, uc)
-    _store_row(wcmd, i, wc)
+    _store_row(rotor_cmd, i, wc)
     _store_row(cstate, i, cs)
     _store_row(aux, i, ax)
     _store_row(metrics, i, mt)
@@ -296,15 +387,19 @@ def _store_row(a: np.ndarray, i: int, v: np.ndarray) -> None:
 @njit
 def _run_range(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch)."""
     for i in range(i0, i1):
-        _run_vehicle(i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3)
+        _run_vehicle(
+            i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
+            dist, rotors, se3, step_fn,
+        )
 
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
 CHUNKS_PER_THREAD = 8  # load balancing across threads (a chunk costs a few microseconds to start)
+SERIAL_WORK = 4096  # vehicle-steps below which one thread is faster than the pool's hand-offs
 
 
 def _threads() -> int:
@@ -315,20 +410,21 @@ def run_batch(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple,
     dist: tuple | None = None, rotors: int | None = None, se3: bool | None = None,
+    step_fn: object | None = None, work: int | None = None,
 ) -> None:
     """Advance every running vehicle from step k0 to k1 (time k dt); see the module docstring.
 
     Groups of arrays (N vehicles):
 
-    * run: per-vehicle running state, updated in place: x (N, 12), wrot, wcmd, ucmd (N, 4),
-      cstate (N, C_SIZE), aux (N, AUX_SIZE), sat_flags (N,) int64, metrics (N, M_SIZE);
+    * run: per-vehicle running state, updated in place: x (N, 12), rotor_speed, rotor_cmd,
+      ucmd (N, 4), cstate (N, C), aux (N, AUX_SIZE), sat_flags (N,) int64, metrics (N, M_SIZE);
     * outcome: status, reason (N,) int64 and t_div (N,) float;
-    * model: plant_p, ctrl_p (N or 1, PACKED_SIZE), gains (N or 1, G_SIZE), ref (N or 1, K,
-      4, 5) at the control samples, bounds (4,);
+    * model: plant_p, ctrl_p (N or 1, PACKED_SIZE), gains (N or 1, G), ref (N or 1, K + 1,
+      4, 5) at the K control samples and, last, at t = n_total dt; bounds (4,);
     * sensing: what the controller sees and where its command comes from: delay in steps,
       meas_buf (N, delay + 1, 12), noise_std (12,), the noise generators' counters (N,)
-      uint64, and ext (N, 4), the wrench of a Python controller held for the call ((0, 4):
-      a built-in controller);
+      uint64, ext (N, 4) the external wrench or command, pending (N,) int64 (1: measured,
+      waiting for ext), meas_out (N, 12) the measurement handed out, source (SOURCE_*);
     * logs: (log_x, log_ucmd, log_uapp, log_w, log_aux), each (N, n_save, ...), written every
       save_every steps (save_every = 0: none).
 
@@ -336,18 +432,23 @@ def run_batch(
 
     * dist: (kinds, offsets, prm (N or 1, L)) of :mod:`quadlaw.disturbances._kernel`;
     * rotors: MODE_ROTORS or MODE_ROTORS_INSTANT (None: ideal actuators);
-    * se3: True for the SE(3) controller family.
+    * se3: True for the SE(3) controller family;
+    * step_fn: a user's compiled controller step (:mod:`quadlaw.control.user`).
 
-    The vehicles are split into contiguous chunks, CHUNKS_PER_THREAD per worker thread
-    (``NUMBA_NUM_THREADS``), which the threads take in turn, so that a thread whose vehicles
-    diverged early takes more of the rest. The compiled code releases the GIL, and vehicles
-    never interact, so the result does not depend on the number of threads or chunks.
+    ``work``: vehicle-steps this call will run (default N (k1 - k0)); below SERIAL_WORK the
+    call runs in the calling thread. Otherwise the vehicles are split into contiguous chunks,
+    CHUNKS_PER_THREAD per worker thread (``NUMBA_NUM_THREADS``), which the threads take in
+    turn, so that a thread whose vehicles diverged early takes more of the rest. The compiled
+    code releases the GIL, and vehicles never interact, so the result does not depend on the
+    number of threads or chunks.
     """
     global _POOL
     n = run[0].shape[0]
     workers = min(_threads(), n)
-    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3)
-    if workers <= 1:
+    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3, step_fn)
+    if work is None:
+        work = n * (k1 - k0)
+    if workers <= 1 or work < SERIAL_WORK:
         _run_range(0, n, *args)
         return
     # a pool inherited through fork has no threads in the child: make a new one there
@@ -362,7 +463,7 @@ def run_batch(
 
 @njit_borrow
 def _log(
-    i: int, j: int, y: np.ndarray, w: np.ndarray, ucmd: np.ndarray, uapp: np.ndarray,
+    i: int, j: int, y: np.ndarray, rotor_speed: np.ndarray, ucmd: np.ndarray, uapp: np.ndarray,
     aux: np.ndarray, logs: tuple,
 ) -> None:
     """Write log row j of vehicle i: state, commanded and applied wrench, rotor speeds, aux."""
@@ -372,6 +473,6 @@ def _log(
     for c in range(4):
         log_ucmd[i, j, c] = ucmd[c]
         log_uapp[i, j, c] = uapp[c]
-        log_w[i, j, c] = w[c]
+        log_w[i, j, c] = rotor_speed[c]
     for c in range(aux.shape[0]):
         log_aux[i, j, c] = aux[c]

@@ -1,0 +1,119 @@
+"""From the kernel's arrays to a :class:`SimResult`: messages, metrics, logs and config."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import _kernel as K
+from .result import REASON_TEXT, SimResult
+
+if TYPE_CHECKING:
+    from .plan import Plan
+    from .stepping import Simulation
+
+
+def divergence_messages(plan: Plan, status: np.ndarray, reason: np.ndarray, t_div: np.ndarray) -> list[str]:
+    """"ok" or "diverged at t = ... s because ..." per vehicle."""
+    b = plan.bounds
+    btxt = {"tilt": b.tilt_deg, "cos_phi": b.cos_phi_min, "speed": b.speed, "distance": b.distance}
+    return [
+        "ok" if status[i] == K.STATUS_OK
+        else f"diverged at t = {t_div[i]:.3f} s because {REASON_TEXT[int(reason[i])].format(**btxt)}"
+        for i in range(status.shape[0])
+    ]
+
+
+def running_metrics(metrics: np.ndarray, span: float) -> dict[str, np.ndarray]:
+    """The named metrics (N,) from the kernel's running sums (span: s flown, for rates).
+
+    RMSE and IAE are trapezoid integrals of the position error over the control samples and
+    the final state, as :func:`quadlaw.metrics.rmse` computes them on a log at those samples;
+    a run with no interval yet reports the error at its only sample.
+    """
+    T = metrics[:, K.M_TIME]
+    Te = np.maximum(metrics[:, K.M_EFFORT_TIME], 1e-300)
+    span = max(span, 1e-300)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rmse = np.where(T > 0, np.sqrt(metrics[:, K.M_SSE] / np.where(T > 0, T, 1.0)), metrics[:, K.M_LAST_E])
+    return {
+        "rmse": rmse,
+        "iae": metrics[:, K.M_IAE].copy(),
+        "max_error": metrics[:, K.M_MAXE].copy(),
+        "final_error": metrics[:, K.M_LAST_E].copy(),
+        "time_limited": metrics[:, K.M_T_LIMITED].copy(),
+        "time_saturated": metrics[:, K.M_T_SATURATED].copy(),
+        "chattering_T": metrics[:, K.M_TV] / span,
+        "chattering_tau": metrics[:, K.M_TV + 1 : K.M_TV + 4].sum(axis=1) / span,
+        "peak_thrust": metrics[:, K.M_PEAK_T].copy(),
+        "rms_thrust": np.sqrt(metrics[:, K.M_SS_T] / Te),
+        "peak_torque": np.sqrt(metrics[:, K.M_PEAK_TAU]),
+        "rms_torque": np.sqrt(metrics[:, K.M_SS_TAU] / Te),
+        "n_limited": metrics[:, K.M_N_LIMITED].astype(np.int64),
+    }
+
+
+def _logged_samples(plan: Plan, k: int) -> int:
+    """Log rows written by step k: samples at multiples of save_every before k, and at k
+    itself once the duration is flown."""
+    if plan.save_every == 0:
+        return 0
+    if k >= plan.n_steps:
+        return plan.n_save
+    return -(-k // plan.save_every)
+
+
+def config_of(plan: Plan) -> dict:
+    ctrl = plan.controller
+    return {
+        "vehicle": [p.name for p in plan.plants],
+        "controller": getattr(ctrl, "registry_name", ctrl.name),
+        "controller_repr": repr(ctrl),
+        "reference": [r.describe() for r in plan.references],
+        "disturbances": [d.describe() for d in plan.disturbances],
+        "duration": plan.duration, "dt": plan.dt, "control_period": plan.control_period,
+        "actuators": plan.actuators, "n_vehicles": plan.n, "save_every": plan.save_every,
+        "measurement": repr(plan.measurement), "bounds": repr(plan.bounds),
+    }
+
+
+def build_result(sim: Simulation) -> SimResult:
+    """The result of what ``sim`` has flown so far (see :meth:`Simulation.result`)."""
+    plan = sim.plan
+    k = min(sim._k, plan.n_steps)
+    m = _logged_samples(plan, k)
+    complete = m == plan.n_save
+    log_x, log_ucmd, log_uapp, log_w, log_aux = (a if complete else a[:, :m].copy() for a in sim._logs)
+    if m:
+        t_log = np.arange(m) * (plan.dt * plan.save_every)
+        if plan.save_every == plan.ctrl_every and plan.n_steps % plan.ctrl_every == 0:
+            reference_log = sim._ref_table[:, :m]  # the log times are the control samples
+        else:
+            reference_log = np.stack([r.evaluate(t_log) for r in plan.references])
+        reference_log = reference_log[0] if len(plan.references) == 1 else reference_log
+        attitude = log_aux[:, :, 0:3]
+        flags = np.where(np.isnan(log_aux[:, :, 3]), -1, log_aux[:, :, 3]).astype(np.int64)
+    else:
+        t_log = np.zeros(0)
+        reference_log = attitude = flags = None
+    logged = plan.save_every > 0
+    status = sim._status
+    return SimResult(
+        t=t_log,
+        state=log_x if logged else None,
+        wrench_cmd=log_ucmd if logged else None,
+        wrench_applied=log_uapp if logged else None,
+        rotor_speed=log_w if (logged and plan.actuators == "rotors") else None,
+        attitude_cmd=attitude,
+        limit_flags=flags,
+        reference=reference_log,
+        final_state=sim._x.copy(),
+        status=np.where(status == K.STATUS_OK, "ok", "diverged"),
+        message=divergence_messages(plan, status, sim._reason, sim._t_div),
+        t_diverged=sim._t_div.copy(),
+        metrics=running_metrics(sim._metrics, k * plan.dt),
+        config=config_of(plan),
+        seed_entropy=sim._seeds.entropy,
+        spawn_keys=sim._seeds.spawn_keys(),
+    )

@@ -1,0 +1,194 @@
+"""What a simulation will fly: every argument of ``simulate`` / ``Simulation`` checked once and
+turned into a :class:`Plan` (no heavy work, nothing allocated per step)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .. import references as refs
+from ..control.controllers import CompiledController, Controller, PythonController
+from ..control.user import UserController
+from ..disturbances.base import Disturbance
+from ..errors import ParameterError, check_positive
+from ..params import QuadParams
+from ..registry import CONTROLLERS, REFERENCES
+from .options import DivergenceBounds, Measurement
+from .seeds import Seeds
+
+ACTUATORS = ("ideal", "rotors")
+
+
+def _as_list(name: str, value: Any, kind: type) -> list:
+    items = list(value) if isinstance(value, (list, tuple)) else [value]
+    for v in items:
+        if not isinstance(v, kind):
+            raise ParameterError(f"{name} must be a {kind.__name__} or a sequence of them, got {type(v).__name__}")
+    if not items:
+        raise ParameterError(f"{name} must not be empty")
+    return items
+
+
+def _batch_size(**lengths: int) -> int:
+    n = max(lengths.values())
+    for name, m in lengths.items():
+        if m not in (1, n):
+            raise ParameterError(f"{name} has {m} entries; every batched argument must have 1 or N = {n}")
+    return n
+
+
+def same_object(items: list) -> bool:
+    """True if every entry is the first object (a shared row, not N copies)."""
+    first = items[0]
+    return all(x is first for x in items)
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """A validated simulation: the parts, the time grid and the batch size.
+
+    n_steps RK4 steps of dt; the controller every ctrl_every steps (n_samples samples at
+    j ctrl_every dt, j < n_samples); logs every save_every steps (0: none).
+    """
+
+    plants: list[QuadParams]
+    nominals: list[QuadParams]
+    controller: Controller
+    references: list[refs.Reference]
+    disturbances: list[Disturbance]
+    measurement: Measurement
+    bounds: DivergenceBounds
+    actuators: str
+    dt: float
+    duration: float
+    n_steps: int
+    ctrl_every: int
+    save_every: int
+    n: int
+    initial_state: np.ndarray | None
+    seed: Any
+
+    @property
+    def control_period(self) -> float:
+        return self.dt * self.ctrl_every
+
+    @property
+    def n_samples(self) -> int:
+        """Number of control samples (the last one before the end)."""
+        return -(-self.n_steps // self.ctrl_every)
+
+    @property
+    def n_save(self) -> int:
+        return self.n_steps // self.save_every + 1 if self.save_every > 0 else 0
+
+    @property
+    def external(self) -> bool:
+        """The controller runs in Python (a PythonController)."""
+        return isinstance(self.controller, PythonController)
+
+    def plant_rows(self) -> list[QuadParams]:
+        return self.plants if len(self.plants) == self.n else self.plants * self.n
+
+    def seeds(self) -> Seeds:
+        return Seeds(self.seed, self.n)
+
+
+def make_plan(
+    vehicle: QuadParams | Sequence[QuadParams],
+    controller: Controller | str,
+    reference: refs.Reference | str | Sequence[refs.Reference] = "hover",
+    disturbance: Disturbance | Sequence[Disturbance] | None = None,
+    *,
+    duration: float | None = None,
+    dt: float = 1e-3,
+    control_rate: float | None = None,
+    initial_state: object | None = None,
+    n_vehicles: int | None = None,
+    actuators: str = "ideal",
+    nominal: QuadParams | Sequence[QuadParams] | None = None,
+    measurement: Measurement | None = None,
+    save_every: int = 1,
+    bounds: DivergenceBounds | None = None,
+    seed: Any = 0,
+) -> Plan:
+    """Check the arguments of :func:`quadlaw.simulate` (documented there) into a Plan."""
+    plants = _as_list("vehicle", vehicle, QuadParams)
+    nominals = plants if nominal is None else _as_list("nominal", nominal, QuadParams)
+    if isinstance(controller, str):
+        controller = CONTROLLERS.create(controller)
+    if not isinstance(controller, Controller):
+        raise ParameterError(f"controller must be a Controller or a registered name, got {type(controller).__name__}")
+    if not isinstance(controller, (CompiledController, PythonController, UserController)):
+        raise ParameterError(
+            f"controller {type(controller).__name__} is neither built in, a UserController nor a PythonController"
+        )
+    if isinstance(reference, str):
+        reference = REFERENCES.create(reference)
+    references = _as_list("reference", reference, refs.Reference)
+    disturbances = [] if disturbance is None else _as_list("disturbance", disturbance, Disturbance)
+    measurement = Measurement() if measurement is None else measurement
+    if not isinstance(measurement, Measurement):
+        raise ParameterError(f"measurement must be a Measurement, got {type(measurement).__name__}")
+    bounds = DivergenceBounds() if bounds is None else bounds
+    if not isinstance(bounds, DivergenceBounds):
+        raise ParameterError(f"bounds must be a DivergenceBounds, got {type(bounds).__name__}")
+    if actuators not in ACTUATORS:
+        raise ParameterError(f"actuators must be one of {', '.join(ACTUATORS)}, got {actuators!r}")
+
+    dt = check_positive("dt", dt, "s")
+    if dt > 0.05:
+        raise ParameterError(f"dt must be <= 0.05 s for RK4 on this model, got {dt}")
+    if duration is None:
+        duration = references[0].duration_hint()
+    duration = check_positive("duration", duration, "s")
+    n_steps = int(round(duration / dt))
+    if abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
+        raise ParameterError(f"duration must be a whole number of steps dt = {dt} s, got {duration}")
+    if control_rate is None:
+        ctrl_every = 1
+    else:
+        check_positive("control_rate", control_rate, "Hz")
+        ratio = 1.0 / (control_rate * dt)
+        ctrl_every = int(round(ratio))
+        if ctrl_every < 1 or abs(ctrl_every - ratio) > 1e-9 * ratio:
+            raise ParameterError(
+                f"control_rate must divide the simulation rate {1 / dt:g} Hz into whole steps, got {control_rate} Hz"
+            )
+    if not isinstance(save_every, (int, np.integer)) or isinstance(save_every, bool) or save_every < 0:
+        raise ParameterError(f"save_every must be an int >= 0, got {save_every!r}")
+
+    x0 = None if initial_state is None else check_initial_state(initial_state)
+    n = _batch_size(
+        vehicle=len(plants), nominal=len(nominals), reference=len(references),
+        initial_state=1 if x0 is None else x0.shape[0], n_vehicles=n_vehicles or 1,
+    )
+    if n_vehicles is not None and n_vehicles != n and n != 1:
+        raise ParameterError(f"n_vehicles = {n_vehicles} contradicts a batched argument of length {n}")
+    if actuators == "rotors":
+        lagged = [p.motor_time_constant > 0 for p in plants]
+        if any(lagged) and not all(lagged):
+            raise ParameterError("a batch must not mix motor_time_constant = 0 and > 0 vehicles")
+    Seeds(seed, n)  # checks the seed's type before anything runs
+    return Plan(
+        plants=plants, nominals=nominals, controller=controller, references=references,
+        disturbances=disturbances, measurement=measurement, bounds=bounds, actuators=actuators,
+        dt=dt, duration=duration, n_steps=n_steps, ctrl_every=ctrl_every, save_every=int(save_every),
+        n=n, initial_state=x0, seed=seed,
+    )
+
+
+def check_initial_state(state: object, n: int | None = None) -> np.ndarray:
+    """(N, 12) float array from a (12,) or (N, 12) state; finite; N = n if given (or 1)."""
+    x0 = np.asarray(state, dtype=float)
+    if x0.ndim == 1:
+        x0 = x0[None, :]
+    if x0.ndim != 2 or x0.shape[1] != 12:
+        raise ParameterError(f"initial_state must have shape (12,) or (N, 12), got {np.shape(state)}")
+    if n is not None and x0.shape[0] not in (1, n):
+        raise ParameterError(f"initial_state must have shape (12,) or ({n}, 12), got {np.shape(state)}")
+    if not np.all(np.isfinite(x0)):
+        raise ParameterError("initial_state must be finite")
+    return x0

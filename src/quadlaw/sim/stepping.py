@@ -1,0 +1,263 @@
+"""``Simulation``: a batch of vehicles advanced step by step by the compiled kernel.
+
+``simulate()`` is ``Simulation(...).run().result()``; a Gymnasium environment, a
+hardware-in-the-loop bridge or a chunked sweep drive the same object with ``step()``.
+Stepping period by period, or in uneven chunks, gives the same bits as one call.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .. import references as refs
+from ..control.controllers import CompiledController, Controller, PythonController
+from ..control.layout import AUX_SIZE, C_SIZE, FAMILY_SE3, G_FAMILY
+from ..control.user import UserController
+from ..disturbances.base import Disturbance, combine
+from ..errors import ParameterError
+from ..params import QuadParams
+from . import _kernel as K
+from .assemble import build_result
+from .plan import Plan, check_initial_state, make_plan, same_object
+from .result import SimResult
+from .seeds import Generators, Seeds
+
+MAX_LOG_BYTES = 4 * 2**30
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+class Simulation:
+    """N vehicles flown by one controller, advanced by whole control periods.
+
+    Arguments are those of :func:`quadlaw.simulate` (vehicle(s), controller, reference,
+    disturbance, and the keyword options). The object starts reset (``t = 0``).
+
+    * ``reset(seed=None, state=None)``: back to t = 0 (the construction seed unless ``seed``;
+      the reference's start at rest unless ``state`` (12,) or (N, 12)); returns ``state``.
+    * ``step(periods=1, command=None)``: advance every running vehicle by ``periods`` control
+      periods in one compiled call (fewer at the end of ``duration``); ``command`` (N, 4)
+      overrides the controller for those periods with a wrench [T (N), tau_B (N m)], or with
+      rotor-speed commands (rad/s) under ``actuators="rotors"``; returns ``state``.
+    * ``run()``: to the end of ``duration``; ``result()``: a :class:`SimResult` of what has run.
+    * read-only ``t`` (s), ``state`` (N, 12), ``status`` (N,), ``done``.
+    """
+
+    def __init__(
+        self,
+        vehicle: QuadParams | Sequence[QuadParams],
+        controller: Controller | str,
+        reference: refs.Reference | str | Sequence[refs.Reference] = "hover",
+        disturbance: Disturbance | Sequence[Disturbance] | None = None,
+        **options: Any,
+    ) -> None:
+        self.plan: Plan = make_plan(vehicle, controller, reference, disturbance, **options)
+        self._pack_model()
+        self.reset()
+
+    # -- packing (once) -----------------------------------------------------------------------
+    def _pack_model(self) -> None:
+        """Parameters, gains, reference table and bounds: what does not change on reset."""
+        plan, n = self.plan, self.plan.n
+        ctrl = plan.controller
+        dtc = plan.control_period
+        # reference at the control samples, then at the end (closes the error integral)
+        tc = np.append(np.arange(plan.n_samples) * dtc, plan.n_steps * plan.dt)
+        self._ref_times = tc
+        self._ref_table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
+        unique = plan.nominals[:1] if same_object(plan.nominals) else plan.nominals
+        self._step_fn = None
+        self._se3 = None
+        self._c_size = C_SIZE
+        if isinstance(ctrl, UserController):
+            gains = np.stack([ctrl.spec(p, dtc) for p in unique])
+            self._step_fn = ctrl.function
+            self._c_size = max(1, int(ctrl.state_size))
+        elif isinstance(ctrl, CompiledController):
+            gains = np.stack([ctrl.spec(p, dtc) for p in unique])
+            if int(gains[0, G_FAMILY]) == FAMILY_SE3:
+                self._se3 = True
+        else:  # PythonController: the loop applies its wrench
+            gains = np.zeros((1, 1))
+        self._gains = np.ascontiguousarray(gains)
+        self._plant_p = np.ascontiguousarray(
+            np.stack([p.packed for p in (plan.plants[:1] if same_object(plan.plants) else plan.plants)])
+        )
+        self._ctrl_p = np.ascontiguousarray(np.stack([p.packed for p in unique]))
+        self._bounds = plan.bounds.packed()
+        self._mode = None
+        if plan.actuators == "rotors":
+            lagged = plan.plants[0].motor_time_constant > 0
+            self._mode = K.MODE_ROTORS if lagged else K.MODE_ROTORS_INSTANT
+        self._noise = plan.measurement.noise_std()
+        self._delay = plan.measurement.delay_steps(plan.dt)
+        n_save = plan.n_save
+        log_bytes = (n if n_save else 0) * n_save * (12 + 4 * 4) * 8
+        if log_bytes > MAX_LOG_BYTES:
+            raise ParameterError(
+                f"save_every={plan.save_every} would log {log_bytes / 2**30:.1f} GiB for {n} vehicles x "
+                f"{n_save} samples (limit {MAX_LOG_BYTES / 2**30:.0f} GiB); use save_every=0 or a larger k"
+            )
+
+    # -- state ----------------------------------------------------------------------------------
+    def reset(self, seed: Any = None, state: object | None = None) -> np.ndarray:
+        """Back to t = 0; see the class docstring. Returns the (read-only) state (N, 12)."""
+        plan, n = self.plan, self.plan.n
+        if seed is not None:
+            Seeds(seed, n)  # checks the seed's type
+            self.plan = plan = dataclasses.replace(plan, seed=seed)
+        x0 = plan.initial_state if state is None else check_initial_state(state, n)
+        if x0 is None:
+            x0 = np.stack([r.initial_state() for r in plan.references])
+        self._seeds = plan.seeds()
+        rngs = Generators(self._seeds)
+        self._dist = None
+        kinds, offsets, dprm = combine(plan.disturbances, n, rngs, plan.plant_rows())
+        if kinds.shape[0] > 0:
+            self._dist = (kinds, offsets, dprm)
+        counters = np.zeros(n, dtype=np.uint64)
+        if np.any(self._noise > 0):
+            counters[:] = [self._seeds[i].generate_state(1, np.uint64)[0] for i in range(n)]
+
+        self._x = np.ascontiguousarray(np.broadcast_to(x0, (n, 12))).copy()
+        rotor_speed = np.zeros((n, 4))
+        if plan.actuators == "rotors":
+            for i, p in enumerate(plan.plant_rows()):
+                rotor_speed[i] = p.hover_rotor_speed
+        self._status = np.zeros(n, dtype=np.int64)
+        self._reason = np.zeros(n, dtype=np.int64)
+        self._t_div = np.full(n, np.nan)
+        self._metrics = np.zeros((n, K.M_SIZE))
+        self._ext = np.zeros((n, 4))
+        self._pending = np.zeros(n, dtype=np.int64)
+        self._meas = np.zeros((n, 12))
+        self._run = (
+            self._x, rotor_speed, rotor_speed.copy(), np.zeros((n, 4)), np.zeros((n, self._c_size)),
+            np.zeros((n, AUX_SIZE)), np.zeros(n, dtype=np.int64), self._metrics,
+        )
+        self._outcome = (self._status, self._reason, self._t_div)
+        self._model = (self._plant_p, self._ctrl_p, self._gains, self._ref_table, self._bounds)
+        self._meas_buf = np.zeros((n, self._delay + 1, 12))
+        rows, n_save = (n if plan.n_save else 0), plan.n_save
+        self._logs = (
+            np.full((rows, n_save, 12), np.nan), np.full((rows, n_save, 4), np.nan),
+            np.full((rows, n_save, 4), np.nan), np.full((rows, n_save, 4), np.nan),
+            np.full((rows, n_save, AUX_SIZE), np.nan),
+        )
+        self._counters = counters
+        self._k = 0
+        if isinstance(plan.controller, PythonController):
+            plan.controller.reset(n, plan.nominals[0])
+        return self.state
+
+    # -- read-only views --------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Time of the current state, s."""
+        return self._k * self.plan.dt
+
+    @property
+    def state(self) -> np.ndarray:
+        """(N, 12) current true state (read-only view)."""
+        return _readonly(self._x)
+
+    @property
+    def status(self) -> np.ndarray:
+        """(N,) "ok" or "diverged"."""
+        return np.where(self._status == K.STATUS_OK, "ok", "diverged")
+
+    @property
+    def done(self) -> bool:
+        """The duration is flown, or every vehicle has stopped."""
+        return self._k >= self.plan.n_steps or not np.any(self._status == K.STATUS_OK)
+
+    @property
+    def n_vehicles(self) -> int:
+        return self.plan.n
+
+    # -- stepping ----------------------------------------------------------------------------------
+    def _sensing(self, source: int) -> tuple:
+        return (self._delay, self._meas_buf, self._noise, self._counters, self._ext, self._pending, self._meas, source)
+
+    def _kernel(self, k0: int, k1: int, source: int, work: int | None = None) -> None:
+        plan = self.plan
+        K.run_batch(
+            k0, k1, plan.n_steps, plan.dt, plan.ctrl_every, plan.save_every,
+            self._run, self._outcome, self._model, self._sensing(source), self._logs,
+            self._dist, self._mode, self._se3, self._step_fn, work=work,
+        )
+
+    def step(self, periods: int = 1, command: object | None = None) -> np.ndarray:
+        """Advance by ``periods`` control periods; see the class docstring."""
+        if not isinstance(periods, (int, np.integer)) or isinstance(periods, bool) or periods < 1:
+            raise ParameterError(f"periods must be an int >= 1, got {periods!r}")
+        plan = self.plan
+        if self._k >= plan.n_steps:
+            raise ParameterError(f"the simulation has reached its duration ({plan.duration} s); reset() it")
+        k1 = min(self._k + int(periods) * plan.ctrl_every, plan.n_steps)
+        if command is not None:
+            cmd = np.asarray(command, dtype=float)
+            if cmd.shape == (4,):
+                cmd = np.broadcast_to(cmd, (plan.n, 4))
+            if cmd.shape != (plan.n, 4):
+                raise ParameterError(f"command must have shape ({plan.n}, 4) or (4,), got {np.shape(command)}")
+            if not np.all(np.isfinite(cmd)):
+                raise ParameterError("command must be finite")
+            self._ext[:] = cmd
+            self._pending[:] = 0
+            source = K.SOURCE_COMMAND_ROTORS if plan.actuators == "rotors" else K.SOURCE_COMMAND_WRENCH
+            self._kernel(self._k, k1, source)
+        elif plan.external:
+            self._step_python(k1)
+        else:
+            self._kernel(self._k, k1, K.SOURCE_CONTROLLER)
+        self._k = k1
+        return self.state
+
+    def _step_python(self, k1: int) -> None:
+        """Python controller: the kernel pauses at each sample with the measurement."""
+        plan, ctrl = self.plan, self.plan.controller
+        assert isinstance(ctrl, PythonController)
+        ce = plan.ctrl_every
+        k = self._k
+        while k < k1:
+            run = self._status == K.STATUS_OK
+            if not run.any():
+                return
+            if not np.all(self._pending[run] == 1):  # measure at sample k
+                self._kernel(k, k1, K.SOURCE_EXTERNAL, work=0)
+                run = self._status == K.STATUS_OK
+            idx = np.flatnonzero(run)
+            j = k // ce
+            tab = self._ref_table
+            r_now = tab[idx, j] if tab.shape[0] > 1 else np.broadcast_to(tab[0, j], (idx.size, 4, 5))
+            w = np.asarray(ctrl.compute(k * plan.dt, self._meas[idx], np.ascontiguousarray(r_now)), dtype=float)
+            if w.shape != (idx.size, 4):
+                raise ParameterError(f"{type(ctrl).__name__}.compute must return shape ({idx.size}, 4), got {w.shape}")
+            self._ext[idx] = w
+            # applies the wrench from sample k and pauses at the next sample (with its measurement)
+            self._kernel(k, k1, K.SOURCE_EXTERNAL, work=idx.size * min(ce, k1 - k))
+            k = min(k + ce, k1)
+
+    def run(self) -> Simulation:
+        """Fly to the end of the duration (or until every vehicle has stopped)."""
+        if self._k < self.plan.n_steps and not self.done:
+            remaining = -(-(self.plan.n_steps - self._k) // self.plan.ctrl_every)
+            self.step(remaining)
+        elif self._k < self.plan.n_steps:  # every vehicle stopped early: the clock still ends
+            self._k = self.plan.n_steps
+        return self
+
+    # -- results -------------------------------------------------------------------------------------
+    def result(self) -> SimResult:
+        """A :class:`SimResult` of what has run: samples logged at times before ``t`` (and at
+        ``t`` once the duration is flown), the final state at ``t``, metrics up to ``t``."""
+        return build_result(self)
