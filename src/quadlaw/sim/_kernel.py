@@ -33,7 +33,7 @@ from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..model import _derivative_trig_into, _euler_trig
-from ..params import P_WMAX, P_WMIN
+from ..params import P_WMAX, P_WMIN, PACKED_SIZE
 
 # Actuator modes.
 MODE_IDEAL = 0  # wrench applied as commanded (the paper)
@@ -187,15 +187,17 @@ def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
     mt[M_LAST_E2] = e2
 
 
-@njit
+@njit_borrow
 def _run_vehicle(
     i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
+    scratch: tuple, first: bool,
 ) -> None:
     """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
 
-    The vehicle's rows are copied into local arrays first and written back at the end, so
-    the inner loop touches no row views of the batch arrays. An optional group that is None
+    The vehicle's rows are copied into the thread's scratch arrays (:func:`_scratch`) first
+    and written back at the end, so the inner loop touches no row views of the batch arrays,
+    and a call that advances many vehicles by one period allocates nothing per vehicle. An optional group that is None
     is pruned before compilation: a flight without disturbances, rotors, SE(3) or a user's
     step function compiles none of their code (about 1-2 s of first compile each).
     """
@@ -205,39 +207,45 @@ def _run_vehicle(
     delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
     if status[i] != STATUS_OK:
         return
+    p, pn, gn, y, w, uc, wc, cs, ax, mt, yt, wt, ky, ya, kw, wa, d6, wr, ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws = (
+        scratch
+    )
     dtc = dt * ctrl_every
     # Private copies of the rows the whole batch shares, so that two threads never update the
     # reference count of one shared array (its cache line would bounce between the cores).
-    p = plant_p[i if plant_p.shape[0] > 1 else 0].copy()
-    pn = ctrl_p[i if ctrl_p.shape[0] > 1 else 0].copy()
-    gn = gains[i if gains.shape[0] > 1 else 0].copy()
+    # (a row shared by the whole batch is loaded once per thread's share)
+    if first or plant_p.shape[0] > 1:
+        _load_row(p, plant_p, i if plant_p.shape[0] > 1 else 0)
+    if first or ctrl_p.shape[0] > 1:
+        _load_row(pn, ctrl_p, i if ctrl_p.shape[0] > 1 else 0)
+    if first or gains.shape[0] > 1:
+        _load_row(gn, gains, i if gains.shape[0] > 1 else 0)
     rr = ref[i if ref.shape[0] > 1 else 0]
-    r = np.empty((4, 5))
     # local state
-    y, w = x[i].copy(), rotor_speed[i].copy()
-    uc, wc = ucmd[i].copy(), rotor_cmd[i].copy()
-    cs, ax, mt = cstate[i].copy(), aux[i].copy(), metrics[i].copy()
+    _load_row(y, x, i)
+    _load_row(w, rotor_speed, i)
+    _load_row(uc, ucmd, i)
+    _load_row(wc, rotor_cmd, i)
+    _load_row(cs, cstate, i)
+    _load_row(ax, aux, i)
+    _load_row(mt, metrics, i)
     sat = sat_flags[i]
-    # scratch
-    yt, wt = np.empty(12), np.empty(4)
-    ky, ya, kw, wa = np.empty(12), np.empty(12), np.zeros(4), np.empty(4)
-    d6, wr = np.zeros(6), np.empty(4)
-    ws, wm = np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3))
-    sm, u_prev = np.empty(12), np.empty(4)
     has_noise = False
     for c in range(12):
         if noise_std[c] > 0.0:
             has_noise = True
     if dist is not None:
         kinds, offsets, dprm = dist
-        dp = dprm[i if dprm.shape[0] > 1 else 0].copy()
-        dws, Rs = np.empty(DIST_SCRATCH), np.empty((3, 3))
+        _load_row(dp, dprm, i if dprm.shape[0] > 1 else 0)
     lagged = False
     if rotors is not None:
-        M, Minv, aws = np.empty((4, 4)), np.empty((4, 4)), np.empty(ALLOC_SCRATCH)
-        _mixer_into(p, M)
-        _inverse4_into(M, Minv)
-        lagged = rotors == MODE_ROTORS  # only then do the rotor speeds have dynamics
+        mode, mixers, mixer_invs = rotors
+        lagged = mode == MODE_ROTORS  # only then do the rotor speeds have dynamics
+        q = i if mixers.shape[0] > 1 else 0
+        for a in range(4):
+            for b in range(4):
+                M[a, b] = mixers[q, a, b]
+                Minv[a, b] = mixer_invs[q, a, b]
     nb = delay + 1
     h2, h6 = 0.5 * dt, dt / 6.0
     exact = delay == 0 and not has_noise  # the controller sees y itself
@@ -384,17 +392,59 @@ def _store_row(a: np.ndarray, i: int, v: np.ndarray) -> None:
         a[i, c] = v[c]
 
 
+@njit_borrow
+def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
+    """v[:] = a[i, :], element by element."""
+    for c in range(v.shape[0]):
+        v[c] = a[i, c]
+
+
 @njit
 def _run_range(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch)."""
+    scratch = _scratch(run[4].shape[1], model[2].shape[1], dist)
+    _run_vehicles(i0, i1, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
+                  dist, rotors, se3, step_fn, scratch)
+
+
+@njit_borrow
+def _run_vehicles(
+    i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
+    scratch: tuple,
+) -> None:
+    """The vehicle loop of :func:`_run_range`, without reference counting (every array is
+    borrowed: one vehicle's advance costs no atomic counter updates)."""
+    first = True  # the scratch rows of shared parameters are not loaded yet
     for i in range(i0, i1):
-        _run_vehicle(
-            i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-            dist, rotors, se3, step_fn,
-        )
+        if outcome[0][i] == STATUS_OK:
+            _run_vehicle(
+                i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
+                dist, rotors, se3, step_fn, scratch, first,
+            )
+            first = False
+
+
+@njit
+def _scratch(n_cstate: int, n_gains: int, dist) -> tuple:
+    """Every array one vehicle's advance works in, allocated once per thread's share:
+    rows of parameters, gains and running state, RK4 stages, controller and actuator scratch."""
+    n_dist = 1
+    if dist is not None:
+        n_dist = dist[2].shape[1]
+    return (
+        np.empty(PACKED_SIZE), np.empty(PACKED_SIZE), np.empty(n_gains),  # p, pn, gn
+        np.empty(12), np.empty(4), np.empty(4), np.empty(4),  # y, w, uc, wc
+        np.empty(n_cstate), np.empty(AUX_SIZE), np.empty(M_SIZE),  # cs, ax, mt
+        np.empty(12), np.empty(4), np.empty(12), np.empty(12), np.zeros(4), np.empty(4),  # yt wt ky ya kw wa
+        np.zeros(6), np.empty(4),  # d6 (zero without disturbances), wr
+        np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3)), np.empty(12), np.empty(4), np.empty((4, 5)),  # ws wm sm u_prev r
+        np.empty(n_dist), np.empty(DIST_SCRATCH), np.empty((3, 3)),  # dp, dws, Rs
+        np.empty((4, 4)), np.empty((4, 4)), np.empty(ALLOC_SCRATCH),  # M, Minv, aws
+    )
 
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
@@ -409,8 +459,8 @@ def _threads() -> int:
 def run_batch(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple,
-    dist: tuple | None = None, rotors: int | None = None, se3: bool | None = None,
-    step_fn: object | None = None, work: int | None = None,
+    dist: tuple | None = None, rotors: tuple | None = None, se3: bool | None = None,
+    step_fn: object | None = None, work: int | None = None, entry: object | None = None,
 ) -> None:
     """Advance every running vehicle from step k0 to k1 (time k dt); see the module docstring.
 
@@ -431,10 +481,13 @@ def run_batch(
     Optional groups, None when not used (then compiled out):
 
     * dist: (kinds, offsets, prm (N or 1, L)) of :mod:`quadlaw.disturbances._kernel`;
-    * rotors: MODE_ROTORS or MODE_ROTORS_INSTANT (None: ideal actuators);
+    * rotors: (MODE_ROTORS or MODE_ROTORS_INSTANT, mixers, their inverses (P, 4, 4)) of
+      :func:`rotor_group` (None: ideal actuators);
     * se3: True for the SE(3) controller family;
     * step_fn: a user's compiled controller step (:mod:`quadlaw.control.user`).
 
+    ``entry``: :func:`compiled_entry` for these argument types (skips numba's dispatch, about
+    40 us a call with this many arguments; the Python-controller path calls once a period).
     ``work``: vehicle-steps this call will run (default N (k1 - k0)); below SERIAL_WORK the
     call runs in the calling thread. Otherwise the vehicles are split into contiguous chunks,
     CHUNKS_PER_THREAD per worker thread (``NUMBA_NUM_THREADS``), which the threads take in
@@ -449,7 +502,10 @@ def run_batch(
     if work is None:
         work = n * (k1 - k0)
     if workers <= 1 or work < SERIAL_WORK:
-        _run_range(0, n, *args)
+        if entry is not None:
+            entry(0, n, *args)
+        else:
+            _run_range(0, n, *args)
         return
     # a pool inherited through fork has no threads in the child: make a new one there
     if _POOL is None or _POOL[0] != os.getpid() or _POOL[1]._max_workers < workers:
@@ -459,6 +515,26 @@ def run_batch(
     futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args) for c in range(chunks)]
     for f in futures:
         f.result()
+
+
+def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """The rotors group for ``run_batch``: the mode and each plant row's mixer and inverse."""
+    mixers = np.empty((plant_p.shape[0], 4, 4))
+    inverses = np.empty_like(mixers)
+    for q in range(plant_p.shape[0]):
+        _mixer_into(plant_p[q], mixers[q])
+        _inverse4_into(mixers[q], inverses[q])
+    return mode, mixers, inverses
+
+
+def compiled_entry(*args: object) -> object | None:
+    """The compiled ``_run_range`` for ``(i0, i1, *args of run_batch)``'s types, or None
+    (not compiled yet, or numba disabled)."""
+    try:
+        types = tuple(_run_range.typeof_pyval(a) for a in (0, 0, *args))
+        return _run_range.overloads[types].entry_point
+    except (AttributeError, KeyError):
+        return None
 
 
 @njit_borrow

@@ -96,7 +96,7 @@ class Simulation:
         self._mode = None
         if plan.actuators == "rotors":
             lagged = plan.plants[0].motor_time_constant > 0
-            self._mode = K.MODE_ROTORS if lagged else K.MODE_ROTORS_INSTANT
+            self._mode = K.rotor_group(K.MODE_ROTORS if lagged else K.MODE_ROTORS_INSTANT, self._plant_p)
         self._noise = plan.measurement.noise_std()
         self._delay = plan.measurement.delay_steps(plan.dt)
         n_save = plan.n_save
@@ -154,6 +154,8 @@ class Simulation:
         )
         self._counters = counters
         self._k = 0
+        self._entry = None
+        self._measured_k = -1  # the sample at which the Python path holds a measurement
         if isinstance(plan.controller, PythonController):
             plan.controller.reset(n, plan.nominals[0])
         return self.state
@@ -187,13 +189,17 @@ class Simulation:
     def _sensing(self, source: int) -> tuple:
         return (self._delay, self._meas_buf, self._noise, self._counters, self._ext, self._pending, self._meas, source)
 
-    def _kernel(self, k0: int, k1: int, source: int, work: int | None = None) -> None:
+    def _kernel(self, k0: int, k1: int, source: int, work: int | None = None, fast: bool = False) -> None:
+        """One kernel call; ``fast``: reuse the compiled entry point (the per-period calls)."""
         plan = self.plan
-        K.run_batch(
+        args = (
             k0, k1, plan.n_steps, plan.dt, plan.ctrl_every, plan.save_every,
             self._run, self._outcome, self._model, self._sensing(source), self._logs,
-            self._dist, self._mode, self._se3, self._step_fn, work=work,
+            self._dist, self._mode, self._se3, self._step_fn,
         )
+        K.run_batch(*args, work=work, entry=self._entry if fast else None)
+        if fast and self._entry is None:
+            self._entry = K.compiled_entry(*args)
 
     def step(self, periods: int = 1, command: object | None = None) -> np.ndarray:
         """Advance by ``periods`` control periods; see the class docstring."""
@@ -213,6 +219,7 @@ class Simulation:
                 raise ParameterError("command must be finite")
             self._ext[:] = cmd
             self._pending[:] = 0
+            self._measured_k = -1
             source = K.SOURCE_COMMAND_ROTORS if plan.actuators == "rotors" else K.SOURCE_COMMAND_WRENCH
             self._kernel(self._k, k1, source)
         elif plan.external:
@@ -223,29 +230,47 @@ class Simulation:
         return self.state
 
     def _step_python(self, k1: int) -> None:
-        """Python controller: the kernel pauses at each sample with the measurement."""
+        """Python controller: the kernel pauses at each sample with the measurement.
+
+        One kernel call and one ``compute`` per period; while every vehicle runs, the arrays
+        handed over are the simulator's own buffers (no fancy indexing per period)."""
         plan, ctrl = self.plan, self.plan.controller
         assert isinstance(ctrl, PythonController)
-        ce = plan.ctrl_every
+        ce, n, tab = plan.ctrl_every, plan.n, self._ref_table
+        run_kernel, compute = self._kernel, ctrl.compute
+        shared_ref = np.empty((n, 4, 5))
         k = self._k
         while k < k1:
-            run = self._status == K.STATUS_OK
-            if not run.any():
-                return
-            if not np.all(self._pending[run] == 1):  # measure at sample k
-                self._kernel(k, k1, K.SOURCE_EXTERNAL, work=0)
-                run = self._status == K.STATUS_OK
-            idx = np.flatnonzero(run)
+            if self._measured_k != k:  # take the measurement at sample k
+                run_kernel(k, k1, K.SOURCE_EXTERNAL, work=0, fast=True)
+            everyone = not self._status.any()  # STATUS_OK is 0
             j = k // ce
-            tab = self._ref_table
-            r_now = tab[idx, j] if tab.shape[0] > 1 else np.broadcast_to(tab[0, j], (idx.size, 4, 5))
-            w = np.asarray(ctrl.compute(k * plan.dt, self._meas[idx], np.ascontiguousarray(r_now)), dtype=float)
-            if w.shape != (idx.size, 4):
-                raise ParameterError(f"{type(ctrl).__name__}.compute must return shape ({idx.size}, 4), got {w.shape}")
-            self._ext[idx] = w
-            # applies the wrench from sample k and pauses at the next sample (with its measurement)
-            self._kernel(k, k1, K.SOURCE_EXTERNAL, work=idx.size * min(ce, k1 - k))
+            if everyone:
+                if tab.shape[0] > 1:
+                    ref_now = tab[:, j]
+                else:
+                    shared_ref[:] = tab[0, j]
+                    ref_now = shared_ref
+                w = compute(k * plan.dt, self._meas, ref_now)
+                m = n
+            else:
+                idx = np.flatnonzero(self._status == K.STATUS_OK)
+                m = idx.size
+                if m == 0:
+                    return
+                ref_now = tab[idx, j] if tab.shape[0] > 1 else np.broadcast_to(tab[0, j], (m, 4, 5)).copy()
+                w = compute(k * plan.dt, self._meas[idx], ref_now)
+            w = np.asarray(w, dtype=float)
+            if w.shape != (m, 4):
+                raise ParameterError(f"{type(ctrl).__name__}.compute must return shape ({m}, 4), got {w.shape}")
+            if everyone:
+                self._ext[:] = w
+            else:
+                self._ext[idx] = w
+            # applies the wrench from sample k and pauses at the next sample with its measurement
+            run_kernel(k, k1, K.SOURCE_EXTERNAL, work=m * min(ce, k1 - k), fast=True)
             k = min(k + ce, k1)
+            self._measured_k = k if k < k1 else -1
 
     def run(self) -> Simulation:
         """Fly to the end of the duration (or until every vehicle has stopped)."""

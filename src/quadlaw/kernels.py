@@ -1,0 +1,32 @@
+"""Compiled building blocks for a user's step function (:class:`quadlaw.UserController`).
+
+Each is a numba function that allocates nothing, callable from inside ``@numba.njit`` code
+(and from Python, for tests). Angles in rad, Z-X-Y Euler angles (``docs/conventions.md``).
+
+* ``euler_trig(state)`` -> (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi)
+* ``limit_acceleration(ux, uy, uz, g, vertical_min, tan_tilt_max, accel_max)`` ->
+  (ux, uy, uz, flags): the explicit limits on a commanded acceleration (m/s^2);
+  ``quadlaw.AccelerationLimits().resolve(params)`` gives (vertical_min, tan_tilt_max, accel_max)
+* ``invert_thrust_attitude(ux, uy, uz, psi_c, m, g)`` -> (phi_c, theta_c, T_c): eq. (10)
+  corrected (errata E6-E8), exact for any acceleration with u_z + g > 0
+* ``invert_torque(state, u_phi, u_theta, u_psi, J, out, k)``: eq. (11),
+  tau_B = w_B x J w_B + J (A + R_w u_eta), written to out[k : k + 3]; J row-major (9,)
+* ``wrap_angle(a)`` -> a wrapped to (-pi, pi]
+* ``body_rates(phi, theta, phid, thetad, psid)`` -> w_B (3 floats, rad/s), eq. (2)
+* ``rotation_into(phi, theta, psi, R_WB)``: the body-to-world rotation (3, 3), eq. (1)
+* ``P_MASS, P_G, P_J, P_JINV``: offsets into ``QuadParams.packed`` (mass kg, gravity m/s^2,
+  inertia and its inverse row-major, kg m^2)
+"""
+
+from __future__ import annotations
+
+from .control._kernel import invert_thrust_attitude, invert_torque, limit_acceleration, wrap_angle
+from .model import _body_rates as body_rates
+from .model import _euler_trig as euler_trig
+from .model import _rotation_into as rotation_into
+from .params import P_G, P_J, P_JINV, P_MASS
+
+__all__ = [
+    "P_G", "P_J", "P_JINV", "P_MASS", "body_rates", "euler_trig", "invert_thrust_attitude",
+    "invert_torque", "limit_acceleration", "rotation_into", "wrap_angle",
+]
