@@ -17,9 +17,9 @@ from .control import (
 )
 from .control.check import ControllerCheckError, check_controller
 from .disturbances import Disturbance
-from .errors import EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
+from .errors import DivergedError, EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
 from .params import QuadParams, preset
-from .sim import DivergenceBounds, Measurement, SimResult, simulate
+from .sim import DivergenceBounds, Measurement, Reason, SimResult, Status, simulate
 
 __version__ = "0.1.0"
 
@@ -28,6 +28,7 @@ __all__ = [
     "Controller",
     "ControllerCheckError",
     "Disturbance",
+    "DivergedError",
     "DivergenceBounds",
     "EulerSingularityError",
     "Measurement",
@@ -35,7 +36,9 @@ __all__ = [
     "PythonController",
     "QuadParams",
     "QuadlawError",
+    "Reason",
     "SimResult",
+    "Status",
     "UnknownNameError",
     "check_controller",
     "invert_thrust_attitude",

@@ -23,6 +23,22 @@ class UnknownNameError(ParameterError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class DivergedError(QuadlawError):
+    """Vehicles of a run diverged, raised on request (``simulate(..., throw=True)`` or
+    :meth:`quadlaw.SimResult.raise_if_diverged`); by default a diverged run is data.
+
+    Attributes: ``vehicles`` (indices), ``t_diverged`` (s), ``reasons`` (:class:`quadlaw.Reason`
+    per listed vehicle) and ``result`` (the whole :class:`quadlaw.SimResult`, or None).
+    """
+
+    def __init__(self, message: str, *, vehicles=(), t_diverged=(), reasons=(), result=None) -> None:
+        super().__init__(message)
+        self.vehicles = list(int(i) for i in vehicles)
+        self.t_diverged = list(float(t) for t in t_diverged)
+        self.reasons = list(reasons)
+        self.result = result
+
+
 class EulerSingularityError(QuadlawError, FloatingPointError):
     """The Z-X-Y Euler-rate map is singular (``cos(phi) = 0``, det R_omega = cos phi)."""
 

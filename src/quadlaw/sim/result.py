@@ -1,25 +1,74 @@
-"""Simulation results: an object with a status per vehicle, not a tuple."""
+"""Simulation results: an object with a status per vehicle, not a tuple.
+
+Per vehicle a :class:`Status` (``ok``, ``diverged``) and a :class:`Reason` code say what
+happened; ``message`` says it in words. A diverged run is data: :meth:`SimResult.raise_if_diverged`
+turns it into a :class:`~quadlaw.errors.DivergedError` for callers that want an exception
+(``simulate(..., throw=True)``).
+
+``status`` is a NumPy *object* array whose elements are :class:`Status` members. ``Status``
+is a ``str`` enum, so the string comparisons code has always used keep working, element-wise
+and vectorized (``result.status == "ok"``, ``np.where(result.status == "diverged")``,
+``list(result.status) == ["ok", ...]``), JSON and CSV see plain ``"ok"``, and
+``result.status[i] is Status.OK`` holds. ``reason`` is a plain int64 array of :class:`Reason`
+codes (an ``IntEnum`` compares equal to its code, so ``result.reason == Reason.TILT`` is
+vectorized and the array saves without pickling; ``Reason(result.reason[i])`` names one).
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import json
+import operator
 import os
+import re
+import string
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..conventions import STATE_NAMES, WRENCH_NAMES
-from ..errors import ParameterError
+from ..errors import DivergedError, ParameterError
+
+
+class Status(enum.StrEnum):
+    """Outcome of one vehicle's flight. A ``str``: ``Status.OK == "ok"``."""
+
+    OK = "ok"
+    DIVERGED = "diverged"  # stopped by a divergence bound (see Reason)
+    # CRASHED = "crashed" is reserved for ground contact
+
+
+class Reason(enum.IntEnum):
+    """Why a vehicle was stopped: the codes of the compiled loop (``sim/_kernel.py`` REASON_*).
+
+    UNKNOWN (-1) is never produced by the simulator: it marks a diverged vehicle loaded from a
+    format-1 file whose message names no known reason.
+    """
+
+    UNKNOWN = -1
+    NONE = 0
+    NONFINITE = 1
+    TILT = 2
+    SINGULAR = 3
+    SPEED = 4
+    DISTANCE = 5
+
+    @property
+    def label(self) -> str:
+        """Lower-case name, as in tables and files (``"tilt"``)."""
+        return self.name.lower()
+
 
 REASON_TEXT = {
-    1: "the state is not finite",
-    2: "the tilt acos(cos phi cos theta) exceeded {tilt:g} deg",
-    3: "|cos phi| fell below {cos_phi:g} (Z-X-Y Euler singularity at phi = +-90 deg)",
-    4: "the speed exceeded {speed:g} m/s",
-    5: "the distance from the origin exceeded {distance:g} m",
+    Reason.NONFINITE: "the state is not finite",
+    Reason.TILT: "the tilt acos(cos phi cos theta) exceeded {tilt:g} deg",
+    Reason.SINGULAR: "|cos phi| fell below {cos_phi:g} (Z-X-Y Euler singularity at phi = +-90 deg)",
+    Reason.SPEED: "the speed exceeded {speed:g} m/s",
+    Reason.DISTANCE: "the distance from the origin exceeded {distance:g} m",
 }
 
 METRIC_NAMES = (
@@ -27,6 +76,121 @@ METRIC_NAMES = (
     "chattering_T", "chattering_tau", "peak_thrust", "rms_thrust", "peak_torque", "rms_torque",
     "n_limited",
 )
+
+FORMAT = "quadlaw.SimResult/2"
+_FORMATS = ("quadlaw.SimResult/1", FORMAT)
+# config entries that follow the "one shared entry or one per vehicle" convention of simulate
+_ONE_OR_N = ("vehicle", "reference")
+_PER_VEHICLE = "per_vehicle"  # config key: names of entries that are lists with one item per vehicle
+_NUMBER = r"[-+]?(?:\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|inf|nan)"
+
+
+def _reason_pattern(template: str) -> re.Pattern:
+    parts = []
+    for literal, field, _, _ in string.Formatter().parse(template):
+        parts.append(re.escape(literal))
+        if field is not None:
+            parts.append(_NUMBER)
+    return re.compile("".join(parts))
+
+
+_REASON_PATTERNS = [(code, _reason_pattern(text)) for code, text in REASON_TEXT.items()]
+
+
+def reason_from_message(message: str) -> Reason:
+    """The Reason a simulator message names (``"ok"`` -> NONE; no known text -> UNKNOWN).
+
+    Used to read format-1 files, which stored only the message.
+    """
+    if message == Status.OK:
+        return Reason.NONE
+    tail = message.split(" because ", 1)[-1]
+    for code, pattern in _REASON_PATTERNS:
+        if pattern.fullmatch(tail):
+            return code
+    return Reason.UNKNOWN
+
+
+def _as_status(value: Any, n: int) -> np.ndarray:
+    """(n,) object array of Status members from strings or Status members."""
+    arr = np.asarray(value)
+    if arr.shape != (n,):
+        raise ParameterError(f"status must have shape ({n},) (one per vehicle), got {arr.shape}")
+    out = np.empty(n, dtype=object)
+    if n == 0:
+        return out
+    if arr.dtype == object and all(type(s) is Status for s in arr):
+        out[:] = arr
+        return out
+    names, inverse = np.unique(arr.astype(str), return_inverse=True)
+    members = np.empty(names.size, dtype=object)
+    for k, s in enumerate(names):
+        try:
+            members[k] = Status(s)
+        except ValueError:
+            known = ", ".join(m.value for m in Status)
+            raise ParameterError(f"status must be one of {known}, got {str(s)!r}") from None
+    out[:] = members[inverse.ravel()]
+    return out
+
+
+def _as_reason(value: Any, n: int) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.shape != (n,):
+        raise ParameterError(f"reason must have shape ({n},) (one per vehicle), got {arr.shape}")
+    if arr.size and not np.issubdtype(arr.dtype, np.integer):
+        raise ParameterError(f"reason must hold integer Reason codes, got dtype {arr.dtype}")
+    codes = arr.astype(np.int64)
+    bad = ~np.isin(codes, [int(r) for r in Reason])
+    if bad.any():
+        raise ParameterError(f"reason must hold Reason codes {[int(r) for r in Reason]}, got {int(codes[bad][0])}")
+    return codes
+
+
+def _vehicle_index(idx: Any, n: int) -> np.ndarray:
+    """Normalise an int, slice, bool mask or index array into an int64 index array."""
+    if isinstance(idx, bool):
+        raise ParameterError(f"idx must be an int, a slice, a bool mask or an index array, got {idx!r}")
+    if isinstance(idx, (int, np.integer)):
+        i = operator.index(idx)
+        if not -n <= i < n:
+            raise ParameterError(f"idx must be a vehicle index in [-{n}, {n}), got {i}")
+        return np.array([i % n], dtype=np.int64)
+    if isinstance(idx, slice):
+        return np.arange(n, dtype=np.int64)[idx]
+    arr = np.asarray(idx)
+    if arr.ndim != 1:
+        raise ParameterError(f"idx must be 1-D (a bool mask or an index array), got shape {arr.shape}")
+    if arr.dtype == bool:
+        if arr.shape != (n,):
+            raise ParameterError(f"idx as a bool mask must have shape ({n},) (one per vehicle), got {arr.shape}")
+        return np.flatnonzero(arr).astype(np.int64)
+    if arr.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise ParameterError(f"idx must hold integer vehicle indices, got dtype {arr.dtype}")
+    if arr.min() < -n or arr.max() >= n:
+        bad = arr[(arr < -n) | (arr >= n)][0]
+        raise ParameterError(f"idx must hold vehicle indices in [-{n}, {n}), got {int(bad)}")
+    return (arr % n).astype(np.int64)
+
+
+def _per_vehicle_keys(config: dict[str, Any], n: int) -> list[str]:
+    """Config entries that hold one item per vehicle."""
+    keys = [k for k in config.get(_PER_VEHICLE, []) if k in config]
+    for k in _ONE_OR_N:
+        v = config.get(k)
+        if k not in keys and isinstance(v, list) and n > 1 and len(v) == n:
+            keys.append(k)
+    return keys
+
+
+def _mark_per_vehicle(config: dict[str, Any], keys: Sequence[str], n: int) -> None:
+    """Record ``keys`` as per-vehicle, except where the one-or-N convention already says so."""
+    explicit = [k for k in keys if not (k in _ONE_OR_N and n > 1)]
+    config.pop(_PER_VEHICLE, None)
+    if explicit:
+        config[_PER_VEHICLE] = sorted(explicit)
 
 
 @dataclasses.dataclass
@@ -38,11 +202,14 @@ class SimResult:
     t : (S,) s; state : (N, S, 12); wrench_cmd, wrench_applied : (N, S, 4) [N, N m];
     rotor_speed : (N, S, 4) rad/s or None (ideal actuators); attitude_cmd : (N, S, 3)
     [phi_c, theta_c, psi_c] rad; limit_flags : (N, S) int (bits: 1 vertical, 2 tilt,
-    4 thrust); reference : (S, 4, 5) or (N, S, 4, 5); final_state : (N, 12);
-    status : (N,) "ok" or "diverged"; message : list of N strings; t_diverged : (N,) s (NaN if
-    not); metrics : dict of (N,) arrays (see METRIC_NAMES); config : what was run; seeds :
-    (N,) per-vehicle SeedSequence spawn keys (replay one vehicle alone with
-    ``seed=result.seed_sequence(i)``).
+    4 thrust); reference : (S, 4, 5) shared or (N, S, 4, 5) per vehicle; final_state : (N, 12);
+    status : (N,) object array of :class:`Status` (compares equal to ``"ok"``/``"diverged"``);
+    message : list of N strings; t_diverged : (N,) s (NaN if not); metrics : dict of (N,)
+    arrays (see METRIC_NAMES); config : what was run; reason : (N,) int64 :class:`Reason`
+    codes (default: read from ``message``); seeds : per-vehicle SeedSequence spawn keys (N, k)
+    (rows padded with -1 when results with keys of different lengths were concatenated) and
+    ``seed_entropy``, one int, or a tuple of N ints after concatenating results of different
+    root seeds (replay one vehicle alone with ``seed=[result.seed_sequence(i)]``).
     """
 
     t: np.ndarray
@@ -59,8 +226,35 @@ class SimResult:
     t_diverged: np.ndarray
     metrics: dict[str, np.ndarray]
     config: dict[str, Any]
-    seed_entropy: int = 0
+    seed_entropy: int | tuple[int, ...] = 0
     spawn_keys: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 1), np.int64))
+    reason: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = self.n_vehicles
+        self.message = list(self.message)
+        if len(self.message) != n:
+            raise ParameterError(f"message must have {n} entries (one per vehicle), got {len(self.message)}")
+        self.status = _as_status(self.status, n)
+        if self.reason is None:
+            cache: dict[str, Reason] = {}
+            codes = np.zeros(n, dtype=np.int64)
+            for i in np.flatnonzero(self.status != Status.OK):
+                m = self.message[i]
+                tail = m.split(" because ", 1)[-1]
+                if tail not in cache:
+                    cache[tail] = reason_from_message(m)
+                codes[i] = cache[tail]
+            self.reason = codes
+        else:
+            self.reason = _as_reason(self.reason, n)
+        if isinstance(self.seed_entropy, (tuple, list, np.ndarray)):
+            ent = tuple(int(e) for e in self.seed_entropy)
+            if len(ent) != n:
+                raise ParameterError(f"seed_entropy as a sequence must have {n} entries (one per vehicle), got {len(ent)}")
+            self.seed_entropy = ent[0] if ent and all(e == ent[0] for e in ent) else ent
+        else:
+            self.seed_entropy = int(self.seed_entropy)
 
     # -- convenience ------------------------------------------------------------------------
     @property
@@ -70,15 +264,20 @@ class SimResult:
     @property
     def success(self) -> np.ndarray:
         """(N,) bool: the vehicle did not diverge."""
-        return self.status == "ok"
+        return self.status == Status.OK
 
     @property
     def diverged(self) -> np.ndarray:
-        return self.status == "diverged"
+        return self.status == Status.DIVERGED
+
+    def entropy_of(self, i: int) -> int:
+        """Root seed entropy of vehicle i."""
+        return self.seed_entropy if isinstance(self.seed_entropy, int) else self.seed_entropy[i]
 
     def seed_sequence(self, i: int) -> np.random.SeedSequence:
-        """The SeedSequence of vehicle i, to replay it alone (``simulate(..., seed=...)``)."""
-        return np.random.SeedSequence(self.seed_entropy, spawn_key=tuple(int(k) for k in self.spawn_keys[i]))
+        """The SeedSequence of vehicle i, to replay it alone (``simulate(..., seed=[...])``)."""
+        key = tuple(int(k) for k in self.spawn_keys[i] if k >= 0)
+        return np.random.SeedSequence(self.entropy_of(i), spawn_key=key)
 
     def reference_of(self, i: int) -> np.ndarray:
         """(S, 4, 5) reference of vehicle i."""
@@ -99,6 +298,157 @@ class SimResult:
         for i in np.flatnonzero(self.diverged)[:10]:
             lines.append(f"  vehicle {i}: {self.message[i]}")
         return "\n".join(lines)
+
+    def raise_if_diverged(self, max_listed: int = 5) -> None:
+        """Raise :class:`~quadlaw.errors.DivergedError` if any vehicle is not ok.
+
+        The message names the first ``max_listed`` such vehicles, each with its divergence
+        time and reason; the exception carries all of them (``vehicles``, ``t_diverged``,
+        ``reasons``) and this result (``result``).
+        """
+        bad = np.flatnonzero(self.status != Status.OK)
+        if bad.size == 0:
+            return
+        lines = [f"{bad.size} of {self.n_vehicles} vehicle(s) did not finish ok:"]
+        for i in bad[:max_listed]:
+            why = Reason(int(self.reason[i])).label
+            lines.append(f"  vehicle {i} ({self.status[i]}, {why}) at t = {self.t_diverged[i]:.3f} s: {self.message[i]}")
+        if bad.size > max_listed:
+            lines.append(f"  ... and {bad.size - max_listed} more (see result.message)")
+        raise DivergedError(
+            "\n".join(lines), vehicles=bad, t_diverged=self.t_diverged[bad],
+            reasons=[Reason(int(r)) for r in self.reason[bad]], result=self,
+        )
+
+    # -- batches ------------------------------------------------------------------------------
+    _PER_VEHICLE_ARRAYS = (
+        "state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd", "limit_flags",
+        "final_state", "t_diverged", "reason",
+    )
+    _LOGGED = ("state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd", "limit_flags", "reference")
+
+    def select(self, idx: int | slice | np.ndarray | Sequence[int]) -> SimResult:
+        """The vehicles ``idx`` (an int, a slice, an (N,) bool mask or an index array) as a result.
+
+        Every per-vehicle array, message, status, reason, seed and per-vehicle config entry is
+        taken; a shared (S, 4, 5) reference stays shared, a per-vehicle one stays (n, S, 4, 5)
+        even for one vehicle. An int keeps the batch axis (a result of one vehicle).
+        ``SimResult.concat([r.select(a), r.select(b)])`` equals ``r.select(concatenate([a, b]))``.
+        """
+        n = self.n_vehicles
+        ix = _vehicle_index(idx, n)
+        arrays = {k: (None if getattr(self, k) is None else getattr(self, k)[ix]) for k in self._PER_VEHICLE_ARRAYS}
+        ref = self.reference
+        if ref is not None and ref.ndim == 4:
+            ref = ref[ix]
+        config = dict(self.config)
+        keys = _per_vehicle_keys(config, n)
+        for k in keys:
+            config[k] = [config[k][i] for i in ix]
+        _mark_per_vehicle(config, keys, ix.size)
+        if "n_vehicles" in config:
+            config["n_vehicles"] = int(ix.size)
+        ent = self.seed_entropy if isinstance(self.seed_entropy, int) else tuple(self.seed_entropy[i] for i in ix)
+        keys_rows = self.spawn_keys[ix] if self.spawn_keys.shape[0] == n else self.spawn_keys
+        return SimResult(
+            t=self.t, reference=ref, status=self.status[ix], message=[self.message[i] for i in ix],
+            metrics={k: v[ix] for k, v in self.metrics.items()}, config=config,
+            seed_entropy=ent, spawn_keys=keys_rows, **arrays,
+        )
+
+    @classmethod
+    def concat(cls, results: Sequence[SimResult]) -> SimResult:
+        """One result of the vehicles of ``results``, in order.
+
+        They must share the logged time grid ``t``, the logged fields (each present in all or
+        in none) and the metric names; otherwise a ParameterError names what differs. Seeds
+        are kept per vehicle. Config entries equal in every part are kept; entries that differ
+        (or are per vehicle in some part) become lists with one item per vehicle, listed in
+        ``config["per_vehicle"]`` (``vehicle`` and ``reference`` follow simulate's convention:
+        one shared entry, or one per vehicle); ``n_vehicles`` is the total.
+        """
+        parts = list(results)
+        if not parts:
+            raise ParameterError("results must hold at least one SimResult, got none")
+        for j, r in enumerate(parts):
+            if not isinstance(r, SimResult):
+                raise ParameterError(f"results[{j}] must be a SimResult, got {type(r).__name__}")
+        first = parts[0]
+        for j, r in enumerate(parts[1:], start=1):
+            if r.t.shape != first.t.shape or not np.array_equal(r.t, first.t):
+                raise ParameterError(
+                    f"results[{j}] has a different time grid t ({r.t.size} samples"
+                    f"{f' to {r.t[-1]:g} s' if r.t.size else ''}) than results[0] ({first.t.size} samples"
+                    f"{f' to {first.t[-1]:g} s' if first.t.size else ''}); concat needs the same t"
+                )
+            for k in cls._LOGGED:
+                if (getattr(r, k) is None) != (getattr(first, k) is None):
+                    has = "has" if getattr(r, k) is not None else "has no"
+                    raise ParameterError(f"results[{j}] {has} logged {k}, unlike results[0]; concat needs the same fields")
+            if set(r.metrics) != set(first.metrics):
+                diff = sorted(set(r.metrics) ^ set(first.metrics))
+                raise ParameterError(f"results[{j}] has different metrics than results[0]: {', '.join(diff)}")
+            if (r.spawn_keys.shape[0] == r.n_vehicles) != (first.spawn_keys.shape[0] == first.n_vehicles):
+                raise ParameterError(f"results[{j}] records spawn_keys per vehicle and results[0] does not (or vice versa)")
+        sizes = [r.n_vehicles for r in parts]
+        n = sum(sizes)
+
+        def cat(name: str) -> np.ndarray | None:
+            vals = [getattr(r, name) for r in parts]
+            return None if vals[0] is None else np.concatenate(vals, axis=0)
+
+        arrays = {k: cat(k) for k in cls._PER_VEHICLE_ARRAYS}
+        refs = [r.reference for r in parts]
+        if refs[0] is None:
+            ref = None
+        elif all(x.ndim == 3 for x in refs) and all(np.array_equal(x, refs[0]) for x in refs):
+            ref = refs[0]
+        else:
+            ref = np.concatenate(
+                [x if x.ndim == 4 else np.broadcast_to(x, (m,) + x.shape) for x, m in zip(refs, sizes)], axis=0
+            )
+        status = np.concatenate([r.status for r in parts])
+        # seeds: per-vehicle entropies and spawn keys padded with -1 to a common width
+        ent = tuple(r.entropy_of(i) for r in parts for i in range(r.n_vehicles))
+        if first.spawn_keys.shape[0] == first.n_vehicles:
+            width = max(r.spawn_keys.shape[1] for r in parts)
+            spawn = np.full((n, width), -1, dtype=np.int64)
+            row = 0
+            for r in parts:
+                spawn[row : row + r.n_vehicles, : r.spawn_keys.shape[1]] = r.spawn_keys
+                row += r.n_vehicles
+        else:
+            spawn = first.spawn_keys
+        # config
+        config: dict[str, Any] = {}
+        per_vehicle: list[str] = []
+        names = list(dict.fromkeys(k for r in parts for k in r.config if k != _PER_VEHICLE))
+        per_part = [_per_vehicle_keys(r.config, r.n_vehicles) for r in parts]
+        for k in names:
+            if k == "n_vehicles":
+                config[k] = n
+                continue
+            vals = [r.config.get(k) for r in parts]
+            split = any(k in pv for pv in per_part)
+            if not split and all(v == vals[0] for v in vals):
+                config[k] = vals[0]
+                continue
+            items: list[Any] = []
+            for r, v, pv in zip(parts, vals, per_part):
+                if k in pv:
+                    items.extend(v)
+                elif k in _ONE_OR_N and isinstance(v, list) and len(v) == 1:
+                    items.extend(v * r.n_vehicles)
+                else:
+                    items.extend([v] * r.n_vehicles)
+            config[k] = items
+            per_vehicle.append(k)
+        _mark_per_vehicle(config, per_vehicle, n)
+        return cls(
+            t=first.t, reference=ref, status=status, message=[m for r in parts for m in r.message],
+            metrics={k: np.concatenate([r.metrics[k] for r in parts]) for k in first.metrics},
+            config=config, seed_entropy=ent or first.seed_entropy, spawn_keys=spawn, **arrays,
+        )
 
     # -- tables -------------------------------------------------------------------------------
     def to_pandas(self):
@@ -129,27 +479,34 @@ class SimResult:
         return pd.DataFrame(cols)
 
     def metrics_frame(self):
-        """One row per vehicle: status, message, divergence time and running metrics."""
+        """One row per vehicle: status, reason, divergence time, running metrics and message.
+
+        ``status`` holds the Status members (they print and compare as ``"ok"``...);
+        ``reason`` the lower-case Reason names (``"none"``, ``"tilt"``...), readable in a CSV.
+        """
         import pandas as pd
 
         df = pd.DataFrame({k: v for k, v in self.metrics.items()})
         df.insert(0, "vehicle", np.arange(self.n_vehicles))
         df.insert(1, "status", self.status)
-        df.insert(2, "t_diverged", self.t_diverged)
+        df.insert(2, "reason", [Reason(int(r)).label for r in self.reason])
+        df.insert(3, "t_diverged", self.t_diverged)
         df["message"] = self.message
         return df
 
     # -- files --------------------------------------------------------------------------------
     _ARRAYS = (
         "t", "state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd",
-        "limit_flags", "reference", "final_state", "t_diverged", "spawn_keys",
+        "limit_flags", "reference", "final_state", "t_diverged", "spawn_keys", "reason",
     )
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write an ``.npz`` (NumPy's open zip-of-arrays format, metadata as JSON inside).
 
-        The file is written to a temporary name and renamed, so an existing file is never
-        half-overwritten.
+        Format ``quadlaw.SimResult/2``: the arrays of :attr:`_ARRAYS` (``reason`` as int64
+        codes), ``metric_<name>`` arrays, and ``meta_json`` (status, message, config, seed
+        entropy as a decimal string or a list of them, format tag). The file is written to a
+        temporary name and renamed, so an existing file is never half-overwritten.
         """
         path = Path(path)
         if path.suffix != ".npz":
@@ -157,12 +514,13 @@ class SimResult:
         arrays = {k: getattr(self, k) for k in self._ARRAYS if getattr(self, k) is not None}
         for k, v in self.metrics.items():
             arrays[f"metric_{k}"] = v
+        ent = self.seed_entropy
         meta = {
-            "status": self.status.tolist(),
+            "status": [str(s) for s in self.status],
             "message": self.message,
             "config": self.config,
-            "seed_entropy": str(self.seed_entropy),
-            "format": "quadlaw.SimResult/1",
+            "seed_entropy": str(ent) if isinstance(ent, int) else [str(e) for e in ent],
+            "format": FORMAT,
         }
         arrays["meta_json"] = np.frombuffer(json.dumps(meta, default=str).encode(), dtype=np.uint8)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -178,18 +536,27 @@ class SimResult:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> SimResult:
-        """Read a file written by :meth:`save`."""
+        """Read a file written by :meth:`save` (format 2, or format 1 of earlier versions).
+
+        Format-1 files have no reason codes: they are read from the messages (NONE for ok
+        vehicles, the code whose text the message gives for diverged ones, UNKNOWN if none).
+        """
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(bytes(z["meta_json"]).decode())
             get = {k: (z[k] if k in z.files else None) for k in cls._ARRAYS}
             metrics = {k[len("metric_"):]: z[k] for k in z.files if k.startswith("metric_")}
+        fmt = meta.get("format")
+        if fmt not in _FORMATS:
+            raise ParameterError(f"format must be one of {', '.join(_FORMATS)}, got {fmt!r} in {os.fspath(path)}")
+        ent = meta["seed_entropy"]
         return cls(
             t=get["t"], state=get["state"], wrench_cmd=get["wrench_cmd"],
             wrench_applied=get["wrench_applied"], rotor_speed=get["rotor_speed"],
             attitude_cmd=get["attitude_cmd"], limit_flags=get["limit_flags"],
             reference=get["reference"], final_state=get["final_state"],
-            status=np.array(meta["status"]), message=list(meta["message"]),
+            status=np.array(meta["status"], dtype=str).reshape(-1), message=list(meta["message"]),
             t_diverged=get["t_diverged"], metrics=metrics, config=meta["config"],
-            seed_entropy=int(meta["seed_entropy"]),
+            seed_entropy=int(ent) if isinstance(ent, str) else tuple(int(e) for e in ent),
             spawn_keys=get["spawn_keys"] if get["spawn_keys"] is not None else np.zeros((0, 1), np.int64),
+            reason=get["reason"],
         )
