@@ -6,6 +6,14 @@ SE(3) controller, flown by one fast batched simulator.
 """
 
 from . import references as references
+from .checks import (
+    ControllerCheckError,
+    DisturbanceCheckError,
+    ReferenceCheckError,
+    check_controller,
+    check_disturbance,
+    check_reference,
+)
 from .control import (
     AccelerationLimits,
     Controller,
@@ -15,7 +23,6 @@ from .control import (
     limit_acceleration,
     make_controller,
 )
-from .control.check import ControllerCheckError, check_controller
 from .disturbances import Disturbance
 from .errors import DivergedError, EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
 from .params import QuadParams, preset
@@ -28,6 +35,7 @@ __all__ = [
     "Controller",
     "ControllerCheckError",
     "Disturbance",
+    "DisturbanceCheckError",
     "DivergedError",
     "DivergenceBounds",
     "EulerSingularityError",
@@ -36,11 +44,14 @@ __all__ = [
     "PythonController",
     "QuadParams",
     "QuadlawError",
+    "ReferenceCheckError",
     "Reason",
     "SimResult",
     "Status",
     "UnknownNameError",
     "check_controller",
+    "check_disturbance",
+    "check_reference",
     "invert_thrust_attitude",
     "invert_torque",
     "limit_acceleration",

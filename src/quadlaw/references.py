@@ -85,6 +85,8 @@ class Reference(abc.ABC):
     """Abstract trajectory reference: ``evaluate(t)`` gives ``(..., 4, 5)`` (see module doc)."""
 
     name: ClassVar[str]
+    # False if initial_state() deliberately starts away from evaluate(0) (e.g. Setpoint)
+    starts_on_reference: ClassVar[bool] = True
 
     def evaluate(self, t: float | Sequence[float] | np.ndarray) -> np.ndarray:
         """Reference at time(s) ``t`` (s): shape ``(4, 5)`` for a scalar, ``(len(t), 4, 5)`` for 1-D."""
@@ -105,6 +107,14 @@ class Reference(abc.ABC):
         """State (12,) at rest at the reference position and yaw at t = 0 (the "hover start")."""
         r = self.evaluate(0.0)
         return _rest_state(r[:3, 0], r[3, 0])
+
+    def breaks(self) -> tuple[float, ...]:
+        """Times (s) at which some column of ``evaluate`` is not differentiable (default: none).
+
+        A jump or a kink in any column, declared so that checks comparing a column with
+        differences of the previous one (:func:`quadlaw.checks.check_reference`) skip them.
+        """
+        return ()
 
     @abc.abstractmethod
     def duration_hint(self) -> float:
@@ -160,6 +170,7 @@ class Setpoint(Hover):
     """
 
     name: ClassVar[str] = "setpoint"
+    starts_on_reference: ClassVar[bool] = False
     position: Vec3 = (1.0, 0.0, 0.0)
     yaw: float = 0.0
 
@@ -216,6 +227,10 @@ class Step(Reference):
 
     def initial_state(self) -> np.ndarray:
         return _rest_state(self.start, self.yaw)
+
+    def breaks(self) -> tuple[float, ...]:
+        # a sharp step jumps; the smooth step's snap is continuous but has a kink at both ends
+        return (self.t_step,) if self.rise_time == 0.0 else (self.t_step, self.t_step + self.rise_time)
 
     def duration_hint(self) -> float:
         return max(10.0, self.t_step + self.rise_time + 5.0)
@@ -472,6 +487,10 @@ class MinimumSnap(Reference):
 
     def duration_hint(self) -> float:
         return self.times[-1] + 2.0
+
+    def breaks(self) -> tuple[float, ...]:
+        # the snap jumps to and from zero at the first and last waypoint (only 1-3 are pinned)
+        return (self.times[0], self.times[-1])
 
     def describe(self) -> str:
         return (f"{self.name} through {len(self.waypoints)} waypoints over "
