@@ -1,0 +1,81 @@
+"""The extension templates of docs/extending.md: each file imports, passes its checker,
+registers its name (a scenario can use it) and flies; the page shows the files' code."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import quadlaw
+from quadlaw import registry
+from quadlaw.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+TEMPLATES = ROOT / "examples" / "extending"
+PAGE = ROOT / "docs" / "extending.md"
+
+
+@pytest.fixture
+def template(monkeypatch):
+    """Import a template file as a module, with registries that forget it afterwards."""
+    for reg in (registry.REFERENCES, registry.DISTURBANCES):
+        monkeypatch.setattr(reg, "_entries", dict(reg._entries))
+
+    def load(stem: str):
+        name = f"quadlaw_template_{stem}"
+        spec = importlib.util.spec_from_file_location(name, TEMPLATES / f"{stem}.py")
+        module = importlib.util.module_from_spec(spec)
+        monkeypatch.setitem(sys.modules, name, module)  # dataclass type hints resolve through it
+        spec.loader.exec_module(module)
+        return module
+
+    return load
+
+
+def test_reference_template(template):
+    mod = template("my_reference")
+    result = mod.main()
+    assert result.success[0] and result.metrics["rmse"][0] < 0.1
+    assert "spiral" in registry.REFERENCES
+    # the derivative formula, independently: x = r cos(w t) has x' = r' cos - r w sin
+    ref = mod.Spiral(radius=0.3, growth=0.05, frequency=0.4)
+    t, w = 1.3, 2 * np.pi * 0.4
+    r = 0.3 + 0.05 * t
+    assert ref.evaluate(t)[0, 1] == pytest.approx(0.05 * np.cos(w * t) - r * w * np.sin(w * t), rel=1e-12)
+    sc = Scenario.from_dict({"controller": {"name": "fl-pd"},
+                             "reference": {"name": "spiral", "radius": 0.3, "growth": 0.05}, "duration": 1.0})
+    assert sc.reference == mod.Spiral(radius=0.3, growth=0.05)
+    with pytest.raises(quadlaw.ParameterError, match="frequency must be > 0 Hz"):
+        mod.Spiral(frequency=0.0)
+
+
+def test_disturbance_template(template):
+    mod = template("my_disturbance")
+    result = mod.main()
+    assert result.success[0] and result.metrics["max_error"][0] < 0.05
+    beat = mod.Beat(channel="x", amplitude=0.3)
+    assert np.array_equal(beat.bound(), [0.6, 0, 0, 0, 0, 0])
+    sc = Scenario.from_dict({"controller": {"name": "fl-pd"},
+                             "disturbance": [{"name": "beat", "channel": "x", "amplitude": 0.3}]})
+    assert sc.disturbances == (beat,)
+    with pytest.raises(quadlaw.ParameterError, match="channel must be one of"):
+        mod.Beat(channel="w")
+
+
+def _code_lines(text: str) -> set[str]:
+    return {line.split("  #")[0].strip() for line in text.splitlines()} - {""}
+
+
+@pytest.mark.parametrize("stem, head", [("my_reference", "class Spiral"), ("my_disturbance", "class Beat")])
+def test_the_page_shows_the_templates_code(stem, head):
+    page = PAGE.read_text()
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", page, re.S) if head in b]
+    assert len(blocks) == 1
+    missing = _code_lines(blocks[0]) - _code_lines((TEMPLATES / f"{stem}.py").read_text())
+    assert not missing, f"docs/extending.md shows lines that {stem}.py does not have: {missing}"
+    assert "## A controller" in page and "<!-- controller section: written with the compiled plug-in API -->" in page
