@@ -74,7 +74,7 @@ def _code_lines(text: str) -> set[str]:
 @pytest.mark.parametrize("stem, head", [("my_reference", "class Spiral"), ("my_disturbance", "class Beat")])
 def test_the_page_shows_the_templates_code(stem, head):
     page = PAGE.read_text()
-    blocks = [b for b in re.findall(r"```python\n(.*?)```", page, re.S) if head in b]
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", page, re.DOTALL) if head in b]
     assert len(blocks) == 1
     missing = _code_lines(blocks[0]) - _code_lines((TEMPLATES / f"{stem}.py").read_text())
     assert not missing, f"docs/extending.md shows lines that {stem}.py does not have: {missing}"

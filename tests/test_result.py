@@ -112,7 +112,7 @@ def test_select_then_concat_round_trips_exactly(which, request):
 
 
 def test_concat_keeps_seeds_and_config_per_vehicle(paper, tmp_path):
-    kw = dict(duration=0.5, save_every=50, measurement=quadlaw.Measurement(position_std=0.01))
+    kw = {"duration": 0.5, "save_every": 50, "measurement": quadlaw.Measurement(position_std=0.01)}
     a = quadlaw.simulate(paper, "fl-pd", Hover(), n_vehicles=2, seed=1, **kw)
     b = quadlaw.simulate(paper, "pid", Circle(), seed=2, **kw)
     c = SimResult.concat([a, b])
@@ -159,6 +159,8 @@ def test_raise_if_diverged_names_vehicles_times_and_reasons(mixed, shared):
     assert f"t = {mixed.t_diverged[1]:.3f} s" in msg and "distance from the origin" in msg
     assert info.value.vehicles == [1] and info.value.reasons == [Reason.DISTANCE]
     assert isinstance(info.value, quadlaw.QuadlawError) and info.value.result is mixed
+    with pytest.raises(quadlaw.ParameterError, match="max_listed must be an int >= 1"):
+        mixed.raise_if_diverged(max_listed=0)
 
 
 def _save_format_1(res: SimResult, path) -> None:
@@ -201,5 +203,12 @@ def test_format_2_keeps_reason_codes(mixed, tmp_path):
     weird = mixed.select([0, 1])
     weird.reason = np.array([0, int(Reason.UNKNOWN)])  # a reason the message does not give
     _same(weird, SimResult.load(weird.save(tmp_path / "w")))
-    meta = json.loads(bytes(np.load(path)["meta_json"]).decode())
+    with np.load(path) as z:
+        arrays = dict(z)
+    meta = json.loads(bytes(arrays["meta_json"]).decode())
     assert meta["format"] == "quadlaw.SimResult/2"
+    meta["format"] = "quadlaw.SimResult/9"
+    arrays["meta_json"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "future.npz", **arrays)
+    with pytest.raises(quadlaw.ParameterError, match="format must be one of quadlaw.SimResult/1, quadlaw.SimResult/2"):
+        SimResult.load(tmp_path / "future.npz")

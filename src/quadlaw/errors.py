@@ -33,8 +33,8 @@ class DivergedError(QuadlawError):
 
     def __init__(self, message: str, *, vehicles=(), t_diverged=(), reasons=(), result=None) -> None:
         super().__init__(message)
-        self.vehicles = list(int(i) for i in vehicles)
-        self.t_diverged = list(float(t) for t in t_diverged)
+        self.vehicles = [int(i) for i in vehicles]
+        self.t_diverged = [float(t) for t in t_diverged]
         self.reasons = list(reasons)
         self.result = result
 

@@ -306,6 +306,8 @@ class SimResult:
         time and reason; the exception carries all of them (``vehicles``, ``t_diverged``,
         ``reasons``) and this result (``result``).
         """
+        if isinstance(max_listed, bool) or not isinstance(max_listed, (int, np.integer)) or max_listed < 1:
+            raise ParameterError(f"max_listed must be an int >= 1, got {max_listed!r}")
         bad = np.flatnonzero(self.status != Status.OK)
         if bad.size == 0:
             return
