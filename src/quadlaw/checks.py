@@ -221,9 +221,8 @@ _ZEROABLE = {"amplitude": 0.0, "value": (0.0,) * 6}  # dataclass fields that sca
 
 
 def _samples(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Times (K,) s and ordinary flight states (K, 12)."""
-    t = np.sort(rng.uniform(0.0, T_MAX, N_SAMPLES))
-    t[:2] = 0.0, T_MAX
+    """Times (K,) s, an even grid over [0, T_MAX], and random ordinary flight states (K, 12)."""
+    t = np.linspace(0.0, T_MAX, N_SAMPLES)
     s = np.zeros((N_SAMPLES, STATE_SIZE))
     s[:, 0:3] = rng.normal(scale=2.0, size=(N_SAMPLES, 3))
     s[:, 3:5] = rng.uniform(-0.6, 0.6, size=(N_SAMPLES, 2))
@@ -272,9 +271,9 @@ def _within_bound(out: np.ndarray, b: np.ndarray, name: str, t: np.ndarray, what
 def check_disturbance(disturbance: Disturbance, params: QuadParams | None = None, *, seed: int = 0) -> None:
     """Check a disturbance on ``params`` (default: the paper preset).
 
-    1. ``evaluate`` over ``N_SAMPLES`` times in [0, ``T_MAX``] s and random flight states gives
-       a finite (K, 6) array, on ``params`` and, if ``params`` has no drag, also on a copy with
-       drag ``CHECK_DRAG`` (so that the wind kinds act);
+    1. ``evaluate`` on an even grid of ``N_SAMPLES`` times over [0, ``T_MAX``] s, with random
+       flight states, gives a finite (K, 6) array, on ``params`` and, if ``params`` has no
+       drag, also on a copy with drag ``CHECK_DRAG`` (so that the wind kinds act);
     2. ``bound()`` is (6,), >= 0 (inf: unbounded), and ``|delta| <= bound`` on every sample
        of every channel with a finite bound (channels bounded by 0 are exactly zero);
     3. it is deterministic: the same ``seed`` gives the same bits;
