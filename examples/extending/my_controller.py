@@ -22,7 +22,7 @@ KP, KV, KP_ATT, KV_ATT, LIMITS = GAINS.offsets("kp_position", "kv_position", "kp
 
 
 # 2. The step, with the documented signature; it must allocate nothing.
-@numba.njit(cache=True, nogil=True)
+@numba.njit(nogil=True)  # add cache=True to keep the compiled step on disk between processes
 def fl_pd_step(t, state, reference, params, gains, cstate, wrench, aux):
     m, g = params[P_MASS], params[P_G]
     # outer PD law per position channel: u = s_d'' - kp e - kv e'   (eqs. 13-15)

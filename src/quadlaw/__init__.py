@@ -6,6 +6,14 @@ SE(3) controller, flown by one fast batched simulator.
 """
 
 from . import references as references
+from .checks import (
+    ControllerCheckError,
+    DisturbanceCheckError,
+    ReferenceCheckError,
+    check_controller,
+    check_disturbance,
+    check_reference,
+)
 from .control import (
     AccelerationLimits,
     Controller,
@@ -15,12 +23,11 @@ from .control import (
     limit_acceleration,
     make_controller,
 )
-from .control.check import ControllerCheckError, check_controller
 from .disturbances import Disturbance
-from .errors import EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
+from .errors import DivergedError, EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
 from .params import QuadParams, preset
 from .control.user import Layout, UserController
-from .sim import DivergenceBounds, Measurement, SimResult, Simulation, simulate
+from .sim import DivergenceBounds, Measurement, Reason, SimResult, Simulation, Status, simulate
 
 __version__ = "0.1.0"
 
@@ -29,6 +36,8 @@ __all__ = [
     "Controller",
     "ControllerCheckError",
     "Disturbance",
+    "DisturbanceCheckError",
+    "DivergedError",
     "DivergenceBounds",
     "EulerSingularityError",
     "Layout",
@@ -37,11 +46,16 @@ __all__ = [
     "PythonController",
     "QuadParams",
     "QuadlawError",
+    "Reason",
+    "ReferenceCheckError",
     "SimResult",
     "Simulation",
+    "Status",
     "UnknownNameError",
     "UserController",
     "check_controller",
+    "check_disturbance",
+    "check_reference",
     "invert_thrust_attitude",
     "invert_torque",
     "limit_acceleration",

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import _kernel as K
-from .result import REASON_TEXT, SimResult
+from .result import REASON_TEXT, SimResult, Status
 
 if TYPE_CHECKING:
     from .plan import Plan
@@ -109,11 +109,12 @@ def build_result(sim: Simulation) -> SimResult:
         limit_flags=flags,
         reference=reference_log,
         final_state=sim._x.copy(),
-        status=np.where(status == K.STATUS_OK, "ok", "diverged"),
+        status=np.where(status == K.STATUS_OK, Status.OK, Status.DIVERGED),
         message=divergence_messages(plan, status, sim._reason, sim._t_div),
         t_diverged=sim._t_div.copy(),
         metrics=running_metrics(sim._metrics, k * plan.dt),
         config=config_of(plan),
         seed_entropy=sim._seeds.entropy,
         spawn_keys=sim._seeds.spawn_keys(),
+        reason=sim._reason.copy(),
     )

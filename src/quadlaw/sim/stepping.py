@@ -23,7 +23,7 @@ from ..params import QuadParams
 from . import _kernel as K
 from .assemble import build_result
 from .plan import Plan, check_initial_state, make_plan, same_object
-from .result import SimResult
+from .result import SimResult, Status
 from .seeds import Generators, Seeds
 
 MAX_LOG_BYTES = 4 * 2**30
@@ -173,8 +173,13 @@ class Simulation:
 
     @property
     def status(self) -> np.ndarray:
-        """(N,) "ok" or "diverged"."""
-        return np.where(self._status == K.STATUS_OK, "ok", "diverged")
+        """(N,) :class:`Status` per vehicle (``== "ok"`` holds)."""
+        return np.where(self._status == K.STATUS_OK, Status.OK, Status.DIVERGED)
+
+    @property
+    def reason(self) -> np.ndarray:
+        """(N,) int64 :class:`Reason` codes (0 while a vehicle runs)."""
+        return _readonly(self._reason)
 
     @property
     def done(self) -> bool:
