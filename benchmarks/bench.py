@@ -96,6 +96,47 @@ def half_diverging_s(params, controller, chunks_per_thread: int, repeats: int) -
         _kernel.CHUNKS_PER_THREAD = kept
 
 
+def user_controller_rates(params, repeats: int) -> dict[str, float] | None:
+    """N = 10 000 throughput of the user-controller template (examples/extending/my_controller.py,
+    FL+PD with zero attitude derivatives as a numba step function) and of the built-in fl-pd
+    with the same gains and option, alternating in this run; None if the tree has no template."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "extending" / "my_controller.py"
+    if not path.exists() or not hasattr(quadlaw, "UserController"):
+        return None
+    spec = importlib.util.spec_from_file_location("bench_my_controller", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    pair = {
+        "user step function": module.make_controller(2.0, 20.0),
+        "built-in fl-pd": quadlaw.make_controller(
+            "fl-pd", omega_position=2.0, omega_attitude=20.0, damping=0.9, attitude_derivatives="zero"
+        ),
+    }
+    samples: dict[str, list[float]] = {k: [] for k in pair}
+    for _ in range(repeats):
+        for label, ctrl in pair.items():
+            samples[label].append(throughput(params, ctrl, 10_000, 1)[0])
+    return {k: statistics.median(v) for k, v in samples.items()}
+
+
+def python_overhead_us(params, n: int, periods: int = 1000) -> float | None:
+    """us per control period of a do-nothing PythonController (it returns the hover wrench)
+    for N vehicles at 1 kHz: the cost of the Python path itself."""
+    import numpy as np
+
+    class Hover(quadlaw.PythonController):
+        def compute(self, t, state, reference):
+            return np.broadcast_to([params.hover_thrust, 0.0, 0.0, 0.0], (state.shape[0], 4))
+
+    run = lambda d: quadlaw.simulate(params, Hover(), "hover", duration=d, n_vehicles=n, save_every=0)  # noqa: E731
+    run(0.01)
+    return 1e6 * _median_time(lambda: run(periods * DT), 3) / periods
+
+
 def machine_probe_ns(repeats: int) -> float:
     """ns per sin+cos pair (one libm sincos) in compiled code: a yardstick for the machine's
     speed at the time of the run (a step of the plant needs twelve)."""
@@ -170,6 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     t_100 = threads / context["N=10000, control at 100 Hz"]
     controller_ns = 1e9 * (t_1k - t_100) / 0.9
     split = {"plant_ns_per_step": 1e9 * t_1k - controller_ns, "controller_ns_per_sample": controller_ns}
+    user = user_controller_rates(params, 3)
+    overhead = {f"N={n}": python_overhead_us(params, n) for n in (1, 100)}
     warm, first = cold_start_s(3 if not args.quick else 1)
     probe = machine_probe_ns(repeats)
 
@@ -185,6 +228,12 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((f"    {label}", f"{r / 1e6:.2f} M vehicle-steps/s", "context"))
     for label, t in balance.items():
         rows.append((f"    N=10000, half diverging at once, {label}", f"{t:.2f} s", "context"))
+    if user is not None:
+        for label, r in user.items():
+            rows.append((f"    N=10000, zero derivatives, {label}", f"{r / 1e6:.2f} M vehicle-steps/s",
+                         f"x{r / user['built-in fl-pd']:.2f}"))
+    for label, us in overhead.items():
+        rows.append((f"    Python path, do-nothing controller, {label}", f"{us:.1f} us/period", "overhead"))
     rows.append(("    per thread: plant per RK4 step", f"{split['plant_ns_per_step']:.0f} ns", "derived"))
     rows.append(("    per thread: controller per sample", f"{split['controller_ns_per_sample']:.0f} ns", "derived"))
     rows.append(("    machine probe: one sin+cos in compiled code", f"{probe:.1f} ns", "yardstick"))
@@ -213,6 +262,8 @@ def main(argv: list[str] | None = None) -> int:
         "cost_split_per_thread": split,
         "half_diverging_batch_s": balance,
         "machine_probe_sincos_ns": probe,
+        "user_controller_vehicle_steps_per_s": user,
+        "python_path_overhead_us_per_period": overhead,
         "config": {
             "controller": "fl-pd (closed-loop attitude derivatives)",
             "vehicle": "paper",
