@@ -207,9 +207,11 @@ def _run_vehicle(
     delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
     if status[i] != STATUS_OK:
         return
-    p, pn, gn, y, w, uc, wc, cs, ax, mt, yt, wt, ky, ya, kw, wa, d6, wr, ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws = (
-        scratch
-    )
+    # y: state (12,); om, om_cmd: rotor speeds and their commands (rad/s); u_cmd: commanded
+    # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
+    # parameters; gains_i: the controller's gains row; sm: what the controller sees
+    (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
+     ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws) = scratch
     dtc = dt * ctrl_every
     # Private copies of the rows the whole batch shares, so that two threads never update the
     # reference count of one shared array (its cache line would bounce between the cores).
@@ -219,13 +221,13 @@ def _run_vehicle(
     if first or ctrl_p.shape[0] > 1:
         _load_row(pn, ctrl_p, i if ctrl_p.shape[0] > 1 else 0)
     if first or gains.shape[0] > 1:
-        _load_row(gn, gains, i if gains.shape[0] > 1 else 0)
+        _load_row(gains_i, gains, i if gains.shape[0] > 1 else 0)
     rr = ref[i if ref.shape[0] > 1 else 0]
     # local state
     _load_row(y, x, i)
-    _load_row(w, rotor_speed, i)
-    _load_row(uc, ucmd, i)
-    _load_row(wc, rotor_cmd, i)
+    _load_row(om, rotor_speed, i)
+    _load_row(u_cmd, ucmd, i)
+    _load_row(om_cmd, rotor_cmd, i)
     _load_row(cs, cstate, i)
     _load_row(ax, aux, i)
     _load_row(mt, metrics, i)
@@ -262,19 +264,19 @@ def _run_vehicle(
                 for b in range(5):
                     r[a, b] = rr[j, a, b]
             for c in range(4):
-                u_prev[c] = uc[c]
+                u_prev[c] = u_cmd[c]
             if source == SOURCE_CONTROLLER:
                 if not exact:
                     _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
                 if se3 is not None:
-                    _se3_step(gn, pn, y if exact else sm, r, uc, ax, ws, wm)
+                    _se3_step(gains_i, pn, y if exact else sm, r, u_cmd, ax, ws, wm)
                 elif step_fn is not None:
                     if exact:
                         for c in range(12):
                             sm[c] = y[c]
-                    step_fn(t, sm, r, pn, gn, cs, uc, ax)
+                    step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax)
                 else:
-                    cascade_step(gn, pn, t, y if exact else sm, r, cs, uc, ax, trig if exact else _euler_trig(sm))
+                    cascade_step(gains_i, pn, t, y if exact else sm, r, cs, u_cmd, ax, trig if exact else _euler_trig(sm))
             elif source == SOURCE_EXTERNAL:
                 if pending[i] == 0:  # measure, hand it to the caller and wait for its command
                     _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
@@ -285,7 +287,7 @@ def _run_vehicle(
                     break
                 pending[i] = 0
                 for c in range(4):
-                    uc[c] = ext[i, c]
+                    u_cmd[c] = ext[i, c]
                 for c in range(AUX_SIZE):
                     ax[c] = 0.0
             else:  # a command overrides the controller for this call
@@ -293,28 +295,28 @@ def _run_vehicle(
                     ax[c] = 0.0
                 if source == SOURCE_COMMAND_WRENCH or rotors is None:
                     for c in range(4):
-                        uc[c] = ext[i, c]
+                        u_cmd[c] = ext[i, c]
             if rotors is not None:
                 if source == SOURCE_COMMAND_ROTORS:
                     sat = 0
                     for c in range(4):
-                        wc[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
-                        if wc[c] != ext[i, c]:
+                        om_cmd[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
+                        if om_cmd[c] != ext[i, c]:
                             sat = 1
-                    _wrench_from_speeds(M, wc, uc)
+                    _wrench_from_speeds(M, om_cmd, u_cmd)
                 else:
-                    sat = _allocate(p, Minv, uc, wc, aws)
+                    sat = _allocate(p, Minv, u_cmd, om_cmd, aws)
                 if not lagged:
                     for c in range(4):
-                        w[c] = wc[c]
-            _sample_metrics(mt, k, _position_error(y, rr, j), uc, u_prev, ax[AUX_FLAGS], sat, dtc)
+                        om[c] = om_cmd[c]
+            _sample_metrics(mt, k, _position_error(y, rr, j), u_cmd, u_prev, ax[AUX_FLAGS], sat, dtc)
         if save_every > 0:
             if k % save_every == 0:
                 if rotors is not None:
-                    _wrench_from_speeds(M, w, wr)
-                    _log(i, k // save_every, y, w, uc, wr, ax, logs)
+                    _wrench_from_speeds(M, om, u_rot)
+                    _log(i, k // save_every, y, om, u_cmd, u_rot, ax, logs)
                 else:
-                    _log(i, k // save_every, y, w, uc, uc, ax, logs)
+                    _log(i, k // save_every, y, om, u_cmd, u_cmd, ax, logs)
         # classical RK4 with the wrench (or the rotor command) held over the step; one call
         # site of the (inlined) plant derivative, stage by stage
         for c in range(12):
@@ -322,8 +324,8 @@ def _run_vehicle(
             ya[c] = y[c]
         if lagged:
             for c in range(4):
-                wt[c] = w[c]
-                wa[c] = w[c]
+                om_t[c] = om[c]
+                om_a[c] = om[c]
         for st in range(4):
             ts = t if st == 0 else (t + dt if st == 3 else t + h2)
             if st > 0:
@@ -331,14 +333,14 @@ def _run_vehicle(
             if dist is not None:
                 disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
             if rotors is None:
-                _derivative_trig_into(yt, trig, uc, p, d6, ky)
+                _derivative_trig_into(yt, trig, u_cmd, p, d6, ky)
             else:
                 if lagged:
-                    _wrench_from_speeds(M, wt, wr)
-                    _motor_derivative(p, wt, wc, kw)
+                    _wrench_from_speeds(M, om_t, u_rot)
+                    _motor_derivative(p, om_t, om_cmd, k_om)
                 else:
-                    _wrench_from_speeds(M, wc, wr)
-                _derivative_trig_into(yt, trig, wr, p, d6, ky)
+                    _wrench_from_speeds(M, om_cmd, u_rot)
+                _derivative_trig_into(yt, trig, u_rot, p, d6, ky)
             wgt = h6 if st == 0 or st == 3 else 2.0 * h6
             nxt = h2 if st < 2 else dt
             for c in range(12):
@@ -346,15 +348,15 @@ def _run_vehicle(
                 yt[c] = y[c] + nxt * ky[c]
             if lagged:
                 for c in range(4):
-                    wa[c] += wgt * kw[c]
-                    wt[c] = w[c] + nxt * kw[c]
+                    om_a[c] += wgt * k_om[c]
+                    om_t[c] = om[c] + nxt * k_om[c]
         for c in range(12):
             y[c] = ya[c]
         if lagged:
             for c in range(4):
-                w[c] = wa[c]
+                om[c] = om_a[c]
         trig = _euler_trig(y)
-        why = _check(y, w, bounds, trig[0], trig[2])
+        why = _check(y, om, bounds, trig[0], trig[2])
         phase += 1
         if phase == ctrl_every:
             phase, j = 0, j + 1
@@ -370,15 +372,15 @@ def _run_vehicle(
         _final_metrics(mt, _position_error(y, rr, rr.shape[0] - 1), (n_total - last * ctrl_every) * dt)
         if save_every > 0 and n_total % save_every == 0:
             if rotors is not None:
-                _wrench_from_speeds(M, w, wr)
-                _log(i, n_total // save_every, y, w, uc, wr, ax, logs)
+                _wrench_from_speeds(M, om, u_rot)
+                _log(i, n_total // save_every, y, om, u_cmd, u_rot, ax, logs)
             else:
-                _log(i, n_total // save_every, y, w, uc, uc, ax, logs)
+                _log(i, n_total // save_every, y, om, u_cmd, u_cmd, ax, logs)
     # element loops, not row assignment: a broadcasting setitem costs seconds of compile
     _store_row(x, i, y)
-    _store_row(rotor_speed, i, w)
-    _store_row(ucmd, i, uc)
-    _store_row(rotor_cmd, i, wc)
+    _store_row(rotor_speed, i, om)
+    _store_row(ucmd, i, u_cmd)
+    _store_row(rotor_cmd, i, om_cmd)
     _store_row(cstate, i, cs)
     _store_row(aux, i, ax)
     _store_row(metrics, i, mt)
