@@ -43,7 +43,7 @@ def _same(a: SimResult, b: SimResult) -> None:
     assert a.message == b.message and a.config == b.config and a.seed_entropy == b.seed_entropy
     assert a.metrics.keys() == b.metrics.keys()
     for k in a.metrics:
-        assert np.array_equal(a.metrics[k], b.metrics[k]), k
+        assert np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True), k
 
 
 def test_status_is_a_str_enum_that_compares_as_before(mixed):

@@ -159,3 +159,46 @@ def test_python_path_sees_the_compiled_measurement(paper, measurement):
     b = quadlaw.simulate(paper, Wrapped(), Circle(), **kw)
     assert np.array_equal(a.state, b.state) and np.array_equal(a.wrench_cmd, b.wrench_cmd)
     assert np.array_equal(a.state[0], a.state[2]) == measurement.is_ideal  # each vehicle its own draws
+
+
+INTERRUPTED = """
+import sys, quadlaw
+p = quadlaw.preset("paper")
+n, duration = int(sys.argv[1]), float(sys.argv[2])
+kw = dict(n_vehicles=n, save_every=0, control_rate=10.0)
+quadlaw.simulate(p, "fl-pd", "hover", duration=0.5, **kw)
+print("flying", flush=True)
+try:
+    quadlaw.simulate(p, "fl-pd", "hover", duration=duration, **kw)
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+    raise SystemExit(130)
+print("finished", flush=True)
+"""
+
+
+@pytest.mark.parametrize("n, duration", [(4000, 20.0), (1, 20000.0)])
+def test_ctrl_c_stops_a_long_run_promptly(tmp_path, n, duration):
+    """SIGINT during a long batch (or one long flight) stops the compiled loop: the threads read
+    a cancel flag between vehicles and every 4096 steps (the run would take > 5 s)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "interrupted.py"
+    script.write_text(INTERRUPTED)
+    proc = subprocess.Popen([sys.executable, str(script), str(n), str(duration)], stdout=subprocess.PIPE,
+                            text=True, env=os.environ)
+    try:
+        assert proc.stdout.readline().strip() == "flying"
+        time.sleep(0.5)
+        t0 = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=60)
+        waited = time.perf_counter() - t0
+    finally:
+        proc.kill()
+    assert out.strip() == "interrupted" and proc.returncode == 130
+    assert waited < 3.0, f"the run took {waited:.1f} s to stop"

@@ -202,7 +202,7 @@ def _run_vehicle(
     step function compiles none of their code (about 1-2 s of first compile each).
     """
     x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics = run
-    status, reason, t_div = outcome
+    status, reason, t_div, cancel = outcome
     plant_p, ctrl_p, gains, ref, bounds = model
     delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
     if status[i] != STATUS_OK:
@@ -255,6 +255,9 @@ def _run_vehicle(
     phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
     k_end = k1  # where this call stops: k1, the step of divergence, or a pause for a command
     for k in range(k0, k1):
+        if (k & CANCEL_EVERY) == 0 and cancel[0] != 0:  # Ctrl-C: stop here, the caller raises
+            k_end = k
+            break
         t = k * dt
         if delay > 0:
             for c in range(12):
@@ -421,7 +424,10 @@ def _run_vehicles(
     """The vehicle loop of :func:`_run_range`, without reference counting (every array is
     borrowed: one vehicle's advance costs no atomic counter updates)."""
     first = True  # the scratch rows of shared parameters are not loaded yet
+    cancel = outcome[3]
     for i in range(i0, i1):
+        if cancel[0] != 0:
+            return
         if outcome[0][i] == STATUS_OK:
             _run_vehicle(
                 i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
@@ -452,6 +458,7 @@ def _scratch(n_cstate: int, n_gains: int, dist) -> tuple:
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
 CHUNKS_PER_THREAD = 8  # load balancing across threads (a chunk costs a few microseconds to start)
 SERIAL_WORK = 4096  # vehicle-steps below which one thread is faster than the pool's hand-offs
+CANCEL_EVERY = 4095  # the loop reads the cancel flag every CANCEL_EVERY + 1 steps (a mask)
 
 
 def _threads() -> int:
@@ -470,7 +477,8 @@ def run_batch(
 
     * run: per-vehicle running state, updated in place: x (N, 12), rotor_speed, rotor_cmd,
       ucmd (N, 4), cstate (N, C), aux (N, AUX_SIZE), sat_flags (N,) int64, metrics (N, M_SIZE);
-    * outcome: status, reason (N,) int64 and t_div (N,) float;
+    * outcome: status, reason (N,) int64, t_div (N,) float and cancel (1,) int64 (non-zero:
+      stop as soon as possible; set by ``run_batch`` itself on KeyboardInterrupt);
     * model: plant_p, ctrl_p (N or 1, PACKED_SIZE), gains (N or 1, G), ref (N or 1, K + 1,
       4, 5) at the K control samples and, last, at t = n_total dt; bounds (4,);
     * sensing: what the controller sees and where its command comes from: delay in steps,
@@ -503,20 +511,37 @@ def run_batch(
     args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3, step_fn)
     if work is None:
         work = n * (k1 - k0)
-    if workers <= 1 or work < SERIAL_WORK:
+    if work < SERIAL_WORK:  # a few milliseconds at most: no hand-off
         if entry is not None:
             entry(0, n, *args)
         else:
             _run_range(0, n, *args)
         return
-    # a pool inherited through fork has no threads in the child: make a new one there
+    # Longer work runs off the main thread, even for one vehicle, so that Ctrl-C reaches the
+    # main thread at once: it raises the cancel flag, which the loop reads between vehicles and
+    # every CANCEL_EVERY + 1 steps, waits for the threads to stop and re-raises.
+    # A pool inherited through fork has no threads in the child: make a new one there.
     if _POOL is None or _POOL[0] != os.getpid() or _POOL[1]._max_workers < workers:
-        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=workers, thread_name_prefix="quadlaw"))
+        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=max(workers, _threads()), thread_name_prefix="quadlaw"))
     chunks = min(n, workers * CHUNKS_PER_THREAD)
     edges = [n * c // chunks for c in range(chunks + 1)]
     futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args) for c in range(chunks)]
-    for f in futures:
-        f.result()
+    cancel = outcome[3]
+    try:
+        for f in futures:
+            f.result()
+    except BaseException:
+        cancel[0] = 1
+        for f in futures:
+            f.cancel()
+        for f in futures:
+            if not f.cancelled():
+                try:
+                    f.result()
+                except BaseException:  # noqa: BLE001 - the first error is the one raised
+                    pass
+        cancel[0] = 0
+        raise
 
 
 def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:

@@ -25,19 +25,25 @@ def divergence_messages(plan: Plan, status: np.ndarray, reason: np.ndarray, t_di
     ]
 
 
-def running_metrics(metrics: np.ndarray, span: float) -> dict[str, np.ndarray]:
+COUNTED_METRICS = ("time_limited", "time_saturated", "n_limited")
+"""Metrics that keep their values up to a divergence; every other one is NaN for a diverged
+vehicle (a mean over a flight cut short is not a result)."""
+
+
+def running_metrics(metrics: np.ndarray, span: float, diverged: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The named metrics (N,) from the kernel's running sums (span: s flown, for rates).
 
     RMSE and IAE are trapezoid integrals of the position error over the control samples and
     the final state, as :func:`quadlaw.metrics.rmse` computes them on a log at those samples;
-    a run with no interval yet reports the error at its only sample.
+    a run with no interval yet reports the error at its only sample. With ``diverged`` (N,)
+    bool, the metrics of diverged vehicles are NaN except COUNTED_METRICS.
     """
     T = metrics[:, K.M_TIME]
     Te = np.maximum(metrics[:, K.M_EFFORT_TIME], 1e-300)
     span = max(span, 1e-300)
     with np.errstate(divide="ignore", invalid="ignore"):
         rmse = np.where(T > 0, np.sqrt(metrics[:, K.M_SSE] / np.where(T > 0, T, 1.0)), metrics[:, K.M_LAST_E])
-    return {
+    out = {
         "rmse": rmse,
         "iae": metrics[:, K.M_IAE].copy(),
         "max_error": metrics[:, K.M_MAXE].copy(),
@@ -52,6 +58,11 @@ def running_metrics(metrics: np.ndarray, span: float) -> dict[str, np.ndarray]:
         "rms_torque": np.sqrt(metrics[:, K.M_SS_TAU] / Te),
         "n_limited": metrics[:, K.M_N_LIMITED].astype(np.int64),
     }
+    if diverged is not None and diverged.any():
+        for name, values in out.items():
+            if name not in COUNTED_METRICS:
+                values[diverged] = np.nan
+    return out
 
 
 def _logged_samples(plan: Plan, k: int) -> int:
@@ -90,7 +101,8 @@ def build_result(sim: Simulation) -> SimResult:
         if plan.save_every == plan.ctrl_every and plan.n_steps % plan.ctrl_every == 0:
             reference_log = sim._ref_table[:, :m]  # the log times are the control samples
         else:
-            reference_log = np.stack([r.evaluate(t_log) for r in plan.references])
+            with np.errstate(all="ignore"):  # finite at the control samples (checked before the run)
+                reference_log = np.stack([r.evaluate(t_log) for r in plan.references])
         reference_log = reference_log[0] if len(plan.references) == 1 else reference_log
         attitude = log_aux[:, :, 0:3]
         flags = np.where(np.isnan(log_aux[:, :, 3]), -1, log_aux[:, :, 3]).astype(np.int64)
@@ -112,7 +124,7 @@ def build_result(sim: Simulation) -> SimResult:
         status=np.where(status == K.STATUS_OK, Status.OK, Status.DIVERGED),
         message=divergence_messages(plan, status, sim._reason, sim._t_div),
         t_diverged=sim._t_div.copy(),
-        metrics=running_metrics(sim._metrics, k * plan.dt),
+        metrics=running_metrics(sim._metrics, k * plan.dt, status != K.STATUS_OK),
         config=config_of(plan),
         seed_entropy=sim._seeds.entropy,
         spawn_keys=sim._seeds.spawn_keys(),

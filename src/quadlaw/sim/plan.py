@@ -20,6 +20,8 @@ from .options import DivergenceBounds, Measurement
 from .seeds import Seeds
 
 ACTUATORS = ("ideal", "rotors")
+MAX_STEPS = 2**53  # step counts stay exact in float64 and far inside int64
+MAX_VEHICLES = 10**9
 
 
 def _as_list(name: str, value: Any, kind: type) -> list:
@@ -144,7 +146,12 @@ def make_plan(
     if duration is None:
         duration = references[0].duration_hint()
     duration = check_positive("duration", duration, "s")
-    n_steps = int(round(duration / dt))
+    steps = duration / dt
+    if not steps <= MAX_STEPS:
+        raise ParameterError(
+            f"duration / dt must be at most {MAX_STEPS:.1e} steps, got {steps:.3g} (duration = {duration} s, dt = {dt} s)"
+        )
+    n_steps = int(round(steps))
     if abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ParameterError(f"duration must be a whole number of steps dt = {dt} s, got {duration}")
     if control_rate is None:
@@ -152,6 +159,11 @@ def make_plan(
     else:
         check_positive("control_rate", control_rate, "Hz")
         ratio = 1.0 / (control_rate * dt)
+        if not ratio <= MAX_STEPS:
+            raise ParameterError(
+                f"control_rate must give a control period of at most {MAX_STEPS:.1e} steps of dt = {dt} s, "
+                f"got {control_rate} Hz"
+            )
         ctrl_every = int(round(ratio))
         if ctrl_every < 1 or abs(ctrl_every - ratio) > 1e-9 * ratio:
             raise ParameterError(
@@ -159,6 +171,12 @@ def make_plan(
             )
     if not isinstance(save_every, (int, np.integer)) or isinstance(save_every, bool) or save_every < 0:
         raise ParameterError(f"save_every must be an int >= 0, got {save_every!r}")
+    if save_every > MAX_STEPS:
+        raise ParameterError(f"save_every must be <= {MAX_STEPS:.1e} steps, got {save_every!r}")
+    if n_vehicles is not None and (
+        not isinstance(n_vehicles, (int, np.integer)) or isinstance(n_vehicles, bool) or not 1 <= n_vehicles <= MAX_VEHICLES
+    ):
+        raise ParameterError(f"n_vehicles must be an int in [1, {MAX_VEHICLES}], got {n_vehicles!r}")
 
     x0 = None if initial_state is None else check_initial_state(initial_state)
     n = _batch_size(

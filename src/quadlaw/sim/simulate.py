@@ -18,9 +18,9 @@ from ..params import QuadParams
 from .options import DivergenceBounds, Measurement
 from .plan import ACTUATORS
 from .result import SimResult
-from .stepping import MAX_LOG_BYTES, Simulation
+from .stepping import Simulation
 
-__all__ = ["ACTUATORS", "MAX_LOG_BYTES", "simulate"]
+__all__ = ["ACTUATORS", "simulate"]
 
 
 def simulate(

@@ -22,17 +22,28 @@ from ..errors import ParameterError
 from ..params import QuadParams
 from . import _kernel as K
 from .assemble import build_result
+from .memory import check_memory
 from .plan import Plan, check_initial_state, make_plan, same_object
 from .result import SimResult, Status
 from .seeds import Generators, Seeds
-
-MAX_LOG_BYTES = 4 * 2**30
-
 
 def _readonly(a: np.ndarray) -> np.ndarray:
     v = a.view()
     v.flags.writeable = False
     return v
+
+
+def _check_finite_reference(table: np.ndarray, times: np.ndarray, plan: Plan) -> None:
+    """Refuse a reference whose values or derivatives are not finite at a control sample."""
+    if np.all(np.isfinite(table)):
+        return
+    v, j, a, b = (int(q[0]) for q in np.nonzero(~np.isfinite(table)))
+    ref = plan.references[v if len(plan.references) > 1 else 0]
+    what = ("value", "1st derivative", "2nd derivative", "3rd derivative", "4th derivative")[b]
+    raise ParameterError(
+        f"reference {ref.describe()}: its {what} of {('x', 'y', 'z', 'psi')[a]} is not finite at "
+        f"t = {times[j]:g} s (its parameters overflow float64)"
+    )
 
 
 class Simulation:
@@ -69,10 +80,13 @@ class Simulation:
         plan, n = self.plan, self.plan.n
         ctrl = plan.controller
         dtc = plan.control_period
+        check_memory(plan, ctrl.state_size if isinstance(ctrl, UserController) else C_SIZE)
         # reference at the control samples, then at the end (closes the error integral)
         tc = np.append(np.arange(plan.n_samples) * dtc, plan.n_steps * plan.dt)
         self._ref_times = tc
-        self._ref_table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
+        with np.errstate(all="ignore"):  # an overflow is refused below, by name
+            self._ref_table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
+        _check_finite_reference(self._ref_table, tc, plan)
         unique = plan.nominals[:1] if same_object(plan.nominals) else plan.nominals
         self._step_fn = None
         self._se3 = None
@@ -87,6 +101,12 @@ class Simulation:
                 self._se3 = True
         else:  # PythonController: the loop applies its wrench
             gains = np.zeros((1, 1))
+        if not np.all(np.isfinite(gains)):
+            row = int(np.flatnonzero(~np.all(np.isfinite(gains), axis=1))[0])
+            raise ParameterError(
+                f"controller {getattr(ctrl, 'registry_name', ctrl.name)}: its gains for vehicle "
+                f"{unique[row].name!r} are not finite (a parameter overflows); got {gains[row].tolist()}"
+            )
         self._gains = np.ascontiguousarray(gains)
         self._plant_p = np.ascontiguousarray(
             np.stack([p.packed for p in (plan.plants[:1] if same_object(plan.plants) else plan.plants)])
@@ -99,14 +119,6 @@ class Simulation:
             self._mode = K.rotor_group(K.MODE_ROTORS if lagged else K.MODE_ROTORS_INSTANT, self._plant_p)
         self._noise = plan.measurement.noise_std()
         self._delay = plan.measurement.delay_steps(plan.dt)
-        n_save = plan.n_save
-        log_bytes = (n if n_save else 0) * n_save * (12 + 4 * 4) * 8
-        if log_bytes > MAX_LOG_BYTES:
-            raise ParameterError(
-                f"save_every={plan.save_every} would log {log_bytes / 2**30:.1f} GiB for {n} vehicles x "
-                f"{n_save} samples (limit {MAX_LOG_BYTES / 2**30:.0f} GiB); use save_every=0 or a larger k"
-            )
-
     # -- state ----------------------------------------------------------------------------------
     def reset(self, seed: Any = None, state: object | None = None) -> np.ndarray:
         """Back to t = 0; see the class docstring. Returns the (read-only) state (N, 12)."""
@@ -143,7 +155,8 @@ class Simulation:
             self._x, rotor_speed, rotor_speed.copy(), np.zeros((n, 4)), np.zeros((n, self._c_size)),
             np.zeros((n, AUX_SIZE)), np.zeros(n, dtype=np.int64), self._metrics,
         )
-        self._outcome = (self._status, self._reason, self._t_div)
+        self._outcome = (self._status, self._reason, self._t_div, np.zeros(1, dtype=np.int64))
+        self._interrupted = False
         self._model = (self._plant_p, self._ctrl_p, self._gains, self._ref_table, self._bounds)
         self._meas_buf = np.zeros((n, self._delay + 1, 12))
         rows, n_save = (n if plan.n_save else 0), plan.n_save
@@ -202,7 +215,11 @@ class Simulation:
             self._run, self._outcome, self._model, self._sensing(source), self._logs,
             self._dist, self._mode, self._se3, self._step_fn,
         )
-        K.run_batch(*args, work=work, entry=self._entry if fast else None)
+        try:
+            K.run_batch(*args, work=work, entry=self._entry if fast else None)
+        except BaseException:
+            self._interrupted = True  # the vehicles may stand at different steps now
+            raise
         if fast and self._entry is None:
             self._entry = K.compiled_entry(*args)
 
@@ -211,6 +228,8 @@ class Simulation:
         if not isinstance(periods, (int, np.integer)) or isinstance(periods, bool) or periods < 1:
             raise ParameterError(f"periods must be an int >= 1, got {periods!r}")
         plan = self.plan
+        if self._interrupted:
+            raise ParameterError("the simulation was interrupted part-way through a step; reset() it")
         if self._k >= plan.n_steps:
             raise ParameterError(f"the simulation has reached its duration ({plan.duration} s); reset() it")
         k1 = min(self._k + int(periods) * plan.ctrl_every, plan.n_steps)
