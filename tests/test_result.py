@@ -70,7 +70,7 @@ def test_reason_codes_are_the_kernels(mixed):
 def test_reason_is_read_back_from_every_message_text(code):
     from quadlaw.sim.result import REASON_TEXT, reason_from_message
 
-    text = REASON_TEXT[code].format(tilt=85.0, cos_phi=0.05, speed=50.0, distance=1e3)
+    text = REASON_TEXT[code].format(tilt=85.0, cos_phi=0.05, speed=50.0, distance=1e3, crash_speed=2.0)
     assert reason_from_message(f"diverged at t = 1.234 s because {text}") is code
     assert reason_from_message("ok") is Reason.NONE
     assert reason_from_message("diverged because the battery ran out") is Reason.UNKNOWN

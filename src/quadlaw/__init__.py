@@ -27,7 +27,7 @@ from .disturbances import Disturbance
 from .errors import DivergedError, EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
 from .params import QuadParams, preset
 from .control.user import Layout, UserController
-from .sim import DivergenceBounds, Measurement, Reason, SimResult, Simulation, Status, simulate
+from .sim import DivergenceBounds, Floor, Measurement, Reason, SimResult, Simulation, Status, simulate
 
 __version__ = "0.1.0"
 
@@ -40,6 +40,7 @@ __all__ = [
     "DivergedError",
     "DivergenceBounds",
     "EulerSingularityError",
+    "Floor",
     "Layout",
     "Measurement",
     "ParameterError",

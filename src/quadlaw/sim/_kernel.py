@@ -49,7 +49,12 @@ SOURCE_COMMAND_ROTORS = 3  # ext holds rotor-speed commands (rad/s), rotor plant
 # Status and divergence reasons.
 STATUS_OK = 0
 STATUS_DIVERGED = 1
-REASON_NONE, REASON_NONFINITE, REASON_TILT, REASON_SINGULAR, REASON_SPEED, REASON_DISTANCE = range(6)
+STATUS_CRASHED = 2  # touched the floor too fast
+REASON_NONE, REASON_NONFINITE, REASON_TILT, REASON_SINGULAR, REASON_SPEED, REASON_DISTANCE, REASON_CRASH = range(7)
+
+# Floor vector (``options.Floor.packed``): height (m), contact wn (rad/s), damping, friction
+# (1/s), crash speed (m/s).
+F_HEIGHT, F_WN, F_ZETA, F_FRICTION, F_CRASH = range(5)
 
 # Bounds vector: cos(max tilt), min |cos phi|, max speed (m/s), max distance (m).
 B_TILT, B_COS_PHI, B_SPEED, B_DISTANCE = range(4)
@@ -115,6 +120,25 @@ def _check(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: flo
     if y[0] * y[0] + y[1] * y[1] + y[2] * y[2] > bounds[B_DISTANCE] ** 2:
         return REASON_DISTANCE
     return REASON_NONE
+
+
+@njit_borrow
+def _contact_into(s: np.ndarray, floor: np.ndarray, d: np.ndarray) -> None:
+    """Add the floor's contact accelerations for state s to the channel accelerations d (6,):
+    a unilateral spring-damper per unit mass below the plane, viscous friction on the
+    horizontal velocity and the Euler rates while in contact."""
+    pen = floor[F_HEIGHT] - s[2]
+    if pen <= 0.0:
+        return
+    wn = floor[F_WN]
+    a_n = wn * wn * pen - 2.0 * floor[F_ZETA] * wn * s[8]
+    if a_n > 0.0:
+        d[2] += a_n
+    mu = floor[F_FRICTION]
+    d[0] -= mu * s[6]
+    d[1] -= mu * s[7]
+    for c in range(3):
+        d[3 + c] -= mu * s[9 + c]
 
 
 @njit_borrow
@@ -190,7 +214,7 @@ def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
 @njit_borrow
 def _run_vehicle(
     i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
     scratch: tuple, first: bool,
 ) -> None:
     """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
@@ -320,6 +344,7 @@ def _run_vehicle(
                     _log(i, k // save_every, y, om, u_cmd, u_rot, ax, logs)
                 else:
                     _log(i, k // save_every, y, om, u_cmd, u_cmd, ax, logs)
+        z_before, vz_before = y[2], y[8]  # for the floor's touchdown check
         # classical RK4 with the wrench (or the rotor command) held over the step; one call
         # site of the (inlined) plant derivative, stage by stage
         for c in range(12):
@@ -335,6 +360,11 @@ def _run_vehicle(
                 trig = _euler_trig(yt)
             if dist is not None:
                 disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
+            if floor is not None:
+                if dist is None:
+                    for c in range(6):
+                        d6[c] = 0.0
+                _contact_into(yt, floor, d6)
             if rotors is None:
                 _derivative_trig_into(yt, trig, u_cmd, p, d6, ky)
             else:
@@ -369,6 +399,14 @@ def _run_vehicle(
             t_div[i] = (k + 1) * dt
             k_end = k + 1
             break
+        if floor is not None:
+            if z_before > floor[F_HEIGHT] and y[2] <= floor[F_HEIGHT]:
+                if max(-vz_before, -y[8]) > floor[F_CRASH]:
+                    status[i] = STATUS_CRASHED
+                    reason[i] = REASON_CRASH
+                    t_div[i] = (k + 1) * dt
+                    k_end = k + 1
+                    break
     if k0 < k1 and k_end == n_total and status[i] == STATUS_OK:
         # the final state closes the error integral (the table's last row is t = n_total dt)
         last = (n_total - 1) // ctrl_every  # the last control sample
@@ -407,18 +445,18 @@ def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
 @njit
 def _run_range(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch)."""
     scratch = _scratch(run[4].shape[1], model[2].shape[1], dist)
     _run_vehicles(i0, i1, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                  dist, rotors, se3, step_fn, scratch)
+                  dist, rotors, se3, step_fn, floor, scratch)
 
 
 @njit_borrow
 def _run_vehicles(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
     scratch: tuple,
 ) -> None:
     """The vehicle loop of :func:`_run_range`, without reference counting (every array is
@@ -431,7 +469,7 @@ def _run_vehicles(
         if outcome[0][i] == STATUS_OK:
             _run_vehicle(
                 i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                dist, rotors, se3, step_fn, scratch, first,
+                dist, rotors, se3, step_fn, floor, scratch, first,
             )
             first = False
 
@@ -469,7 +507,8 @@ def run_batch(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple,
     dist: tuple | None = None, rotors: tuple | None = None, se3: bool | None = None,
-    step_fn: object | None = None, work: int | None = None, entry: object | None = None,
+    step_fn: object | None = None, floor: np.ndarray | None = None, work: int | None = None,
+    entry: object | None = None,
 ) -> None:
     """Advance every running vehicle from step k0 to k1 (time k dt); see the module docstring.
 
@@ -494,7 +533,8 @@ def run_batch(
     * rotors: (MODE_ROTORS or MODE_ROTORS_INSTANT, mixers, their inverses (P, 4, 4)) of
       :func:`rotor_group` (None: ideal actuators);
     * se3: True for the SE(3) controller family;
-    * step_fn: a user's compiled controller step (:mod:`quadlaw.control.user`).
+    * step_fn: a user's compiled controller step (:mod:`quadlaw.control.user`);
+    * floor: the ground plane (``options.Floor.packed``, F_* offsets).
 
     ``entry``: :func:`compiled_entry` for these argument types (skips numba's dispatch, about
     40 us a call with this many arguments; the Python-controller path calls once a period).
@@ -508,7 +548,8 @@ def run_batch(
     global _POOL
     n = run[0].shape[0]
     workers = min(_threads(), n)
-    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3, step_fn)
+    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3, step_fn,
+            floor)
     if work is None:
         work = n * (k1 - k0)
     if work < SERIAL_WORK:  # a few milliseconds at most: no hand-off

@@ -17,10 +17,12 @@ if TYPE_CHECKING:
 def divergence_messages(plan: Plan, status: np.ndarray, reason: np.ndarray, t_div: np.ndarray) -> list[str]:
     """"ok" or "diverged at t = ... s because ..." per vehicle."""
     b = plan.bounds
-    btxt = {"tilt": b.tilt_deg, "cos_phi": b.cos_phi_min, "speed": b.speed, "distance": b.distance}
+    btxt = {"tilt": b.tilt_deg, "cos_phi": b.cos_phi_min, "speed": b.speed, "distance": b.distance,
+            "crash_speed": plan.floor.crash_speed if plan.floor is not None else float("nan")}
+    word = {K.STATUS_DIVERGED: "diverged", K.STATUS_CRASHED: "crashed"}
     return [
         "ok" if status[i] == K.STATUS_OK
-        else f"diverged at t = {t_div[i]:.3f} s because {REASON_TEXT[int(reason[i])].format(**btxt)}"
+        else f"{word[int(status[i])]} at t = {t_div[i]:.3f} s because {REASON_TEXT[int(reason[i])].format(**btxt)}"
         for i in range(status.shape[0])
     ]
 
@@ -28,6 +30,17 @@ def divergence_messages(plan: Plan, status: np.ndarray, reason: np.ndarray, t_di
 COUNTED_METRICS = ("time_limited", "time_saturated", "n_limited")
 """Metrics that keep their values up to a divergence; every other one is NaN for a diverged
 vehicle (a mean over a flight cut short is not a result)."""
+
+
+_STATUS = {K.STATUS_OK: Status.OK, K.STATUS_DIVERGED: Status.DIVERGED, K.STATUS_CRASHED: Status.CRASHED}
+
+
+def status_array(codes: np.ndarray) -> np.ndarray:
+    """(N,) object array of :class:`Status` from the kernel's status codes."""
+    out = np.empty(codes.shape[0], dtype=object)
+    for code, member in _STATUS.items():
+        out[codes == code] = member
+    return out
 
 
 def running_metrics(metrics: np.ndarray, span: float, diverged: np.ndarray | None = None) -> dict[str, np.ndarray]:
@@ -86,6 +99,7 @@ def config_of(plan: Plan) -> dict:
         "duration": plan.duration, "dt": plan.dt, "control_period": plan.control_period,
         "actuators": plan.actuators, "n_vehicles": plan.n, "save_every": plan.save_every,
         "measurement": repr(plan.measurement), "bounds": repr(plan.bounds),
+        "floor": repr(plan.floor) if plan.floor is not None else None,
     }
 
 
@@ -121,7 +135,7 @@ def build_result(sim: Simulation) -> SimResult:
         limit_flags=flags,
         reference=reference_log,
         final_state=sim._x.copy(),
-        status=np.where(status == K.STATUS_OK, Status.OK, Status.DIVERGED),
+        status=status_array(status),
         message=divergence_messages(plan, status, sim._reason, sim._t_div),
         t_diverged=sim._t_div.copy(),
         metrics=running_metrics(sim._metrics, k * plan.dt, status != K.STATUS_OK),

@@ -69,3 +69,36 @@ class Measurement:
     @property
     def is_ideal(self) -> bool:
         return self.delay == 0.0 and not np.any(self.noise_std() > 0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Floor:
+    """A ground plane at z = height with a compliant contact (off unless asked: the paper's
+    flights have no ground).
+
+    Below the plane the contact pushes up with the acceleration
+    ``wn^2 (height - z) - 2 zeta wn z'`` (only when positive: it never pulls), and damps
+    horizontal and Euler-rate motion with ``friction`` (1/s) while in contact; the same for
+    every vehicle mass (a spring-damper per unit mass: at rest the vehicle sinks g / wn^2,
+    0.4 mm by default). A vehicle that touches down faster than ``crash_speed`` (m/s) stops
+    and is reported ``crashed`` (not diverged).
+
+    height : m; contact_frequency wn : rad/s, in (0, 0.5 / dt) checked by the simulator;
+    contact_damping zeta : > 0; friction : 1/s >= 0; crash_speed : m/s > 0.
+    """
+
+    height: float = 0.0
+    contact_frequency: float = 150.0
+    contact_damping: float = 1.0
+    friction: float = 20.0
+    crash_speed: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_range("height", self.height, -1e6, 1e6, "m")
+        check_positive("contact_frequency", self.contact_frequency, "rad/s")
+        check_positive("contact_damping", self.contact_damping)
+        check_nonnegative("friction", self.friction, "1/s")
+        check_positive("crash_speed", self.crash_speed, "m/s")
+
+    def packed(self) -> np.ndarray:
+        return np.array([self.height, self.contact_frequency, self.contact_damping, self.friction, self.crash_speed])

@@ -16,7 +16,7 @@ from ..disturbances.base import Disturbance
 from ..errors import ParameterError, check_positive
 from ..params import QuadParams
 from ..registry import CONTROLLERS, REFERENCES
-from .options import DivergenceBounds, Measurement
+from .options import DivergenceBounds, Floor, Measurement
 from .seeds import Seeds
 
 ACTUATORS = ("ideal", "rotors")
@@ -72,6 +72,7 @@ class Plan:
     n: int
     initial_state: np.ndarray | None
     seed: Any
+    floor: Floor | None = None
 
     @property
     def control_period(self) -> float:
@@ -115,6 +116,7 @@ def make_plan(
     save_every: int = 1,
     bounds: DivergenceBounds | None = None,
     seed: Any = 0,
+    floor: Floor | bool | None = None,
 ) -> Plan:
     """Check the arguments of :func:`quadlaw.simulate` (documented there) into a Plan."""
     plants = _as_list("vehicle", vehicle, QuadParams)
@@ -190,11 +192,23 @@ def make_plan(
         if any(lagged) and not all(lagged):
             raise ParameterError("a batch must not mix motor_time_constant = 0 and > 0 vehicles")
     Seeds(seed, n)  # checks the seed's type before anything runs
+    if floor is True:
+        floor = Floor()
+    elif floor is False:
+        floor = None
+    if floor is not None:
+        if not isinstance(floor, Floor):
+            raise ParameterError(f"floor must be True, False, None or a Floor, got {type(floor).__name__}")
+        if floor.contact_frequency * dt > 0.5:
+            raise ParameterError(
+                f"floor contact_frequency * dt must be <= 0.5 for RK4 on the contact, got "
+                f"{floor.contact_frequency} rad/s * {dt} s"
+            )
     return Plan(
         plants=plants, nominals=nominals, controller=controller, references=references,
         disturbances=disturbances, measurement=measurement, bounds=bounds, actuators=actuators,
         dt=dt, duration=duration, n_steps=n_steps, ctrl_every=ctrl_every, save_every=int(save_every),
-        n=n, initial_state=x0, seed=seed,
+        n=n, initial_state=x0, seed=seed, floor=floor,
     )
 
 

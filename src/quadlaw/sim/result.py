@@ -39,7 +39,7 @@ class Status(enum.StrEnum):
 
     OK = "ok"
     DIVERGED = "diverged"  # stopped by a divergence bound (see Reason)
-    # CRASHED = "crashed" is reserved for ground contact
+    CRASHED = "crashed"  # touched the floor faster than its crash speed (``floor=``)
 
 
 class Reason(enum.IntEnum):
@@ -56,6 +56,7 @@ class Reason(enum.IntEnum):
     SINGULAR = 3
     SPEED = 4
     DISTANCE = 5
+    CRASH = 6
 
     @property
     def label(self) -> str:
@@ -69,6 +70,7 @@ REASON_TEXT = {
     Reason.SINGULAR: "|cos phi| fell below {cos_phi:g} (Z-X-Y Euler singularity at phi = +-90 deg)",
     Reason.SPEED: "the speed exceeded {speed:g} m/s",
     Reason.DISTANCE: "the distance from the origin exceeded {distance:g} m",
+    Reason.CRASH: "it touched the floor faster than {crash_speed:g} m/s",
 }
 
 METRIC_NAMES = (
@@ -268,7 +270,13 @@ class SimResult:
 
     @property
     def diverged(self) -> np.ndarray:
+        """(N,) bool: stopped by a divergence bound."""
         return self.status == Status.DIVERGED
+
+    @property
+    def crashed(self) -> np.ndarray:
+        """(N,) bool: touched the floor faster than its crash speed."""
+        return self.status == Status.CRASHED
 
     def entropy_of(self, i: int) -> int:
         """Root seed entropy of vehicle i."""
@@ -294,8 +302,9 @@ class SimResult:
     def summary(self) -> str:
         """A few lines: how many vehicles ran, diverged, and why."""
         n_div = int(self.diverged.sum())
-        lines = [f"{self.n_vehicles} vehicle(s), {n_div} diverged"]
-        for i in np.flatnonzero(self.diverged)[:10]:
+        n_crash = int(self.crashed.sum())
+        lines = [f"{self.n_vehicles} vehicle(s), {n_div} diverged" + (f", {n_crash} crashed" if n_crash else "")]
+        for i in np.flatnonzero(self.status != Status.OK)[:10]:
             lines.append(f"  vehicle {i}: {self.message[i]}")
         return "\n".join(lines)
 

@@ -15,7 +15,7 @@ from .. import references as refs
 from ..control.controllers import Controller
 from ..disturbances.base import Disturbance
 from ..params import QuadParams
-from .options import DivergenceBounds, Measurement
+from .options import DivergenceBounds, Floor, Measurement
 from .plan import ACTUATORS
 from .result import SimResult
 from .stepping import Simulation
@@ -40,6 +40,7 @@ def simulate(
     save_every: int = 1,
     bounds: DivergenceBounds | None = None,
     seed: Any = 0,
+    floor: Floor | bool | None = None,
     throw: bool = False,
 ) -> SimResult:
     """Fly ``controller`` on ``vehicle`` along ``reference`` under ``disturbance``.
@@ -62,7 +63,9 @@ def simulate(
     save_every : log every k-th step (1 = every step); 0 keeps only the final state and the
         running metrics (for large batches).
     bounds : DivergenceBounds; seed : int, SeedSequence, or a list of N SeedSequences.
-    throw : raise :class:`quadlaw.DivergedError` if any vehicle diverged.
+    floor : True or a :class:`Floor`: a ground plane with contact (off by default, as in the
+        paper); touching down too fast is reported as ``crashed``.
+    throw : raise :class:`quadlaw.DivergedError` if any vehicle diverged or crashed.
 
     Same seed, same result, bit for bit. A vehicle that diverges is stopped and reported in
     ``result.status`` / ``result.message``; the rest of the batch goes on.
@@ -70,7 +73,7 @@ def simulate(
     sim = Simulation(
         vehicle, controller, reference, disturbance, duration=duration, dt=dt, control_rate=control_rate,
         initial_state=initial_state, n_vehicles=n_vehicles, actuators=actuators, nominal=nominal,
-        measurement=measurement, save_every=save_every, bounds=bounds, seed=seed,
+        measurement=measurement, save_every=save_every, bounds=bounds, seed=seed, floor=floor,
     )
     result = sim.run().result()
     if throw:

@@ -21,10 +21,10 @@ from ..disturbances.base import Disturbance, combine
 from ..errors import ParameterError
 from ..params import QuadParams
 from . import _kernel as K
-from .assemble import build_result
+from .assemble import build_result, status_array
 from .memory import check_memory
 from .plan import Plan, check_initial_state, make_plan, same_object
-from .result import SimResult, Status
+from .result import SimResult
 from .seeds import Generators, Seeds
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -117,6 +117,7 @@ class Simulation:
         if plan.actuators == "rotors":
             lagged = plan.plants[0].motor_time_constant > 0
             self._mode = K.rotor_group(K.MODE_ROTORS if lagged else K.MODE_ROTORS_INSTANT, self._plant_p)
+        self._floor = None if plan.floor is None else plan.floor.packed()
         self._noise = plan.measurement.noise_std()
         self._delay = plan.measurement.delay_steps(plan.dt)
     # -- state ----------------------------------------------------------------------------------
@@ -187,7 +188,7 @@ class Simulation:
     @property
     def status(self) -> np.ndarray:
         """(N,) :class:`Status` per vehicle (``== "ok"`` holds)."""
-        return np.where(self._status == K.STATUS_OK, Status.OK, Status.DIVERGED)
+        return status_array(self._status)
 
     @property
     def reason(self) -> np.ndarray:
@@ -213,7 +214,7 @@ class Simulation:
         args = (
             k0, k1, plan.n_steps, plan.dt, plan.ctrl_every, plan.save_every,
             self._run, self._outcome, self._model, self._sensing(source), self._logs,
-            self._dist, self._mode, self._se3, self._step_fn,
+            self._dist, self._mode, self._se3, self._step_fn, self._floor,
         )
         try:
             K.run_batch(*args, work=work, entry=self._entry if fast else None)
