@@ -28,7 +28,8 @@ def _source_hash() -> str:
     root = Path(__file__).parent
     for path in sorted(root.rglob("*.py")):
         text = path.read_bytes()
-        if b"njit" in text or path.name in ("layout.py", "params.py"):
+        # compiled code, or the declarations whose generated offsets and codes it inlines
+        if b"njit" in text or b"Layout(" in text or path.name in ("layout.py", "params.py"):
             h.update(str(path.relative_to(root)).encode())
             h.update(text)
     return h.hexdigest()[:16]

@@ -2,8 +2,8 @@
 the paper's linearized-model PID baseline (and an LQR-tuned variant), and geometric SE(3).
 
 A built-in controller is a frozen, validated dataclass. ``spec(params, dt)`` turns it into the
-flat gains vector (``layout.G_*``) that the compiled loop runs, so built-ins stay on the fast
-path. A user's own controller subclasses :class:`PythonController` and runs on a slower path.
+flat gains vector that the compiled loop runs, packed by name into its family's declared
+layout (``layout.GAINS_LAYOUTS``), so built-ins stay on the fast path. A user's own controller subclasses :class:`PythonController` and runs on a slower path.
 Defaults come from :mod:`quadlaw.control.gains`.
 """
 
@@ -20,7 +20,9 @@ from ..params import QuadParams
 from ..registry import CONTROLLERS
 from . import gains as G
 from . import layout as L
+from .families import FAMILIES
 from .inversion import AccelerationLimits
+from .laws import LAWS
 
 DEFAULT_ATTITUDE_DERIVATIVES = "closed-loop"
 """Default source of the commanded-attitude derivatives (chosen by measurement; see docs)."""
@@ -110,10 +112,14 @@ class _Cascade(CompiledController):
     def bandwidths(self, params: QuadParams) -> G.Bandwidths:
         return G.Bandwidths.resolve(params, self.omega_position, self.omega_attitude, self.damping)
 
-    def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
-        """Law parameters (CHAN_SIZE,) of one channel of ``group`` ('position'/'attitude')."""
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> dict[str, float]:
+        """Law parameters of one channel of ``group`` ('position'/'attitude'), by the names
+        its law declares (``LAWS.by_code(law).params``)."""
         kp, kv = G.pd_gains(omega, self.damping)
-        return [kp, kv]
+        return {"kp": kp, "kv": kv}
+
+    def _law(self, group: str):
+        return LAWS.by_code(self.position_law if group == "position" else self.attitude_law)
 
     def spec(self, params: QuadParams, dt: float) -> np.ndarray:
         check_positive("dt", dt, "s")
@@ -123,25 +129,30 @@ class _Cascade(CompiledController):
                 f"filter_bandwidth * control period must be < 0.5 for the sampled filter, got "
                 f"{self.filter_bandwidth} rad/s * {dt} s"
             )
-        g = np.zeros(L.G_SIZE)
-        g[L.G_FAMILY] = self.family
-        g[L.G_POS_LAW] = self.position_law
-        g[L.G_ATT_LAW] = self.attitude_law
-        g[L.G_DERIV] = _derivative_code(self.attitude_derivatives)
-        g[L.G_FILTER_WN] = self.filter_bandwidth
-        g[L.G_DT] = dt
-        g[L.G_VERT_MIN], g[L.G_TILT_MAX], g[L.G_ACCEL_MAX] = self.limits.resolve(params)
-        g[L.G_I_MAX] = 0.0
-        for ch in range(6):
+        vert_min, tan_tilt_max, accel_max = self.limits.resolve(params)
+        values: dict[str, Any] = {
+            "family": self.family,
+            "dt": dt,
+            "vert_min": vert_min,
+            "tilt_max": tan_tilt_max,
+            "accel_max": accel_max,
+            "position_law": self.position_law,
+            "attitude_law": self.attitude_law,
+            "derivatives": _derivative_code(self.attitude_derivatives),
+            "filter_wn": self.filter_bandwidth,
+            "ki": 0.0,
+            "i_max": 0.0,
+            "i_band": 0.0,
+        }
+        for ch, channel in enumerate(L.CHANNELS):
             group, omega = ("position", bw.omega_position) if ch < 3 else ("attitude", bw.omega_attitude)
-            vals = self._channel_params(params, group, omega)
-            k = L.G_CHAN + ch * L.CHAN_SIZE
-            g[k : k + len(vals)] = vals
-        self._extra_spec(params, bw, g)
-        return g
+            law_params = self._law(group).params
+            values[channel] = law_params.pack(self._channel_params(params, group, omega), out=np.zeros(L.CHAN_SIZE))
+        self._extra_spec(params, bw, values)
+        return FAMILIES.by_code(self.family).gains.pack(values, out=np.zeros(L.G_SIZE))
 
-    def _extra_spec(self, params: QuadParams, bw: G.Bandwidths, g: np.ndarray) -> None:
-        """Hook for subclasses (integrator gains)."""
+    def _extra_spec(self, params: QuadParams, bw: G.Bandwidths, values: dict[str, Any]) -> None:
+        """Hook for subclasses (integrator gains): update the named gains ``values``."""
 
     def gains_table(self, params: QuadParams) -> dict[str, Any]:
         bw = self.bandwidths(params)
@@ -151,19 +162,10 @@ class _Cascade(CompiledController):
             "damping": bw.damping,
             "attitude derivatives": self.attitude_derivatives,
         }
-        names = {
-            L.LAW_PD: ("kp", "kv"),
-            L.LAW_BACKSTEPPING: ("c", "kappa", "Delta", "eta_o", "eps"),
-            L.LAW_SMC: ("alpha", "Delta", "beta_o", "eps"),
-            L.LAW_SMC_EQ: ("alpha", "Delta", "beta_o", "eps"),
-        }
-        for group, omega, law in (
-            ("position", bw.omega_position, self.position_law),
-            ("attitude", bw.omega_attitude, self.attitude_law),
-        ):
+        for group, omega in (("position", bw.omega_position), ("attitude", bw.omega_attitude)):
             vals = self._channel_params(params, group, omega)
-            for n, v in zip(names[law], vals):
-                out[f"{group} {n}"] = round(float(v), 6)
+            for n in self._law(group).params.names:  # the law's declared order
+                out[f"{group} {n}"] = round(float(vals[n]), 6)
         return out
 
 
@@ -204,7 +206,7 @@ class FeedbackLinearizationBackstepping(_Cascade):
             if getattr(self, f) is not None:
                 check_positive(f, getattr(self, f))
 
-    def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> dict[str, float]:
         kp, kv = G.pd_gains(omega, self.damping)
         c, kappa = G.backstepping_constants(kp, kv)
         delta = getattr(self, f"delta_{group}")
@@ -213,7 +215,7 @@ class FeedbackLinearizationBackstepping(_Cascade):
         if eps is None:  # fixed by the default bound, so that a larger Delta really adds gain
             eta_default = getattr(G, f"DEFAULT_DELTA_{group.upper()}") + eta_o
             eps = eta_default * eta_default / kappa
-        return [c, kappa, delta, eta_o, eps]
+        return {"c": c, "kappa": kappa, "Delta": delta, "eta_o": eta_o, "eps": eps}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -257,19 +259,20 @@ class FeedbackLinearizationSlidingMode(_Cascade):
     def registry_name(self) -> str:
         return self.describe()
 
-    def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> dict[str, float]:
         delta = getattr(self, f"delta_{group}")
         beta_o = getattr(self, f"beta_o_{group}")
         eps = getattr(self, f"eps_{group}")
         if eps is None:  # fixed by the default bound, so that a larger Delta really adds gain
             eps = (getattr(G, f"DEFAULT_DELTA_{group.upper()}") + beta_o) / (4.0 * omega)
-        return [omega, delta, beta_o, eps]
+        return {"alpha": omega, "Delta": delta, "beta_o": beta_o, "eps": eps}
 
     def spec(self, params: QuadParams, dt: float) -> np.ndarray:
         g = super().spec(params, dt)
         bw = self.bandwidths(params)
         for group, omega in (("position", bw.omega_position), ("attitude", bw.omega_attitude)):
-            alpha, delta, beta_o, eps = self._channel_params(params, group, omega)
+            prm = self._channel_params(params, group, omega)
+            delta, beta_o, eps = prm["Delta"], prm["beta_o"], prm["eps"]
             if (delta + beta_o) / eps * dt > 0.5:
                 raise ParameterError(
                     f"sliding mode {group}: (Delta + beta_o) / eps * dt must be <= 0.5 for the "
@@ -304,12 +307,12 @@ class SmallAnglePID(_Cascade):
     def _position_pd(self, params: QuadParams, omega: float) -> tuple[float, float]:
         return G.pd_gains(omega, self.damping)
 
-    def _extra_spec(self, params: QuadParams, bw: G.Bandwidths, g: np.ndarray) -> None:
+    def _extra_spec(self, params: QuadParams, bw: G.Bandwidths, values: dict[str, Any]) -> None:
         kp, _ = self._position_pd(params, bw.omega_position)
         ki = kp * bw.omega_position / self.integrator_ratio
-        g[L.G_KI : L.G_KI + 3] = ki
-        g[L.G_I_MAX] = 0.3 * params.g / ki
-        g[L.G_I_BAND] = self.integrator_band
+        values["ki"] = ki
+        values["i_max"] = 0.3 * params.g / ki
+        values["i_band"] = self.integrator_band
 
     def gains_table(self, params: QuadParams) -> dict[str, Any]:
         out = super().gains_table(params)
@@ -365,8 +368,9 @@ class LQRTunedPID(SmallAnglePID):
         K, _, _ = control.lqr(A[np.ix_(idx, idx)], b, np.diag([1 / e**2, 1 / v**2]), np.array([[(gain / u) ** 2]]))
         return float(K[0, 0]) * gain, float(K[0, 1]) * gain
 
-    def _channel_params(self, params: QuadParams, group: str, omega: float) -> list[float]:
-        return list(self._lqr(group, params))
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> dict[str, float]:
+        kp, kv = self._lqr(group, params)
+        return {"kp": kp, "kv": kv}
 
     def _position_pd(self, params: QuadParams, omega: float) -> tuple[float, float]:
         return self._lqr("position", params)
@@ -412,17 +416,13 @@ class GeometricSE3(CompiledController):
     def spec(self, params: QuadParams, dt: float) -> np.ndarray:
         check_positive("dt", dt, "s")
         bw = G.Bandwidths.resolve(params, self.omega_position, self.omega_attitude, self.damping)
-        g = np.zeros(L.G_SIZE)
-        g[L.G_FAMILY] = L.FAMILY_SE3
-        g[L.G_DT] = dt
-        g[L.G_VERT_MIN], g[L.G_TILT_MAX], g[L.G_ACCEL_MAX] = self.limits.resolve(params)
+        vert_min, tan_tilt_max, accel_max = self.limits.resolve(params)
         kx, kv = G.pd_gains(bw.omega_position, bw.damping)
         kr, kw = G.pd_gains(bw.omega_attitude, bw.damping)
-        g[L.G_SE3 : L.G_SE3 + 3] = kx
-        g[L.G_SE3 + 3 : L.G_SE3 + 6] = kv
-        g[L.G_SE3 + 6 : L.G_SE3 + 9] = kr
-        g[L.G_SE3 + 9 : L.G_SE3 + 12] = kw
-        return g
+        return FAMILIES.by_code(L.FAMILY_SE3).gains.pack(
+            family=L.FAMILY_SE3, dt=dt, vert_min=vert_min, tilt_max=tan_tilt_max, accel_max=accel_max,
+            kx=kx, kv=kv, kR=kr, kw=kw, out=np.zeros(L.G_SIZE),
+        )
 
     def gains_table(self, params: QuadParams) -> dict[str, Any]:
         bw = G.Bandwidths.resolve(params, self.omega_position, self.omega_attitude, self.damping)

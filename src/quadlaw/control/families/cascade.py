@@ -1,0 +1,245 @@
+"""The cascade families, ``fl`` (exact feedback linearization) and ``small-angle`` (the PID):
+their shared gains block and state, and the compiled cascade step.
+
+Position law on x y z (an outer law per channel, plus integral action), explicit limits,
+the family's attitude map, the commanded attitude's derivatives, an outer law per attitude
+channel, the family's torque map. The two families differ only in their maps
+(``fl.py``, ``small_angle.py``) and in integral action (the small-angle family's).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..._jit import njit_borrow
+from ...layout import Field, Layout
+from ...model import _body_rates_cs, _rotation_columns_cs
+from ...params import P_G, P_J, P_MASS
+from ..laws import CHAN_SIZE, outer_law, outer_law_jet
+from . import fl, small_angle
+from .base import (
+    AUX_FLAGS,
+    AUX_PHI_C,
+    AUX_PSI_C,
+    AUX_THETA_C,
+    FAMILIES,
+    G_ACCEL_MAX,
+    G_DT,
+    G_FAMILY,
+    G_TILT_MAX,
+    G_VERT_MIN,
+    HEADER,
+    Family,
+)
+from .limits import limit_acceleration, limit_acceleration_jet
+
+FAMILY_FL = fl.CODE
+FAMILY_SMALL_ANGLE = small_angle.CODE
+
+# Sources of the commanded attitude's derivatives (phi_c, theta_c) for the attitude loop.
+DERIV_NAMES = ("zero", "flat", "closed-loop", "filter")
+DERIV_ZERO, DERIV_FLAT, DERIV_CLOSED_LOOP, DERIV_FILTER = range(len(DERIV_NAMES))
+
+CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
+
+BLOCK = Layout(
+    "cascade gains",
+    [
+        Field("position_law", 1, "", "outer-law code on x y z (LAWS)"),
+        Field("attitude_law", 1, "", "outer-law code on phi theta psi (LAWS)"),
+        Field("derivatives", 1, "", "source of the commanded attitude's derivatives (DERIV_NAMES)"),
+        Field("filter_wn", 1, "rad/s", "bandwidth of the dirty-derivative filter"),
+        Field("ki", 3, "1/s^3", "integral gains on x y z (0: none)"),
+        Field("i_max", 1, "m s", "anti-windup clamp on each position-error integral"),
+        Field("i_band", 1, "m", "integrate a position error only while |e| < this"),
+        *(Field(c, CHAN_SIZE, "", f"{c} channel: the outer law's parameters (its PARAMS)") for c in CHANNELS),
+    ],
+    start=HEADER.stop,
+)
+GAINS = HEADER + BLOCK
+G_POS_LAW = BLOCK.offset("position_law")
+G_ATT_LAW = BLOCK.offset("attitude_law")
+G_DERIV = BLOCK.offset("derivatives")
+G_FILTER_WN = BLOCK.offset("filter_wn")
+G_KI = BLOCK.offset("ki")
+G_I_MAX = BLOCK.offset("i_max")
+G_I_BAND = BLOCK.offset("i_band")
+G_CHAN = BLOCK.offset("x")  # channel c's law parameters at G_CHAN + c * CHAN_SIZE
+
+STATE = Layout(
+    "cascade state",
+    [
+        Field("integrals", 3, "m s", "position-error integrals"),
+        Field("filter", 4, "rad, rad/s", "phi_c filter (p, v), theta_c filter (p, v)"),
+        Field("filter_ready", 1, "", "1 once the filter is initialised"),
+    ],
+)
+C_INT = STATE.offset("integrals")
+C_FILT = STATE.offset("filter")
+C_INIT = STATE.offset("filter_ready")
+
+
+@njit_borrow
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to (-pi, pi] (yaw errors, errata section 4)."""
+    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+
+
+@njit_borrow
+def _position_chain(
+    gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray, yaw: tuple[float, float]
+):
+    """Outer position law, limits and attitude map: (phi_c, theta_c, T_c, ux, uy, uz, flags).
+
+    s: (12,) state as the controller sees it; r: (4, 5) reference; cstate: controller state
+    (the position-error integrals at C_INT; read in place, a view costs reference counting);
+    yaw: (cos, sin) of the commanded yaw r[3, 0].
+    """
+    law = int(gains[G_POS_LAW])
+    k = G_CHAN
+    ux = outer_law(law, gains, k, s[0] - r[0, 0], s[6] - r[0, 1], r[0, 2]) - gains[G_KI] * cstate[C_INT]
+    k += CHAN_SIZE
+    uy = outer_law(law, gains, k, s[1] - r[1, 0], s[7] - r[1, 1], r[1, 2]) - gains[G_KI + 1] * cstate[C_INT + 1]
+    k += CHAN_SIZE
+    uz = outer_law(law, gains, k, s[2] - r[2, 0], s[8] - r[2, 1], r[2, 2]) - gains[G_KI + 2] * cstate[C_INT + 2]
+    m, g = pn[P_MASS], pn[P_G]
+    ux, uy, uz, flags = limit_acceleration(
+        ux, uy, uz, g, gains[G_VERT_MIN], gains[G_TILT_MAX], gains[G_ACCEL_MAX]
+    )
+    if int(gains[G_FAMILY]) == FAMILY_SMALL_ANGLE:
+        phi, theta, T = small_angle.small_angle_attitude_cs(ux, uy, uz, yaw[0], yaw[1], m, g)
+    else:
+        phi, theta, T = fl.invert_thrust_attitude_cs(ux, uy, uz, yaw[0], yaw[1], m, g)
+    return phi, theta, T, ux, uy, uz, flags
+
+
+@njit_borrow
+def attitude_rates(family: int, ux, uy, uz, psi_c, yaw: tuple[float, float], g: float):
+    """(phid, phidd, thetad, thetadd) of the family's attitude map applied to an acceleration
+    jet; yaw is (cos, sin) of psi_c's value."""
+    if family == FAMILY_SMALL_ANGLE:
+        return small_angle.attitude_rates(ux, uy, psi_c, yaw, g)
+    return fl.attitude_rates(ux, uy, uz, psi_c, yaw, g)
+
+
+@njit_borrow
+def attitude_reference_derivatives(
+    gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
+    T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
+    trig: tuple[float, float, float, float, float, float], yaw: tuple[float, float],
+):
+    """First and second time derivatives of (phi_c, theta_c): (phid, phidd, thetad, thetadd).
+
+    Modes (``derivatives``): zero; flat (the attitude of the reference's own acceleration,
+    differentiated through its jerk and snap); closed-loop (the whole position chain of
+    eq. 10, limits included, differentiated along the motion the model predicts from the
+    actual attitude, the body rates and the commanded thrust); filter (a critically damped
+    second-order state-variable filter of bandwidth ``filter_wn``). Flat and closed-loop are
+    exact: second-order jets through the chain (:mod:`quadlaw.control._jets`).
+    trig: :func:`quadlaw.model._euler_trig` of ``s``; yaw: (cos, sin) of r[3, 0].
+    """
+    mode = int(gains[G_DERIV])
+    if mode == DERIV_FILTER:
+        wn, dt = gains[G_FILTER_WN], gains[G_DT]
+        if cstate[C_INIT] == 0.0:
+            cstate[C_FILT], cstate[C_FILT + 1] = phi_c, 0.0
+            cstate[C_FILT + 2], cstate[C_FILT + 3] = theta_c, 0.0
+            cstate[C_INIT] = 1.0
+        p0, v0 = _filter_update(cstate, C_FILT, phi_c, wn, dt)
+        p1, v1 = _filter_update(cstate, C_FILT + 2, theta_c, wn, dt)
+        return v0, wn * wn * (phi_c - p0) - 2.0 * wn * v0, v1, wn * wn * (theta_c - p1) - 2.0 * wn * v1
+    if mode != DERIV_FLAT and mode != DERIV_CLOSED_LOOP:
+        return 0.0, 0.0, 0.0, 0.0
+    family = int(gains[G_FAMILY])
+    g = pn[P_G]
+    psi_c = (r[3, 0], r[3, 1], r[3, 2])
+    if mode == DERIV_FLAT:
+        return attitude_rates(
+            family, (r[0, 2], r[0, 3], r[0, 4]), (r[1, 2], r[1, 3], r[1, 4]), (r[2, 2], r[2, 3], r[2, 4]),
+            psi_c, yaw, g,
+        )
+    # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
+    # axis b3 = R_WB e3, and b3' = R_WB (w_B x e3) = R_WB [q, -p, 0] with the thrust held.
+    cf, sf, ct, st, cp, sp = trig
+    wBx, wBy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    t_over_m = T_c / pn[P_MASS]
+    b1, b2, b3 = _rotation_columns_cs(cf, sf, ct, st, cp, sp)
+    law = int(gains[G_POS_LAW])
+    ux = uy = uz = (0.0, 0.0, 0.0)
+    for j in range(3):
+        a = b3[j] * t_over_m - (g if j == 2 else 0.0)
+        jerk = (b1[j] * wBy - b2[j] * wBx) * t_over_m
+        e1 = (s[j] - r[j, 0], s[6 + j] - r[j, 1], a - r[j, 2])
+        e2 = (s[6 + j] - r[j, 1], a - r[j, 2], jerk - r[j, 3])
+        uj = outer_law_jet(law, gains, G_CHAN + j * CHAN_SIZE, e1, e2, (r[j, 2], r[j, 3], r[j, 4]))
+        uj = (uj[0] - gains[G_KI + j] * cstate[C_INT + j], uj[1], uj[2])  # integrals held
+        if j == 0:
+            ux = uj
+        elif j == 1:
+            uy = uj
+        else:
+            uz = uj
+    ux, uy, uz = limit_acceleration_jet(ux, uy, uz, g, gains[G_VERT_MIN], gains[G_TILT_MAX], gains[G_ACCEL_MAX])
+    return attitude_rates(family, ux, uy, uz, psi_c, yaw, g)
+
+
+@njit_borrow
+def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: float) -> tuple[float, float]:
+    """One semi-implicit Euler step (stable for wn dt < 1) of the critically damped filter
+    whose (position, velocity) live at cstate[k : k + 2]; returns the new pair."""
+    p, v = cstate[k], cstate[k + 1]
+    v = v + dt * (wn * wn * (target - p) - 2.0 * wn * v)
+    p = p + dt * v
+    cstate[k], cstate[k + 1] = p, v
+    return p, v
+
+
+@njit_borrow
+def cascade_step(
+    gains: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
+    trig: tuple[float, float, float, float, float, float],
+) -> None:
+    """One control sample of the cascade families (exact FL, eqs. 10-11, or the small-angle
+    PID): position law, limits, attitude map, attitude law, torque map. Arguments as for
+    :func:`quadlaw.control._kernel.controller_step`; trig is :func:`quadlaw.model._euler_trig`
+    of ``s`` (shared with the plant when the controller sees the true state).
+    """
+    family = int(gains[G_FAMILY])
+    yaw = (math.cos(r[3, 0]), math.sin(r[3, 0]))  # shared by the map and its derivatives
+    phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(gains, pn, s, r, cstate, yaw)
+    phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
+        gains, pn, s, r, T, phi_c, theta_c, cstate, trig, yaw
+    )
+    # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
+    # Updated after the derivatives so that they see the integral phi_c was computed with.
+    # Conditional integration: only within i_band of the reference (anti-windup on steps).
+    if family == FAMILY_SMALL_ANGLE and flags == 0:
+        imax, dt, band = gains[G_I_MAX], gains[G_DT], gains[G_I_BAND]
+        for j in range(3):
+            e = s[j] - r[j, 0]
+            if gains[G_KI + j] != 0.0 and abs(e) < band:
+                cstate[C_INT + j] = min(imax, max(-imax, cstate[C_INT + j] + dt * e))
+    law = int(gains[G_ATT_LAW])
+    k = G_CHAN + 3 * CHAN_SIZE
+    u_phi = outer_law(law, gains, k, s[3] - phi_c, s[9] - phid_c, phidd_c)
+    u_theta = outer_law(law, gains, k + CHAN_SIZE, s[4] - theta_c, s[10] - thetad_c, thetadd_c)
+    u_psi = outer_law(law, gains, k + 2 * CHAN_SIZE, wrap_angle(s[5] - r[3, 0]), s[11] - r[3, 1], r[3, 2])
+    wrench[0] = T
+    J = pn[P_J : P_J + 9]
+    if family == FAMILY_FL:
+        fl.invert_torque_cs(s, trig, u_phi, u_theta, u_psi, J, wrench, 1)
+    else:
+        small_angle.torque_into(u_phi, u_theta, u_psi, J, wrench, 1)
+    aux[AUX_PHI_C], aux[AUX_THETA_C], aux[AUX_PSI_C] = phi_c, theta_c, r[3, 0]
+    aux[AUX_FLAGS] = flags
+
+
+FL = FAMILIES.register(
+    Family(FAMILY_FL, "fl", GAINS, STATE, cascade_step, "exact feedback linearization cascade, eqs. (10)-(11)")
+)
+SMALL_ANGLE = FAMILIES.register(
+    Family(FAMILY_SMALL_ANGLE, "small-angle", GAINS, STATE, cascade_step, "cascade on the small-angle model (PID)")
+)

@@ -1,0 +1,90 @@
+"""Exact feedback linearization, eqs. (10)-(11): the attitude and torque maps of the ``fl``
+cascade family (the cascade itself, shared with the small-angle family, is ``cascade.py``).
+
+* eq. (10) corrected (E6-E8), atan2 form: the thrust and attitude that give a commanded world
+  acceleration u exactly;
+* eq. (11): the body torque that gives commanded Euler-angle accelerations exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..._jit import njit_borrow
+from ...model import _body_rates_cs, _euler_rate_bias_cs, _euler_trig
+from .._jets import Jet, jadd, jatan2_rates, jcos_sin, jmul, jsqrt, jsub
+
+CODE = 0
+"""Family code of the exact feedback-linearization cascade."""
+
+
+@njit_borrow
+def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float, g: float):
+    """eq. (10) corrected (E6-E8), atan2 form: (phi_c, theta_c, T_c) with R_WB(phi_c, theta_c,
+    psi_c) e3 T_c / m - g e3 = u exactly. a_z = u_z + g <= 0 is clamped to a tiny positive value
+    (the explicit limits keep it >= 0.1 g in the controllers); never NaN.
+    """
+    return invert_thrust_attitude_cs(ux, uy, uz, math.cos(psi_c), math.sin(psi_c), m, g)
+
+
+@njit_borrow
+def invert_thrust_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: float, m: float, g: float):
+    """:func:`invert_thrust_attitude` with (cos psi_c, sin psi_c) given."""
+    az = uz + g
+    if not az > 1e-9 * g:
+        az = 1e-9 * g
+    y = ux * sp - uy * cp
+    a1 = ux * cp + uy * sp
+    phi = math.atan2(y, az)
+    # theta's denominator a_z cos(phi) + y sin(phi) is sqrt(y^2 + a_z^2) (errata section 4)
+    rho = math.sqrt(y * y + az * az)
+    theta = math.atan2(a1, rho)
+    T = m * math.sqrt(a1 * a1 + rho * rho)
+    return phi, theta, T
+
+
+@njit_borrow
+def attitude_rates(ux: Jet, uy: Jet, uz: Jet, psi_c: Jet, yaw: tuple[float, float], g: float):
+    """(phid, phidd, thetad, thetadd) of eq. (10)'s attitude map applied to an acceleration
+    jet; yaw is (cos, sin) of psi_c's value."""
+    cp, sp = jcos_sin(yaw[0], yaw[1], psi_c)
+    y = jsub(jmul(ux, sp), jmul(uy, cp))
+    a1 = jadd(jmul(ux, cp), jmul(uy, sp))
+    az = (uz[0] + g, uz[1], uz[2])
+    if not az[0] > 1e-9 * g:
+        az = (1e-9 * g, 0.0, 0.0)
+    phid, phidd = jatan2_rates(y, az)
+    rho = jsqrt(jadd(jmul(y, y), jmul(az, az)))
+    thetad, thetadd = jatan2_rates(a1, rho)
+    return phid, phidd, thetad, thetadd
+
+
+@njit_borrow
+def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray, out: np.ndarray, k: int):
+    """eq. (11): tau_B = w_B x J w_B + J (A + R_omega u_eta), written to out[k:k+3] (N m).
+
+    J is the controller's nominal inertia, row-major (9,).
+    """
+    invert_torque_cs(s, _euler_trig(s), up, ut, us, J, out, k)
+
+
+@njit_borrow
+def invert_torque_cs(
+    s: np.ndarray, trig: tuple[float, float, float, float, float, float], up: float, ut: float, us: float,
+    J: np.ndarray, out: np.ndarray, k: int,
+):
+    """eq. (11) with the state's :func:`quadlaw.model._euler_trig` given."""
+    cf, sf, ct, st = trig[0], trig[1], trig[2], trig[3]
+    wBx, wBy, wBz = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    hx = J[0] * wBx + J[1] * wBy + J[2] * wBz
+    hy = J[3] * wBx + J[4] * wBy + J[5] * wBz
+    hz = J[6] * wBx + J[7] * wBy + J[8] * wBz
+    a0, a1, a2 = _euler_rate_bias_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    v0 = a0 + ct * up - st * cf * us
+    v1 = a1 + ut + sf * us
+    v2 = a2 + st * up + cf * ct * us
+    out[k] = (wBy * hz - wBz * hy) + J[0] * v0 + J[1] * v1 + J[2] * v2
+    out[k + 1] = (wBz * hx - wBx * hz) + J[3] * v0 + J[4] * v1 + J[5] * v2
+    out[k + 2] = (wBx * hy - wBy * hx) + J[6] * v0 + J[7] * v1 + J[8] * v2
