@@ -14,7 +14,7 @@ import numpy as np
 from ..conventions import STATE_NAMES
 from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
 from ..registry import DISTURBANCES
-from . import _kernel as K
+from .kinds import constant, sinusoid, state_sine, step
 from .base import Disturbance, Term, channel_index
 
 
@@ -36,7 +36,7 @@ class ConstantDelta(Disturbance):
         object.__setattr__(self, "value", _six("value", self.value))
 
     def terms(self, n_vehicles, rngs, params) -> list[Term]:
-        return [Term(K.KIND_CONSTANT, np.array([self.value]))]
+        return [Term(constant.CODE, constant.KIND.row(delta=self.value)[None])]
 
     def bound(self) -> np.ndarray:
         return np.abs(np.array(self.value))
@@ -55,7 +55,7 @@ class StepDelta(Disturbance):
         check_nonnegative("t_on", self.t_on, "s")
 
     def terms(self, n_vehicles, rngs, params) -> list[Term]:
-        return [Term(K.KIND_STEP, np.array([[self.t_on, *self.value]]))]
+        return [Term(step.CODE, step.KIND.row(t_on=self.t_on, delta=self.value)[None])]
 
     def bound(self) -> np.ndarray:
         return np.abs(np.array(self.value))
@@ -81,7 +81,10 @@ class SinusoidDelta(Disturbance):
 
     def terms(self, n_vehicles, rngs, params) -> list[Term]:
         c = channel_index(self.channel)
-        return [Term(K.KIND_SINUSOID, np.array([[c, self.amplitude, self.frequency, self.phase, self.t_on]]))]
+        row = sinusoid.KIND.row(
+            channel=c, amplitude=self.amplitude, frequency=self.frequency, phase=self.phase, t_on=self.t_on
+        )
+        return [Term(sinusoid.CODE, row[None])]
 
     def bound(self) -> np.ndarray:
         b = np.zeros(6)
@@ -117,7 +120,10 @@ class StateSineDelta(Disturbance):
     def terms(self, n_vehicles, rngs, params) -> list[Term]:
         c = channel_index(self.channel)
         v = STATE_NAMES.index(self.variable)
-        return [Term(K.KIND_STATE_SINE, np.array([[c, v, self.amplitude, self.wavenumber, self.phase]]))]
+        row = state_sine.KIND.row(
+            channel=c, index=v, amplitude=self.amplitude, wavenumber=self.wavenumber, phase=self.phase
+        )
+        return [Term(state_sine.CODE, row[None])]
 
     def bound(self) -> np.ndarray:
         b = np.zeros(6)

@@ -10,7 +10,7 @@ finite record the peak is typically 50-70 % of it for K = 32.
 
 Each vehicle of a batch draws its own components from its own ``numpy.random.Generator``, so a
 seed fixes the signal and different vehicles see different signals. Evaluated by the compiled
-``KIND_SUM_OF_SINES`` term (see ``_kernel.py``).
+``sum of sines`` kind (``kinds/sum_of_sines.py``).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import ParameterError, check_positive, check_range
 from ..registry import DISTURBANCES
-from . import _kernel as K
+from .kinds import sum_of_sines
 from .base import Disturbance, Term, channel_index
 
 MAX_COMPONENTS = 256
@@ -79,11 +79,13 @@ class BandLimitedRandomDelta(Disturbance):
 
     def terms(self, n_vehicles, rngs, params) -> list[Term]:
         c = channel_index(self.channel)
-        head = [c, self.n_components]
-        rows = [np.concatenate([head, self.components(rng).ravel()]) for rng in rngs[:n_vehicles]]
+        rows = [
+            sum_of_sines.KIND.row(channel=c, count=self.n_components, components=self.components(rng))
+            for rng in rngs[:n_vehicles]
+        ]
         if len(rows) != n_vehicles:
             raise ParameterError(f"need one random generator per vehicle ({n_vehicles}), got {len(rows)}")
-        return [Term(K.KIND_SUM_OF_SINES, np.array(rows))]
+        return [Term(sum_of_sines.CODE, np.array(rows))]
 
     def bound(self) -> np.ndarray:
         b = np.zeros(6)

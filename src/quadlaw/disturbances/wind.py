@@ -1,6 +1,6 @@
 """Wind and airframe drag: disturbances acting through the plant's linear drag.
 
-Every class here compiles to one ``KIND_WIND_DRAG`` term (see ``_kernel.py``): a world-frame
+Every class here compiles to one ``wind drag`` term (``kinds/wind_drag.py``): a world-frame
 air velocity
 
     w(t) = mean + 0.5 (1 - cos(2 pi (t - t_start) / length)) gust   (inside the gust window)
@@ -38,7 +38,7 @@ from .._jit import njit
 from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
 from ..params import QuadParams
 from ..registry import DISTURBANCES
-from . import _kernel as K
+from .kinds import wind_drag
 from .base import Disturbance, Term
 from .random import _check_count
 
@@ -64,30 +64,29 @@ def _wind_row(
     length: float = 0.0,
     series: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Parameter row of one KIND_WIND_DRAG term.
+    """Parameter row of one wind-drag term (layout: ``kinds/wind_drag.py``).
 
     series : (3, K, 3) per world axis x y z, K x (amplitude m/s, omega rad/s, phase rad), or None.
-    Layout: mean (3), gust amplitude (3), gust start, gust length, K, then axis x's K triples,
-    axis y's, axis z's.
     """
     if series is None:
         series = np.zeros((3, 0, 3))
-    n = series.shape[1]
-    return np.concatenate([mean, gust, [t_start, length, n], np.asarray(series, dtype=float).ravel()])
+    return wind_drag.KIND.row(
+        mean=mean, gust=gust, gust_start=t_start, gust_length=length, count=series.shape[1], components=series
+    )
 
 
 @njit
 def _wind_series(prm: np.ndarray, t: np.ndarray, out: np.ndarray) -> None:
-    w = np.empty(3)
+    wind_W = np.empty(3)
     for k in range(t.shape[0]):
-        K.wind_velocity(prm, 0, t[k], w)
-        out[k, 0] = w[0]
-        out[k, 1] = w[1]
-        out[k, 2] = w[2]
+        wind_drag.wind_velocity(prm, 0, t[k], wind_W)
+        out[k, 0] = wind_W[0]
+        out[k, 1] = wind_W[1]
+        out[k, 2] = wind_W[2]
 
 
 class _Wind(Disturbance):
-    """Shared machinery: one KIND_WIND_DRAG row per vehicle (or one shared row)."""
+    """Shared machinery: one wind-drag row per vehicle (or one shared row)."""
 
     stochastic: ClassVar[bool] = False  # True: one draw per vehicle from its generator
 
@@ -96,10 +95,10 @@ class _Wind(Disturbance):
 
     def terms(self, n_vehicles, rngs, params) -> list[Term]:
         if not self.stochastic:
-            return [Term(K.KIND_WIND_DRAG, self._row(None)[None, :])]  # type: ignore[arg-type]
+            return [Term(wind_drag.CODE, self._row(None)[None, :])]  # type: ignore[arg-type]
         if len(rngs) < n_vehicles:
             raise ParameterError(f"need one random generator per vehicle ({n_vehicles}), got {len(rngs)}")
-        return [Term(K.KIND_WIND_DRAG, np.stack([self._row(rngs[i]) for i in range(n_vehicles)]))]
+        return [Term(wind_drag.CODE, np.stack([self._row(rngs[i]) for i in range(n_vehicles)]))]
 
     def wind_samples(self, t: object, rng: np.random.Generator | None = None) -> np.ndarray:
         """World-frame air velocity (len(t), 3) m/s at times t (s), as the compiled term sees it.

@@ -1,0 +1,106 @@
+"""What a compiled disturbance kind is, and the registry of kinds.
+
+A term of a disturbance is a kind code and a parameter row; term j of vehicle i reads
+``prm[i, offsets[j]:]``. A kind module declares:
+
+* ``CODE``, its integer code;
+* ``PARAMS``: a :class:`quadlaw.layout.Layout` of the row's fixed head, by name;
+* optionally ``COMPONENT``: the layout of one repeated component after the head (a sum of
+  sinusoids: amplitude, omega, phase), the count being a head field;
+* ``add_into(prm, o, t, s, p, out, ws, R_WB)``: compiled, adds the term's channel
+  accelerations at time t and plant state s to ``out`` (6,), reading its row at ``prm[o:]``
+  (p: the plant's packed parameters; ws: scratch floats; R_WB: (3, 3) scratch);
+
+and registers a :class:`Kind`. :func:`quadlaw.disturbances._kernel.disturbance_into` is the
+one dispatch point.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+
+from ...errors import ParameterError, UnknownNameError
+from ...layout import Field, Layout
+
+
+@dataclasses.dataclass(frozen=True)
+class Kind:
+    """One registered kind: ``code``, ``name``, the row's head ``params``, the layout of one
+    repeated ``component`` (or None), the compiled ``add_into``, scratch floats it needs."""
+
+    code: int
+    name: str
+    params: Layout
+    add_into: Callable[..., None]
+    component: Layout | None = None
+    scratch: int = 0
+    summary: str = ""
+
+    def row(self, values: dict[str, Any] | None = None, /, components: object = None, **kw: Any) -> np.ndarray:
+        """One parameter row: the head packed from named values, then the components
+        (an array whose last axis is ``component.size``), flattened in order."""
+        head = self.params.pack(values, **kw)
+        if self.component is None:
+            if components is not None:
+                raise ParameterError(f"disturbance kind {self.name!r} takes no components")
+            return head
+        c = np.zeros((0, self.component.size)) if components is None else np.asarray(components, dtype=float)
+        if c.shape[-1:] != (self.component.size,):
+            raise ParameterError(
+                f"disturbance kind {self.name!r}: components must have last axis {self.component.size} "
+                f"({', '.join(self.component.names)}), got shape {c.shape}"
+            )
+        return np.concatenate([head, c.ravel()])
+
+
+class KindRegistry:
+    """Kinds by code; a code or name registered twice is an error."""
+
+    def __init__(self) -> None:
+        self._by_code: dict[int, Kind] = {}
+
+    def register(self, kind: Kind) -> Kind:
+        if kind.code in self._by_code:
+            raise ParameterError(f"disturbance kind code {kind.code} is taken by {self._by_code[kind.code].name!r}")
+        if any(k.name == kind.name for k in self._by_code.values()):
+            raise ParameterError(f"disturbance kind {kind.name!r} is already registered")
+        self._by_code[kind.code] = kind
+        return kind
+
+    def __iter__(self) -> Iterator[Kind]:
+        return iter(sorted(self._by_code.values(), key=lambda k: k.code))
+
+    def by_code(self, code: int) -> Kind:
+        try:
+            return self._by_code[int(code)]
+        except KeyError:
+            raise UnknownNameError(f"unknown disturbance kind code {code!r}; known: {sorted(self._by_code)}") from None
+
+    def by_name(self, name: str) -> Kind:
+        for k in self._by_code.values():
+            if k.name == name:
+                return k
+        raise UnknownNameError(f"unknown disturbance kind {name!r}; known: {', '.join(k.name for k in self)}")
+
+
+KINDS = KindRegistry()
+"""Every compiled disturbance kind, registered by its module on import of
+:mod:`quadlaw.disturbances.kinds`."""
+
+SINE_COMPONENT = Layout(
+    "sinusoid component",
+    [
+        Field("amplitude", 1, "channel units", "amplitude a_k"),
+        Field("omega", 1, "rad/s", "angular frequency omega_k"),
+        Field("phase", 1, "rad", "phase phi_k"),
+    ],
+)
+"""One component of a sum of sinusoids, a_k sin(omega_k t + phi_k) (or cos, by the kind)."""
+SC_AMPLITUDE = SINE_COMPONENT.offset("amplitude")
+SC_OMEGA = SINE_COMPONENT.offset("omega")
+SC_PHASE = SINE_COMPONENT.offset("phase")
+SC_SIZE = SINE_COMPONENT.size
