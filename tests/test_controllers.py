@@ -241,15 +241,39 @@ def _predicted(s, r, T, m, g, h):
     return sp, rp
 
 
-_REGIMES = [(n, r) for n in ("fl-pd", "fl-backstepping", "pid") for r in ("free", "tilt", "thrust", "vertical")]
+def _cascade_controllers():
+    """Every registered controller of a cascade family (those have attitude-reference
+    derivatives), with the outer laws it flies."""
+    out = {}
+    for name in CONTROLLERS.names():
+        ctrl = CONTROLLERS.create(name)
+        if getattr(ctrl, "family", None) in (L.FAMILY_FL, L.FAMILY_SMALL_ANGLE):
+            out[name] = {L.LAWS.by_code(ctrl.position_law).name, L.LAWS.by_code(ctrl.attitude_law).name}
+    return out
+
+
+_CASCADES = _cascade_controllers()
 # the sliding-mode commands stay within a few m/s^2: they reach no thrust or vertical limit
-_REGIMES += [(n, r) for n in ("fl-smc", "fl-smc-eq") for r in ("free", "tilt")]
+_UNREACHED = {("smc", "thrust"), ("smc", "vertical"), ("smc-eq", "thrust"), ("smc-eq", "vertical")}
+_REGIMES = [
+    (n, r)
+    for n, laws in _CASCADES.items()
+    for r in ("free", "tilt", "thrust", "vertical")
+    if not any((law, r) in _UNREACHED for law in laws)
+]
+
+
+def test_every_registered_law_is_flown_by_a_registered_controller():
+    """So that the closed-loop jet test below runs every law of the registry."""
+    flown = set().union(*_CASCADES.values())
+    assert flown == set(L.LAWS.names()), set(L.LAWS.names()) - flown
 
 
 @pytest.mark.parametrize("name, regime", _REGIMES)
 def test_closed_loop_derivatives_are_exact(paper, name, regime):
     """The jets through the position chain equal Richardson-extrapolated central differences
-    of the commanded attitude along the mode's own prediction, with and without active limits.
+    of the commanded attitude along the mode's own prediction, with and without active limits,
+    for every registered cascade controller (hence every registered outer law).
     Samples with a kink inside the stencil (a limit or a sat/abs switching) are skipped."""
     ctrl = CONTROLLERS.create(name)
     rng = np.random.default_rng(zlib.crc32(f"{name} {regime}".encode()))
@@ -291,6 +315,55 @@ def test_closed_loop_derivatives_are_exact(paper, name, regime):
         assert np.allclose(est[[2, 5]], fd2, rtol=1e-3, atol=1e-3), (est[[2, 5]], fd2)
         checked += 1
     assert checked >= 5
+
+
+def _poly_jet(c, t):
+    """Value and first two derivatives at t of the cubic sum_n c[n] t^n / n!."""
+    v = c[0] + c[1] * t + c[2] * t**2 / 2 + c[3] * t**3 / 6
+    d = c[1] + c[2] * t + c[3] * t**2 / 2
+    dd = c[2] + c[3] * t
+    return v, d, dd
+
+
+@pytest.mark.parametrize("layer", ["inside", "outside"])
+@pytest.mark.parametrize("law", list(L.LAWS), ids=lambda law: law.name)
+def test_outer_law_jet_matches_finite_differences(law, layer):
+    """For every registered law, outer_law_jet equals Richardson-extrapolated central
+    differences of outer_law along random smooth e1(t), e2(t), s_d''(t), inside and outside
+    the boundary layer (a law's ``eps`` made large or small), and the dispatch computes what
+    the law's own functions compute. Samples with a kink inside the stencil are skipped."""
+    from quadlaw.control._kernel import outer_law_jet
+
+    rng = np.random.default_rng(zlib.crc32(f"{law.name} {layer}".encode()))
+    k = L.G_CHAN + L.CHAN_SIZE  # a channel other than the first
+    checked = 0
+    for _ in range(40):
+        prm = {n: rng.uniform(0.5, 2.0) for n in law.params.names}
+        if "eps" in prm:
+            prm["eps"] *= 1e4 if layer == "inside" else 1e-4
+        g = np.zeros(L.G_SIZE)
+        law.params.pack(prm, out=g[k : k + L.CHAN_SIZE])
+        c1, c2, c3 = (rng.normal(size=4) for _ in range(3))
+
+        def f(t):
+            return outer_law(law.code, g, k, _poly_jet(c1, t)[0], _poly_jet(c2, t)[0], _poly_jet(c3, t)[0])
+
+        est = outer_law_jet(law.code, g, k, _poly_jet(c1, 0.0), _poly_jet(c2, 0.0), _poly_jet(c3, 0.0))
+        f0 = f(0.0)
+        assert f0 == law.value(g, k, c1[0], c2[0], c3[0])  # the dispatch runs the law's own code
+        assert est == law.jet(g, k, _poly_jet(c1, 0.0), _poly_jet(c2, 0.0), _poly_jet(c3, 0.0))
+        assert np.isclose(est[0], f0, rtol=1e-14, atol=1e-14)
+        fp = {h: f(h) for h in (2e-4, -2e-4, 1e-4, -1e-4, 1e-6, -1e-6)}
+        d1 = {h: (fp[h] - fp[-h]) / (2 * h) for h in (2e-4, 1e-4, 1e-6)}
+        if not np.isclose(d1[1e-4], d1[1e-6], rtol=1e-4, atol=1e-5):
+            continue  # a sat/abs switching inside the stencil
+        d2 = {h: (fp[h] - 2 * f0 + fp[-h]) / h**2 for h in (2e-4, 1e-4)}
+        fd1 = (4 * d1[1e-4] - d1[2e-4]) / 3
+        fd2 = (4 * d2[1e-4] - d2[2e-4]) / 3
+        assert np.isclose(est[1], fd1, rtol=1e-6, atol=1e-7), (est, fd1)
+        assert np.isclose(est[2], fd2, rtol=1e-4, atol=1e-4), (est, fd2)
+        checked += 1
+    assert checked >= 20
 
 
 def test_zero_and_filter_derivatives(paper):
