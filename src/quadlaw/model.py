@@ -6,10 +6,10 @@ the public functions below apply them over any leading batch axes.
 
 * eq. (1), errata E1-E3: ``R_WB = Rz(psi) Rx(phi) Ry(theta)``, body to world;
 * eq. (3): body rates ``w_B = R_omega(phi, theta) eta_dot``, ``det R_omega = cos(phi)``;
-* eq. (4): ``A = (d/dt R_omega) eta_dot``, so that (5) ``w_dot = R_omega eta_ddot + A``;
-* eq. (6): ``J w_dot = tau - w x J w`` (full inertia, torques are body-frame moments);
+* eq. (4): ``A = (d/dt R_omega) eta_dot``, so that (5) ``w_B' = R_omega eta_ddot + A``;
+* eq. (6): ``J w_B' = tau_B - w_B x J w_B`` (full inertia, torques are body-frame moments);
 * eq. (7), errata E4-E5: ``r_ddot = -g e3 + R_WB e3 T / m`` and
-  ``eta_ddot = R_omega^-1 (J^-1 (tau - w x J w) - A)``;
+  ``eta_ddot = R_omega^-1 (J^-1 (tau_B - w_B x J w_B) - A)``;
 * eqs. (16)-(17): an optional additive disturbance on the six second-order channels.
 """
 
@@ -39,19 +39,20 @@ def _rotation_columns_cs(cf: float, sf: float, ct: float, st: float, cp: float, 
 
 
 @njit_borrow
-def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, R: np.ndarray) -> None:
-    """Fill ``R`` (3, 3) with R_WB from the cosines and sines of (phi, theta, psi)."""
+def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, R_WB: np.ndarray) -> None:
+    """Fill ``R_WB`` (3, 3) with the body-to-world rotation from the cosines and sines of
+    (phi, theta, psi)."""
     b1, b2, b3 = _rotation_columns_cs(cf, sf, ct, st, cp, sp)
-    R[0, 0], R[1, 0], R[2, 0] = b1
-    R[0, 1], R[1, 1], R[2, 1] = b2
-    R[0, 2], R[1, 2], R[2, 2] = b3
+    R_WB[0, 0], R_WB[1, 0], R_WB[2, 0] = b1
+    R_WB[0, 1], R_WB[1, 1], R_WB[2, 1] = b2
+    R_WB[0, 2], R_WB[1, 2], R_WB[2, 2] = b3
 
 
 @njit_borrow
-def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
-    """Fill ``R`` (3, 3) with R_WB for Euler angles in rad."""
+def _rotation_into(phi: float, theta: float, psi: float, R_WB: np.ndarray) -> None:
+    """Fill ``R_WB`` (3, 3) with the body-to-world rotation for Euler angles in rad."""
     _rotation_cs_into(
-        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi), R
+        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi), R_WB
     )
 
 
@@ -63,13 +64,13 @@ def _thrust_axis_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: f
 
 
 @njit_borrow
-def _euler_rate_matrix_into(phi: float, theta: float, Rw: np.ndarray) -> None:
-    """Fill ``Rw`` (3, 3) with R_omega of eq. (3): w_B = R_omega eta_dot."""
+def _euler_rate_matrix_into(phi: float, theta: float, R_omega: np.ndarray) -> None:
+    """Fill ``R_omega`` (3, 3) with the matrix of eq. (3): w_B = R_omega eta_dot."""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
-    Rw[0, 0], Rw[0, 1], Rw[0, 2] = ct, 0.0, -st * cf
-    Rw[1, 0], Rw[1, 1], Rw[1, 2] = 0.0, 1.0, sf
-    Rw[2, 0], Rw[2, 1], Rw[2, 2] = st, 0.0, cf * ct
+    R_omega[0, 0], R_omega[0, 1], R_omega[0, 2] = ct, 0.0, -st * cf
+    R_omega[1, 0], R_omega[1, 1], R_omega[1, 2] = 0.0, 1.0, sf
+    R_omega[2, 0], R_omega[2, 1], R_omega[2, 2] = st, 0.0, cf * ct
 
 
 @njit_borrow
@@ -102,14 +103,15 @@ def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid:
 
 
 @njit_borrow
-def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, wx: float, wy: float, wz: float):
-    """R_omega^-1 w (closed form, errata section 2); singular at cos(phi) = 0."""
+def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, vx: float, vy: float, vz: float):
+    """R_omega^-1 v for a body-frame vector v (body rates or their derivatives), closed form
+    (errata section 2); singular at cos(phi) = 0."""
     icf = 1.0 / cf
     tf = sf * icf
     return (
-        ct * wx + st * wz,
-        st * tf * wx + wy - ct * tf * wz,
-        (-st * wx + ct * wz) * icf,
+        ct * vx + st * vz,
+        st * tf * vx + vy - ct * tf * vz,
+        (-st * vx + ct * vz) * icf,
     )
 
 
@@ -122,52 +124,52 @@ def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float
 
 @njit_inline
 def _derivative_into(
-    s: np.ndarray, u: np.ndarray, p: np.ndarray, d: np.ndarray, out: np.ndarray
+    s: np.ndarray, wrench: np.ndarray, p: np.ndarray, delta: np.ndarray, out: np.ndarray
 ) -> None:
     """eq. (7) corrected, plus eqs. (16)-(17): write d(state)/dt (12,) into ``out``.
 
-    s : (12,) state; u : (4,) wrench [T N, tau N m]; p : packed QuadParams;
-    d : (6,) additive channel accelerations (m/s^2, rad/s^2).
+    s : (12,) state; wrench : (4,) [T N, tau_B N m]; p : packed QuadParams;
+    delta : (6,) additive channel accelerations (m/s^2, rad/s^2).
     """
-    _derivative_trig_into(s, _euler_trig(s), u, p, d, out)
+    _derivative_trig_into(s, _euler_trig(s), wrench, p, delta, out)
 
 
 @njit_inline
 def _derivative_trig_into(
-    s: np.ndarray, trig: tuple[float, float, float, float, float, float], u: np.ndarray,
-    p: np.ndarray, d: np.ndarray, out: np.ndarray,
+    s: np.ndarray, trig: tuple[float, float, float, float, float, float], wrench: np.ndarray,
+    p: np.ndarray, delta: np.ndarray, out: np.ndarray,
 ) -> None:
     """:func:`_derivative_into` with the state's :func:`_euler_trig` given."""
     cf, sf, ct, st, cp, sp = trig
     phid, thetad, psid = s[9], s[10], s[11]
-    b1, b2, b3 = _thrust_axis_cs(cf, sf, ct, st, cp, sp)
-    t_over_m = u[0] / p[P_MASS]
+    b3x, b3y, b3z = _thrust_axis_cs(cf, sf, ct, st, cp, sp)  # b3 = R_WB e3, world frame
+    t_over_m = wrench[0] / p[P_MASS]
     for i in range(3):
         out[i] = s[6 + i]
         out[3 + i] = s[9 + i]
-    out[6] = b1 * t_over_m + d[0]
-    out[7] = b2 * t_over_m + d[1]
-    out[8] = b3 * t_over_m - p[P_G] + d[2]
-    wx, wy, wz = _body_rates_cs(cf, sf, ct, st, phid, thetad, psid)
+    out[6] = b3x * t_over_m + delta[0]
+    out[7] = b3y * t_over_m + delta[1]
+    out[8] = b3z * t_over_m - p[P_G] + delta[2]
+    wBx, wBy, wBz = _body_rates_cs(cf, sf, ct, st, phid, thetad, psid)
     J0, J1, J2, J3, J4, J5, J6, J7, J8 = (
         p[P_J], p[P_J + 1], p[P_J + 2], p[P_J + 3], p[P_J + 4], p[P_J + 5], p[P_J + 6], p[P_J + 7], p[P_J + 8]
     )
-    hx = J0 * wx + J1 * wy + J2 * wz
-    hy = J3 * wx + J4 * wy + J5 * wz
-    hz = J6 * wx + J7 * wy + J8 * wz
-    # eq. (6): J w_dot = tau - w x (J w)
-    rx = u[1] - (wy * hz - wz * hy)
-    ry = u[2] - (wz * hx - wx * hz)
-    rz = u[3] - (wx * hy - wy * hx)
+    hx = J0 * wBx + J1 * wBy + J2 * wBz  # h_B = J w_B
+    hy = J3 * wBx + J4 * wBy + J5 * wBz
+    hz = J6 * wBx + J7 * wBy + J8 * wBz
+    # eq. (6): J w_B' = tau_B - w_B x (J w_B)
+    rx = wrench[1] - (wBy * hz - wBz * hy)
+    ry = wrench[2] - (wBz * hx - wBx * hz)
+    rz = wrench[3] - (wBx * hy - wBy * hx)
     k = P_JINV
     ax, ay, az = _euler_rate_bias_cs(cf, sf, ct, st, phid, thetad, psid)
-    wdx = p[k] * rx + p[k + 1] * ry + p[k + 2] * rz - ax
-    wdy = p[k + 3] * rx + p[k + 4] * ry + p[k + 5] * rz - ay
-    wdz = p[k + 6] * rx + p[k + 7] * ry + p[k + 8] * rz - az
-    e0, e1, e2 = _inverse_euler_rates_cs(cf, sf, ct, st, wdx, wdy, wdz)
-    out[9] = e0 + d[3]
-    out[10] = e1 + d[4]
-    out[11] = e2 + d[5]
+    vx = p[k] * rx + p[k + 1] * ry + p[k + 2] * rz - ax  # w_B' - A = R_omega eta''
+    vy = p[k + 3] * rx + p[k + 4] * ry + p[k + 5] * rz - ay
+    vz = p[k + 6] * rx + p[k + 7] * ry + p[k + 8] * rz - az
+    phidd, thetadd, psidd = _inverse_euler_rates_cs(cf, sf, ct, st, vx, vy, vz)
+    out[9] = phidd + delta[3]
+    out[10] = thetadd + delta[4]
+    out[11] = psidd + delta[5]
 
 
 # --------------------------------------------------------------------------- batch loops
@@ -191,9 +193,9 @@ def _euler_rate_bias_batch(s: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit
-def _derivative_batch(s: np.ndarray, u: np.ndarray, p: np.ndarray, d: np.ndarray, out: np.ndarray) -> None:
+def _derivative_batch(s: np.ndarray, wrench: np.ndarray, p: np.ndarray, delta: np.ndarray, out: np.ndarray) -> None:
     for k in range(s.shape[0]):
-        _derivative_into(s[k], u[k], p, d[k], out[k])
+        _derivative_into(s[k], wrench[k], p, delta[k], out[k])
 
 
 # --------------------------------------------------------------------------- public API

@@ -16,19 +16,19 @@ from .layout import AUX_SIZE, C_SIZE
 
 
 @njit
-def _step_batch(g, pn, t, s, r, cstate, out, aux):
+def _step_batch(gains, pn, t, s, r, cstate, out, aux):
     ws, wm = np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3))
     for k in range(s.shape[0]):
-        controller_step(g, pn, t, s[k], r[k], cstate[k], out[k], aux[k], ws, wm)
+        controller_step(gains, pn, t, s[k], r[k], cstate[k], out[k], aux[k], ws, wm)
 
 
 @njit
-def _attitude_derivative_batch(g, pn, s, r, cstate, out):
+def _attitude_derivative_batch(gains, pn, s, r, cstate, out):
     for k in range(s.shape[0]):
         yaw = (math.cos(r[k, 3, 0]), math.sin(r[k, 3, 0]))
-        phi, theta, T, ux, uy, uz, flags = _position_chain(g, pn, s[k], r[k], cstate[k], yaw)
+        phi, theta, T, ux, uy, uz, flags = _position_chain(gains, pn, s[k], r[k], cstate[k], yaw)
         d = attitude_reference_derivatives(
-            g, pn, s[k], r[k], T, phi, theta, cstate[k], _euler_trig(s[k]), yaw
+            gains, pn, s[k], r[k], T, phi, theta, cstate[k], _euler_trig(s[k]), yaw
         )
         out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
         out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]

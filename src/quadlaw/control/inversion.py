@@ -119,7 +119,7 @@ def invert_thrust_attitude(
 def invert_torque(state: object, u_euler: object, params: QuadParams) -> np.ndarray:
     """eq. (11): body torques (..., 3) N m giving Euler-angle accelerations ``u_euler``.
 
-    tau = w x J w + J (A + R_omega u_eta), w = R_omega eta_dot: with this torque the model
+    tau_B = w_B x J w_B + J (A + R_omega u_eta), w_B = R_omega eta_dot: with this torque the model
     reproduces eta'' = u_euler exactly (away from cos phi = 0).
     """
     s = _last("state", state, 12)

@@ -43,12 +43,12 @@ def wind_velocity(prm: np.ndarray, o: int, t: float, wind_W: np.ndarray) -> None
         gust = 0.5 * (1.0 - math.cos(2.0 * math.pi * (t - t0) / length))
     K = int(prm[o + COUNT])
     for a in range(3):
-        w = prm[o + MEAN + a] + gust * prm[o + GUST + a]
+        wind_a = prm[o + MEAN + a] + gust * prm[o + GUST + a]  # along world axis a
         base = o + COMPONENTS + a * SC_SIZE * K
         for k in range(K):
             q = base + SC_SIZE * k
-            w += prm[q + SC_AMPLITUDE] * math.cos(prm[q + SC_OMEGA] * t + prm[q + SC_PHASE])
-        wind_W[a] = w
+            wind_a += prm[q + SC_AMPLITUDE] * math.cos(prm[q + SC_OMEGA] * t + prm[q + SC_PHASE])
+        wind_W[a] = wind_a
 
 
 @njit_borrow
