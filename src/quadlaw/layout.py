@@ -69,6 +69,10 @@ class Layout:
             o += f.size
         object.__setattr__(self, "_offsets", offsets)
         object.__setattr__(self, "_stop", o)
+        # (name, offset, size) per field and the set of names: pack runs per control sample
+        # on the Python-controller path, so it avoids per-call lookups
+        object.__setattr__(self, "_slots", tuple((f.name, offsets[f.name], f.size) for f in fields))
+        object.__setattr__(self, "_name_set", frozenset(offsets))
 
     # -- geometry ----------------------------------------------------------------------------
     @property
@@ -124,32 +128,48 @@ class Layout:
         field's size) or exactly ``size`` numbers. Unknown and missing names are errors.
         Returns ``out``.
         """
-        given = dict(values or {})
-        both = set(given) & set(kw)
-        if both:
-            raise ParameterError(f"{self.name} parameter(s) given twice: {', '.join(sorted(both))}")
-        given.update(kw)
-        unknown = [n for n in given if n not in self._offsets]  # type: ignore[attr-defined]
+        if values and kw:
+            both = set(values) & set(kw)
+            if both:
+                raise ParameterError(f"{self.name} parameter(s) given twice: {', '.join(sorted(both))}")
+            given = {**values, **kw}
+        else:
+            given = values or kw
+        if given.keys() != self._name_set:  # type: ignore[attr-defined]
+            self._refuse(given)
+        if out is None:
+            out = np.zeros(self.stop)
+        elif out.shape[-1] < self.stop:
+            raise ParameterError(f"{self.name} needs a vector of length >= {self.stop}, got {out.shape[-1]}")
+        flat = out.ndim == 1
+        for name, o, n in self._slots:  # type: ignore[attr-defined]
+            v = given[name]
+            if flat and isinstance(v, (float, int)):  # the common cases first, without conversions
+                if n == 1:
+                    out[o] = v
+                else:
+                    out[o : o + n] = v
+                continue
+            if flat and isinstance(v, np.ndarray) and v.shape == (n,):
+                out[o : o + n] = v
+                continue
+            a = np.asarray(v, dtype=float)
+            if a.ndim == 0:
+                out[..., o : o + n] = float(a)
+            elif a.shape == (n,):
+                out[..., o : o + n] = a
+            else:
+                raise ParameterError(f"{self.name} parameter {name!r} takes {n} value(s), got shape {a.shape}")
+        return out
+
+    def _refuse(self, given: Mapping[str, Any]) -> None:
+        unknown = [n for n in given if n not in self._name_set]  # type: ignore[attr-defined]
         if unknown:
             raise ParameterError(
                 f"{self.name} has no parameter(s) {', '.join(map(repr, unknown))}; known: {', '.join(self.names)}"
             )
         missing = [n for n in self.names if n not in given]
-        if missing:
-            raise ParameterError(f"{self.name} parameter(s) {', '.join(map(repr, missing))} missing")
-        if out is None:
-            out = np.zeros(self.stop)
-        elif out.shape[-1] < self.stop:
-            raise ParameterError(f"{self.name} needs a vector of length >= {self.stop}, got {out.shape[-1]}")
-        for f in self.fields:
-            v = np.asarray(given[f.name], dtype=float)
-            if v.ndim == 0:
-                v = np.full(f.size, float(v))
-            if v.shape != (f.size,):
-                raise ParameterError(f"{self.name} parameter {f.name!r} takes {f.size} value(s), got shape {v.shape}")
-            o = self.offset(f.name)
-            out[..., o : o + f.size] = v
-        return out
+        raise ParameterError(f"{self.name} parameter(s) {', '.join(map(repr, missing))} missing")
 
     def unpack(self, vector: object) -> dict[str, Any]:
         """The fields of ``vector`` by name: a float for a size-1 field, else an array copy."""

@@ -144,10 +144,14 @@ class _Cascade(CompiledController):
             "i_max": 0.0,
             "i_band": 0.0,
         }
-        for ch, channel in enumerate(L.CHANNELS):
-            group, omega = ("position", bw.omega_position) if ch < 3 else ("attitude", bw.omega_attitude)
-            law_params = self._law(group).params
-            values[channel] = law_params.pack(self._channel_params(params, group, omega), out=np.zeros(L.CHAN_SIZE))
+        for group, omega, channels in (
+            ("position", bw.omega_position, L.CHANNELS[:3]),
+            ("attitude", bw.omega_attitude, L.CHANNELS[3:]),
+        ):
+            # the group's law packs its parameters by name; its three channels share them
+            chan = self._law(group).params.pack(self._channel_params(params, group, omega), out=np.zeros(L.CHAN_SIZE))
+            for channel in channels:
+                values[channel] = chan
         self._extra_spec(params, bw, values)
         return FAMILIES.by_code(self.family).gains.pack(values, out=np.zeros(L.G_SIZE))
 
