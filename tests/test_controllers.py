@@ -325,33 +325,32 @@ def _poly_jet(c, t):
     return v, d, dd
 
 
-@pytest.mark.parametrize("layer", ["inside", "outside"])
-@pytest.mark.parametrize("law", list(L.LAWS), ids=lambda law: law.name)
-def test_outer_law_jet_matches_finite_differences(law, layer):
-    """For every registered law, outer_law_jet equals Richardson-extrapolated central
-    differences of outer_law along random smooth e1(t), e2(t), s_d''(t), inside and outside
-    the boundary layer (a law's ``eps`` made large or small), and the dispatch computes what
-    the law's own functions compute. Samples with a kink inside the stencil are skipped."""
+def _check_law_jet(code, params, value, jet, layer, seed):
+    """outer_law_jet (code: a registered law) or jet itself (code None) against
+    Richardson-extrapolated central differences of the value along random cubic e1(t), e2(t),
+    s_d''(t), with random parameters and eps (if the law has one) large or small."""
     from quadlaw.control._kernel import outer_law_jet
 
-    rng = np.random.default_rng(zlib.crc32(f"{law.name} {layer}".encode()))
+    rng = np.random.default_rng(seed)
     k = L.G_CHAN + L.CHAN_SIZE  # a channel other than the first
     checked = 0
     for _ in range(40):
-        prm = {n: rng.uniform(0.5, 2.0) for n in law.params.names}
+        prm = {n: rng.uniform(0.5, 2.0) for n in params.names}
         if "eps" in prm:
             prm["eps"] *= 1e4 if layer == "inside" else 1e-4
         g = np.zeros(L.G_SIZE)
-        law.params.pack(prm, out=g[k : k + L.CHAN_SIZE])
+        params.pack(prm, out=g[k : k + L.CHAN_SIZE])
         c1, c2, c3 = (rng.normal(size=4) for _ in range(3))
+        jets0 = _poly_jet(c1, 0.0), _poly_jet(c2, 0.0), _poly_jet(c3, 0.0)
 
         def f(t):
-            return outer_law(law.code, g, k, _poly_jet(c1, t)[0], _poly_jet(c2, t)[0], _poly_jet(c3, t)[0])
+            e1, e2, sdd = _poly_jet(c1, t)[0], _poly_jet(c2, t)[0], _poly_jet(c3, t)[0]
+            return value(g, k, e1, e2, sdd) if code is None else outer_law(code, g, k, e1, e2, sdd)
 
-        est = outer_law_jet(law.code, g, k, _poly_jet(c1, 0.0), _poly_jet(c2, 0.0), _poly_jet(c3, 0.0))
         f0 = f(0.0)
-        assert f0 == law.value(g, k, c1[0], c2[0], c3[0])  # the dispatch runs the law's own code
-        assert est == law.jet(g, k, _poly_jet(c1, 0.0), _poly_jet(c2, 0.0), _poly_jet(c3, 0.0))
+        est = jet(g, k, *jets0) if code is None else outer_law_jet(code, g, k, *jets0)
+        if code is not None:  # the dispatch runs the law's own code
+            assert f0 == value(g, k, c1[0], c2[0], c3[0]) and est == jet(g, k, *jets0)
         assert np.isclose(est[0], f0, rtol=1e-14, atol=1e-14)
         fp = {h: f(h) for h in (2e-4, -2e-4, 1e-4, -1e-4, 1e-6, -1e-6)}
         d1 = {h: (fp[h] - fp[-h]) / (2 * h) for h in (2e-4, 1e-4, 1e-6)}
@@ -364,6 +363,24 @@ def test_outer_law_jet_matches_finite_differences(law, layer):
         assert np.isclose(est[2], fd2, rtol=1e-4, atol=1e-4), (est, fd2)
         checked += 1
     assert checked >= 20
+
+
+@pytest.mark.parametrize("layer", ["inside", "outside"])
+@pytest.mark.parametrize("law", list(L.LAWS), ids=lambda law: law.name)
+def test_outer_law_jet_matches_finite_differences(law, layer):
+    """For every registered law, outer_law_jet equals Richardson-extrapolated central
+    differences of outer_law along random smooth e1(t), e2(t), s_d''(t), inside and outside
+    the boundary layer (a law's ``eps`` made large or small), and the dispatch computes what
+    the law's own functions compute. Samples with a kink inside the stencil are skipped."""
+    seed = zlib.crc32(f"{law.name} {layer}".encode())
+    _check_law_jet(law.code, law.params, law.value, law.jet, layer, seed)
+
+
+def test_the_law_template_is_complete():
+    from quadlaw.control.laws import template
+
+    assert template.PARAMS.size <= L.CHAN_SIZE
+    _check_law_jet(None, template.PARAMS, template.value, template.jet, "inside", 7)
 
 
 def test_zero_and_filter_derivatives(paper):
