@@ -107,20 +107,13 @@ def test_a_wrong_user_step_is_caught(template):
         quadlaw.UserController(lazy, [np.nan])
 
 
-def test_layout_generates_offsets_and_refuses_bad_fields():
-    lay = quadlaw.Layout(kp=3, kv=3, mass=1)
-    assert lay.size == 7 and lay.offsets("kp", "kv", "mass") == (0, 3, 6)
+def test_layout_offsets_for_compiled_code():
+    lay = quadlaw.Layout("gains", [quadlaw.Field("kp", 3), quadlaw.Field("kv", 3), quadlaw.Field("mass", 1, "kg")])
+    assert lay.stop == 7 and lay.offsets("kp", "kv", "mass") == (0, 3, 6)
     v = lay.pack(kp=[1, 2, 3], kv=4.0, mass=0.5)
-    assert np.array_equal(v, [1, 2, 3, 4, 4, 4, 0.5])
-    assert lay.unpack(v)["mass"] == 0.5 and np.array_equal(lay.unpack(v)["kp"], [1, 2, 3])
-    with pytest.raises(quadlaw.ParameterError, match="missing: mass"):
+    assert np.array_equal(v, [1, 2, 3, 4, 4, 4, 0.5]) and lay.unpack(v)["mass"] == 0.5
+    with pytest.raises(quadlaw.ParameterError, match="'mass' missing"):
         lay.pack(kp=1, kv=1)
-    with pytest.raises(quadlaw.ParameterError, match="unknown: kd"):
-        lay.pack(kp=1, kv=1, mass=1, kd=2)
-    with pytest.raises(quadlaw.ParameterError, match="field 'kp' has size 3"):
-        lay.pack(kp=[1, 2], kv=1, mass=1)
-    with pytest.raises(quadlaw.ParameterError, match="int size >= 1"):
-        quadlaw.Layout(kp=0)
 
 
 def _code_lines(text: str) -> set[str]:

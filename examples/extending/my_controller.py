@@ -17,7 +17,13 @@ from quadlaw.kernels import P_G, P_J, P_MASS, invert_thrust_attitude, invert_tor
 
 # 1. Declare the parameters by name; the offsets are generated. Module-level ints are
 #    compile-time constants inside numba functions.
-GAINS = quadlaw.Layout(kp_position=1, kv_position=1, kp_attitude=1, kv_attitude=1, limits=3)
+GAINS = quadlaw.Layout("my-fl-pd gains", [
+    quadlaw.Field("kp_position", 1, "1/s^2", "position error gain"),
+    quadlaw.Field("kv_position", 1, "1/s", "velocity error gain"),
+    quadlaw.Field("kp_attitude", 1, "1/s^2", "attitude error gain"),
+    quadlaw.Field("kv_attitude", 1, "1/s", "Euler-rate error gain"),
+    quadlaw.Field("limits", 3, "", "vertical_min (m/s^2), tan(tilt_max), accel_max (m/s^2)"),
+])
 KP, KV, KP_ATT, KV_ATT, LIMITS = GAINS.offsets("kp_position", "kv_position", "kp_attitude", "kv_attitude", "limits")
 
 

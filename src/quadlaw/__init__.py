@@ -26,7 +26,8 @@ from .control import (
 from .disturbances import Disturbance
 from .errors import DivergedError, EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
 from .params import QuadParams, preset
-from .control.user import Layout, UserController
+from .control.user import UserController
+from .layout import Field, Layout
 from .sim import DivergenceBounds, Floor, Measurement, Reason, SimResult, Simulation, Status, simulate
 
 __version__ = "0.1.0"
@@ -40,6 +41,7 @@ __all__ = [
     "DivergedError",
     "DivergenceBounds",
     "EulerSingularityError",
+    "Field",
     "Floor",
     "Layout",
     "Measurement",

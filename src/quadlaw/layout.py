@@ -100,6 +100,10 @@ class Layout:
         self._check(name)
         return self._offsets[name]  # type: ignore[attr-defined]
 
+    def offsets(self, *names: str) -> tuple[int, ...]:
+        """Offsets of several fields, in the order asked (``KP, KV = layout.offsets("kp", "kv")``)."""
+        return tuple(self.offset(n) for n in names)
+
     def slice(self, name: str) -> slice:
         """Absolute slice of field ``name``."""
         o = self.offset(name)

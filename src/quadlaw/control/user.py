@@ -10,7 +10,8 @@ The simulator calls the step function once per control sample with the documente
     reference : (4, 5) float64    rows x y z psi, columns value and derivatives 1-4
     params    : (PACKED_SIZE,)    the controller's nominal vehicle, ``QuadParams.packed``
                                   (offsets ``quadlaw.params.P_*``)
-    gains     : (G,) float64      the controller's parameters, laid out by a :class:`Layout`
+    gains     : (G,) float64      the controller's parameters, laid out by a
+                                  :class:`quadlaw.Layout` (offsets generated from names)
     cstate    : (C,) float64      the controller's own state per vehicle (integrators, filters),
                                   zero at the start, kept between samples
     wrench    : (4,) float64      out: [T (N), tau_B (N m)]; holds the previous command on entry
@@ -25,7 +26,7 @@ See ``docs/extending.md`` and its template ``examples/extending/my_controller.py
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -41,76 +42,6 @@ STEP_SIGNATURE = types.void(types.float64, _V, types.float64[:, ::1], _V, _V, _V
 """numba signature of a user's step function: ``void(t, state, reference, params, gains,
 cstate, wrench, aux)`` with C-contiguous float64 arrays."""
 STEP_FUNCTION_TYPE = types.FunctionType(STEP_SIGNATURE)
-
-
-@dataclasses.dataclass(frozen=True)
-class Layout:
-    """Named fields of a flat parameter vector, offsets generated from the declaration.
-
-    ``Layout(kp=3, kv=3, mass_scale=1)`` lays out ``kp`` at 0-2, ``kv`` at 3-5 and
-    ``mass_scale`` at 6. Read offsets as module constants for compiled code
-    (``KP = layout.offset("kp")``: numba freezes module globals at compile time) and build
-    vectors by name with :meth:`pack`.
-    """
-
-    sizes: Mapping[str, int]
-
-    def __init__(self, **sizes: int) -> None:
-        for name, n in sizes.items():
-            if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
-                raise ParameterError(f"layout field {name!r} must have an int size >= 1, got {n!r}")
-        object.__setattr__(self, "sizes", dict(sizes))
-
-    @property
-    def size(self) -> int:
-        """Total length of the vector."""
-        return int(sum(self.sizes.values()))
-
-    def offset(self, name: str) -> int:
-        """First index of field ``name``."""
-        o = 0
-        for field, n in self.sizes.items():
-            if field == name:
-                return o
-            o += n
-        raise ParameterError(f"unknown field {name!r}; fields: {', '.join(self.sizes) or '(none)'}")
-
-    def offsets(self, *names: str) -> tuple[int, ...]:
-        """Offsets of several fields, in the order asked."""
-        return tuple(self.offset(n) for n in names)
-
-    def pack(self, **values: Any) -> np.ndarray:
-        """The vector (size,) from every field by name; a scalar fills a field of size > 1."""
-        missing = [n for n in self.sizes if n not in values]
-        unknown = sorted(set(values) - set(self.sizes))
-        if missing or unknown:
-            raise ParameterError(
-                f"layout needs exactly its fields ({', '.join(self.sizes)}); "
-                + (f"missing: {', '.join(missing)}" if missing else "")
-                + ("; " if missing and unknown else "")
-                + (f"unknown: {', '.join(unknown)}" if unknown else "")
-            )
-        out = np.empty(self.size)
-        for name, n in self.sizes.items():
-            v = np.asarray(values[name], dtype=float)
-            if v.ndim > 1 or (v.ndim == 1 and v.shape[0] != n):
-                raise ParameterError(f"field {name!r} has size {n}, got shape {v.shape}")
-            if not np.all(np.isfinite(v)):
-                raise ParameterError(f"field {name!r} must be finite, got {values[name]!r}")
-            o = self.offset(name)
-            out[o : o + n] = v
-        return out
-
-    def unpack(self, vector: object) -> dict[str, float | np.ndarray]:
-        """The fields of a packed vector by name (size-1 fields as floats)."""
-        v = np.asarray(vector, dtype=float)
-        if v.shape != (self.size,):
-            raise ParameterError(f"vector must have shape ({self.size},), got {v.shape}")
-        out: dict[str, float | np.ndarray] = {}
-        for name, n in self.sizes.items():
-            o = self.offset(name)
-            out[name] = float(v[o]) if n == 1 else v[o : o + n].copy()
-        return out
 
 
 class _StepFunction:
