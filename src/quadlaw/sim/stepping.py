@@ -49,6 +49,11 @@ class Simulation:
       rotor-speed commands (rad/s) under ``actuators="rotors"``; returns ``state``.
     * ``run()``: to the end of ``duration``; ``result()``: a :class:`SimResult` of what has run.
     * read-only ``t`` (s), ``state`` (N, 12), ``status`` (N,), ``done``.
+
+    For callers that keep one clock per vehicle (``quadlaw.gym``'s vector environment), with
+    ``save_every=0`` and a compiled controller: ``reset_rows(rows, seed=None, state=None)``
+    restarts some vehicles and leaves the others running; ``rewind()`` sets the batch clock
+    back to t = 0 keeping every vehicle as it is.
     """
 
     def __init__(
@@ -159,6 +164,80 @@ class Simulation:
         if isinstance(plan.controller, PythonController):
             plan.controller.reset(n, plan.nominals[0])
         return self.state
+
+    def _check_row_api(self, what: str) -> None:
+        if self.plan.n_save:
+            raise ParameterError(f"{what} needs save_every=0 (the log is indexed by the batch clock), "
+                                 f"got save_every={self.plan.save_every}")
+        if self.plan.external:
+            raise ParameterError(f"{what} needs a compiled controller (a PythonController resets all vehicles)")
+
+    def reset_rows(self, rows: object, seed: Sequence[Any] | None = None, state: object | None = None) -> np.ndarray:
+        """Restart the vehicles ``rows`` (a bool mask (N,) or indices), leave the others and the
+        batch clock as they are; returns the state (N, 12).
+
+        A restarted vehicle is in the state a one-vehicle ``Simulation`` is after ``reset``:
+        ``state`` (12,) or (len(rows), 12) (default: at rest at its reference's start), hover
+        rotor speeds, zero controller state, status ok, metrics zero, and, with ``seed`` (one
+        int or SeedSequence per row, each the seed of that one-vehicle simulation), the random
+        draws of its disturbances and noise; without ``seed`` it draws as at its last reset.
+        (Disturbances draw vehicle i's parameters from vehicle i's generator only.) The clock
+        is the batch's: a time-varying disturbance meets the restarted vehicle at ``t``.
+        """
+        self._check_row_api("reset_rows")
+        plan, n = self.plan, self.plan.n
+        idx = np.arange(n)[rows] if np.asarray(rows).dtype == bool else np.asarray(rows, dtype=np.int64).ravel()
+        if np.asarray(rows).dtype == bool and np.shape(rows) != (n,):
+            raise ParameterError(f"rows as a mask must have shape ({n},), got {np.shape(rows)}")
+        if idx.size and (idx.min() < -n or idx.max() >= n):
+            raise ParameterError(f"rows must index the {n} vehicles, got {idx.tolist()}")
+        idx = idx % n if idx.size else idx
+        if idx.size == 0:
+            return self.state
+        if not isinstance(self._seeds, list):
+            self._seeds = [self._seeds[i] for i in range(n)]  # one SeedSequence per row from now on
+        if seed is not None:
+            seeds = list(seed)
+            if len(seeds) != idx.size:
+                raise ParameterError(f"seed must hold one seed per restarted row ({idx.size}), got {len(seeds)}")
+            for i, s in zip(idx, seeds):
+                self._seeds[i] = Seeds(s, 1)[0]
+        if state is None:
+            x0 = np.stack([plan.references[i if len(plan.references) > 1 else 0].initial_state() for i in idx])
+        else:
+            x0 = np.broadcast_to(check_initial_state(state, idx.size), (idx.size, 12))
+        rngs = [np.random.default_rng(self._seeds[i]) for i in idx]
+        if self._dist is not None:
+            rows_p = plan.plant_rows()
+            kinds, offsets, prm = combine(plan.disturbances, idx.size, rngs, [rows_p[i] for i in idx])
+            full = self._dist[2]
+            if full.shape[0] != n:
+                full = np.ascontiguousarray(np.broadcast_to(full, (n, full.shape[1])))
+                self._dist = (self._dist[0], self._dist[1], full)
+            full[idx] = prm
+        if np.any(self._noise > 0):
+            self._counters[idx] = [self._seeds[i].generate_state(1, np.uint64)[0] for i in idx]
+        self._x[idx] = x0
+        x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat, metrics = self._run
+        hover = 0.0
+        if plan.actuators == "rotors":
+            rows_p = plan.plant_rows()
+            hover = np.array([rows_p[i].hover_rotor_speed for i in idx])[:, None]
+        rotor_speed[idx] = hover
+        rotor_cmd[idx] = hover
+        for a in (ucmd, cstate, aux, sat, metrics, self._status, self._reason, self._ext, self._pending, self._meas):
+            a[idx] = 0
+        self._t_div[idx] = np.nan
+        self._meas_buf[idx] = x0[:, None, :]  # before t = delay dt the measurement is the new state
+        self._measured_k = -1
+        return self.state
+
+    def rewind(self) -> None:
+        """Set the batch clock back to t = 0 and keep every vehicle as it is, for callers that
+        keep their own clocks; time-varying disturbances then meet the vehicles at the new ``t``."""
+        self._check_row_api("rewind")
+        self._k = 0
+        self._measured_k = -1
 
     # -- read-only views --------------------------------------------------------------------------
     @property

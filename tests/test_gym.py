@@ -1,0 +1,188 @@
+"""Gymnasium environments: the checker, rollouts, terminated vs truncated, seeding, and the
+vector environment on the batched core equal to N single environments."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import quadlaw
+import quadlaw.gym
+from quadlaw.disturbances import BandLimitedRandomDelta, Disturbance, StateSineDelta
+from quadlaw.disturbances._kernel import KIND_CONSTANT
+from quadlaw.disturbances.base import Term
+from quadlaw.gym import HoverEnv, QuadlawVectorEnv, TrackEnv
+
+
+class RandomConstant(Disturbance):
+    """A constant acceleration drawn per vehicle from its generator: time-invariant, random."""
+
+    name = "random-constant"
+
+    def terms(self, n_vehicles, rngs, params):
+        scale = np.array([0.5, 0.5, 0.5, 0.0, 0.0, 0.0])
+        return [Term(KIND_CONSTANT, np.stack([rngs[i].normal(0.0, 1.0, 6) * scale for i in range(n_vehicles)]))]
+
+
+def _rollout(env, actions):
+    out = []
+    for a in actions:
+        o, r, te, tr, info = env.step(a)
+        out.append((o, r, te, tr, info))
+        if te or tr:
+            break
+    return out
+
+
+def test_make_registers_both_envs():
+    for env_id in ("quadlaw/Hover-v0", "quadlaw/Track-v0"):
+        env = gymnasium.make(env_id)
+        obs, info = env.reset(seed=0)
+        assert env.observation_space.contains(obs) and obs.dtype == np.float32
+        assert set(info) == {"t", "position_error", "status", "reason"}
+        env.close()
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(actuators="rotors", action="rotors")])
+def test_check_env_passes(kw):
+    check_env(gymnasium.make("quadlaw/Hover-v0", **kw).unwrapped)
+    check_env(gymnasium.make("quadlaw/Track-v0", reference="figure-eight", **kw).unwrapped)
+
+
+def test_random_rollout_stays_in_the_spaces():
+    env = TrackEnv(reference="circle", disturbance=StateSineDelta(), duration=1.0)
+    env.action_space.seed(3)
+    obs, _ = env.reset(seed=3)
+    steps = _rollout(env, [env.action_space.sample() * 0.05 for _ in range(200)])
+    assert len(steps) >= 10
+    for o, r, te, tr, info in steps:
+        assert env.observation_space.contains(o)
+        assert np.isfinite(r) and (r == -10.0 if te else 0.0 < r <= 1.0)
+
+
+def test_terminated_is_divergence_truncated_is_the_time_limit():
+    env = HoverEnv(duration=0.5, init_position=0.0, init_tilt=0.0, init_yaw=0.0)
+    env.reset(seed=0)
+    steps = _rollout(env, [np.zeros(4, np.float32)] * 100)  # a = 0 is the hover wrench
+    assert len(steps) == 50
+    *_, (o, r, te, tr, info) = steps
+    assert tr and not te and info["t"] == pytest.approx(0.5) and info["status"] == "ok"
+    assert np.allclose(info["position_error"], 0.0, atol=1e-9)
+    with pytest.raises(quadlaw.ParameterError):
+        env.step(np.zeros(4, np.float32))
+    env.reset(seed=0)
+    steps = _rollout(env, [np.array([0.0, 1.0, 0.0, 0.0], np.float32)] * 100)  # full roll torque
+    *_, (o, r, te, tr, info) = steps
+    assert te and not tr and r == -10.0
+    assert info["status"] == "diverged" and info["reason"] in ("tilt", "singular")
+    assert info["t"] < 0.5
+
+
+def test_seeded_resets_replay_state_and_disturbance_draws():
+    env = TrackEnv(reference="hover", disturbance=BandLimitedRandomDelta(amplitude=2.0), init_position=0.3)
+    acts = [np.full(4, 0.01, np.float32)] * 30
+    o1, _ = env.reset(seed=11)
+    r1 = _rollout(env, acts)
+    o2, _ = env.reset(seed=11)
+    r2 = _rollout(env, acts)
+    assert np.array_equal(o1, o2)
+    assert all(np.array_equal(a[0], b[0]) and a[1] == b[1] for a, b in zip(r1, r2))
+    # same initial state, another seed: the random disturbance differs
+    x0 = np.zeros(12)
+    env.reset(seed=11, options={"state": x0})
+    a = _rollout(env, acts)
+    env.reset(seed=12, options={"state": x0})
+    b = _rollout(env, acts)
+    assert not np.array_equal(a[-1][0], b[-1][0])
+
+
+def test_vector_env_equals_single_envs_with_the_same_seeds_and_actions():
+    n, kw = 5, dict(duration=0.3, disturbance=[RandomConstant(), StateSineDelta()], init_tilt=0.4)
+    venv = QuadlawVectorEnv(n, task="hover", **kw)
+    singles = [HoverEnv(**kw) for _ in range(n)]
+    rng = np.random.default_rng(0)
+    obs, infos = venv.reset(seed=100)
+    assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
+    s_obs = [e.reset(seed=100 + i)[0] for i, e in enumerate(singles)]
+    assert np.array_equal(obs, np.stack(s_obs))
+    pending = np.zeros(n, bool)
+    n_term = n_trunc = 0
+    scale = np.array([0.02, 0.02, 0.3, 0.6, 1.0])[:, None]  # the bold ones tip over
+    for _ in range(80):  # several episodes: truncations at 0.3 s and terminations in between
+        actions = (rng.uniform(-1.0, 1.0, (n, 4)) * scale).astype(np.float32)
+        obs, rew, term, trunc, infos = venv.step(actions)
+        for i, e in enumerate(singles):
+            if pending[i]:  # NEXT_STEP: this step resets env i
+                o, _ = e.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, info = e.step(actions[i])
+                assert infos["status"][i] == info["status"] and infos["reason"][i] == info["reason"]
+                assert np.array_equal(infos["position_error"][i], info["position_error"])
+            assert np.array_equal(obs[i], o), i
+            assert rew[i] == r and term[i] == te and trunc[i] == tr, i
+        pending = term | trunc
+        n_term, n_trunc = n_term + term.sum(), n_trunc + trunc.sum()
+    assert n_term >= 1 and n_trunc >= 4 and venv.observation_space.contains(obs)
+
+
+def test_vector_env_refuses_time_varying_disturbances_and_bad_input():
+    with pytest.raises(quadlaw.ParameterError, match="disturbance"):
+        QuadlawVectorEnv(2, disturbance=BandLimitedRandomDelta())
+    QuadlawVectorEnv(1, disturbance=BandLimitedRandomDelta())  # one env: its clock is the batch's
+    with pytest.raises(quadlaw.ParameterError, match="num_envs"):
+        QuadlawVectorEnv(0)
+    with pytest.raises(quadlaw.ParameterError, match="actuators"):
+        TrackEnv(action="rotors")
+    with pytest.raises(quadlaw.ParameterError, match="action"):
+        TrackEnv(action="thrust")
+    with pytest.raises(quadlaw.ParameterError, match="duration"):
+        TrackEnv(duration=0.123)
+    with pytest.raises(quadlaw.ParameterError, match="reward_weights"):
+        TrackEnv(reward_weights={"speed": 1.0})
+    with pytest.raises(TypeError):
+        TrackEnv(durration=1.0)
+
+
+def test_rotor_actions_map_around_hover():
+    env = HoverEnv(actuators="rotors", action="rotors", init_position=0.0, init_tilt=0.0, init_yaw=0.0)
+    p = env.settings.vehicle
+    core = env.unwrapped._core
+    w = core.command(np.array([[-1.0, 0.0, 1.0, 0.5]]))
+    wh = p.hover_rotor_speed
+    assert np.allclose(w, [[p.rotor_speed_min, wh, p.rotor_speed_max, wh + 0.5 * (p.rotor_speed_max - wh)]])
+    env.reset(seed=0)
+    *_, (o, r, te, tr, info) = _rollout(env, [np.zeros(4, np.float32)] * 20)
+    assert not te and np.allclose(info["position_error"], 0.0, atol=1e-9)  # hover speeds hover
+
+
+def test_scenario_file_gives_the_parts(tmp_path):
+    path = tmp_path / "sc.toml"
+    path.write_text(
+        'duration = 2.0\ndt = 0.002\ncontrol_rate = 250.0\n[controller]\nname = "fl-pd"\n'
+        '[reference]\nname = "circle"\nradius = 0.5\n[[disturbance]]\nname = "state-sine"\n'
+    )
+    env = TrackEnv(scenario=str(path), duration=1.0)
+    s = env.settings
+    assert (s.duration, s.dt, s.control_rate) == (1.0, 0.002, 250.0)
+    assert s.reference.radius == 0.5 and isinstance(s.disturbances[0], StateSineDelta)
+    obs, _ = env.reset(seed=0)
+    assert len(_rollout(env, [np.zeros(4, np.float32)] * 300)) == 250
+
+
+def test_reset_rows_equals_a_fresh_one_vehicle_simulation(paper):
+    kw = dict(disturbance=RandomConstant(), duration=0.2, save_every=0, actuators="rotors")
+    sim = quadlaw.Simulation(paper, "fl-pd", "hover", n_vehicles=3, **kw)
+    sim.step(7)
+    x0 = np.zeros(12)
+    x0[0] = 0.1
+    sim.reset_rows([1], seed=[42], state=x0)
+    sim.rewind()
+    sim.step(5)
+    one = quadlaw.Simulation(paper, "fl-pd", "hover", seed=42, initial_state=x0, **kw)
+    one.step(5)
+    assert np.array_equal(sim.state[1], one.state[0])
+    with pytest.raises(quadlaw.ParameterError, match="save_every"):
+        quadlaw.Simulation(paper, "fl-pd", "hover", duration=0.1).reset_rows([0])
