@@ -43,6 +43,11 @@ def test_make_registers_both_envs():
         assert env.observation_space.contains(obs) and obs.dtype == np.float32
         assert set(info) == {"t", "position_error", "status", "reason"}
         env.close()
+    from quadlaw.disturbances import ConstantWind
+
+    envs = gymnasium.make_vec("quadlaw/Hover-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                              disturbance=ConstantWind())  # steady wind: time-invariant, accepted
+    assert isinstance(envs, QuadlawVectorEnv) and envs.reset(seed=0)[0].shape == (3, 23)
 
 
 @pytest.mark.parametrize("kw", [dict(), dict(actuators="rotors", action="rotors")])
