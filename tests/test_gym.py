@@ -189,5 +189,6 @@ def test_reset_rows_equals_a_fresh_one_vehicle_simulation(paper):
     one = quadlaw.Simulation(paper, "fl-pd", "hover", seed=42, initial_state=x0, **kw)
     one.step(5)
     assert np.array_equal(sim.state[1], one.state[0])
+    assert sim.result().n_vehicles == 3  # still builds (its seeds: one per row)
     with pytest.raises(quadlaw.ParameterError, match="save_every"):
         quadlaw.Simulation(paper, "fl-pd", "hover", duration=0.1).reset_rows([0])

@@ -194,14 +194,14 @@ class Simulation:
         idx = idx % n if idx.size else idx
         if idx.size == 0:
             return self.state
-        if not isinstance(self._seeds, list):
-            self._seeds = [self._seeds[i] for i in range(n)]  # one SeedSequence per row from now on
         if seed is not None:
             seeds = list(seed)
             if len(seeds) != idx.size:
                 raise ParameterError(f"seed must hold one seed per restarted row ({idx.size}), got {len(seeds)}")
+            if self._seeds.explicit is None:  # one SeedSequence per row from now on
+                self._seeds = Seeds([self._seeds[i] for i in range(n)], n)
             for i, s in zip(idx, seeds):
-                self._seeds[i] = Seeds(s, 1)[0]
+                self._seeds.explicit[i] = Seeds(s, 1)[0]
         if state is None:
             x0 = np.stack([plan.references[i if len(plan.references) > 1 else 0].initial_state() for i in idx])
         else:
