@@ -31,6 +31,16 @@ from .sim import DivergenceBounds, Measurement, Reason, SimResult, Simulation, S
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    # quadlaw.compare lives with the figures; imported on first use (matplotlib is not needed
+    # to simulate)
+    if name == "compare":
+        from .report.plots import compare
+
+        return compare
+    raise AttributeError(f"module 'quadlaw' has no attribute {name!r}")
+
 __all__ = [
     "AccelerationLimits",
     "Controller",
@@ -56,6 +66,7 @@ __all__ = [
     "check_controller",
     "check_disturbance",
     "check_reference",
+    "compare",
     "invert_thrust_attitude",
     "invert_torque",
     "limit_acceleration",

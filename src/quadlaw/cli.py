@@ -83,82 +83,20 @@ def _prepare_out(out: str) -> Path:
 
 
 # -- plots --------------------------------------------------------------------------------------
-def _figure(figsize: tuple[float, float]):
-    """A matplotlib Figure on the Agg canvas (no pyplot, no global backend state)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
+# The figures live in the one plotting module (quadlaw.report.plots); imported on use, so that
+# the command line starts without matplotlib.
 def plot_trajectory(result, path: str, title: str = "", vehicle: int = 0) -> None:
-    """x, y, z against t with the reference dashed (left) and the Euler angles with the
-    commanded attitude dashed (right), for one vehicle of a SimResult; PNG at ``path``."""
-    import numpy as np
+    """trajectory.png of ``quadlaw run``: :func:`quadlaw.report.plots.plot_trajectory`."""
+    from .report.plots import plot_trajectory as plot
 
-    t = result.t
-    x = result.state[vehicle]
-    ref = result.reference_of(vehicle)
-    fig = _figure((11.0, 7.5))
-    axes = fig.subplots(3, 2, sharex=True)
-    for a, name in enumerate(("x", "y", "z")):
-        ax = axes[a, 0]
-        ax.plot(t, x[:, a], color="C0", label="vehicle")
-        ax.plot(t, ref[:, a, 0], "k--", lw=1.0, label="reference")
-        ax.set_ylabel(f"{name} [m]")
-        ax.grid(alpha=0.3)
-    for a, name in enumerate(("phi (roll)", "theta (pitch)", "psi (yaw)")):
-        ax = axes[a, 1]
-        ax.plot(t, np.degrees(x[:, 3 + a]), color="C1", label="vehicle")
-        if result.attitude_cmd is not None:
-            ax.plot(t, np.degrees(result.attitude_cmd[vehicle, :, a]), "k--", lw=1.0, label="commanded")
-        ax.set_ylabel(f"{name} [deg]")
-        ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    axes[0, 0].legend(loc="best", fontsize="small")
-    axes[0, 1].legend(loc="best", fontsize="small")
-    td = result.t_diverged[vehicle]
-    if np.isfinite(td):
-        for ax in axes.ravel():
-            ax.axvline(td, color="red", lw=1.0, ls=":")
-        title = f"{title}  (diverged at t = {td:.3f} s)"
-    fig.suptitle(title or "trajectory")
-    fig.savefig(path, format="png", dpi=120)
+    plot(result, path, title, vehicle)
 
 
 def plot_demo(results: dict[str, Any], path: str, title: str) -> None:
-    """Compare controllers on one reference: x, position error, tilt and thrust against t."""
-    import numpy as np
+    """demo.png of ``quadlaw demo``: :func:`quadlaw.report.plots.plot_demo`."""
+    from .report.plots import plot_demo as plot
 
-    fig = _figure((11.0, 7.0))
-    (ax_x, ax_e), (ax_tilt, ax_T) = fig.subplots(2, 2, sharex=True)
-    first = next(iter(results.values()))
-    ax_x.plot(first.t, first.reference_of(0)[:, 0, 0], "k--", lw=1.0, label="reference")
-    for i, (name, r) in enumerate(results.items()):
-        c = f"C{i}"
-        x = r.state[0]
-        ax_x.plot(r.t, x[:, 0], color=c, label=name)
-        ax_e.plot(r.t, np.linalg.norm(r.position_error(0), axis=1), color=c, label=name)
-        tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 3]) * np.cos(x[:, 4]), -1.0, 1.0)))
-        ax_tilt.plot(r.t, tilt, color=c, label=name)
-        ax_T.plot(r.t, r.wrench_applied[0, :, 0], color=c, label=name)
-        if np.isfinite(r.t_diverged[0]):
-            for ax in (ax_x, ax_e, ax_tilt, ax_T):
-                ax.axvline(r.t_diverged[0], color=c, lw=1.0, ls=":")
-    ax_x.set_ylabel("x [m]")
-    ax_e.set_ylabel("position error |p - p_ref| [m]")
-    ax_tilt.set_ylabel("tilt acos(cos phi cos theta) [deg]")
-    ax_T.set_ylabel("thrust T [N]")
-    for ax in (ax_x, ax_e, ax_tilt, ax_T):
-        ax.grid(alpha=0.3)
-    for ax in (ax_tilt, ax_T):
-        ax.set_xlabel("t [s]")
-    ax_x.legend(loc="best", fontsize="small")
-    fig.suptitle(title)
-    fig.savefig(path, format="png", dpi=120)
+    plot(results, path, title)
 
 
 # -- tables -------------------------------------------------------------------------------------

@@ -6,19 +6,23 @@ builds the paper's report on top of these.
 
 from .colors import CONTROLLER_COLORS, REFERENCE_COLOR, REFERENCE_LINESTYLE, controller_color
 from .figures import new_figure, plot_tracking, save_figure
+from .plots import SIGNALS, compare, plot_result
 from .files import atomic_path, write_bytes_atomic, write_text_atomic
 from .tables import NA, format_cell, markdown_table
 
 __all__ = [
     "CONTROLLER_COLORS",
     "NA",
+    "SIGNALS",
     "REFERENCE_COLOR",
     "REFERENCE_LINESTYLE",
     "atomic_path",
+    "compare",
     "controller_color",
     "format_cell",
     "markdown_table",
     "new_figure",
+    "plot_result",
     "plot_tracking",
     "save_figure",
     "write_bytes_atomic",

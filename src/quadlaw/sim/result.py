@@ -76,6 +76,11 @@ METRIC_NAMES = (
     "chattering_T", "chattering_tau", "peak_thrust", "rms_thrust", "peak_torque", "rms_torque",
     "n_limited",
 )
+METRIC_UNITS = {
+    "rmse": "m", "iae": "m s", "max_error": "m", "final_error": "m", "time_limited": "s",
+    "time_saturated": "s", "chattering_T": "N/s", "chattering_tau": "N m/s", "peak_thrust": "N",
+    "rms_thrust": "N", "peak_torque": "N m", "rms_torque": "N m", "n_limited": "samples",
+}
 
 FORMAT = "quadlaw.SimResult/2"
 _FORMATS = ("quadlaw.SimResult/1", FORMAT)
@@ -292,12 +297,99 @@ class SimResult:
         return self.state[i, :, 0:3] - self.reference_of(i)[:, 0:3, 0]
 
     def summary(self) -> str:
-        """A few lines: how many vehicles ran, diverged, and why."""
+        """How many vehicles ran, diverged, and why (first ten), then what was flown and the
+        metrics with their units (for a batch: mean, min and max over the vehicles that stayed
+        ok)."""
         n_div = int(self.diverged.sum())
         lines = [f"{self.n_vehicles} vehicle(s), {n_div} diverged"]
         for i in np.flatnonzero(self.diverged)[:10]:
             lines.append(f"  vehicle {i}: {self.message[i]}")
+        if n_div > 10:
+            lines.append(f"  ... and {n_div - 10} more (see result.message)")
+        lines.append(self._flown())
+        rows = self._metric_rows()
+        if rows:
+            n_ok = self.n_vehicles - n_div
+            head = ("value",) if self.n_vehicles == 1 else ("mean", "min", "max")
+            width = max(len(r[0]) for r in rows)
+            over = "" if self.n_vehicles == 1 else f"   (over the {n_ok} vehicle(s) ok)"
+            lines.append(f"  {'metric':<{width}}  {'unit':<7}" + "".join(f"{h:>11}" for h in head) + over)
+            for name, unit, vals in rows:
+                lines.append(f"  {name:<{width}}  {unit:<7}" + "".join(f"{v:>11.4g}" for v in vals))
         return "\n".join(lines)
+
+    def _flown(self) -> str:
+        """One line: controller, duration, time step, actuators (from the config)."""
+        c = self.config
+        parts = [str(c.get("controller", "?"))]
+        if "duration" in c:
+            parts.append(f"{float(c['duration']):g} s")
+        if "dt" in c:
+            parts.append(f"dt {1e3 * float(c['dt']):g} ms")
+        if "control_period" in c and "dt" in c and c["control_period"] != c["dt"]:
+            parts.append(f"control {1.0 / float(c['control_period']):g} Hz")
+        if "actuators" in c:
+            parts.append(f"{c['actuators']} actuators")
+        return ", ".join(parts)
+
+    def _metric_rows(self) -> list[tuple[str, str, tuple[float, ...]]]:
+        """(name, unit, (value,) or (mean, min, max) over the vehicles ok) per metric."""
+        ok = self.status == Status.OK
+        rows = []
+        for name, v in self.metrics.items():
+            v = np.asarray(v, dtype=float)
+            if self.n_vehicles == 1:
+                rows.append((name, METRIC_UNITS.get(name, ""), (float(v[0]),)))
+            elif ok.any():
+                w = v[ok]
+                rows.append((name, METRIC_UNITS.get(name, ""), (float(w.mean()), float(w.min()), float(w.max()))))
+        return rows
+
+    def __repr__(self) -> str:
+        n, n_div = self.n_vehicles, int(self.diverged.sum())
+        logged = f"{self.t.size} logged samples" if self.state is not None else "no time series (save_every=0)"
+        return f"<SimResult: {n} vehicle(s), {self._flown()}, {n_div} diverged, {logged}>"
+
+    def _repr_html_(self) -> str:
+        """For notebooks: status, the metrics with units, and a small plot of vehicle 0."""
+        import html
+
+        n, n_div = self.n_vehicles, int(self.diverged.sum())
+        esc = html.escape
+        colour = "#2ca02c" if n_div == 0 else "#d62728"
+        out = [f"<div><b>SimResult</b>: {n} vehicle(s), {esc(self._flown())}, "
+               f'<span style="color:{colour}"><b>{n_div} diverged</b></span>']
+        bad = np.flatnonzero(self.diverged)
+        if bad.size:
+            out.append("<ul>" + "".join(f"<li>vehicle {i}: {esc(self.message[i])}</li>" for i in bad[:5])
+                       + (f"<li>... and {bad.size - 5} more</li>" if bad.size > 5 else "") + "</ul>")
+        rows = self._metric_rows()
+        if rows:
+            head = ("value",) if n == 1 else ("mean", "min", "max")
+            cap = "" if n == 1 else f"<caption>over the {n - n_div} vehicle(s) ok</caption>"
+            out.append(f"<table>{cap}<tr><th>metric</th><th>unit</th>" + "".join(f"<th>{h}</th>" for h in head) + "</tr>")
+            for name, unit, vals in rows:
+                out.append(f"<tr><td>{esc(name)}</td><td>{esc(unit)}</td>"
+                           + "".join(f'<td style="text-align:right">{v:.4g}</td>' for v in vals) + "</tr>")
+            out.append("</table>")
+        if self.state is not None and self.t.size > 1:
+            from ..report.plots import png_base64, plot_result
+
+            fig = plot_result(self, ("position", "error"), 0, panel_size=(2.6, 1.5))
+            out.append(f'<img alt="position and error of vehicle 0" src="data:image/png;base64,{png_base64(fig)}"/>')
+        out.append("</div>")
+        return "".join(out)
+
+    def plot(self, signals: Sequence[str] | str = ("position", "error", "attitude", "thrust", "torque"),
+             vehicle: int = 0, ax: Any = None):
+        """A matplotlib Figure of vehicle ``vehicle`` against time: any of ``position`` (with the
+        reference), ``error``, ``attitude`` (with the commanded attitude), ``thrust``, ``torque``
+        (see :mod:`quadlaw.report.plots`). ``ax``: Axes to draw into, one per panel (3 per
+        signal, 1 for thrust), e.g. to overlay results; default a new figure. A result without
+        logs (``save_every=0``) has nothing to plot: a ParameterError says so."""
+        from ..report.plots import plot_result
+
+        return plot_result(self, signals, vehicle, ax)
 
     def raise_if_diverged(self, max_listed: int = 5) -> None:
         """Raise :class:`~quadlaw.errors.DivergedError` if any vehicle is not ok.
