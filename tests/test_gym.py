@@ -103,8 +103,13 @@ def test_seeded_resets_replay_state_and_disturbance_draws():
     assert not np.array_equal(a[-1][0], b[-1][0])
 
 
-def test_vector_env_equals_single_envs_with_the_same_seeds_and_actions():
-    n, kw = 5, dict(duration=0.3, disturbance=[RandomConstant(), StateSineDelta()], init_tilt=0.4)
+NOISY = quadlaw.Measurement(position_std=0.01, angle_std=0.01, velocity_std=0.05, rate_std=0.1, delay=0.02)
+
+
+@pytest.mark.parametrize("measurement", [None, NOISY], ids=["exact", "noise-and-delay"])
+def test_vector_env_equals_single_envs_with_the_same_seeds_and_actions(measurement):
+    n = 5
+    kw = dict(duration=0.3, disturbance=[RandomConstant(), StateSineDelta()], init_tilt=0.4, measurement=measurement)
     venv = QuadlawVectorEnv(n, task="hover", **kw)
     singles = [HoverEnv(**kw) for _ in range(n)]
     rng = np.random.default_rng(0)
@@ -149,6 +154,8 @@ def test_vector_env_refuses_time_varying_disturbances_and_bad_input():
         TrackEnv(reward_weights={"speed": 1.0})
     with pytest.raises(TypeError):
         TrackEnv(durration=1.0)
+    with pytest.raises(quadlaw.ParameterError, match="measurement"):
+        TrackEnv(measurement="noisy")
 
 
 def test_rotor_actions_map_around_hover():
@@ -192,3 +199,25 @@ def test_reset_rows_equals_a_fresh_one_vehicle_simulation(paper):
     assert sim.result().n_vehicles == 3  # still builds (its seeds: one per row)
     with pytest.raises(quadlaw.ParameterError, match="save_every"):
         quadlaw.Simulation(paper, "fl-pd", "hover", duration=0.1).reset_rows([0])
+
+
+def test_measurement_noise_and_delay_reach_the_observation_only():
+    kw = dict(init_position=0.2, duration=0.5)
+    exact, noisy = HoverEnv(**kw), HoverEnv(measurement=NOISY, **kw)
+    acts = [np.full(4, 0.02, np.float32)] * 20
+    o_e, _ = exact.reset(seed=5)
+    o_n, _ = noisy.reset(seed=5)
+    a, b = _rollout(exact, acts), _rollout(noisy, acts)
+    # the same flight (reward and info are of the true state), a different view of it
+    assert all(x[1] == y[1] and np.array_equal(x[4]["position_error"], y[4]["position_error"]) for x, y in zip(a, b))
+    assert not np.array_equal(a[-1][0], b[-1][0])
+    # delay 0.02 s = 2 periods: the first two observations show the initial state (plus noise)
+    delayed = HoverEnv(measurement=quadlaw.Measurement(delay=0.02), **kw)
+    o_d, _ = delayed.reset(seed=5)
+    d = _rollout(delayed, acts)
+    assert np.array_equal(o_d, o_e) and np.array_equal(d[0][0], o_e) and np.array_equal(d[1][0], o_e)
+    assert np.array_equal(d[2][0], a[0][0]) and np.array_equal(d[5][0], a[3][0])
+    o_n2, _ = noisy.reset(seed=5)
+    assert np.array_equal(o_n, o_n2)  # the noise replays with the seed
+    with pytest.raises(quadlaw.ParameterError, match="delay"):
+        HoverEnv(measurement=quadlaw.Measurement(delay=0.015))

@@ -25,6 +25,11 @@ index  quantity                                                scale
 20-22  the reference's feedforward acceleration a_ref          g (m/s^2)
 ====== ======================================================= ==================
 
+With ``measurement`` the observation is of the measured state: the true state
+``measurement.delay`` ago (a whole number of control periods; the initial state before that)
+plus white noise of the given standard deviations, drawn once per period from the episode's
+own stream. Reward, termination and ``info`` are of the true state.
+
 Reward per control period (after the step, errors in SI units)::
 
     cost = w_position |e_p|^2 + w_velocity |e_v|^2 + w_rate |w_B|^2 + w_action |a|^2
@@ -74,6 +79,7 @@ class Settings:
     dt: float
     control_rate: float
     bounds: DivergenceBounds
+    measurement: Measurement
     action: str
     thrust_max: float
     torque_max: tuple[float, float, float]
@@ -94,6 +100,10 @@ class Settings:
     @property
     def n_periods(self) -> int:
         return int(round(self.duration * self.control_rate))
+
+    @property
+    def delay_periods(self) -> int:
+        return int(round(self.measurement.delay * self.control_rate))
 
 
 def make_settings(
@@ -158,17 +168,18 @@ def make_settings(
     for d in dist:
         if not isinstance(d, Disturbance):
             raise ParameterError(f"disturbance must be a Disturbance or a sequence of them, got {type(d).__name__}")
-    meas = kw["measurement"]
-    if meas is not None and not (isinstance(meas, Measurement) and meas.is_ideal):
-        raise ParameterError(
-            "measurement: the gym environments observe the true state; noise and delay are not "
-            f"supported yet, got {meas!r}"
-        )
+    meas = Measurement() if kw["measurement"] is None else kw["measurement"]
+    if not isinstance(meas, Measurement):
+        raise ParameterError(f"measurement must be a Measurement, got {type(meas).__name__}")
     if action not in ACTIONS:
         raise ParameterError(f"action must be one of {', '.join(ACTIONS)}, got {action!r}")
     if action == "rotors" and kw["actuators"] != "rotors":
         raise ParameterError(f'action="rotors" needs actuators="rotors", got actuators={kw["actuators"]!r}')
     rate = check_positive("control_rate", kw["control_rate"], "Hz")
+    lag = meas.delay * rate
+    if abs(lag - round(lag)) > 1e-9 * max(1.0, lag):
+        raise ParameterError(f"measurement.delay must be a whole number of control periods 1/{rate:g} s "
+                             f"(the agent observes once a period), got {meas.delay} s")
     dur = check_positive("duration", kw["duration"], "s")
     periods = dur * rate
     if abs(periods - round(periods)) > 1e-9 * max(1.0, periods) or round(periods) < 1:
@@ -199,7 +210,7 @@ def make_settings(
         vehicle=p, reference=ref, disturbances=dist, actuators=kw["actuators"], duration=dur,
         dt=check_positive("dt", kw["dt"], "s"), control_rate=rate,
         bounds=kw["bounds"] if kw["bounds"] is not None else DivergenceBounds(), action=action,
-        thrust_max=tmax, torque_max=tq_t, **ivals,
+        measurement=meas, thrust_max=tmax, torque_max=tq_t, **ivals,
         position_scale=check_positive("position_scale", position_scale, "m"),
         velocity_scale=check_positive("velocity_scale", velocity_scale, "m/s"),
         rate_scale=check_positive("rate_scale", rate_scale, "rad/s"),
@@ -249,6 +260,11 @@ class Core:
         p = s.vehicle
         self._hover_T, self._wh = p.hover_thrust, p.hover_rotor_speed
         self.start_state = s.reference.initial_state()
+        # the measurement: the true state delay_periods ago (a ring of the last ones) plus noise
+        self.noise_std = s.measurement.noise_std()
+        self._noisy = bool(np.any(self.noise_std > 0))
+        self._noise_rngs: list[np.random.Generator | None] = [None] * n
+        self._ring = np.zeros((n, s.delay_periods + 1, 12))
 
     # -- spaces -------------------------------------------------------------------------------
     def observation_space(self) -> spaces.Box:
@@ -269,6 +285,29 @@ class Core:
         x0[5] += rng.uniform(-1.0, 1.0) * s.init_yaw
         return x0, int(rng.integers(0, 2**63 - 1))
 
+    def begin(self, rows: np.ndarray, x0: np.ndarray, sim_seeds: list[int]) -> None:
+        """Start the episodes of ``rows`` (after the simulation restarted them): clocks, the
+        delay ring (the initial state until the delay has passed) and the noise generators,
+        ``SeedSequence(sim_seed, spawn_key=(1,))``, a child next to the simulation's own (0,)."""
+        self.periods[rows] = 0
+        self.last_action[rows] = 0.0
+        self._ring[rows] = np.asarray(x0, dtype=float).reshape(-1, 1, 12)
+        if self._noisy:
+            for i, sd in zip(rows, sim_seeds):
+                self._noise_rngs[i] = np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(1,)))
+
+    def _measured(self, x: np.ndarray) -> np.ndarray:
+        """What the agent sees of the true states x (N, 12) at each row's clock."""
+        d = self.s.delay_periods
+        if d > 0:
+            rows = np.arange(self.n)
+            self._ring[rows, self.periods % (d + 1)] = x
+            x = self._ring[rows, (self.periods + 1) % (d + 1)]  # written d periods ago (or x0)
+        if self._noisy:
+            noise = np.stack([g.standard_normal(12) if g is not None else np.zeros(12) for g in self._noise_rngs])
+            x = x + noise * self.noise_std
+        return x
+
     # -- actions ------------------------------------------------------------------------------
     def command(self, action: np.ndarray) -> np.ndarray:
         """(N, 4) normalised actions -> wrench (N, N m) or rotor-speed commands (rad/s)."""
@@ -287,12 +326,21 @@ class Core:
         return wh + np.where(a >= 0, a * (p.rotor_speed_max - wh), a * (wh - p.rotor_speed_min))
 
     # -- observations, rewards ----------------------------------------------------------------
-    def observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(observations (N, 23) float32, position errors (N, 3) m) at each row's clock; keeps
-        the velocity errors and body rates for :meth:`reward`."""
-        s = self.s
+    def observe(self) -> tuple[np.ndarray, np.ndarray]:
+        """(observations (N, 23) float32 of the measured states, true position errors (N, 3) m)
+        at each row's clock; keeps the true velocity errors and body rates for :meth:`reward`.
+        Draws the noise of this period: call once per step."""
         x = np.nan_to_num(np.asarray(self.sim.state), nan=0.0, posinf=1e6, neginf=-1e6)
         r = self.ref_table[np.minimum(self.periods, self.ref_table.shape[0] - 1)]
+        obs, e_p, e_v, w_B = self._features(x, r)
+        if self._noisy or self.s.delay_periods:
+            obs = self._features(self._measured(x), r)[0]
+        self._w_B, self._e_v = w_B, e_v  # of the true state, for the reward
+        return obs, e_p
+
+    def _features(self, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(observations (N, 23) float32, e_p, e_v, w_B) of states x against reference rows r."""
+        s = self.s
         e_p = x[:, 0:3] - r[:, 0:3, 0]
         e_v = x[:, 6:9] - r[:, 0:3, 1]
         phi, theta, psi = x[:, 3], x[:, 4], x[:, 5]
@@ -305,8 +353,7 @@ class Core:
             [e_p / s.position_scale, e_v / s.velocity_scale, R, np.sin(dpsi)[:, None], np.cos(dpsi)[:, None],
              w_B / s.rate_scale, r[:, 0:3, 2] / s.vehicle.g], axis=1)
         np.clip(obs, -s.obs_clip, s.obs_clip, out=obs)
-        self._w_B, self._e_v = w_B, e_v
-        return obs.astype(np.float32), e_p
+        return obs.astype(np.float32), e_p, e_v, w_B
 
     def reward(self, e_p: np.ndarray, terminated: np.ndarray) -> np.ndarray:
         """(N,) reward of the last step (see the module doc); call after :meth:`observe`."""

@@ -32,7 +32,8 @@ class TrackEnv(gymnasium.Env):
     ``TrackEnv(scenario=None, **keywords)``: a TOML scenario file (its vehicle, reference,
     disturbances, actuators, timing, bounds; the controller is not used) and/or keywords that
     override it: ``vehicle``, ``reference``, ``disturbance``, ``actuators``, ``duration`` (s),
-    ``dt`` (s), ``control_rate`` (Hz), ``bounds``, ``action`` ("wrench" or "rotors"),
+    ``dt`` (s), ``control_rate`` (Hz), ``measurement`` (noise and delay of the observation),
+    ``bounds``, ``action`` ("wrench" or "rotors"),
     ``thrust_max`` (N), ``torque_max`` (3, N m), ``init_position`` (m), ``init_tilt``, ``init_yaw``
     (rad), ``position_scale`` (m), ``velocity_scale`` (m/s), ``rate_scale`` (rad/s), ``obs_clip``,
     ``reward_weights``, ``termination_penalty``. See ``docs/gym.md``.
@@ -64,8 +65,7 @@ class TrackEnv(gymnasium.Env):
         if "state" in options:
             x0 = options["state"]
         c.sim.reset(seed=sim_seed, state=x0)
-        c.periods[:] = 0
-        c.last_action = np.zeros((1, 4))
+        c.begin(np.arange(1), c.sim.state, [sim_seed])
         obs, e_p = c.observe()
         self._done = False
         return obs[0], _row(c.info_arrays(e_p), 0)
@@ -158,8 +158,7 @@ class QuadlawVectorEnv(VectorEnv):
         if state is not None:
             x0[:] = state
         c.sim.reset_rows(rows, seed=seeds, state=x0)
-        c.periods[rows] = 0
-        c.last_action[rows] = 0.0
+        c.begin(rows, x0, seeds)
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         options = _check_options(options)
