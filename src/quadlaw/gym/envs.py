@@ -13,6 +13,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..errors import ParameterError
+from ..sim.plan import check_initial_state
 from .core import Core, make_settings, time_invariant
 
 _OPTIONS = ("state",)
@@ -156,7 +157,7 @@ class QuadlawVectorEnv(VectorEnv):
             x0[k], s = c.draw_episode(self._rngs[i])
             seeds.append(s)
         if state is not None:
-            x0[:] = state
+            x0[:] = check_initial_state(state, rows.size)
         c.sim.reset_rows(rows, seed=seeds, state=x0)
         c.begin(rows, x0, seeds)
 
