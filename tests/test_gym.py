@@ -199,6 +199,13 @@ def test_reset_rows_equals_a_fresh_one_vehicle_simulation(paper):
     assert sim.result().n_vehicles == 3  # still builds (its seeds: one per row)
     with pytest.raises(quadlaw.ParameterError, match="save_every"):
         quadlaw.Simulation(paper, "fl-pd", "hover", duration=0.1).reset_rows([0])
+    with pytest.raises(quadlaw.ParameterError, match="mask"):
+        sim.reset_rows(np.ones(2, bool))
+    with pytest.raises(quadlaw.ParameterError, match="seed"):
+        sim.reset_rows([0, 2], seed=[1])
+    before = sim.state.copy()
+    sim.reset_rows(np.array([False, False, True]))  # its last seed, its reference's start
+    assert np.array_equal(sim.state[:2], before[:2]) and np.array_equal(sim.state[2], np.zeros(12))
 
 
 def test_measurement_noise_and_delay_reach_the_observation_only():

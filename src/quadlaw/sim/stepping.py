@@ -23,7 +23,7 @@ from ..params import QuadParams
 from . import _kernel as K
 from .assemble import build_result
 from .plan import Plan, check_initial_state, make_plan, same_object
-from .result import SimResult, Status
+from .result import SimResult, Status, _vehicle_index
 from .seeds import Generators, Seeds
 
 MAX_LOG_BYTES = 4 * 2**30
@@ -173,7 +173,7 @@ class Simulation:
             raise ParameterError(f"{what} needs a compiled controller (a PythonController resets all vehicles)")
 
     def reset_rows(self, rows: object, seed: Sequence[Any] | None = None, state: object | None = None) -> np.ndarray:
-        """Restart the vehicles ``rows`` (a bool mask (N,) or indices), leave the others and the
+        """Restart the vehicles ``rows`` (an (N,) bool mask or indices), leave the others and the
         batch clock as they are; returns the state (N, 12).
 
         A restarted vehicle is in the state a one-vehicle ``Simulation`` is after ``reset``:
@@ -186,12 +186,7 @@ class Simulation:
         """
         self._check_row_api("reset_rows")
         plan, n = self.plan, self.plan.n
-        idx = np.arange(n)[rows] if np.asarray(rows).dtype == bool else np.asarray(rows, dtype=np.int64).ravel()
-        if np.asarray(rows).dtype == bool and np.shape(rows) != (n,):
-            raise ParameterError(f"rows as a mask must have shape ({n},), got {np.shape(rows)}")
-        if idx.size and (idx.min() < -n or idx.max() >= n):
-            raise ParameterError(f"rows must index the {n} vehicles, got {idx.tolist()}")
-        idx = idx % n if idx.size else idx
+        idx = _vehicle_index(rows, n)  # an int, a slice, an (N,) bool mask or an index array
         if idx.size == 0:
             return self.state
         if seed is not None:
