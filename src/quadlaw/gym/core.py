@@ -241,8 +241,9 @@ def time_invariant(s: Settings) -> bool:
 class Core:
     """N environments on one :class:`quadlaw.Simulation` of N vehicles (see the module doc).
 
-    Each row keeps its own clock (``periods``: control periods since its reset) and its own
-    episode generator; the reference is read from one table of the control samples.
+    Each row keeps its own clock (``periods``: control periods since its reset), delay ring
+    and noise stream; the reference is read at the row's clock from one table of the control
+    samples. The episodes' generators belong to the environments (``draw_episode``).
     """
 
     def __init__(self, settings: Settings, n: int) -> None:
