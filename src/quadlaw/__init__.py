@@ -32,6 +32,16 @@ from .sim import DivergenceBounds, Floor, Measurement, Reason, SimResult, Simula
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    # quadlaw.compare lives with the figures; imported on first use (matplotlib is not needed
+    # to simulate)
+    if name == "compare":
+        from .report.plots import compare
+
+        return compare
+    raise AttributeError(f"module 'quadlaw' has no attribute {name!r}")
+
 __all__ = [
     "AccelerationLimits",
     "Controller",
@@ -59,6 +69,7 @@ __all__ = [
     "check_controller",
     "check_disturbance",
     "check_reference",
+    "compare",
     "invert_thrust_attitude",
     "invert_torque",
     "limit_acceleration",
