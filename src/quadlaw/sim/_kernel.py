@@ -34,6 +34,7 @@ from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..model import _derivative_trig_into, _euler_trig
 from ..params import P_WMAX, P_WMIN, PACKED_SIZE
+from ..plant_so3 import Z_SIZE, _euler_view_into, _normalize_quaternion, _so3_derivative_into
 
 # Actuator modes.
 MODE_IDEAL = 0  # wrench applied as commanded (the paper)
@@ -214,7 +215,7 @@ def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
 @njit_borrow
 def _run_vehicle(
     i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor, plant,
     scratch: tuple, first: bool,
 ) -> None:
     """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
@@ -235,7 +236,7 @@ def _run_vehicle(
     # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
     # parameters; gains_i: the controller's gains row; sm: what the controller sees
     (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
-     ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws) = scratch
+     ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs) = scratch
     dtc = dt * ctrl_every
     # Private copies of the rows the whole batch shares, so that two threads never update the
     # reference count of one shared array (its cache line would bounce between the cores).
@@ -256,6 +257,8 @@ def _run_vehicle(
     _load_row(ax, aux, i)
     _load_row(mt, metrics, i)
     sat = sat_flags[i]
+    if plant is not None:
+        _load_row(zs, plant[0], i)
     has_noise = False
     for c in range(12):
         if noise_std[c] > 0.0:
@@ -344,12 +347,19 @@ def _run_vehicle(
                     _log(i, k // save_every, y, om, u_cmd, u_rot, ax, logs)
                 else:
                     _log(i, k // save_every, y, om, u_cmd, u_cmd, ax, logs)
+                if plant is not None:
+                    _log_so3(i, k // save_every, zs, plant)
         z_before, vz_before = y[2], y[8]  # for the floor's touchdown check
         # classical RK4 with the wrench (or the rotor command) held over the step; one call
-        # site of the (inlined) plant derivative, stage by stage
+        # site of the (inlined) plant derivative, stage by stage. On SO(3) the stages step zs
+        # and the disturbances read each stage's Euler view yt.
         for c in range(12):
             yt[c] = y[c]
             ya[c] = y[c]
+        if plant is not None:
+            for c in range(13):
+                zs_t[c] = zs[c]
+                zs_a[c] = zs[c]
         if lagged:
             for c in range(4):
                 om_t[c] = om[c]
@@ -357,7 +367,10 @@ def _run_vehicle(
         for st in range(4):
             ts = t if st == 0 else (t + dt if st == 3 else t + h2)
             if st > 0:
-                trig = _euler_trig(yt)
+                if plant is not None:
+                    _euler_view_into(zs_t, yt, y[5])
+                else:
+                    trig = _euler_trig(yt)
             if dist is not None:
                 disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
             if floor is not None:
@@ -365,26 +378,39 @@ def _run_vehicle(
                     for c in range(6):
                         d6[c] = 0.0
                 _contact_into(yt, floor, d6)
-            if rotors is None:
-                _derivative_trig_into(yt, trig, u_cmd, p, d6, ky)
-            else:
+            if rotors is not None:
                 if lagged:
                     _wrench_from_speeds(M, om_t, u_rot)
                     _motor_derivative(p, om_t, om_cmd, k_om)
                 else:
                     _wrench_from_speeds(M, om_cmd, u_rot)
-                _derivative_trig_into(yt, trig, u_rot, p, d6, ky)
             wgt = h6 if st == 0 or st == 3 else 2.0 * h6
             nxt = h2 if st < 2 else dt
-            for c in range(12):
-                ya[c] += wgt * ky[c]
-                yt[c] = y[c] + nxt * ky[c]
+            if plant is not None:
+                _so3_derivative_into(zs_t, yt, u_cmd if rotors is None else u_rot, p, d6, k_zs)
+                for c in range(13):
+                    zs_a[c] += wgt * k_zs[c]
+                    zs_t[c] = zs[c] + nxt * k_zs[c]
+            else:
+                if rotors is None:
+                    _derivative_trig_into(yt, trig, u_cmd, p, d6, ky)
+                else:
+                    _derivative_trig_into(yt, trig, u_rot, p, d6, ky)
+                for c in range(12):
+                    ya[c] += wgt * ky[c]
+                    yt[c] = y[c] + nxt * ky[c]
             if lagged:
                 for c in range(4):
                     om_a[c] += wgt * k_om[c]
                     om_t[c] = om[c] + nxt * k_om[c]
-        for c in range(12):
-            y[c] = ya[c]
+        if plant is not None:
+            for c in range(13):
+                zs[c] = zs_a[c]
+            _normalize_quaternion(zs)
+            _euler_view_into(zs, y, y[5])
+        else:
+            for c in range(12):
+                y[c] = ya[c]
         if lagged:
             for c in range(4):
                 om[c] = om_a[c]
@@ -417,6 +443,8 @@ def _run_vehicle(
                 _log(i, n_total // save_every, y, om, u_cmd, u_rot, ax, logs)
             else:
                 _log(i, n_total // save_every, y, om, u_cmd, u_cmd, ax, logs)
+            if plant is not None:
+                _log_so3(i, n_total // save_every, zs, plant)
     # element loops, not row assignment: a broadcasting setitem costs seconds of compile
     _store_row(x, i, y)
     _store_row(rotor_speed, i, om)
@@ -426,6 +454,8 @@ def _run_vehicle(
     _store_row(aux, i, ax)
     _store_row(metrics, i, mt)
     sat_flags[i] = sat
+    if plant is not None:
+        _store_row(plant[0], i, zs)
 
 
 @njit_borrow
@@ -446,17 +476,18 @@ def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
 def _run_range(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
+    plant,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch)."""
     scratch = _scratch(run[4].shape[1], model[2].shape[1], dist)
     _run_vehicles(i0, i1, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                  dist, rotors, se3, step_fn, floor, scratch)
+                  dist, rotors, se3, step_fn, floor, plant, scratch)
 
 
 @njit_borrow
 def _run_vehicles(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor, plant,
     scratch: tuple,
 ) -> None:
     """The vehicle loop of :func:`_run_range`, without reference counting (every array is
@@ -469,7 +500,7 @@ def _run_vehicles(
         if outcome[0][i] == STATUS_OK:
             _run_vehicle(
                 i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                dist, rotors, se3, step_fn, floor, scratch, first,
+                dist, rotors, se3, step_fn, floor, plant, scratch, first,
             )
             first = False
 
@@ -490,6 +521,7 @@ def _scratch(n_cstate: int, n_gains: int, dist) -> tuple:
         np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3)), np.empty(12), np.empty(4), np.empty((4, 5)),  # ws wm sm u_prev r
         np.empty(n_dist), np.empty(DIST_SCRATCH), np.empty((3, 3)),  # dp, dws, Rs
         np.empty((4, 4)), np.empty((4, 4)), np.empty(ALLOC_SCRATCH),  # M, Minv, aws
+        np.empty(Z_SIZE), np.empty(Z_SIZE), np.empty(Z_SIZE), np.empty(Z_SIZE),  # SO(3): zs zs_t zs_a k_zs
     )
 
 
@@ -507,8 +539,8 @@ def run_batch(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple,
     dist: tuple | None = None, rotors: tuple | None = None, se3: bool | None = None,
-    step_fn: object | None = None, floor: np.ndarray | None = None, work: int | None = None,
-    entry: object | None = None,
+    step_fn: object | None = None, floor: np.ndarray | None = None, plant: tuple | None = None,
+    work: int | None = None, entry: object | None = None,
 ) -> None:
     """Advance every running vehicle from step k0 to k1 (time k dt); see the module docstring.
 
@@ -534,7 +566,9 @@ def run_batch(
       :func:`rotor_group` (None: ideal actuators);
     * se3: True for the SE(3) controller family;
     * step_fn: a user's compiled controller step (:mod:`quadlaw.control.user`);
-    * floor: the ground plane (``options.Floor.packed``, F_* offsets).
+    * floor: the ground plane (``options.Floor.packed``, F_* offsets);
+    * plant: the SO(3) plant (:mod:`quadlaw.plant_so3`): (zs (N, 13) its states, log_q (N, S, 4)
+      and log_w (N, S, 3), the logged quaternions and body rates); None: the Euler plant.
 
     ``entry``: :func:`compiled_entry` for these argument types (skips numba's dispatch, about
     40 us a call with this many arguments; the Python-controller path calls once a period).
@@ -549,7 +583,7 @@ def run_batch(
     n = run[0].shape[0]
     workers = min(_threads(), n)
     args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3, step_fn,
-            floor)
+            floor, plant)
     if work is None:
         work = n * (k1 - k0)
     if work < SERIAL_WORK:  # a few milliseconds at most: no hand-off
@@ -593,6 +627,16 @@ def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.nda
         _mixer_into(plant_p[q], mixers[q])
         _inverse4_into(mixers[q], inverses[q])
     return mode, mixers, inverses
+
+
+@njit_borrow
+def _log_so3(i: int, j: int, zs: np.ndarray, plant: tuple) -> None:
+    """Log row j of vehicle i on SO(3): the quaternion q_WB and the body rates w_B."""
+    log_q, log_w = plant[1], plant[2]
+    for c in range(4):
+        log_q[i, j, c] = zs[3 + c]
+    for c in range(3):
+        log_w[i, j, c] = zs[10 + c]
 
 
 def compiled_entry(*args: object) -> object | None:

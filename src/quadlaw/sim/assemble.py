@@ -99,7 +99,7 @@ def config_of(plan: Plan) -> dict:
         "duration": plan.duration, "dt": plan.dt, "control_period": plan.control_period,
         "actuators": plan.actuators, "n_vehicles": plan.n, "save_every": plan.save_every,
         "measurement": repr(plan.measurement), "bounds": repr(plan.bounds),
-        "floor": repr(plan.floor) if plan.floor is not None else None,
+        "floor": repr(plan.floor) if plan.floor is not None else None, "plant": plan.plant,
     }
 
 
@@ -143,4 +143,6 @@ def build_result(sim: Simulation) -> SimResult:
         seed_entropy=sim._seeds.entropy,
         spawn_keys=sim._seeds.spawn_keys(),
         reason=sim._reason.copy(),
+        quaternion=None if sim._plant is None or not logged else (sim._plant[1] if complete else sim._plant[1][:, :m].copy()),
+        body_rate=None if sim._plant is None or not logged else (sim._plant[2] if complete else sim._plant[2][:, :m].copy()),
     )

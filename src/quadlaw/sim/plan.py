@@ -20,6 +20,7 @@ from .options import DivergenceBounds, Floor, Measurement
 from .seeds import Seeds
 
 ACTUATORS = ("ideal", "rotors")
+PLANTS = ("euler", "so3")
 MAX_STEPS = 2**53  # step counts stay exact in float64 and far inside int64
 MAX_VEHICLES = 10**9
 
@@ -73,6 +74,7 @@ class Plan:
     initial_state: np.ndarray | None
     seed: Any
     floor: Floor | None = None
+    plant: str = "euler"
 
     @property
     def control_period(self) -> float:
@@ -117,6 +119,7 @@ def make_plan(
     bounds: DivergenceBounds | None = None,
     seed: Any = 0,
     floor: Floor | bool | None = None,
+    plant: str = "euler",
 ) -> Plan:
     """Check the arguments of :func:`quadlaw.simulate` (documented there) into a Plan."""
     plants = _as_list("vehicle", vehicle, QuadParams)
@@ -139,6 +142,8 @@ def make_plan(
     bounds = DivergenceBounds() if bounds is None else bounds
     if not isinstance(bounds, DivergenceBounds):
         raise ParameterError(f"bounds must be a DivergenceBounds, got {type(bounds).__name__}")
+    if plant not in PLANTS:
+        raise ParameterError(f"plant must be one of {', '.join(PLANTS)}, got {plant!r}")
     if actuators not in ACTUATORS:
         raise ParameterError(f"actuators must be one of {', '.join(ACTUATORS)}, got {actuators!r}")
 
@@ -208,7 +213,7 @@ def make_plan(
         plants=plants, nominals=nominals, controller=controller, references=references,
         disturbances=disturbances, measurement=measurement, bounds=bounds, actuators=actuators,
         dt=dt, duration=duration, n_steps=n_steps, ctrl_every=ctrl_every, save_every=int(save_every),
-        n=n, initial_state=x0, seed=seed, floor=floor,
+        n=n, initial_state=x0, seed=seed, floor=floor, plant=plant,
     )
 
 

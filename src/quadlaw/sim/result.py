@@ -207,7 +207,9 @@ class SimResult:
     Attributes (S = number of logged samples; arrays are NaN after a vehicle diverged):
 
     t : (S,) s; state : (N, S, 12); wrench_cmd, wrench_applied : (N, S, 4) [N, N m];
-    rotor_speed : (N, S, 4) rad/s or None (ideal actuators); attitude_cmd : (N, S, 3)
+    rotor_speed : (N, S, 4) rad/s or None (ideal actuators); quaternion : (N, S, 4) q_WB
+    (scalar first) and body_rate : (N, S, 3) w_B rad/s on the SO(3) plant (else None; ``state``
+    holds the Euler view there); attitude_cmd : (N, S, 3)
     [phi_c, theta_c, psi_c] rad; limit_flags : (N, S) int (bits: 1 vertical, 2 tilt,
     4 thrust); reference : (S, 4, 5) shared or (N, S, 4, 5) per vehicle; final_state : (N, 12);
     status : (N,) object array of :class:`Status` (compares equal to ``"ok"``/``"diverged"``);
@@ -236,6 +238,8 @@ class SimResult:
     seed_entropy: int | tuple[int, ...] = 0
     spawn_keys: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 1), np.int64))
     reason: np.ndarray | None = None
+    quaternion: np.ndarray | None = None
+    body_rate: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.n_vehicles
@@ -426,9 +430,12 @@ class SimResult:
     # -- batches ------------------------------------------------------------------------------
     _PER_VEHICLE_ARRAYS = (
         "state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd", "limit_flags",
-        "final_state", "t_diverged", "reason",
+        "final_state", "t_diverged", "reason", "quaternion", "body_rate",
     )
-    _LOGGED = ("state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd", "limit_flags", "reference")
+    _LOGGED = (
+        "state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd", "limit_flags", "reference",
+        "quaternion", "body_rate",
+    )
 
     def select(self, idx: int | slice | np.ndarray | Sequence[int]) -> SimResult:
         """The vehicles ``idx`` (an int, a slice, an (N,) bool mask or an index array) as a result.
@@ -573,6 +580,11 @@ class SimResult:
         if self.rotor_speed is not None:
             for c in range(4):
                 cols[f"omega{c + 1}"] = self.rotor_speed[:, :, c].ravel()
+        if self.quaternion is not None:  # the SO(3) plant's attitude beside its Euler view
+            for c, name in enumerate(("qw", "qx", "qy", "qz")):
+                cols[name] = self.quaternion[:, :, c].ravel()
+            for c, name in enumerate(("p", "q", "r")):
+                cols[f"{name}_body"] = self.body_rate[:, :, c].ravel()
         for c, name in enumerate(("phi_c", "theta_c", "psi_c")):
             cols[name] = self.attitude_cmd[:, :, c].ravel()
         cols["limit_flags"] = self.limit_flags.ravel()
@@ -601,6 +613,7 @@ class SimResult:
     _ARRAYS = (
         "t", "state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd",
         "limit_flags", "reference", "final_state", "t_diverged", "spawn_keys", "reason",
+        "quaternion", "body_rate",
     )
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -661,5 +674,5 @@ class SimResult:
             t_diverged=get["t_diverged"], metrics=metrics, config=meta["config"],
             seed_entropy=int(ent) if isinstance(ent, str) else tuple(int(e) for e in ent),
             spawn_keys=get["spawn_keys"] if get["spawn_keys"] is not None else np.zeros((0, 1), np.int64),
-            reason=get["reason"],
+            reason=get["reason"], quaternion=get["quaternion"], body_rate=get["body_rate"],
         )

@@ -41,6 +41,7 @@ def simulate(
     bounds: DivergenceBounds | None = None,
     seed: Any = 0,
     floor: Floor | bool | None = None,
+    plant: str = "euler",
     throw: bool = False,
 ) -> SimResult:
     """Fly ``controller`` on ``vehicle`` along ``reference`` under ``disturbance``.
@@ -65,6 +66,9 @@ def simulate(
     bounds : DivergenceBounds; seed : int, SeedSequence, or a list of N SeedSequences.
     floor : True or a :class:`Floor`: a ground plane with contact (off by default, as in the
         paper); touching down too fast is reported as ``crashed``.
+    plant : ``"euler"`` (the paper's 12-state Euler-angle model, eqs. 1-7) or ``"so3"`` (the
+        rigid body on SO(3) with a unit quaternion, no singularity; the controllers read its
+        Euler view; ``result.quaternion`` and ``result.body_rate`` log its attitude).
     throw : raise :class:`quadlaw.DivergedError` if any vehicle diverged or crashed.
 
     Same seed, same result, bit for bit. A vehicle that diverges is stopped and reported in
@@ -74,6 +78,7 @@ def simulate(
         vehicle, controller, reference, disturbance, duration=duration, dt=dt, control_rate=control_rate,
         initial_state=initial_state, n_vehicles=n_vehicles, actuators=actuators, nominal=nominal,
         measurement=measurement, save_every=save_every, bounds=bounds, seed=seed, floor=floor,
+        plant=plant,
     )
     result = sim.run().result()
     if throw:

@@ -26,6 +26,7 @@ from .memory import check_memory
 from .plan import Plan, check_initial_state, make_plan, same_object
 from .result import SimResult, _vehicle_index
 from .seeds import Generators, Seeds
+from ..plant_so3 import so3_state
 
 def _readonly(a: np.ndarray) -> np.ndarray:
     v = a.view()
@@ -118,6 +119,8 @@ class Simulation:
         )
         self._ctrl_p = np.ascontiguousarray(np.stack([p.packed for p in unique]))
         self._bounds = plan.bounds.packed()
+        if plan.plant == "so3":  # the Z-X-Y singularity is the Euler plant's, not the motion's
+            self._bounds[K.B_COS_PHI] = 0.0
         self._mode = None
         if plan.actuators == "rotors":
             lagged = plan.plants[0].motor_time_constant > 0
@@ -172,6 +175,12 @@ class Simulation:
             np.full((rows, n_save, AUX_SIZE), np.nan),
         )
         self._counters = counters
+        self._plant = None
+        if plan.plant == "so3":
+            self._plant = (
+                np.ascontiguousarray(so3_state(self._x)),
+                np.full((rows, n_save, 4), np.nan), np.full((rows, n_save, 3), np.nan),
+            )
         self._k = 0
         self._entry = None
         self._measured_k = -1  # the sample at which the Python path holds a measurement
@@ -227,6 +236,8 @@ class Simulation:
         if np.any(self._noise > 0):
             self._counters[idx] = [self._seeds[i].generate_state(1, np.uint64)[0] for i in idx]
         self._x[idx] = x0
+        if self._plant is not None:
+            self._plant[0][idx] = so3_state(x0)
         x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat, metrics = self._run
         hover = 0.0
         if plan.actuators == "rotors":
@@ -270,6 +281,11 @@ class Simulation:
         return _readonly(self._reason)
 
     @property
+    def so3_state(self) -> np.ndarray | None:
+        """(N, 13) [p, q_WB, v, w_B] on the SO(3) plant (read-only view), else None."""
+        return None if self._plant is None else _readonly(self._plant[0])
+
+    @property
     def done(self) -> bool:
         """The duration is flown, or every vehicle has stopped."""
         return self._k >= self.plan.n_steps or not np.any(self._status == K.STATUS_OK)
@@ -288,7 +304,7 @@ class Simulation:
         args = (
             k0, k1, plan.n_steps, plan.dt, plan.ctrl_every, plan.save_every,
             self._run, self._outcome, self._model, self._sensing(source), self._logs,
-            self._dist, self._mode, self._se3, self._step_fn, self._floor,
+            self._dist, self._mode, self._se3, self._step_fn, self._floor, self._plant,
         )
         try:
             K.run_batch(*args, work=work, entry=self._entry if fast else None)
