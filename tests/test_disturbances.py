@@ -350,12 +350,26 @@ def test_dryden_through_the_simulator():
     assert np.std(res.state[0, :, 2]) > 0  # vertical turbulence moves the vehicle
 
 
-def test_two_wind_terms_are_refused():
-    """Every wind term applies the drag of the full air velocity: two would double it."""
+def test_wind_terms_compose_through_one_drag():
+    """A constant wind + a gust + Dryden turbulence fly together: their channel accelerations
+    equal the plant's drag on the sum of their air velocities (the drag counts once)."""
     import quadlaw
-    from quadlaw.registry import DISTURBANCES
+    from quadlaw.disturbances import realize
+    from quadlaw.model import rotation
 
-    p = quadlaw.preset("paper")
-    with pytest.raises(quadlaw.ParameterError, match="at most one wind/drag disturbance"):
-        quadlaw.simulate(p, "fl-pd", "hover", [DISTURBANCES.create("wind"), DISTURBANCES.create("gust")],
-                         duration=0.1)
+    p = PAPER.scaled(mass=1.0) if all(d > 0 for d in PAPER.drag) else quadlaw.QuadParams(
+        **{**PAPER.__dict__, "drag": (0.2, 0.25, 0.3)})
+    winds = [ConstantWind(velocity=(1.0, -0.5, 0.2)), Gust(), DrydenWind()]
+    rng = np.random.default_rng(4)
+    t = np.linspace(0.0, 6.0, 97)
+    s = rng.normal(size=(97, 12))
+    s[:, 3:6] = rng.uniform(-0.6, 0.6, (97, 3))
+    got = realize(winds, np.random.default_rng(11), p).evaluate(t, s)
+    air = sum(w.wind_samples(t, np.random.default_rng(11)) for w in winds)  # only Dryden draws
+    R = rotation(s[:, 3], s[:, 4], s[:, 5])
+    v_air_B = np.einsum("kji,kj->ki", R, s[:, 6:9] - air)
+    want = np.einsum("kij,kj->ki", R, -np.array(p.drag) * v_air_B) / p.mass
+    np.testing.assert_allclose(got[:, :3], want, rtol=1e-12, atol=1e-14)
+    assert np.all(got[:, 3:] == 0.0)
+    res = quadlaw.simulate(p, "fl-pd", "hover", winds, duration=1.0, save_every=0)
+    assert res.success[0]

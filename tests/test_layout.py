@@ -95,7 +95,8 @@ def test_registries_match_their_dispatch_points():
     assert [law.code for law in LAWS] == [L.LAW_PD, L.LAW_BACKSTEPPING, L.LAW_SMC, L.LAW_SMC_EQ]
     assert {f.name for f in FAMILIES} == {"fl", "small-angle", "se3"}
     assert sorted(k.code for k in KINDS) == sorted(
-        [DK.KIND_CONSTANT, DK.KIND_STEP, DK.KIND_SINUSOID, DK.KIND_STATE_SINE, DK.KIND_SUM_OF_SINES, DK.KIND_WIND_DRAG]
+        [DK.KIND_CONSTANT, DK.KIND_STEP, DK.KIND_SINUSOID, DK.KIND_STATE_SINE, DK.KIND_SUM_OF_SINES, DK.KIND_WIND_DRAG,
+         DK.KIND_FORCE, DK.KIND_TORQUE]
     )
     assert DK.DIST_SCRATCH == max(k.scratch for k in KINDS)
 

@@ -95,3 +95,64 @@ def test_a_360_degree_roll_and_its_recovery(paper):
 def test_plant_option_is_checked(paper):
     with pytest.raises(quadlaw.ParameterError, match="plant must be one of euler, so3"):
         quadlaw.simulate(paper, "fl-pd", "hover", duration=0.1, plant="quaternion")
+
+
+def _newton_euler(params, wrench, f_W, tau_B, y0, t_end):
+    """Rotation-matrix Newton-Euler, written here: R' = R [w]x, J w' = tau - w x J w,
+    m v' = R e3 T + f_W - m g e3; integrated by DOP853."""
+    from scipy.integrate import solve_ivp
+
+    J, m, g = params.J, params.mass, params.g
+    R0 = rotation(y0[3], y0[4], y0[5])
+    cf, sf, ct, st = np.cos(y0[3]), np.sin(y0[3]), np.cos(y0[4]), np.sin(y0[4])
+    w0 = np.array([ct * y0[9] - st * cf * y0[11], y0[10] + sf * y0[11], st * y0[9] + cf * ct * y0[11]])
+
+    def rhs(t, x):
+        R, w, v = x[6:15].reshape(3, 3), x[15:18], x[3:6]
+        W = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+        acc = (R[:, 2] * wrench[0] + f_W) / m - np.array([0, 0, g])
+        wd = np.linalg.solve(J, wrench[1:] + tau_B - np.cross(w, J @ w))
+        return np.concatenate([v, acc, (R @ W).ravel(), wd])
+
+    x0 = np.concatenate([y0[0:3], y0[6:9], R0.ravel(), w0])
+    sol = solve_ivp(rhs, (0.0, t_end), x0, method="DOP853", rtol=1e-12, atol=1e-12)
+    x = sol.y[:, -1]
+    return x[0:3], x[6:15].reshape(3, 3)
+
+
+@pytest.mark.parametrize("plant", ["euler", "so3"])
+def test_world_force_and_body_torque_against_newton_euler(asymmetric, plant):
+    """ExternalForce and BodyTorque on both plants against a hand-derived Newton-Euler model."""
+    f_W, tau_B = np.array([0.3, -0.2, 0.5]), np.array([1e-3, -2e-3, 5e-4])
+    wrench = np.array([asymmetric.hover_thrust * 1.05, 2e-4, 1e-4, -3e-4])
+    y0 = np.zeros(12)
+    y0[2], y0[3:6], y0[9:12] = 2.0, (0.2, -0.1, 0.4), (0.3, -0.2, 0.1)
+    dist = [quadlaw.disturbances.ExternalForce(force=f_W), quadlaw.disturbances.BodyTorque(torque=tau_B)]
+    sim = quadlaw.Simulation(asymmetric, "fl-pd", "hover", dist, duration=1.5, plant=plant, initial_state=y0)
+    sim.step(1500, command=wrench)
+    y = sim.state[0]
+    p_ref, R_ref = _newton_euler(asymmetric, wrench, f_W, tau_B, y0, 1.5)
+    np.testing.assert_allclose(y[0:3], p_ref, atol=1e-8)
+    np.testing.assert_allclose(rotation(y[3], y[4], y[5]), R_ref, atol=1e-8)
+
+
+def test_a_realisation_evaluates_the_same_every_time(paper):
+    """realize() draws once: two evaluations agree; and the compiled loop flies exactly the
+    realisation drawn from a vehicle's own generator (thrust off: v' = delta_xyz(t) - g e3,
+    integrated here from the Python evaluation)."""
+    from scipy.integrate import solve_ivp
+
+    from quadlaw.disturbances import BandLimitedRandomDelta
+
+    d = BandLimitedRandomDelta(amplitude=0.7, channel="x")
+    real = d.realize(np.random.default_rng(9), paper)
+    t, s = np.linspace(0, 3, 31), np.zeros((31, 12))
+    assert np.array_equal(real.evaluate(t, s), real.evaluate(t, s))
+    assert not np.array_equal(d.evaluate(t, s, paper, np.random.default_rng(1)), real.evaluate(t, s))
+    seed = np.random.SeedSequence(5)
+    sim = quadlaw.Simulation(paper, "fl-pd", "hover", d, duration=2.0, seed=seed, initial_state=np.r_[0, 0, 50.0, np.zeros(9)])
+    sim.step(2000, command=[0.0, 0.0, 0.0, 0.0])
+    flown = d.realize(np.random.default_rng(seed.spawn(1)[0]), paper)  # vehicle 0's generator
+    sol = solve_ivp(lambda tt, x: [x[1], flown.evaluate(tt, np.zeros(12))[0, 0]], (0.0, 2.0), [0.0, 0.0],
+                    method="DOP853", rtol=1e-12, atol=1e-13)
+    assert sim.state[0, 0] == pytest.approx(sol.y[0, -1], abs=1e-9) and abs(sol.y[0, -1]) > 1e-3

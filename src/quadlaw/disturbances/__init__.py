@@ -1,12 +1,15 @@
 """Disturbances and unmodelled dynamics acting in the plant (eqs. 16-17 and beyond)."""
 
-from .base import Disturbance, Term, channel_index, combine
+from .base import Disturbance, Realization, Term, channel_index, combine, realize
 from .channels import ConstantDelta, SinusoidDelta, StateSineDelta, StepDelta
 from .random import BandLimitedRandomDelta
-from .wind import ConstantWind, DrydenWind, Gust, RotorDrag
+from .physics import BodyTorque, ExternalForce
+from .wind import ConstantWind, DrydenWind, Gust, LinearDrag, RotorDrag
 
 __all__ = [
     "Disturbance",
+    "Realization",
+    "realize",
     "Term",
     "channel_index",
     "combine",
@@ -18,5 +21,8 @@ __all__ = [
     "ConstantWind",
     "Gust",
     "DrydenWind",
+    "LinearDrag",
     "RotorDrag",
+    "ExternalForce",
+    "BodyTorque",
 ]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit_borrow
-from .kinds import KINDS, constant, sinusoid, state_sine, step, sum_of_sines, wind_drag
+from .kinds import KINDS, constant, force, sinusoid, state_sine, step, sum_of_sines, torque, wind_drag
 from .kinds.wind_drag import wind_velocity
 
 KIND_CONSTANT = constant.CODE
@@ -25,16 +25,22 @@ KIND_SINUSOID = sinusoid.CODE
 KIND_STATE_SINE = state_sine.CODE
 KIND_SUM_OF_SINES = sum_of_sines.CODE
 KIND_WIND_DRAG = wind_drag.CODE
+KIND_FORCE = force.CODE
+KIND_TORQUE = torque.CODE
 
 DIST_SCRATCH = max(kind.scratch for kind in KINDS)
 """Scratch floats ``disturbance_into`` needs (the most any kind needs)."""
 
-_DISPATCHED = (KIND_CONSTANT, KIND_STEP, KIND_SINUSOID, KIND_STATE_SINE, KIND_SUM_OF_SINES, KIND_WIND_DRAG)
+_DISPATCHED = (
+    KIND_CONSTANT, KIND_STEP, KIND_SINUSOID, KIND_STATE_SINE, KIND_SUM_OF_SINES, KIND_WIND_DRAG, KIND_FORCE,
+    KIND_TORQUE,
+)
 if sorted(_DISPATCHED) != [kind.code for kind in KINDS]:
     raise ImportError(f"disturbance_into dispatches kinds {_DISPATCHED}, the registry holds {[k.code for k in KINDS]}")
 
 _constant, _step, _sinusoid = constant.add_into, step.add_into, sinusoid.add_into
 _state_sine, _sum_of_sines, _wind_drag = state_sine.add_into, sum_of_sines.add_into, wind_drag.add_into
+_force, _torque, _drag = force.add_into, torque.add_into, wind_drag.drag_into
 
 
 @njit_borrow
@@ -49,6 +55,7 @@ def disturbance_into(
     """
     for c in range(6):
         out[c] = 0.0
+    windy = False  # any wind term: the drag acts once on their summed air velocity (ws[0:3])
     for j in range(kinds.shape[0]):
         kind, o = kinds[j], offsets[j]
         if kind == KIND_CONSTANT:
@@ -62,7 +69,16 @@ def disturbance_into(
         elif kind == KIND_SUM_OF_SINES:
             _sum_of_sines(prm, o, t, s, p, out, ws, R)
         elif kind == KIND_WIND_DRAG:
+            if not windy:
+                windy = True
+                ws[0], ws[1], ws[2] = 0.0, 0.0, 0.0
             _wind_drag(prm, o, t, s, p, out, ws, R)
+        elif kind == KIND_FORCE:
+            _force(prm, o, t, s, p, out, ws, R)
+        elif kind == KIND_TORQUE:
+            _torque(prm, o, t, s, p, out, ws, R)
+    if windy:
+        _drag(s, p, out, ws, R)
 
 
 __all__ = [
@@ -73,6 +89,8 @@ __all__ = [
     "KIND_SINUSOID",
     "KIND_STEP",
     "KIND_SUM_OF_SINES",
+    "KIND_FORCE",
+    "KIND_TORQUE",
     "KIND_WIND_DRAG",
     "disturbance_into",
     "wind_velocity",

@@ -19,7 +19,7 @@ from .._jit import njit
 from ..conventions import CHANNEL_NAMES
 from ..errors import ParameterError
 from ..params import QuadParams
-from ._kernel import DIST_SCRATCH, KIND_WIND_DRAG, disturbance_into
+from ._kernel import DIST_SCRATCH, disturbance_into
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,19 +49,57 @@ class Disturbance(ABC):
         """One line for reports."""
         return self.name
 
+    def realize(self, rng: np.random.Generator | None, params: QuadParams) -> Realization:
+        """Draw this disturbance's random parameters once (from ``rng``; deterministic parts
+        need none) for the vehicle ``params``: a :class:`Realization` that evaluates the same
+        values every time, as the compiled loop does with the draws of a vehicle's seed."""
+        if not isinstance(params, QuadParams):
+            raise ParameterError(f"params must be a QuadParams, got {type(params).__name__}")
+        kinds, offsets, prm = combine([self], 1, [rng or np.random.default_rng(0)], [params])
+        return Realization((self,), params, kinds, offsets, np.ascontiguousarray(prm[0]))
+
     def evaluate(
         self, t: object, state: object, params: QuadParams, rng: np.random.Generator | None = None
     ) -> np.ndarray:
-        """Channel accelerations (K, 6) at times t (K,) and states (K, 12), for one vehicle.
+        """Channel accelerations (K, 6) at times t (K,) and states (K, 12), for one vehicle,
+        of a fresh realisation drawn from ``rng`` (default: seed 0); to evaluate one draw
+        several times, :meth:`realize` it once."""
+        return self.realize(rng, params).evaluate(t, state)
 
-        Runs the same compiled code as the simulator (for tests and plots).
-        """
-        kinds, offsets, prm = combine([self], 1, [rng or np.random.default_rng(0)], [params])
+
+@dataclasses.dataclass(frozen=True)
+class Realization:
+    """Disturbances with their random parameters drawn: the compiled terms of one vehicle.
+
+    ``evaluate(t, state)`` gives the channel accelerations (K, 6) of eqs. (16)-(17) (world
+    forces as f_W / m, body torques as R_omega^-1 J^-1 tau_B, the wind through the drag) with
+    the same compiled code as the simulator; the same realisation gives the same values.
+    """
+
+    disturbances: tuple[Disturbance, ...]
+    params: QuadParams
+    kinds: np.ndarray
+    offsets: np.ndarray
+    prm: np.ndarray
+
+    def evaluate(self, t: object, state: object) -> np.ndarray:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
-        ss = np.broadcast_to(np.asarray(state, dtype=float), (tt.shape[0], 12)).copy()
-        out = np.empty((tt.shape[0], 6))
-        _evaluate(kinds, offsets, prm[0], tt, ss, params.packed, out)
+        ss = np.ascontiguousarray(np.broadcast_to(np.asarray(state, dtype=float), (tt.shape[0], 12)))
+        out = np.zeros((tt.shape[0], 6))
+        if self.kinds.shape[0]:
+            _evaluate(self.kinds, self.offsets, self.prm, tt, ss, self.params.packed, out)
         return out
+
+
+def realize(
+    disturbances: Sequence[Disturbance], rng: np.random.Generator | None, params: QuadParams
+) -> Realization:
+    """One realisation of several disturbances acting together (they add; winds share one drag)."""
+    ds = tuple(disturbances)
+    if not isinstance(params, QuadParams):
+        raise ParameterError(f"params must be a QuadParams, got {type(params).__name__}")
+    kinds, offsets, prm = combine(ds, 1, [rng or np.random.default_rng(0)], [params])
+    return Realization(ds, params, kinds, offsets, np.ascontiguousarray(prm[0]))
 
 
 @njit
@@ -86,12 +124,6 @@ def combine(
         terms.extend(d.terms(n_vehicles, rngs, params))
     if not terms:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((1, 1))
-    n_drag = sum(term.kind == KIND_WIND_DRAG for term in terms)
-    if n_drag > 1:
-        # each wind term applies the airframe drag of the full air velocity: two would count it twice
-        raise ParameterError(
-            f"at most one wind/drag disturbance (wind, gust, dryden, rotor-drag) may act at once, got {n_drag}"
-        )
     rows = 1
     for term in terms:
         if term.prm.ndim != 2 or term.prm.shape[0] not in (1, n_vehicles):

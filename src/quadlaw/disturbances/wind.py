@@ -1,7 +1,7 @@
 """Wind and airframe drag: disturbances acting through the plant's linear drag.
 
-Every class here compiles to one ``wind drag`` term (``kinds/wind_drag.py``): a world-frame
-air velocity
+Every class here compiles to one wind term (``kinds/wind_drag.py``): a world-frame air
+velocity
 
     w(t) = mean + 0.5 (1 - cos(2 pi (t - t_start) / length)) gust   (inside the gust window)
               + sum_k a_k cos(omega_k t + phase_k)                  (per world axis)
@@ -14,9 +14,11 @@ with R = R_WB, v the inertial velocity, and ``drag`` (N s/m, body axes) and ``ma
 from the *plant's* :class:`~quadlaw.params.QuadParams`. So:
 
 * if all of the vehicle's ``drag`` coefficients are zero, these disturbances have no effect;
-* every wind term also contains the still-air drag ``-R diag(drag) R^T v / m``. Use **one** wind
-  class per simulation: two of them (e.g. ``ConstantWind`` + ``RotorDrag``, or ``DrydenWind``
-  + ``Gust``) add the drag twice. ``Gust`` and ``DrydenWind`` carry their own mean wind.
+* the drag is the plant's, switched on by the first wind term of a scenario; any number of wind
+  terms add up to the one air velocity it acts on (a mean wind + a gust + Dryden turbulence
+  fly together, and the drag counts once). ``LinearDrag`` is the term of still air (drag
+  only); ``RotorDrag`` / ``rotor-drag`` are its deprecated names (the drag is the airframe's,
+  linear in the air velocity, not the rotors' blade flapping or induced drag).
 
 Because the drag depends on the vehicle's velocity, none of them has a finite hard bound:
 ``bound()`` is inf. ``DrydenWind.robust_delta`` gives a 3-sigma figure for the robust laws.
@@ -28,6 +30,7 @@ term sees, evaluated by the same compiled ``wind_velocity`` from the same parame
 from __future__ import annotations
 
 import dataclasses
+import warnings
 import math
 from collections.abc import Callable
 from typing import ClassVar
@@ -167,22 +170,33 @@ class Gust(_Wind):
 
 
 @dataclasses.dataclass(frozen=True)
-class RotorDrag(_Wind):
+class LinearDrag(_Wind):
     """Linear airframe drag in still air, ``a = -R diag(drag) R^T v / m`` (unmodelled dynamics).
 
     Switches on the plant's ``drag`` coefficients (N s/m, body axes, from QuadParams; the paper's
-    model has none) with zero wind. The coefficients cannot be overridden here (the compiled term
-    reads the plant's); change ``QuadParams.drag`` instead. Do not combine with another wind
-    class: those already include this drag.
+    model has none) with zero wind. The coefficients cannot be overridden here (the compiled
+    term reads the plant's); change ``QuadParams.drag`` instead. With other wind terms it adds
+    nothing: the drag acts once, on their summed air velocity.
     """
 
-    name: ClassVar[str] = "rotor-drag"
+    name: ClassVar[str] = "linear-drag"
 
     def _row(self, rng) -> np.ndarray:
         return _wind_row()
 
     def describe(self) -> str:
         return "linear airframe drag, still air"
+
+
+@dataclasses.dataclass(frozen=True)
+class RotorDrag(LinearDrag):
+    """Deprecated name of :class:`LinearDrag` (the drag is the airframe's, not the rotors')."""
+
+    name: ClassVar[str] = "rotor-drag"
+
+    def __post_init__(self) -> None:
+        warnings.warn("RotorDrag / 'rotor-drag' is deprecated: use LinearDrag / 'linear-drag'",
+                      DeprecationWarning, stacklevel=3)
 
 
 # ----------------------------------------------------------------------------- Dryden
@@ -429,4 +443,5 @@ DISTURBANCES.register("gust", Gust, "1-cos discrete gust on a mean wind, through
 DISTURBANCES.register(
     "dryden", DrydenWind, "Dryden turbulence (MIL-F-8785C low altitude) through the linear drag"
 )
-DISTURBANCES.register("rotor-drag", RotorDrag, "linear airframe drag in still air (unmodelled dynamics)")
+DISTURBANCES.register("linear-drag", LinearDrag, "linear airframe drag in still air (unmodelled dynamics)")
+DISTURBANCES.register("rotor-drag", RotorDrag, "deprecated name of linear-drag")

@@ -40,7 +40,8 @@ def simulate_adaptive(
     n = int(round(duration / control_period))
     x = reference.initial_state() if initial_state is None else np.asarray(initial_state, float).copy()
     cstate = np.zeros((1, C_SIZE))
-    rng = np.random.default_rng(0)
+    # one draw of the disturbance for the whole run (each right-hand side evaluates the same one)
+    realization = None if disturbance is None else disturbance.realize(np.random.default_rng(0), vehicle)
     ts = np.arange(n + 1) * control_period
     out = np.empty((n + 1, 12))
     out[0] = x
@@ -53,7 +54,7 @@ def simulate_adaptive(
         u = u[0]
 
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
-            d = None if disturbance is None else disturbance.evaluate(t, y, vehicle, rng)[0]
+            d = None if realization is None else realization.evaluate(t, y)[0]
             return state_derivative(y, u, vehicle, d)
 
         sol = solve_ivp(rhs, (t0, ts[j + 1]), x, method="DOP853", rtol=rtol, atol=atol)

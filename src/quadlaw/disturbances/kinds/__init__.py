@@ -8,7 +8,7 @@ check there refuses a registered kind without a branch).
 
 from __future__ import annotations
 
-from . import constant, sinusoid, state_sine, step, sum_of_sines, wind_drag
+from . import constant, force, sinusoid, state_sine, step, sum_of_sines, torque, wind_drag
 from .base import KINDS, SINE_COMPONENT, Kind, KindRegistry
 
 __all__ = [
@@ -17,9 +17,11 @@ __all__ = [
     "Kind",
     "KindRegistry",
     "constant",
+    "force",
     "sinusoid",
     "state_sine",
     "step",
     "sum_of_sines",
+    "torque",
     "wind_drag",
 ]

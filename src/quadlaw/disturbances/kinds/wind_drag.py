@@ -1,4 +1,7 @@
-"""Air velocity acting through the plant's linear airframe drag.
+"""Air velocity (wind) terms, and the plant's linear airframe drag they drive.
+
+Any number of wind terms add up to one air velocity; the drag acts once, on the sum, whenever
+a scenario has at least one wind term (``LinearDrag`` is the term of still air).
 
 World-frame air velocity ``wind_W(t) = mean + 0.5 (1 - cos(2 pi (t - t0) / length)) gust
 (inside the gust window) + sum_k a_k cos(omega_k t + phase_k)`` per world axis, and the drag
@@ -54,8 +57,18 @@ def wind_velocity(prm: np.ndarray, o: int, t: float, wind_W: np.ndarray) -> None
 @njit_borrow
 def add_into(prm: np.ndarray, o: int, t: float, s: np.ndarray, p: np.ndarray, out: np.ndarray,
              ws: np.ndarray, R_WB: np.ndarray) -> None:
+    """Add this term's air velocity to the sum at ws[0:3] (the drag acts once, on the sum:
+    :func:`drag_into`, called by the dispatch after every term)."""
+    wind_velocity(prm, o, t, ws[3:6])
+    for a in range(3):
+        ws[a] += ws[3 + a]
+
+
+@njit_borrow
+def drag_into(s: np.ndarray, p: np.ndarray, out: np.ndarray, ws: np.ndarray, R_WB: np.ndarray) -> None:
+    """The plant's linear airframe drag on the air velocity v_W - wind_W (wind_W: the sum of
+    the wind terms at ws[0:3]): ``a = -R_WB diag(drag) R_WB^T (v_W - wind_W) / m`` on x y z."""
     wind_W, v_air_W, f_B = ws[0:3], ws[3:6], ws[6:9]
-    wind_velocity(prm, o, t, wind_W)
     _rotation_into(s[3], s[4], s[5], R_WB)
     for a in range(3):
         v_air_W[a] = s[6 + a] - wind_W[a]
