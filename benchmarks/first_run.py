@@ -1,0 +1,97 @@
+"""What the first run costs: each measure in a fresh process, first with an empty compile
+cache, then again with the cache that run left (warm), back to back; the compile overhead is
+empty - warm.
+
+(a) the first plain flight: ``import quadlaw`` to the result of
+    ``simulate(preset('paper'), 'fl-pd', 'hover', duration=0.01, save_every=0)``;
+(b) the whole ``quadlaw paper --out DIR`` (minutes; ``--quick`` runs ``quadlaw paper --quick``,
+    ``--skip-paper`` leaves it out).
+
+    python benchmarks/first_run.py [--quick] [--skip-paper] [--repeats N] [--json]
+
+With ``--repeats N`` each pair (empty, warm) is measured N times, alternating, and medians
+are printed. Wall times of the whole process (interpreter start included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+FLIGHT = (
+    "import quadlaw; "
+    "quadlaw.simulate(quadlaw.preset('paper'), 'fl-pd', 'hover', duration=0.01, save_every=0)"
+)
+
+
+def _timed(cmd: list[str], cache: str, log: list[str] | None = None) -> float:
+    env = dict(os.environ, QUADLAW_CACHE_DIR=cache)
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    dt = time.perf_counter() - t0
+    if out.returncode != 0:
+        sys.stderr.write(out.stdout + out.stderr)
+        raise SystemExit(f"failed ({out.returncode}): {' '.join(cmd)}")
+    if log is not None:
+        log.extend(line for line in out.stderr.splitlines() if line.startswith("quadlaw: compil"))
+    return dt
+
+
+def measure(cmd: list[str], repeats: int, show_log: bool = False) -> dict:
+    """Median wall time of cmd with an empty cache and right after with the cache it left."""
+    empty, warm = [], []
+    for _ in range(repeats):
+        cache = tempfile.mkdtemp(prefix="quadlaw-first-run-")
+        try:
+            log: list[str] = []
+            empty.append(_timed(cmd, cache, log))
+            warm.append(_timed(cmd, cache))
+            if show_log:
+                for line in log:
+                    print("   ", line)
+        finally:
+            shutil.rmtree(cache, ignore_errors=True)
+    e, w = statistics.median(empty), statistics.median(warm)
+    return {"empty_cache_s": e, "warm_cache_s": w, "compile_overhead_s": e - w, "runs": repeats}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="`quadlaw paper --quick` instead of the full run")
+    ap.add_argument("--skip-paper", action="store_true", help="only the first plain flight")
+    ap.add_argument("--repeats", type=int, default=1, help="pairs (empty, warm) per measure; medians")
+    ap.add_argument("--log", action="store_true", help="show the 'quadlaw: compiling' lines of each empty run")
+    ap.add_argument("--json", action="store_true", help="one JSON object on the last line")
+    args = ap.parse_args(argv)
+
+    results = {}
+    rows = [("first plain flight (fl-pd, hover, 0.01 s)", [sys.executable, "-c", FLIGHT])]
+    out_dir = tempfile.mkdtemp(prefix="quadlaw-first-run-out-")
+    if not args.skip_paper:
+        cmd = [sys.executable, "-m", "quadlaw.cli", "paper", "--out", out_dir] + (["--quick"] if args.quick else [])
+        rows.append((f"quadlaw paper{' --quick' if args.quick else ''}", cmd))
+    try:
+        for label, cmd in rows:
+            r = measure(cmd, args.repeats, args.log)
+            results[label] = r
+            print(
+                f"{label:44s} empty {r['empty_cache_s']:6.1f} s  warm {r['warm_cache_s']:6.1f} s"
+                f"  compile overhead {r['compile_overhead_s']:5.1f} s",
+                flush=True,
+            )
+    finally:
+        shutil.rmtree(out_dir, ignore_errors=True)
+    if args.json:
+        print(json.dumps(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
