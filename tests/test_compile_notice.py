@@ -1,0 +1,103 @@
+"""The line quadlaw prints before it compiles a kernel that is not in the disk cache."""
+
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+import sys
+
+import numba
+import pytest
+
+from quadlaw import _compile
+
+JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
+
+# The simulator calls ensure_compiled before its compiled loop; where it does not (yet), the
+# child wraps run_batch the same way, so that the test checks the helper either way.
+CHILD = r"""
+import inspect
+import quadlaw
+from quadlaw import _compile
+from quadlaw.sim import _kernel as K
+
+if "ensure_compiled" not in inspect.getsource(K.run_batch):
+    plain = K.run_batch
+
+    def run_batch(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
+                  dist=None, rotors=None, se3=None):
+        args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3)
+        _compile.ensure_compiled(K._run_range, (0, run[0].shape[0], *args), _compile.kernel_variant(dist, rotors, se3))
+        plain(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3)
+
+    K.run_batch = run_batch
+for _ in range(2):
+    quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0)
+print("ok")
+"""
+
+
+def _notices(stderr: str) -> tuple[list[str], list[str]]:
+    lines = stderr.splitlines()
+    return [s for s in lines if s.startswith("quadlaw: compiling ")], [s for s in lines if s.startswith("quadlaw: compiled in ")]
+
+
+@pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
+def test_first_flight_says_it_compiles_once_and_a_second_process_says_nothing(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "QUADLAW_QUIET"}
+    env["QUADLAW_CACHE_DIR"] = str(tmp_path)
+    first = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
+    compiling, done = _notices(first.stderr)
+    assert len(compiling) == 1 and len(done) == 1, first.stderr
+    assert "simulation kernel" in compiling[0] and "once per machine" in compiling[0]
+    assert ".py:" not in first.stderr  # no source tags
+    second = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
+    assert _notices(second.stderr) == ([], []), second.stderr
+    assert first.stdout.strip() == second.stdout.strip() == "ok"
+
+
+@pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
+def test_in_process_notice_once_then_silent(capsys, monkeypatch):
+    monkeypatch.setattr(_compile.LOG, "hasHandlers", lambda: False)  # as outside pytest, which adds its own
+
+    @numba.njit(cache=False)
+    def add(a, b):
+        return a + b
+
+    _compile.ensure_compiled(add, (1, 2.0), "a test function")
+    _compile.ensure_compiled(add, (1, 2.0), "a test function")  # compiled now: silent
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "quadlaw: compiling a test function (once per machine; cached in " + _compile._home(
+        _compile._jit.CACHE_DIR
+    ) + ")"
+    assert err[1].startswith("quadlaw: compiled in ") and len(err) == 2
+    assert add.signatures  # compiled by the helper itself
+
+
+@pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
+def test_configured_logging_gets_the_lines(caplog):
+    @numba.njit(cache=False)
+    def sub(a, b):
+        return a - b
+
+    with caplog.at_level(logging.INFO, logger="quadlaw"):
+        _compile.ensure_compiled(sub, (1, 2), "another test function")
+    msgs = [r.getMessage() for r in caplog.records if r.name == "quadlaw"]
+    assert msgs[0].startswith("compiling another test function") and msgs[1].startswith("compiled in ")
+
+
+def test_probe_never_breaks_a_run(capsys):
+    def plain(a):  # what a dispatcher is under NUMBA_DISABLE_JIT=1
+        return a
+
+    class Broken:
+        overloads: dict = {}
+
+        @property
+        def _cache(self):
+            raise RuntimeError("no cache")
+
+    _compile.ensure_compiled(plain, (1,), "plain")
+    _compile.ensure_compiled(Broken(), (object(),), "broken")
+    assert capsys.readouterr().err == ""
