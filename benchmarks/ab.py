@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import statistics
 import subprocess
@@ -91,13 +92,14 @@ def flatten(d: dict, prefix: str = "") -> dict[str, float]:
         name = f"{prefix}{k}"
         if isinstance(v, dict):
             rows.update(flatten(v, name + "."))
-        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+        elif isinstance(v, (int, float)) and not isinstance(v, bool) and name.split(".")[0] != "config":
             rows[name] = float(v)
     return rows
 
 
 def higher_is_better(name: str) -> bool:
-    return "per_s" in name  # rates (vehicle-steps/s); everything else is a time (ms, s, ns)
+    """Rates (``..._per_s``: vehicle-steps/s) are; everything else is a time (ms, s, ns)."""
+    return re.search(r"per_s(?![a-z])", name) is not None
 
 
 def compare(runs_a: list[dict], runs_b: list[dict]) -> list[dict]:
@@ -117,7 +119,7 @@ def compare(runs_a: list[dict], runs_b: list[dict]) -> list[dict]:
         verdict = ""
         if ratio is not None:
             gain = ratio if hi else 1.0 / ratio if ratio > 0 else float("inf")
-            verdict = "B better" if gain > 1.03 else "B worse" if gain < 1 / 1.03 else "same"
+            verdict = "better" if gain > 1.03 else "worse" if gain < 1 / 1.03 else "same"
         rows.append({
             "row": n, "median_a": ma, "median_b": mb, "ratio_b_over_a": ratio,
             "sense": "higher is better" if hi else "lower is better", "verdict": verdict,
@@ -134,15 +136,26 @@ def _num(v: float | None) -> str:
     return f"{v:.3e}"
 
 
+NAME = 42  # 42 + 1 + 9 + 1 + 9 + 1 + 6 + 1 + 2 + 1 + 6 = 79 columns
+
+
+def _short(name: str) -> str:
+    """A row name cut in the middle to NAME characters (both ends say what it is)."""
+    if len(name) <= NAME:
+        return name
+    head = (NAME - 1) // 2
+    return name[:head] + "~" + name[-(NAME - 1 - head):]
+
+
 def table(rows: list[dict]) -> str:
-    # 35 + 1 + 9 + 1 + 9 + 1 + 6 + 1 + 2 + 1 + 8 = 74 (< 80)
-    head = f"{'row':35s} {'median A':>9s} {'median B':>9s} {'B/A':>6s} {'':2s} {'':8s}"
+    head = f"{'row':{NAME}s} {'median A':>9s} {'median B':>9s} {'B/A':>6s} {'':2s} {'B is':6s}"
     lines = [head, "-" * len(head)]
     for r in rows:
-        name = r["row"] if len(r["row"]) <= 35 else "~" + r["row"][-34:]
         ratio = "" if r["ratio_b_over_a"] is None else f"{r['ratio_b_over_a']:.3f}"
         sense = "hi" if r["sense"].startswith("higher") else "lo"
-        lines.append(f"{name:35s} {_num(r['median_a']):>9s} {_num(r['median_b']):>9s} {ratio:>6s} {sense:2s} {r['verdict']:8s}")
+        lines.append(
+            f"{_short(r['row']):{NAME}s} {_num(r['median_a']):>9s} {_num(r['median_b']):>9s} {ratio:>6s} {sense:2s} {r['verdict']:6s}"
+        )
     assert all(len(s.rstrip()) <= WIDTH for s in lines)
     return "\n".join(s.rstrip() for s in lines)
 
