@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit, njit_borrow
+from ._jit import njit, njit_borrow, njit_internal
 from .errors import ParameterError
 from .params import P_ARM, P_FRAME, P_KF, P_KM, P_TAU_M, P_WMAX, P_WMIN, QuadParams
 
@@ -87,7 +87,7 @@ def _inverse4_into(M: np.ndarray, out: np.ndarray) -> None:
             out[r, c] = a[r, 4 + c]
 
 
-@njit_borrow
+@njit_internal
 def _wrench_from_speeds(M: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
     """wrench (4,) = M @ w^2 for rotor speeds w (4,) rad/s and mixer M (4, 4)."""
     for r in range(4):
@@ -97,7 +97,7 @@ def _wrench_from_speeds(M: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
         out[r] = acc
 
 
-@njit_borrow
+@njit_internal
 def _max_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
     """Largest lam in [0, 1] with lo <= base + lam delta <= hi (base assumed inside)."""
     lam = 1.0
@@ -159,7 +159,7 @@ def _allocate(p: np.ndarray, Minv: np.ndarray, wrench: np.ndarray, w_cmd: np.nda
     return flags
 
 
-@njit_borrow
+@njit_internal
 def _motor_derivative(p: np.ndarray, w: np.ndarray, w_cmd: np.ndarray, out: np.ndarray) -> None:
     """First-order lag dw/dt = (w_cmd - w) / tau_m (rad/s^2); requires tau_m > 0."""
     tau = p[P_TAU_M]

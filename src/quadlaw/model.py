@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit, njit_borrow, njit_inline
+from ._jit import njit, njit_inline, njit_internal
 from .errors import EulerSingularityError, ParameterError
 from .params import P_G, P_J, P_JINV, P_MASS, QuadParams
 
@@ -28,7 +28,7 @@ SINGULARITY_COS_PHI = 1e-6
 
 
 # --------------------------------------------------------------------------- compiled core
-@njit_borrow
+@njit_internal
 def _rotation_columns_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float):
     """The columns (b1, b2, b3) of R_WB = Rz(psi) Rx(phi) Ry(theta), eq. (1) corrected (E1, E2),
     from the cosines and sines of (phi, theta, psi): the body axes in the world frame."""
@@ -38,7 +38,7 @@ def _rotation_columns_cs(cf: float, sf: float, ct: float, st: float, cp: float, 
     return b1, b2, b3
 
 
-@njit_borrow
+@njit_internal
 def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, R: np.ndarray) -> None:
     """Fill ``R`` (3, 3) with R_WB from the cosines and sines of (phi, theta, psi)."""
     b1, b2, b3 = _rotation_columns_cs(cf, sf, ct, st, cp, sp)
@@ -47,7 +47,7 @@ def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp:
     R[0, 2], R[1, 2], R[2, 2] = b3
 
 
-@njit_borrow
+@njit_internal
 def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
     """Fill ``R`` (3, 3) with R_WB for Euler angles in rad."""
     _rotation_cs_into(
@@ -55,14 +55,14 @@ def _rotation_into(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
     )
 
 
-@njit_borrow
+@njit_internal
 def _thrust_axis_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float):
     """b3 = R_WB e3 from the cosines and sines of (phi, theta, psi): the third column of
     eq. (1) corrected (= the corrected row of E7)."""
     return _rotation_columns_cs(cf, sf, ct, st, cp, sp)[2]
 
 
-@njit_borrow
+@njit_internal
 def _euler_rate_matrix_into(phi: float, theta: float, Rw: np.ndarray) -> None:
     """Fill ``Rw`` (3, 3) with R_omega of eq. (3): w_B = R_omega eta_dot."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -72,19 +72,19 @@ def _euler_rate_matrix_into(phi: float, theta: float, Rw: np.ndarray) -> None:
     Rw[2, 0], Rw[2, 1], Rw[2, 2] = st, 0.0, cf * ct
 
 
-@njit_borrow
+@njit_internal
 def _body_rates_cs(cf: float, sf: float, ct: float, st: float, phid: float, thetad: float, psid: float):
     """w_B = R_omega eta_dot, eq. (3), from cos/sin of (phi, theta); (p, q, r) in rad/s."""
     return ct * phid - st * cf * psid, thetad + sf * psid, st * phid + cf * ct * psid
 
 
-@njit_borrow
+@njit_internal
 def _body_rates(phi: float, theta: float, phid: float, thetad: float, psid: float):
     """w_B = R_omega eta_dot, eq. (3); returns (p, q, r) in rad/s."""
     return _body_rates_cs(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), phid, thetad, psid)
 
 
-@njit_borrow
+@njit_internal
 def _euler_rate_bias_cs(cf: float, sf: float, ct: float, st: float, phid: float, thetad: float, psid: float):
     """The A term of eq. (4), (d/dt R_omega) eta_dot (rad/s^2), from cos/sin of (phi, theta)."""
     a0 = sf * st * phid * psid - ct * cf * thetad * psid - st * thetad * phid
@@ -93,7 +93,7 @@ def _euler_rate_bias_cs(cf: float, sf: float, ct: float, st: float, phid: float,
     return a0, a1, a2
 
 
-@njit_borrow
+@njit_internal
 def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid: float):
     """The A term of eq. (4), (d/dt R_omega) eta_dot, in rad/s^2."""
     return _euler_rate_bias_cs(
@@ -101,7 +101,7 @@ def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid:
     )
 
 
-@njit_borrow
+@njit_internal
 def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, wx: float, wy: float, wz: float):
     """R_omega^-1 w (closed form, errata section 2); singular at cos(phi) = 0."""
     icf = 1.0 / cf
@@ -113,7 +113,7 @@ def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, wx: floa
     )
 
 
-@njit_borrow
+@njit_internal
 def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a state (12,): computed
     once and shared where the same state is used more than once (plant, checks, controller)."""

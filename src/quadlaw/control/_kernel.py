@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .._jit import njit_borrow
+from .._jit import njit_borrow, njit_internal
 from ._jets import Jet, jabs, jadd, jatan2_rates, jcos_sin, jdiv, jmul, jsat, jscale, jsqrt, jsub
 from ..model import _body_rates, _body_rates_cs, _euler_rate_bias_cs, _euler_trig, _rotation_columns_cs, _rotation_into
 from ..params import P_G, P_J, P_MASS
@@ -57,13 +57,13 @@ WM_SIZE = 3  # scratch 3x3 matrices a controller step needs: ``np.empty((WM_SIZE
 # Scratch comes in ready-shaped arrays: a reshape in compiled code costs seconds of compile.
 
 
-@njit_borrow
+@njit_internal
 def wrap_angle(a: float) -> float:
     """Wrap an angle to (-pi, pi] (yaw errors, errata section 4)."""
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
-@njit_borrow
+@njit_internal
 def sat(x: float) -> float:
     """sat = clip(x, -1, 1): eq. (22) as corrected by erratum E9."""
     return min(1.0, max(-1.0, x))
@@ -142,7 +142,7 @@ def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: flo
     return invert_thrust_attitude_cs(ux, uy, uz, math.cos(psi_c), math.sin(psi_c), m, g)
 
 
-@njit_borrow
+@njit_internal
 def invert_thrust_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: float, m: float, g: float):
     """:func:`invert_thrust_attitude` with (cos psi_c, sin psi_c) given."""
     az = uz + g
@@ -158,7 +158,7 @@ def invert_thrust_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: fl
     return phi, theta, T
 
 
-@njit_borrow
+@njit_internal
 def small_angle_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: float, m: float, g: float):
     """The linearized-model cascade, with (cp, sp) = (cos psi_c, sin psi_c):
     phi = (ux sp - uy cp)/g, theta = (ux cp + uy sp)/g, T = m (g + uz)."""
@@ -174,7 +174,7 @@ def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray,
     invert_torque_cs(s, _euler_trig(s), up, ut, us, J, out, k)
 
 
-@njit_borrow
+@njit_internal
 def invert_torque_cs(
     s: np.ndarray, trig: tuple[float, float, float, float, float, float], up: float, ut: float, us: float,
     J: np.ndarray, out: np.ndarray, k: int,
@@ -194,7 +194,7 @@ def invert_torque_cs(
     out[k + 2] = (wx * hy - wy * hx) + J[6] * v0 + J[7] * v1 + J[8] * v2
 
 
-@njit_borrow
+@njit_internal
 def _position_chain(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray, yaw: tuple[float, float]
 ):
@@ -222,7 +222,7 @@ def _position_chain(
     return phi, theta, T, ux, uy, uz, flags
 
 
-@njit_borrow
+@njit_internal
 def outer_law_jet(law: int, g: np.ndarray, k: int, e1: Jet, e2: Jet, sdd_d: Jet) -> Jet:
     """Jet of :func:`outer_law`: the command and its first two time derivatives, from the jets
     of e1, e2 and s_d'' (same laws, same parameters)."""
@@ -243,7 +243,7 @@ def outer_law_jet(law: int, g: np.ndarray, k: int, e1: Jet, e2: Jet, sdd_d: Jet)
     return jsub(jsub(sdd_d, jscale(alpha, e2)), jscale(g[k + 1] + g[k + 2], sat_s))
 
 
-@njit_borrow
+@njit_internal
 def limit_acceleration_jet(
     ux: Jet, uy: Jet, uz: Jet, g: float, vert_min: float, tan_tilt_max: float, accel_max: float
 ) -> tuple[Jet, Jet, Jet]:
@@ -276,7 +276,7 @@ def limit_acceleration_jet(
     return jmul(ux, scale), jmul(uy, scale), (az[0] - g, az[1], az[2])
 
 
-@njit_borrow
+@njit_internal
 def attitude_rates(
     family: int, ux: Jet, uy: Jet, uz: Jet, psi_c: Jet, yaw: tuple[float, float], g: float
 ) -> tuple[float, float, float, float]:
@@ -297,7 +297,7 @@ def attitude_rates(
     return phid, phidd, thetad, thetadd
 
 
-@njit_borrow
+@njit_internal
 def attitude_reference_derivatives(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
@@ -358,7 +358,7 @@ def attitude_reference_derivatives(
     return attitude_rates(family, ux, uy, uz, psi_c, yaw, grav)
 
 
-@njit_borrow
+@njit_internal
 def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: float) -> tuple[float, float]:
     """One semi-implicit Euler step (stable for wn dt < 1) of the critically damped filter
     whose (position, velocity) live at cstate[k : k + 2]; returns the new pair."""
@@ -369,7 +369,7 @@ def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: flo
     return p, v
 
 
-@njit_borrow
+@njit_internal
 def _se3_step(
     g: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, wrench: np.ndarray,
     aux: np.ndarray, ws: np.ndarray, wm: np.ndarray,
@@ -446,7 +446,7 @@ def _se3_step(
     aux[AUX_FLAGS] = flags
 
 
-@njit_borrow
+@njit_internal
 def controller_step(
     g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, ws: np.ndarray, wm: np.ndarray,
@@ -465,7 +465,7 @@ def controller_step(
         cascade_step(g, pn, t, s, r, cstate, wrench, aux, _euler_trig(s))
 
 
-@njit_borrow
+@njit_internal
 def cascade_step(
     g: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,

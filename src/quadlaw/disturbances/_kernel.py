@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from .._jit import njit_borrow
+from .._jit import njit_internal
 from ..model import _rotation_into
 from ..params import P_DRAG, P_MASS
 
@@ -39,7 +39,7 @@ KIND_WIND_DRAG = 6
 DIST_SCRATCH = 9
 
 
-@njit_borrow
+@njit_internal
 def wind_velocity(prm: np.ndarray, o: int, t: float, out: np.ndarray) -> None:
     """World-frame air velocity (3,) m/s of a KIND_WIND_DRAG term starting at prm[o]."""
     t0, length = prm[o + 6], prm[o + 7]
@@ -56,7 +56,7 @@ def wind_velocity(prm: np.ndarray, o: int, t: float, out: np.ndarray) -> None:
         out[a] = w
 
 
-@njit_borrow
+@njit_internal
 def disturbance_into(
     kinds: np.ndarray, offsets: np.ndarray, prm: np.ndarray, t: float, s: np.ndarray,
     p: np.ndarray, out: np.ndarray, ws: np.ndarray, R: np.ndarray,
