@@ -335,6 +335,7 @@ def run_experiments(
                 p.exp.duration,
             )
             batches[key].append(p)
+    precompile_kernels(batches, actuators)
     rows: list[dict[str, Any]] = []
     for (ctrl_name, delta, _dist, duration), members in batches.items():
         controller = make_controller(ctrl_name, delta)
@@ -376,6 +377,27 @@ def run_experiments(
     ctrl_order = {c: k for k, c in enumerate(D.ALL_CONTROLLERS)}
     rows.sort(key=lambda r: (order[r["experiment"]], ctrl_order.get(r["controller"], 99), r["actuators"]))
     return rows, prepared
+
+
+def precompile_kernels(batches: dict[tuple, list[Prepared]], actuators: Sequence[str], workers: int = 2) -> int:
+    """Compile the simulation kernels these batches will need and the disk cache lacks, all at
+    once in ``workers`` processes (``quadlaw._compile.precompile``): one short flight per batch
+    and actuator model with the batch's controller, disturbances and actuators stands for it
+    (a probe drops those that share a kernel). Returns how many were compiled."""
+    from quadlaw._compile import precompile
+
+    flights = []
+    for (ctrl_name, delta, _dist, _duration), members in batches.items():
+        m = members[0]
+        for act in actuators:
+            flights.append(
+                dict(
+                    vehicle=m.plant, controller=make_controller(ctrl_name, delta), reference=m.exp.reference,
+                    disturbance=m.disturbances or None, duration=0.01, dt=D.DT, control_rate=D.CONTROL_RATE,
+                    actuators=act, nominal=m.nominal, save_every=D.SAVE_EVERY,
+                )
+            )
+    return precompile(flights, workers=workers)
 
 
 def _default_delta(controller: str) -> float:

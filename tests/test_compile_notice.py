@@ -101,3 +101,24 @@ def test_probe_never_breaks_a_run(capsys):
     _compile.ensure_compiled(plain, (1,), "plain")
     _compile.ensure_compiled(Broken(), (object(),), "broken")
     assert capsys.readouterr().err == ""
+
+
+def test_kernel_call_captures_the_loop_arguments_without_flying():
+    import quadlaw
+
+    flight = dict(vehicle=quadlaw.preset("paper"), controller="fl-pd", reference="hover", duration=0.01, save_every=0)
+    args, what = _compile.kernel_call(flight)
+    assert len(args) == 16 and args[:2] == (0, 1)
+    assert what == "the simulation kernel for the cascade controllers"
+    rotors = _compile.kernel_call(dict(flight, actuators="rotors"))[1]
+    assert rotors == "the simulation kernel for the cascade controllers with the rotor plant"
+
+
+@pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
+def test_precompile_of_a_flown_kernel_does_nothing():
+    import quadlaw
+
+    flight = dict(vehicle=quadlaw.preset("paper"), controller="fl-pd", reference="hover", duration=0.01, save_every=0)
+    quadlaw.simulate(**flight)
+    assert _compile.missing_kernels([flight, dict(flight, duration=0.02)]) == []
+    assert _compile.precompile([flight]) == 0

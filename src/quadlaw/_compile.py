@@ -34,6 +34,7 @@ import contextlib
 import logging
 import os
 import sys
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -41,12 +42,13 @@ from typing import Any
 from . import _jit
 
 LOG = logging.getLogger("quadlaw")
+_HUSH: list[bool] = []  # non-empty while precompile speaks for the kernels it compiles
 _READY: set[tuple[int, bytes]] = set()  # (id of a dispatcher, fingerprint of its arguments) known compiled
 
 
 def say(msg: str) -> None:
     """One line through the ``quadlaw`` logger, or plain stderr if logging is not configured."""
-    if os.environ.get("QUADLAW_QUIET"):
+    if os.environ.get("QUADLAW_QUIET") or _HUSH:
         return
     if LOG.hasHandlers():
         LOG.info(msg)
@@ -148,3 +150,156 @@ def kernel_variant(dist: Any, rotors: Any, se3: Any) -> str:
     if rotors is not None:
         parts.append("with the rotor plant")
     return "the simulation kernel for " + ", ".join(parts[:1]) + (" " + " and ".join(parts[1:]) if parts[1:] else "")
+
+
+# --- compiling several specializations at once --------------------------------------------
+
+_CAPTURE_LOCK = threading.Lock()
+
+
+class _Captured(Exception):
+    pass
+
+
+def kernel_call(flight: dict) -> tuple[tuple, str]:
+    """The arguments ``simulate(**flight)`` would pass to the compiled loop, and what that
+    specialization is (``kernel_variant``), without flying: ``sim._kernel.run_batch`` is
+    swapped for a function that records its arguments and stops ``simulate`` there."""
+    from .sim import _kernel as K
+    from .sim.simulate import simulate
+
+    got: list[tuple[tuple, str]] = []
+
+    def capture(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
+                dist=None, rotors=None, se3=None):
+        args = (0, run[0].shape[0], k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing,
+                logs, dist, rotors, se3)
+        got.append((args, kernel_variant(dist, rotors, se3)))
+        raise _Captured
+
+    with _CAPTURE_LOCK:
+        plain = K.run_batch
+        K.run_batch = capture
+        try:
+            simulate(**flight)
+        except _Captured:
+            pass
+        finally:
+            K.run_batch = plain
+    if not got:
+        raise RuntimeError("simulate did not reach the compiled loop")
+    return got[0]
+
+
+def _quiet() -> None:
+    os.environ["QUADLAW_QUIET"] = "1"  # the parent speaks for its workers
+
+
+def _fly(flights: Sequence[dict]) -> float:
+    """In a worker process: fly each, which compiles into the shared disk cache."""
+    from .sim.simulate import simulate
+
+    t0 = time.perf_counter()
+    for flight in flights:
+        simulate(**flight)
+    return time.perf_counter() - t0
+
+
+def _ready() -> None:
+    """In a worker process: import the simulator while the parent compiles the first kernel."""
+    from .sim import simulate  # noqa: F401
+
+
+def missing_kernels(flights: Sequence[dict]) -> list[tuple[dict, str, tuple]]:
+    """The flights (one per specialization) whose simulation kernel is neither in memory nor
+    in the disk cache, with what each is and the kernel's arguments. A flight that cannot be
+    probed is left out (it compiles when flown)."""
+    from .sim import _kernel as K
+
+    seen: set = set()
+    out = []
+    for flight in flights:
+        try:
+            args, what = kernel_call(flight)
+            key = _fingerprint(K._run_range, args)
+            if key is not None and (key in seen or key in _READY):
+                continue
+            if key is not None:
+                seen.add(key)
+            if will_compile(K._run_range, args) is None:
+                if key is not None:
+                    _READY.add(key)
+                continue
+        except Exception:
+            continue
+        out.append((flight, what, args))
+    return out
+
+
+def _groups(what: str) -> int:
+    return what.count(" with ") + ("SE(3)" in what)
+
+
+def precompile(flights: Sequence[dict], workers: int = 2, staged: bool = True) -> int:
+    """Compile, before they are flown, the simulation kernels that ``simulate(**flight)``
+    for each flight needs and the disk cache lacks; returns how many were missing.
+
+    flights : keyword arguments of :func:`quadlaw.simulate` (short ones: ``duration=0.01,
+        save_every=0``; what matters is which optional parts they use: disturbances, the
+        rotor plant, the SE(3) family). One per specialization is enough; the rest are
+        dropped by a probe that costs about a millisecond each.
+    workers : processes that compile at once, this one included. With two or more kernels
+        missing, this process compiles the plainest first, which puts the callees every
+        kernel shares (the controllers, the plant) in the disk cache, while a worker process
+        starts; then the others are split into ``workers`` groups of kindred kernels, one
+        compiled here, the rest in fresh worker processes that load the shared callees from
+        the disk cache and write theirs into it. This process loads those when it flies.
+    staged : False compiles every missing kernel in worker processes from the start (each
+        worker then compiles the shared callees again: more CPU, on an idle machine less
+        wall time when many kernels are missing).
+
+    Never raises: a worker that fails leaves its kernels to be compiled when flown.
+    """
+    from .sim import _kernel as K
+
+    todo = missing_kernels(flights)
+    if not todo:
+        return 0
+    todo.sort(key=lambda t: (_groups(t[1]), t[1]))  # plainest first, kindred ones next to each other
+    if len(todo) == 1 or workers <= 1:
+        for _flight, what, args in todo:
+            ensure_compiled(K._run_range, args, what)
+        return len(todo)
+    n = min(workers, len(todo))
+    say(f"compiling {len(todo)} specializations of the simulation kernel, {n} at a time "
+        f"(once per machine; cached in {_home(_jit.CACHE_DIR)})")
+    t0 = time.perf_counter()
+    _HUSH.append(True)  # one line for all of them
+    try:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        if staged:
+            with ProcessPoolExecutor(n - 1, multiprocessing.get_context("spawn"), _quiet) as pool:
+                starting = [pool.submit(_ready) for _ in range(n - 1)]
+                ensure_compiled(K._run_range, todo[0][2], todo[0][1])
+                rest = todo[1:]
+                groups = [rest[len(rest) * g // n: len(rest) * (g + 1) // n] for g in range(n)]
+                futures = [pool.submit(_fly, [f for f, _, _ in grp]) for grp in groups[:-1] if grp]
+                for _flight, what, args in groups[-1]:
+                    ensure_compiled(K._run_range, args, what)
+                for fut in starting + futures:
+                    with contextlib.suppress(Exception):
+                        fut.result()
+        else:
+            with ProcessPoolExecutor(n, multiprocessing.get_context("spawn"), _quiet) as pool:
+                groups = [todo[g::n] for g in range(n)]
+                for fut in [pool.submit(_fly, [f for f, _, _ in grp]) for grp in groups if grp]:
+                    with contextlib.suppress(Exception):
+                        fut.result()
+    except Exception:  # no processes here (a sandbox, a frozen program): compile when flown
+        pass
+    finally:
+        _HUSH.pop()
+    say(f"compiled in {time.perf_counter() - t0:.1f} s")
+    return len(todo)
