@@ -381,18 +381,27 @@ def run_experiments(
 
 def precompile_kernels(batches: dict[tuple, list[Prepared]], actuators: Sequence[str], workers: int = 2) -> int:
     """Compile the simulation kernels these batches will need and the disk cache lacks, all at
-    once in ``workers`` processes (``quadlaw._compile.precompile``): one short flight per batch
-    and actuator model with the batch's controller, disturbances and actuators stands for it
-    (a probe drops those that share a kernel). Returns how many were compiled."""
+    once in ``workers`` processes (``quadlaw._compile.precompile``): one short flight with a
+    batch's controller, disturbances and actuators stands for every batch of the same kind.
+    Returns how many were missing."""
     from quadlaw._compile import precompile
 
-    flights = []
+    from quadlaw.control.controllers import GeometricSE3
+
+    flights, seen = [], set()
     for (ctrl_name, delta, _dist, _duration), members in batches.items():
         m = members[0]
+        controller = make_controller(ctrl_name, delta)
         for act in actuators:
+            # what selects a kernel: the SE(3) family or a cascade, disturbances, actuators (one
+            # probe each, about 5 ms; the probe itself tells kernels apart, this only skips)
+            key = (isinstance(controller, GeometricSE3), bool(m.disturbances), act)
+            if key in seen:
+                continue
+            seen.add(key)
             flights.append(
                 dict(
-                    vehicle=m.plant, controller=make_controller(ctrl_name, delta), reference=m.exp.reference,
+                    vehicle=m.plant, controller=controller, reference=m.exp.reference,
                     disturbance=m.disturbances or None, duration=0.01, dt=D.DT, control_rate=D.CONTROL_RATE,
                     actuators=act, nominal=m.nominal, save_every=D.SAVE_EVERY,
                 )
