@@ -379,7 +379,9 @@ def run_experiments(
     return rows, prepared
 
 
-def precompile_kernels(batches: dict[tuple, list[Prepared]], actuators: Sequence[str], workers: int = 2) -> int:
+def precompile_kernels(
+    batches: dict[tuple, list[Prepared]], actuators: Sequence[str], workers: int | None = None
+) -> int:
     """Compile the simulation kernels these batches will need and the disk cache lacks, all at
     once in ``workers`` processes (``quadlaw._compile.precompile``): one short flight with a
     batch's controller, disturbances and actuators stands for every batch of the same kind.

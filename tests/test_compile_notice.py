@@ -122,3 +122,10 @@ def test_precompile_of_a_flown_kernel_does_nothing():
     quadlaw.simulate(**flight)
     assert _compile.missing_kernels([flight, dict(flight, duration=0.02)]) == []
     assert _compile.precompile([flight]) == 0
+
+
+def test_compile_workers(monkeypatch):
+    monkeypatch.setenv("QUADLAW_COMPILE_WORKERS", "3")
+    assert _compile.compile_workers() == 3
+    monkeypatch.delenv("QUADLAW_COMPILE_WORKERS")
+    assert 1 <= _compile.compile_workers() <= 2

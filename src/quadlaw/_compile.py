@@ -240,7 +240,23 @@ def _groups(what: str) -> int:
     return what.count(" with ") + ("SE(3)" in what)
 
 
-def precompile(flights: Sequence[dict], workers: int = 2, staged: bool = True) -> int:
+def compile_workers(limit: int = 2) -> int:
+    """How many processes should compile at once: ``$QUADLAW_COMPILE_WORKERS`` if set, else
+    the cores the machine has idle (cores minus the 1-minute load average), 1 to limit. A
+    second compiling process only helps on an idle core: on a loaded machine it costs CPU and
+    saves nothing."""
+    env = os.environ.get("QUADLAW_COMPILE_WORKERS")
+    if env:
+        with contextlib.suppress(ValueError):
+            return max(1, int(env))
+    try:
+        idle = (os.cpu_count() or 1) - os.getloadavg()[0]
+    except (OSError, AttributeError):  # no load average on this platform
+        idle = 1.0
+    return max(1, min(limit, int(idle + 0.5)))
+
+
+def precompile(flights: Sequence[dict], workers: int | None = None, staged: bool = True) -> int:
     """Compile, before they are flown, the simulation kernels that ``simulate(**flight)``
     for each flight needs and the disk cache lacks; returns how many were missing.
 
@@ -248,7 +264,8 @@ def precompile(flights: Sequence[dict], workers: int = 2, staged: bool = True) -
         save_every=0``; what matters is which optional parts they use: disturbances, the
         rotor plant, the SE(3) family). One per specialization is enough; the rest are
         dropped by a probe that costs about a millisecond each.
-    workers : processes that compile at once, this one included. With two or more kernels
+    workers : processes that compile at once, this one included (None:
+        :func:`compile_workers`, at most 2). With two or more kernels
         missing, this process compiles the plainest first, which puts the callees every
         kernel shares (the controllers, the plant) in the disk cache, while a worker process
         starts; then the others are split into ``workers`` groups of kindred kernels, one
@@ -265,6 +282,8 @@ def precompile(flights: Sequence[dict], workers: int = 2, staged: bool = True) -
     todo = missing_kernels(flights)
     if not todo:
         return 0
+    if workers is None:
+        workers = compile_workers()
     todo.sort(key=lambda t: (_groups(t[1]), t[1]))  # plainest first, kindred ones next to each other
     if len(todo) == 1 or workers <= 1:
         for _flight, what, args in todo:
