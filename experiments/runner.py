@@ -335,6 +335,7 @@ def run_experiments(
                 p.exp.duration,
             )
             batches[key].append(p)
+    precompile_kernels(batches, actuators)
     rows: list[dict[str, Any]] = []
     for (ctrl_name, delta, _dist, duration), members in batches.items():
         controller = make_controller(ctrl_name, delta)
@@ -376,6 +377,38 @@ def run_experiments(
     ctrl_order = {c: k for k, c in enumerate(D.ALL_CONTROLLERS)}
     rows.sort(key=lambda r: (order[r["experiment"]], ctrl_order.get(r["controller"], 99), r["actuators"]))
     return rows, prepared
+
+
+def precompile_kernels(
+    batches: dict[tuple, list[Prepared]], actuators: Sequence[str], workers: int | None = None
+) -> int:
+    """Compile the simulation kernels these batches will need and the disk cache lacks, all at
+    once in ``workers`` processes (``quadlaw._compile.precompile``): one short flight with a
+    batch's controller, disturbances and actuators stands for every batch of the same kind.
+    Returns how many were missing."""
+    from quadlaw._compile import precompile
+
+    from quadlaw.control.controllers import GeometricSE3
+
+    flights, seen = [], set()
+    for (ctrl_name, delta, _dist, _duration), members in batches.items():
+        m = members[0]
+        controller = make_controller(ctrl_name, delta)
+        for act in actuators:
+            # what selects a kernel: the SE(3) family or a cascade, disturbances, actuators (one
+            # probe each, about 5 ms; the probe itself tells kernels apart, this only skips)
+            key = (isinstance(controller, GeometricSE3), bool(m.disturbances), act)
+            if key in seen:
+                continue
+            seen.add(key)
+            flights.append(
+                dict(
+                    vehicle=m.plant, controller=controller, reference=m.exp.reference,
+                    disturbance=m.disturbances or None, duration=0.01, dt=D.DT, control_rate=D.CONTROL_RATE,
+                    actuators=act, nominal=m.nominal, save_every=D.SAVE_EVERY,
+                )
+            )
+    return precompile(flights, workers=workers)
 
 
 def _default_delta(controller: str) -> float:

@@ -27,6 +27,7 @@ import numpy as np
 
 import numba
 
+from .._compile import ensure_compiled, kernel_variant
 from .._jit import njit, njit_borrow
 from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
@@ -586,6 +587,8 @@ def run_batch(
             floor, plant)
     if work is None:
         work = n * (k1 - k0)
+    if entry is None:  # a first call of this specialization: say so if it compiles
+        ensure_compiled(_run_range, (0, n, *args), kernel_variant(dist, rotors, se3, step_fn, floor, plant))
     if work < SERIAL_WORK:  # a few milliseconds at most: no hand-off
         if entry is not None:
             entry(0, n, *args)

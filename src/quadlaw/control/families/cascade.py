@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..._jit import njit_borrow
+from ..._jit import njit_borrow, njit_internal
 from ...layout import Field, Layout
 from ...model import _body_rates_cs, _rotation_columns_cs
 from ...params import P_G, P_J, P_MASS
@@ -124,7 +124,7 @@ def attitude_rates(family: int, ux, uy, uz, psi_c, yaw: tuple[float, float], g: 
     return fl.attitude_rates(ux, uy, uz, psi_c, yaw, g)
 
 
-@njit_borrow
+@njit_internal
 def attitude_reference_derivatives(
     gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
@@ -196,7 +196,7 @@ def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: flo
     return p, v
 
 
-@njit_borrow
+@njit_internal
 def cascade_step(
     gains: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,

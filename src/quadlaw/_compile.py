@@ -1,0 +1,326 @@
+"""Say so before compiling: one line on stderr when a kernel specialization is not in the
+on-disk cache and is about to be compiled, one more when it is done.
+
+    quadlaw: compiling the simulation kernel for the cascade controllers (once per machine; cached in ~/.cache/quadlaw/numba-0.68.1-...)
+    quadlaw: compiled in 7.9 s
+
+:func:`ensure_compiled` is called with the dispatcher and the arguments of the call that is
+about to be made. It computes the argument types as the dispatcher would (``numba.typeof``
+for an argument), and
+
+* returns at once if this process has already seen arguments of those types for that
+  dispatcher: a warm call costs about 2 microseconds, numba's own C fingerprint of the
+  argument tuple (``numba._dispatcher.compute_fingerprint``, the key of its type cache) and a
+  set look-up (``numba.typeof`` of the 16 nested arguments alone would cost about 0.3 ms);
+* returns if the dispatcher already holds that signature;
+* otherwise probes the disk cache's index for the signature's key (the very key numba's
+  ``FunctionCache.load_overload`` looks up, without loading the code): if it is there, the
+  call loads it, nothing is said;
+* otherwise says so, compiles that signature (``dispatcher.compile(sig)``, which also writes
+  the disk cache) and says how long it took.
+
+Any exception inside the probe, and a failed compile, is swallowed: the call that follows
+then does what it would have done anyway (and raises the compile error itself). Under
+``NUMBA_DISABLE_JIT=1`` the "dispatcher" is the plain function and nothing happens.
+
+The lines go to the ``logging`` logger ``quadlaw`` at level INFO when the program has
+configured logging (a handler on it or on the root logger), else straight to stderr,
+prefixed ``quadlaw:``. ``QUADLAW_QUIET=1`` silences them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import sys
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+from . import _jit
+
+LOG = logging.getLogger("quadlaw")
+_HUSH: list[bool] = []  # non-empty while precompile speaks for the kernels it compiles
+_READY: set[tuple[int, bytes]] = set()  # (id of a dispatcher, fingerprint of its arguments) known compiled
+
+
+def say(msg: str) -> None:
+    """One line through the ``quadlaw`` logger, or plain stderr if logging is not configured."""
+    if os.environ.get("QUADLAW_QUIET") or _HUSH:
+        return
+    if LOG.hasHandlers():
+        LOG.info(msg)
+    else:
+        print(f"quadlaw: {msg}", file=sys.stderr, flush=True)
+
+
+def _home(path: str) -> str:
+    home = os.path.expanduser("~")
+    return "~" + path[len(home):] if home != "~" and path.startswith(home + os.sep) else path
+
+
+def _signature(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
+    """The argument types the dispatcher would compile for args (None: it is no dispatcher)."""
+    if getattr(dispatcher, "overloads", None) is None:  # NUMBA_DISABLE_JIT: a plain function
+        return None
+    from numba.core.typing.typeof import Purpose, typeof
+
+    return tuple(typeof(a, Purpose.argument) for a in args)
+
+
+def in_disk_cache(dispatcher: Any, sig: tuple) -> bool:
+    """Whether the disk cache's index holds sig (the key ``load_overload`` would look up)."""
+    cache = dispatcher._cache
+    if not getattr(cache, "_enabled", False):
+        return False
+    key = cache._index_key(sig, dispatcher.targetctx.codegen())
+    return key in cache._cache_file._load_index()
+
+
+def will_compile(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
+    """The signature a call with args would compile (neither in memory nor on disk), or None."""
+    sig = _signature(dispatcher, args)
+    if sig is None or sig in dispatcher.overloads:
+        return None
+    if in_disk_cache(dispatcher, sig):
+        return None
+    return sig
+
+
+def _fingerprint(dispatcher: Any, args: Sequence[Any]) -> tuple[int, bytes] | None:
+    try:
+        from numba._dispatcher import compute_fingerprint
+
+        return id(dispatcher), compute_fingerprint(tuple(args))
+    except Exception:  # a value numba cannot fingerprint: probe by types every time
+        return None
+
+
+def ensure_compiled(dispatcher: Any, args: Sequence[Any], what: str) -> None:
+    """Compile dispatcher for args now, announced, if that needs a compile; never raises."""
+    key = _fingerprint(dispatcher, args)
+    if key is not None and key in _READY:
+        return
+    try:
+        sig = will_compile(dispatcher, args)
+    except Exception:  # a probe must never break a run
+        return
+    if sig is None:
+        if key is not None:
+            _READY.add(key)
+        return
+    say(f"compiling {what} (once per machine; cached in {_home(_jit.CACHE_DIR)})")
+    t0 = time.perf_counter()
+    try:
+        dispatcher.compile(sig)
+    except Exception:  # the call itself reports it
+        say("compile failed")
+        return
+    say(f"compiled in {time.perf_counter() - t0:.1f} s")
+    if key is not None:
+        _READY.add(key)
+
+
+@contextlib.contextmanager
+def compiling(dispatcher: Any, args: Sequence[Any], what: str) -> Iterator[bool]:
+    """Context manager form: announce around the block if the call inside will compile.
+
+    Yields whether it will. The "compiled in" time includes whatever else the block does,
+    so prefer :func:`ensure_compiled` right before the call."""
+    try:
+        sig = will_compile(dispatcher, args)
+    except Exception:
+        sig = None
+    if sig is None:
+        yield False
+        return
+    say(f"compiling {what} (once per machine; cached in {_home(_jit.CACHE_DIR)})")
+    t0 = time.perf_counter()
+    yield True
+    say(f"compiled in {time.perf_counter() - t0:.1f} s")
+
+
+def kernel_variant(dist: Any, rotors: Any, se3: Any, step_fn: Any = None, floor: Any = None, plant: Any = None) -> str:
+    """What a specialization of the simulation kernel is, from run_batch's optional groups."""
+    head = "the SE(3) controllers" if se3 is not None else (
+        "a user's step function" if step_fn is not None else "the cascade controllers"
+    )
+    parts = [name for name, group in (
+        ("disturbances", dist), ("the rotor plant", rotors), ("the floor", floor), ("the SO(3) plant", plant),
+    ) if group is not None]
+    return "the simulation kernel for " + head + (" with " + " and ".join(parts) if parts else "")
+
+
+# --- compiling several specializations at once --------------------------------------------
+
+_CAPTURE_LOCK = threading.Lock()
+
+
+class _Captured(Exception):
+    pass
+
+
+def kernel_call(flight: dict) -> tuple[tuple, str]:
+    """The arguments ``simulate(**flight)`` would pass to the compiled loop, and what that
+    specialization is (``kernel_variant``), without flying: ``sim._kernel.run_batch`` is
+    swapped for a function that records its arguments and stops ``simulate`` there."""
+    from .sim import _kernel as K
+    from .sim.simulate import simulate
+
+    got: list[tuple[tuple, str]] = []
+
+    def capture(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
+                dist=None, rotors=None, se3=None, step_fn=None, floor=None, plant=None, **_):
+        args = (0, run[0].shape[0], k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing,
+                logs, dist, rotors, se3, step_fn, floor, plant)
+        got.append((args, kernel_variant(dist, rotors, se3, step_fn, floor, plant)))
+        raise _Captured
+
+    with _CAPTURE_LOCK:
+        plain = K.run_batch
+        K.run_batch = capture
+        try:
+            simulate(**flight)
+        except _Captured:
+            pass
+        finally:
+            K.run_batch = plain
+    if not got:
+        raise RuntimeError("simulate did not reach the compiled loop")
+    return got[0]
+
+
+def _quiet() -> None:
+    os.environ["QUADLAW_QUIET"] = "1"  # the parent speaks for its workers
+
+
+def _fly(flights: Sequence[dict]) -> float:
+    """In a worker process: fly each, which compiles into the shared disk cache."""
+    from .sim.simulate import simulate
+
+    t0 = time.perf_counter()
+    for flight in flights:
+        simulate(**flight)
+    return time.perf_counter() - t0
+
+
+def _ready() -> None:
+    """In a worker process: import the simulator while the parent compiles the first kernel."""
+    from .sim import simulate  # noqa: F401
+
+
+def missing_kernels(flights: Sequence[dict]) -> list[tuple[dict, str, tuple]]:
+    """The flights (one per specialization) whose simulation kernel is neither in memory nor
+    in the disk cache, with what each is and the kernel's arguments. A flight that cannot be
+    probed is left out (it compiles when flown)."""
+    from .sim import _kernel as K
+
+    seen: set = set()
+    out = []
+    for flight in flights:
+        try:
+            args, what = kernel_call(flight)
+            key = _fingerprint(K._run_range, args)
+            if key is not None and (key in seen or key in _READY):
+                continue
+            if key is not None:
+                seen.add(key)
+            if will_compile(K._run_range, args) is None:
+                if key is not None:
+                    _READY.add(key)
+                continue
+        except Exception:
+            continue
+        out.append((flight, what, args))
+    return out
+
+
+def _groups(what: str) -> int:
+    """How many optional groups a kernel_variant text names (the plainest compiles first)."""
+    return (" with " in what) + what.count(" and ") + ("SE(3)" in what) + ("step function" in what)
+
+
+def compile_workers(limit: int = 2) -> int:
+    """How many processes should compile at once: ``$QUADLAW_COMPILE_WORKERS`` if set, else
+    the cores the machine has idle (cores minus the 1-minute load average), 1 to limit. A
+    second compiling process only helps on an idle core: on a loaded machine it costs CPU and
+    saves nothing."""
+    env = os.environ.get("QUADLAW_COMPILE_WORKERS")
+    if env:
+        with contextlib.suppress(ValueError):
+            return max(1, int(env))
+    try:
+        idle = (os.cpu_count() or 1) - os.getloadavg()[0]
+    except (OSError, AttributeError):  # no load average on this platform
+        idle = 1.0
+    return max(1, min(limit, int(idle + 0.5)))
+
+
+def precompile(flights: Sequence[dict], workers: int | None = None, staged: bool = True) -> int:
+    """Compile, before they are flown, the simulation kernels that ``simulate(**flight)``
+    for each flight needs and the disk cache lacks; returns how many were missing.
+
+    flights : keyword arguments of :func:`quadlaw.simulate` (short ones: ``duration=0.01,
+        save_every=0``; what matters is which optional parts they use: disturbances, the
+        rotor plant, the SE(3) family). One per specialization is enough; the rest are
+        dropped by a probe that costs about a millisecond each.
+    workers : processes that compile at once, this one included (None:
+        :func:`compile_workers`, at most 2). With two or more kernels
+        missing, this process compiles the plainest first, which puts the callees every
+        kernel shares (the controllers, the plant) in the disk cache, while a worker process
+        starts; then the others are split into ``workers`` groups of kindred kernels, one
+        compiled here, the rest in fresh worker processes that load the shared callees from
+        the disk cache and write theirs into it. This process loads those when it flies.
+    staged : False compiles every missing kernel in worker processes from the start (each
+        worker then compiles the shared callees again: more CPU, on an idle machine less
+        wall time when many kernels are missing).
+
+    Never raises: a worker that fails leaves its kernels to be compiled when flown.
+    """
+    from .sim import _kernel as K
+
+    todo = missing_kernels(flights)
+    if not todo:
+        return 0
+    if workers is None:
+        workers = compile_workers()
+    todo.sort(key=lambda t: (_groups(t[1]), t[1]))  # plainest first, kindred ones next to each other
+    if len(todo) == 1 or workers <= 1:
+        for _flight, what, args in todo:
+            ensure_compiled(K._run_range, args, what)
+        return len(todo)
+    n = min(workers, len(todo))
+    say(f"compiling {len(todo)} specializations of the simulation kernel, {n} at a time "
+        f"(once per machine; cached in {_home(_jit.CACHE_DIR)})")
+    t0 = time.perf_counter()
+    _HUSH.append(True)  # one line for all of them
+    try:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        if staged:
+            with ProcessPoolExecutor(n - 1, multiprocessing.get_context("spawn"), _quiet) as pool:
+                starting = [pool.submit(_ready) for _ in range(n - 1)]
+                ensure_compiled(K._run_range, todo[0][2], todo[0][1])
+                rest = todo[1:]
+                groups = [rest[len(rest) * g // n: len(rest) * (g + 1) // n] for g in range(n)]
+                futures = [pool.submit(_fly, [f for f, _, _ in grp]) for grp in groups[:-1] if grp]
+                for _flight, what, args in groups[-1]:
+                    ensure_compiled(K._run_range, args, what)
+                for fut in starting + futures:
+                    with contextlib.suppress(Exception):
+                        fut.result()
+        else:
+            with ProcessPoolExecutor(n, multiprocessing.get_context("spawn"), _quiet) as pool:
+                groups = [todo[g::n] for g in range(n)]
+                for fut in [pool.submit(_fly, [f for f, _, _ in grp]) for grp in groups if grp]:
+                    with contextlib.suppress(Exception):
+                        fut.result()
+    except Exception:  # no processes here (a sandbox, a frozen program): compile when flown
+        pass
+    finally:
+        _HUSH.pop()
+    say(f"compiled in {time.perf_counter() - t0:.1f} s")
+    return len(todo)
