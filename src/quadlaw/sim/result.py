@@ -283,6 +283,16 @@ class SimResult:
         return self.status == Status.DIVERGED
 
     @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the 12 columns of ``state`` and ``final_state`` (``quadlaw.conventions``)."""
+        return STATE_NAMES
+
+    @property
+    def quaternion_names(self) -> tuple[str, ...] | None:
+        """("qw", "qx", "qy", "qz") on the SO(3) plant (``quaternion``'s columns), else None."""
+        return None if self.quaternion is None else ("qw", "qx", "qy", "qz")
+
+    @property
     def crashed(self) -> np.ndarray:
         """(N,) bool: touched the floor faster than its crash speed."""
         return self.status == Status.CRASHED
