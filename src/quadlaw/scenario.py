@@ -143,6 +143,9 @@ class ScenarioError(ParameterError):
     def __str__(self) -> str:
         return str(self.args[0]) if self.args else ""
 
+    def __reduce__(self):  # picklable (studies send errors back from worker processes)
+        return (type(self), (self.source, self.key, self.rule))
+
 
 # -- value checks -------------------------------------------------------------------------------
 def show(value: Any) -> str:
@@ -414,6 +417,21 @@ class _Checker:
             self.from_exception(path, exc, qfields)
 
 
+    def nominal(self, nt: Mapping[str, Any], vehicle: QuadParams) -> QuadParams:
+        """The ``[nominal]`` table: what the controller believes, built from the plant ``vehicle``."""
+        qnames = [f.name for f in dataclasses.fields(QuadParams) if f.name != "name"]
+        self.unknown_keys(nt, "nominal", [*NOMINAL_FACTORS, "preset", *qnames])
+        factors = {k: self.positive(nt[k], f"nominal.{k}") for k in NOMINAL_FACTORS if k in nt}
+        nominal = self.quad_params({k: v for k, v in nt.items() if k not in NOMINAL_FACTORS}, "nominal",
+                                   vehicle, extra=NOMINAL_FACTORS)
+        if factors:
+            try:
+                nominal = nominal.scaled(factors.get("mass_factor", 1.0), factors.get("inertia_factor", 1.0))
+            except ParameterError as exc:
+                self.fail(f"nominal.{next(iter(factors))}", f"the scaled vehicle is invalid: {exc}")
+        return nominal
+
+
 def _join(path: str, key: str) -> str:
     if not path:
         return key
@@ -477,19 +495,7 @@ class Scenario:
         save_every = c.integer(d["save_every"], "save_every") if "save_every" in d else 1
 
         vehicle = c.quad_params(c.table(d.get("vehicle", {}), "vehicle"), "vehicle", None)
-        nominal = None
-        if "nominal" in d:
-            nt = c.table(d["nominal"], "nominal")
-            qnames = [f.name for f in dataclasses.fields(QuadParams) if f.name != "name"]
-            c.unknown_keys(nt, "nominal", [*NOMINAL_FACTORS, "preset", *qnames])
-            factors = {k: c.positive(nt[k], f"nominal.{k}") for k in NOMINAL_FACTORS if k in nt}
-            nominal = c.quad_params({k: v for k, v in nt.items() if k not in NOMINAL_FACTORS}, "nominal",
-                                    vehicle, extra=NOMINAL_FACTORS)
-            if factors:
-                try:
-                    nominal = nominal.scaled(factors.get("mass_factor", 1.0), factors.get("inertia_factor", 1.0))
-                except ParameterError as exc:
-                    c.fail(f"nominal.{next(iter(factors))}", f"the scaled vehicle is invalid: {exc}")
+        nominal = c.nominal(c.table(d["nominal"], "nominal"), vehicle) if "nominal" in d else None
 
         if "controller" not in d:
             c.fail("controller", f"missing required table [controller] (name = one of {', '.join(CONTROLLERS.names())})")

@@ -1,0 +1,327 @@
+"""The study engine: runs in chunks on an executor, one Parquet part per chunk, resumable.
+
+A run is (controller, point, draw): a point is one setting of the sweep axes (Monte Carlo
+studies have one, ``point = -1``), a draw one set of varied values and one seed. The runs of
+one controller that share every per-call value (controller fields, time grid, measurement,
+bounds) are cut into chunks of at most ``chunk_size`` runs, in draw order; a chunk is ONE
+``simulate`` call (:mod:`quadlaw.studies.batch`).
+
+On disk (``DIR``)::
+
+    study.toml        the study file as given         study.json   digest, version, seed, timings
+    runs/part-*.parquet  one file per finished chunk (written atomically)
+    runs.parquet      all runs, sorted (controller, point, draw), once the study is complete
+
+Resuming: the runs whose ``run_id`` is on disk are not run again; the others are chunked
+afresh (any chunk size gives the same runs). A chunk whose worker died is resubmitted (at most
+``retries`` times); any other error stops the study with its message.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import datetime
+import hashlib
+import json
+import os
+import secrets
+import shutil
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..errors import ParameterError
+from ..progress import Progress
+from .batch import fly, max_chunk, rows, run_id
+from .executors import Pool, retryable
+from .spec import Study, study_from_dict
+
+__all__ = ["Chunk", "execute", "finalize", "load", "prepare_out", "read_runs", "run_chunk", "StudyError"]
+
+FORMAT = "quadlaw.study/1"
+
+
+class StudyError(ParameterError):
+    """A study that cannot run as asked (another study in DIR, a chunk failing for good)."""
+
+
+# -- the task a worker runs -------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Chunk:
+    controller: int
+    point: int | None
+    draws: np.ndarray
+    values: np.ndarray
+
+    @property
+    def name(self) -> str:
+        p = "mc" if self.point is None else f"p{self.point}"
+        return f"part-c{self.controller:02d}-{p}-d{int(self.draws[0]):07d}-{int(self.draws[-1]):07d}-n{len(self.draws)}"
+
+
+_STUDIES: dict[str, Study] = {}
+_FRESH = True  # no chunk has run in this process yet
+
+
+def _payload(study: Study) -> tuple[dict, str, str]:
+    return ({**study.config, "study": study.table}, study.source, study.name)
+
+
+def study_of(payload: tuple[dict, str, str]) -> Study:
+    """The Study of a payload, built once per process."""
+    data, source, name = payload
+    key = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+    st = _STUDIES.get(key)
+    if st is None:
+        st = _STUDIES[key] = study_from_dict(data, source=source, name=name)
+    return st
+
+
+def run_chunk(payload: tuple[dict, str, str], chunk: Chunk, threads: int | None) -> dict[str, Any]:
+    """Fly one chunk (in a worker): its table columns and how long it took."""
+    global _FRESH
+    t0 = time.perf_counter()
+    if threads:
+        import numba
+
+        os.environ["NUMBA_NUM_THREADS"] = str(threads)  # the compiler reloads numba's config from it
+        numba.config.NUMBA_NUM_THREADS = int(threads)
+    fresh, _FRESH = _FRESH, False
+    study = study_of(payload)
+    t1 = time.perf_counter()
+    result = fly(study, chunk.controller, chunk.draws, chunk.values)
+    t2 = time.perf_counter()
+    cols = rows(study, chunk.controller, chunk.point, chunk.draws, chunk.values, result)
+    return {"columns": cols, "seconds": time.perf_counter() - t0, "simulate_seconds": t2 - t1,
+            "pid": os.getpid(), "fresh": fresh, "n": len(chunk.draws)}
+
+
+# -- files ---------------------------------------------------------------------------------------------
+def _atomic(path: Path, write: Callable[[str], Any]) -> None:
+    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    try:
+        write(str(tmp))
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _write_json(path: Path, obj: Any) -> None:
+    _atomic(path, lambda tmp: Path(tmp).write_text(json.dumps(obj, indent=1, default=str) + "\n"))
+
+
+def prepare_out(study: Study, out: str | os.PathLike, command: str, restart: bool = False) -> Path:
+    """Create DIR (or check that it holds this study), write study.toml and study.json."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise StudyError(f"--out {out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    meta_path = out / "study.json"
+    meta: dict[str, Any] = {}
+    if meta_path.exists():
+        try:
+            meta = json.loads(meta_path.read_text())
+        except (OSError, json.JSONDecodeError):
+            meta = {}
+        same = meta.get("digest") == study.digest() and meta.get("command") == command
+        if restart or not same:
+            if not restart and (out / "runs").exists() or not restart and (out / "runs.parquet").exists():
+                raise StudyError(
+                    f"{out}: holds the results of another study or command ({meta.get('name')!r}, "
+                    f"{meta.get('command')}, digest {meta.get('digest')}); use --restart to discard them or another --out")
+            shutil.rmtree(out / "runs", ignore_errors=True)
+            for name in ("runs.parquet", "boundary.parquet"):
+                (out / name).unlink(missing_ok=True)
+            meta = {}
+    (out / "runs").mkdir(exist_ok=True)
+    _atomic(out / "study.toml", lambda tmp: Path(tmp).write_text(study.text or json.dumps(_payload(study)[0])))
+    meta.update({
+        "format": FORMAT, "name": study.name, "command": command, "digest": study.digest(),
+        "quadlaw": __version__, "seed": study.seed, "runs": study.runs, "source": study.source,
+        "controllers": study.labels, "keys": [k.text for k in study.keys],
+        "seeds": f"draw d: simulator SeedSequence({study.seed}, spawn_key=(d,)); "
+                 f"parameter draws SeedSequence({study.seed}, spawn_key=(d, 0))",
+    })
+    meta.setdefault("created", datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"))
+    meta.setdefault("sessions", [])
+    _write_json(meta_path, meta)
+    return out
+
+
+def _update_meta(out: Path, **entries: Any) -> None:
+    p = out / "study.json"
+    meta = json.loads(p.read_text()) if p.exists() else {}
+    for k, v in entries.items():
+        if k == "session":
+            meta.setdefault("sessions", []).append(v)
+        else:
+            meta[k] = v
+    _write_json(p, meta)
+
+
+def _parquet_files(out: Path) -> list[Path]:
+    files = sorted((out / "runs").glob("part-*.parquet")) if (out / "runs").exists() else []
+    if (out / "runs.parquet").exists():
+        files.insert(0, out / "runs.parquet")
+    return files
+
+
+def done_ids(out: Path) -> set[str]:
+    import pyarrow.parquet as pq
+
+    ids: set[str] = set()
+    for f in _parquet_files(out):
+        ids.update(pq.read_table(f, columns=["run_id"]).column("run_id").to_pylist())
+    return ids
+
+
+def read_runs(out: str | os.PathLike, labels: Sequence[str] | None = None):
+    """Every run on disk in DIR as a pandas frame sorted by (controller, point, draw)."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    files = _parquet_files(out)
+    if not files:
+        raise StudyError(f"{out}: no study results (runs.parquet or runs/part-*.parquet)")
+    df = pd.concat([pq.read_table(f).to_pandas() for f in files], ignore_index=True)
+    df = df.drop_duplicates("run_id", keep="first")
+    if labels is None:
+        meta = out / "study.json"
+        labels = json.loads(meta.read_text()).get("controllers") if meta.exists() else None
+    order = {lab: i for i, lab in enumerate(labels or sorted(df["controller"].unique()))}
+    df["_c"] = df["controller"].map(order)
+    df = df.sort_values(["_c", "point", "draw"], kind="stable").drop(columns="_c").reset_index(drop=True)
+    return df
+
+
+def load(out: str | os.PathLike):
+    """A finished (or interrupted) study as a pandas frame, one row per run.
+
+    ``frame.attrs["study"]`` holds study.json (seed, digest, package version, controllers).
+    """
+    df = read_runs(out)
+    meta = Path(out) / "study.json"
+    if meta.exists():
+        df.attrs["study"] = json.loads(meta.read_text())
+    return df
+
+
+def _write_part(out: Path, name: str, cols: Mapping[str, np.ndarray], study: Study) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({k: (pa.array(list(v), pa.string()) if v.dtype == object else pa.array(v)) for k, v in cols.items()})
+    table = table.replace_schema_metadata({"quadlaw.study": json.dumps({"digest": study.digest(), "quadlaw": __version__, "seed": study.seed})})
+    _atomic(out / "runs" / f"{name}.parquet", lambda tmp: pq.write_table(table, tmp))
+
+
+def finalize(out: str | os.PathLike, study: Study) -> Any:
+    """Merge the parts into runs.parquet (sorted), remove them; returns the frame."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    df = read_runs(out, study.labels)
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = table.replace_schema_metadata({"quadlaw.study": json.dumps({"digest": study.digest(), "quadlaw": __version__, "seed": study.seed})})
+    _atomic(out / "runs.parquet", lambda tmp: pq.write_table(table, tmp))
+    shutil.rmtree(out / "runs", ignore_errors=True)
+    return df
+
+
+# -- planning and running -------------------------------------------------------------------------------
+def plan_chunks(study: Study, points: Sequence[tuple[int | None, Sequence[float]]], draws: np.ndarray,
+                done: set[str], chunk_size: int | None = None) -> list[Chunk]:
+    """The chunks of the runs not yet done: per controller and point, grouped by per-call values."""
+    vary = study.draw_values(draws)
+    size = min(chunk_size or study.chunk_size, max_chunk(study)) if chunk_size else max_chunk(study)
+    batch_cols = [j for j, k in enumerate(study.keys) if not k.per_vehicle]
+    chunks = []
+    for ci, entry in enumerate(study.controllers):
+        for point, axis_values in points:
+            values = np.hstack([vary, np.tile(np.asarray(axis_values, dtype=float), (len(draws), 1))]) \
+                if len(axis_values) else vary
+            todo = np.array([run_id(entry.label, point, d) not in done for d in draws], dtype=bool)
+            if not todo.any():
+                continue
+            idx = np.flatnonzero(todo)
+            if batch_cols:
+                keys = values[idx][:, batch_cols]
+                _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+                groups = [idx[inverse.ravel() == g] for g in np.argsort(first)]
+            else:
+                groups = [idx]
+            for g in groups:
+                for s in range(0, len(g), size):
+                    sel = g[s : s + size]
+                    chunks.append(Chunk(ci, point, draws[sel].copy(), values[sel].copy()))
+    return chunks
+
+
+def execute(
+    study: Study, out: Path, points: Sequence[tuple[int | None, Sequence[float]]], draws: Sequence[int] | None = None,
+    pool: Pool | None = None, progress: Progress | None = None, retries: int = 3, chunk_size: int | None = None,
+    task: Callable[..., dict] = run_chunk, label: str = "study",
+) -> dict[str, Any]:
+    """Run every (controller, point, draw) not yet in DIR; returns timing statistics."""
+    draws = np.arange(study.runs, dtype=np.int64) if draws is None else np.asarray(draws, dtype=np.int64)
+    done = done_ids(out)
+    chunks = plan_chunks(study, points, draws, done, chunk_size)
+    total = len(study.controllers) * len(points) * len(draws)
+    stats: dict[str, Any] = {"chunks": len(chunks), "runs_on_disk": total - sum(len(c.draws) for c in chunks),
+                             "retries": 0, "chunk_seconds": [], "fresh_chunk_seconds": [], "simulate_seconds": 0.0}
+    if not chunks:
+        return stats
+    own = pool is None
+    pool = pool or Pool("serial")
+    prog = progress or Progress(total, label=label, quiet=True)
+    if progress is not None:
+        prog.done = max(prog.done, stats["runs_on_disk"])
+        prog._start_done = prog.done
+    payload = _payload(study)
+    attempts = {c.name: 0 for c in chunks}
+    pending = {c.name: c for c in chunks}
+    t0 = time.perf_counter()
+    try:
+        while pending:
+            futures = {pool.submit(task, payload, c, pool.threads): name for name, c in pending.items()}
+            broken = False
+            for fut in cf.as_completed(futures):
+                name = futures[fut]
+                try:
+                    res = fut.result()
+                except BaseException as exc:  # noqa: BLE001
+                    if isinstance(exc, KeyboardInterrupt):
+                        raise
+                    if not retryable(exc):
+                        for f in futures:
+                            f.cancel()
+                        raise
+                    attempts[name] += 1
+                    stats["retries"] += 1
+                    if attempts[name] > retries:
+                        raise StudyError(f"chunk {name} failed {attempts[name]} times: its worker died ({type(exc).__name__})") from None
+                    broken = True
+                    continue
+                _write_part(out, name, res["columns"], study)
+                stats["chunk_seconds"].append(res["seconds"])
+                stats["simulate_seconds"] += res["simulate_seconds"]
+                if res["fresh"]:
+                    stats["fresh_chunk_seconds"].append(res["seconds"])
+                del pending[name]
+                prog.advance(res["n"])
+            if broken and pending:
+                prog.note(f"{label}: a worker died; resubmitting {len(pending)} unfinished chunk(s)")
+                pool.rebuild()
+    finally:
+        if own:
+            pool.close()
+    stats["seconds"] = time.perf_counter() - t0
+    return stats
