@@ -5,6 +5,14 @@ Commands::
     quadlaw run SCENARIO.toml --out DIR [--seed N] [--duration S] [--quiet]
         validate and fly a scenario file (schema: :mod:`quadlaw.scenario`); writes
         DIR/result.npz, DIR/timeseries.csv (when logged), DIR/metrics.csv, DIR/trajectory.png
+    quadlaw run --replay DIR RUN_ID --out OUT
+        fly one run of a study alone (bit-identical to its row in DIR/runs.parquet)
+    quadlaw montecarlo STUDY.toml --out DIR [--executor SPEC] [--threads N] [--chunk-size N] [--restart]
+        a Monte Carlo study (schema: :mod:`quadlaw.studies.spec`), resumable
+    quadlaw sweep STUDY.toml --out DIR [...]
+        one or two swept parameters, the stability boundary refined by bisection
+    quadlaw tune STUDY.toml --out DIR [...]
+        optuna search over a controller's gains; writes DIR/tuned.toml
     quadlaw check SCENARIO.toml [...]
         validate scenario files without running them
     quadlaw list [controllers|references|disturbances|presets]
@@ -252,10 +260,57 @@ def registry_table(kind: str) -> Table:
 
 
 # -- commands -----------------------------------------------------------------------------------
-def _cmd_run(args: argparse.Namespace, console: Console) -> int:
-    from .scenario import Scenario, load_scenario
+def _cmd_replay(args: argparse.Namespace, console: Console) -> int:
+    import numpy as np
 
-    sc = load_scenario(args.scenario)
+    from .sim.result import METRIC_NAMES
+    from .studies import replay
+
+    if args.scenario is not None:
+        raise _CliError("run --replay DIR RUN_ID takes no SCENARIO.toml")
+    directory, run = args.replay
+    study, row, result = replay(directory, run)
+    out = _prepare_out(args.out)
+    written = [result.save(out / "result.npz")]
+    written.append(atomic_write(out / "timeseries.csv", lambda tmp: result.to_pandas().to_csv(tmp, index=False)))
+    written.append(atomic_write(out / "metrics.csv", lambda tmp: result.metrics_frame().to_csv(tmp, index=False)))
+    title = f"{study.name}: replay of {run}"
+    written.append(atomic_write(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp, title)))
+    same = str(result.status[0]) == row["status"] and all(
+        (np.isnan(row[m]) and result.status[0] != "ok") or float(result.metrics[m][0]) == float(row[m])
+        for m in METRIC_NAMES)
+    console.print(Text(f"replayed {run} of {directory}: {', '.join(f'{k.text} = {row[k.text]:.6g}' for k in study.keys)}"))
+    console.print(results_table([(run, result)]))
+    if result.status[0] != "ok":
+        console.print(Text(f"{run}: {result.message[0]}", style="red"))
+    console.print(Text("metrics and status identical to the study's row" if same else
+                       "WARNING: the replay differs from the study's row", style="green" if same else "bold red"))
+    console.print(Text("wrote " + ", ".join(str(p) for p in written)))
+    return EXIT_OK if same else EXIT_FAILURE
+
+
+def _scenario_of(path: str):
+    """A scenario file, or the base scenario of a study file (its [study] table set aside)."""
+    from .scenario import load_scenario
+
+    try:
+        return load_scenario(path)
+    except ParameterError as exc:
+        if not str(exc).startswith(f"{path}: study: unknown key"):
+            raise
+    from .studies import load_study
+
+    return load_study(path).base
+
+
+def _cmd_run(args: argparse.Namespace, console: Console) -> int:
+    from .scenario import Scenario
+
+    if args.replay:
+        return _cmd_replay(args, console)
+    if args.scenario is None:
+        raise _CliError("run needs SCENARIO.toml (or --replay DIR RUN_ID)")
+    sc = _scenario_of(args.scenario)
     changes = {k: v for k, v in (("seed", args.seed), ("duration", args.duration)) if v is not None}
     if changes:  # re-validate with the command-line values
         sc = Scenario.from_dict({**sc.config, **changes}, source=sc.source, name=sc.name)
@@ -283,11 +338,61 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     return EXIT_OK
 
 
-def _cmd_check(args: argparse.Namespace, console: Console) -> int:
-    from .scenario import load_scenario
+def _study_progress(args: argparse.Namespace):
+    return not getattr(args, "quiet", False)
 
+
+def _print_summary(console: Console, summ, confidence: float) -> None:
+    table = Table(title=f"success rate ({confidence * 100:g} % Wilson interval)", title_justify="left")
+    for col in ("controller", "runs", "success", "interval", "diverged (reasons)", "RMSE median [m]"):
+        table.add_column(Text(col), justify="left" if col in ("controller", "diverged (reasons)") else "right")
+    for _, r in summ.iterrows():
+        table.add_row(Text(str(r["controller"])), str(r["runs"]), f"{100 * r['success_rate']:.2f} %",
+                      f"{100 * r['ci_low']:.2f}-{100 * r['ci_high']:.2f} %", Text(f"{r['diverged']} ({r['reasons']})"),
+                      f"{r['rmse_median']:.4g}" if "rmse_median" in r else "-")
+    console.print(table)
+
+
+def _cmd_montecarlo(args: argparse.Namespace, console: Console) -> int:
+    from .studies import load_study, montecarlo
+
+    study = load_study(args.study)
+    mc = montecarlo(study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
+                    restart=args.restart, progress=_study_progress(args))
+    s = mc.stats
+    console.print(Text(f"{s['runs_on_disk']} run(s) were on disk, {s['chunks']} chunk(s) flown on {s['executor']}"
+                       + (f" in {s['seconds']:.1f} s" if "seconds" in s else "")
+                       + (f", {s['retries']} chunk(s) retried" if s["retries"] else "")))
+    _print_summary(console, mc.summary, study.confidence)
+    console.print(Text("wrote " + ", ".join(str(p) for p in mc.files) + f", {args.out}/runs.parquet"))
+    return EXIT_OK
+
+
+def _cmd_sweep(args: argparse.Namespace, console: Console) -> int:
+    from .studies.sweep import sweep
+
+    res = sweep(args.study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
+                restart=args.restart, progress=_study_progress(args))
+    for line in res.lines:
+        console.print(Text(line))
+    console.print(Text("wrote " + ", ".join(str(p) for p in res.files)))
+    return EXIT_OK
+
+
+def _cmd_tune(args: argparse.Namespace, console: Console) -> int:
+    from .studies.tune import tune
+
+    res = tune(args.study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
+               restart=args.restart, progress=_study_progress(args), trials=args.trials)
+    for line in res.lines:
+        console.print(Text(line))
+    console.print(Text("wrote " + ", ".join(str(p) for p in res.files)))
+    return EXIT_OK
+
+
+def _cmd_check(args: argparse.Namespace, console: Console) -> int:
     for path in args.scenarios:
-        sc = load_scenario(path)
+        sc = _scenario_of(path)
         console.print(Text(f"{path}: ok ({sc.name})"))
     return EXIT_OK
 
@@ -347,6 +452,13 @@ def _nonnegative_int(text: str) -> int:
     return v
 
 
+def _positive_int(text: str) -> int:
+    v = _nonnegative_int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return v
+
+
 def _positive_float(text: str) -> float:
     try:
         v = float(text)
@@ -365,15 +477,38 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("run", help="validate and fly a scenario file",
+    p = sub.add_parser("run", help="validate and fly a scenario file (or replay one run of a study)",
                        description="Validate and fly a scenario TOML file; write result.npz, timeseries.csv, "
-                                   "metrics.csv and trajectory.png into --out.")
-    p.add_argument("scenario", metavar="SCENARIO.toml")
+                                   "metrics.csv and trajectory.png into --out. With --replay DIR RUN_ID, fly one "
+                                   "run of the study in DIR alone.")
+    p.add_argument("scenario", metavar="SCENARIO.toml", nargs="?")
+    p.add_argument("--replay", nargs=2, metavar=("DIR", "RUN_ID"), help="replay run RUN_ID of the study in DIR")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
     p.add_argument("--seed", type=_nonnegative_int, metavar="N", help="override the scenario's seed")
     p.add_argument("--duration", type=_positive_float, metavar="S", help="override the duration (s)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     p.set_defaults(func=_cmd_run)
+
+    for name, helptext, func in (
+        ("montecarlo", "a Monte Carlo study: success rates, distributions, worst cases", _cmd_montecarlo),
+        ("sweep", "sweep one or two parameters; stability boundary by bisection", _cmd_sweep),
+        ("tune", "optuna search over a controller's gains; writes DIR/tuned.toml", _cmd_tune),
+    ):
+        p = sub.add_parser(name, help=helptext, description=helptext + ". Schema: quadlaw.studies.spec; "
+                           "resumes from what DIR holds.")
+        p.add_argument("study", metavar="STUDY.toml")
+        p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
+        p.add_argument("--executor", default="local", metavar="SPEC",
+                       help="serial, local[:N] (processes, default), dask-local[:N], dask://HOST:PORT")
+        p.add_argument("--threads", type=_positive_int, metavar="N", help="numba threads per worker "
+                       "(default: cores / workers)")
+        p.add_argument("--chunk-size", type=_positive_int, metavar="N", help="runs per simulate call "
+                       "(default: the study's chunk_size)")
+        p.add_argument("--restart", action="store_true", help="discard the results already in DIR")
+        if name == "tune":
+            p.add_argument("--trials", type=_positive_int, metavar="N", help="override study.tune.trials")
+        p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+        p.set_defaults(func=func)
 
     p = sub.add_parser("check", help="validate scenario files without running them")
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml")

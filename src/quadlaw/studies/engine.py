@@ -19,6 +19,7 @@ afresh (any chunk size gives the same runs). A chunk whose worker died is resubm
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures as cf
 import dataclasses
 import datetime
@@ -287,38 +288,49 @@ def execute(
         prog._start_done = prog.done
     payload = _payload(study)
     attempts = {c.name: 0 for c in chunks}
-    pending = {c.name: c for c in chunks}
+    by_name = {c.name: c for c in chunks}
+    queue = collections.deque(by_name)  # in draw order, a few in flight: parts land in order
+    inflight: dict[cf.Future, str] = {}
     t0 = time.perf_counter()
+
+    def handle(fut: cf.Future) -> bool:
+        """Write a finished chunk; False if its worker died (the chunk goes back in the queue)."""
+        name = inflight.pop(fut)
+        try:
+            res = fut.result()
+        except BaseException as exc:  # noqa: BLE001
+            if isinstance(exc, KeyboardInterrupt) or not retryable(exc):
+                for f in inflight:
+                    f.cancel()
+                raise
+            attempts[name] += 1
+            stats["retries"] += 1
+            if attempts[name] > retries:
+                raise StudyError(f"chunk {name} failed {attempts[name]} times: its worker died "
+                                 f"({type(exc).__name__})") from None
+            queue.appendleft(name)
+            return False
+        _write_part(out, name, res["columns"], study)
+        stats["chunk_seconds"].append(res["seconds"])
+        stats["simulate_seconds"] += res["simulate_seconds"]
+        if res["fresh"]:
+            stats["fresh_chunk_seconds"].append(res["seconds"])
+        prog.advance(res["n"])
+        return True
+
     try:
-        while pending:
-            futures = {pool.submit(task, payload, c, pool.threads): name for name, c in pending.items()}
-            broken = False
-            for fut in cf.as_completed(futures):
-                name = futures[fut]
-                try:
-                    res = fut.result()
-                except BaseException as exc:  # noqa: BLE001
-                    if isinstance(exc, KeyboardInterrupt):
-                        raise
-                    if not retryable(exc):
-                        for f in futures:
-                            f.cancel()
-                        raise
-                    attempts[name] += 1
-                    stats["retries"] += 1
-                    if attempts[name] > retries:
-                        raise StudyError(f"chunk {name} failed {attempts[name]} times: its worker died ({type(exc).__name__})") from None
-                    broken = True
-                    continue
-                _write_part(out, name, res["columns"], study)
-                stats["chunk_seconds"].append(res["seconds"])
-                stats["simulate_seconds"] += res["simulate_seconds"]
-                if res["fresh"]:
-                    stats["fresh_chunk_seconds"].append(res["seconds"])
-                del pending[name]
-                prog.advance(res["n"])
-            if broken and pending:
-                prog.note(f"{label}: a worker died; resubmitting {len(pending)} unfinished chunk(s)")
+        while queue or inflight:
+            while queue and len(inflight) < pool.in_flight:
+                name = queue.popleft()
+                inflight[pool.submit(task, payload, by_name[name], pool.threads)] = name
+            finished, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
+            ok = all([handle(f) for f in finished])
+            if not ok:
+                # a dead worker breaks the whole process pool: settle every chunk in flight
+                # (finished ones are kept), then rebuild it and resubmit the rest
+                for f in cf.wait(list(inflight))[0]:
+                    handle(f)
+                prog.note(f"{label}: a worker died; resubmitting {len(queue)} unfinished chunk(s)")
                 pool.rebuild()
     finally:
         if own:

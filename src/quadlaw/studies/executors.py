@@ -136,6 +136,21 @@ class Pool:
             return f"Dask scheduler {self.address}, {self.threads} numba thread(s) per task"
         return f"{self.kind}: {self.workers} worker process(es) x {self.threads} numba thread(s)"
 
+    @property
+    def in_flight(self) -> int:
+        """Chunks submitted at once: enough to keep every worker busy, few enough that the
+        parts land in order (an interruption leaves a prefix) and memory stays bounded."""
+        if self.kind == "serial":
+            return 1
+        if self.kind in ("local", "dask-local"):
+            return 2 * (self.workers or 1)
+        if self._client is not None:
+            try:
+                return max(2, 2 * sum(self._client.nthreads().values()))
+            except Exception:  # noqa: BLE001
+                return 8
+        return 8
+
     def submit(self, fn: Callable, *args: Any) -> cf.Future:
         return self.executor.submit(fn, *args)
 

@@ -21,7 +21,7 @@ from ..progress import Progress
 from ..sim.result import SimResult
 from .batch import fly
 from .engine import _update_meta, execute, finalize, prepare_out, read_runs, run_chunk
-from .executors import Pool
+from .executors import Pool, parse_executor
 from .report import plot_against, plot_cdfs, plot_distributions, plot_success, summary, worst_cases
 from .spec import Study, load_study
 
@@ -49,6 +49,8 @@ def montecarlo(study: Study | str | os.PathLike, out: str | os.PathLike, executo
                task=run_chunk) -> MonteCarlo:
     """Run (or resume) a Monte Carlo study into ``out``; see the module docstring."""
     study = _study(study)
+    if isinstance(executor, str):
+        parse_executor(executor)  # a bad spec fails before DIR is touched
     out = prepare_out(study, out, "montecarlo", restart=restart)
     n = study.runs * len(study.controllers)
     prog = progress if isinstance(progress, Progress) else Progress(n, label="montecarlo", quiet=not progress)

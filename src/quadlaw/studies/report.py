@@ -136,7 +136,7 @@ def plot_distributions(df, study: Study, path: str, title: str) -> None:
         shown = [np.log10(d[d > 0]) if log else d for d in data]
         pos = [i for i, d in enumerate(shown) if d.size > 1 and np.ptp(d) > 0]
         if pos:
-            parts = ax.violinplot([shown[i] for i in pos], positions=pos, showmedians=True, showextrema=False)
+            parts = ax.violinplot([shown[i] for i in pos], positions=pos, showmedians=False, showextrema=False)
             for body, i in zip(parts["bodies"], pos):
                 body.set_facecolor(colors[labels[i]])
                 body.set_alpha(0.6)

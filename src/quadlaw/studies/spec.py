@@ -100,6 +100,8 @@ def parse_path(c: _Checker, key: str, where: str) -> KeyPath:
     if not m:
         c.fail(where, f"{key!r} is not a key path (section.field, section.field[i], disturbance[k].field, dt, ...)")
     sec, item, field, index = m["section"], m["item"], m["field"], m["index"]
+    if sec != "disturbance" and field is None and index is None:  # "initial_state[2]": the index
+        item, index = None, item
     p = KeyPath(key, sec, None if item is None else int(item), field, None if index is None else int(index))
     top = ("dt", "duration", "control_rate")
     if sec in top or sec == "initial_state":
@@ -405,11 +407,11 @@ def study_from_dict(data: Mapping[str, Any], source: str = "<study>", name: str 
     vary = []
     for key, v in c.table(st.get("vary", {}), "study.vary").items():
         where = f"study.vary.{key}"
-        vary.append((parse_path(c, key, where), parse_dist(c, v, where)))
+        vary.append((_known(c, parse_path(c, key, where), base, where), parse_dist(c, v, where)))
     sweep = []
     for key, v in c.table(st.get("sweep", {}), "study.sweep").items():
         where = f"study.sweep.{key}"
-        sweep.append((parse_path(c, key, where), parse_axis(c, v, where)))
+        sweep.append((_known(c, parse_path(c, key, where), base, where), parse_axis(c, v, where)))
     if len(sweep) > 2:
         c.fail("study.sweep", f"takes one or two axes, got {len(sweep)}")
     seen = [k.text for k, _ in vary] + [k.text for k, _ in sweep]
@@ -431,6 +433,31 @@ def study_from_dict(data: Mapping[str, Any], source: str = "<study>", name: str 
     )
     _check_support(study)
     return study
+
+
+def _known(c: _Checker, key: KeyPath, base: Scenario, where: str) -> KeyPath:
+    """A per-vehicle key must name a field of its part (per-call keys are checked by the
+    scenario loader, which knows their tables)."""
+    from ..params import QuadParams
+
+    if key.section in ("vehicle", "nominal"):
+        names = [f.name for f in dataclasses.fields(QuadParams) if f.name != "name"]
+        if key.section == "nominal":
+            names = ["mass_factor", "inertia_factor", *names]
+    elif key.section == "reference":
+        names = [f.name for f in dataclasses.fields(base.reference) if f.init]
+    elif key.section == "disturbance":
+        if key.item >= len(base.disturbances):
+            c.fail(where, f"the scenario has {len(base.disturbances)} [[disturbance]] entries")
+        d = base.disturbances[key.item]
+        names = [f.name for f in dataclasses.fields(d) if f.init] if dataclasses.is_dataclass(d) else []
+    else:
+        return key
+    if key.field not in names:
+        c.fail(where, f"unknown key; allowed: {', '.join(names)}")
+    if key.section == "nominal" and key.field in ("mass_factor", "inertia_factor") and key.index is not None:
+        c.fail(where, f"{key.field} takes no index")
+    return key
 
 
 def _label(table: Mapping[str, Any]) -> str:
