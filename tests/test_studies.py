@@ -231,3 +231,76 @@ def test_summary_counts_and_wilson(reference_frame, study_file):
     assert lo == 0.0 and 0.27 < hi < 0.28  # 95 %: 0.2775
     lo, hi = studies.wilson(5, 10)
     assert abs(lo - 0.2366) < 1e-3 and abs(hi - 0.7634) < 1e-3
+
+
+# -- sweep and tune -----------------------------------------------------------------------------------
+SWEEP = """
+name = "sweep-test"
+seed = 2
+duration = 5.0
+
+[controller]
+name = "pid"
+
+[reference]
+name = "step"
+end = [1.0, 0.0, 0.0]
+
+[study]
+runs = 1
+controllers = ["pid"]
+boundary_iterations = 4
+
+[study.sweep]
+"reference.end[0]" = { values = [2.0, 4.0, 6.0] }
+"""
+
+
+def test_sweep_brackets_the_pid_step_boundary(tmp_path):
+    from quadlaw.studies.sweep import sweep
+
+    p = tmp_path / "s.toml"
+    p.write_text(SWEEP)
+    res = sweep(p, tmp_path / "o", executor="serial")
+    grid = res.points[res.points["grid"]].sort_values("reference.end[0]")
+    assert list(grid["survival_rate"]) == [1.0, 0.0, 0.0] or list(grid["survival_rate"]) == [1.0, 1.0, 0.0]
+    assert len(res.boundary) == 1
+    b = res.boundary.iloc[0]
+    assert b["rounds"] == 4 and b["half_width"] == pytest.approx(2.0 / 2**5)
+    assert b["bracket_lo"] < b["reference.end[0]"] < b["bracket_hi"] and bool(b["survives_below"])
+    # the bracket is real: the runs at its ends survive and diverge
+    df = res.frame
+    at = lambda v: df.loc[df["reference.end[0]"] == v, "status"].iloc[0]  # noqa: E731
+    assert at(b["bracket_lo"]) == "ok" and at(b["bracket_hi"]) == "diverged"
+    again = sweep(p, tmp_path / "o", executor="serial")  # resumes: nothing to fly
+    _same(res.frame, again.frame)
+
+
+TUNE = STUDY.replace('controllers = ["fl-pd", "pid"]', 'controllers = ["fl-pd"]').replace("runs = 24", "runs = 8") + """
+[study.tune]
+trials = 6
+holdout = 8
+
+[study.tune.gains]
+omega_position = { uniform = [0.5, 5.0] }
+
+[study.tune.cost]
+rmse = 1.0
+diverged = 10.0
+"""
+
+
+def test_tuner_improves_a_slow_controller_and_writes_a_usable_file(tmp_path):
+    from quadlaw.studies.tune import tune
+
+    p = tmp_path / "t.toml"
+    # a deliberately slow position loop (0.6 rad/s): a faster one tracks the step better
+    p.write_text(TUNE.replace('[controller]\nname = "fl-pd"', '[controller]\nname = "fl-pd"\nomega_position = 0.6'))
+    res = tune(p, tmp_path / "o", executor="serial")
+    assert res.start["omega_position"] == 0.6
+    assert res.train["tuned"] < 0.9 * res.train["start"]
+    assert res.holdout["tuned"] < 0.9 * res.holdout["start"]
+    assert res.best["omega_position"] > 0.6
+    tuned = studies.load_study(tmp_path / "o" / "tuned.toml")
+    assert tuned.base.controller.omega_position == res.best["omega_position"]
+    assert tuned.labels == ["fl-pd-start", "fl-pd-tuned"]

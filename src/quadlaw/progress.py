@@ -81,9 +81,16 @@ class Progress:
         if self.quiet:
             return
         if self._bar is not None:
-            self._bar.update(self._task, completed=self.done, rate=f"{self.rate:,.0f} {self.unit}/s")
+            self._bar.update(self._task, completed=self.done, total=self.total, rate=f"{self.rate:,.0f} {self.unit}/s")
         else:
             self._line()
+
+    def skip(self, n: int) -> None:
+        """Count ``n`` units as done without counting them in the rate (found on disk)."""
+        self.done += int(n)
+        self._start_done += int(n)
+        if self._bar is not None:
+            self._bar.update(self._task, completed=self.done, total=self.total)
 
     def note(self, text: str) -> None:
         """A message line that does not break the bar."""

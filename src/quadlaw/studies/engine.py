@@ -26,6 +26,7 @@ import datetime
 import hashlib
 import json
 import os
+import re
 import secrets
 import shutil
 import time
@@ -58,11 +59,14 @@ class Chunk:
     point: int | None
     draws: np.ndarray
     values: np.ndarray
+    label: str = ""
 
     @property
     def name(self) -> str:
         p = "mc" if self.point is None else f"p{self.point}"
-        return f"part-c{self.controller:02d}-{p}-d{int(self.draws[0]):07d}-{int(self.draws[-1]):07d}-n{len(self.draws)}"
+        tag = re.sub(r"[^A-Za-z0-9_.-]+", "_", self.label)[:40] or f"c{self.controller:02d}"
+        h = hashlib.sha1(self.label.encode()).hexdigest()[:6]
+        return f"part-{tag}-{h}-{p}-d{int(self.draws[0]):07d}-{int(self.draws[-1]):07d}-n{len(self.draws)}"
 
 
 _STUDIES: dict[str, Study] = {}
@@ -239,13 +243,15 @@ def finalize(out: str | os.PathLike, study: Study) -> Any:
 
 # -- planning and running -------------------------------------------------------------------------------
 def plan_chunks(study: Study, points: Sequence[tuple[int | None, Sequence[float]]], draws: np.ndarray,
-                done: set[str], chunk_size: int | None = None) -> list[Chunk]:
+                done: set[str], chunk_size: int | None = None, controllers: Sequence[str] | None = None) -> list[Chunk]:
     """The chunks of the runs not yet done: per controller and point, grouped by per-call values."""
     vary = study.draw_values(draws)
     size = min(chunk_size or study.chunk_size, max_chunk(study)) if chunk_size else max_chunk(study)
     batch_cols = [j for j, k in enumerate(study.keys) if not k.per_vehicle]
     chunks = []
     for ci, entry in enumerate(study.controllers):
+        if controllers is not None and entry.label not in controllers:
+            continue
         for point, axis_values in points:
             values = np.hstack([vary, np.tile(np.asarray(axis_values, dtype=float), (len(draws), 1))]) \
                 if len(axis_values) else vary
@@ -262,30 +268,29 @@ def plan_chunks(study: Study, points: Sequence[tuple[int | None, Sequence[float]
             for g in groups:
                 for s in range(0, len(g), size):
                     sel = g[s : s + size]
-                    chunks.append(Chunk(ci, point, draws[sel].copy(), values[sel].copy()))
+                    chunks.append(Chunk(ci, point, draws[sel].copy(), values[sel].copy(), entry.label))
     return chunks
 
 
 def execute(
     study: Study, out: Path, points: Sequence[tuple[int | None, Sequence[float]]], draws: Sequence[int] | None = None,
     pool: Pool | None = None, progress: Progress | None = None, retries: int = 3, chunk_size: int | None = None,
-    task: Callable[..., dict] = run_chunk, label: str = "study",
+    task: Callable[..., dict] = run_chunk, label: str = "study", controllers: Sequence[str] | None = None,
 ) -> dict[str, Any]:
-    """Run every (controller, point, draw) not yet in DIR; returns timing statistics."""
+    """Run every (controller, point, draw) not yet in DIR (``controllers``: only these labels);
+    returns counts and timings."""
     draws = np.arange(study.runs, dtype=np.int64) if draws is None else np.asarray(draws, dtype=np.int64)
     done = done_ids(out)
-    chunks = plan_chunks(study, points, draws, done, chunk_size)
-    total = len(study.controllers) * len(points) * len(draws)
+    chunks = plan_chunks(study, points, draws, done, chunk_size, controllers)
+    total = len(controllers or study.controllers) * len(points) * len(draws)
     stats: dict[str, Any] = {"chunks": len(chunks), "runs_on_disk": total - sum(len(c.draws) for c in chunks),
                              "retries": 0, "chunk_seconds": [], "fresh_chunk_seconds": [], "simulate_seconds": 0.0}
+    prog = progress or Progress(total, label=label, quiet=True)
+    prog.skip(stats["runs_on_disk"])
     if not chunks:
         return stats
     own = pool is None
     pool = pool or Pool("serial")
-    prog = progress or Progress(total, label=label, quiet=True)
-    if progress is not None:
-        prog.done = max(prog.done, stats["runs_on_disk"])
-        prog._start_done = prog.done
     payload = _payload(study)
     attempts = {c.name: 0 for c in chunks}
     by_name = {c.name: c for c in chunks}

@@ -102,8 +102,8 @@ def plot_success(summ, path: str, title: str) -> None:
     ax = fig.subplots()
     x = np.arange(len(labels))
     rate = summ["success_rate"].to_numpy() * 100
-    lo = rate - summ["ci_low"].to_numpy() * 100
-    hi = summ["ci_high"].to_numpy() * 100 - rate
+    lo = np.maximum(rate - summ["ci_low"].to_numpy() * 100, 0.0)  # rounding at 0 % and 100 %
+    hi = np.maximum(summ["ci_high"].to_numpy() * 100 - rate, 0.0)
     ax.bar(x, rate, color=[colors[lab] for lab in labels], alpha=0.85)
     ax.errorbar(x, rate, yerr=[lo, hi], fmt="none", ecolor="k", capsize=5, lw=1.2)
     for xi, r, n in zip(x, rate, summ["runs"]):

@@ -5,7 +5,8 @@ A study file is a scenario file (:mod:`quadlaw.scenario`) with one more table::
     [study]
     runs = 1000                  # draws (integer >= 1); every controller flies the same draws
     controllers = ["fl-pd", "pid"]   # names or tables {name = "pid", label = "pid-slow",
-                                 # omega_position = 1.0, ...}; default: the [controller] table
+                                 # omega_position = 1.0, ...}; default: the [controller] table;
+                                 # the [controller] table's name stands for that table
     chunk_size = 1000            # runs per simulate call (default 1000); results never depend on it
     confidence = 0.95            # of the Wilson intervals on the success rates
     worst = 10                   # worst cases listed per controller
@@ -383,13 +384,13 @@ def study_from_dict(data: Mapping[str, Any], source: str = "<study>", name: str 
         c.fail("study.controllers", f"must be a non-empty array of names or tables, got {show(ctl)}")
     for i, e in enumerate(ctl):
         w = f"study.controllers[{i}]"
-        if isinstance(e, str):
-            table = {"name": e}
+        if isinstance(e, str):  # the [controller] table's own name means that table, fields included
+            table = dict(config["controller"]) if e == config["controller"].get("name") else {"name": e}
         elif isinstance(e, Mapping):
             table = dict(e)
         else:
             c.fail(w, f"must be a controller name or a table, got {show(e)}")
-        label = table.pop("label", None) or _label(table)
+        label = table.pop("label", None) or (e if isinstance(e, str) else _label(table))
         if not isinstance(label, str) or "/" in label:
             c.fail(f"{w}.label", f"must be a string without '/', got {show(label)}")
         if "name" in table and table["name"] not in CONTROLLERS:
@@ -476,7 +477,7 @@ def _check_support(study: Study) -> None:
         build_call(study, 0, np.zeros(1, np.int64), np.zeros((1, 0)))
         return
     first = np.concatenate([study.draw_values([0])[0], [axis[0] for _, axis in study.sweep]])
-    candidates = [d.support() for _, d in study.vary] + [[a[0], a[-1]] for _, a in study.sweep]
+    candidates = [d.support() for _, d in study.vary] + [list(a) for _, a in study.sweep]
     for j, vals in enumerate(candidates):
         for v in vals:
             row = first.copy()
