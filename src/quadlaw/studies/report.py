@@ -147,6 +147,7 @@ def plot_distributions(df, study: Study, path: str, title: str) -> None:
                 ax.plot(i, q[1], "o", color="w", mec="k", ms=4)
         ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize="small")
         ax.set_ylabel(f"log10 {m}" if log else m)
+        ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(f"{title}: metrics of the runs that did not diverge (median dot, quartile bar)", fontsize="medium")
     fig.savefig(path, format="png", dpi=110)
@@ -167,8 +168,12 @@ def plot_cdfs(df, study: Study, path: str, title: str) -> None:
             v = np.sort(d[np.isfinite(d)])
             if n and v.size:
                 ax.step(v, np.arange(1, v.size + 1) / n, where="post", color=colors[lab], label=lab)
+            else:
+                ax.plot([], [], color=colors[lab], label=f"{lab} (no survivor)")
         if _log_scale(data):
             ax.set_xscale("log")
+        else:
+            ax.ticklabel_format(axis="x", useOffset=False)
         ax.set_xlabel(m)
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
