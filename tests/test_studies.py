@@ -304,3 +304,23 @@ def test_tuner_improves_a_slow_controller_and_writes_a_usable_file(tmp_path):
     tuned = studies.load_study(tmp_path / "o" / "tuned.toml")
     assert tuned.base.controller.omega_position == res.best["omega_position"]
     assert tuned.labels == ["fl-pd-start", "fl-pd-tuned"]
+
+
+def test_progress_prints_plain_lines_when_piped():
+    import io
+
+    from quadlaw.progress import Progress
+
+    buf = io.StringIO()
+    with Progress(100, label="montecarlo", stream=buf, every=0.0) as p:
+        p.skip(20)
+        p.advance(30)
+        p.advance(50)
+    lines = buf.getvalue().splitlines()
+    assert lines[0].startswith("montecarlo: 50/100 runs (50 %), ") and lines[0].endswith("s left")
+    assert lines[-1].startswith("montecarlo: 100/100 runs (100 %)") and lines[-1].endswith("done")
+    assert len(lines) == 2
+    quiet = io.StringIO()
+    with Progress(10, stream=quiet, quiet=True) as p:
+        p.advance(10)
+    assert quiet.getvalue() == ""
