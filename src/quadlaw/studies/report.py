@@ -204,9 +204,16 @@ def plot_against(df, study: Study, path: str, title: str, metric: str = "rmse", 
             ok = gg["status"] != "diverged"
             ax_m.scatter(gg.loc[ok, key], gg.loc[ok, metric], s=4, alpha=0.4, color=colors[lab], label=lab, lw=0)
             bad = g[g["status"] == "diverged"]
+            bad = bad.iloc[:: max(1, len(bad) // 300)]  # at most about 300 crosses per controller
             if len(bad):
-                ax_m.scatter(bad[key], np.full(len(bad), top) * (1.15 + 0.1 * rng.random(len(bad))), marker="x", s=14,
-                             color=colors[lab], alpha=0.7, lw=0.8)
+                ax_m.scatter(bad[key], np.full(len(bad), top) * (1.15 + 0.1 * rng.random(len(bad))), marker="x", s=10,
+                             color=colors[lab], alpha=0.5, lw=0.7)
+            levels = np.unique(x_all)
+            if levels.size <= bins:  # a discrete key (choice, grid): one point per value
+                xs = g[key].to_numpy()
+                rate = [g["success"].to_numpy()[xs == v].mean() if (xs == v).any() else np.nan for v in levels]
+                ax_s.plot(levels, 100 * np.asarray(rate), "o-", color=colors[lab], ms=3, label=lab)
+                continue
             edges = np.unique(np.quantile(x_all, np.linspace(0, 1, bins + 1)))
             if edges.size > 1:
                 which = np.clip(np.searchsorted(edges, g[key].to_numpy(), side="right") - 1, 0, edges.size - 2)
