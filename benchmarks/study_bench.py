@@ -80,9 +80,38 @@ def run_study(path: Path, out: Path, executor: str, threads: int | None = None) 
     s = mc.stats
     steady = s["chunk_seconds"]
     return {"executor": s["executor"], "seconds": total, "chunks": s["chunks"],
+            "simulate_s_summed_over_chunks": s["simulate_seconds"], "engine_s": s.get("seconds"),
+            "parquet_merge_s": s.get("finalize_seconds"), "summary_and_figures_s": s.get("report_seconds"),
             "fresh_first_chunk_s": s["fresh_chunk_seconds"],
             "mean_chunk_s": float(np.mean(steady)) if steady else None,
             "success_rate": float(mc.summary["success_rate"].iloc[0])}
+
+
+def cold(as_json: bool) -> int:
+    """Fresh workers that must compile (QUADLAW_CACHE_DIR pointing at an empty directory,
+    inherited by the spawned workers) against fresh workers that load the warm cache."""
+    from quadlaw import studies
+
+    tmp = Path(tempfile.mkdtemp(prefix="quadlaw-study-cold-"))
+    path = tmp / "bench.toml"
+    path.write_text(STUDY.format(runs=40, chunk=20).replace("duration = 10.0", "duration = 1.0"))
+    warm = run_study(path, tmp / "warm", "local:2")
+    old = os.environ.get("QUADLAW_CACHE_DIR")
+    os.environ["QUADLAW_CACHE_DIR"] = str(tmp / "empty-cache")
+    try:
+        c = run_study(path, tmp / "cold", "local:2")
+    finally:
+        if old is None:
+            os.environ.pop("QUADLAW_CACHE_DIR")
+        else:
+            os.environ["QUADLAW_CACHE_DIR"] = old
+    out = {"warm_first_chunk_s": warm["fresh_first_chunk_s"], "warm_total_s": warm["seconds"],
+           "cold_first_chunk_s": c["fresh_first_chunk_s"], "cold_total_s": c["seconds"]}
+    shutil.rmtree(tmp, ignore_errors=True)
+    print(json.dumps(out, indent=1) if as_json else
+          f"fresh worker, first 20-run chunk of 1 s flights: warm cache {warm['fresh_first_chunk_s']} s, "
+          f"empty cache (compiles) {c['fresh_first_chunk_s']} s; study totals {warm['seconds']:.1f} / {c['seconds']:.1f} s")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,7 +121,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--skip-dask", action="store_true")
     ap.add_argument("--skip-scaling", action="store_true")
+    ap.add_argument("--cold", action="store_true",
+                    help="only: a 40-run study on local:2 whose workers start with an empty compile cache")
     args = ap.parse_args(argv)
+    if args.cold:
+        return cold(args.json)
 
     from quadlaw import studies
 

@@ -324,3 +324,27 @@ def test_progress_prints_plain_lines_when_piped():
     with Progress(10, stream=quiet, quiet=True) as p:
         p.advance(10)
     assert quiet.getvalue() == ""
+
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "studies"
+
+
+@pytest.mark.parametrize("name", ["montecarlo.toml", "sweep.toml", "tune_pid.toml"])
+def test_shipped_study_files_validate(name):
+    st = studies.load_study(EXAMPLES / name)
+    assert st.runs >= 1 and st.controllers
+    assert cli.main(["check", str(EXAMPLES / name)]) == 0
+
+
+def test_shipped_sweep_runs_in_a_quick_mode(tmp_path):
+    import tomllib
+
+    from quadlaw.studies.sweep import sweep
+
+    data = tomllib.loads((EXAMPLES / "sweep.toml").read_text())
+    data["duration"] = 2.0
+    data["study"].update(runs=1, boundary_iterations=1)
+    data["study"]["sweep"] = {"reference.end[0]": {"values": [1.0, 8.0]}, "disturbance[0].amplitude": {"values": [0.5]}}
+    res = sweep(studies.study_from_dict(data, source="quick-sweep"), tmp_path / "o", executor="serial")
+    assert len(res.frame) == 2 * 2 + len(res.boundary)
+    assert (tmp_path / "o" / "sweep.png").exists()

@@ -7,7 +7,7 @@ one row per run (:mod:`quadlaw.studies.engine`), identical bit for bit whatever 
 the worker count and the chunk size.
 
 >>> from quadlaw import studies
->>> mc = studies.montecarlo("examples/study_montecarlo.toml", "out/mc")   # doctest: +SKIP
+>>> mc = studies.montecarlo("examples/studies/montecarlo.toml", "out/mc")   # doctest: +SKIP
 >>> df = studies.load("out/mc")                                            # doctest: +SKIP
 """
 

@@ -200,7 +200,9 @@ def read_runs(out: str | os.PathLike, labels: Sequence[str] | None = None):
     if labels is None:
         meta = out / "study.json"
         labels = json.loads(meta.read_text()).get("controllers") if meta.exists() else None
-    order = {lab: i for i, lab in enumerate(labels or sorted(df["controller"].unique()))}
+    known = list(labels or [])
+    extra = sorted(set(df["controller"]) - set(known))  # e.g. the trials of a tuning
+    order = {lab: i for i, lab in enumerate(known + extra)}
     df["_c"] = df["controller"].map(order)
     df = df.sort_values(["_c", "point", "draw"], kind="stable").drop(columns="_c").reset_index(drop=True)
     return df

@@ -12,6 +12,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -61,8 +62,11 @@ def montecarlo(study: Study | str | os.PathLike, out: str | os.PathLike, executo
     stats["executor"] = pool.describe()
     _update_meta(out, session={k: v for k, v in stats.items() if k != "chunk_seconds"}
                  | {"mean_chunk_seconds": float(np.mean(stats["chunk_seconds"])) if stats["chunk_seconds"] else None})
+    t0 = time.perf_counter()
     df = finalize(out, study)
+    t1 = time.perf_counter()
     summ, worst, files = write_report(df, study, out, figures=figures)
+    stats["finalize_seconds"], stats["report_seconds"] = t1 - t0, time.perf_counter() - t1
     return MonteCarlo(df, summ, worst, stats, files)
 
 
