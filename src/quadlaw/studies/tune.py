@@ -163,7 +163,12 @@ def tune(study: Study | str | os.PathLike, out: str | os.PathLike, executor: str
          progress: bool | Progress = False, figures: bool = True, retries: int = 3,
          trials: int | None = None) -> TuneResult:
     """Tune (or resume tuning) into ``out``; see the module docstring."""
-    import optuna
+    from ..errors import ParameterError
+
+    try:
+        import optuna
+    except ImportError:  # pragma: no cover - optional dependency
+        raise ParameterError("quadlaw tune needs optuna (pip install 'quadlaw[tune]')") from None
 
     study = study if isinstance(study, Study) else load_study(study, require="tune")
     spec = parse_tune(study)
