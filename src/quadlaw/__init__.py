@@ -26,10 +26,21 @@ from .control import (
 from .disturbances import Disturbance
 from .errors import DivergedError, EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
 from .params import QuadParams, preset
-from .control.user import Layout, UserController
-from .sim import DivergenceBounds, Measurement, Reason, SimResult, Simulation, Status, simulate
+from .control.user import UserController
+from .layout import Field, Layout
+from .sim import DivergenceBounds, Floor, Measurement, Reason, SimResult, Simulation, Status, simulate
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    # quadlaw.compare lives with the figures; imported on first use (matplotlib is not needed
+    # to simulate)
+    if name == "compare":
+        from .report.plots import compare
+
+        return compare
+    raise AttributeError(f"module 'quadlaw' has no attribute {name!r}")
 
 __all__ = [
     "AccelerationLimits",
@@ -40,6 +51,8 @@ __all__ = [
     "DivergedError",
     "DivergenceBounds",
     "EulerSingularityError",
+    "Field",
+    "Floor",
     "Layout",
     "Measurement",
     "ParameterError",
@@ -56,6 +69,7 @@ __all__ = [
     "check_controller",
     "check_disturbance",
     "check_reference",
+    "compare",
     "invert_thrust_attitude",
     "invert_torque",
     "limit_acceleration",

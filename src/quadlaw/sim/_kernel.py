@@ -34,6 +34,7 @@ from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..model import _derivative_trig_into, _euler_trig
 from ..params import P_WMAX, P_WMIN, PACKED_SIZE
+from ..plant_so3 import Z_SIZE, _euler_view_into, _normalize_quaternion, _so3_derivative_into
 
 # Actuator modes.
 MODE_IDEAL = 0  # wrench applied as commanded (the paper)
@@ -49,7 +50,12 @@ SOURCE_COMMAND_ROTORS = 3  # ext holds rotor-speed commands (rad/s), rotor plant
 # Status and divergence reasons.
 STATUS_OK = 0
 STATUS_DIVERGED = 1
-REASON_NONE, REASON_NONFINITE, REASON_TILT, REASON_SINGULAR, REASON_SPEED, REASON_DISTANCE = range(6)
+STATUS_CRASHED = 2  # touched the floor too fast
+REASON_NONE, REASON_NONFINITE, REASON_TILT, REASON_SINGULAR, REASON_SPEED, REASON_DISTANCE, REASON_CRASH = range(7)
+
+# Floor vector (``options.Floor.packed``): height (m), contact wn (rad/s), damping, friction
+# (1/s), crash speed (m/s).
+F_HEIGHT, F_WN, F_ZETA, F_FRICTION, F_CRASH = range(5)
 
 # Bounds vector: cos(max tilt), min |cos phi|, max speed (m/s), max distance (m).
 B_TILT, B_COS_PHI, B_SPEED, B_DISTANCE = range(4)
@@ -115,6 +121,25 @@ def _check(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: flo
     if y[0] * y[0] + y[1] * y[1] + y[2] * y[2] > bounds[B_DISTANCE] ** 2:
         return REASON_DISTANCE
     return REASON_NONE
+
+
+@njit_borrow
+def _contact_into(s: np.ndarray, floor: np.ndarray, d: np.ndarray) -> None:
+    """Add the floor's contact accelerations for state s to the channel accelerations d (6,):
+    a unilateral spring-damper per unit mass below the plane, viscous friction on the
+    horizontal velocity and the Euler rates while in contact."""
+    pen = floor[F_HEIGHT] - s[2]
+    if pen <= 0.0:
+        return
+    wn = floor[F_WN]
+    a_n = wn * wn * pen - 2.0 * floor[F_ZETA] * wn * s[8]
+    if a_n > 0.0:
+        d[2] += a_n
+    mu = floor[F_FRICTION]
+    d[0] -= mu * s[6]
+    d[1] -= mu * s[7]
+    for c in range(3):
+        d[3 + c] -= mu * s[9 + c]
 
 
 @njit_borrow
@@ -190,7 +215,7 @@ def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
 @njit_borrow
 def _run_vehicle(
     i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor, plant,
     scratch: tuple, first: bool,
 ) -> None:
     """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
@@ -202,14 +227,16 @@ def _run_vehicle(
     step function compiles none of their code (about 1-2 s of first compile each).
     """
     x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics = run
-    status, reason, t_div = outcome
+    status, reason, t_div, cancel = outcome
     plant_p, ctrl_p, gains, ref, bounds = model
     delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
     if status[i] != STATUS_OK:
         return
-    p, pn, gn, y, w, uc, wc, cs, ax, mt, yt, wt, ky, ya, kw, wa, d6, wr, ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws = (
-        scratch
-    )
+    # y: state (12,); om, om_cmd: rotor speeds and their commands (rad/s); u_cmd: commanded
+    # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
+    # parameters; gains_i: the controller's gains row; sm: what the controller sees
+    (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
+     ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs) = scratch
     dtc = dt * ctrl_every
     # Private copies of the rows the whole batch shares, so that two threads never update the
     # reference count of one shared array (its cache line would bounce between the cores).
@@ -219,17 +246,19 @@ def _run_vehicle(
     if first or ctrl_p.shape[0] > 1:
         _load_row(pn, ctrl_p, i if ctrl_p.shape[0] > 1 else 0)
     if first or gains.shape[0] > 1:
-        _load_row(gn, gains, i if gains.shape[0] > 1 else 0)
+        _load_row(gains_i, gains, i if gains.shape[0] > 1 else 0)
     rr = ref[i if ref.shape[0] > 1 else 0]
     # local state
     _load_row(y, x, i)
-    _load_row(w, rotor_speed, i)
-    _load_row(uc, ucmd, i)
-    _load_row(wc, rotor_cmd, i)
+    _load_row(om, rotor_speed, i)
+    _load_row(u_cmd, ucmd, i)
+    _load_row(om_cmd, rotor_cmd, i)
     _load_row(cs, cstate, i)
     _load_row(ax, aux, i)
     _load_row(mt, metrics, i)
     sat = sat_flags[i]
+    if plant is not None:
+        _load_row(zs, plant[0], i)
     has_noise = False
     for c in range(12):
         if noise_std[c] > 0.0:
@@ -253,6 +282,9 @@ def _run_vehicle(
     phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
     k_end = k1  # where this call stops: k1, the step of divergence, or a pause for a command
     for k in range(k0, k1):
+        if (k & CANCEL_EVERY) == 0 and cancel[0] != 0:  # Ctrl-C: stop here, the caller raises
+            k_end = k
+            break
         t = k * dt
         if delay > 0:
             for c in range(12):
@@ -262,19 +294,19 @@ def _run_vehicle(
                 for b in range(5):
                     r[a, b] = rr[j, a, b]
             for c in range(4):
-                u_prev[c] = uc[c]
+                u_prev[c] = u_cmd[c]
             if source == SOURCE_CONTROLLER:
                 if not exact:
                     _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
                 if se3 is not None:
-                    _se3_step(gn, pn, y if exact else sm, r, uc, ax, ws, wm)
+                    _se3_step(gains_i, pn, y if exact else sm, r, u_cmd, ax, ws, wm)
                 elif step_fn is not None:
                     if exact:
                         for c in range(12):
                             sm[c] = y[c]
-                    step_fn(t, sm, r, pn, gn, cs, uc, ax)
+                    step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax)
                 else:
-                    cascade_step(gn, pn, t, y if exact else sm, r, cs, uc, ax, trig if exact else _euler_trig(sm))
+                    cascade_step(gains_i, pn, t, y if exact else sm, r, cs, u_cmd, ax, trig if exact else _euler_trig(sm))
             elif source == SOURCE_EXTERNAL:
                 if pending[i] == 0:  # measure, hand it to the caller and wait for its command
                     _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
@@ -285,7 +317,7 @@ def _run_vehicle(
                     break
                 pending[i] = 0
                 for c in range(4):
-                    uc[c] = ext[i, c]
+                    u_cmd[c] = ext[i, c]
                 for c in range(AUX_SIZE):
                     ax[c] = 0.0
             else:  # a command overrides the controller for this call
@@ -293,68 +325,97 @@ def _run_vehicle(
                     ax[c] = 0.0
                 if source == SOURCE_COMMAND_WRENCH or rotors is None:
                     for c in range(4):
-                        uc[c] = ext[i, c]
+                        u_cmd[c] = ext[i, c]
             if rotors is not None:
                 if source == SOURCE_COMMAND_ROTORS:
                     sat = 0
                     for c in range(4):
-                        wc[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
-                        if wc[c] != ext[i, c]:
+                        om_cmd[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
+                        if om_cmd[c] != ext[i, c]:
                             sat = 1
-                    _wrench_from_speeds(M, wc, uc)
+                    _wrench_from_speeds(M, om_cmd, u_cmd)
                 else:
-                    sat = _allocate(p, Minv, uc, wc, aws)
+                    sat = _allocate(p, Minv, u_cmd, om_cmd, aws)
                 if not lagged:
                     for c in range(4):
-                        w[c] = wc[c]
-            _sample_metrics(mt, k, _position_error(y, rr, j), uc, u_prev, ax[AUX_FLAGS], sat, dtc)
+                        om[c] = om_cmd[c]
+            _sample_metrics(mt, k, _position_error(y, rr, j), u_cmd, u_prev, ax[AUX_FLAGS], sat, dtc)
         if save_every > 0:
             if k % save_every == 0:
                 if rotors is not None:
-                    _wrench_from_speeds(M, w, wr)
-                    _log(i, k // save_every, y, w, uc, wr, ax, logs)
+                    _wrench_from_speeds(M, om, u_rot)
+                    _log(i, k // save_every, y, om, u_cmd, u_rot, ax, logs)
                 else:
-                    _log(i, k // save_every, y, w, uc, uc, ax, logs)
+                    _log(i, k // save_every, y, om, u_cmd, u_cmd, ax, logs)
+                if plant is not None:
+                    _log_so3(i, k // save_every, zs, plant)
+        z_before, vz_before = y[2], y[8]  # for the floor's touchdown check
         # classical RK4 with the wrench (or the rotor command) held over the step; one call
-        # site of the (inlined) plant derivative, stage by stage
+        # site of the (inlined) plant derivative, stage by stage. On SO(3) the stages step zs
+        # and the disturbances read each stage's Euler view yt.
         for c in range(12):
             yt[c] = y[c]
             ya[c] = y[c]
+        if plant is not None:
+            for c in range(13):
+                zs_t[c] = zs[c]
+                zs_a[c] = zs[c]
         if lagged:
             for c in range(4):
-                wt[c] = w[c]
-                wa[c] = w[c]
+                om_t[c] = om[c]
+                om_a[c] = om[c]
         for st in range(4):
             ts = t if st == 0 else (t + dt if st == 3 else t + h2)
             if st > 0:
-                trig = _euler_trig(yt)
+                if plant is not None:
+                    _euler_view_into(zs_t, yt, y[5])
+                else:
+                    trig = _euler_trig(yt)
             if dist is not None:
                 disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
-            if rotors is None:
-                _derivative_trig_into(yt, trig, uc, p, d6, ky)
-            else:
+            if floor is not None:
+                if dist is None:
+                    for c in range(6):
+                        d6[c] = 0.0
+                _contact_into(yt, floor, d6)
+            if rotors is not None:
                 if lagged:
-                    _wrench_from_speeds(M, wt, wr)
-                    _motor_derivative(p, wt, wc, kw)
+                    _wrench_from_speeds(M, om_t, u_rot)
+                    _motor_derivative(p, om_t, om_cmd, k_om)
                 else:
-                    _wrench_from_speeds(M, wc, wr)
-                _derivative_trig_into(yt, trig, wr, p, d6, ky)
+                    _wrench_from_speeds(M, om_cmd, u_rot)
             wgt = h6 if st == 0 or st == 3 else 2.0 * h6
             nxt = h2 if st < 2 else dt
-            for c in range(12):
-                ya[c] += wgt * ky[c]
-                yt[c] = y[c] + nxt * ky[c]
+            if plant is not None:
+                _so3_derivative_into(zs_t, yt, u_cmd if rotors is None else u_rot, p, d6, k_zs)
+                for c in range(13):
+                    zs_a[c] += wgt * k_zs[c]
+                    zs_t[c] = zs[c] + nxt * k_zs[c]
+            else:
+                if rotors is None:
+                    _derivative_trig_into(yt, trig, u_cmd, p, d6, ky)
+                else:
+                    _derivative_trig_into(yt, trig, u_rot, p, d6, ky)
+                for c in range(12):
+                    ya[c] += wgt * ky[c]
+                    yt[c] = y[c] + nxt * ky[c]
             if lagged:
                 for c in range(4):
-                    wa[c] += wgt * kw[c]
-                    wt[c] = w[c] + nxt * kw[c]
-        for c in range(12):
-            y[c] = ya[c]
+                    om_a[c] += wgt * k_om[c]
+                    om_t[c] = om[c] + nxt * k_om[c]
+        if plant is not None:
+            for c in range(13):
+                zs[c] = zs_a[c]
+            _normalize_quaternion(zs)
+            _euler_view_into(zs, y, y[5])
+        else:
+            for c in range(12):
+                y[c] = ya[c]
         if lagged:
             for c in range(4):
-                w[c] = wa[c]
+                om[c] = om_a[c]
         trig = _euler_trig(y)
-        why = _check(y, w, bounds, trig[0], trig[2])
+        why = _check(y, om, bounds, trig[0], trig[2])
         phase += 1
         if phase == ctrl_every:
             phase, j = 0, j + 1
@@ -364,25 +425,37 @@ def _run_vehicle(
             t_div[i] = (k + 1) * dt
             k_end = k + 1
             break
+        if floor is not None:
+            if z_before > floor[F_HEIGHT] and y[2] <= floor[F_HEIGHT]:
+                if max(-vz_before, -y[8]) > floor[F_CRASH]:
+                    status[i] = STATUS_CRASHED
+                    reason[i] = REASON_CRASH
+                    t_div[i] = (k + 1) * dt
+                    k_end = k + 1
+                    break
     if k0 < k1 and k_end == n_total and status[i] == STATUS_OK:
         # the final state closes the error integral (the table's last row is t = n_total dt)
         last = (n_total - 1) // ctrl_every  # the last control sample
         _final_metrics(mt, _position_error(y, rr, rr.shape[0] - 1), (n_total - last * ctrl_every) * dt)
         if save_every > 0 and n_total % save_every == 0:
             if rotors is not None:
-                _wrench_from_speeds(M, w, wr)
-                _log(i, n_total // save_every, y, w, uc, wr, ax, logs)
+                _wrench_from_speeds(M, om, u_rot)
+                _log(i, n_total // save_every, y, om, u_cmd, u_rot, ax, logs)
             else:
-                _log(i, n_total // save_every, y, w, uc, uc, ax, logs)
+                _log(i, n_total // save_every, y, om, u_cmd, u_cmd, ax, logs)
+            if plant is not None:
+                _log_so3(i, n_total // save_every, zs, plant)
     # element loops, not row assignment: a broadcasting setitem costs seconds of compile
     _store_row(x, i, y)
-    _store_row(rotor_speed, i, w)
-    _store_row(ucmd, i, uc)
-    _store_row(rotor_cmd, i, wc)
+    _store_row(rotor_speed, i, om)
+    _store_row(ucmd, i, u_cmd)
+    _store_row(rotor_cmd, i, om_cmd)
     _store_row(cstate, i, cs)
     _store_row(aux, i, ax)
     _store_row(metrics, i, mt)
     sat_flags[i] = sat
+    if plant is not None:
+        _store_row(plant[0], i, zs)
 
 
 @njit_borrow
@@ -402,28 +475,32 @@ def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
 @njit
 def _run_range(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
+    plant,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch)."""
     scratch = _scratch(run[4].shape[1], model[2].shape[1], dist)
     _run_vehicles(i0, i1, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                  dist, rotors, se3, step_fn, scratch)
+                  dist, rotors, se3, step_fn, floor, plant, scratch)
 
 
 @njit_borrow
 def _run_vehicles(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor, plant,
     scratch: tuple,
 ) -> None:
     """The vehicle loop of :func:`_run_range`, without reference counting (every array is
     borrowed: one vehicle's advance costs no atomic counter updates)."""
     first = True  # the scratch rows of shared parameters are not loaded yet
+    cancel = outcome[3]
     for i in range(i0, i1):
+        if cancel[0] != 0:
+            return
         if outcome[0][i] == STATUS_OK:
             _run_vehicle(
                 i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                dist, rotors, se3, step_fn, scratch, first,
+                dist, rotors, se3, step_fn, floor, plant, scratch, first,
             )
             first = False
 
@@ -444,12 +521,14 @@ def _scratch(n_cstate: int, n_gains: int, dist) -> tuple:
         np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3)), np.empty(12), np.empty(4), np.empty((4, 5)),  # ws wm sm u_prev r
         np.empty(n_dist), np.empty(DIST_SCRATCH), np.empty((3, 3)),  # dp, dws, Rs
         np.empty((4, 4)), np.empty((4, 4)), np.empty(ALLOC_SCRATCH),  # M, Minv, aws
+        np.empty(Z_SIZE), np.empty(Z_SIZE), np.empty(Z_SIZE), np.empty(Z_SIZE),  # SO(3): zs zs_t zs_a k_zs
     )
 
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
 CHUNKS_PER_THREAD = 8  # load balancing across threads (a chunk costs a few microseconds to start)
 SERIAL_WORK = 4096  # vehicle-steps below which one thread is faster than the pool's hand-offs
+CANCEL_EVERY = 4095  # the loop reads the cancel flag every CANCEL_EVERY + 1 steps (a mask)
 
 
 def _threads() -> int:
@@ -460,7 +539,8 @@ def run_batch(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple,
     dist: tuple | None = None, rotors: tuple | None = None, se3: bool | None = None,
-    step_fn: object | None = None, work: int | None = None, entry: object | None = None,
+    step_fn: object | None = None, floor: np.ndarray | None = None, plant: tuple | None = None,
+    work: int | None = None, entry: object | None = None,
 ) -> None:
     """Advance every running vehicle from step k0 to k1 (time k dt); see the module docstring.
 
@@ -468,7 +548,8 @@ def run_batch(
 
     * run: per-vehicle running state, updated in place: x (N, 12), rotor_speed, rotor_cmd,
       ucmd (N, 4), cstate (N, C), aux (N, AUX_SIZE), sat_flags (N,) int64, metrics (N, M_SIZE);
-    * outcome: status, reason (N,) int64 and t_div (N,) float;
+    * outcome: status, reason (N,) int64, t_div (N,) float and cancel (1,) int64 (non-zero:
+      stop as soon as possible; set by ``run_batch`` itself on KeyboardInterrupt);
     * model: plant_p, ctrl_p (N or 1, PACKED_SIZE), gains (N or 1, G), ref (N or 1, K + 1,
       4, 5) at the K control samples and, last, at t = n_total dt; bounds (4,);
     * sensing: what the controller sees and where its command comes from: delay in steps,
@@ -484,7 +565,10 @@ def run_batch(
     * rotors: (MODE_ROTORS or MODE_ROTORS_INSTANT, mixers, their inverses (P, 4, 4)) of
       :func:`rotor_group` (None: ideal actuators);
     * se3: True for the SE(3) controller family;
-    * step_fn: a user's compiled controller step (:mod:`quadlaw.control.user`).
+    * step_fn: a user's compiled controller step (:mod:`quadlaw.control.user`);
+    * floor: the ground plane (``options.Floor.packed``, F_* offsets);
+    * plant: the SO(3) plant (:mod:`quadlaw.plant_so3`): (zs (N, 13) its states, log_q (N, S, 4)
+      and log_w (N, S, 3), the logged quaternions and body rates); None: the Euler plant.
 
     ``entry``: :func:`compiled_entry` for these argument types (skips numba's dispatch, about
     40 us a call with this many arguments; the Python-controller path calls once a period).
@@ -498,23 +582,41 @@ def run_batch(
     global _POOL
     n = run[0].shape[0]
     workers = min(_threads(), n)
-    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3, step_fn)
+    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3, step_fn,
+            floor, plant)
     if work is None:
         work = n * (k1 - k0)
-    if workers <= 1 or work < SERIAL_WORK:
+    if work < SERIAL_WORK:  # a few milliseconds at most: no hand-off
         if entry is not None:
             entry(0, n, *args)
         else:
             _run_range(0, n, *args)
         return
-    # a pool inherited through fork has no threads in the child: make a new one there
+    # Longer work runs off the main thread, even for one vehicle, so that Ctrl-C reaches the
+    # main thread at once: it raises the cancel flag, which the loop reads between vehicles and
+    # every CANCEL_EVERY + 1 steps, waits for the threads to stop and re-raises.
+    # A pool inherited through fork has no threads in the child: make a new one there.
     if _POOL is None or _POOL[0] != os.getpid() or _POOL[1]._max_workers < workers:
-        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=workers, thread_name_prefix="quadlaw"))
+        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=max(workers, _threads()), thread_name_prefix="quadlaw"))
     chunks = min(n, workers * CHUNKS_PER_THREAD)
     edges = [n * c // chunks for c in range(chunks + 1)]
     futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args) for c in range(chunks)]
-    for f in futures:
-        f.result()
+    cancel = outcome[3]
+    try:
+        for f in futures:
+            f.result()
+    except BaseException:
+        cancel[0] = 1
+        for f in futures:
+            f.cancel()
+        for f in futures:
+            if not f.cancelled():
+                try:
+                    f.result()
+                except BaseException:  # noqa: BLE001 - the first error is the one raised
+                    pass
+        cancel[0] = 0
+        raise
 
 
 def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
@@ -525,6 +627,16 @@ def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.nda
         _mixer_into(plant_p[q], mixers[q])
         _inverse4_into(mixers[q], inverses[q])
     return mode, mixers, inverses
+
+
+@njit_borrow
+def _log_so3(i: int, j: int, zs: np.ndarray, plant: tuple) -> None:
+    """Log row j of vehicle i on SO(3): the quaternion q_WB and the body rates w_B."""
+    log_q, log_w = plant[1], plant[2]
+    for c in range(4):
+        log_q[i, j, c] = zs[3 + c]
+    for c in range(3):
+        log_w[i, j, c] = zs[10 + c]
 
 
 def compiled_entry(*args: object) -> object | None:

@@ -16,10 +16,13 @@ from ..disturbances.base import Disturbance
 from ..errors import ParameterError, check_positive
 from ..params import QuadParams
 from ..registry import CONTROLLERS, REFERENCES
-from .options import DivergenceBounds, Measurement
+from .options import DivergenceBounds, Floor, Measurement
 from .seeds import Seeds
 
 ACTUATORS = ("ideal", "rotors")
+PLANTS = ("euler", "so3")
+MAX_STEPS = 2**53  # step counts stay exact in float64 and far inside int64
+MAX_VEHICLES = 10**9
 
 
 def _as_list(name: str, value: Any, kind: type) -> list:
@@ -70,6 +73,8 @@ class Plan:
     n: int
     initial_state: np.ndarray | None
     seed: Any
+    floor: Floor | None = None
+    plant: str = "euler"
 
     @property
     def control_period(self) -> float:
@@ -113,6 +118,8 @@ def make_plan(
     save_every: int = 1,
     bounds: DivergenceBounds | None = None,
     seed: Any = 0,
+    floor: Floor | bool | None = None,
+    plant: str = "euler",
 ) -> Plan:
     """Check the arguments of :func:`quadlaw.simulate` (documented there) into a Plan."""
     plants = _as_list("vehicle", vehicle, QuadParams)
@@ -135,6 +142,8 @@ def make_plan(
     bounds = DivergenceBounds() if bounds is None else bounds
     if not isinstance(bounds, DivergenceBounds):
         raise ParameterError(f"bounds must be a DivergenceBounds, got {type(bounds).__name__}")
+    if plant not in PLANTS:
+        raise ParameterError(f"plant must be one of {', '.join(PLANTS)}, got {plant!r}")
     if actuators not in ACTUATORS:
         raise ParameterError(f"actuators must be one of {', '.join(ACTUATORS)}, got {actuators!r}")
 
@@ -144,7 +153,12 @@ def make_plan(
     if duration is None:
         duration = references[0].duration_hint()
     duration = check_positive("duration", duration, "s")
-    n_steps = int(round(duration / dt))
+    steps = duration / dt
+    if not steps <= MAX_STEPS:
+        raise ParameterError(
+            f"duration / dt must be at most {MAX_STEPS:.1e} steps, got {steps:.3g} (duration = {duration} s, dt = {dt} s)"
+        )
+    n_steps = int(round(steps))
     if abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ParameterError(f"duration must be a whole number of steps dt = {dt} s, got {duration}")
     if control_rate is None:
@@ -152,6 +166,11 @@ def make_plan(
     else:
         check_positive("control_rate", control_rate, "Hz")
         ratio = 1.0 / (control_rate * dt)
+        if not ratio <= MAX_STEPS:
+            raise ParameterError(
+                f"control_rate must give a control period of at most {MAX_STEPS:.1e} steps of dt = {dt} s, "
+                f"got {control_rate} Hz"
+            )
         ctrl_every = int(round(ratio))
         if ctrl_every < 1 or abs(ctrl_every - ratio) > 1e-9 * ratio:
             raise ParameterError(
@@ -159,6 +178,12 @@ def make_plan(
             )
     if not isinstance(save_every, (int, np.integer)) or isinstance(save_every, bool) or save_every < 0:
         raise ParameterError(f"save_every must be an int >= 0, got {save_every!r}")
+    if save_every > MAX_STEPS:
+        raise ParameterError(f"save_every must be <= {MAX_STEPS:.1e} steps, got {save_every!r}")
+    if n_vehicles is not None and (
+        not isinstance(n_vehicles, (int, np.integer)) or isinstance(n_vehicles, bool) or not 1 <= n_vehicles <= MAX_VEHICLES
+    ):
+        raise ParameterError(f"n_vehicles must be an int in [1, {MAX_VEHICLES}], got {n_vehicles!r}")
 
     x0 = None if initial_state is None else check_initial_state(initial_state)
     n = _batch_size(
@@ -172,11 +197,23 @@ def make_plan(
         if any(lagged) and not all(lagged):
             raise ParameterError("a batch must not mix motor_time_constant = 0 and > 0 vehicles")
     Seeds(seed, n)  # checks the seed's type before anything runs
+    if floor is True:
+        floor = Floor()
+    elif floor is False:
+        floor = None
+    if floor is not None:
+        if not isinstance(floor, Floor):
+            raise ParameterError(f"floor must be True, False, None or a Floor, got {type(floor).__name__}")
+        if floor.contact_frequency * dt > 0.5:
+            raise ParameterError(
+                f"floor contact_frequency * dt must be <= 0.5 for RK4 on the contact, got "
+                f"{floor.contact_frequency} rad/s * {dt} s"
+            )
     return Plan(
         plants=plants, nominals=nominals, controller=controller, references=references,
         disturbances=disturbances, measurement=measurement, bounds=bounds, actuators=actuators,
         dt=dt, duration=duration, n_steps=n_steps, ctrl_every=ctrl_every, save_every=int(save_every),
-        n=n, initial_state=x0, seed=seed,
+        n=n, initial_state=x0, seed=seed, floor=floor, plant=plant,
     )
 
 

@@ -15,12 +15,12 @@ from .. import references as refs
 from ..control.controllers import Controller
 from ..disturbances.base import Disturbance
 from ..params import QuadParams
-from .options import DivergenceBounds, Measurement
+from .options import DivergenceBounds, Floor, Measurement
 from .plan import ACTUATORS
 from .result import SimResult
-from .stepping import MAX_LOG_BYTES, Simulation
+from .stepping import Simulation
 
-__all__ = ["ACTUATORS", "MAX_LOG_BYTES", "simulate"]
+__all__ = ["ACTUATORS", "simulate"]
 
 
 def simulate(
@@ -40,6 +40,8 @@ def simulate(
     save_every: int = 1,
     bounds: DivergenceBounds | None = None,
     seed: Any = 0,
+    floor: Floor | bool | None = None,
+    plant: str = "euler",
     throw: bool = False,
 ) -> SimResult:
     """Fly ``controller`` on ``vehicle`` along ``reference`` under ``disturbance``.
@@ -62,7 +64,12 @@ def simulate(
     save_every : log every k-th step (1 = every step); 0 keeps only the final state and the
         running metrics (for large batches).
     bounds : DivergenceBounds; seed : int, SeedSequence, or a list of N SeedSequences.
-    throw : raise :class:`quadlaw.DivergedError` if any vehicle diverged.
+    floor : True or a :class:`Floor`: a ground plane with contact (off by default, as in the
+        paper); touching down too fast is reported as ``crashed``.
+    plant : ``"euler"`` (the paper's 12-state Euler-angle model, eqs. 1-7) or ``"so3"`` (the
+        rigid body on SO(3) with a unit quaternion, no singularity; the controllers read its
+        Euler view; ``result.quaternion`` and ``result.body_rate`` log its attitude).
+    throw : raise :class:`quadlaw.DivergedError` if any vehicle diverged or crashed.
 
     Same seed, same result, bit for bit. A vehicle that diverges is stopped and reported in
     ``result.status`` / ``result.message``; the rest of the batch goes on.
@@ -70,7 +77,8 @@ def simulate(
     sim = Simulation(
         vehicle, controller, reference, disturbance, duration=duration, dt=dt, control_rate=control_rate,
         initial_state=initial_state, n_vehicles=n_vehicles, actuators=actuators, nominal=nominal,
-        measurement=measurement, save_every=save_every, bounds=bounds, seed=seed,
+        measurement=measurement, save_every=save_every, bounds=bounds, seed=seed, floor=floor,
+        plant=plant,
     )
     result = sim.run().result()
     if throw:

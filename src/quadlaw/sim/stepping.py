@@ -21,18 +21,30 @@ from ..disturbances.base import Disturbance, combine
 from ..errors import ParameterError
 from ..params import QuadParams
 from . import _kernel as K
-from .assemble import build_result
+from .assemble import build_result, status_array
+from .memory import check_memory
 from .plan import Plan, check_initial_state, make_plan, same_object
-from .result import SimResult, Status
+from .result import SimResult, _vehicle_index
 from .seeds import Generators, Seeds
-
-MAX_LOG_BYTES = 4 * 2**30
-
+from ..plant_so3 import so3_state
 
 def _readonly(a: np.ndarray) -> np.ndarray:
     v = a.view()
     v.flags.writeable = False
     return v
+
+
+def _check_finite_reference(table: np.ndarray, times: np.ndarray, plan: Plan) -> None:
+    """Refuse a reference whose values or derivatives are not finite at a control sample."""
+    if np.all(np.isfinite(table)):
+        return
+    v, j, a, b = (int(q[0]) for q in np.nonzero(~np.isfinite(table)))
+    ref = plan.references[v if len(plan.references) > 1 else 0]
+    what = ("value", "1st derivative", "2nd derivative", "3rd derivative", "4th derivative")[b]
+    raise ParameterError(
+        f"reference {ref.describe()}: its {what} of {('x', 'y', 'z', 'psi')[a]} is not finite at "
+        f"t = {times[j]:g} s (its parameters overflow float64)"
+    )
 
 
 class Simulation:
@@ -49,6 +61,11 @@ class Simulation:
       rotor-speed commands (rad/s) under ``actuators="rotors"``; returns ``state``.
     * ``run()``: to the end of ``duration``; ``result()``: a :class:`SimResult` of what has run.
     * read-only ``t`` (s), ``state`` (N, 12), ``status`` (N,), ``done``.
+
+    For callers that keep one clock per vehicle (``quadlaw.gym``'s vector environment), with
+    ``save_every=0`` and a compiled controller: ``reset_rows(rows, seed=None, state=None)``
+    restarts some vehicles and leaves the others running; ``rewind()`` sets the batch clock
+    back to t = 0 keeping every vehicle as it is.
     """
 
     def __init__(
@@ -69,10 +86,13 @@ class Simulation:
         plan, n = self.plan, self.plan.n
         ctrl = plan.controller
         dtc = plan.control_period
+        check_memory(plan, ctrl.state_size if isinstance(ctrl, UserController) else C_SIZE)
         # reference at the control samples, then at the end (closes the error integral)
         tc = np.append(np.arange(plan.n_samples) * dtc, plan.n_steps * plan.dt)
         self._ref_times = tc
-        self._ref_table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
+        with np.errstate(all="ignore"):  # an overflow is refused below, by name
+            self._ref_table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
+        _check_finite_reference(self._ref_table, tc, plan)
         unique = plan.nominals[:1] if same_object(plan.nominals) else plan.nominals
         self._step_fn = None
         self._se3 = None
@@ -87,26 +107,27 @@ class Simulation:
                 self._se3 = True
         else:  # PythonController: the loop applies its wrench
             gains = np.zeros((1, 1))
+        if not np.all(np.isfinite(gains)):
+            row = int(np.flatnonzero(~np.all(np.isfinite(gains), axis=1))[0])
+            raise ParameterError(
+                f"controller {getattr(ctrl, 'registry_name', ctrl.name)}: its gains for vehicle "
+                f"{unique[row].name!r} are not finite (a parameter overflows); got {gains[row].tolist()}"
+            )
         self._gains = np.ascontiguousarray(gains)
         self._plant_p = np.ascontiguousarray(
             np.stack([p.packed for p in (plan.plants[:1] if same_object(plan.plants) else plan.plants)])
         )
         self._ctrl_p = np.ascontiguousarray(np.stack([p.packed for p in unique]))
         self._bounds = plan.bounds.packed()
+        if plan.plant == "so3":  # the Z-X-Y singularity is the Euler plant's, not the motion's
+            self._bounds[K.B_COS_PHI] = 0.0
         self._mode = None
         if plan.actuators == "rotors":
             lagged = plan.plants[0].motor_time_constant > 0
             self._mode = K.rotor_group(K.MODE_ROTORS if lagged else K.MODE_ROTORS_INSTANT, self._plant_p)
+        self._floor = None if plan.floor is None else plan.floor.packed()
         self._noise = plan.measurement.noise_std()
         self._delay = plan.measurement.delay_steps(plan.dt)
-        n_save = plan.n_save
-        log_bytes = (n if n_save else 0) * n_save * (12 + 4 * 4) * 8
-        if log_bytes > MAX_LOG_BYTES:
-            raise ParameterError(
-                f"save_every={plan.save_every} would log {log_bytes / 2**30:.1f} GiB for {n} vehicles x "
-                f"{n_save} samples (limit {MAX_LOG_BYTES / 2**30:.0f} GiB); use save_every=0 or a larger k"
-            )
-
     # -- state ----------------------------------------------------------------------------------
     def reset(self, seed: Any = None, state: object | None = None) -> np.ndarray:
         """Back to t = 0; see the class docstring. Returns the (read-only) state (N, 12)."""
@@ -143,7 +164,8 @@ class Simulation:
             self._x, rotor_speed, rotor_speed.copy(), np.zeros((n, 4)), np.zeros((n, self._c_size)),
             np.zeros((n, AUX_SIZE)), np.zeros(n, dtype=np.int64), self._metrics,
         )
-        self._outcome = (self._status, self._reason, self._t_div)
+        self._outcome = (self._status, self._reason, self._t_div, np.zeros(1, dtype=np.int64))
+        self._interrupted = False
         self._model = (self._plant_p, self._ctrl_p, self._gains, self._ref_table, self._bounds)
         self._meas_buf = np.zeros((n, self._delay + 1, 12))
         rows, n_save = (n if plan.n_save else 0), plan.n_save
@@ -153,12 +175,89 @@ class Simulation:
             np.full((rows, n_save, AUX_SIZE), np.nan),
         )
         self._counters = counters
+        self._plant = None
+        if plan.plant == "so3":
+            self._plant = (
+                np.ascontiguousarray(so3_state(self._x)),
+                np.full((rows, n_save, 4), np.nan), np.full((rows, n_save, 3), np.nan),
+            )
         self._k = 0
         self._entry = None
         self._measured_k = -1  # the sample at which the Python path holds a measurement
         if isinstance(plan.controller, PythonController):
             plan.controller.reset(n, plan.nominals[0])
         return self.state
+
+    def _check_row_api(self, what: str) -> None:
+        if self.plan.n_save:
+            raise ParameterError(f"{what} needs save_every=0 (the log is indexed by the batch clock), "
+                                 f"got save_every={self.plan.save_every}")
+        if self.plan.external:
+            raise ParameterError(f"{what} needs a compiled controller (a PythonController resets all vehicles)")
+
+    def reset_rows(self, rows: object, seed: Sequence[Any] | None = None, state: object | None = None) -> np.ndarray:
+        """Restart the vehicles ``rows`` (an (N,) bool mask or indices), leave the others and the
+        batch clock as they are; returns the state (N, 12).
+
+        A restarted vehicle is in the state a one-vehicle ``Simulation`` is after ``reset``:
+        ``state`` (12,) or (len(rows), 12) (default: at rest at its reference's start), hover
+        rotor speeds, zero controller state, status ok, metrics zero, and, with ``seed`` (one
+        int or SeedSequence per row, each the seed of that one-vehicle simulation), the random
+        draws of its disturbances and noise; without ``seed`` it draws as at its last reset.
+        (Disturbances draw vehicle i's parameters from vehicle i's generator only.) The clock
+        is the batch's: a time-varying disturbance meets the restarted vehicle at ``t``.
+        """
+        self._check_row_api("reset_rows")
+        plan, n = self.plan, self.plan.n
+        idx = _vehicle_index(rows, n)  # an int, a slice, an (N,) bool mask or an index array
+        if idx.size == 0:
+            return self.state
+        if seed is not None:
+            seeds = list(seed)
+            if len(seeds) != idx.size:
+                raise ParameterError(f"seed must hold one seed per restarted row ({idx.size}), got {len(seeds)}")
+            if self._seeds.explicit is None:  # one SeedSequence per row from now on
+                self._seeds = Seeds([self._seeds[i] for i in range(n)], n)
+            for i, s in zip(idx, seeds):
+                self._seeds.explicit[i] = Seeds(s, 1)[0]
+        if state is None:
+            x0 = np.stack([plan.references[i if len(plan.references) > 1 else 0].initial_state() for i in idx])
+        else:
+            x0 = np.broadcast_to(check_initial_state(state, idx.size), (idx.size, 12))
+        rngs = [np.random.default_rng(self._seeds[i]) for i in idx]
+        if self._dist is not None:
+            rows_p = plan.plant_rows()
+            kinds, offsets, prm = combine(plan.disturbances, idx.size, rngs, [rows_p[i] for i in idx])
+            full = self._dist[2]
+            if full.shape[0] != n:
+                full = np.ascontiguousarray(np.broadcast_to(full, (n, full.shape[1])))
+                self._dist = (self._dist[0], self._dist[1], full)
+            full[idx] = prm
+        if np.any(self._noise > 0):
+            self._counters[idx] = [self._seeds[i].generate_state(1, np.uint64)[0] for i in idx]
+        self._x[idx] = x0
+        if self._plant is not None:
+            self._plant[0][idx] = so3_state(x0)
+        x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat, metrics = self._run
+        hover = 0.0
+        if plan.actuators == "rotors":
+            rows_p = plan.plant_rows()
+            hover = np.array([rows_p[i].hover_rotor_speed for i in idx])[:, None]
+        rotor_speed[idx] = hover
+        rotor_cmd[idx] = hover
+        for a in (ucmd, cstate, aux, sat, metrics, self._status, self._reason, self._ext, self._pending, self._meas):
+            a[idx] = 0
+        self._t_div[idx] = np.nan
+        self._meas_buf[idx] = x0[:, None, :]  # before t = delay dt the measurement is the new state
+        self._measured_k = -1
+        return self.state
+
+    def rewind(self) -> None:
+        """Set the batch clock back to t = 0 and keep every vehicle as it is, for callers that
+        keep their own clocks; time-varying disturbances then meet the vehicles at the new ``t``."""
+        self._check_row_api("rewind")
+        self._k = 0
+        self._measured_k = -1
 
     # -- read-only views --------------------------------------------------------------------------
     @property
@@ -174,12 +273,17 @@ class Simulation:
     @property
     def status(self) -> np.ndarray:
         """(N,) :class:`Status` per vehicle (``== "ok"`` holds)."""
-        return np.where(self._status == K.STATUS_OK, Status.OK, Status.DIVERGED)
+        return status_array(self._status)
 
     @property
     def reason(self) -> np.ndarray:
         """(N,) int64 :class:`Reason` codes (0 while a vehicle runs)."""
         return _readonly(self._reason)
+
+    @property
+    def so3_state(self) -> np.ndarray | None:
+        """(N, 13) [p, q_WB, v, w_B] on the SO(3) plant (read-only view), else None."""
+        return None if self._plant is None else _readonly(self._plant[0])
 
     @property
     def done(self) -> bool:
@@ -200,9 +304,13 @@ class Simulation:
         args = (
             k0, k1, plan.n_steps, plan.dt, plan.ctrl_every, plan.save_every,
             self._run, self._outcome, self._model, self._sensing(source), self._logs,
-            self._dist, self._mode, self._se3, self._step_fn,
+            self._dist, self._mode, self._se3, self._step_fn, self._floor, self._plant,
         )
-        K.run_batch(*args, work=work, entry=self._entry if fast else None)
+        try:
+            K.run_batch(*args, work=work, entry=self._entry if fast else None)
+        except BaseException:
+            self._interrupted = True  # the vehicles may stand at different steps now
+            raise
         if fast and self._entry is None:
             self._entry = K.compiled_entry(*args)
 
@@ -211,6 +319,8 @@ class Simulation:
         if not isinstance(periods, (int, np.integer)) or isinstance(periods, bool) or periods < 1:
             raise ParameterError(f"periods must be an int >= 1, got {periods!r}")
         plan = self.plan
+        if self._interrupted:
+            raise ParameterError("the simulation was interrupted part-way through a step; reset() it")
         if self._k >= plan.n_steps:
             raise ParameterError(f"the simulation has reached its duration ({plan.duration} s); reset() it")
         k1 = min(self._k + int(periods) * plan.ctrl_every, plan.n_steps)
