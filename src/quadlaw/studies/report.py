@@ -41,8 +41,8 @@ def summary(df, study: Study, by: Sequence[str] = ("controller",)):
         lo, hi = wilson(s, n, study.confidence)
         row: dict[str, Any] = dict(zip(by, key))
         row.update({"runs": n, "successes": s, "success_rate": s / n if n else float("nan"),
-                    "ci_low": lo, "ci_high": hi, "diverged": int((g["status"] == "diverged").sum())})
-        reasons = g.loc[g["status"] == "diverged", "reason"].value_counts()
+                    "ci_low": lo, "ci_high": hi, "diverged": int((g["status"] != "ok").sum())})  # diverged or crashed
+        reasons = g.loc[g["status"] != "ok", "reason"].value_counts()
         row["reasons"] = ", ".join(f"{r} {c}" for r, c in reasons.items()) or "-"
         for m in study.metrics:
             v = g[m].dropna()
@@ -61,8 +61,8 @@ def worst_cases(df, study: Study, metric: str = "rmse"):
 
     parts = []
     for _, g in df.groupby("controller", sort=False):
-        div = g[g["status"] == "diverged"].sort_values("t_diverged")
-        ok = g[g["status"] != "diverged"].sort_values(metric, ascending=False)
+        div = g[g["status"] != "ok"].sort_values("t_diverged")  # stopped runs (diverged, crashed) first
+        ok = g[g["status"] == "ok"].sort_values(metric, ascending=False)
         parts.append(pd.concat([div, ok]).head(study.worst))
     if not parts:
         return df.head(0)
@@ -201,9 +201,9 @@ def plot_against(df, study: Study, path: str, title: str, metric: str = "rmse", 
             n = len(g)
             step = max(1, n // 2000)  # at most 2000 dots per controller
             gg = g.iloc[::step]
-            ok = gg["status"] != "diverged"
+            ok = gg["status"] == "ok"
             ax_m.scatter(gg.loc[ok, key], gg.loc[ok, metric], s=4, alpha=0.4, color=colors[lab], label=lab, lw=0)
-            bad = g[g["status"] == "diverged"]
+            bad = g[g["status"] != "ok"]
             bad = bad.iloc[:: max(1, len(bad) // 300)]  # at most about 300 crosses per controller
             if len(bad):
                 ax_m.scatter(bad[key], np.full(len(bad), top) * (1.15 + 0.1 * rng.random(len(bad))), marker="x", s=10,

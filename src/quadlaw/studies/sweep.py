@@ -64,7 +64,7 @@ def _mid(axis: tuple[float, ...], lo: float, hi: float) -> float:
 
 def _outcomes(df) -> dict[tuple[str, int], bool]:
     g = df.groupby(["controller", "point"])["status"]
-    surv = g.apply(lambda s: (s != "diverged").mean() >= 0.5)
+    surv = g.apply(lambda s: (s == "ok").mean() >= 0.5)
     return {k: bool(v) for k, v in surv.items()}
 
 
@@ -155,7 +155,7 @@ def point_table(df, study: Study):
     out = []
     for (lab, p), g in df.groupby(["controller", "point"], sort=False):
         n = len(g)
-        surv = int((g["status"] != "diverged").sum())
+        surv = int((g["status"] == "ok").sum())
         lo, hi = wilson(int(g["success"].sum()), n, study.confidence)
         v = g[m].dropna()
         row = {"controller": lab, "point": int(p), **{k: float(g[k].iloc[0]) for k in keys},

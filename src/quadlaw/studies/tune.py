@@ -113,9 +113,9 @@ def parse_tune(study: Study) -> TuneSpec:
 
 def cost_of(df, weights: dict) -> tuple[float, dict]:
     """(cost, its terms) of a set of runs; see the module docstring."""
-    div = float((df["status"] == "diverged").mean()) if len(df) else 1.0
+    div = float((df["status"] != "ok").mean()) if len(df) else 1.0  # diverged or crashed
     terms = {"diverged": div}
-    ok = df[df["status"] != "diverged"]
+    ok = df[df["status"] == "ok"]
     total = weights.get("diverged", 0.0) * div
     for m, w in weights.items():
         if m == "diverged":
