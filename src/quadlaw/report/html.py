@@ -1,0 +1,453 @@
+"""``report.html``: one self-contained, interactive page of simulation results.
+
+:func:`write_html_report` takes results and tables and writes one HTML file that opens without
+a network: plotly.js is embedded once, each figure is JSON in the page. It shows
+
+* the tables given (claims, metrics, ...), large ones folded;
+* a 3-D view of the flights of each group, selectable, with each vehicle's arms and thrust
+  vector scrubbed along a time slider with a play button, its trail and the reference;
+* per group, every signal against time (position and reference, error, attitude, thrust,
+  torques), one colour per controller; click a legend entry to hide or show a flight, drag to
+  zoom, hover for values.
+
+Every trace has at most ``max_points`` points (evenly strided, so a fast oscillation can
+alias: the PNG figures and ``data/`` keep the full series); with many traces, fewer, so that
+the page stays small (``point_budget`` points in all, but never fewer than 500 per trace).
+
+The command line writes it for ``quadlaw run`` and ``quadlaw paper``; any other command can
+call :func:`write_html_report` with its own results and tables.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from .colors import REFERENCE_COLOR, controller_color
+from .files import write_text_atomic
+from .flight import _extent, downsample_indices, flight_of
+from .tables import format_cell
+
+if TYPE_CHECKING:
+    from ..sim.result import SimResult
+
+__all__ = ["load_results", "write_html_report"]
+
+MAX_POINTS = 2000
+POINT_BUDGET = 1_000_000
+MIN_POINTS = 500
+FRAMES = 120
+MAX_VEHICLES = 10  # per result; a larger batch shows its first ten
+_FOLD_ROWS = 15
+
+_SIGNAL_PANELS = (  # (row, col, title, unit, getter key, component)
+    ("position", ("x", "y", "z"), "m"),
+    ("error", ("x - x_ref", "y - y_ref", "z - z_ref"), "m"),
+    ("attitude", ("phi (roll)", "theta (pitch)", "psi (yaw)"), "deg"),
+    ("thrust", ("thrust T",), "N"),
+    ("torque", ("tau_phi", "tau_theta", "tau_psi"), "N m"),
+)
+
+
+# -- inputs ---------------------------------------------------------------------------------------
+def load_results(directory: str | Path) -> dict[str, dict[str, SimResult]]:
+    """Every saved result (``*.npz``, :meth:`SimResult.save`) under ``directory``, grouped by
+    folder: ``{folder: {label: result}}``. ``quadlaw run``'s ``DIR/result.npz`` is group
+    ``DIR``'s name; ``quadlaw paper``'s ``data/<experiment>/<controller>__<actuators>.npz`` is
+    group ``<experiment>``, label ``<controller> (<actuators>)``."""
+    from ..sim.result import SimResult
+
+    root = Path(directory)
+    if not root.is_dir():
+        raise ParameterError(f"directory {root} does not exist or is not a directory")
+    groups: dict[str, dict[str, SimResult]] = {}
+    for f in sorted(root.rglob("*.npz")):
+        if f.name.startswith("."):
+            continue
+        rel = f.parent.relative_to(root)
+        group = root.resolve().name if rel == Path(".") else rel.as_posix()
+        stem = f.stem
+        label = stem if "__" not in stem else "{} ({})".format(*stem.split("__", 1))
+        groups.setdefault(group, {})[label] = SimResult.load(f)
+    return groups
+
+
+def _groups(results: Any) -> dict[str, dict[str, SimResult]]:
+    from ..sim.result import SimResult
+
+    if isinstance(results, SimResult):
+        results = {"result": results}
+    if not isinstance(results, Mapping) or not results:
+        raise ParameterError(
+            "results must be a SimResult, a non-empty mapping label -> SimResult, or group -> {label -> SimResult}, "
+            f"got {type(results).__name__}"
+        )
+    if all(isinstance(v, SimResult) for v in results.values()):
+        results = {"results": results}
+    out: dict[str, dict[str, SimResult]] = {}
+    for g, items in results.items():
+        if not isinstance(items, Mapping) or not all(isinstance(v, SimResult) for v in items.values()):
+            raise ParameterError(f"results[{g!r}] must be a mapping label -> SimResult")
+        kept = {str(k): v for k, v in items.items() if v.state is not None}
+        if kept:
+            out[str(g)] = kept
+    return out
+
+
+def _flights(group: Mapping[str, SimResult]) -> list[dict[str, Any]]:
+    """One entry per drawn vehicle: label, result, vehicle index, colour, dash."""
+    acts = {str(r.config.get("actuators", "")) for r in group.values()}
+    out = []
+    for label, r in group.items():
+        name = str(r.config.get("controller", label))
+        dash = "dot" if len(acts) > 1 and r.config.get("actuators") == "rotors" else "solid"
+        for i in range(min(r.n_vehicles, MAX_VEHICLES)):
+            lab = label if r.n_vehicles == 1 else f"{label}[{i}]"
+            color = controller_color(name) if i == 0 else controller_color(lab)
+            out.append({"label": lab, "result": r, "vehicle": i, "color": color, "dash": dash})
+    return out
+
+
+# -- figures --------------------------------------------------------------------------------------
+def _f32(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float32)
+
+
+def _time_axis(t: np.ndarray, idx: np.ndarray) -> dict[str, Any]:
+    """x of a trace: x0/dx where the samples are evenly spaced (half the bytes), else x."""
+    ts = t[idx]
+    if ts.size > 2:
+        d = np.diff(ts)
+        if np.allclose(d, d[0], rtol=1e-6, atol=1e-9):
+            return {"x0": float(ts[0]), "dx": float(d[0])}
+    return {"x": _f32(ts)}
+
+
+def _signals(r: SimResult, i: int) -> dict[str, list[np.ndarray]]:
+    x = r.state[i]
+    app = r.wrench_applied if r.wrench_applied is not None else r.wrench_cmd
+    out = {
+        "position": [x[:, a] for a in range(3)],
+        "error": [c for c in r.position_error(i).T],
+        "attitude": [np.degrees(x[:, 3 + a]) for a in range(3)],
+    }
+    if app is not None:
+        out["thrust"] = [app[i, :, 0]]
+        out["torque"] = [app[i, :, c] for c in (1, 2, 3)]
+    return out
+
+
+def _signal_figure(flights: list[dict[str, Any]], points: int) -> dict[str, Any]:
+    from plotly.subplots import make_subplots
+
+    rows = len(_SIGNAL_PANELS)
+    specs = [[{"colspan": 3}, None, None] if len(p[1]) == 1 else [{}, {}, {}] for p in _SIGNAL_PANELS]
+    titles = [f"{name} ({p[2]})" for p in _SIGNAL_PANELS for name in p[1]]
+    fig = make_subplots(rows=rows, cols=3, specs=specs, subplot_titles=titles, shared_xaxes=True,
+                        vertical_spacing=0.06, horizontal_spacing=0.06)
+    refs_drawn: list[np.ndarray] = []
+    for f in flights:
+        r, i = f["result"], f["vehicle"]
+        idx = downsample_indices(len(r.t), points)
+        xaxis = _time_axis(r.t, idx)
+        sig = _signals(r, i)
+        first = True
+        for row, (key, names, unit) in enumerate(_SIGNAL_PANELS, start=1):
+            for col, (name, y) in enumerate(zip(names, sig.get(key, [])), start=1):
+                fig.add_scatter(
+                    y=_f32(y[idx]), **xaxis, mode="lines", name=f["label"], legendgroup=f["label"],
+                    showlegend=first, line={"color": f["color"], "width": 1.3, "dash": f["dash"]},
+                    hovertemplate=f"{html.escape(f['label'])}: %{{y:.4g}} {unit}<extra></extra>", row=row, col=col,
+                )
+                first = False
+        if r.reference is not None:
+            ref = r.reference_of(i)[:, 0:3, 0]
+            if not any(q.shape == ref.shape and np.allclose(q, ref, equal_nan=True) for q in refs_drawn):
+                for col in range(3):
+                    fig.add_scatter(
+                        y=_f32(ref[idx, col]), **xaxis, mode="lines", name="reference", legendgroup="reference",
+                        showlegend=not refs_drawn and col == 0,
+                        line={"color": REFERENCE_COLOR, "width": 1.0, "dash": "dash"},
+                        hovertemplate="reference: %{y:.4g} m<extra></extra>", row=1, col=col + 1,
+                    )
+                refs_drawn.append(ref)
+    for col in range(1, 4):
+        fig.update_xaxes(title_text="t (s)", row=rows, col=col)
+    fig.update_layout(
+        template="plotly_white", height=260 * rows, margin={"l": 50, "r": 20, "t": 40, "b": 40},
+        hovermode="x unified", legend={"orientation": "h", "y": 1.02, "yanchor": "bottom", "x": 0},
+        font={"size": 11},
+    )
+    fig.update_annotations(font_size=12)
+    return fig.to_plotly_json()
+
+
+def _rounded(a: np.ndarray) -> list:
+    """A short JSON list (mm resolution; NaN -> null, a gap in a line)."""
+    return [None if not math.isfinite(v) else round(float(v), 3) for v in np.ravel(a)]
+
+
+def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) -> dict[str, Any]:
+    import plotly.graph_objects as go
+
+    fl = [(f, flight_of(f["result"], f["vehicle"])) for f in flights]
+    extent = _extent(*[g.position for _, g in fl], *[g.reference for _, g in fl if g.reference is not None])
+    fl = [(f, flight_of(f["result"], f["vehicle"], extent=extent)) for f, _ in fl]
+    data: list[Any] = []
+    ref = next((g for _, g in fl if g.reference is not None), None)
+    if ref is not None:
+        idx = downsample_indices(len(ref.t), points)
+        data.append(go.Scatter3d(x=_f32(ref.reference[idx, 0]), y=_f32(ref.reference[idx, 1]),
+                                 z=_f32(ref.reference[idx, 2]), mode="lines", name="reference",
+                                 line={"color": REFERENCE_COLOR, "width": 3, "dash": "dash"}, hoverinfo="skip"))
+    for f, g in fl:
+        idx = downsample_indices(len(g.t), points)
+        data.append(go.Scatter3d(x=_f32(g.position[idx, 0]), y=_f32(g.position[idx, 1]), z=_f32(g.position[idx, 2]),
+                                 mode="lines", name=f"{f['label']} trail", legendgroup=f["label"], showlegend=False,
+                                 opacity=0.45, line={"color": f["color"], "width": 3}, hoverinfo="skip"))
+    t_end = max(float(g.t[-1]) for _, g in fl)
+    times = np.linspace(0.0, t_end, max(2, n_frames))
+
+    def at(g, t: float) -> int:
+        return int(min(np.searchsorted(g.t, t - 1e-9), len(g.t) - 1))
+
+    def moving(k: int) -> list[Any]:
+        out = []
+        for f, g in fl:
+            s = at(g, times[k])
+            c, h = g.position[s], g.rotors[s]
+            body = np.array([h[0], c, h[2], [np.nan] * 3, h[1], c, h[3]])
+            thrust = np.array([c, g.thrust_tip[s]])
+            out.append({"type": "scatter3d", "x": _rounded(body[:, 0]), "y": _rounded(body[:, 1]),
+                        "z": _rounded(body[:, 2])})
+            out.append({"type": "scatter3d", "x": _rounded(thrust[:, 0]), "y": _rounded(thrust[:, 1]),
+                        "z": _rounded(thrust[:, 2])})
+        if ref is not None:
+            p = ref.reference[at(ref, times[k])]
+            out.append({"type": "scatter3d", "x": _rounded(p[0:1]), "y": _rounded(p[1:2]), "z": _rounded(p[2:3])})
+        return out
+
+    first_moving = len(data)
+    start = moving(0)
+    j = 0
+    for f, _g in fl:
+        data.append(go.Scatter3d(**{k: start[j][k] for k in "xyz"}, mode="lines+markers", name=f["label"],
+                                 legendgroup=f["label"], line={"color": f["color"], "width": 7},
+                                 marker={"size": 3, "color": f["color"]}, hoverinfo="name"))
+        data.append(go.Scatter3d(**{k: start[j + 1][k] for k in "xyz"}, mode="lines", name=f"{f['label']} thrust",
+                                 legendgroup=f["label"], showlegend=False,
+                                 line={"color": f["color"], "width": 4, "dash": "dot"}, hoverinfo="skip"))
+        j += 2
+    if ref is not None:
+        data.append(go.Scatter3d(**{k: start[j][k] for k in "xyz"}, mode="markers", name="reference now",
+                                 marker={"size": 4, "color": REFERENCE_COLOR, "symbol": "diamond"}, hoverinfo="skip"))
+    moving_ix = list(range(first_moving, len(data)))
+    frames = [{"name": f"{k}", "data": moving(k), "traces": moving_ix} for k in range(len(times))]
+    lo = np.nanmin(np.concatenate([g.position for _, g in fl] + ([ref.reference] if ref else [])), axis=0)
+    hi = np.nanmax(np.concatenate([g.position for _, g in fl] + ([ref.reference] if ref else [])), axis=0)
+    lo, hi = np.nan_to_num(lo), np.nan_to_num(hi)
+    centre = (lo + hi) / 2
+    half = float(np.max(hi - lo)) / 2 + 2.5 * max(g.arm_drawn for _, g in fl)
+    scene_axes = {f"{a}axis": {"range": [float(centre[k] - half), float(centre[k] + half)], "title": f"{a} (m)"}
+                  for k, a in enumerate("xyz")}
+    go_frame = {"frame": {"duration": 0, "redraw": True}, "mode": "immediate", "transition": {"duration": 0}}
+    steps = [{"method": "animate", "label": f"{t:.2f}", "args": [[f"{k}"], go_frame]} for k, t in enumerate(times)]
+    play = {"frame": {"duration": 60, "redraw": True}, "fromcurrent": True, "transition": {"duration": 0}}
+    arm = fl[0][1]
+    scale = arm.arm_drawn / arm.arm_length
+    layout = {
+        "template": "plotly_white", "height": 620, "margin": {"l": 0, "r": 0, "t": 30, "b": 0},
+        "scene": {**scene_axes, "aspectmode": "cube"}, "uirevision": "flight",
+        "legend": {"x": 0, "y": 1},
+        "title": {"text": (f"arms drawn {scale:.3g}x their length, thrust vector 1.5 arms at hover"
+                           if scale > 1.01 else "arms to scale, thrust vector 1.5 arms at hover"),
+                  "font": {"size": 11}, "x": 0.5},
+        "updatemenus": [{"type": "buttons", "direction": "left", "x": 0.0, "y": 0.0, "xanchor": "left",
+                         "yanchor": "top", "pad": {"t": 40, "r": 10},
+                         "buttons": [{"label": "Play", "method": "animate", "args": [None, play]},
+                                     {"label": "Pause", "method": "animate", "args": [[None], go_frame]}]}],
+        "sliders": [{"active": 0, "x": 0.12, "len": 0.88, "y": 0.0, "yanchor": "top", "pad": {"t": 30},
+                     "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"size": 13}},
+                     "font": {"color": "rgba(0,0,0,0)"}, "tickcolor": "rgba(0,0,0,0)", "ticklen": 0, "steps": steps}],
+    }
+    fig = go.Figure(data=data, layout=layout)
+    out = fig.to_plotly_json()
+    out["frames"] = frames
+    out["quadlaw"] = {"moving": moving_ix}
+    return out
+
+
+# -- tables ---------------------------------------------------------------------------------------
+_VERDICTS = {"supported": "ok", "not supported": "bad", "mixed": "mixed", "contradicted": "bad"}
+
+
+def _rows(table: Any) -> tuple[list[str], list[list[Any]]]:
+    if hasattr(table, "to_dict") and hasattr(table, "columns"):  # a pandas DataFrame
+        cols = [str(c) for c in table.columns]
+        return cols, [list(r) for r in table.itertuples(index=False, name=None)]
+    if isinstance(table, Sequence) and not isinstance(table, str) and all(isinstance(r, Mapping) for r in table):
+        cols: list[str] = []
+        for r in table:
+            cols += [str(k) for k in r if str(k) not in cols]
+        return cols, [[r.get(c) for c in cols] for r in table]
+    raise ParameterError(f"a table must be a pandas DataFrame or a sequence of mappings, got {type(table).__name__}")
+
+
+def _cell(v: Any) -> str:
+    text = format_cell(v).replace("\\|", "|")
+    cls = _VERDICTS.get(text.strip("*").lower())
+    text = html.escape(text.strip("*") if cls else text)
+    num = isinstance(v, (int, float, np.number)) and not isinstance(v, bool)
+    attrs = (f' class="verdict {cls}"' if cls else "") or (' class="num"' if num else "")
+    return f"<td{attrs}>{text}</td>"
+
+
+def _table_html(title: str, table: Any) -> str:
+    cols, rows = _rows(table)
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
+    body = "\n".join("<tr>" + "".join(_cell(v) for v in r) + "</tr>" for r in rows)
+    tab = f'<div class="table"><table><thead><tr>{head}</tr></thead><tbody>\n{body}\n</tbody></table></div>'
+    h = f"{html.escape(title)} ({len(rows)} rows)"
+    if len(rows) > _FOLD_ROWS:
+        return f"<details><summary><h2>{h}</h2></summary>{tab}</details>"
+    return f"<h2>{html.escape(title)}</h2>{tab}"
+
+
+# -- the page -------------------------------------------------------------------------------------
+_CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0 auto;max-width:1280px;padding:0 16px 40px;color:#222}
+h1{font-size:1.5em;margin:18px 0 4px}h2{font-size:1.15em;margin:22px 0 6px;display:inline-block}
+p.meta{color:#555;margin:2px 0 12px}summary{cursor:pointer}summary h2{margin:14px 0 4px}
+.table{overflow:auto;max-height:520px;border:1px solid #ddd}
+table{border-collapse:collapse;font-size:12.5px;width:100%}th,td{padding:3px 7px;border-bottom:1px solid #eee;text-align:left;vertical-align:top}
+th{position:sticky;top:0;background:#f4f4f4}td.num{text-align:right;font-variant-numeric:tabular-nums}
+td.verdict{font-weight:600}td.ok{color:#1a7f37}td.bad{color:#c62828}td.mixed{color:#b26a00}
+.plot{border:1px solid #e4e4e4;margin:6px 0 18px}label{font-weight:600}select{font-size:1em;margin-left:6px}
+ul.notes{color:#555}
+"""
+
+_JS = """
+(function(){
+  var cfg={responsive:true,displaylogo:false};
+  function fig(id){return JSON.parse(document.getElementById(id).textContent);}
+  var flight=document.getElementById('flight'), pick=document.getElementById('flight-group');
+  var R=window.quadlawReport={plots:%(plots)d,groups:%(groups)s,moving:[],ready:false,rendered:0};
+  function draw(div){  // a signal figure, once, when it comes near the screen
+    if(div.dataset.drawn)return div._done;
+    div.dataset.drawn='1';
+    div._done=Plotly.newPlot(div,fig(div.dataset.figure),undefined,cfg).then(function(){R.rendered++;});
+    return div._done;
+  }
+  var lazy=[].slice.call(document.querySelectorAll('div.plot[data-figure]'));
+  R.renderAll=function(){return Promise.all(lazy.map(draw));};
+  if('IntersectionObserver' in window){
+    var io=new IntersectionObserver(function(es){es.forEach(function(e){
+      if(e.isIntersecting){io.unobserve(e.target);draw(e.target);}});},{rootMargin:'800px'});
+    lazy.forEach(function(d){io.observe(d);});
+  } else R.renderAll();
+  function show(id){
+    var f=fig(id);
+    R.moving=f.quadlaw.moving;
+    Plotly.purge(flight);
+    return Plotly.newPlot(flight,{data:f.data,layout:f.layout,frames:f.frames,config:cfg});
+  }
+  var first=flight?show(pick?pick.value:flight.dataset.first).then(function(){R.rendered++;}):Promise.resolve();
+  if(pick)pick.addEventListener('change',function(){show(pick.value);});
+  first.then(function(){R.ready=true;});
+})();
+"""
+
+
+def _json(obj: Any) -> str:
+    import plotly.io as pio
+
+    return pio.to_json(obj, validate=False).replace("</", "<\\/")
+
+
+def write_html_report(
+    path: str | Path,
+    results: Any,
+    tables: Mapping[str, Any] | None = None,
+    *,
+    title: str = "quadlaw results",
+    intro: str = "",
+    notes: Sequence[str] = (),
+    max_points: int = MAX_POINTS,
+    point_budget: int = POINT_BUDGET,
+    frames: int = FRAMES,
+) -> Path:
+    """Write ``report.html`` (see the module doc); returns its path.
+
+    results : a SimResult, a mapping label -> SimResult (one group), or group -> {label ->
+        SimResult} (e.g. :func:`load_results`). Results without time series (``save_every=0``)
+        are left out of the plots. The legend label is the mapping key; the colour is the
+        controller's (``config["controller"]``); rotor-actuator runs are dotted beside ideal ones.
+    tables : title -> pandas DataFrame or sequence of mappings, shown in order above the
+        plots (a table of more than 15 rows is folded). Cells reading supported / not
+        supported / mixed are coloured.
+    title, intro, notes : the page's heading, a paragraph under it and a bullet list.
+    max_points : at most this many points per trace (>= 2); point_budget : about this many
+        points per page in all. frames : time steps of the 3-D slider.
+    """
+    from importlib.metadata import version
+
+    from plotly.offline import get_plotlyjs
+
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
+        raise ParameterError(f"max_points must be an int >= 2, got {max_points!r}")
+    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 2:
+        raise ParameterError(f"frames must be an int >= 2, got {frames!r}")
+    groups = _groups(results)
+    tables = dict(tables or {})
+    flights = {g: _flights(items) for g, items in groups.items()}
+    n_traces = sum(13 * len(f) for f in flights.values()) or 1
+    points = int(min(max_points, max(min(MIN_POINTS, max_points), point_budget // n_traces)))
+
+    parts: list[str] = []
+    scripts: list[str] = []
+    parts.append(f"<h1>{html.escape(title)}</h1>")
+    n_flights = sum(len(f) for f in flights.values())
+    parts.append(
+        f'<p class="meta">{n_flights} flight(s) in {len(groups)} group(s); at most {points} points per trace; '
+        f"quadlaw {html.escape(version('quadlaw'))}, plotly.js embedded (works offline).</p>"
+    )
+    if intro:
+        parts.append(f"<p>{html.escape(intro)}</p>")
+    if notes:
+        parts.append('<ul class="notes">' + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+    for name, table in tables.items():
+        parts.append(_table_html(name, table))
+    plots = 0
+    if groups:
+        names = list(groups)
+        parts.append("<h2>Flight in 3-D</h2>")
+        if len(names) > 1:
+            opts = "".join(f'<option value="fl-{k}">{html.escape(g)}</option>' for k, g in enumerate(names))
+            parts.append(f'<p><label for="flight-group">flights of</label><select id="flight-group">{opts}</select></p>')
+        parts.append('<div id="flight" class="plot" data-first="fl-0"></div>')
+        plots += 1
+        for k, g in enumerate(names):
+            scripts.append(f'<script type="application/json" id="fl-{k}">{_json(_flight_figure(flights[g], points, frames))}</script>')
+        parts.append("<h2>Signals</h2>")
+        for k, g in enumerate(names):
+            parts.append(f"<h3>{html.escape(g)}</h3>")
+            parts.append(f'<div class="plot signals" id="sig-{k}" data-figure="sg-{k}"></div>')
+            scripts.append(f'<script type="application/json" id="sg-{k}">{_json(_signal_figure(flights[g], points))}</script>')
+            plots += 1
+    js = _JS % {"plots": plots, "groups": json.dumps(list(groups))}
+    page = "\n".join([
+        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{html.escape(title)}</title>",
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<style>{_CSS}</style>",
+        f"<script>{get_plotlyjs()}</script>",
+        "</head><body>", *parts, *scripts, f"<script>{js}</script>", "</body></html>",
+    ])
+    return write_text_atomic(path, page)
