@@ -20,6 +20,8 @@ call :func:`write_html_report` with its own results and tables.
 
 from __future__ import annotations
 
+import base64
+import functools
 import html
 import json
 import math
@@ -116,8 +118,11 @@ def _flights(group: Mapping[str, SimResult]) -> list[dict[str, Any]]:
 
 
 # -- figures --------------------------------------------------------------------------------------
-def _f32(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=np.float32)
+# Figures are plain plotly JSON (dicts), not plotly.graph_objects: validating thousands of traces
+# costs seconds. Arrays are float32 typed arrays ({"dtype": "f4", "bdata": base64}), which
+# plotly.js reads directly; the template is embedded once and set by the page's script.
+def _f32(a: np.ndarray) -> dict[str, str]:
+    return {"dtype": "f4", "bdata": base64.b64encode(np.ascontiguousarray(a, dtype="<f4").tobytes()).decode("ascii")}
 
 
 def _time_axis(t: np.ndarray, idx: np.ndarray) -> dict[str, Any]:
@@ -144,7 +149,8 @@ def _signals(r: SimResult, i: int) -> dict[str, list[np.ndarray]]:
     return out
 
 
-def _signal_figure(flights: list[dict[str, Any]], points: int) -> dict[str, Any]:
+@functools.lru_cache(maxsize=1)
+def _signal_layout() -> str:
     from plotly.subplots import make_subplots
 
     rows = len(_SIGNAL_PANELS)
@@ -152,41 +158,53 @@ def _signal_figure(flights: list[dict[str, Any]], points: int) -> dict[str, Any]
     titles = [f"{name} ({p[2]})" for p in _SIGNAL_PANELS for name in p[1]]
     fig = make_subplots(rows=rows, cols=3, specs=specs, subplot_titles=titles, shared_xaxes=True,
                         vertical_spacing=0.06, horizontal_spacing=0.06)
+    for col in range(1, 4):
+        fig.update_xaxes(title_text="t (s)", row=rows, col=col)
+    fig.update_annotations(font_size=12)
+    fig.update_layout(
+        height=260 * rows, margin={"l": 50, "r": 20, "t": 40, "b": 40}, hovermode="x unified",
+        legend={"orientation": "h", "y": 1.02, "yanchor": "bottom", "x": 0}, font={"size": 11},
+    )
+    return json.dumps(fig.layout.to_plotly_json())
+
+
+def _axes(panel: int) -> dict[str, str]:
+    """Axes of panel ``panel`` (reading order; make_subplots numbers them so)."""
+    n = "" if panel == 0 else str(panel + 1)
+    return {"xaxis": f"x{n}", "yaxis": f"y{n}"}
+
+
+def _signal_figure(flights: list[dict[str, Any]], points: int) -> dict[str, Any]:
+    data: list[dict[str, Any]] = []
     refs_drawn: list[np.ndarray] = []
     for f in flights:
         r, i = f["result"], f["vehicle"]
         idx = downsample_indices(len(r.t), points)
         xaxis = _time_axis(r.t, idx)
         sig = _signals(r, i)
-        first = True
-        for row, (key, names, unit) in enumerate(_SIGNAL_PANELS, start=1):
-            for col, (name, y) in enumerate(zip(names, sig.get(key, [])), start=1):
-                fig.add_scatter(
-                    y=_f32(y[idx]), **xaxis, mode="lines", name=f["label"], legendgroup=f["label"],
-                    showlegend=first, line={"color": f["color"], "width": 1.3, "dash": f["dash"]},
-                    hovertemplate=f"{html.escape(f['label'])}: %{{y:.4g}} {unit}<extra></extra>", row=row, col=col,
-                )
-                first = False
+        panel = 0
+        label = html.escape(f["label"])
+        for key, names, unit in _SIGNAL_PANELS:
+            for name, y in zip(names, sig.get(key, [])):
+                data.append({
+                    "type": "scatter", "mode": "lines", "y": _f32(y[idx]), **xaxis, **_axes(panel),
+                    "name": f["label"], "legendgroup": f["label"], "showlegend": panel == 0,
+                    "line": {"color": f["color"], "width": 1.3, "dash": f["dash"]},
+                    "hovertemplate": f"{label}: %{{y:.4g}} {unit}<extra></extra>",
+                })
+                panel += 1
         if r.reference is not None:
             ref = r.reference_of(i)[:, 0:3, 0]
             if not any(q.shape == ref.shape and np.allclose(q, ref, equal_nan=True) for q in refs_drawn):
                 for col in range(3):
-                    fig.add_scatter(
-                        y=_f32(ref[idx, col]), **xaxis, mode="lines", name="reference", legendgroup="reference",
-                        showlegend=not refs_drawn and col == 0,
-                        line={"color": REFERENCE_COLOR, "width": 1.0, "dash": "dash"},
-                        hovertemplate="reference: %{y:.4g} m<extra></extra>", row=1, col=col + 1,
-                    )
+                    data.append({
+                        "type": "scatter", "mode": "lines", "y": _f32(ref[idx, col]), **xaxis, **_axes(col),
+                        "name": "reference", "legendgroup": "reference", "showlegend": not refs_drawn and col == 0,
+                        "line": {"color": REFERENCE_COLOR, "width": 1.0, "dash": "dash"},
+                        "hovertemplate": "reference: %{y:.4g} m<extra></extra>",
+                    })
                 refs_drawn.append(ref)
-    for col in range(1, 4):
-        fig.update_xaxes(title_text="t (s)", row=rows, col=col)
-    fig.update_layout(
-        template="plotly_white", height=260 * rows, margin={"l": 50, "r": 20, "t": 40, "b": 40},
-        hovermode="x unified", legend={"orientation": "h", "y": 1.02, "yanchor": "bottom", "x": 0},
-        font={"size": 11},
-    )
-    fig.update_annotations(font_size=12)
-    return fig.to_plotly_json()
+    return {"data": data, "layout": json.loads(_signal_layout())}
 
 
 def _rounded(a: np.ndarray) -> list:
@@ -194,94 +212,84 @@ def _rounded(a: np.ndarray) -> list:
     return [None if not math.isfinite(v) else round(float(v), 3) for v in np.ravel(a)]
 
 
-def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) -> dict[str, Any]:
-    import plotly.graph_objects as go
+def _xyz(points: np.ndarray, f32: bool = False) -> dict[str, Any]:
+    conv = _f32 if f32 else _rounded
+    return {k: conv(points[:, c]) for c, k in enumerate("xyz")}
 
+
+def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) -> dict[str, Any]:
     fl = [(f, flight_of(f["result"], f["vehicle"])) for f in flights]
     extent = _extent(*[g.position for _, g in fl], *[g.reference for _, g in fl if g.reference is not None])
     fl = [(f, flight_of(f["result"], f["vehicle"], extent=extent)) for f, _ in fl]
-    data: list[Any] = []
+    data: list[dict[str, Any]] = []
     ref = next((g for _, g in fl if g.reference is not None), None)
+    line3d = {"type": "scatter3d", "mode": "lines", "hoverinfo": "skip"}
     if ref is not None:
         idx = downsample_indices(len(ref.t), points)
-        data.append(go.Scatter3d(x=_f32(ref.reference[idx, 0]), y=_f32(ref.reference[idx, 1]),
-                                 z=_f32(ref.reference[idx, 2]), mode="lines", name="reference",
-                                 line={"color": REFERENCE_COLOR, "width": 3, "dash": "dash"}, hoverinfo="skip"))
+        data.append({**line3d, **_xyz(ref.reference[idx], True), "name": "reference",
+                     "line": {"color": REFERENCE_COLOR, "width": 3, "dash": "dash"}})
     for f, g in fl:
         idx = downsample_indices(len(g.t), points)
-        data.append(go.Scatter3d(x=_f32(g.position[idx, 0]), y=_f32(g.position[idx, 1]), z=_f32(g.position[idx, 2]),
-                                 mode="lines", name=f"{f['label']} trail", legendgroup=f["label"], showlegend=False,
-                                 opacity=0.45, line={"color": f["color"], "width": 3}, hoverinfo="skip"))
+        data.append({**line3d, **_xyz(g.position[idx], True), "name": f"{f['label']} trail",
+                     "legendgroup": f["label"], "showlegend": False, "opacity": 0.45,
+                     "line": {"color": f["color"], "width": 3}})
     t_end = max(float(g.t[-1]) for _, g in fl)
     times = np.linspace(0.0, t_end, max(2, n_frames))
 
     def at(g, t: float) -> int:
         return int(min(np.searchsorted(g.t, t - 1e-9), len(g.t) - 1))
 
-    def moving(k: int) -> list[Any]:
+    def moving(k: int) -> list[dict[str, Any]]:
         out = []
-        for f, g in fl:
+        for _f, g in fl:
             s = at(g, times[k])
             c, h = g.position[s], g.rotors[s]
-            body = np.array([h[0], c, h[2], [np.nan] * 3, h[1], c, h[3]])
-            thrust = np.array([c, g.thrust_tip[s]])
-            out.append({"type": "scatter3d", "x": _rounded(body[:, 0]), "y": _rounded(body[:, 1]),
-                        "z": _rounded(body[:, 2])})
-            out.append({"type": "scatter3d", "x": _rounded(thrust[:, 0]), "y": _rounded(thrust[:, 1]),
-                        "z": _rounded(thrust[:, 2])})
+            out.append(_xyz(np.array([h[0], c, h[2], [np.nan] * 3, h[1], c, h[3]])))  # the arms, an X or a +
+            out.append(_xyz(np.array([c, g.thrust_tip[s]])))
         if ref is not None:
-            p = ref.reference[at(ref, times[k])]
-            out.append({"type": "scatter3d", "x": _rounded(p[0:1]), "y": _rounded(p[1:2]), "z": _rounded(p[2:3])})
+            out.append(_xyz(ref.reference[at(ref, times[k])][None, :]))
         return out
 
     first_moving = len(data)
     start = moving(0)
-    j = 0
-    for f, _g in fl:
-        data.append(go.Scatter3d(**{k: start[j][k] for k in "xyz"}, mode="lines+markers", name=f["label"],
-                                 legendgroup=f["label"], line={"color": f["color"], "width": 7},
-                                 marker={"size": 3, "color": f["color"]}, hoverinfo="name"))
-        data.append(go.Scatter3d(**{k: start[j + 1][k] for k in "xyz"}, mode="lines", name=f"{f['label']} thrust",
-                                 legendgroup=f["label"], showlegend=False,
-                                 line={"color": f["color"], "width": 4, "dash": "dot"}, hoverinfo="skip"))
-        j += 2
+    for j, (f, _g) in enumerate(fl):
+        data.append({"type": "scatter3d", "mode": "lines+markers", **start[2 * j], "name": f["label"],
+                     "legendgroup": f["label"], "line": {"color": f["color"], "width": 7},
+                     "marker": {"size": 3, "color": f["color"]}, "hoverinfo": "name"})
+        data.append({**line3d, **start[2 * j + 1], "name": f"{f['label']} thrust", "legendgroup": f["label"],
+                     "showlegend": False, "line": {"color": f["color"], "width": 4, "dash": "dot"}})
     if ref is not None:
-        data.append(go.Scatter3d(**{k: start[j][k] for k in "xyz"}, mode="markers", name="reference now",
-                                 marker={"size": 4, "color": REFERENCE_COLOR, "symbol": "diamond"}, hoverinfo="skip"))
+        data.append({"type": "scatter3d", "mode": "markers", **start[-1], "name": "reference now",
+                     "marker": {"size": 4, "color": REFERENCE_COLOR, "symbol": "diamond"}, "hoverinfo": "skip"})
     moving_ix = list(range(first_moving, len(data)))
     frames = [{"name": f"{k}", "data": moving(k), "traces": moving_ix} for k in range(len(times))]
-    lo = np.nanmin(np.concatenate([g.position for _, g in fl] + ([ref.reference] if ref else [])), axis=0)
-    hi = np.nanmax(np.concatenate([g.position for _, g in fl] + ([ref.reference] if ref else [])), axis=0)
-    lo, hi = np.nan_to_num(lo), np.nan_to_num(hi)
+    every = np.concatenate([g.position for _, g in fl] + ([ref.reference] if ref is not None else []))
+    with np.errstate(invalid="ignore"):
+        lo, hi = np.nan_to_num(np.nanmin(every, axis=0)), np.nan_to_num(np.nanmax(every, axis=0))
     centre = (lo + hi) / 2
     half = float(np.max(hi - lo)) / 2 + 2.5 * max(g.arm_drawn for _, g in fl)
-    scene_axes = {f"{a}axis": {"range": [float(centre[k] - half), float(centre[k] + half)], "title": f"{a} (m)"}
+    scene_axes = {f"{a}axis": {"range": [float(centre[k] - half), float(centre[k] + half)], "title": {"text": f"{a} (m)"}}
                   for k, a in enumerate("xyz")}
     go_frame = {"frame": {"duration": 0, "redraw": True}, "mode": "immediate", "transition": {"duration": 0}}
     steps = [{"method": "animate", "label": f"{t:.2f}", "args": [[f"{k}"], go_frame]} for k, t in enumerate(times)]
     play = {"frame": {"duration": 60, "redraw": True}, "fromcurrent": True, "transition": {"duration": 0}}
-    arm = fl[0][1]
-    scale = arm.arm_drawn / arm.arm_length
+    g0 = fl[0][1]
+    scale = g0.arm_drawn / g0.arm_length
     layout = {
-        "template": "plotly_white", "height": 620, "margin": {"l": 0, "r": 0, "t": 30, "b": 0},
-        "scene": {**scene_axes, "aspectmode": "cube"}, "uirevision": "flight",
-        "legend": {"x": 0, "y": 1},
+        "height": 620, "margin": {"l": 0, "r": 0, "t": 30, "b": 0},
+        "scene": {**scene_axes, "aspectmode": "cube"}, "legend": {"x": 0, "y": 1},
         "title": {"text": (f"arms drawn {scale:.3g}x their length, thrust vector 1.5 arms at hover"
                            if scale > 1.01 else "arms to scale, thrust vector 1.5 arms at hover"),
                   "font": {"size": 11}, "x": 0.5},
         "updatemenus": [{"type": "buttons", "direction": "left", "x": 0.0, "y": 0.0, "xanchor": "left",
-                         "yanchor": "top", "pad": {"t": 40, "r": 10},
+                         "yanchor": "top", "pad": {"t": 40, "r": 10}, "showactive": False,
                          "buttons": [{"label": "Play", "method": "animate", "args": [None, play]},
                                      {"label": "Pause", "method": "animate", "args": [[None], go_frame]}]}],
         "sliders": [{"active": 0, "x": 0.12, "len": 0.88, "y": 0.0, "yanchor": "top", "pad": {"t": 30},
                      "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"size": 13}},
                      "font": {"color": "rgba(0,0,0,0)"}, "tickcolor": "rgba(0,0,0,0)", "ticklen": 0, "steps": steps}],
     }
-    fig = go.Figure(data=data, layout=layout)
-    out = fig.to_plotly_json()
-    out["frames"] = frames
-    out["quadlaw"] = {"moving": moving_ix}
-    return out
+    return {"data": data, "layout": layout, "frames": frames, "quadlaw": {"moving": moving_ix}}
 
 
 # -- tables ---------------------------------------------------------------------------------------
@@ -337,12 +345,14 @@ _JS = """
 (function(){
   var cfg={responsive:true,displaylogo:false};
   function fig(id){return JSON.parse(document.getElementById(id).textContent);}
+  var T=fig('plotly-template');
   var flight=document.getElementById('flight'), pick=document.getElementById('flight-group');
   var R=window.quadlawReport={plots:%(plots)d,groups:%(groups)s,moving:[],ready:false,rendered:0};
   function draw(div){  // a signal figure, once, when it comes near the screen
     if(div.dataset.drawn)return div._done;
     div.dataset.drawn='1';
-    div._done=Plotly.newPlot(div,fig(div.dataset.figure),undefined,cfg).then(function(){R.rendered++;});
+    var f=fig(div.dataset.figure);f.layout.template=T;
+    div._done=Plotly.newPlot(div,f.data,f.layout,cfg).then(function(){R.rendered++;});
     return div._done;
   }
   var lazy=[].slice.call(document.querySelectorAll('div.plot[data-figure]'));
@@ -354,6 +364,7 @@ _JS = """
   } else R.renderAll();
   function show(id){
     var f=fig(id);
+    f.layout.template=T;
     R.moving=f.quadlaw.moving;
     Plotly.purge(flight);
     return Plotly.newPlot(flight,{data:f.data,layout:f.layout,frames:f.frames,config:cfg});
@@ -366,9 +377,7 @@ _JS = """
 
 
 def _json(obj: Any) -> str:
-    import plotly.io as pio
-
-    return pio.to_json(obj, validate=False).replace("</", "<\\/")
+    return json.dumps(obj, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
 
 
 def write_html_report(
@@ -441,6 +450,9 @@ def write_html_report(
             parts.append(f'<div class="plot signals" id="sig-{k}" data-figure="sg-{k}"></div>')
             scripts.append(f'<script type="application/json" id="sg-{k}">{_json(_signal_figure(flights[g], points))}</script>')
             plots += 1
+    import plotly.io as pio
+
+    scripts.append(f'<script type="application/json" id="plotly-template">{_json(pio.templates["plotly_white"].to_plotly_json())}</script>')
     js = _JS % {"plots": plots, "groups": json.dumps(list(groups))}
     page = "\n".join([
         "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
