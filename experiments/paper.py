@@ -17,12 +17,13 @@ from pathlib import Path
 import pandas as pd
 
 from quadlaw.report import save_figure, write_text_atomic
+from quadlaw.report.html import load_results, write_html_report
 
 from . import claims as C
 from . import definitions as D
 from . import figures as F
 from . import runner as R
-from .report import FigureOut, build_report
+from .report import FigureOut, build_report, claims_rows
 
 
 def metrics_frame(rows) -> pd.DataFrame:
@@ -93,6 +94,10 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     elapsed = time.perf_counter() - t0
     text = build_report(out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes)
     report = write_text_atomic(out_dir / "REPORT.md", text)
+    page = write_html_report(out_dir / "report.html", load_results(data_dir),
+                             {"Claims": claims_rows(ideal, rotors), "Metrics": table},
+                             title="Reproduction of the paper's simulation results", notes=notes)
+    say(f"wrote {page}")
     say(f"[bold green]wrote {report}[/] in {elapsed:.1f} s")
     return report
 

@@ -46,17 +46,22 @@ def errata_link(out_dir: Path) -> str:
     return "the errata (`errata.md` next to the paper)"
 
 
-def _claims_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult]) -> list[str]:
-    rows = [
+def claims_rows(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult], bold: bool = False) -> list[dict]:
+    """The verdict table: one row per claim (REPORT.md and report.html)."""
+    return [
         {
             "claim": a.claim,
             "paper says": a.paper,
             "we measured (ideal actuators)": a.measured,
-            "verdict (ideal, as in the paper)": f"**{a.verdict}**",
+            "verdict (ideal, as in the paper)": f"**{a.verdict}**" if bold else a.verdict,
             "verdict (rotors)": b.verdict,
         }
         for a, b in zip(ideal, rotors)
     ]
+
+
+def _claims_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult]) -> list[str]:
+    rows = claims_rows(ideal, rotors, bold=True)
     out = [
         "## Claims",
         "",

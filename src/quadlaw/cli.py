@@ -5,6 +5,7 @@ Commands::
     quadlaw run SCENARIO.toml --out DIR [--seed N] [--duration S] [--quiet]
         validate and fly a scenario file (schema: :mod:`quadlaw.scenario`); writes
         DIR/result.npz, DIR/timeseries.csv (when logged), DIR/metrics.csv, DIR/trajectory.png
+        and DIR/report.html (interactive, self-contained; when logged)
     quadlaw check SCENARIO.toml [...]
         validate scenario files without running them
     quadlaw list [controllers|references|disturbances|presets]
@@ -12,7 +13,9 @@ Commands::
     quadlaw demo --out DIR
         fl-pd against pid on a 5 m step along x (paper vehicle, 10 s); writes DIR/demo.png
     quadlaw paper --out DIR [--quick]
-        the paper's figures (needs the ``quadlaw_experiments`` package)
+        the paper's figures, REPORT.md and report.html (needs the ``quadlaw_experiments`` package)
+    quadlaw animate DIR [--group G] [--controller NAME ...] [--vehicle K] --out flight.mp4|gif
+        a saved flight (``quadlaw run`` or ``quadlaw paper`` output) in 3-D, side by side
 
 Every output file is written to a temporary file in the same directory and renamed over the
 old one, so an existing output is never half-overwritten. Errors (an invalid scenario, a bad
@@ -29,6 +32,7 @@ import json
 import os
 import secrets
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -53,6 +57,14 @@ DEMO_DURATION = 10.0  # s
 
 class _CliError(Exception):
     """An error that main() reports as one line with exit code 2."""
+
+
+class _Console(Console):
+    """The command line's console: ``log`` lines carry the time, no source tag (``paper.py:56``),
+    and are never wrapped mid-phrase."""
+
+    def log(self, *objects: Any, **_: Any) -> None:  # type: ignore[override]
+        self.print(Text(time.strftime("[%H:%M:%S]"), style="dim"), *objects, soft_wrap=True)
 
 
 # -- files --------------------------------------------------------------------------------------
@@ -208,15 +220,19 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         written.append(atomic_write(out / "timeseries.csv", lambda tmp: result.to_pandas().to_csv(tmp, index=False)))
     written.append(atomic_write(out / "metrics.csv", lambda tmp: result.metrics_frame().to_csv(tmp, index=False)))
     if logged:
+        from .report.html import write_html_report
+
         title = f"{sc.name}: {sc.controller.describe()} on {sc.vehicle.name}"
         written.append(atomic_write(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp, title)))
+        written.append(write_html_report(out / "report.html", {sc.name: {str(result.config.get("controller", sc.name)): result}},
+                                         {"Metrics": result.metrics_frame()}, title=title))
 
     console.print(results_table([(sc.name, result)]))
     for i, msg in enumerate(result.message):
         if result.status[i] != "ok":
             console.print(Text(f"vehicle {i}: {msg}", style="red"))
     if not logged:
-        console.print(Text("save_every = 0: no time series, so no timeseries.csv or trajectory.png"))
+        console.print(Text("save_every = 0: no time series, so no timeseries.csv, trajectory.png or report.html"))
     console.print(Text("wrote " + ", ".join(str(p) for p in written)))
     return EXIT_OK
 
@@ -274,6 +290,77 @@ def _cmd_paper(args: argparse.Namespace, console: Console) -> int:
     return int(code) if isinstance(code, int) else EXIT_OK
 
 
+def _animation_flights(args: argparse.Namespace) -> list[tuple[str, Any, int]]:
+    """(label, result, vehicle) of each flight ``quadlaw animate`` was asked for."""
+    from .report.html import load_results
+    from .sim import SimResult
+
+    src = Path(args.dir)
+    if src.is_file():
+        groups = {src.parent.name: {src.stem: SimResult.load(src)}}
+    elif src.is_dir():
+        groups = load_results(src)
+    else:
+        raise _CliError(f"{args.dir}: no such file or directory")
+    groups = {g: {k: r for k, r in items.items() if r.state is not None} for g, items in groups.items()}
+    groups = {g: items for g, items in groups.items() if items}
+    if not groups:
+        raise _CliError(f"{args.dir}: no saved flight with time series (result.npz of `quadlaw run`, data/ of `quadlaw paper`)")
+    if args.group is not None:
+        if args.group not in groups:
+            raise _CliError(f"--group {args.group}: not in {args.dir}; groups: {', '.join(groups)}")
+        groups = {args.group: groups[args.group]}
+    wanted = args.controller or []
+    picked: list[tuple[str, str, Any]] = []
+    for g, items in groups.items():
+        for label, r in items.items():
+            if not wanted or label in wanted or str(r.config.get("controller")) in wanted:
+                picked.append((g, label, r))
+    if wanted:
+        for w in wanted:
+            if not any(w == label or w == str(r.config.get("controller")) for _g, label, r in picked):
+                names = sorted({label for items in groups.values() for label in items})
+                raise _CliError(f"--controller {w}: no such flight; flights: {', '.join(names)}")
+    found = sorted({g for g, _l, _r in picked})
+    if len(found) > 1:
+        raise _CliError(f"{args.dir} holds {len(found)} groups of flights; choose one with --group: {', '.join(found)}")
+    if not wanted and len(picked) > 1:
+        raise _CliError(f"{len(picked)} flights in {found[0]}; choose with --controller (repeat it to show several "
+                        f"side by side): {', '.join(label for _g, label, _r in picked)}")
+    flights = []
+    for _g, label, r in picked:
+        if not -r.n_vehicles <= args.vehicle < r.n_vehicles:
+            raise _CliError(f"--vehicle {args.vehicle}: {label} has {r.n_vehicles} vehicle(s)")
+        flights.append((label if r.n_vehicles == 1 else f"{label}[{args.vehicle}]", r, args.vehicle))
+    return flights
+
+
+def _cmd_animate(args: argparse.Namespace, console: Console) -> int:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from .report.animation import FORMATS, MAX_PANELS, animate, ffmpeg_available
+
+    out = Path(args.out)
+    if out.suffix.lower() not in FORMATS:
+        raise _CliError(f"--out {args.out}: must end in .mp4 or .gif")
+    if out.suffix.lower() == ".mp4" and not ffmpeg_available():
+        raise _CliError(f"--out {args.out}: writing .mp4 needs ffmpeg, which is not installed; "
+                        f"write a .gif instead (--out {out.with_suffix('.gif')})")
+    if out.exists() and out.is_dir():
+        raise _CliError(f"--out {args.out}: is a directory")
+    flights = _animation_flights(args)
+    if len(flights) > MAX_PANELS:
+        raise _CliError(f"{len(flights)} flights asked for; at most {MAX_PANELS} side by side")
+    console.print(Text(f"animate {', '.join(label for label, _r, _v in flights)} -> {out}"))
+    columns = (TextColumn("rendering"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=True, disable=console.quiet) as bar:
+        task = bar.add_task("frames", total=None)
+        path = animate(flights, out, fps=args.fps, speed=args.speed,
+                       progress=lambda i, n: bar.update(task, completed=i, total=n))
+    console.print(Text(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)"))
+    return EXIT_OK
+
+
 # -- argument parsing ---------------------------------------------------------------------------
 def _nonnegative_int(text: str) -> int:
     try:
@@ -282,6 +369,13 @@ def _nonnegative_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
+    return v
+
+
+def _positive_int(text: str) -> int:
+    v = _nonnegative_int(text)
+    if v == 0:
+        raise argparse.ArgumentTypeError(f"must be an integer > 0, got {text!r}")
     return v
 
 
@@ -305,34 +399,63 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="validate and fly a scenario file",
                        description="Validate and fly a scenario TOML file; write result.npz, timeseries.csv, "
-                                   "metrics.csv and trajectory.png into --out.")
-    p.add_argument("scenario", metavar="SCENARIO.toml")
+                                   "metrics.csv, trajectory.png and report.html (interactive) into --out.")
+    p.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario file (see quadlaw.scenario)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
     p.add_argument("--seed", type=_nonnegative_int, metavar="N", help="override the scenario's seed")
     p.add_argument("--duration", type=_positive_float, metavar="S", help="override the duration (s)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     p.set_defaults(func=_cmd_run)
 
-    p = sub.add_parser("check", help="validate scenario files without running them")
-    p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml")
+    p = sub.add_parser("check", help="validate scenario files without running them",
+                       description="Validate scenario TOML files without flying them: each is read, checked "
+                                   "against the schema and its parts built; the first error is one line, exit 2.")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml", help="one or more scenario files")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     p.set_defaults(func=_cmd_check)
 
-    p = sub.add_parser("list", help="registered controllers, references, disturbances and presets")
+    p = sub.add_parser("list", help="registered controllers, references, disturbances and presets",
+                       description="Every registered controller, reference, disturbance and vehicle preset, with "
+                                   "its parameters and defaults (the names a scenario file may use).")
     p.add_argument("kind", nargs="?", choices=[*KINDS, *KIND_ALIASES], metavar="KIND",
                    help="one of: " + ", ".join(KINDS) + " (default: all)")
     p.set_defaults(func=_cmd_list, quiet=False)
 
-    p = sub.add_parser("demo", help="fl-pd vs pid on a 5 m step; writes DIR/demo.png")
-    p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--quiet", "-q", action="store_true")
+    p = sub.add_parser("demo", help="fl-pd vs pid on a 5 m step; writes DIR/demo.png",
+                       description="Fly fl-pd and pid on a 5 m step along x (paper vehicle, 10 s) and write "
+                                   "DIR/demo.png comparing them (a few seconds; the first run compiles, ~10 s).")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     p.set_defaults(func=_cmd_demo)
 
-    p = sub.add_parser("paper", help="reproduce the paper's figures (needs quadlaw_experiments)")
-    p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--quick", action="store_true", help="shorter, coarser runs")
-    p.add_argument("--quiet", "-q", action="store_true")
+    p = sub.add_parser("paper", help="reproduce the paper's figures 4-8 (1-3 minutes; --quick ~15 s)",
+                       description="Reproduce the paper's figures 4-8 from scratch: fly every experiment, run "
+                                   "the step-size sweep, and write metrics.csv, the figures (PNG, SVG), REPORT.md "
+                                   "(claims, verdicts, numbers) and report.html (interactive) into --out. The full "
+                                   "run takes 1-3 minutes the first time (the kernels compile), about 40 s warm; "
+                                   "--quick about 15 s warm. Needs the quadlaw_experiments package.")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
+    p.add_argument("--quick", action="store_true", help="fewer controllers, shorter runs, a coarser sweep")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser("animate", help="render a saved flight in 3-D to .mp4 or .gif",
+                       description="Render saved flights in 3-D (arms, thrust vector, trail, reference), side by "
+                                   "side, to an MP4 (needs ffmpeg) or a GIF (Pillow). DIR is the --out of "
+                                   "`quadlaw run` or `quadlaw paper` (or one .npz file).",
+                       epilog="example: quadlaw animate out/paper --group fig5_step_x_5m "
+                              "--controller 'fl-pd (ideal)' --controller 'pid (ideal)' --out fig5.gif")
+    p.add_argument("dir", metavar="DIR", help="a directory of saved results, or one result .npz")
+    p.add_argument("--out", required=True, metavar="FILE", help="flight.mp4 or flight.gif")
+    p.add_argument("--group", metavar="G", help="which experiment, where DIR holds several (data/<G>/)")
+    p.add_argument("--controller", action="append", metavar="NAME",
+                   help="a flight by controller or label, e.g. pid or 'pid (rotors)'; repeat for side by side (max 4)")
+    p.add_argument("--vehicle", type=int, default=0, metavar="K", help="which vehicle of a batch (default 0)")
+    p.add_argument("--fps", type=_positive_int, default=20, metavar="N", help="frames per second (default 20)")
+    p.add_argument("--speed", type=_positive_float, default=1.0, metavar="X",
+                   help="simulated seconds per second of video (default 1)")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors (no progress bar)")
+    p.set_defaults(func=_cmd_animate)
     return parser
 
 
@@ -348,7 +471,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse has printed usage and its error (or --help)
         return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_USAGE)
-    console = Console(highlight=False, soft_wrap=True, quiet=bool(getattr(args, "quiet", False)))
+    console = _Console(highlight=False, soft_wrap=True, quiet=bool(getattr(args, "quiet", False)))
     try:
         return args.func(args, console)
     except (ParameterError, _CliError) as exc:

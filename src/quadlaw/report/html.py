@@ -61,7 +61,7 @@ _SIGNAL_PANELS = (  # (row, col, title, unit, getter key, component)
 # -- inputs ---------------------------------------------------------------------------------------
 def load_results(directory: str | Path) -> dict[str, dict[str, SimResult]]:
     """Every saved result (``*.npz``, :meth:`SimResult.save`) under ``directory``, grouped by
-    folder: ``{folder: {label: result}}``. ``quadlaw run``'s ``DIR/result.npz`` is group
+    the name of the folder holding them: ``{folder: {label: result}}``. ``quadlaw run``'s ``DIR/result.npz`` is group
     ``DIR``'s name; ``quadlaw paper``'s ``data/<experiment>/<controller>__<actuators>.npz`` is
     group ``<experiment>``, label ``<controller> (<actuators>)``."""
     from ..sim.result import SimResult
@@ -73,8 +73,7 @@ def load_results(directory: str | Path) -> dict[str, dict[str, SimResult]]:
     for f in sorted(root.rglob("*.npz")):
         if f.name.startswith("."):
             continue
-        rel = f.parent.relative_to(root)
-        group = root.resolve().name if rel == Path(".") else rel.as_posix()
+        group = f.parent.resolve().name
         stem = f.stem
         label = stem if "__" not in stem else "{} ({})".format(*stem.split("__", 1))
         groups.setdefault(group, {})[label] = SimResult.load(f)
