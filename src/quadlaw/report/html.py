@@ -43,9 +43,10 @@ if TYPE_CHECKING:
 __all__ = ["load_results", "write_html_report"]
 
 MAX_POINTS = 2000
-POINT_BUDGET = 1_000_000
-MIN_POINTS = 500
+POINT_BUDGET = 800_000
+MIN_POINTS = 400
 FRAMES = 120
+FRAME_BUDGET = 15_000  # flights x slider steps per page; more flights get fewer steps (>= 60)
 MAX_VEHICLES = 10  # per result; a larger batch shows its first ten
 _FOLD_ROWS = 15
 
@@ -206,14 +207,15 @@ def _signal_figure(flights: list[dict[str, Any]], points: int) -> dict[str, Any]
     return {"data": data, "layout": json.loads(_signal_layout())}
 
 
-def _rounded(a: np.ndarray) -> list:
-    """A short JSON list (mm resolution; NaN -> null, a gap in a line)."""
-    return [None if not math.isfinite(v) else round(float(v), 3) for v in np.ravel(a)]
+def _rounded(a: np.ndarray, digits: int = 3) -> list:
+    """A short JSON list (mm resolution by default; NaN -> null, a gap in a line)."""
+    return [None if not math.isfinite(v) else round(float(v), digits) for v in np.ravel(a)]
 
 
-def _xyz(points: np.ndarray, f32: bool = False) -> dict[str, Any]:
-    conv = _f32 if f32 else _rounded
-    return {k: conv(points[:, c]) for c, k in enumerate("xyz")}
+def _xyz(points: np.ndarray, f32: bool = False, digits: int = 3) -> dict[str, Any]:
+    if f32:
+        return {k: _f32(points[:, c]) for c, k in enumerate("xyz")}
+    return {k: _rounded(points[:, c], digits) for c, k in enumerate("xyz")}
 
 
 def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) -> dict[str, Any]:
@@ -238,15 +240,19 @@ def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) ->
     def at(g, t: float) -> int:
         return int(min(np.searchsorted(g.t, t - 1e-9), len(g.t) - 1))
 
+    # frames hold only the moving traces' coordinates, to 1/1000 of the scene (no type: the
+    # traces keep theirs), which keeps a page of many flights small
+    digits = int(np.clip(3 - np.floor(np.log10(max(extent, 1e-3))), 2, 4))
+
     def moving(k: int) -> list[dict[str, Any]]:
         out = []
         for _f, g in fl:
             s = at(g, times[k])
             c, h = g.position[s], g.rotors[s]
-            out.append(_xyz(np.array([h[0], c, h[2], [np.nan] * 3, h[1], c, h[3]])))  # the arms, an X or a +
-            out.append(_xyz(np.array([c, g.thrust_tip[s]])))
+            out.append(_xyz(np.array([h[0], c, h[2], [np.nan] * 3, h[1], c, h[3]]), digits=digits))  # the arms
+            out.append(_xyz(np.array([c, g.thrust_tip[s]]), digits=digits))
         if ref is not None:
-            out.append(_xyz(ref.reference[at(ref, times[k])][None, :]))
+            out.append(_xyz(ref.reference[at(ref, times[k])][None, :], digits=digits))
         return out
 
     first_moving = len(data)
@@ -402,7 +408,8 @@ def write_html_report(
         supported / mixed are coloured.
     title, intro, notes : the page's heading, a paragraph under it and a bullet list.
     max_points : at most this many points per trace (>= 2); point_budget : about this many
-        points per page in all. frames : time steps of the 3-D slider.
+        points per page in all. frames : time steps of the 3-D slider (a page of more than
+        15 000 / frames flights gets fewer, at least 60).
     """
     from importlib.metadata import version
 
@@ -417,11 +424,12 @@ def write_html_report(
     flights = {g: _flights(items) for g, items in groups.items()}
     n_traces = sum(13 * len(f) for f in flights.values()) or 1
     points = int(min(max_points, max(min(MIN_POINTS, max_points), point_budget // n_traces)))
+    n_flights = sum(len(f) for f in flights.values())
+    steps = frames if n_flights * frames <= FRAME_BUDGET else max(min(60, frames), FRAME_BUDGET // n_flights)
 
     parts: list[str] = []
     scripts: list[str] = []
     parts.append(f"<h1>{html.escape(title)}</h1>")
-    n_flights = sum(len(f) for f in flights.values())
     parts.append(
         f'<p class="meta">{n_flights} flight(s) in {len(groups)} group(s); at most {points} points per trace; '
         f"quadlaw {html.escape(version('quadlaw'))}, plotly.js embedded (works offline).</p>"
@@ -442,7 +450,7 @@ def write_html_report(
         parts.append('<div id="flight" class="plot" data-first="fl-0"></div>')
         plots += 1
         for k, g in enumerate(names):
-            scripts.append(f'<script type="application/json" id="fl-{k}">{_json(_flight_figure(flights[g], points, frames))}</script>')
+            scripts.append(f'<script type="application/json" id="fl-{k}">{_json(_flight_figure(flights[g], points, steps))}</script>')
         parts.append("<h2>Signals</h2>")
         for k, g in enumerate(names):
             parts.append(f"<h3>{html.escape(g)}</h3>")
