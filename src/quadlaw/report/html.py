@@ -50,7 +50,7 @@ FRAME_BUDGET = 15_000  # flights x slider steps per page; more flights get fewer
 MAX_VEHICLES = 10  # per result; a larger batch shows its first ten
 _FOLD_ROWS = 15
 
-_SIGNAL_PANELS = (  # (row, col, title, unit, getter key, component)
+_SIGNAL_PANELS = (  # (signal, panel names, unit), one row each, in reading order
     ("position", ("x", "y", "z"), "m"),
     ("error", ("x - x_ref", "y - y_ref", "z - z_ref"), "m"),
     ("attitude", ("phi (roll)", "theta (pitch)", "psi (yaw)"), "deg"),
