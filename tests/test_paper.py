@@ -366,3 +366,14 @@ def test_missing_disturbance_is_skipped_not_fatal():
     ghost = dataclasses.replace(wind, disturbances=(D.DisturbanceSpec("no-such-wind", {}),))
     prepared = runner.prepare(ghost)
     assert prepared.skipped and "not available" in prepared.skipped
+
+
+def test_run_writes_report_html(quick_run):
+    out, _report = quick_run
+    page = out / "report.html"
+    assert page.is_file() and page.stat().st_size < 20e6
+    text = page.read_text()
+    assert "<h2>Claims</h2>" in text and all(f"<td>C{k}</td>" in text for k in range(1, 7))
+    groups = {p.name for p in (out / "data").iterdir() if p.is_dir() and any(p.glob("*.npz"))}
+    assert len(re.findall(r'data-figure="sg-\d+"', text)) == len(groups)  # one signal figure per experiment
+    assert all(f'">{g}</option>' in text for g in groups)  # and each in the 3-D view's list

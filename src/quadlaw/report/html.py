@@ -259,7 +259,7 @@ def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) ->
     start = moving(0)
     for j, (f, _g) in enumerate(fl):
         data.append({"type": "scatter3d", "mode": "lines+markers", **start[2 * j], "name": f["label"],
-                     "legendgroup": f["label"], "line": {"color": f["color"], "width": 7},
+                     "legendgroup": f["label"], "line": {"color": f["color"], "width": 7 if f["dash"] == "solid" else 4},
                      "marker": {"size": 3, "color": f["color"]}, "hoverinfo": "name"})
         data.append({**line3d, **start[2 * j + 1], "name": f"{f['label']} thrust", "legendgroup": f["label"],
                      "showlegend": False, "line": {"color": f["color"], "width": 4, "dash": "dot"}})
