@@ -493,7 +493,9 @@ def _run_vehicles(
 ) -> None:
     """The vehicle loop of :func:`_run_range`, without reference counting (every array is
     borrowed: one vehicle's advance costs no atomic counter updates)."""
-    first = True  # the scratch rows of shared parameters are not loaded yet
+    # whether the scratch rows of shared parameters still need loading: an int, so that
+    # numba types one call (a literal True, then a bool, would compile _run_vehicle twice)
+    fresh = 1
     cancel = outcome[3]
     for i in range(i0, i1):
         if cancel[0] != 0:
@@ -501,9 +503,9 @@ def _run_vehicles(
         if outcome[0][i] == STATUS_OK:
             _run_vehicle(
                 i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                dist, rotors, se3, step_fn, floor, plant, scratch, first,
+                dist, rotors, se3, step_fn, floor, plant, scratch, fresh != 0,
             )
-            first = False
+            fresh = 0
 
 
 @njit
