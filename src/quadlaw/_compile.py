@@ -174,7 +174,7 @@ def kernel_call(flight: dict) -> tuple[tuple, str]:
     def capture(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
                 dist=None, rotors=None, se3=None, step_fn=None, floor=None, plant=None, **_):
         args = (0, run[0].shape[0], k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing,
-                logs, dist, rotors, se3, step_fn, floor, plant)
+                logs, dist, rotors, se3, step_fn, floor, plant, K.make_scratch(run, model, dist))
         got.append((args, kernel_variant(dist, rotors, se3, step_fn, floor, plant)))
         raise _Captured
 

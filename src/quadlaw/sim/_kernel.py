@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -473,26 +474,15 @@ def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
         v[c] = a[i, c]
 
 
-@njit
+@njit_borrow
 def _run_range(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
-    plant,
+    plant, scratch: tuple,
 ) -> None:
-    """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch)."""
-    scratch = _scratch(run[4].shape[1], model[2].shape[1], dist)
-    _run_vehicles(i0, i1, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                  dist, rotors, se3, step_fn, floor, plant, scratch)
-
-
-@njit_borrow
-def _run_vehicles(
-    i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor, plant,
-    scratch: tuple,
-) -> None:
-    """The vehicle loop of :func:`_run_range`, without reference counting (every array is
-    borrowed: one vehicle's advance costs no atomic counter updates)."""
+    """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch) in ``scratch``
+    (:func:`make_scratch`, one per concurrent call), without reference counting: every array
+    is borrowed, so one vehicle's advance costs no atomic counter updates."""
     # whether the scratch rows of shared parameters still need loading: an int, so that
     # numba types one call (a literal True, then a bool, would compile _run_vehicle twice)
     fresh = 1
@@ -508,24 +498,35 @@ def _run_vehicles(
             fresh = 0
 
 
-@njit
-def _scratch(n_cstate: int, n_gains: int, dist) -> tuple:
-    """Every array one vehicle's advance works in, allocated once per thread's share:
-    rows of parameters, gains and running state, RK4 stages, controller and actuator scratch."""
-    n_dist = 1
-    if dist is not None:
-        n_dist = dist[2].shape[1]
+def make_scratch(run: tuple, model: tuple, dist: tuple | None) -> tuple:
+    """Every array one vehicle's advance works in (allocated in Python: no compiled allocator
+    to compile): rows of parameters, gains and running state, RK4 stages, controller,
+    disturbance and actuator scratch, the SO(3) stages. Reused vehicle after vehicle."""
+    e = np.empty
+    n_dist = 1 if dist is None else dist[2].shape[1]
     return (
-        np.empty(PACKED_SIZE), np.empty(PACKED_SIZE), np.empty(n_gains),  # p, pn, gn
-        np.empty(12), np.empty(4), np.empty(4), np.empty(4),  # y, w, uc, wc
-        np.empty(n_cstate), np.empty(AUX_SIZE), np.empty(M_SIZE),  # cs, ax, mt
-        np.empty(12), np.empty(4), np.empty(12), np.empty(12), np.zeros(4), np.empty(4),  # yt wt ky ya kw wa
-        np.zeros(6), np.empty(4),  # d6 (zero without disturbances), wr
-        np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3)), np.empty(12), np.empty(4), np.empty((4, 5)),  # ws wm sm u_prev r
-        np.empty(n_dist), np.empty(DIST_SCRATCH), np.empty((3, 3)),  # dp, dws, Rs
-        np.empty((4, 4)), np.empty((4, 4)), np.empty(ALLOC_SCRATCH),  # M, Minv, aws
-        np.empty(Z_SIZE), np.empty(Z_SIZE), np.empty(Z_SIZE), np.empty(Z_SIZE),  # SO(3): zs zs_t zs_a k_zs
+        e(PACKED_SIZE), e(PACKED_SIZE), e(model[2].shape[1]),  # p, pn, gains_i
+        e(12), e(4), e(4), e(4),  # y, om, u_cmd, om_cmd
+        e(run[4].shape[1]), e(AUX_SIZE), e(M_SIZE),  # cs, ax, mt
+        e(12), e(4), e(12), e(12), np.zeros(4), e(4),  # yt om_t ky ya k_om om_a
+        np.zeros(6), e(4),  # d6 (zero without disturbances), u_rot
+        e(WS_SIZE), e((WM_SIZE, 3, 3)), e(12), e(4), e((4, 5)),  # ws wm sm u_prev r
+        e(n_dist), e(DIST_SCRATCH), e((3, 3)),  # dp, dws, Rs
+        e((4, 4)), e((4, 4)), e(ALLOC_SCRATCH),  # M, Minv, aws
+        e(Z_SIZE), e(Z_SIZE), e(Z_SIZE), e(Z_SIZE),  # SO(3): zs zs_t zs_a k_zs
     )
+
+
+_LOCAL = threading.local()  # one cached scratch per calling thread for the serial path
+
+
+def _serial_scratch(run: tuple, model: tuple, dist: tuple | None) -> tuple:
+    key = (run[4].shape[1], model[2].shape[1], 1 if dist is None else dist[2].shape[1])
+    cache = getattr(_LOCAL, "scratch", None)
+    if cache is None or cache[0] != key:
+        cache = (key, make_scratch(run, model, dist))
+        _LOCAL.scratch = cache
+    return cache[1]
 
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
@@ -589,13 +590,13 @@ def run_batch(
             floor, plant)
     if work is None:
         work = n * (k1 - k0)
-    if entry is None:  # a first call of this specialization: say so if it compiles
-        ensure_compiled(_run_range, (0, n, *args), kernel_variant(dist, rotors, se3, step_fn, floor, plant))
     if work < SERIAL_WORK:  # a few milliseconds at most: no hand-off
+        scratch = _serial_scratch(run, model, dist)
         if entry is not None:
-            entry(0, n, *args)
+            entry(0, n, *args, scratch)
         else:
-            _run_range(0, n, *args)
+            ensure_compiled(_run_range, (0, n, *args, scratch), kernel_variant(dist, rotors, se3, step_fn, floor, plant))
+            _run_range(0, n, *args, scratch)
         return
     # Longer work runs off the main thread, even for one vehicle, so that Ctrl-C reaches the
     # main thread at once: it raises the cancel flag, which the loop reads between vehicles and
@@ -605,7 +606,9 @@ def run_batch(
         _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=max(workers, _threads()), thread_name_prefix="quadlaw"))
     chunks = min(n, workers * CHUNKS_PER_THREAD)
     edges = [n * c // chunks for c in range(chunks + 1)]
-    futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args) for c in range(chunks)]
+    scratches = [make_scratch(run, model, dist) for _ in range(chunks)]  # one per concurrent chunk
+    ensure_compiled(_run_range, (0, n, *args, scratches[0]), kernel_variant(dist, rotors, se3, step_fn, floor, plant))
+    futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args, scratches[c]) for c in range(chunks)]
     cancel = outcome[3]
     try:
         for f in futures:
@@ -645,10 +648,11 @@ def _log_so3(i: int, j: int, zs: np.ndarray, plant: tuple) -> None:
 
 
 def compiled_entry(*args: object) -> object | None:
-    """The compiled ``_run_range`` for ``(i0, i1, *args of run_batch)``'s types, or None
-    (not compiled yet, or numba disabled)."""
+    """The compiled ``_run_range`` for ``(i0, i1, *args of run_batch, scratch)``'s types, or
+    None (not compiled yet, or numba disabled)."""
     try:
-        types = tuple(_run_range.typeof_pyval(a) for a in (0, 0, *args))
+        run, model, dist = args[6], args[8], args[11]
+        types = tuple(_run_range.typeof_pyval(a) for a in (0, 0, *args, make_scratch(run, model, dist)))
         return _run_range.overloads[types].entry_point
     except (AttributeError, KeyError):
         return None
