@@ -10,6 +10,7 @@ Defaults come from :mod:`quadlaw.control.gains`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -22,6 +23,7 @@ from . import gains as G
 from . import layout as L
 from .families import FAMILIES
 from .inversion import AccelerationLimits
+from .families.fl import ABLATE_BITS
 from .laws import LAWS
 
 DEFAULT_ATTITUDE_DERIVATIVES = "closed-loop"
@@ -91,6 +93,7 @@ class _Cascade(CompiledController):
     attitude_derivatives: str = DEFAULT_ATTITUDE_DERIVATIVES
     filter_bandwidth: float = 40.0
     limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
+    ablate: tuple[str, ...] = ()
 
     family: ClassVar[int] = L.FAMILY_FL
     position_law: ClassVar[int] = L.LAW_PD
@@ -108,6 +111,21 @@ class _Cascade(CompiledController):
             object.__setattr__(self, "limits", AccelerationLimits(**self.limits))
         if not isinstance(self.limits, AccelerationLimits):
             raise ParameterError(f"limits must be an AccelerationLimits, got {type(self.limits).__name__}")
+        if isinstance(self.ablate, str):
+            object.__setattr__(self, "ablate", (self.ablate,))
+        object.__setattr__(self, "ablate", tuple(self.ablate))
+        unknown = [a for a in self.ablate if a not in ABLATE_BITS]
+        if unknown:
+            raise ParameterError(
+                f"ablate must name terms of eq. (11) among {', '.join(ABLATE_BITS)}, got {unknown!r}"
+            )
+        if self.ablate and self.family != L.FAMILY_FL:
+            raise ParameterError(
+                f"ablate removes terms of the exact torque map (eq. 11); {self.name} has none, got {self.ablate!r}"
+            )
+
+    def describe(self) -> str:
+        return self.name + (f" without {'+'.join(self.ablate)}" if self.ablate else "")
 
     def bandwidths(self, params: QuadParams) -> G.Bandwidths:
         return G.Bandwidths.resolve(params, self.omega_position, self.omega_attitude, self.damping)
@@ -143,6 +161,8 @@ class _Cascade(CompiledController):
             "ki": 0.0,
             "i_max": 0.0,
             "i_band": 0.0,
+            "angle_max": 0.0,
+            "ablate": sum(ABLATE_BITS[a] for a in set(self.ablate)),
         }
         for group, omega, channels in (
             ("position", bw.omega_position, L.CHANNELS[:3]),
@@ -288,17 +308,26 @@ class FeedbackLinearizationSlidingMode(_Cascade):
 
 @dataclasses.dataclass(frozen=True)
 class SmallAnglePID(_Cascade):
-    """The conventional cascade designed on the small-angle linearized model (the baseline).
+    """The conventional cascade PID designed on the small-angle linearized model (the baseline),
+    as a practitioner builds it.
 
-    Same PD gains, feedforward and limits as ``fl-pd``, plus a position integrator with its
-    zero at omega_pos / integrator_ratio and anti-windup: conditional integration (only while
-    no limit is active and ``|e| < integrator_band`` m) and a clamp ki * I_max = 0.3 g.
-    Small-angle laws phi_d = (ux s - uy c)/g, theta_d = (ux c + uy s)/g,
+    Position loops placed on the linearized model: fl-pd's hover poles plus the integrator's
+    pole at -omega_pos / integrator_ratio (:meth:`_position_pid`); fl-pd's attitude gains and
+    acceleration feedforward; no feedforward of the
+    commanded attitude's derivatives (``attitude_derivatives="zero"``); the commanded roll and
+    pitch clamped at ``angle_limit`` deg (None: no clamp; the acceleration limits of ``limits``
+    stay as well); a position integrator with its zero at omega_pos / integrator_ratio that
+    always runs (``integrator_band=None``; a number: only while ``|e| <`` that many m), with
+    clamping anti-windup: it holds while any limit (acceleration or angle) is active, and
+    ki * I_max = 0.3 g. Small-angle laws phi_d = (ux s - uy c)/g, theta_d = (ux c + uy s)/g,
     T = m (g + uz), tau = J u_eta.
     """
 
+    attitude_derivatives: str = "zero"
     integrator_ratio: float = 5.0
-    integrator_band: float = 0.1
+    integrator_band: float | None = None
+    angle_limit: float | None = 30.0  # deg
+    integrator_design: str = "poles"
 
     name: ClassVar[str] = "pid"
     family: ClassVar[int] = L.FAMILY_SMALL_ANGLE
@@ -306,32 +335,75 @@ class SmallAnglePID(_Cascade):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_positive("integrator_ratio", self.integrator_ratio)
-        check_positive("integrator_band", self.integrator_band, "m")
+        if self.integrator_design not in ("poles", "zero"):
+            raise ParameterError(f"integrator_design must be 'poles' or 'zero', got {self.integrator_design!r}")
+        if self.integrator_band is not None:
+            check_positive("integrator_band", self.integrator_band, "m")
+        if self.angle_limit is not None:
+            check_positive("angle_limit", self.angle_limit, "deg")
+            if not self.angle_limit < 90.0:
+                raise ParameterError(f"angle_limit must be < 90 deg, got {self.angle_limit}")
+
+    def _position_pid(self, params: QuadParams, omega: float) -> tuple[float, float, float]:
+        """(kp, kv, ki) of the position loops. ``integrator_design="poles"``: the closed loop
+        s^3 + kv s^2 + kp s + ki at hover has fl-pd's poles (s^2 + 2 zeta w s + w^2) and the
+        integrator's pole at -w / integrator_ratio; "zero": fl-pd's kp, kv and
+        ki = kp w / integrator_ratio (the integrator's zero near w / ratio; it moves the poles)."""
+        kp, kv = self._position_pd(params, omega)
+        p = omega / self.integrator_ratio
+        if self.integrator_design == "poles":
+            return kp + kv * p, kv + p, kp * p
+        return kp, kv, kp * p
+
+    def _channel_params(self, params: QuadParams, group: str, omega: float) -> dict[str, float]:
+        if group == "position":
+            kp, kv, _ = self._position_pid(params, omega)
+            return {"kp": kp, "kv": kv}
+        return super()._channel_params(params, group, omega)
 
     def _position_pd(self, params: QuadParams, omega: float) -> tuple[float, float]:
         return G.pd_gains(omega, self.damping)
 
     def _extra_spec(self, params: QuadParams, bw: G.Bandwidths, values: dict[str, Any]) -> None:
-        kp, _ = self._position_pd(params, bw.omega_position)
-        ki = kp * bw.omega_position / self.integrator_ratio
+        ki = self._position_pid(params, bw.omega_position)[2]
         values["ki"] = ki
         values["i_max"] = 0.3 * params.g / ki
-        values["i_band"] = self.integrator_band
+        values["i_band"] = 0.0 if self.integrator_band is None else self.integrator_band  # 0: always
+        values["angle_max"] = 0.0 if self.angle_limit is None else math.radians(self.angle_limit)
 
     def gains_table(self, params: QuadParams) -> dict[str, Any]:
         out = super().gains_table(params)
         bw = self.bandwidths(params)
-        kp, _ = self._position_pd(params, bw.omega_position)
-        out["position ki"] = round(kp * bw.omega_position / self.integrator_ratio, 6)
+        out["position ki"] = round(self._position_pid(params, bw.omega_position)[2], 6)
+        out["integrator band (m)"] = "always" if self.integrator_band is None else self.integrator_band
+        out["angle limit (deg)"] = "none" if self.angle_limit is None else self.angle_limit
         return out
+
+
+@dataclasses.dataclass(frozen=True)
+class SmallAnglePIDFeedforward(SmallAnglePID):
+    """The earlier baseline, kept for comparison: the small-angle PID with the closed-loop
+    attitude-derivative feedforward, no clamp on the commanded angles (the 45 deg acceleration
+    limit becomes up to 57 deg through the small-angle map) and an integrator that runs only
+    while |e| < 0.1 m."""
+
+    attitude_derivatives: str = DEFAULT_ATTITUDE_DERIVATIVES
+    integrator_band: float | None = 0.1
+    angle_limit: float | None = None
+    integrator_design: str = "zero"
+
+    name: ClassVar[str] = "pid-ff"
 
 
 @dataclasses.dataclass(frozen=True)
 class LQRTunedPID(SmallAnglePID):
     """The small-angle cascade with PD gains from LQR (python-control) on blocks of
     ``linearize_hover``: cost ``(e / e_max)^2 + (e' / v_max)^2 + (u / u_max)^2`` (Bryson).
+    Otherwise as ``pid`` (no derivative feedforward, angle clamp, integrator always on), with the
+    integrator added to the LQR gains (``integrator_design="zero"``).
     """
 
+    integrator_design: str = "zero"
     position_error_max: float = 0.25  # m
     velocity_error_max: float = 1.0  # m/s
     acceleration_max: float = 2.0  # m/s^2
@@ -454,6 +526,10 @@ CONTROLLERS.register(
 )
 CONTROLLERS.register("fl-smc-eq", FeedbackLinearizationSlidingModeEq, "feedback linearization + sliding mode with equivalent control")
 CONTROLLERS.register("pid", SmallAnglePID, "conventional cascade PID on the small-angle linearized model")
+CONTROLLERS.register(
+    "pid-ff", SmallAnglePIDFeedforward,
+    "small-angle PID with attitude-derivative feedforward and a band-limited integrator (the earlier baseline)",
+)
 CONTROLLERS.register("pid-lqr", LQRTunedPID, "small-angle cascade with LQR-designed gains")
 CONTROLLERS.register("se3", GeometricSE3, "geometric tracking controller on SE(3) (Lee et al. 2010)")
 

@@ -52,12 +52,14 @@ from .families.cascade import (
     G_CHAN,
     G_DERIV,
     G_FILTER_WN,
+    G_ABLATE,
+    G_ANGLE_MAX,
     G_I_BAND,
     G_I_MAX,
     G_KI,
     G_POS_LAW,
 )
-from .families.limits import LIMIT_THRUST, LIMIT_TILT, LIMIT_VERTICAL
+from .families.limits import LIMIT_ANGLE, LIMIT_THRUST, LIMIT_TILT, LIMIT_VERTICAL
 from .families.se3 import CODE as FAMILY_SE3
 from .families.se3 import G_SE3
 from .laws import CHAN_SIZE, LAW_BACKSTEPPING, LAW_PD, LAW_SMC, LAW_SMC_EQ, LAWS
@@ -77,8 +79,8 @@ __all__ = [
     "DERIV_CLOSED_LOOP", "DERIV_FILTER", "DERIV_FLAT", "DERIV_NAMES", "DERIV_ZERO",
     "FAMILIES", "FAMILY_EXTERNAL", "FAMILY_FL", "FAMILY_SE3", "FAMILY_SMALL_ANGLE",
     "G_ACCEL_MAX", "G_ATT_LAW", "G_CHAN", "G_DERIV", "G_DT", "G_FAMILY", "G_FILTER_WN",
-    "G_I_BAND", "G_I_MAX", "G_KI", "G_POS_LAW", "G_SE3", "G_SIZE", "G_TILT_MAX", "G_VERT_MIN",
+    "G_ABLATE", "G_ANGLE_MAX", "G_I_BAND", "G_I_MAX", "G_KI", "G_POS_LAW", "G_SE3", "G_SIZE", "G_TILT_MAX", "G_VERT_MIN",
     "GAINS_LAYOUTS", "HEADER", "LAWS",
     "LAW_BACKSTEPPING", "LAW_PD", "LAW_SMC", "LAW_SMC_EQ",
-    "LIMIT_THRUST", "LIMIT_TILT", "LIMIT_VERTICAL",
+    "LIMIT_ANGLE", "LIMIT_THRUST", "LIMIT_TILT", "LIMIT_VERTICAL",
 ]

@@ -33,7 +33,7 @@ from .base import (
     HEADER,
     Family,
 )
-from .limits import limit_acceleration, limit_acceleration_jet
+from .limits import LIMIT_ANGLE, limit_acceleration, limit_acceleration_jet
 
 FAMILY_FL = fl.CODE
 FAMILY_SMALL_ANGLE = small_angle.CODE
@@ -53,7 +53,9 @@ BLOCK = Layout(
         Field("filter_wn", 1, "rad/s", "bandwidth of the dirty-derivative filter"),
         Field("ki", 3, "1/s^3", "integral gains on x y z (0: none)"),
         Field("i_max", 1, "m s", "anti-windup clamp on each position-error integral"),
-        Field("i_band", 1, "m", "integrate a position error only while |e| < this"),
+        Field("i_band", 1, "m", "integrate a position error only while |e| < this (0: always)"),
+        Field("angle_max", 1, "rad", "clamp on the commanded roll and pitch (small-angle family; 0: none)"),
+        Field("ablate", 1, "", "terms of eq. (11) removed (fl family; bits ABLATE_BITS; 0: none)"),
         *(Field(c, CHAN_SIZE, "", f"{c} channel: the outer law's parameters (its PARAMS)") for c in CHANNELS),
     ],
     start=HEADER.stop,
@@ -66,6 +68,8 @@ G_FILTER_WN = BLOCK.offset("filter_wn")
 G_KI = BLOCK.offset("ki")
 G_I_MAX = BLOCK.offset("i_max")
 G_I_BAND = BLOCK.offset("i_band")
+G_ANGLE_MAX = BLOCK.offset("angle_max")
+G_ABLATE = BLOCK.offset("ablate")
 G_CHAN = BLOCK.offset("x")  # channel c's law parameters at G_CHAN + c * CHAN_SIZE
 
 STATE = Layout(
@@ -110,6 +114,12 @@ def _position_chain(
     )
     if int(gains[G_FAMILY]) == FAMILY_SMALL_ANGLE:
         phi, theta, T = small_angle.small_angle_attitude_cs(ux, uy, uz, yaw[0], yaw[1], m, g)
+        amax = gains[G_ANGLE_MAX]
+        if amax > 0.0:  # a practitioner's clamp on the commanded angles, not on the acceleration
+            if abs(phi) > amax:
+                phi, flags = math.copysign(amax, phi), flags | LIMIT_ANGLE
+            if abs(theta) > amax:
+                theta, flags = math.copysign(amax, theta), flags | LIMIT_ANGLE
     else:
         phi, theta, T = fl.invert_thrust_attitude_cs(ux, uy, uz, yaw[0], yaw[1], m, g)
     return phi, theta, T, ux, uy, uz, flags
@@ -156,10 +166,10 @@ def attitude_reference_derivatives(
     g = pn[P_G]
     psi_c = (r[3, 0], r[3, 1], r[3, 2])
     if mode == DERIV_FLAT:
-        return attitude_rates(
+        return _clamped_rates(gains, phi_c, theta_c, attitude_rates(
             family, (r[0, 2], r[0, 3], r[0, 4]), (r[1, 2], r[1, 3], r[1, 4]), (r[2, 2], r[2, 3], r[2, 4]),
             psi_c, yaw, g,
-        )
+        ))
     # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
     # axis b3 = R_WB e3, and b3' = R_WB (w_B x e3) = R_WB [q, -p, 0] with the thrust held.
     cf, sf, ct, st, cp, sp = trig
@@ -182,7 +192,22 @@ def attitude_reference_derivatives(
         else:
             uz = uj
     ux, uy, uz = limit_acceleration_jet(ux, uy, uz, g, gains[G_VERT_MIN], gains[G_TILT_MAX], gains[G_ACCEL_MAX])
-    return attitude_rates(family, ux, uy, uz, psi_c, yaw, g)
+    return _clamped_rates(gains, phi_c, theta_c, attitude_rates(family, ux, uy, uz, psi_c, yaw, g))
+
+
+@njit_borrow
+def _clamped_rates(gains: np.ndarray, phi_c: float, theta_c: float, rates):
+    """The rates with those of a commanded angle held at the small-angle family's clamp
+    (``angle_max``, 0 for every other family) set to zero: a clamped command is constant."""
+    amax = gains[G_ANGLE_MAX]
+    if not amax > 0.0 or int(gains[G_FAMILY]) != FAMILY_SMALL_ANGLE:
+        return rates
+    phid, phidd, thetad, thetadd = rates
+    if abs(phi_c) >= amax:
+        phid, phidd = 0.0, 0.0
+    if abs(theta_c) >= amax:
+        thetad, thetadd = 0.0, 0.0
+    return phid, phidd, thetad, thetadd
 
 
 @njit_borrow
@@ -215,12 +240,12 @@ def cascade_step(
     )
     # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
     # Updated after the derivatives so that they see the integral phi_c was computed with.
-    # Conditional integration: only within i_band of the reference (anti-windup on steps).
+    # Optionally also only within i_band of the reference (i_band = 0: always).
     if family == FAMILY_SMALL_ANGLE and flags == 0:
         imax, dt, band = gains[G_I_MAX], gains[G_DT], gains[G_I_BAND]
         for j in range(3):
             e = s[j] - r[j, 0]
-            if gains[G_KI + j] != 0.0 and abs(e) < band:
+            if gains[G_KI + j] != 0.0 and (band <= 0.0 or abs(e) < band):
                 cstate[C_INT + j] = min(imax, max(-imax, cstate[C_INT + j] + dt * e))
     law = int(gains[G_ATT_LAW])
     k = G_CHAN + 3 * CHAN_SIZE
@@ -230,7 +255,11 @@ def cascade_step(
     wrench[0] = T
     J = pn[P_J : P_J + 9]
     if family == FAMILY_FL:
-        fl.invert_torque_cs(s, trig, u_phi, u_theta, u_psi, J, wrench, 1)
+        ablate = int(gains[G_ABLATE])
+        if ablate == 0:
+            fl.invert_torque_cs(s, trig, u_phi, u_theta, u_psi, J, wrench, 1)
+        else:  # Remark 1's ablations: a separate kernel, so the full law stays bit for bit
+            fl.invert_torque_ablated_cs(s, trig, u_phi, u_theta, u_psi, J, wrench, 1, ablate)
     else:
         small_angle.torque_into(u_phi, u_theta, u_psi, J, wrench, 1)
     aux[AUX_PHI_C], aux[AUX_THETA_C], aux[AUX_PSI_C] = phi_c, theta_c, r[3, 0]

@@ -19,6 +19,10 @@ from .._jets import Jet, jadd, jatan2_rates, jcos_sin, jmul, jsqrt, jsub
 CODE = 0
 """Family code of the exact feedback-linearization cascade."""
 
+ABLATE_BITS = {"A": 1, "R_w": 2, "coriolis": 4}
+"""Terms of eq. (11) an ablated law drops (Remark 1): A (the Euler-rate bias, A = 0),
+R_w (the Euler-to-body map, R_w = I) and coriolis (the gyroscopic term w_B x J w_B)."""
+
 
 @njit_borrow
 def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: float, g: float):
@@ -88,3 +92,31 @@ def invert_torque_cs(
     out[k] = (wBy * hz - wBz * hy) + J[0] * v0 + J[1] * v1 + J[2] * v2
     out[k + 1] = (wBz * hx - wBx * hz) + J[3] * v0 + J[4] * v1 + J[5] * v2
     out[k + 2] = (wBx * hy - wBy * hx) + J[6] * v0 + J[7] * v1 + J[8] * v2
+
+
+@njit_borrow
+def invert_torque_ablated_cs(
+    s: np.ndarray, trig: tuple[float, float, float, float, float, float], up: float, ut: float, us: float,
+    J: np.ndarray, out: np.ndarray, k: int, ablate: int,
+):
+    """eq. (11) with the terms named by the bits ``ablate`` (:data:`ABLATE_BITS`) removed."""
+    cf, sf, ct, st = trig[0], trig[1], trig[2], trig[3]
+    wBx, wBy, wBz = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    a0, a1, a2 = _euler_rate_bias_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    if ablate & 1:
+        a0 = a1 = a2 = 0.0
+    if ablate & 2:
+        v0, v1, v2 = a0 + up, a1 + ut, a2 + us
+    else:
+        v0 = a0 + ct * up - st * cf * us
+        v1 = a1 + ut + sf * us
+        v2 = a2 + st * up + cf * ct * us
+    cx = cy = cz = 0.0
+    if not ablate & 4:
+        hx = J[0] * wBx + J[1] * wBy + J[2] * wBz
+        hy = J[3] * wBx + J[4] * wBy + J[5] * wBz
+        hz = J[6] * wBx + J[7] * wBy + J[8] * wBz
+        cx, cy, cz = wBy * hz - wBz * hy, wBz * hx - wBx * hz, wBx * hy - wBy * hx
+    out[k] = cx + J[0] * v0 + J[1] * v1 + J[2] * v2
+    out[k + 1] = cy + J[3] * v0 + J[4] * v1 + J[5] * v2
+    out[k + 2] = cz + J[6] * v0 + J[7] * v1 + J[8] * v2

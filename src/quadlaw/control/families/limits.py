@@ -12,6 +12,7 @@ from .._jets import Jet, jadd, jdiv, jmul, jscale, jsqrt, jsub
 LIMIT_VERTICAL = 1
 LIMIT_TILT = 2
 LIMIT_THRUST = 4
+LIMIT_ANGLE = 8  # the small-angle cascade's clamp on the commanded roll/pitch
 
 
 @njit_borrow
