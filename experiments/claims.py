@@ -40,6 +40,7 @@ class ClaimResult:
     numbers: dict[str, Any]  # the numbers the rule used, by label
     measured: str  # one line: what we measured
     notes: tuple[str, ...] = ()  # why, where the data can tell
+    readings: dict[str, str] = dataclasses.field(default_factory=dict)  # second readings: verdict + numbers
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -95,17 +96,27 @@ def _fmt(v: float, unit: str = "") -> str:
     return f"{v:.3g}{unit}"
 
 
+def relabel(table: pd.DataFrame, label: str, as_: str) -> pd.DataFrame:
+    """The table with ``label``'s rows standing in for ``as_``'s (whose own rows are dropped):
+    a claim's rule, unchanged, judged against a variant (a baseline variant in place of pid, the
+    paper's literal law in place of the generalised one)."""
+    t = table[table["controller"] != as_].copy()
+    t.loc[t["controller"] == label, "controller"] = as_
+    return t
+
+
 def _ratio_cases(
-    t: pd.DataFrame, experiments: list[str]
+    t: pd.DataFrame, experiments: list[str], column: str = "rmse"
 ) -> tuple[dict[str, Any], list[tuple[str, float, bool, bool]]]:
-    """Per experiment: (name, rmse_fl / rmse_pid, pid diverged, fl diverged) and the numbers."""
+    """Per experiment: (name, fl / pid of ``column``, pid diverged, fl diverged) and the numbers."""
     numbers: dict[str, Any] = {}
     cases = []
+    label = {"rmse": "RMSE", "rms_last_5s": "RMS error over the last 5 s"}.get(column, column)
     for e in experiments:
-        fl, pid = _get(t, e, FL, "rmse"), _get(t, e, PID, "rmse")
+        fl, pid = _get(t, e, FL, column), _get(t, e, PID, column)
         pdiv, fdiv = _diverged(t, e, PID), _diverged(t, e, FL)
         ratio = fl / pid if math.isfinite(fl) and math.isfinite(pid) and pid > 0 else math.nan
-        numbers[f"{e}: RMSE fl-pd / pid (m)"] = (
+        numbers[f"{e}: {label} fl-pd / pid (m)"] = (
             f"{_fmt(fl)} / {_fmt(pid)}"
             + (" (pid diverged)" if pdiv else "")
             + (" (fl-pd diverged)" if fdiv else "")
@@ -121,9 +132,9 @@ def _same_feedforward_note(t: pd.DataFrame, cases) -> list[str]:
         return []
     return [
         (
-            f"In {len(close)} case(s) fl-pd and pid are within 10 % ({', '.join(close)}): the PID baseline "
-            "shares fl-pd's PD gains and reference feedforward and differs only by the small-angle attitude "
-            "map (phi, theta = u/g, T = m(g + u_z), tau = J u_eta), an O(tilt^2) difference at small tilt."
+            f"In {len(close)} case(s) fl-pd and pid are within 10 % on RMSE ({', '.join(close)}): the PID baseline "
+            "has fl-pd's hover poles and acceleration feedforward, and at small tilt the small-angle map "
+            "(phi, theta = u/g, T = m(g + u_z), tau = J u_eta) differs from the exact one by O(tilt^2)."
         )
     ]
 
@@ -171,32 +182,75 @@ def _limit_notes(t: pd.DataFrame, experiments: list[str], controller: str) -> li
 
 
 # ----------------------------------------------------------------------------- claims
+OVERSHOOT_TOL = 1.0  # percentage points: a smaller overshoot is "better" by more than this
+
+
+def _c1_case(t: pd.DataFrame, e: str) -> tuple[int, int, float, str]:
+    """(metrics fl-pd is better on, metrics it is worse on, RMSE ratio, one-line summary) of one
+    step: overshoot (%, better by > OVERSHOOT_TOL points), 2 % settling time and RMSE (better by
+    > BETTER_TOL). A settling time that is n/a (not settled) counts as infinitely long."""
+    if _diverged(t, e, FL):
+        return 0, 3, math.nan, f"{_short(e)}: fl-pd diverged"
+    if _diverged(t, e, PID):
+        return 3, 0, math.nan, f"{_short(e)}: pid diverged"
+
+    def v(c, col):
+        x = _get(t, e, c, col)
+        return math.inf if col == "settling_time" and not math.isfinite(x) else x
+
+    better = worse = 0
+    os_f, os_p = v(FL, "overshoot"), v(PID, "overshoot")
+    if math.isfinite(os_f) and math.isfinite(os_p):
+        better += os_f < os_p - OVERSHOOT_TOL
+        worse += os_p < os_f - OVERSHOOT_TOL
+    for col in ("settling_time", "rmse"):
+        a, b = v(FL, col), v(PID, col)
+        better += (a < b * (1 - BETTER_TOL)) if math.isfinite(a) else False
+        worse += (b < a * (1 - BETTER_TOL)) if math.isfinite(b) else False
+    rf, rp = _get(t, e, FL, "rmse"), _get(t, e, PID, "rmse")
+    ratio = rf / rp if math.isfinite(rf) and math.isfinite(rp) and rp > 0 else math.nan
+    summary = (
+        f"{_short(e)}: overshoot {_fmt(os_f)} vs {_fmt(os_p)} %, settling {_fmt(v(FL, 'settling_time'))} vs "
+        f"{_fmt(v(PID, 'settling_time'))} s, RMSE ratio {_fmt(ratio)}"
+    )
+    return better, worse, ratio, summary
+
+
 def claim_c1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
-    """C1: on a small step FL+PD is slightly better than PID."""
+    """C1: on a small step FL+PD is slightly better than PID (overshoot, settling and RMSE)."""
     t = _rows(table, actuators, group="fig4")
     exps = list(dict.fromkeys(t["experiment"]))
-    numbers, cases = _ratio_cases(t, exps)
-    better = [
-        e for e, r, pdiv, fdiv in cases if not fdiv and (pdiv or (math.isfinite(r) and r < 1 - BETTER_TOL))
-    ]
-    slight = [e for e, r, *_ in cases if e in better and math.isfinite(r) and r >= SLIGHTLY]
+    cases = [(e, *_c1_case(t, e)) for e in exps]
+    numbers: dict[str, Any] = {}
+    for e, b, w, r, summary in cases:
+        for c in (FL, PID):
+            numbers[f"{e}: {c} overshoot % / settling 2 % s / RMSE m"] = (
+                "diverged" if _diverged(t, e, c) else
+                f"{_fmt(_get(t, e, c, 'overshoot'))} / {_fmt(_get(t, e, c, 'settling_time'))} / {_fmt(_get(t, e, c, 'rmse'))}"
+            )
+        numbers[f"{e}: metrics fl-pd better / worse on"] = f"{b} / {w}"
+    slight = [e for e, b, w, r, _ in cases if b >= 2 and w == 0 and (not math.isfinite(r) or r >= SLIGHTLY)]
+    better = [e for e, b, w, *_ in cases if b > w]
     if cases and len(slight) == len(cases):
         verdict = SUPPORTED
     elif better:
         verdict = MIXED
     else:
         verdict = NOT_SUPPORTED
-    notes = [] if verdict == SUPPORTED else _same_feedforward_note(t, cases)
-    notes += _step_metric_notes(t, exps)
+    rmse_cases = [(e, r, _diverged(t, e, PID), _diverged(t, e, FL)) for e, b, w, r, _ in cases]
+    notes = [] if verdict == SUPPORTED else _same_feedforward_note(t, rmse_cases)
     return ClaimResult(
         "C1",
         "Small step: feedback linearization slightly better than PID (fig. 4).",
-        f"RMSE of fl-pd / pid on every 0.5 m step (x, y, diagonal): supported if {SLIGHTLY:g} <= ratio < "
-        f"{1 - BETTER_TOL:g} in all of them; mixed if fl-pd is better (ratio < {1 - BETTER_TOL:g}) in some or "
-        f"much better (< {SLIGHTLY:g}); not supported if it is better in none.",
+        f"On every 0.5 m step (x, y, diagonal), three measures: overshoot (better = smaller by more than "
+        f"{OVERSHOOT_TOL:g} percentage point), 2 % settling time and RMSE (better = smaller by more than "
+        f"{BETTER_TOL:.0%}; not settled = infinitely long). A step supports 'slightly better' if fl-pd is better on "
+        f"at least two measures, worse on none, and its RMSE is at least {SLIGHTLY:g} x pid's (not much better). "
+        "Supported if every step does; mixed if fl-pd is better on more measures than it is worse on in some step; "
+        "not supported otherwise.",
         verdict,
         numbers,
-        "RMSE ratio fl-pd/pid: " + ", ".join(f"{_short(e)} {_fmt(r)}" for e, r, *_ in cases),
+        "; ".join(summary for *_, summary in cases),
         tuple(notes),
     )
 
@@ -215,7 +269,7 @@ def claim_c2(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
         verdict = NOT_SUPPORTED
     notes = []
     if verdict != SUPPORTED:
-        notes += _same_feedforward_note(t, cases) + _limit_notes(t, exps, FL)
+        notes += _limit_notes(t, exps, FL)
     for e, r, pdiv, fdiv in cases:
         if pdiv:
             notes.append(_divergence_note(t, e, PID))
@@ -300,50 +354,61 @@ def claim_c3(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     )
 
 
+def _c4_judge(cs, cl) -> str:
+    small_ok = [e for e, r, pdiv, fdiv in cs if not fdiv and (pdiv or (math.isfinite(r) and r <= SIMILAR_HIGH))]
+    large_ok = [e for e, r, pdiv, fdiv in cl if not fdiv and (pdiv or (math.isfinite(r) and r <= MUCH))]
+    if cs and cl and len(small_ok) == len(cs) and len(large_ok) == len(cl):
+        return SUPPORTED
+    return MIXED if small_ok or large_ok else NOT_SUPPORTED
+
+
+def _c4_line(cs, cl) -> str:
+    return (
+        "small: " + ", ".join(f"{_short(e)} {_fmt(r)}" for e, r, *_ in cs)
+        + "; large: "
+        + ", ".join(f"{_short(e)} " + ("pid diverged" if pdiv else _fmt(r)) + (" (fl-pd diverged)" if fdiv else "")
+                    for e, r, pdiv, fdiv in cl)
+    )
+
+
 def claim_c4(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     """C4: sinusoid/circle similar (or slightly better) when small, much better with FL when large."""
     t = _rows(table, actuators, group="fig6")
     small = list(dict.fromkeys(t[t["scale"] == "small"]["experiment"]))
     large = list(dict.fromkeys(t[t["scale"] == "large"]["experiment"]))
-    n_s, cs = _ratio_cases(t, small)
-    n_l, cl = _ratio_cases(t, large)
-    small_ok = [
-        e for e, r, pdiv, fdiv in cs if not fdiv and (pdiv or (math.isfinite(r) and r <= SIMILAR_HIGH))
-    ]
-    large_ok = [e for e, r, pdiv, fdiv in cl if not fdiv and (pdiv or (math.isfinite(r) and r <= MUCH))]
-    s_all = bool(cs) and len(small_ok) == len(cs)
-    l_all = bool(cl) and len(large_ok) == len(cl)
-    if s_all and l_all:
-        verdict = SUPPORTED
-    elif small_ok or large_ok:
-        verdict = MIXED
-    else:
-        verdict = NOT_SUPPORTED
+    limit = list(dict.fromkeys(t[t["scale"] == "limit"]["experiment"]))
+    n_s, cs = _ratio_cases(t, small, "rms_last_5s")
+    n_l, cl = _ratio_cases(t, large, "rms_last_5s")
+    verdict = _c4_judge(cs, cl)
+    _, cs_w = _ratio_cases(t, small)
+    _, cl_w = _ratio_cases(t, large)
+    whole = _c4_judge(cs_w, cl_w)
     notes = []
     for e, r, pdiv, fdiv in cl:
-        if e not in large_ok:
+        if not pdiv and not (math.isfinite(r) and r <= MUCH):
             notes += _limit_notes(t, [e], FL)
-            fl_last, pid_last = _get(t, e, FL, "rms_last_5s"), _get(t, e, PID, "rms_last_5s")
-            if math.isfinite(fl_last) and math.isfinite(pid_last):
-                notes.append(
-                    f"{e}: over the last 5 s the RMS error is fl-pd {fl_last:.3g} m vs pid {pid_last:.3g} m "
-                    "(the whole-run RMSE also contains the start from rest while the reference moves)."
-                )
         if pdiv:
             notes.append(_divergence_note(t, e, PID))
+    for e in limit:
+        fl_last, pid_last = _get(t, e, FL, "rms_last_5s"), _get(t, e, PID, "rms_last_5s")
+        notes.append(
+            f"Limit case {e} (not scored: the 1 g circle needs exactly the 45 deg tilt limit, no margin): "
+            f"fl-pd {'diverged' if _diverged(t, e, FL) else f'RMS last 5 s {_fmt(fl_last)} m'}, "
+            f"pid {'diverged' if _diverged(t, e, PID) else f'RMS last 5 s {_fmt(pid_last)} m'}."
+        )
     return ClaimResult(
         "C4",
         "Sinusoid/circle: similar or slightly better when small, much better with FL when large (fig. 6).",
-        f"Small cases (0.02 g): RMSE fl-pd / pid <= {SIMILAR_HIGH:g} (similar or better). Large cases (0.2 g and "
-        f"1 g): pid diverges or the ratio <= {MUCH:g}; fl-pd must not diverge. Supported if every case holds, "
-        "mixed if some do, not supported if none.",
+        f"Steady state: RMS error over the last {D.STEADY_WINDOW:g} s. Small cases (0.02 g): fl-pd / pid <= "
+        f"{SIMILAR_HIGH:g} (similar or better). Large cases (0.2 g, 1 g sinusoid, 0.9 g circle): pid diverges or "
+        f"the ratio <= {MUCH:g}; fl-pd must not diverge. Supported if every case holds, mixed if some do, not "
+        "supported if none. Second reading: the same rule on the whole-run RMSE, start from rest included. The "
+        "1 g circle is a stated limit case, reported and not scored.",
         verdict,
-        {**n_s, **n_l},
-        "small: "
-        + ", ".join(f"{_short(e)} {_fmt(r)}" for e, r, *_ in cs)
-        + "; large: "
-        + ", ".join(f"{_short(e)} " + ("pid diverged" if pdiv else _fmt(r)) for e, r, pdiv, _ in cl),
+        {**n_s, **n_l, **_ratio_cases(t, small + large)[0]},
+        _c4_line(cs, cl),
         tuple(notes),
+        {"whole-run RMSE (start from rest included)": f"{whole}: {_c4_line(cs_w, cl_w)}"},
     )
 
 
@@ -407,47 +472,176 @@ def claim_c5(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     )
 
 
-def claim_c6(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
-    """C6 (fig. 8): backstepping has the better transient, sliding mode the better steady state."""
-    t = _rows(table, actuators)
-    e = D.FIG8_MAIN
-
+def _c6_judge(t: pd.DataFrame, e: str, suffix: str) -> tuple[str, str, dict[str, Any]]:
     def val(c: str, col: str) -> float:
-        return math.inf if _diverged(t, e, c) else _get(t, e, c, col)
+        return math.inf if _diverged(t, e, c) else _get(t, e, c, col + suffix)
 
     bs_tr, smc_tr = val(BS, "iae_first_3s"), val(SMC, "iae_first_3s")
     bs_ss, smc_ss = val(BS, "rms_last_5s"), val(SMC, "rms_last_5s")
     transient = (bs_tr < smc_tr * (1 - BETTER_TOL)) if math.isfinite(bs_tr) else False
     steady = (smc_ss < bs_ss * (1 - BETTER_TOL)) if math.isfinite(smc_ss) else False
     verdict = SUPPORTED if transient and steady else MIXED if transient or steady else NOT_SUPPORTED
+    what = "z" if suffix else "3-D"
     numbers = {
-        "IAE over [0, 3] s, fl-backstepping / fl-smc (m s)": f"{_fmt(bs_tr)} / {_fmt(smc_tr)}",
-        "RMS error over the last 5 s, fl-backstepping / fl-smc (m)": f"{_fmt(bs_ss)} / {_fmt(smc_ss)}",
-        "fl-smc-eq IAE [0, 3] s / RMS last 5 s": f"{_fmt(val('fl-smc-eq', 'iae_first_3s'))} / {_fmt(val('fl-smc-eq', 'rms_last_5s'))}",
-        "chattering fl-backstepping / fl-smc / fl-smc-eq (N/s + N m/s)": f"{_fmt(val(BS, 'chattering'))} / {_fmt(val(SMC, 'chattering'))} / {_fmt(val('fl-smc-eq', 'chattering'))}",
+        f"{what}: IAE over [0, 3] s, fl-backstepping / fl-smc (m s)": f"{_fmt(bs_tr)} / {_fmt(smc_tr)}",
+        f"{what}: RMS error over the last 5 s, fl-backstepping / fl-smc (m)": f"{_fmt(bs_ss)} / {_fmt(smc_ss)}",
+        f"{what}: fl-smc-eq IAE [0, 3] s / RMS last 5 s": f"{_fmt(val('fl-smc-eq', 'iae_first_3s'))} / {_fmt(val('fl-smc-eq', 'rms_last_5s'))}",
     }
+    line = (
+        f"{what}: IAE 0-3 s backstepping {_fmt(bs_tr)} vs smc {_fmt(smc_tr)} m s; RMS last 5 s backstepping "
+        f"{_fmt(bs_ss)} vs smc {_fmt(smc_ss)} m"
+    )
+    return verdict, line, numbers
+
+
+def claim_c6(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """C6 (fig. 8): backstepping has the better transient, sliding mode the better steady state."""
+    t = _rows(table, actuators)
+    e = D.FIG8_MAIN
+    verdict, line, numbers = _c6_judge(t, e, "_z")
+    v3, line3, n3 = _c6_judge(t, e, "")
+    numbers.update(n3)
+
+    def val(c: str, col: str) -> float:
+        return math.inf if _diverged(t, e, c) else _get(t, e, c, col)
+
+    numbers["chattering fl-backstepping / fl-smc / fl-smc-eq (N/s + N m/s)"] = (
+        f"{_fmt(val(BS, 'chattering'))} / {_fmt(val(SMC, 'chattering'))} / {_fmt(val('fl-smc-eq', 'chattering'))}"
+    )
     notes = []
-    if not transient:
-        notes.append("fl-smc's transient is not worse than backstepping's by this measure.")
-    if not steady:
-        notes.append("fl-smc's steady-state error is not smaller than backstepping's by this measure.")
+    if verdict != v3:
+        notes.append(
+            f"On the 3-D error the verdict is {v3}: it adds the x channel, where the paper's sliding mode (no "
+            "feedforward of the reference acceleration) catches up with the moving x reference; the disturbance "
+            "enters z only, and z is what fig. 8 plots."
+        )
     return ClaimResult(
         "C6",
         "Fig. 8: backstepping has the better transient, sliding mode the better steady state.",
-        f"Case {e}: transient = IAE of |e| over the first {D.TRANSIENT_WINDOW:g} s, steady state = RMS |e| over "
-        f"the last {D.STEADY_WINDOW:g} s (a diverged run counts as infinitely bad). 'Better' = smaller by more "
-        f"than {BETTER_TOL:.0%}. Supported if both hold, mixed if one does, not supported if neither.",
+        f"Case {e}, scored on z, the channel the disturbance enters (and, as a second reading, on the 3-D "
+        f"error): transient = IAE of |e| over the first {D.TRANSIENT_WINDOW:g} s, steady state = RMS |e| over the "
+        f"last {D.STEADY_WINDOW:g} s (a diverged run counts as infinitely bad). 'Better' = smaller by more than "
+        f"{BETTER_TOL:.0%}. Supported if both hold, mixed if one does, not supported if neither.",
         verdict,
         numbers,
-        f"IAE 0-3 s: backstepping {_fmt(bs_tr)} vs smc {_fmt(smc_tr)} m s; RMS last 5 s: backstepping "
-        f"{_fmt(bs_ss)} vs smc {_fmt(smc_ss)} m",
+        line,
         tuple(notes),
+        {"3-D error": f"{v3}: {line3}"},
     )
 
 
-CLAIMS: tuple[Callable[..., ClaimResult], ...] = (claim_c1, claim_c2, claim_c3, claim_c4, claim_c5, claim_c6)
+FL_LAWS = ("fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq")
+FAIL_RATIO = 2.0  # "fails": diverges, or a steady error more than 2x the best FL law's ...
+FAIL_FLOOR = 0.05  # m ... and above 5 cm
+
+
+def claim_c7(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """C7 (abstract, conclusion): the linearised-model PID fails even for small disturbances and
+    parametric variations."""
+    t = _rows(table, actuators)
+    cases = [e for e in ("wind_dryden_hover", "mismatch_step") if e in set(t["experiment"])]
+    numbers: dict[str, Any] = {}
+    fails, worse, parts = [], [], []
+    for e in cases:
+        col = "rms_last_5s" if math.isfinite(_get(t, e, FL, "rms_last_5s")) else "rmse"
+        best_c, best = min(
+            ((c, _get(t, e, c, col)) for c in FL_LAWS if math.isfinite(_get(t, e, c, col))),
+            key=lambda kv: kv[1], default=("", math.nan),
+        )
+        pid = _get(t, e, PID, col)
+        pdiv = _diverged(t, e, PID)
+        numbers[f"{e}: {col} pid / fl-pd / best FL law (m)"] = (
+            f"{'diverged' if pdiv else _fmt(pid)} / {_fmt(_get(t, e, FL, col))} / {_fmt(best)} ({best_c})"
+        )
+        if pdiv or (math.isfinite(pid) and math.isfinite(best) and pid > FAIL_RATIO * best and pid > FAIL_FLOOR):
+            fails.append(e)
+        if pdiv or _better(best, pid):
+            worse.append(e)
+        parts.append(f"{e}: pid " + ("diverged" if pdiv else f"{_fmt(pid)} m") + f" vs best FL {_fmt(best)} m ({best_c}, {col})")
+    if cases and len(fails) == len(cases):
+        verdict = SUPPORTED
+    elif fails or (cases and len(worse) == len(cases)):
+        verdict = MIXED
+    else:
+        verdict = NOT_SUPPORTED
+    return ClaimResult(
+        "C7",
+        "Abstract and conclusion: a linearised-model controller fails even for small disturbances and "
+        "parametric variations.",
+        f"Cases: hover in Dryden wind (5 m/s mean) and a step to (2, 0, 1) m with 30 % mass and inertia mismatch. "
+        f"Error: RMS over the last {D.STEADY_WINDOW:g} s (whole-run RMSE if the run is shorter). pid 'fails' if it "
+        f"diverges or its error is more than {FAIL_RATIO:g} x the best feedback-linearization law's and above "
+        f"{FAIL_FLOOR * 100:g} cm. Supported if it fails in both; mixed if it fails in one or is worse (by > 1 %) in "
+        "both; not supported otherwise.",
+        verdict,
+        numbers,
+        "; ".join(parts),
+    )
+
+
+def claim_r1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
+    """Remark 1: ignoring A, taking R_w = I or dropping the Coriolis term severely limits performance."""
+    t = _rows(table, actuators, group="ablation")
+    exps = list(dict.fromkeys(t["experiment"]))
+    numbers: dict[str, Any] = {}
+    severe: dict[str, list[str]] = {a: [] for a in D.ABLATIONS}
+    changed: dict[str, list[str]] = {a: [] for a in D.ABLATIONS}
+    for e in exps:
+        full = _get(t, e, FL, "rmse")
+        for a in D.ABLATIONS:
+            r = _get(t, e, a, "rmse")
+            div = _diverged(t, e, a)
+            ratio = r / full if math.isfinite(r) and math.isfinite(full) and full > 0 else math.nan
+            numbers[f"{e}: RMSE {a} / fl-pd"] = "diverged" if div else _fmt(ratio)
+            if div or (math.isfinite(ratio) and ratio >= 2.0):
+                severe[a].append(e)
+            if div or (math.isfinite(ratio) and abs(ratio - 1.0) > 0.1):
+                changed[a].append(e)
+    present = [a for a in D.ABLATIONS if not t[t["controller"] == a].empty]
+    if present and all(severe[a] for a in present):
+        verdict = SUPPORTED
+    elif any(severe[a] or changed[a] for a in present):
+        verdict = MIXED
+    else:
+        verdict = NOT_SUPPORTED
+    return ClaimResult(
+        "R1",
+        "Remark 1: ignoring A, taking R_w = I or ignoring the Coriolis term severely limits performance.",
+        "fl-pd against fl-pd with one term of eq. (11) removed, on a 5 m diagonal step, the same step with a 90 deg "
+        "yaw turn, a yawed 0.72 g circle and a 0.64 g figure-eight (not the x-step, where the terms vanish). "
+        "'Severe' = the ablated law diverges or its RMSE is >= 2x the full law's. Supported if every ablation is "
+        "severe on some manoeuvre; mixed if some ablation changes the RMSE by more than 10 %; not supported otherwise.",
+        verdict,
+        numbers,
+        "; ".join(f"{a}: severe on {len(severe[a])}, changed > 10 % on {len(changed[a])} of {len(exps)}" for a in present)
+        or "not flown",
+    )
+
+
+CLAIMS: tuple[Callable[..., ClaimResult], ...] = (
+    claim_c1, claim_c2, claim_c3, claim_c4, claim_c5, claim_c6, claim_c7, claim_r1,
+)
 
 
 def evaluate_all(table: pd.DataFrame, actuators: str = "ideal") -> list[ClaimResult]:
     """Every claim's result for one actuator model."""
     return [c(table, actuators) for c in CLAIMS]
+
+
+def sensitivity(table: pd.DataFrame, actuators: str = "ideal") -> dict[str, dict[str, str]]:
+    """Per claim, its verdict with each baseline variant in place of pid (where it was flown),
+    and with the paper's literal laws in place of the generalised ones (C5, C6)."""
+    out: dict[str, dict[str, str]] = {}
+    flown = set(table[table["actuators"] == actuators]["controller"])
+    for fn in CLAIMS:
+        res = fn(table, actuators)
+        row: dict[str, str] = {}
+        if res.claim != "R1":
+            for v in D.BASELINE_VARIANTS:
+                if v in flown:
+                    row[v] = fn(relabel(table, v, PID), actuators).verdict
+        for lit, gen in D.LITERAL_SWAPS.get(res.claim, ()):
+            if lit in flown and gen in flown:
+                row[f"{lit} as {gen}"] = fn(relabel(table, lit, gen), actuators).verdict
+        out[res.claim] = row
+    return out

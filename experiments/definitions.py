@@ -29,6 +29,49 @@ SEED = 20240607  # root of the per-experiment seeds (only the wind is random)
 ALL_CONTROLLERS = ("pid", "fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq", "pid-lqr", "se3")
 QUICK_CONTROLLERS = ("pid", "fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq")
 
+# Controllers flown under a label of their own: a registered name and its keywords. The
+# baseline's variants (each claim is judged again with each in place of pid), the paper's
+# literal backstepping law, and Remark 1's ablations of eq. (11).
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "pid-ff": ("pid-ff", {}),  # the earlier baseline: closed-loop derivative feedforward, no clamp, band
+    "pid-ff-zero": ("pid-ff", {"attitude_derivatives": "zero"}),  # ... without the feedforward
+    "pid-noclamp": ("pid", {"angle_limit": None}),  # pid without the 30 deg clamp
+    "pid-band": ("pid", {"integrator_band": 0.1}),  # pid integrating only while |e| < 0.1 m
+    "fl-backstepping-c1": ("fl-backstepping", {"c": 1.0}),  # the paper's rho(e1) = -e1
+    "fl-pd-noA": ("fl-pd", {"ablate": ("A",)}),
+    "fl-pd-noRw": ("fl-pd", {"ablate": ("R_w",)}),
+    "fl-pd-nocoriolis": ("fl-pd", {"ablate": ("coriolis",)}),
+}
+BASELINE = "pid"
+BASELINE_VARIANTS = ("pid-ff", "pid-ff-zero", "pid-noclamp", "pid-band")
+# Per claim, (flown label, stands in for): the paper's literal backstepping (c = 1) in place of
+# the generalised one, and the generalised sliding mode (equivalent control) in place of the
+# printed law that C6 scores.
+LITERAL_SWAPS = {
+    "C5": (("fl-backstepping-c1", "fl-backstepping"),),
+    "C6": (("fl-backstepping-c1", "fl-backstepping"), ("fl-smc-eq", "fl-smc")),
+}
+ABLATIONS = ("fl-pd-noA", "fl-pd-noRw", "fl-pd-nocoriolis")
+IDEAL_ONLY = BASELINE_VARIANTS + ABLATIONS  # flown with the paper's ideal actuators only
+
+
+def registry_name(label: str) -> str:
+    """The registered controller a label flies."""
+    return VARIANTS[label][0] if label in VARIANTS else label
+
+
+# What --quick leaves out, by claim: its verdict there is not the paper's verdict.
+QUICK_CANNOT_JUDGE = {
+    "C1": "no diagonal step (x and y only)",
+    "C2": "no diagonal step (x and y only), 6 s runs",
+    "C3": "a coarse step sweep (sizes x4, one bisection round)",
+    "C4": "three of the six tracking cases; 12 s runs (the last-5 s window starts at 7 s)",
+    "C5": "20 s of the disturbed sinusoid (two reference periods), no sin(t) case",
+    "C6": "20 s of the disturbed sinusoid, no sin(t) case",
+    "C7": "a 4 s wind run (no last-5 s window) and a 6 s mismatch step",
+    "sensitivity": "no baseline variants, literal laws or ablations are flown",
+}
+
 SMALL_STEP = 0.5  # m (fig. 4)
 LARGE_STEP = 5.0  # m (fig. 5)
 DIRECTIONS = {
@@ -232,6 +275,7 @@ def _steps(
 
 def _fig6(controllers: tuple[str, ...], duration: float, keys: tuple[str, ...] | None) -> list[Experiment]:
     f_1g = math.sqrt(G / 5.0) / (2 * math.pi)  # r w^2 = g at r = 5 m
+    f_09g = math.sqrt(0.9 * G / 5.0) / (2 * math.pi)  # 0.9 g: inside the 45 deg tilt limit
     f_sin_1g = math.sqrt(G / 0.5) / (2 * math.pi)  # A w^2 = g at A = 0.5 m
     cases = [
         (
@@ -264,8 +308,15 @@ def _fig6(controllers: tuple[str, ...], duration: float, keys: tuple[str, ...] |
         ),
         (
             "circle_large",
-            f"circle r = 5 m, {f_1g:.3g} Hz (1 g)",
+            f"circle r = 5 m, {f_09g:.3g} Hz (0.9 g)",
             "large",
+            refs.Circle(radius=5.0, frequency=f_09g),
+            "xy",
+        ),
+        (  # exactly on the 45 deg tilt limit: no margin left for any law; reported, not scored
+            "circle_1g",
+            f"circle r = 5 m, {f_1g:.3g} Hz (1 g, limit case)",
+            "limit",
             refs.Circle(radius=5.0, frequency=f_1g),
             "xy",
         ),
@@ -326,21 +377,24 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
     # before) sees the steady periodic error, not the slow start of pid's integrator.
     dist_t = 20.0 if quick else 60.0
     pair = ("pid", "fl-pd")
+    variants = () if quick else BASELINE_VARIANTS
+    every_v = every + variants
     directions = ("x", "y") if quick else tuple(DIRECTIONS)
     fig6_keys = ("sin_small", "sin_large_frequency", "circle_large") if quick else None
+    literal_bs = () if quick else ("fl-backstepping-c1",)
     out: list[Experiment] = []
-    out += _steps("fig4", SMALL_STEP, pair if quick else every, step_t, "small", directions)
-    out += _steps("fig5", LARGE_STEP, pair if quick else every, step_t, "large", directions)
-    out += _fig6(pair if quick else every, track_t, fig6_keys)
-    out += _disturbed("fig7", ("pid", "fl-backstepping"), dist_t, not quick)
-    out += _disturbed("fig8", ("fl-backstepping", "fl-smc", "fl-smc-eq"), dist_t, not quick)
+    out += _steps("fig4", SMALL_STEP, pair if quick else every_v, step_t, "small", directions)
+    out += _steps("fig5", LARGE_STEP, pair if quick else every_v, step_t, "large", directions)
+    out += _fig6(pair if quick else every_v, track_t, fig6_keys)
+    out += _disturbed("fig7", ("pid", "fl-backstepping", *literal_bs, *variants), dist_t, not quick)
+    out += _disturbed("fig8", ("fl-backstepping", *literal_bs, "fl-smc", "fl-smc-eq"), dist_t, not quick)
     out.append(
         Experiment(
             name="wind_dryden_hover",
             group="wind",
             case="hover, Dryden wind 5 m/s along x, Delta = 3 sigma",
             reference=refs.Hover(),
-            controllers=every,
+            controllers=every_v,
             disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
             duration=4.0 if quick else 20.0,
             plot="error",
@@ -367,14 +421,43 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
             group="mismatch",
             case="step to (2, 0, 1) m, plant mass and inertia x 1.3",
             reference=refs.Step(end=(2.0, 0.0, 1.0)),
-            controllers=every,
+            controllers=every_v,
             duration=step_t,
             plot="error",
             mass_factor=1.3,
             inertia_factor=1.3,
         )
     )
+    if not quick:
+        out += ablation_experiments()
     return out
+
+
+def ablation_experiments() -> list[Experiment]:
+    """Remark 1: fl-pd against fl-pd with one term of eq. (11) removed, on manoeuvres that move
+    more than one Euler angle (on an x-step only theta moves and the three terms vanish)."""
+    ctrls = ("fl-pd", *ABLATIONS)
+    d = DIRECTIONS["diagonal"]
+    cases = [
+        ("ablation_diagonal_5m", "5 m diagonal step", refs.Step(end=(5 * d[0], 5 * d[1], 0.0)), 10.0),
+        (
+            "ablation_diagonal_yaw",
+            "5 m diagonal step with a 90 deg yaw turn",
+            refs.Step(end=(5 * d[0], 5 * d[1], 0.0), yaw=0.0, yaw_end=math.pi / 2),
+            10.0,
+        ),
+        ("ablation_circle_yaw", "circle r = 2 m, 0.3 Hz (0.72 g), yaw 60 deg", refs.Circle(radius=2.0, frequency=0.3, yaw=math.pi / 3), 20.0),
+        (
+            "ablation_figure_eight",
+            "figure-eight 4 x 1 m, 0.2 Hz (peaks 0.64 g in x and in y)",
+            refs.FigureEight(amplitude_x=4.0, amplitude_y=1.0, frequency=0.2),
+            20.0,
+        ),
+    ]
+    return [
+        Experiment(name=n, group="ablation", case=c, reference=r, controllers=ctrls, duration=t, plot="error")
+        for n, c, r, t in cases
+    ]
 
 
 def paper_sweep(quick: bool = False) -> Sweep:
@@ -383,4 +466,4 @@ def paper_sweep(quick: bool = False) -> Sweep:
         return Sweep(
             "sweep_x", DIRECTIONS["x"], ("pid", "fl-pd"), ratio=4.0, bisect_rounds=1, bisect_points=3
         )
-    return Sweep("sweep_x", DIRECTIONS["x"], ALL_CONTROLLERS)
+    return Sweep("sweep_x", DIRECTIONS["x"], ALL_CONTROLLERS + BASELINE_VARIANTS)

@@ -38,6 +38,14 @@ def read_metrics(path: Path) -> pd.DataFrame:
     return pd.read_csv(path, na_values=["n/a"], keep_default_na=False)
 
 
+def linear_analyses(labels):
+    """hover_analysis of each controller (and of the baseline's variants)."""
+    from quadlaw.control.linear import hover_analysis
+
+    p = R.vehicle()
+    return [hover_analysis(R.make_controller(c, None), p, c) for c in labels]
+
+
 def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     """Regenerate everything into ``out_dir``; returns the path of REPORT.md.
 
@@ -90,8 +98,16 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
 
     ideal = C.evaluate_all(table, "ideal")
     rotors = C.evaluate_all(table, "rotors")
+    sens = C.sensitivity(table, "ideal")
+    analyses = linear_analyses(D.ALL_CONTROLLERS if not quick else D.QUICK_CONTROLLERS)
+    if quick:
+        say("[yellow]--quick cannot judge these verdicts (run the full `quadlaw paper`):")
+        for k, v in D.QUICK_CANNOT_JUDGE.items():
+            say(f"[yellow]  {k}: {v}")
     elapsed = time.perf_counter() - t0
-    text = build_report(out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes)
+    text = build_report(
+        out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses
+    )
     report = write_text_atomic(out_dir / "REPORT.md", text)
     say(f"[bold green]wrote {report}[/] in {elapsed:.1f} s")
     return report

@@ -46,6 +46,150 @@ def errata_link(out_dir: Path) -> str:
     return "the errata (`errata.md` next to the paper)"
 
 
+# The verdicts of `quadlaw paper` (full) before the conventional baseline and the rules of this
+# report (main at a717250: pid = today's pid-ff, C1 on RMSE alone, C4 on whole-run RMSE with
+# the 1 g circle scored, C6 on the 3-D error), ideal / rotors. Kept here as data for the note.
+VERDICTS_BEFORE = {
+    "C1": ("not supported", "not supported"),
+    "C2": ("mixed", "supported"),
+    "C3": ("supported", "supported"),
+    "C4": ("mixed", "mixed"),
+    "C5": ("mixed", "mixed"),
+    "C6": ("supported", "supported"),
+}
+
+
+def _sensitivity_section(sens: dict[str, dict[str, str]], ideal: Sequence[ClaimResult]) -> list[str]:
+    cols = list(dict.fromkeys(k for row in sens.values() for k in row))
+    if not cols:
+        return []
+    rows = [
+        {"claim": a.claim, "verdict against pid": a.verdict, **{c: sens.get(a.claim, {}).get(c, "") for c in cols}}
+        for a in ideal
+    ]
+    return [
+        "### Sensitivity of every verdict (ideal actuators)",
+        "",
+        (
+            "The same rule with a variant standing in for `pid` (the baseline) or for a generalised law. "
+            "`pid-ff`: the earlier baseline (closed-loop attitude-derivative feedforward, no clamp on the "
+            "commanded angles, integrator only while |e| < 0.1 m, fl-pd's PD gains); `pid-ff-zero`: the same "
+            "without the derivative feedforward; `pid-noclamp`: pid without its 30 deg clamp; `pid-band`: pid "
+            "integrating only while |e| < 0.1 m. Literal laws: `fl-backstepping-c1` is the paper's own "
+            "backstepping (rho(e1) = -e1, c = 1) in place of the generalised one (c = 3.5 / 13.5); "
+            "`fl-smc-eq as fl-smc` puts the generalised sliding mode (equivalent control) where C6 scores the "
+            "printed law. An empty cell: the variant was not flown for that claim."
+        ),
+        "",
+        markdown_table(rows),
+        "",
+    ]
+
+
+def _linear_section(analyses) -> list[str]:
+    if not analyses:
+        return []
+    rows = []
+    for a in analyses:
+        row: dict[str, Any] = {
+            "controller": a.controller,
+            "stable": "yes" if a.stable else "no",
+            "slowest pole (rad/s)": f"{a.slowest_pole.real:.3g}{a.slowest_pole.imag:+.3g}j",
+            "fastest pole (rad/s)": f"{min(p.real for p in a.poles):.4g}",
+        }
+        for m in a.loops:
+            if m.loop == "tau_y":
+                continue  # the same as tau_x on the symmetric preset
+            row[f"{m.loop}: GM / PM (deg) / w_c (rad/s) / delay margin (ms)"] = (
+                f"{_gm(m.gain_margin)} / {m.phase_margin:.3g} / {m.w_gain:.3g} / {1e3 * m.delay_margin:.3g}"
+            )
+        rows.append(row)
+    return [
+        "## Linear analysis at hover",
+        "",
+        (
+            "`quadlaw.control.linear.hover_analysis` (python-control): the plant is `linearize_hover` (the paper's "
+            "PID is designed on it), the controller linearised by central differences of its compiled output "
+            "(derivative feedforward included; pid's integrals as states). Each loop is broken at a plant input "
+            "(thrust T, torques tau_x, tau_z; tau_y equals tau_x) with the others closed. GM is the factor at the "
+            "phase crossover python-control reports: below 1 the cascade is conditionally stable and goes unstable "
+            "when that loop's gain drops to the fraction shown. Delay margin = PM / w_c. Ideal actuators, continuous "
+            "time: the 20 ms motor lag of the rotor model and the 1 ms sampling eat into these delay margins."
+        ),
+        "",
+        markdown_table(rows),
+        "",
+    ]
+
+
+def _gm(v: float) -> str:
+    return "inf" if not math.isfinite(v) else f"{v:.3g}"
+
+
+def _ablation_section(table: pd.DataFrame) -> list[str]:
+    t = table[(table["group"] == "ablation") & (table["actuators"] == "ideal")]
+    if t.empty:
+        return []
+    rows = []
+    for e in dict.fromkeys(t["experiment"]):
+        row: dict[str, Any] = {"manoeuvre": str(t[t.experiment == e].iloc[0]["case"])}
+        for c in ("fl-pd", *D.ABLATIONS):
+            r = t[(t.experiment == e) & (t.controller == c)]
+            if r.empty:
+                continue
+            r = r.iloc[0]
+            row[f"{c} RMSE / max error (m)"] = (
+                "diverged" if _truthy(r["diverged"]) else f"{_f(r['rmse']):.4g} / {_f(r['max_error']):.3g}"
+            )
+        rows.append(row)
+    return [
+        "### Ablations of eq. (11) (Remark 1)",
+        "",
+        "fl-pd with one term of the torque map removed (`ablate=`), ideal actuators; the RMSE is over the whole run.",
+        "",
+        markdown_table(rows),
+        "",
+    ]
+
+
+def _quick_section(quick: bool) -> list[str]:
+    if not quick:
+        return []
+    return [
+        "## What --quick cannot judge",
+        "",
+        (
+            "Quick mode flies a subset at a smaller size; its verdicts below are not the paper's verdicts. "
+            "Run `quadlaw paper` (full) to judge these:"
+        ),
+        "",
+    ] + [f"- **{k}**: {v}" for k, v in D.QUICK_CANNOT_JUDGE.items()] + [""]
+
+
+def _closing_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult], quick: bool) -> list[str]:
+    rows = [
+        {
+            "claim": a.claim,
+            "before (ideal / rotors)": " / ".join(VERDICTS_BEFORE.get(a.claim, ("new", "new"))),
+            "now (ideal / rotors)": f"{a.verdict} / {b.verdict}",
+        }
+        for a, b in zip(ideal, rotors)
+    ]
+    return [
+        "## Closing note: verdicts before and after the conventional baseline",
+        "",
+        (
+            "Before: the full run on main at a717250, with the earlier baseline (now `pid-ff`) and the earlier "
+            "rules (C1 on RMSE alone, C4 on the whole-run RMSE with the 1 g circle scored, C6 on the 3-D error). "
+            "Now: the conventional `pid` and the rules above."
+            + (" This is a quick run: compare with a full run." if quick else "")
+        ),
+        "",
+        markdown_table(rows),
+        "",
+    ]
+
+
 def _claims_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult]) -> list[str]:
     rows = [
         {
@@ -73,9 +217,14 @@ def _claims_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult])
         keys = list(dict.fromkeys(list(a.numbers) + list(b.numbers)))
         out.append(
             markdown_table(
-                [{"number": k, "ideal": a.numbers.get(k), "rotors": b.numbers.get(k)} for k in keys]
+                [{"number": k, "ideal": a.numbers.get(k), "rotors": b.numbers.get(k)} for k in keys],
+                columns=["number", "ideal", "rotors"],
             )
         )
+        if a.readings:
+            out += ["Second readings:", ""] + [
+                f"- {k}: ideal **{v}**; rotors {b.readings.get(k, 'n/a')}" for k, v in a.readings.items()
+            ] + [""]
         notes = list(dict.fromkeys(list(a.notes) + [f"(rotors) {n}" for n in b.notes if n not in a.notes]))
         if notes:
             out += ["Why, from the data:", ""] + [f"- {n}" for n in notes] + [""]
@@ -338,6 +487,8 @@ def build_report(
     quick: bool,
     elapsed: float,
     notes: Sequence[str] = (),
+    sens: dict[str, dict[str, str]] | None = None,
+    analyses=(),
 ) -> str:
     """The text of REPORT.md."""
     used = [c for c in D.ALL_CONTROLLERS if c in set(table["controller"])]
@@ -346,7 +497,7 @@ def build_report(
         "",
         (
             "*Control System Analysis and Design of Quadcopter in the Presence of Unmodelled Dynamics and "
-            "Disturbances*: figures 4-8 and claims C1-C6, regenerated from scratch by "
+            "Disturbances*: figures 4-8, claims C1-C6, the conclusion's claim (C7) and Remark 1 (R1), regenerated from scratch by "
             f"`quadlaw_experiments.paper.run` ({'quick' if quick else 'full'} mode, {elapsed:.1f} s)."
         ),
         "",
@@ -358,9 +509,14 @@ def build_report(
     ]
     if notes:
         lines += ["**Notes:**", ""] + [f"- {n}" for n in notes] + [""]
+    lines += _quick_section(quick)
     lines += _claims_section(ideal, rotors)
+    lines += _sensitivity_section(sens or {}, ideal)
+    lines += _ablation_section(table)
+    lines += _linear_section(analyses)
     lines += _figures_section(figures, out_dir)
     lines += _sweep_section(table, sweep)
     lines += _health_section(table)
     lines += _setup_section(out_dir, used, prepared, quick)
+    lines += _closing_section(ideal, rotors, quick)
     return "\n".join(lines).rstrip() + "\n"

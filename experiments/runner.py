@@ -76,6 +76,8 @@ EXTRA_COLUMNS = (
     "rms_torque",
     "iae_first_3s",
     "rms_last_5s",
+    "iae_first_3s_z",
+    "rms_last_5s_z",
     "growth",
     "max_tilt_deg",
     "max_tilt_cmd_deg",
@@ -103,8 +105,14 @@ def series_path(data_dir: Path, experiment: str, controller: str, actuators: str
 
 
 def accepts(controller: str, keyword: str) -> bool:
-    """True if the registered controller takes ``keyword`` (e.g. the robust laws' delta_position)."""
-    return keyword in CONTROLLERS.entry(controller).parameters()
+    """True if the controller (a registry name or a :data:`definitions.VARIANTS` label) takes
+    ``keyword`` (e.g. the robust laws' delta_position)."""
+    return keyword in CONTROLLERS.entry(D.registry_name(controller)).parameters()
+
+
+def flies(controller: str, actuators: str) -> bool:
+    """Variants and ablations fly only with the paper's ideal actuators."""
+    return actuators == "ideal" or controller not in D.IDEAL_ONLY
 
 
 # ----------------------------------------------------------------------------- building
@@ -149,10 +157,13 @@ def prepare(exp: D.Experiment) -> Prepared:
     return Prepared(exp, dists, plant, nominal, delta)
 
 
-def make_controller(name: str, delta: float | None):
+def make_controller(label: str, delta: float | None):
+    """The controller a label names (a registry name or a VARIANTS label), with Delta if it takes one."""
+    name, kwargs = D.VARIANTS.get(label, (label, {}))
+    kwargs = dict(kwargs)
     if delta is not None and accepts(name, "delta_position"):
-        return CONTROLLERS.create(name, delta_position=delta)
-    return CONTROLLERS.create(name)
+        kwargs["delta_position"] = delta
+    return CONTROLLERS.create(name, **kwargs)
 
 
 def experiment_seeds(names: Sequence[str]) -> list[np.random.SeedSequence]:
@@ -218,10 +229,13 @@ def _logged(exp: D.Experiment, r: SimResult) -> dict[str, float]:
     e = r.position_error(0)
     x = r.state[0]
     T = t[-1]
+    ez = e[:, 2:3]  # the channel the fig. 7/8 disturbance enters
     if T >= D.TRANSIENT_WINDOW:
         out["iae_first_3s"] = M.iae(t, e, 0.0, D.TRANSIENT_WINDOW)
+        out["iae_first_3s_z"] = M.iae(t, ez, 0.0, D.TRANSIENT_WINDOW)
     if T >= D.STEADY_WINDOW:
         out["rms_last_5s"] = M.rmse(t, e, T - D.STEADY_WINDOW, T)
+        out["rms_last_5s_z"] = M.rmse(t, ez, T - D.STEADY_WINDOW, T)
     if exp.period is not None and T >= 2 * exp.period:
         last = M.max_error(t, e, T - exp.period, T)
         prev = M.max_error(t, e, T - 2 * exp.period, T - exp.period)
@@ -339,6 +353,8 @@ def run_experiments(
     for (ctrl_name, delta, _dist, duration), members in batches.items():
         controller = make_controller(ctrl_name, delta)
         for act in actuators:
+            if not flies(ctrl_name, act):
+                continue
             res = quadlaw.simulate(
                 [m.plant for m in members],
                 controller,
@@ -373,14 +389,14 @@ def run_experiments(
                     + (f", {n_div} diverged" if n_div else "")
                 )
     order = {e.name: k for k, e in enumerate(experiments)}
-    ctrl_order = {c: k for k, c in enumerate(D.ALL_CONTROLLERS)}
+    ctrl_order = {c: k for k, c in enumerate(D.ALL_CONTROLLERS + tuple(D.VARIANTS))}
     rows.sort(key=lambda r: (order[r["experiment"]], ctrl_order.get(r["controller"], 99), r["actuators"]))
     return rows, prepared
 
 
 def _default_delta(controller: str) -> float:
     if accepts(controller, "delta_position"):
-        return float(CONTROLLERS.entry(controller).parameters()["delta_position"])
+        return float(CONTROLLERS.entry(D.registry_name(controller)).parameters()["delta_position"])
     return NAN
 
 
@@ -390,7 +406,7 @@ def _sweep_batch(sweep: D.Sweep, controller: str, act: str, sizes: Sequence[floa
     refs_ = [quadlaw.references.Step(end=tuple(s * u)) for s in sizes]
     res = quadlaw.simulate(
         vehicle(),
-        controller,
+        make_controller(controller, None),
         refs_,
         duration=sweep.duration,
         dt=D.DT,
@@ -417,6 +433,8 @@ def run_sweep(
     points: list[dict[str, Any]] = []
     for act in actuators:
         for ctrl in sweep.controllers:
+            if not flies(ctrl, act):
+                continue
             evaluated: list[tuple[float, str, SimResult, int, bool]] = []
             grid = sweep.grid()
             res, surv = _sweep_batch(sweep, ctrl, act, grid)

@@ -206,7 +206,9 @@ class FeedbackLinearizationBackstepping(_Cascade):
 
     delta_* : assumed disturbance bounds Delta (m/s^2, rad/s^2); eta_o_* : margins;
     eps_* : boundary layers (None: ``eps = eta_default^2 / kappa`` with the default Delta, see
-    gains).
+    gains). c : the slope of rho(e1) = -c e1 on every channel; None: the pole rule (c the
+    larger root, 3.5 and 13.5 on the paper preset); 1.0 is the paper's own law (rho = -e1),
+    with kappa still from the rule.
     """
 
     delta_position: float = G.DEFAULT_DELTA_POSITION
@@ -215,6 +217,7 @@ class FeedbackLinearizationBackstepping(_Cascade):
     eta_o_attitude: float = G.DEFAULT_MARGIN_ATTITUDE
     eps_position: float | None = None
     eps_attitude: float | None = None
+    c: float | None = None
 
     name: ClassVar[str] = "fl-backstepping"
     position_law: ClassVar[int] = L.LAW_BACKSTEPPING
@@ -229,10 +232,17 @@ class FeedbackLinearizationBackstepping(_Cascade):
         for f in ("eps_position", "eps_attitude"):
             if getattr(self, f) is not None:
                 check_positive(f, getattr(self, f))
+        if self.c is not None:
+            check_positive("c", self.c)
+
+    def describe(self) -> str:
+        return super().describe() + ("" if self.c is None else f" (c = {self.c:g})")
 
     def _channel_params(self, params: QuadParams, group: str, omega: float) -> dict[str, float]:
         kp, kv = G.pd_gains(omega, self.damping)
         c, kappa = G.backstepping_constants(kp, kv)
+        if self.c is not None:
+            c = self.c
         delta = getattr(self, f"delta_{group}")
         eta_o = getattr(self, f"eta_o_{group}")
         eps = getattr(self, f"eps_{group}")

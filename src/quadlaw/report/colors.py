@@ -26,12 +26,21 @@ CONTROLLER_COLORS: dict[str, str] = {
     "fl-smc": "#9467bd",  # purple
     "fl-smc-eq": "#8c564b",  # brown
     "se3": "#17becf",  # cyan
+    # the baseline's variants (warm), the paper's literal backstepping and eq. (11)'s ablations
+    "pid-ff": "#e377c2",  # pink
+    "pid-ff-zero": "#bcbd22",  # olive
+    "pid-noclamp": "#843c39",  # dark red
+    "pid-band": "#e7969c",  # light red
+    "fl-backstepping-c1": "#98df8a",  # light green
+    "fl-pd-noA": "#393b79",  # dark blue
+    "fl-pd-noRw": "#6baed6",  # light blue
+    "fl-pd-nocoriolis": "#7f7f7f",  # grey
 }
 
 REFERENCE_COLOR = "#000000"
 REFERENCE_LINESTYLE = "--"
 
-_RESERVE = ("#e377c2", "#7f7f7f", "#bcbd22", "#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173")
+_RESERVE = ("#637939", "#8c6d31", "#7b4173", "#ad494a", "#5254a3", "#8ca252", "#bd9e39", "#a55194")
 
 
 def controller_color(name: str) -> str:
