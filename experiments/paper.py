@@ -99,7 +99,9 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     ideal = C.evaluate_all(table, "ideal")
     rotors = C.evaluate_all(table, "rotors")
     sens = C.sensitivity(table, "ideal")
-    analyses = linear_analyses(D.ALL_CONTROLLERS if not quick else D.QUICK_CONTROLLERS)
+    analyses = linear_analyses(
+        D.QUICK_CONTROLLERS if quick else D.ALL_CONTROLLERS + D.BASELINE_VARIANTS + ("fl-backstepping-c1",)
+    )
     if quick:
         say("[yellow]--quick cannot judge these verdicts (run the full `quadlaw paper`):")
         for k, v in D.QUICK_CANNOT_JUDGE.items():

@@ -59,7 +59,7 @@ def test_run_writes_every_file(quick_run):
     text = report.read_text()
     table = paper.read_metrics(out / "metrics.csv")
     assert list(table.columns[: len(runner.REQUIRED_COLUMNS)]) == list(runner.REQUIRED_COLUMNS)
-    assert set(table["controller"]) <= set(CONTROLLERS.names())
+    assert set(table["controller"]) <= set(CONTROLLERS.names()) | set(D.VARIANTS)
     assert {"pid", "fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq"} <= set(table["controller"])
     assert set(table["actuators"]) == set(D.ACTUATORS)
     # every figure the report references exists, and every figure of the paper is referenced
@@ -79,10 +79,15 @@ def test_run_writes_every_file(quick_run):
 
 def test_report_lists_every_claim_with_a_verdict(quick_run):
     text = quick_run[1].read_text()
-    for n in range(1, 7):
-        m = re.search(rf"^\| C{n} \|.*\*\*(supported|mixed|not supported)\*\*", text, re.MULTILINE)
-        assert m, f"claim C{n} has no verdict row"
-        assert re.search(rf"^### C{n}: (supported|mixed|not supported)$", text, re.MULTILINE)
+    for n in [f"C{k}" for k in range(1, 8)] + ["R1"]:
+        m = re.search(rf"^\| {n} \|.*\*\*(supported|mixed|not supported)\*\*", text, re.MULTILINE)
+        assert m, f"claim {n} has no verdict row"
+        assert re.search(rf"^### {n}: (supported|mixed|not supported)$", text, re.MULTILINE)
+    # quick mode says which verdicts it cannot judge; the linear analysis and the closing note are there
+    assert "## What --quick cannot judge" in text
+    for k in D.QUICK_CANNOT_JUDGE:
+        assert f"**{k}**" in text
+    assert "## Linear analysis at hover" in text and "## Closing note" in text
     assert "*Rule:*" in text and "errata" in text and "3 sigma" in text and "assumption" in text
 
 
@@ -96,7 +101,7 @@ def test_metrics_na_where_undefined(quick_run):
     steps = table[(table["group"] == "fig4") & (table["diverged"] == False)]
     assert steps["overshoot"].notna().all() and steps["rise_time"].notna().all()
     div = table[table["diverged"] == True]
-    assert not div.empty  # pid diverges on the 5 m step and the 1 g circle
+    assert not div.empty  # (quick) the paper's sliding mode diverges under the 30 % mismatch
     assert div["rmse"].isna().all() and div["overshoot"].isna().all() and div["t_diverged"].notna().all()
     ok = table[table["diverged"] == False]
     assert ok["t_diverged"].isna().all() and ok["rmse"].notna().all()
@@ -172,9 +177,12 @@ def _table(rows):
 
 
 def _pairs(group, names, fl, pid, scale="", pid_div=()):
+    """fl-pd and pid rows with the same number as RMSE and as RMS error over the last 5 s."""
     rows = []
     for n, a, b in zip(names, fl, pid):
-        rows.append({"experiment": n, "controller": "fl-pd", "group": group, "scale": scale, "rmse": a})
+        rows.append(
+            {"experiment": n, "controller": "fl-pd", "group": group, "scale": scale, "rmse": a, "rms_last_5s": a}
+        )
         if n in pid_div:
             rows.append(
                 {
@@ -187,25 +195,55 @@ def _pairs(group, names, fl, pid, scale="", pid_div=()):
                 }
             )
         else:
-            rows.append({"experiment": n, "controller": "pid", "group": group, "scale": scale, "rmse": b})
+            rows.append(
+                {"experiment": n, "controller": "pid", "group": group, "scale": scale, "rmse": b, "rms_last_5s": b}
+            )
     return rows
 
 
 STEPS = ["s_x", "s_y", "s_diagonal"]
 
 
+def _steps_c1(fl_os, fl_ts, fl_rmse, pid_os=16.0, pid_ts=6.9, pid_rmse=1.0, actuators="ideal"):
+    rows = []
+    for n, a, b, c in zip(STEPS, fl_os, fl_ts, fl_rmse):
+        rows.append({"experiment": n, "controller": "fl-pd", "group": "fig4", "overshoot": a,
+                     "settling_time": b, "rmse": c, "actuators": actuators})
+        rows.append({"experiment": n, "controller": "pid", "group": "fig4", "overshoot": pid_os,
+                     "settling_time": pid_ts, "rmse": pid_rmse, "actuators": actuators})
+    return rows
+
+
 def test_c1_flips():
-    base = {"group": "fig4", "names": STEPS, "pid": [1.0, 1.0, 1.0]}
-    assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 0.9], **base))).verdict == C.SUPPORTED
-    assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 1.0], **base))).verdict == C.MIXED
-    assert C.claim_c1(_table(_pairs(fl=[0.9, 0.9, 0.3], **base))).verdict == C.MIXED  # much, not slightly
-    assert C.claim_c1(_table(_pairs(fl=[1.0, 1.0, 1.0], **base))).verdict == C.NOT_SUPPORTED
+    # better on overshoot and settling, RMSE a tie: slightly better in every step
+    assert C.claim_c1(_table(_steps_c1([0.0] * 3, [2.5] * 3, [1.0] * 3))).verdict == C.SUPPORTED
+    # worse RMSE in one step: better on two measures, worse on one there -> mixed
+    assert C.claim_c1(_table(_steps_c1([0.0] * 3, [2.5] * 3, [1.0, 1.0, 1.2]))).verdict == C.MIXED
+    # much better RMSE (< 0.5 x) in one step: not "slightly" -> mixed
+    assert C.claim_c1(_table(_steps_c1([0.0] * 3, [2.5] * 3, [1.0, 1.0, 0.3]))).verdict == C.MIXED
+    # equal on everything: not supported
+    assert C.claim_c1(_table(_steps_c1([16.0] * 3, [6.9] * 3, [1.0] * 3))).verdict == C.NOT_SUPPORTED
+    # a pid that never settles counts as infinitely slow
+    assert C.claim_c1(_table(_steps_c1([16.0] * 3, [2.5] * 3, [0.9] * 3, pid_ts=math.nan))).verdict == C.SUPPORTED
     # the rotor rows are judged separately
-    rows = _pairs(fl=[0.9, 0.9, 0.9], **base)
-    rot = [dict(r, actuators="rotors", rmse=1.0 if r["controller"] == "fl-pd" else r["rmse"]) for r in rows]
+    rows = _steps_c1([0.0] * 3, [2.5] * 3, [1.0] * 3)
+    rot = _steps_c1([16.0] * 3, [6.9] * 3, [1.0] * 3, actuators="rotors")
     t = _table(rows + rot)
     assert C.claim_c1(t, "ideal").verdict == C.SUPPORTED
     assert C.claim_c1(t, "rotors").verdict == C.NOT_SUPPORTED
+
+
+def test_sensitivity_relabels_a_variant_as_the_baseline():
+    rows = _steps_c1([0.0] * 3, [2.5] * 3, [1.0] * 3)
+    # a variant as good as fl-pd on overshoot and settling: against it the claim fails
+    rows += [
+        {"experiment": n, "controller": "pid-band", "group": "fig4", "overshoot": 0.0, "settling_time": 2.5, "rmse": 1.0}
+        for n in STEPS
+    ]
+    t = _table(rows)
+    assert C.claim_c1(t).verdict == C.SUPPORTED
+    assert C.claim_c1(C.relabel(t, "pid-band", "pid")).verdict == C.NOT_SUPPORTED
+    assert C.sensitivity(t)["C1"] == {"pid-band": C.NOT_SUPPORTED}
 
 
 def test_c2_flips():
@@ -256,6 +294,14 @@ def test_c4_flips():
     small_bad = _pairs("fig6", ["fig6_a", "fig6_b"], [1.5, 1.5], [1.0, 1.0], scale="small")
     large_none = _pairs("fig6", ["fig6_c", "fig6_d"], [0.9, 0.9], [1.0, 1.0], scale="large")
     assert C.claim_c4(_table(small_bad + large_none)).verdict == C.NOT_SUPPORTED
+    # steady state decides; the whole-run RMSE (start from rest) is a second reading
+    start = [dict(r, rmse=r["rmse"] * (3.0 if r["controller"] == "fl-pd" else 1.0)) for r in small + large]
+    res = C.claim_c4(_table(start))
+    assert res.verdict == C.SUPPORTED and res.readings["whole-run RMSE (start from rest included)"].startswith("not supported")
+    # the 1 g limit case is reported, not scored
+    limit = _pairs("fig6", ["fig6_e"], [5.0], [1.0], scale="limit")
+    res = C.claim_c4(_table(small + large + limit))
+    assert res.verdict == C.SUPPORTED and any("Limit case fig6_e" in n for n in res.notes)
 
 
 def _fig7(bs_growth=1.0, pid_growth=1.0, pid_div=False, bs_rms=0.07, pid_rms=0.2):
@@ -292,7 +338,8 @@ def test_c5_flips():
     assert C.claim_c5(_fig7(bs_growth=1.5, pid_div=True)).verdict == C.NOT_SUPPORTED
 
 
-def _fig8(bs_tr=0.3, smc_tr=0.5, bs_ss=0.07, smc_ss=0.03, smc_div=False):
+def _fig8(bs_tr=0.3, smc_tr=0.5, bs_ss=0.07, smc_ss=0.03, smc_div=False, smc_tr_3d=None):
+    """fig. 8 rows: the same numbers on z and on the 3-D error (unless smc_tr_3d is given)."""
     rows = [
         {
             "experiment": D.FIG8_MAIN,
@@ -300,6 +347,8 @@ def _fig8(bs_tr=0.3, smc_tr=0.5, bs_ss=0.07, smc_ss=0.03, smc_div=False):
             "group": "fig8",
             "iae_first_3s": bs_tr,
             "rms_last_5s": bs_ss,
+            "iae_first_3s_z": bs_tr,
+            "rms_last_5s_z": bs_ss,
         }
     ]
     if smc_div:
@@ -318,8 +367,10 @@ def _fig8(bs_tr=0.3, smc_tr=0.5, bs_ss=0.07, smc_ss=0.03, smc_div=False):
                 "experiment": D.FIG8_MAIN,
                 "controller": "fl-smc",
                 "group": "fig8",
-                "iae_first_3s": smc_tr,
+                "iae_first_3s": smc_tr if smc_tr_3d is None else smc_tr_3d,
                 "rms_last_5s": smc_ss,
+                "iae_first_3s_z": smc_tr,
+                "rms_last_5s_z": smc_ss,
             }
         )
     return _table(rows)
@@ -333,6 +384,40 @@ def test_c6_flips():
     assert (
         C.claim_c6(_fig8(smc_div=True)).verdict == C.MIXED
     )  # better transient; a diverged smc has no better steady state
+    # scored on z; the 3-D error is a second reading
+    res = C.claim_c6(_fig8(bs_tr=0.6, smc_tr=0.5, smc_tr_3d=1.0))
+    assert res.verdict == C.MIXED and res.readings["3-D error"].startswith("supported")
+
+
+def _c7(pid_wind=0.5, pid_mis=0.5, fl=0.1, pid_div=False):
+    rows = []
+    for e in ("wind_dryden_hover", "mismatch_step"):
+        rows.append({"experiment": e, "controller": "fl-pd", "rms_last_5s": fl})
+        rows.append({"experiment": e, "controller": "fl-backstepping", "rms_last_5s": fl / 2})
+        p = pid_wind if e.startswith("wind") else pid_mis
+        rows.append({"experiment": e, "controller": "pid", "rms_last_5s": p, "diverged": pid_div})
+    return _table(rows)
+
+
+def test_c7_flips():
+    assert C.claim_c7(_c7()).verdict == C.SUPPORTED  # 10x the best FL law, above 5 cm
+    assert C.claim_c7(_c7(pid_div=True)).verdict == C.SUPPORTED
+    assert C.claim_c7(_c7(pid_mis=0.06)).verdict == C.MIXED  # fails in wind, only worse under mismatch
+    assert C.claim_c7(_c7(pid_wind=0.01, pid_mis=0.01)).verdict == C.NOT_SUPPORTED
+
+
+def test_r1_flips():
+    def rows(ratios):
+        out = []
+        for e in ("ablation_a", "ablation_b"):
+            out.append({"experiment": e, "controller": "fl-pd", "group": "ablation", "rmse": 1.0})
+            for a, r in zip(D.ABLATIONS, ratios[e]):
+                out.append({"experiment": e, "controller": a, "group": "ablation", "rmse": r})
+        return _table(out)
+
+    assert C.claim_r1(rows({"ablation_a": [2.5, 1.0, 1.0], "ablation_b": [1.0, 3.0, 2.0]})).verdict == C.SUPPORTED
+    assert C.claim_r1(rows({"ablation_a": [2.5, 1.0, 1.0], "ablation_b": [1.0, 1.2, 1.0]})).verdict == C.MIXED
+    assert C.claim_r1(rows({"ablation_a": [1.0, 1.0, 1.0], "ablation_b": [1.05, 1.0, 1.0]})).verdict == C.NOT_SUPPORTED
 
 
 def test_every_claim_reports_rule_and_numbers():
@@ -348,7 +433,7 @@ def test_definitions_are_consistent():
         names = [e.name for e in exps]
         assert len(names) == len(set(names))
         for e in exps:
-            assert set(e.controllers) <= set(CONTROLLERS.names())
+            assert {D.registry_name(c) for c in e.controllers} <= set(CONTROLLERS.names())
             assert e.plot in F.AXIS_LABELS
         groups = {e.group for e in exps} | {"sweep"}
         assert {f.group for f in D.FIGURES} <= groups
