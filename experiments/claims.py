@@ -579,6 +579,9 @@ def claim_c7(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     )
 
 
+ABLATION_FLOOR = 0.01  # m: a steady error below 1 cm is not a "severe" limit, however many times larger
+
+
 def claim_r1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     """Remark 1: ignoring A, taking R_w = I or dropping the Coriolis term severely limits performance."""
     t = _rows(table, actuators, group="ablation")
@@ -586,16 +589,23 @@ def claim_r1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
     numbers: dict[str, Any] = {}
     severe: dict[str, list[str]] = {a: [] for a in D.ABLATIONS}
     changed: dict[str, list[str]] = {a: [] for a in D.ABLATIONS}
+    def ratio(e: str, a: str, col: str) -> float:
+        r, full = _get(t, e, a, col), _get(t, e, FL, col)
+        return r / full if math.isfinite(r) and math.isfinite(full) and full > 0 else math.nan
+
     for e in exps:
-        full = _get(t, e, FL, "rmse")
         for a in D.ABLATIONS:
-            r = _get(t, e, a, "rmse")
             div = _diverged(t, e, a)
-            ratio = r / full if math.isfinite(r) and math.isfinite(full) and full > 0 else math.nan
-            numbers[f"{e}: RMSE {a} / fl-pd"] = "diverged" if div else _fmt(ratio)
-            if div or (math.isfinite(ratio) and ratio >= 2.0):
+            r_all, r_ss = ratio(e, a, "rmse"), ratio(e, a, "rms_last_5s")
+            ss = _get(t, e, a, "rms_last_5s")
+            numbers[f"{e}: {a} / fl-pd, RMSE ; RMS last 5 s ({a}'s, m)"] = (
+                "diverged" if div else f"{_fmt(r_all)} ; {_fmt(r_ss)} ({_fmt(ss)})"
+            )
+            if div or (math.isfinite(r_all) and r_all >= 2.0) or (
+                math.isfinite(r_ss) and r_ss >= 2.0 and ss >= ABLATION_FLOOR
+            ):
                 severe[a].append(e)
-            if div or (math.isfinite(ratio) and abs(ratio - 1.0) > 0.1):
+            if div or any(math.isfinite(r) and abs(r - 1.0) > 0.1 for r in (r_all, r_ss)):
                 changed[a].append(e)
     present = [a for a in D.ABLATIONS if not t[t["controller"] == a].empty]
     if present and all(severe[a] for a in present):
@@ -609,8 +619,10 @@ def claim_r1(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
         "Remark 1: ignoring A, taking R_w = I or ignoring the Coriolis term severely limits performance.",
         "fl-pd against fl-pd with one term of eq. (11) removed, on a 5 m diagonal step, the same step with a 90 deg "
         "yaw turn, a yawed 0.72 g circle and a 0.64 g figure-eight (not the x-step, where the terms vanish). "
-        "'Severe' = the ablated law diverges or its RMSE is >= 2x the full law's. Supported if every ablation is "
-        "severe on some manoeuvre; mixed if some ablation changes the RMSE by more than 10 %; not supported otherwise.",
+        "'Severe' = the ablated law diverges, or its whole-run RMSE is >= 2x the full law's, or its RMS error over "
+        f"the last {D.STEADY_WINDOW:g} s is >= 2x the full law's and at least {ABLATION_FLOOR * 100:g} cm. Supported if "
+        "every ablation is severe on some manoeuvre; mixed if some ablation changes either error by more than 10 %; "
+        "not supported otherwise.",
         verdict,
         numbers,
         "; ".join(f"{a}: severe on {len(severe[a])}, changed > 10 % on {len(changed[a])} of {len(exps)}" for a in present)

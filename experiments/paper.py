@@ -21,6 +21,7 @@ from quadlaw.report import save_figure, write_text_atomic
 from . import claims as C
 from . import definitions as D
 from . import figures as F
+from . import roc as ROC
 from . import runner as R
 from .report import FigureOut, build_report
 
@@ -74,6 +75,8 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         say(f"[yellow]{n}")
     say("[bold]step-size sweep[/]")
     rows += R.run_sweep(sweep, data_dir, progress=say)
+    say("[bold]regions of convergence[/]")
+    maps = ROC.run_maps(data_dir, quick, progress=say)
     table = metrics_frame(rows)
     metrics_path = write_metrics(table, out_dir / "metrics.csv")
     table = read_metrics(metrics_path)  # the claims see exactly what the file says
@@ -96,6 +99,8 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         figures.append(FigureOut(spec, png, svg))
         say(f"figure {png.name}")
 
+    roc_png, _ = save_figure(ROC.draw(maps), out_dir / "roc_maps")
+    say(f"figure {roc_png.name}")
     ideal = C.evaluate_all(table, "ideal")
     rotors = C.evaluate_all(table, "rotors")
     sens = C.sensitivity(table, "ideal")
@@ -108,7 +113,8 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
             say(f"[yellow]  {k}: {v}")
     elapsed = time.perf_counter() - t0
     text = build_report(
-        out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses
+        out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses,
+        ROC.section(maps, roc_png, out_dir),
     )
     report = write_text_atomic(out_dir / "REPORT.md", text)
     say(f"[bold green]wrote {report}[/] in {elapsed:.1f} s")

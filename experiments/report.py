@@ -138,14 +138,15 @@ def _ablation_section(table: pd.DataFrame) -> list[str]:
             if r.empty:
                 continue
             r = r.iloc[0]
-            row[f"{c} RMSE / max error (m)"] = (
-                "diverged" if _truthy(r["diverged"]) else f"{_f(r['rmse']):.4g} / {_f(r['max_error']):.3g}"
+            row[f"{c} RMSE / RMS last 5 s (m)"] = (
+                "diverged" if _truthy(r["diverged"]) else f"{_f(r['rmse']):.4g} / {_f(r['rms_last_5s']):.3g}"
             )
         rows.append(row)
     return [
         "### Ablations of eq. (11) (Remark 1)",
         "",
-        "fl-pd with one term of the torque map removed (`ablate=`), ideal actuators; the RMSE is over the whole run.",
+        "fl-pd with one term of the torque map removed (`ablate=`), ideal actuators: whole-run RMSE (dominated by "
+        "the start from rest) and the RMS error over the last 5 s (the tracking error once on the trajectory).",
         "",
         markdown_table(rows),
         "",
@@ -489,6 +490,7 @@ def build_report(
     notes: Sequence[str] = (),
     sens: dict[str, dict[str, str]] | None = None,
     analyses=(),
+    roc_lines: Sequence[str] = (),
 ) -> str:
     """The text of REPORT.md."""
     used = [c for c in D.ALL_CONTROLLERS if c in set(table["controller"])]
@@ -516,6 +518,7 @@ def build_report(
     lines += _linear_section(analyses)
     lines += _figures_section(figures, out_dir)
     lines += _sweep_section(table, sweep)
+    lines += list(roc_lines)
     lines += _health_section(table)
     lines += _setup_section(out_dir, used, prepared, quick)
     lines += _closing_section(ideal, rotors, quick)
