@@ -181,66 +181,124 @@ class FigureSpec:
     group: str
     title: str
     caption: str
+    controllers: tuple[str, ...] | None = None  # drawn (None: every controller flown)
 
+
+PAIR = ("pid", "fl-pd")
+_SUPP = (
+    " Supplementary: every controller flown, the baseline's variants included (ideal actuators only for "
+    "the variants)."
+)
 
 FIGURES = (
     FigureSpec(
         "fig4_small_steps",
         "fig4",
-        "Fig. 4: small position steps (0.5 m)",
-        "Position along the step direction after a 0.5 m step along x, along y and along the "
-        "horizontal diagonal; reference dashed.",
+        "Fig. 4: small position steps (0.5 m), FL+PD vs PID",
+        "Distance along the step direction after a 0.5 m step along x, along y and along the horizontal "
+        "diagonal; reference dashed. Look at the overshoot (pid's always-on integrator winds up during the "
+        "rise: 16 %, fl-pd none) and the settling (C1 scores overshoot, 2 % settling time and RMSE).",
+        PAIR,
+    ),
+    FigureSpec(
+        "fig4_supplementary",
+        "fig4",
+        "Fig. 4 (supplementary): small steps, every controller",
+        "As fig. 4." + _SUPP,
     ),
     FigureSpec(
         "fig5_large_steps",
         "fig5",
-        "Fig. 5: large position steps (5 m)",
-        "As fig. 4 with 5 m steps. A cross marks where a run diverged (the simulator stops a "
-        "vehicle that leaves the divergence bounds, e.g. tilt > 85 deg).",
+        "Fig. 5: large position steps (5 m), FL+PD vs PID",
+        "As fig. 4 with 5 m steps (C2 scores the RMSE). A cross marks where a run diverged (the simulator "
+        "stops a vehicle that leaves the divergence bounds, e.g. tilt > 85 deg).",
+        PAIR,
+    ),
+    FigureSpec(
+        "fig5_supplementary",
+        "fig5",
+        "Fig. 5 (supplementary): large steps, every controller",
+        "As fig. 5. `pid-ff` (the earlier baseline, no angle clamp) diverges along x and y." + _SUPP,
     ),
     FigureSpec(
         "sweep_step_size",
         "sweep",
-        "Step-size sweep along x (claim C3)",
-        "RMSE over 20 s divided by the step size, against the step size (log x). Crosses: "
-        "runs that diverged (RMSE up to the divergence); star: largest survived step "
-        "(not diverged and |error| < 5 cm at 20 s).",
+        "Step-size sweep along x (claim C3), FL+PD vs PID",
+        "RMSE over 20 s divided by the step size, against the step size (log x). Crosses: runs that diverged "
+        "(RMSE up to the divergence); star: largest survived step (not diverged and |error| < 5 cm at 20 s).",
+        PAIR,
+    ),
+    FigureSpec(
+        "sweep_supplementary",
+        "sweep",
+        "Step-size sweep along x (supplementary): every controller",
+        "As the sweep figure." + _SUPP,
     ),
     FigureSpec(
         "fig6_sinusoid_circle",
         "fig6",
-        "Fig. 6: sinusoid and circle tracking",
-        "Sinusoids in x (x against t) and horizontal circles (ground track) at small and "
-        "large amplitude/frequency; the circles have centripetal accelerations of 0.02 g and 1 g.",
+        "Fig. 6: sinusoid and circle tracking, FL+PD vs PID",
+        "Sinusoids in x (x against t) and horizontal circles (ground track) at small and large "
+        "amplitude/frequency; circles of 0.02 g, 0.9 g (scored) and 1 g (the limit case: exactly the 45 deg tilt "
+        "limit, not scored). C4 scores the RMS error over the last 5 s, once the vehicle is on the trajectory.",
+        PAIR,
+    ),
+    FigureSpec(
+        "fig6_supplementary",
+        "fig6",
+        "Fig. 6 (supplementary): tracking, every controller",
+        "As fig. 6." + _SUPP,
     ),
     FigureSpec(
         "fig7_disturbance_pid_vs_backstepping",
         "fig7",
         "Fig. 7: z'' += sin(x), backstepping vs PID",
-        "Altitude z against t (reference z = 0 dashed) while x follows a 2 m, 0.1 Hz sinusoid; "
-        "rows: the true bound as Delta, an assumed Delta of 0.3 < 1, and z'' += sin(t).",
+        "Altitude z against t (reference z = 0 dashed; z is what C5 scores) while x follows a 2 m, 0.1 Hz "
+        "sinusoid; rows: the true bound as Delta, an assumed Delta of 0.3 < 1, and z'' += sin(t). Light green: "
+        "the paper's own backstepping (c = 1), slower than the generalised law (c = 3.5) and with a 3x larger "
+        "error; neither pid nor backstepping diverges.",
+        ("pid", "fl-backstepping", "fl-backstepping-c1"),
+    ),
+    FigureSpec(
+        "fig7_supplementary",
+        "fig7",
+        "Fig. 7 (supplementary): z'' += sin(x), the baseline's variants",
+        "As fig. 7 with the baseline's variants (ideal actuators only). `pid-noclamp` overlays `pid` (the clamp is "
+        "never active here).",
     ),
     FigureSpec(
         "fig8_disturbance_smc_vs_backstepping",
         "fig8",
         "Fig. 8: z'' += sin(x), sliding mode vs backstepping",
-        "As fig. 7 for the sliding-mode laws (paper's law and with equivalent control) against backstepping.",
+        "z against t (C6 scores z, the disturbed channel; the 3-D error is its second reading). Sliding mode as "
+        "printed (fl-smc) and with equivalent control (fl-smc-eq; it overlays fl-smc when Delta = 1) against "
+        "backstepping, generalised and as printed (c = 1). With Delta = 0.3 fl-smc-eq ramps: outside the "
+        "boundary layer its reaching speed |S'| is bounded by (Delta + beta_o), so S, and with it the error "
+        "(S = e' + alpha e), changes at most (Delta + beta_o) / alpha per unit time.",
     ),
     FigureSpec(
         "wind_dryden",
         "wind",
         "Every controller in Dryden wind",
-        "Position error norm while hovering in a 5 m/s mean wind along x with Dryden "
-        "turbulence (same realization for every controller). Top: the robust laws assume "
-        "Delta = 3 sigma of the turbulence; bottom (full mode only): Delta also covers the "
-        "mean wind's steady drag.",
+        "Position error norm while hovering in a 5 m/s mean wind along x with Dryden turbulence (same "
+        "realization for every controller; C7 scores the RMS error over the last 5 s). Top: the robust laws "
+        "assume Delta = 3 sigma of the turbulence; bottom (full mode only): Delta also covers the mean wind's "
+        "steady drag.",
     ),
     FigureSpec(
         "mismatch_30pct",
         "mismatch",
         "Every controller with 30 % mass and inertia mismatch",
-        "Position error norm for a step to (2, 0, 1) m when the plant is 30 % heavier "
-        "(mass and inertia) than the model the controller uses.",
+        "Position error norm for a step to (2, 0, 1) m when the plant is 30 % heavier (mass and inertia) than "
+        "the model the controller uses (C7 scores the RMS error over the last 5 s: pid's integrator removes "
+        "the offset the FL laws keep).",
+    ),
+    FigureSpec(
+        "ablation_eq11",
+        "ablation",
+        "Remark 1: fl-pd with one term of eq. (11) removed",
+        "Position error norm (log) of fl-pd and of fl-pd without A, with R_w = I and without the Coriolis term "
+        "(R1); the terms vanish on an x-step, so the manoeuvres move several Euler angles.",
     ),
 )
 

@@ -169,6 +169,7 @@ def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: s
                 k[: -len(suffix)]: v
                 for k, v in lines.items()
                 if k.endswith(suffix) and not k.startswith("reference")
+                and (spec.controllers is None or k[: -len(suffix)] in spec.controllers)
             }
             ax = axes[r, c]
             plot_tracking(
@@ -183,6 +184,8 @@ def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: s
             drawn |= _markers(ax, lines, list(series), suffix)
             if meta["plot"] == "xy":
                 ax.set_aspect("equal", adjustable="datalim")
+            if spec.group == "ablation":
+                ax.set_yscale("log")
     _legend(fig, axes, drawn)
     return fig
 
@@ -199,7 +202,11 @@ def draw_sweep(spec: D.FigureSpec, name: str, data_dir: str | Path) -> Figure:
     for c, act in enumerate(D.ACTUATORS):
         ax = axes[0, c]
         suffix = f" [{act}]"
-        series = {ctrl: lines[ctrl + suffix] for ctrl in meta["controllers"] if ctrl + suffix in lines}
+        series = {
+            ctrl: lines[ctrl + suffix]
+            for ctrl in meta["controllers"]
+            if ctrl + suffix in lines and (spec.controllers is None or ctrl in spec.controllers)
+        }
         plot_tracking(
             ax,
             series,

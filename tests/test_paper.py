@@ -71,8 +71,8 @@ def test_run_writes_every_file(quick_run):
     for spec in D.FIGURES:
         if (out / f"{spec.stem}.png").exists():
             assert f"{spec.stem}.png" in pngs and (out / f"{spec.stem}.svg").exists()
-        else:  # only a figure whose disturbance is unavailable may be missing, and the report says so
-            assert spec.group == "wind" and "Not drawn" in text
+        else:  # only a figure whose disturbance is unavailable, or (quick) the ablations, may be missing
+            assert spec.group in ("wind", "ablation") and "Not drawn" in text
     # no temporary files left behind
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp") or ".tmp." in p.name]
 
@@ -128,7 +128,13 @@ def test_figure_lines_equal_plotted_lines(quick_run):
         ncols = len(D.ACTUATORS)
         assert len(fig.axes) == ncols * len(names)
         for row, name in enumerate(names):  # one row of panels per experiment
-            expected = F.figure_lines(name, data)
+            expected = {  # the figure draws its comparison's controllers (all, if it names none)
+                k: v
+                for k, v in F.figure_lines(name, data).items()
+                if spec.controllers is None
+                or k.startswith("reference")
+                or k.split(" [")[0] in spec.controllers
+            }
             plotted = {
                 ln.get_gid(): ln
                 for ax in fig.axes[row * ncols : (row + 1) * ncols]
