@@ -298,7 +298,10 @@ FIGURES = (
         "ablation",
         "Remark 1: fl-pd with one term of eq. (11) removed",
         "Position error norm (log) of fl-pd and of fl-pd without A, with R_w = I and without the Coriolis term "
-        "(R1); the terms vanish on an x-step, so the manoeuvres move several Euler angles.",
+        "(R1); the terms vanish on an x-step, so the manoeuvres move several Euler angles. Look at the tracking "
+        "phase (t > 5 s): each ablation lifts the error floor from 1e-5-1e-4 m to 1e-3-5e-3 m, about what the "
+        "rotor model's 20 ms motor lag alone costs the full law (right column; the ablations fly ideal "
+        "actuators only); the steps are unaffected.",
     ),
 )
 

@@ -153,11 +153,16 @@ def _legend(fig: Figure, axes, markers: set[str] = frozenset()) -> None:
     )
 
 
+def _suptitle(fig: Figure, title: str) -> None:
+    """The title a fixed 0.1 inch below the top edge, clear of the panel titles in any figure height."""
+    fig.suptitle(title, y=1.0 - 0.1 / fig.get_figheight(), va="top")
+
+
 def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: str | Path) -> Figure:
     """One row per experiment, one column per actuator model, drawn from ``figure_lines``."""
     data_dir = Path(data_dir)
     fig, axes = new_figure(len(experiments), len(D.ACTUATORS), panel_size=(5.2, 2.7))
-    fig.suptitle(spec.title)
+    _suptitle(fig, spec.title)
     drawn: set[str] = set()
     for r, name in enumerate(experiments):
         meta = load_meta(name, data_dir)
@@ -196,7 +201,7 @@ def draw_sweep(spec: D.FigureSpec, name: str, data_dir: str | Path) -> Figure:
     lines = figure_lines(name, data_dir)
     meta = load_meta(name, data_dir)
     fig, axes = new_figure(1, len(D.ACTUATORS), panel_size=(5.6, 3.6))
-    fig.suptitle(spec.title)
+    _suptitle(fig, spec.title)
     xlabel, ylabel = AXIS_LABELS["sweep"]
     drawn: set[str] = set()
     for c, act in enumerate(D.ACTUATORS):
