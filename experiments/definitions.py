@@ -70,6 +70,9 @@ QUICK_CANNOT_JUDGE = {
     "C6": "20 s of the disturbed sinusoid, no sin(t) case",
     "C7": "a 4 s wind run (no last-5 s window) and a 6 s mismatch step",
     "sensitivity": "no baseline variants, literal laws or ablations are flown",
+    "R1": "no ablations are flown (its verdict row is empty of data)",
+    "eps": "no boundary-layer sweep (Lyapunov bound, chattering)",
+    "ROC": "8 x 12 step map at azimuth 0 and an 8 x 8 initial-condition map, for pid and fl-pd, no bisection",
 }
 
 SMALL_STEP = 0.5  # m (fig. 4)

@@ -21,6 +21,7 @@ from quadlaw.report import save_figure, write_text_atomic
 from . import claims as C
 from . import definitions as D
 from . import figures as F
+from . import epsilon as EPS
 from . import roc as ROC
 from . import runner as R
 from .report import FigureOut, build_report
@@ -75,6 +76,10 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         say(f"[yellow]{n}")
     say("[bold]step-size sweep[/]")
     rows += R.run_sweep(sweep, data_dir, progress=say)
+    eps_rows = [] if quick else EPS.sweep()
+    if eps_rows:
+        write_text_atomic(data_dir / "epsilon" / "epsilon.csv", pd.DataFrame(eps_rows).to_csv(index=False, na_rep="n/a"))
+        say(f"epsilon sweep: {len(eps_rows)} runs")
     say("[bold]regions of convergence[/]")
     maps = ROC.run_maps(data_dir, quick, progress=say)
     table = metrics_frame(rows)
@@ -114,7 +119,7 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     elapsed = time.perf_counter() - t0
     text = build_report(
         out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses,
-        ROC.section(maps, roc_png, out_dir),
+        ROC.section(maps, roc_png, out_dir) + EPS.section(eps_rows),
     )
     report = write_text_atomic(out_dir / "REPORT.md", text)
     say(f"[bold green]wrote {report}[/] in {elapsed:.1f} s")
