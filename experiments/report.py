@@ -191,7 +191,9 @@ def _closing_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult]
     ]
 
 
-def _claims_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult]) -> list[str]:
+def _claims_section(
+    ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult], sens: dict[str, dict[str, str]] | None = None
+) -> list[str]:
     rows = [
         {
             "claim": a.claim,
@@ -222,6 +224,15 @@ def _claims_section(ideal: Sequence[ClaimResult], rotors: Sequence[ClaimResult])
                 columns=["number", "ideal", "rotors"],
             )
         )
+        row = (sens or {}).get(a.claim, {})
+        if row:
+            base = {k: v for k, v in row.items() if " as " not in k}
+            lit = {k: v for k, v in row.items() if " as " in k}
+            if base:
+                out += ["*Sensitivity (baseline variants in place of pid):* "
+                        + "; ".join(f"`{k}` {v}" for k, v in base.items()), ""]
+            if lit:
+                out += ["*Literal laws:* " + "; ".join(f"`{k}` {v}" for k, v in lit.items()), ""]
         if a.readings:
             out += ["Second readings:", ""] + [
                 f"- {k}: ideal **{v}**; rotors {b.readings.get(k, 'n/a')}" for k, v in a.readings.items()
@@ -512,7 +523,7 @@ def build_report(
     if notes:
         lines += ["**Notes:**", ""] + [f"- {n}" for n in notes] + [""]
     lines += _quick_section(quick)
-    lines += _claims_section(ideal, rotors)
+    lines += _claims_section(ideal, rotors, sens)
     lines += _sensitivity_section(sens or {}, ideal)
     lines += _ablation_section(table)
     lines += _linear_section(analyses)

@@ -22,8 +22,8 @@ from ..registry import CONTROLLERS
 from . import gains as G
 from . import layout as L
 from .families import FAMILIES
-from .inversion import AccelerationLimits
 from .families.fl import ABLATE_BITS
+from .inversion import AccelerationLimits
 from .laws import LAWS
 
 DEFAULT_ATTITUDE_DERIVATIVES = "closed-loop"
