@@ -72,7 +72,7 @@ QUICK_CANNOT_JUDGE = {
     "sensitivity": "no baseline variants, literal laws or ablations are flown",
     "R1": "no ablations are flown (its verdict row is empty of data)",
     "eps": "no boundary-layer sweep (Lyapunov bound, chattering)",
-    "ROC": "8 x 12 step map at azimuth 0 and an 8 x 8 initial-condition map, for pid and fl-pd, no bisection",
+    "ROC": "an 8 x 12 step map at azimuth 0 for pid and fl-pd, no bisection, no initial-condition map",
 }
 
 SMALL_STEP = 0.5  # m (fig. 4)

@@ -30,9 +30,9 @@ def run_maps(data_dir: Path, quick: bool, progress=None) -> list[roc.RocMap]:
         for az in azimuths:
             m = roc.step_map(p, ctrl, c, azimuth=az, **kw, **sim)
             maps.append(m if quick else roc.refine_boundary(m, p, ctrl, **sim))
-        kw = {"tilts": np.linspace(0.0, 80.0, 8), "speeds": np.linspace(0.0, 10.0, 8)} if quick else {}
-        m = roc.initial_condition_map(p, ctrl, c, **kw, **sim)
-        maps.append(m if quick else roc.refine_boundary(m, p, ctrl, **sim))
+        if not quick:  # (quick: the step map only)
+            m = roc.initial_condition_map(p, ctrl, c, **sim)
+            maps.append(roc.refine_boundary(m, p, ctrl, **sim))
         if progress:
             progress(f"roc {c:16s} " + ", ".join(f"{_title(m)} {m.fraction_survived:.0%}" for m in maps if m.controller == c))
     rows = []
