@@ -79,6 +79,7 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     eps_rows = [] if quick else EPS.sweep()
     if eps_rows:
         write_text_atomic(data_dir / "epsilon" / "epsilon.csv", pd.DataFrame(eps_rows).to_csv(index=False, na_rep="n/a"))
+        write_text_atomic(data_dir / "epsilon" / "experiment.json", '{"name": "epsilon", "group": "epsilon", "plot": "epsilon"}')
         say(f"epsilon sweep: {len(eps_rows)} runs")
     say("[bold]regions of convergence[/]")
     maps = ROC.run_maps(data_dir, quick, progress=say)
@@ -104,7 +105,7 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         figures.append(FigureOut(spec, png, svg))
         say(f"figure {png.name}")
 
-    roc_png, _ = save_figure(ROC.draw(maps), out_dir / "roc_maps")
+    roc_png, roc_svg = save_figure(ROC.draw(maps), out_dir / "roc_maps")
     say(f"figure {roc_png.name}")
     ideal = C.evaluate_all(table, "ideal")
     rotors = C.evaluate_all(table, "rotors")
@@ -119,7 +120,7 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     elapsed = time.perf_counter() - t0
     text = build_report(
         out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses,
-        ROC.section(maps, roc_png, out_dir) + EPS.section(eps_rows),
+        ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows),
     )
     report = write_text_atomic(out_dir / "REPORT.md", text)
     say(f"[bold green]wrote {report}[/] in {elapsed:.1f} s")

@@ -3,6 +3,7 @@ files, the figure and the report section."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,9 @@ def run_maps(data_dir: Path, quick: bool, progress=None) -> list[roc.RocMap]:
                              "survived": bool(m.survived[i, j]), "diverged": bool(m.diverged[i, j]),
                              "final_error": m.final_error[i, j]})
     write_text_atomic(Path(data_dir) / "roc" / "roc.csv", pd.DataFrame(rows).to_csv(index=False, na_rep="n/a"))
+    write_text_atomic(Path(data_dir) / "roc" / "experiment.json",
+                      json.dumps({"name": "roc", "group": "roc", "plot": "roc", "controllers": list(dict.fromkeys(
+                          m.controller for m in maps)), "skipped": None}))
     return maps
 
 
@@ -90,7 +94,7 @@ def draw(maps: list[roc.RocMap]):
     return fig
 
 
-def section(maps: list[roc.RocMap], png: Path | None, out_dir: Path) -> list[str]:
+def section(maps: list[roc.RocMap], png: Path | None, out_dir: Path, svg: Path | None = None) -> list[str]:
     rows = []
     for m in maps:
         edge = m.boundary[np.isfinite(m.boundary)]
@@ -121,5 +125,6 @@ def section(maps: list[roc.RocMap], png: Path | None, out_dir: Path) -> list[str
     if png is not None:
         out += [f"![Regions of convergence]({png.relative_to(out_dir).as_posix()})", "",
                 ("Light: survived; ochre: bounded but not within 5 cm at 20 s; dark: diverged. The line is the "
-                 "bisected edge per column (first failure from the small end)."), ""]
+                 "bisected edge per column (first failure from the small end)."
+                 + (f" ([SVG]({svg.relative_to(out_dir).as_posix()}))" if svg is not None else "")), ""]
     return out

@@ -157,11 +157,13 @@ def test_figure_lines_are_the_saved_series(quick_run):
     np.testing.assert_array_equal(lines["fl-pd [ideal]"][0], r.t)
     np.testing.assert_array_equal(lines["fl-pd [ideal]"][1], r.state[0, :, 0])  # along x from the origin
     np.testing.assert_array_equal(lines["reference [ideal]"][1], r.reference_of(0)[:, 0, 0])
-    # pid diverges on this step: its line stops and a marker sits on its last point
-    assert "pid [ideal] diverged" in lines
-    x, y = lines["pid [ideal]"]
+    # (quick) the paper's sliding mode diverges under the mass mismatch: its line stops and a
+    # marker sits on its last point (the conventional pid no longer diverges on the 5 m step)
+    lines = F.figure_lines("mismatch_step", data)
+    assert "fl-smc [ideal] diverged" in lines
+    x, y = lines["fl-smc [ideal]"]
     last = np.flatnonzero(np.isfinite(y))[-1]
-    assert lines["pid [ideal] diverged"][0][0] == x[last]
+    assert lines["fl-smc [ideal] diverged"][0][0] == x[last]
     # the sweep's lines come from its CSV
     sw = pd.read_csv(data / "sweep_x" / "sweep.csv", na_values=["n/a"])
     d = sw[(sw.controller == "pid") & (sw.actuators == "ideal")].sort_values("step_size")
@@ -441,7 +443,7 @@ def test_definitions_are_consistent():
         for e in exps:
             assert {D.registry_name(c) for c in e.controllers} <= set(CONTROLLERS.names())
             assert e.plot in F.AXIS_LABELS
-        groups = {e.group for e in exps} | {"sweep"}
+        groups = {e.group for e in exps} | {"sweep"} | ({"ablation"} if quick else set())
         assert {f.group for f in D.FIGURES} <= groups
         for n in (D.FIG7_MAIN, D.FIG8_MAIN):
             assert n in names
