@@ -402,20 +402,15 @@ def _default_delta(controller: str) -> float:
 
 # ----------------------------------------------------------------------------- sweep
 def _sweep_batch(sweep: D.Sweep, controller: str, act: str, sizes: Sequence[float]):
-    u = np.asarray(sweep.direction)
-    refs_ = [quadlaw.references.Step(end=tuple(s * u)) for s in sizes]
-    res = quadlaw.simulate(
-        vehicle(),
-        make_controller(controller, None),
-        refs_,
-        duration=sweep.duration,
-        dt=D.DT,
-        control_rate=D.CONTROL_RATE,
-        actuators=act,
-        save_every=0,
+    """The sweep's steps as a one-column step map of :mod:`quadlaw.roc` (one batched call)."""
+    from quadlaw import roc
+
+    el, az = roc.direction_angles(sweep.direction)
+    m = roc.step_map(
+        vehicle(), make_controller(controller, None), controller, sizes=sizes, elevations=[el], azimuth=az,
+        duration=sweep.duration, tolerance=sweep.tolerance, dt=D.DT, control_rate=D.CONTROL_RATE, actuators=act,
     )
-    survived = res.success & (res.metrics["final_error"] < sweep.tolerance)
-    return res, survived
+    return m.extra["result"], m.survived[:, 0]
 
 
 def run_sweep(

@@ -23,14 +23,23 @@ import numpy as np
 
 from . import references as refs
 
-__all__ = ["RocMap", "initial_condition_map", "refine_boundary", "step_map"]
+__all__ = ["RocMap", "direction_angles", "initial_condition_map", "refine_boundary", "step_map"]
+
+
+def direction_angles(direction) -> tuple[float, float]:
+    """(elevation, azimuth) in deg of a direction vector (x, y, z)."""
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    return math.degrees(math.asin(max(-1.0, min(1.0, d[2])))), math.degrees(math.atan2(d[1], d[0]))
 
 
 @dataclasses.dataclass(frozen=True)
 class RocMap:
     """One map. rows: values of the first axis (``row_label``), cols: of the second;
     survived, diverged: (len(rows), len(cols)) bool; final_error: m (nan if diverged);
-    boundary: refined first-axis value of the survival edge per column (nan: no edge)."""
+    boundary: refined first-axis value of the survival edge per column (nan: no edge);
+    extra: the map's settings and, for a step map, ``result`` (the batched SimResult, cells in
+    row-major order) and ``rmse`` (m, up to a divergence)."""
 
     kind: str
     controller: str
@@ -56,7 +65,7 @@ def _fly(params, controller, references, initial_state, duration, tolerance, **s
                    save_every=0, **sim)
     ok = res.success & (res.metrics["final_error"] < tolerance)
     err = np.where(res.diverged, np.nan, res.metrics["final_error"])
-    return ok, np.asarray(res.diverged, dtype=bool), err
+    return ok, np.asarray(res.diverged, dtype=bool), err, res
 
 
 def _direction(elevation_deg: float, azimuth_deg: float) -> np.ndarray:
@@ -73,11 +82,12 @@ def step_map(
     elevations = np.linspace(-90.0, 90.0, 24) if elevations is None else np.asarray(elevations, dtype=float)
     cells = [(s, el) for s in sizes for el in elevations]
     references = [refs.Step(end=tuple(float(v) for v in s * _direction(el, azimuth))) for s, el in cells]
-    ok, div, err = _fly(params, controller, references, None, duration, tolerance, **sim)
+    ok, div, err, res = _fly(params, controller, references, None, duration, tolerance, **sim)
     shape = (len(sizes), len(elevations))
     return RocMap("step", name, "step size (m)", "elevation (deg)", sizes, elevations,
                   ok.reshape(shape), div.reshape(shape), err.reshape(shape),
-                  np.full(len(elevations), np.nan), {"azimuth_deg": azimuth, "duration": duration})
+                  np.full(len(elevations), np.nan),
+                  {"azimuth_deg": azimuth, "duration": duration, "result": res, "rmse": res.metrics["rmse"].reshape(shape)})
 
 
 def initial_condition_map(
@@ -93,7 +103,7 @@ def initial_condition_map(
         for v in speeds:
             x0[k, 4], x0[k, 6] = math.radians(a), v
             k += 1
-    ok, div, err = _fly(params, controller, refs.Hover(), x0, duration, tolerance, n_vehicles=len(x0), **sim)
+    ok, div, err, _ = _fly(params, controller, refs.Hover(), x0, duration, tolerance, n_vehicles=len(x0), **sim)
     shape = (len(tilts), len(speeds))
     return RocMap("initial", name, "initial tilt (deg)", "initial speed (m/s)", tilts, speeds,
                   ok.reshape(shape), div.reshape(shape), err.reshape(shape),
@@ -119,12 +129,12 @@ def refine_boundary(m: RocMap, params, controller, *, rounds: int = 2, points: i
         if m.kind == "step":
             az = m.extra["azimuth_deg"]
             references = [refs.Step(end=tuple(float(x) for x in v * _direction(m.cols[j], az))) for j, v in cells]
-            ok, _, _ = _fly(params, controller, references, None, duration, tol, **sim)
+            ok, _, _, _ = _fly(params, controller, references, None, duration, tol, **sim)
         else:
             x0 = np.zeros((len(cells), 12))
             for k, (j, v) in enumerate(cells):
                 x0[k, 4], x0[k, 6] = math.radians(v), m.cols[j]
-            ok, _, _ = _fly(params, controller, refs.Hover(), x0, duration, tol, n_vehicles=len(x0), **sim)
+            ok, _, _, _ = _fly(params, controller, refs.Hover(), x0, duration, tol, n_vehicles=len(x0), **sim)
         k = 0
         for j in cols:
             res = ok[k : k + points]
