@@ -29,6 +29,52 @@ SEED = 20240607  # root of the per-experiment seeds (only the wind is random)
 ALL_CONTROLLERS = ("pid", "fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq", "pid-lqr", "se3")
 QUICK_CONTROLLERS = ("pid", "fl-pd", "fl-backstepping", "fl-smc", "fl-smc-eq")
 
+# Controllers flown under a label of their own: a registered name and its keywords. The
+# baseline's variants (each claim is judged again with each in place of pid), the paper's
+# literal backstepping law, and Remark 1's ablations of eq. (11).
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "pid-ff": ("pid-ff", {}),  # the earlier baseline: closed-loop derivative feedforward, no clamp, band
+    "pid-ff-zero": ("pid-ff", {"attitude_derivatives": "zero"}),  # ... without the feedforward
+    "pid-noclamp": ("pid", {"angle_limit": None}),  # pid without the 30 deg clamp
+    "pid-band": ("pid", {"integrator_band": 0.1}),  # pid integrating only while |e| < 0.1 m
+    "fl-backstepping-c1": ("fl-backstepping", {"c": 1.0}),  # the paper's rho(e1) = -e1
+    "fl-pd-noA": ("fl-pd", {"ablate": ("A",)}),
+    "fl-pd-noRw": ("fl-pd", {"ablate": ("R_w",)}),
+    "fl-pd-nocoriolis": ("fl-pd", {"ablate": ("coriolis",)}),
+}
+BASELINE = "pid"
+BASELINE_VARIANTS = ("pid-ff", "pid-ff-zero", "pid-noclamp", "pid-band")
+# Per claim, (flown label, stands in for): the paper's literal backstepping (c = 1) in place of
+# the generalised one, and the generalised sliding mode (equivalent control) in place of the
+# printed law that C6 scores.
+LITERAL_SWAPS = {
+    "C5": (("fl-backstepping-c1", "fl-backstepping"),),
+    "C6": (("fl-backstepping-c1", "fl-backstepping"), ("fl-smc-eq", "fl-smc")),
+}
+ABLATIONS = ("fl-pd-noA", "fl-pd-noRw", "fl-pd-nocoriolis")
+IDEAL_ONLY = BASELINE_VARIANTS + ABLATIONS  # flown with the paper's ideal actuators only
+
+
+def registry_name(label: str) -> str:
+    """The registered controller a label flies."""
+    return VARIANTS[label][0] if label in VARIANTS else label
+
+
+# What --quick leaves out, by claim: its verdict there is not the paper's verdict.
+QUICK_CANNOT_JUDGE = {
+    "C1": "no diagonal step (x and y only)",
+    "C2": "no diagonal step (x and y only), 6 s runs",
+    "C3": "a coarse step sweep (sizes x4, one bisection round)",
+    "C4": "three of the six tracking cases; 12 s runs (the last-5 s window starts at 7 s)",
+    "C5": "20 s of the disturbed sinusoid (two reference periods), no sin(t) case",
+    "C6": "20 s of the disturbed sinusoid, no sin(t) case",
+    "C7": "a 4 s wind run (no last-5 s window) and a 6 s mismatch step",
+    "sensitivity": "no baseline variants, literal laws or ablations are flown",
+    "R1": "no ablations are flown (its verdict row is empty of data)",
+    "eps": "no boundary-layer sweep (Lyapunov bound, chattering)",
+    "ROC": "an 8 x 12 step map at azimuth 0 for pid and fl-pd, no bisection, no initial-condition map",
+}
+
 SMALL_STEP = 0.5  # m (fig. 4)
 LARGE_STEP = 5.0  # m (fig. 5)
 DIRECTIONS = {
@@ -138,66 +184,127 @@ class FigureSpec:
     group: str
     title: str
     caption: str
+    controllers: tuple[str, ...] | None = None  # drawn (None: every controller flown)
 
+
+PAIR = ("pid", "fl-pd")
+_SUPP = (
+    " Supplementary: every controller flown, the baseline's variants included (ideal actuators only for "
+    "the variants)."
+)
 
 FIGURES = (
     FigureSpec(
         "fig4_small_steps",
         "fig4",
-        "Fig. 4: small position steps (0.5 m)",
-        "Position along the step direction after a 0.5 m step along x, along y and along the "
-        "horizontal diagonal; reference dashed.",
+        "Fig. 4: small position steps (0.5 m), FL+PD vs PID",
+        "Distance along the step direction after a 0.5 m step along x, along y and along the horizontal "
+        "diagonal; reference dashed. Look at the overshoot (pid's always-on integrator winds up during the "
+        "rise: 16 %, fl-pd none) and the settling (C1 scores overshoot, 2 % settling time and RMSE).",
+        PAIR,
+    ),
+    FigureSpec(
+        "fig4_supplementary",
+        "fig4",
+        "Fig. 4 (supplementary): small steps, every controller",
+        "As fig. 4." + _SUPP,
     ),
     FigureSpec(
         "fig5_large_steps",
         "fig5",
-        "Fig. 5: large position steps (5 m)",
-        "As fig. 4 with 5 m steps. A cross marks where a run diverged (the simulator stops a "
-        "vehicle that leaves the divergence bounds, e.g. tilt > 85 deg).",
+        "Fig. 5: large position steps (5 m), FL+PD vs PID",
+        "As fig. 4 with 5 m steps (C2 scores the RMSE). A cross marks where a run diverged (the simulator "
+        "stops a vehicle that leaves the divergence bounds, e.g. tilt > 85 deg).",
+        PAIR,
+    ),
+    FigureSpec(
+        "fig5_supplementary",
+        "fig5",
+        "Fig. 5 (supplementary): large steps, every controller",
+        "As fig. 5. `pid-ff` (the earlier baseline, no angle clamp) diverges along x and y." + _SUPP,
     ),
     FigureSpec(
         "sweep_step_size",
         "sweep",
-        "Step-size sweep along x (claim C3)",
-        "RMSE over 20 s divided by the step size, against the step size (log x). Crosses: "
-        "runs that diverged (RMSE up to the divergence); star: largest survived step "
-        "(not diverged and |error| < 5 cm at 20 s).",
+        "Step-size sweep along x (claim C3), FL+PD vs PID",
+        "RMSE over 20 s divided by the step size, against the step size (log x). Crosses: runs that diverged "
+        "(RMSE up to the divergence); star: largest survived step (not diverged and |error| < 5 cm at 20 s).",
+        PAIR,
+    ),
+    FigureSpec(
+        "sweep_supplementary",
+        "sweep",
+        "Step-size sweep along x (supplementary): every controller",
+        "As the sweep figure." + _SUPP,
     ),
     FigureSpec(
         "fig6_sinusoid_circle",
         "fig6",
-        "Fig. 6: sinusoid and circle tracking",
-        "Sinusoids in x (x against t) and horizontal circles (ground track) at small and "
-        "large amplitude/frequency; the circles have centripetal accelerations of 0.02 g and 1 g.",
+        "Fig. 6: sinusoid and circle tracking, FL+PD vs PID",
+        "Sinusoids in x (x against t) and horizontal circles (ground track) at small and large "
+        "amplitude/frequency; circles of 0.02 g, 0.9 g (scored) and 1 g (the limit case: exactly the 45 deg tilt "
+        "limit, not scored). C4 scores the RMS error over the last 5 s, once the vehicle is on the trajectory.",
+        PAIR,
+    ),
+    FigureSpec(
+        "fig6_supplementary",
+        "fig6",
+        "Fig. 6 (supplementary): tracking, every controller",
+        "As fig. 6." + _SUPP,
     ),
     FigureSpec(
         "fig7_disturbance_pid_vs_backstepping",
         "fig7",
         "Fig. 7: z'' += sin(x), backstepping vs PID",
-        "Altitude z against t (reference z = 0 dashed) while x follows a 2 m, 0.1 Hz sinusoid; "
-        "rows: the true bound as Delta, an assumed Delta of 0.3 < 1, and z'' += sin(t).",
+        "Altitude z against t (reference z = 0 dashed; z is what C5 scores) while x follows a 2 m, 0.1 Hz "
+        "sinusoid; rows: the true bound as Delta, an assumed Delta of 0.3 < 1, and z'' += sin(t). Light green: "
+        "the paper's own backstepping (c = 1), slower than the generalised law (c = 3.5) and with a 3x larger "
+        "error; neither pid nor backstepping diverges.",
+        ("pid", "fl-backstepping", "fl-backstepping-c1"),
+    ),
+    FigureSpec(
+        "fig7_supplementary",
+        "fig7",
+        "Fig. 7 (supplementary): z'' += sin(x), the baseline's variants",
+        "As fig. 7 with the baseline's variants (ideal actuators only). `pid-noclamp` overlays `pid` (the clamp is "
+        "never active here).",
     ),
     FigureSpec(
         "fig8_disturbance_smc_vs_backstepping",
         "fig8",
         "Fig. 8: z'' += sin(x), sliding mode vs backstepping",
-        "As fig. 7 for the sliding-mode laws (paper's law and with equivalent control) against backstepping.",
+        "z against t (C6 scores z, the disturbed channel; the 3-D error is its second reading). Sliding mode as "
+        "printed (fl-smc) and with equivalent control (fl-smc-eq; it overlays fl-smc when Delta = 1) against "
+        "backstepping, generalised and as printed (c = 1). With Delta = 0.3 fl-smc-eq ramps: outside the "
+        "boundary layer its reaching speed |S'| is bounded by (Delta + beta_o), so S, and with it the error "
+        "(S = e' + alpha e), changes at most (Delta + beta_o) / alpha per unit time.",
     ),
     FigureSpec(
         "wind_dryden",
         "wind",
         "Every controller in Dryden wind",
-        "Position error norm while hovering in a 5 m/s mean wind along x with Dryden "
-        "turbulence (same realization for every controller). Top: the robust laws assume "
-        "Delta = 3 sigma of the turbulence; bottom (full mode only): Delta also covers the "
-        "mean wind's steady drag.",
+        "Position error norm while hovering in a 5 m/s mean wind along x with Dryden turbulence (same "
+        "realization for every controller; C7 scores the RMS error over the last 5 s). Top: the robust laws "
+        "assume Delta = 3 sigma of the turbulence; bottom (full mode only): Delta also covers the mean wind's "
+        "steady drag.",
     ),
     FigureSpec(
         "mismatch_30pct",
         "mismatch",
         "Every controller with 30 % mass and inertia mismatch",
-        "Position error norm for a step to (2, 0, 1) m when the plant is 30 % heavier "
-        "(mass and inertia) than the model the controller uses.",
+        "Position error norm for a step to (2, 0, 1) m when the plant is 30 % heavier (mass and inertia) than "
+        "the model the controller uses (C7 scores the RMS error over the last 5 s: pid's integrator removes "
+        "the offset the FL laws keep).",
+    ),
+    FigureSpec(
+        "ablation_eq11",
+        "ablation",
+        "Remark 1: fl-pd with one term of eq. (11) removed",
+        "Position error norm (log) of fl-pd and of fl-pd without A, with R_w = I and without the Coriolis term "
+        "(R1); the terms vanish on an x-step, so the manoeuvres move several Euler angles. Look at the tracking "
+        "phase (t > 5 s): each ablation lifts the error floor from 1e-5-1e-4 m to 1e-3-5e-3 m, about what the "
+        "rotor model's 20 ms motor lag alone costs the full law (right column; the ablations fly ideal "
+        "actuators only); the steps are unaffected.",
     ),
 )
 
@@ -232,6 +339,7 @@ def _steps(
 
 def _fig6(controllers: tuple[str, ...], duration: float, keys: tuple[str, ...] | None) -> list[Experiment]:
     f_1g = math.sqrt(G / 5.0) / (2 * math.pi)  # r w^2 = g at r = 5 m
+    f_09g = math.sqrt(0.9 * G / 5.0) / (2 * math.pi)  # 0.9 g: inside the 45 deg tilt limit
     f_sin_1g = math.sqrt(G / 0.5) / (2 * math.pi)  # A w^2 = g at A = 0.5 m
     cases = [
         (
@@ -264,8 +372,15 @@ def _fig6(controllers: tuple[str, ...], duration: float, keys: tuple[str, ...] |
         ),
         (
             "circle_large",
-            f"circle r = 5 m, {f_1g:.3g} Hz (1 g)",
+            f"circle r = 5 m, {f_09g:.3g} Hz (0.9 g)",
             "large",
+            refs.Circle(radius=5.0, frequency=f_09g),
+            "xy",
+        ),
+        (  # exactly on the 45 deg tilt limit: no margin left for any law; reported, not scored
+            "circle_1g",
+            f"circle r = 5 m, {f_1g:.3g} Hz (1 g, limit case)",
+            "limit",
             refs.Circle(radius=5.0, frequency=f_1g),
             "xy",
         ),
@@ -326,21 +441,24 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
     # before) sees the steady periodic error, not the slow start of pid's integrator.
     dist_t = 20.0 if quick else 60.0
     pair = ("pid", "fl-pd")
+    variants = () if quick else BASELINE_VARIANTS
+    every_v = every + variants
     directions = ("x", "y") if quick else tuple(DIRECTIONS)
     fig6_keys = ("sin_small", "sin_large_frequency", "circle_large") if quick else None
+    literal_bs = () if quick else ("fl-backstepping-c1",)
     out: list[Experiment] = []
-    out += _steps("fig4", SMALL_STEP, pair if quick else every, step_t, "small", directions)
-    out += _steps("fig5", LARGE_STEP, pair if quick else every, step_t, "large", directions)
-    out += _fig6(pair if quick else every, track_t, fig6_keys)
-    out += _disturbed("fig7", ("pid", "fl-backstepping"), dist_t, not quick)
-    out += _disturbed("fig8", ("fl-backstepping", "fl-smc", "fl-smc-eq"), dist_t, not quick)
+    out += _steps("fig4", SMALL_STEP, pair if quick else every_v, step_t, "small", directions)
+    out += _steps("fig5", LARGE_STEP, pair if quick else every_v, step_t, "large", directions)
+    out += _fig6(pair if quick else every_v, track_t, fig6_keys)
+    out += _disturbed("fig7", ("pid", "fl-backstepping", *literal_bs, *variants), dist_t, not quick)
+    out += _disturbed("fig8", ("fl-backstepping", *literal_bs, "fl-smc", "fl-smc-eq"), dist_t, not quick)
     out.append(
         Experiment(
             name="wind_dryden_hover",
             group="wind",
             case="hover, Dryden wind 5 m/s along x, Delta = 3 sigma",
             reference=refs.Hover(),
-            controllers=every,
+            controllers=every_v,
             disturbances=(DisturbanceSpec("dryden", {"mean": (5.0, 0.0, 0.0)}),),
             duration=4.0 if quick else 20.0,
             plot="error",
@@ -367,14 +485,43 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
             group="mismatch",
             case="step to (2, 0, 1) m, plant mass and inertia x 1.3",
             reference=refs.Step(end=(2.0, 0.0, 1.0)),
-            controllers=every,
+            controllers=every_v,
             duration=step_t,
             plot="error",
             mass_factor=1.3,
             inertia_factor=1.3,
         )
     )
+    if not quick:
+        out += ablation_experiments()
     return out
+
+
+def ablation_experiments() -> list[Experiment]:
+    """Remark 1: fl-pd against fl-pd with one term of eq. (11) removed, on manoeuvres that move
+    more than one Euler angle (on an x-step only theta moves and the three terms vanish)."""
+    ctrls = ("fl-pd", *ABLATIONS)
+    d = DIRECTIONS["diagonal"]
+    cases = [
+        ("ablation_diagonal_5m", "5 m diagonal step", refs.Step(end=(5 * d[0], 5 * d[1], 0.0)), 10.0),
+        (
+            "ablation_diagonal_yaw",
+            "5 m diagonal step with a 90 deg yaw turn",
+            refs.Step(end=(5 * d[0], 5 * d[1], 0.0), yaw=0.0, yaw_end=math.pi / 2),
+            10.0,
+        ),
+        ("ablation_circle_yaw", "circle r = 2 m, 0.3 Hz (0.72 g), yaw 60 deg", refs.Circle(radius=2.0, frequency=0.3, yaw=math.pi / 3), 20.0),
+        (
+            "ablation_figure_eight",
+            "figure-eight 4 x 1 m, 0.2 Hz (peaks 0.64 g in x and in y)",
+            refs.FigureEight(amplitude_x=4.0, amplitude_y=1.0, frequency=0.2),
+            20.0,
+        ),
+    ]
+    return [
+        Experiment(name=n, group="ablation", case=c, reference=r, controllers=ctrls, duration=t, plot="error")
+        for n, c, r, t in cases
+    ]
 
 
 def paper_sweep(quick: bool = False) -> Sweep:
@@ -383,4 +530,4 @@ def paper_sweep(quick: bool = False) -> Sweep:
         return Sweep(
             "sweep_x", DIRECTIONS["x"], ("pid", "fl-pd"), ratio=4.0, bisect_rounds=1, bisect_points=3
         )
-    return Sweep("sweep_x", DIRECTIONS["x"], ALL_CONTROLLERS)
+    return Sweep("sweep_x", DIRECTIONS["x"], ALL_CONTROLLERS + BASELINE_VARIANTS)

@@ -22,6 +22,8 @@ from quadlaw.report.html import load_results, write_html_report
 from . import claims as C
 from . import definitions as D
 from . import figures as F
+from . import epsilon as EPS
+from . import roc as ROC
 from . import runner as R
 from .report import FigureOut, build_report, claims_rows
 
@@ -37,6 +39,14 @@ def write_metrics(table: pd.DataFrame, path: Path) -> Path:
 def read_metrics(path: Path) -> pd.DataFrame:
     """metrics.csv back as a DataFrame (``n/a`` -> NaN)."""
     return pd.read_csv(path, na_values=["n/a"], keep_default_na=False)
+
+
+def linear_analyses(labels):
+    """hover_analysis of each controller (and of the baseline's variants)."""
+    from quadlaw.control.linear import hover_analysis
+
+    p = R.vehicle()
+    return [hover_analysis(R.make_controller(c, None), p, c) for c in labels]
 
 
 def run(out_dir: Path, quick: bool = False, console=None) -> Path:
@@ -67,6 +77,13 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         say(f"[yellow]{n}")
     say("[bold]step-size sweep[/]")
     rows += R.run_sweep(sweep, data_dir, progress=say)
+    eps_rows = [] if quick else EPS.sweep()
+    if eps_rows:
+        write_text_atomic(data_dir / "epsilon" / "epsilon.csv", pd.DataFrame(eps_rows).to_csv(index=False, na_rep="n/a"))
+        write_text_atomic(data_dir / "epsilon" / "experiment.json", '{"name": "epsilon", "group": "epsilon", "plot": "epsilon"}')
+        say(f"epsilon sweep: {len(eps_rows)} runs")
+    say("[bold]regions of convergence[/]")
+    maps = ROC.run_maps(data_dir, quick, progress=say)
     table = metrics_frame(rows)
     metrics_path = write_metrics(table, out_dir / "metrics.csv")
     table = read_metrics(metrics_path)  # the claims see exactly what the file says
@@ -89,10 +106,23 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         figures.append(FigureOut(spec, png, svg))
         say(f"figure {png.name}")
 
+    roc_png, roc_svg = save_figure(ROC.draw(maps), out_dir / "roc_maps")
+    say(f"figure {roc_png.name}")
     ideal = C.evaluate_all(table, "ideal")
     rotors = C.evaluate_all(table, "rotors")
+    sens = C.sensitivity(table, "ideal")
+    analyses = linear_analyses(
+        D.QUICK_CONTROLLERS if quick else D.ALL_CONTROLLERS + D.BASELINE_VARIANTS + ("fl-backstepping-c1",)
+    )
+    if quick:
+        say("[yellow]--quick cannot judge these verdicts (run the full `quadlaw paper`):")
+        for k, v in D.QUICK_CANNOT_JUDGE.items():
+            say(f"[yellow]  {k}: {v}")
     elapsed = time.perf_counter() - t0
-    text = build_report(out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes)
+    text = build_report(
+        out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses,
+        ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows),
+    )
     report = write_text_atomic(out_dir / "REPORT.md", text)
     page = write_html_report(out_dir / "report.html", load_results(data_dir),
                              {"Claims": claims_rows(ideal, rotors), "Metrics": table},

@@ -39,7 +39,7 @@ position_std = 0.01
 
 [study]
 runs = 24
-controllers = ["fl-pd", "pid"]
+controllers = ["fl-pd", "pid-ff"]
 chunk_size = 10
 
 [study.vary]
@@ -113,7 +113,7 @@ def test_draws_do_not_depend_on_which_draws_are_asked(study_file):
 def test_table_has_one_row_per_run_and_nan_metrics_for_diverged(reference_frame):
     df = reference_frame
     assert len(df) == 48 and df["run_id"].is_unique
-    assert list(df["controller"].unique()) == ["fl-pd", "pid"]
+    assert list(df["controller"].unique()) == ["fl-pd", "pid-ff"]  # pid-ff: the baseline that diverges on large steps
     div = df["status"] == "diverged"
     assert div.any() and (~div).any(), "the study is meant to have both outcomes"
     assert df.loc[div, METRIC_NAMES].isna().all().all()
@@ -158,7 +158,7 @@ def test_replay_equals_the_batch_row_exactly(study_file, tmp_path, reference_fra
                 assert res.metrics[m][0] == row[m], m
         if row["status"] != "ok":
             assert res.t_diverged[0] == row["t_diverged"]
-    assert cli.main(["run", "--replay", str(tmp_path / "o"), "pid/3", "--out", str(tmp_path / "r")]) == 0
+    assert cli.main(["run", "--replay", str(tmp_path / "o"), "pid-ff/3", "--out", str(tmp_path / "r")]) == 0
     assert "identical to the study's row" in capsys.readouterr().out
     assert (tmp_path / "r" / "trajectory.png").exists()
 
@@ -240,7 +240,7 @@ seed = 2
 duration = 5.0
 
 [controller]
-name = "pid"
+name = "pid-ff"
 
 [reference]
 name = "step"
@@ -248,7 +248,7 @@ end = [1.0, 0.0, 0.0]
 
 [study]
 runs = 1
-controllers = ["pid"]
+controllers = ["pid-ff"]
 boundary_iterations = 4
 
 [study.sweep]
@@ -276,7 +276,7 @@ def test_sweep_brackets_the_pid_step_boundary(tmp_path):
     _same(res.frame, again.frame)
 
 
-TUNE = STUDY.replace('controllers = ["fl-pd", "pid"]', 'controllers = ["fl-pd"]').replace("runs = 24", "runs = 8") + """
+TUNE = STUDY.replace('controllers = ["fl-pd", "pid-ff"]', 'controllers = ["fl-pd"]').replace("runs = 24", "runs = 8") + """
 [study.tune]
 trials = 6
 holdout = 8
@@ -346,5 +346,5 @@ def test_shipped_sweep_runs_in_a_quick_mode(tmp_path):
     data["study"].update(runs=1, boundary_iterations=1)
     data["study"]["sweep"] = {"reference.end[0]": {"values": [1.0, 8.0]}, "disturbance[0].amplitude": {"values": [0.5]}}
     res = sweep(studies.study_from_dict(data, source="quick-sweep"), tmp_path / "o", executor="serial")
-    assert len(res.frame) == 2 * 2 + len(res.boundary)
+    assert len(res.frame) == 2 * len(data["study"]["controllers"]) + len(res.boundary)
     assert (tmp_path / "o" / "sweep.png").exists()
