@@ -29,7 +29,7 @@ import numpy as np
 import numba
 
 from .._compile import ensure_compiled, kernel_variant
-from .._jit import njit, njit_borrow
+from .._jit import njit_borrow, njit_internal
 from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
@@ -84,7 +84,7 @@ M_EFFORT_TIME = 17  # s of effort integral accumulated (one control period per s
 M_SIZE = 18
 
 
-@njit_borrow
+@njit_internal
 def _splitmix_next(rng: np.ndarray, i: int) -> float:
     """Uniform (0, 1) from a per-vehicle splitmix64 counter (deterministic, thread-safe)."""
     z = rng[i] + np.uint64(0x9E3779B97F4A7C15)
@@ -95,7 +95,7 @@ def _splitmix_next(rng: np.ndarray, i: int) -> float:
     return (float(z >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
 
 
-@njit_borrow
+@njit_internal
 def _normal(rng: np.ndarray, i: int) -> float:
     """Standard normal sample (Box-Muller) from the vehicle's counter."""
     u1 = _splitmix_next(rng, i)
@@ -103,8 +103,8 @@ def _normal(rng: np.ndarray, i: int) -> float:
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit_borrow
-def _check(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: float, ctheta: float) -> int:
+@njit_internal
+def _divergence_reason(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: float, ctheta: float) -> int:
     """Divergence reason for state y and rotor speeds (0 = fine); cphi, ctheta: cos(y[3]),
     cos(y[4])."""
     for c in range(12):
@@ -125,7 +125,7 @@ def _check(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: flo
     return REASON_NONE
 
 
-@njit_borrow
+@njit_internal
 def _contact_into(s: np.ndarray, floor: np.ndarray, d: np.ndarray) -> None:
     """Add the floor's contact accelerations for state s to the channel accelerations d (6,):
     a unilateral spring-damper per unit mass below the plane, viscous friction on the
@@ -144,7 +144,7 @@ def _contact_into(s: np.ndarray, floor: np.ndarray, d: np.ndarray) -> None:
         d[3 + c] -= mu * s[9 + c]
 
 
-@njit_borrow
+@njit_internal
 def _measure(
     i: int, k: int, y: np.ndarray, delay: int, meas_buf: np.ndarray, noise_std: np.ndarray,
     has_noise: bool, rng: np.ndarray, out: np.ndarray,
@@ -166,14 +166,14 @@ def _measure(
                 out[c] += noise_std[c] * _normal(rng, i)
 
 
-@njit_borrow
+@njit_internal
 def _position_error(y: np.ndarray, ref: np.ndarray, j: int) -> float:
     """|e|^2 of the position against reference row j (rows: (4, 5) samples)."""
     ex, ey, ez = y[0] - ref[j, 0, 0], y[1] - ref[j, 1, 0], y[2] - ref[j, 2, 0]
     return ex * ex + ey * ey + ez * ez
 
 
-@njit_borrow
+@njit_internal
 def _sample_metrics(
     mt: np.ndarray, k: int, e2: float, uc: np.ndarray, u_prev: np.ndarray, flags: float, sat: int, dtc: float
 ) -> None:
@@ -202,7 +202,7 @@ def _sample_metrics(
     mt[M_SS_TAU] += tau2 * dtc
 
 
-@njit_borrow
+@njit_internal
 def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
     """Close the trapezoid with the final state (e2: its |e|^2; span: s since the last sample)."""
     e = math.sqrt(e2)
@@ -214,7 +214,7 @@ def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
     mt[M_LAST_E2] = e2
 
 
-@njit_borrow
+@njit_internal
 def _run_vehicle(
     i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor, plant,
@@ -417,7 +417,7 @@ def _run_vehicle(
             for c in range(4):
                 om[c] = om_a[c]
         trig = _euler_trig(y)
-        why = _check(y, om, bounds, trig[0], trig[2])
+        why = _divergence_reason(y, om, bounds, trig[0], trig[2])
         phase += 1
         if phase == ctrl_every:
             phase, j = 0, j + 1
@@ -460,14 +460,14 @@ def _run_vehicle(
         _store_row(plant[0], i, zs)
 
 
-@njit_borrow
+@njit_internal
 def _store_row(a: np.ndarray, i: int, v: np.ndarray) -> None:
     """a[i, :] = v, element by element."""
     for c in range(v.shape[0]):
         a[i, c] = v[c]
 
 
-@njit_borrow
+@njit_internal
 def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
     """v[:] = a[i, :], element by element."""
     for c in range(v.shape[0]):
@@ -637,7 +637,7 @@ def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.nda
     return mode, mixers, inverses
 
 
-@njit_borrow
+@njit_internal
 def _log_so3(i: int, j: int, zs: np.ndarray, plant: tuple) -> None:
     """Log row j of vehicle i on SO(3): the quaternion q_WB and the body rates w_B."""
     log_q, log_w = plant[1], plant[2]
@@ -658,7 +658,7 @@ def compiled_entry(*args: object) -> object | None:
         return None
 
 
-@njit_borrow
+@njit_internal
 def _log(
     i: int, j: int, y: np.ndarray, rotor_speed: np.ndarray, ucmd: np.ndarray, uapp: np.ndarray,
     aux: np.ndarray, logs: tuple,
