@@ -53,10 +53,7 @@ class Disturbance(ABC):
         """Draw this disturbance's random parameters once (from ``rng``; deterministic parts
         need none) for the vehicle ``params``: a :class:`Realization` that evaluates the same
         values every time, as the compiled loop does with the draws of a vehicle's seed."""
-        if not isinstance(params, QuadParams):
-            raise ParameterError(f"params must be a QuadParams, got {type(params).__name__}")
-        kinds, offsets, prm = combine([self], 1, [rng or np.random.default_rng(0)], [params])
-        return Realization((self,), params, kinds, offsets, np.ascontiguousarray(prm[0]))
+        return realize((self,), rng, params)
 
     def evaluate(
         self, t: object, state: object, params: QuadParams, rng: np.random.Generator | None = None

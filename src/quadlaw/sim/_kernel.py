@@ -222,11 +222,13 @@ def _run_vehicle(
 ) -> None:
     """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
 
-    The vehicle's rows are copied into the thread's scratch arrays (:func:`_scratch`) first
+    The vehicle's rows are copied into the call's scratch arrays (:func:`make_scratch`) first
     and written back at the end, so the inner loop touches no row views of the batch arrays,
-    and a call that advances many vehicles by one period allocates nothing per vehicle. An optional group that is None
-    is pruned before compilation: a flight without disturbances, rotors, SE(3) or a user's
-    step function compiles none of their code (about 1-2 s of first compile each).
+    and a call that advances many vehicles by one period allocates nothing per vehicle; rows
+    the whole batch shares (parameters, gains, mixer) are loaded only when ``first``. An
+    optional group that is None is pruned before compilation: a flight without disturbances,
+    rotors, SE(3), a user's step function, the floor or the SO(3) plant compiles none of
+    their code.
     """
     x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics = run
     status, reason, t_div, cancel = outcome
@@ -240,9 +242,7 @@ def _run_vehicle(
     (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
      ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs) = scratch
     dtc = dt * ctrl_every
-    # Private copies of the rows the whole batch shares, so that two threads never update the
-    # reference count of one shared array (its cache line would bounce between the cores).
-    # (a row shared by the whole batch is loaded once per thread's share)
+    # private copies of the rows the batch shares, loaded once per call's share of vehicles
     if first or plant_p.shape[0] > 1:
         _load_row(p, plant_p, i if plant_p.shape[0] > 1 else 0)
     if first or ctrl_p.shape[0] > 1:
@@ -272,11 +272,12 @@ def _run_vehicle(
     if rotors is not None:
         mode, mixers, mixer_invs = rotors
         lagged = mode == MODE_ROTORS  # only then do the rotor speeds have dynamics
-        q = i if mixers.shape[0] > 1 else 0
-        for a in range(4):
-            for b in range(4):
-                M[a, b] = mixers[q, a, b]
-                Minv[a, b] = mixer_invs[q, a, b]
+        if first or mixers.shape[0] > 1:  # like the parameter rows: a shared mixer once
+            q = i if mixers.shape[0] > 1 else 0
+            for a in range(4):
+                for b in range(4):
+                    M[a, b] = mixers[q, a, b]
+                    Minv[a, b] = mixer_invs[q, a, b]
     nb = delay + 1
     h2, h6 = 0.5 * dt, dt / 6.0
     exact = delay == 0 and not has_noise  # the controller sees y itself
@@ -344,13 +345,7 @@ def _run_vehicle(
             _sample_metrics(mt, k, _position_error(y, rr, j), u_cmd, u_prev, ax[AUX_FLAGS], sat, dtc)
         if save_every > 0:
             if k % save_every == 0:
-                if rotors is not None:
-                    _wrench_from_speeds(M, om, u_rot)
-                    _log(i, k // save_every, y, om, u_cmd, u_rot, ax, logs)
-                else:
-                    _log(i, k // save_every, y, om, u_cmd, u_cmd, ax, logs)
-                if plant is not None:
-                    _log_so3(i, k // save_every, zs, plant)
+                _log_sample(i, k // save_every, y, om, u_cmd, u_rot, ax, M, logs, rotors, plant, zs)
         z_before, vz_before = y[2], y[8]  # for the floor's touchdown check
         # classical RK4 with the wrench (or the rotor command) held over the step; one call
         # site of the (inlined) plant derivative, stage by stage. On SO(3) the stages step zs
@@ -440,13 +435,7 @@ def _run_vehicle(
         last = (n_total - 1) // ctrl_every  # the last control sample
         _final_metrics(mt, _position_error(y, rr, rr.shape[0] - 1), (n_total - last * ctrl_every) * dt)
         if save_every > 0 and n_total % save_every == 0:
-            if rotors is not None:
-                _wrench_from_speeds(M, om, u_rot)
-                _log(i, n_total // save_every, y, om, u_cmd, u_rot, ax, logs)
-            else:
-                _log(i, n_total // save_every, y, om, u_cmd, u_cmd, ax, logs)
-            if plant is not None:
-                _log_so3(i, n_total // save_every, zs, plant)
+            _log_sample(i, n_total // save_every, y, om, u_cmd, u_rot, ax, M, logs, rotors, plant, zs)
     # element loops, not row assignment: a broadcasting setitem costs seconds of compile
     _store_row(x, i, y)
     _store_row(rotor_speed, i, om)
@@ -635,6 +624,22 @@ def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.nda
         _mixer_into(plant_p[q], mixers[q])
         _inverse4_into(mixers[q], inverses[q])
     return mode, mixers, inverses
+
+
+@njit_internal
+def _log_sample(
+    i: int, j: int, y: np.ndarray, om: np.ndarray, u_cmd: np.ndarray, u_rot: np.ndarray, ax: np.ndarray,
+    M: np.ndarray, logs: tuple, rotors, plant, zs: np.ndarray,
+) -> None:
+    """Log row j of vehicle i: the applied wrench is the rotors' (from their speeds om, written
+    to u_rot) under the rotor plant, the commanded one otherwise; on SO(3) also the attitude."""
+    if rotors is not None:
+        _wrench_from_speeds(M, om, u_rot)
+        _log(i, j, y, om, u_cmd, u_rot, ax, logs)
+    else:
+        _log(i, j, y, om, u_cmd, u_cmd, ax, logs)
+    if plant is not None:
+        _log_so3(i, j, zs, plant)
 
 
 @njit_internal
