@@ -62,3 +62,12 @@ def test_floor_arguments_are_checked(paper):
         quadlaw.simulate(paper, "fl-pd", "hover", duration=0.1, floor="yes")
     with pytest.raises(quadlaw.ParameterError, match=r"contact_frequency \* dt must be <= 0.5"):
         quadlaw.simulate(paper, "fl-pd", "hover", duration=0.1, floor=quadlaw.Floor(contact_frequency=1e3))
+
+
+def test_a_flight_after_a_floored_one_is_unchanged(paper):
+    """The serial path reuses its scratch arrays: the contact accelerations of a flight on the
+    floor must not leak into the next flight, which has neither floor nor disturbances."""
+    fresh = quadlaw.simulate(paper, "fl-pd", "hover", duration=0.003, save_every=1)
+    quadlaw.simulate(paper, "fl-pd", Step(start=(0, 0, 0.0), end=(0, 0, -1.0)), duration=0.003, floor=True)
+    again = quadlaw.simulate(paper, "fl-pd", "hover", duration=0.003, save_every=1)
+    assert np.array_equal(fresh.state, again.state)

@@ -515,6 +515,7 @@ def _serial_scratch(run: tuple, model: tuple, dist: tuple | None) -> tuple:
     if cache is None or cache[0] != key:
         cache = (key, make_scratch(run, model, dist))
         _LOCAL.scratch = cache
+    cache[1][16][:] = 0.0  # d6: a flight with neither disturbances nor floor reads it as zero
     return cache[1]
 
 
