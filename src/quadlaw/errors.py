@@ -7,6 +7,10 @@ Every message names the field, the rule and the offending value, e.g.
 
 from __future__ import annotations
 
+import numbers
+
+import numpy as np
+
 
 class QuadlawError(Exception):
     """Base class of every error raised on purpose by quadlaw."""
@@ -21,6 +25,11 @@ class UnknownNameError(ParameterError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""
+
+
+class ResultFileError(ParameterError):
+    """A saved result file that cannot be read back: truncated, empty, foreign, inconsistent or
+    of a newer format (a ``ValueError``); the message names the file and what is wrong."""
 
 
 class DivergedError(QuadlawError):
@@ -43,9 +52,18 @@ class EulerSingularityError(QuadlawError, FloatingPointError):
     """The Z-X-Y Euler-rate map is singular (``cos(phi) = 0``, det R_omega = cos phi)."""
 
 
+def check_number(name: str, value: object) -> float:
+    """Return ``float(value)`` if it is a real number (not a bool, not a string), else raise."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{name} must be a number, got {type(value).__name__} {value!r}")
+    return float(value)
+
+
 def check_finite(name: str, value: float) -> float:
-    """Return ``float(value)`` or raise ParameterError if it is not finite."""
-    v = float(value)
+    """Return ``float(value)`` or raise ParameterError if it is not a finite number."""
+    v = check_number(name, value)
     if v != v or v in (float("inf"), float("-inf")):
         raise ParameterError(f"{name} must be finite, got {value!r}")
     return v
@@ -74,3 +92,14 @@ def check_range(name: str, value: float, lo: float, hi: float, unit: str = "") -
         u = f" {unit}" if unit else ""
         raise ParameterError(f"{name} must be in [{lo}, {hi}]{u}, got {value!r}")
     return v
+
+
+def check_vector(name: str, value: object, size: int, what: str) -> tuple[float, ...]:
+    """Return ``value`` as a tuple of ``size`` finite floats or raise naming ``name``;
+    ``what`` says what the entries are, e.g. ``"x y z, world frame"``."""
+    if isinstance(value, (str, bytes)) or not np.iterable(value):
+        raise ParameterError(f"{name} must be a sequence of {size} numbers ({what}), got {value!r}")
+    items = list(np.asarray(value, dtype=object).ravel()) if isinstance(value, np.ndarray) else list(value)
+    if len(items) != size:
+        raise ParameterError(f"{name} must have {size} entries ({what}), got {len(items)}")
+    return tuple(check_finite(f"{name}[{i}]", v) for i, v in enumerate(items))

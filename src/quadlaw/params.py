@@ -31,8 +31,18 @@ P_DRAG = 27  # 3 entries
 PACKED_SIZE = 30
 
 
+MAX_INERTIA_CONDITION = 1e8  # largest / smallest principal moment; beyond it J^-1 is noise
+
+
 def _as_inertia(value: object) -> tuple[tuple[float, float, float], ...]:
-    arr = np.asarray(value, dtype=float)
+    if isinstance(value, (str, bytes)):
+        raise ParameterError(f"inertia must be a 3x3 matrix or a length-3 diagonal of numbers (kg m^2), got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"inertia must be a 3x3 matrix or a length-3 diagonal of numbers (kg m^2), got {value!r}"
+        ) from None
     if arr.shape == (3,):
         arr = np.diag(arr)
     if arr.shape != (3, 3):
@@ -49,6 +59,15 @@ def _as_inertia(value: object) -> tuple[tuple[float, float, float], ...]:
             f"inertia must be positive definite (smallest eigenvalue {eig.min():.3g} kg m^2), "
             f"got {arr.tolist()}"
         )
+    if eig.max() > MAX_INERTIA_CONDITION * eig.min():
+        raise ParameterError(
+            f"inertia must be well conditioned (largest / smallest principal moment <= "
+            f"{MAX_INERTIA_CONDITION:.0e}), got {eig.max() / eig.min():.3g} for {arr.tolist()}"
+        )
+    with np.errstate(all="ignore"):
+        inv = np.linalg.inv(arr)
+    if not np.all(np.isfinite(inv)):
+        raise ParameterError(f"inertia must have a finite inverse (kg m^2 too small), got {arr.tolist()}")
     return tuple(tuple(float(v) for v in row) for row in arr)  # type: ignore[return-value]
 
 
@@ -94,6 +113,8 @@ class QuadParams:
         set_(self, "arm_length", check_positive("arm_length", self.arm_length, "m"))
         set_(self, "k_thrust", check_positive("k_thrust", self.k_thrust, "N/(rad/s)^2"))
         set_(self, "k_moment", check_positive("k_moment", self.k_moment, "N m/(rad/s)^2"))
+        if not isinstance(self.name, str):
+            raise ParameterError(f"name must be a string, got {type(self.name).__name__} {self.name!r}")
         if self.frame not in ("+", "x"):
             raise ParameterError(f"frame must be '+' or 'x', got {self.frame!r}")
         wmin = check_nonnegative("rotor_speed_min", self.rotor_speed_min, "rad/s")
@@ -109,6 +130,8 @@ class QuadParams:
             "motor_time_constant",
             check_nonnegative("motor_time_constant", self.motor_time_constant, "s"),
         )
+        if isinstance(self.drag, (str, bytes)) or not isinstance(self.drag, (Sequence, np.ndarray)):
+            raise ParameterError(f"drag must be a sequence of 3 numbers (N s/m), got {self.drag!r}")
         drag = tuple(self.drag)
         if len(drag) != 3:
             raise ParameterError(f"drag must have 3 entries (N s/m), got {len(drag)}")
@@ -117,11 +140,34 @@ class QuadParams:
             "drag",
             tuple(check_nonnegative(f"drag[{i}]", d, "N s/m") for i, d in enumerate(drag)),
         )
+        self._check_derived()
         if self.hover_rotor_speed >= wmax:
             raise ParameterError(
                 f"rotor_speed_max must exceed the hover rotor speed "
-                f"{self.hover_rotor_speed:.1f} rad/s, got {wmax}"
+                f"{self.hover_rotor_speed:.4g} rad/s, got {wmax}"
             )
+        if not wmin < self.hover_rotor_speed:
+            raise ParameterError(
+                f"rotor_speed_min must be below the hover rotor speed {self.hover_rotor_speed:.4g} rad/s "
+                f"(or the vehicle cannot hover), got {wmin}"
+            )
+
+    def _check_derived(self) -> None:
+        """Every derived value the kernels read must be finite (no field overflows another)."""
+        f = np.float64  # overflows to inf (Python floats raise OverflowError instead)
+        w2 = f(self.rotor_speed_max) ** 2
+        with np.errstate(all="ignore"):
+            derived = {
+                "weight (mass g)": f(self.mass) * self.g,
+                "max_thrust (4 k_thrust rotor_speed_max^2)": 4.0 * self.k_thrust * w2,
+                "max roll torque (arm_length k_thrust rotor_speed_max^2)": self.arm_length * self.k_thrust * w2,
+                "max yaw torque (k_moment rotor_speed_max^2)": self.k_moment * w2,
+                "hover rotor speed^2 (mass g / (4 k_thrust))": f(self.mass) * self.g / (4.0 * self.k_thrust),
+                "drag / mass": f(max(self.drag)) / self.mass,
+            }
+        for what, value in derived.items():
+            if not math.isfinite(value):
+                raise ParameterError(f"{what} must be finite, got {value} (a parameter overflows float64)")
 
     # -- derived values -------------------------------------------------------------------
     @property
@@ -270,7 +316,7 @@ PRESETS.register("crazyflie", _crazyflie)
 PRESETS.register("hummingbird", _hummingbird)
 
 
-def preset(name: str, **overrides: object) -> QuadParams:
+def preset(name: str, /, **overrides: object) -> QuadParams:
     """The preset ``name`` (``paper``, ``crazyflie``, ``hummingbird``), with field overrides."""
     base = PRESETS.create(name)
     if overrides:

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 
 from .conventions import PSI, REFERENCE_ORDER, STATE_SIZE
-from .errors import ParameterError, check_finite, check_nonnegative, check_positive
+from .errors import ParameterError, check_finite, check_number, check_nonnegative, check_positive
 from .registry import REFERENCES
 
 __all__ = [
@@ -31,6 +31,8 @@ __all__ = [
 
 Vec3 = tuple[float, float, float]
 _TWO_PI = 2.0 * math.pi
+MIN_RISE_TIME = 1e-6  # s
+MAX_POSITION = 1e9  # m from the origin: beyond it a position error's square loses meaning
 # s(tau) = 126 tau^5 - 420 tau^6 + 540 tau^7 - 315 tau^8 + 70 tau^9 (ascending coefficients).
 _SMOOTHSTEP9 = np.array([0, 0, 0, 0, 0, 126, -420, 540, -315, 70], dtype=float)
 
@@ -56,10 +58,9 @@ def smoothstep9(tau: float | np.ndarray) -> np.ndarray:
 
 def _vec3(name: str, value: Any) -> Vec3:
     """Validate a length-3 finite vector field and return it as a tuple of floats."""
-    try:
-        items = [float(v) for v in value]
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a sequence of 3 numbers (x, y, z), got {value!r}") from None
+    if isinstance(value, (str, bytes)) or not np.iterable(value):
+        raise ParameterError(f"{name} must be a sequence of 3 numbers (x, y, z), got {value!r}")
+    items = [check_number(f"{name}[{i}]", v) for i, v in enumerate(value)]
     if len(items) != 3:
         raise ParameterError(f"{name} must have 3 components (x, y, z), got {len(items)}: {value!r}")
     return tuple(check_finite(f"{name}[{i}]", v) for i, v in enumerate(items))  # type: ignore[return-value]
@@ -201,6 +202,10 @@ class Step(Reference):
         _set(self, "end", _vec3("end", self.end))
         _set(self, "t_step", check_finite("t_step", self.t_step))
         _set(self, "rise_time", check_nonnegative("rise_time", self.rise_time, "s"))
+        if 0.0 < self.rise_time < MIN_RISE_TIME:  # its snap, rise_time^-4, would overflow or swamp
+            raise ParameterError(
+                f"rise_time must be 0 (a sharp step) or a finite number >= {MIN_RISE_TIME:g} s, got {self.rise_time!r}"
+            )
         _set(self, "yaw", check_finite("yaw", self.yaw))
         if self.yaw_end is not None:
             _set(self, "yaw_end", check_finite("yaw_end", self.yaw_end))

@@ -12,17 +12,14 @@ from typing import ClassVar
 import numpy as np
 
 from ..conventions import STATE_NAMES
-from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
+from ..errors import ParameterError, check_finite, check_nonnegative, check_positive, check_vector
 from ..registry import DISTURBANCES
 from .kinds import constant, sinusoid, state_sine, step
 from .base import Disturbance, Term, channel_index
 
 
 def _six(name: str, value: object) -> tuple[float, ...]:
-    arr = np.asarray(value, dtype=float).ravel()
-    if arr.shape != (6,):
-        raise ParameterError(f"{name} must have 6 entries (x y z phi theta psi), got {arr.size}")
-    return tuple(check_finite(f"{name}[{i}]", v) for i, v in enumerate(arr))
+    return check_vector(name, value, 6, "x y z phi theta psi")
 
 
 @dataclasses.dataclass(frozen=True)

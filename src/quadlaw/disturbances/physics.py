@@ -12,17 +12,14 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import ParameterError, check_finite, check_nonnegative
+from ..errors import ParameterError, check_finite, check_nonnegative, check_vector
 from ..registry import DISTURBANCES
 from .base import Disturbance, Term
 from .kinds import force, torque
 
 
 def _three(name: str, value: object, unit: str) -> tuple[float, float, float]:
-    v = tuple(value)  # type: ignore[arg-type]
-    if len(v) != 3:
-        raise ParameterError(f"{name} must have 3 entries ({unit}), got {len(v)}")
-    return tuple(check_finite(f"{name}[{i}]", x) for i, x in enumerate(v))  # type: ignore[return-value]
+    return check_vector(name, value, 3, unit)  # type: ignore[return-value]
 
 
 @dataclasses.dataclass(frozen=True)

@@ -38,7 +38,7 @@ from typing import ClassVar
 import numpy as np
 
 from .._jit import njit
-from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
+from ..errors import ParameterError, check_finite, check_nonnegative, check_positive, check_vector
 from ..params import QuadParams
 from ..registry import DISTURBANCES
 from .kinds import wind_drag
@@ -51,13 +51,11 @@ LOW_ALTITUDE_MAX = 1000.0 * FT  # m: the low-altitude Dryden model applies below
 # Normalized frequency band x = L omega / V of the Dryden components (see ``_dryden_axis``).
 X_LOW, X_HIGH = 1e-3, 100.0
 MAX_DRYDEN_COMPONENTS = 1024
+MIN_GUST_LENGTH = 1e-6  # s: shorter, 2 pi (t - t0) / length overflows inside the window
 
 
 def _three(name: str, value: object) -> tuple[float, float, float]:
-    arr = np.asarray(value, dtype=float).ravel()
-    if arr.shape != (3,):
-        raise ParameterError(f"{name} must have 3 entries (x y z, world frame), got {arr.size}")
-    return tuple(check_finite(f"{name}[{i}]", v) for i, v in enumerate(arr))  # type: ignore[return-value]
+    return check_vector(name, value, 3, "x y z, world frame")  # type: ignore[return-value]
 
 
 def _wind_row(
@@ -159,7 +157,8 @@ class Gust(_Wind):
         object.__setattr__(self, "amplitude", _three("amplitude", self.amplitude))
         object.__setattr__(self, "mean", _three("mean", self.mean))
         check_nonnegative("t_start", self.t_start, "s")
-        check_positive("length", self.length, "s")
+        if not check_positive("length", self.length, "s") >= MIN_GUST_LENGTH:
+            raise ParameterError(f"length must be a finite number >= {MIN_GUST_LENGTH:g} s, got {self.length!r}")
 
     def _row(self, rng) -> np.ndarray:
         return _wind_row(mean=self.mean, gust=self.amplitude, t_start=self.t_start, length=self.length)

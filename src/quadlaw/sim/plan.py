@@ -159,6 +159,8 @@ def make_plan(
             f"duration / dt must be at most {MAX_STEPS:.1e} steps, got {steps:.3g} (duration = {duration} s, dt = {dt} s)"
         )
     n_steps = int(round(steps))
+    if n_steps < 1:
+        raise ParameterError(f"duration must be at least one step dt = {dt} s, got {duration}")
     if abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ParameterError(f"duration must be a whole number of steps dt = {dt} s, got {duration}")
     if control_rate is None:
@@ -185,7 +187,7 @@ def make_plan(
     ):
         raise ParameterError(f"n_vehicles must be an int in [1, {MAX_VEHICLES}], got {n_vehicles!r}")
 
-    x0 = None if initial_state is None else check_initial_state(initial_state)
+    x0 = None if initial_state is None else check_initial_state(initial_state, bounds=bounds)
     n = _batch_size(
         vehicle=len(plants), nominal=len(nominals), reference=len(references),
         initial_state=1 if x0 is None else x0.shape[0], n_vehicles=n_vehicles or 1,
@@ -217,9 +219,23 @@ def make_plan(
     )
 
 
-def check_initial_state(state: object, n: int | None = None) -> np.ndarray:
-    """(N, 12) float array from a (12,) or (N, 12) state; finite; N = n if given (or 1)."""
-    x0 = np.asarray(state, dtype=float)
+def as_real_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a float array if it holds real numbers only (no bool, complex, str, None)."""
+    raw = np.asarray([value]) if isinstance(value, (str, bytes)) else np.asarray(value)
+    if raw.dtype.kind == "O" and all(
+        isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)) for v in raw.ravel()
+    ):
+        raw = raw.astype(float)
+    if raw.dtype.kind not in "iuf":
+        kind = {"b": "bool", "c": "complex", "O": "object", "U": "str", "S": "bytes"}.get(raw.dtype.kind, str(raw.dtype))
+        raise ParameterError(f"{name} must be an array of real numbers, got dtype {kind}: {value!r:.80}")
+    return raw.astype(float)
+
+
+def check_initial_state(state: object, n: int | None = None, bounds: DivergenceBounds | None = None) -> np.ndarray:
+    """(N, 12) float array from a (12,) or (N, 12) state of real numbers; finite; N = n if
+    given (or 1); inside ``bounds`` if given (a start outside them would stop at once)."""
+    x0 = as_real_array("initial_state", state)
     if x0.ndim == 1:
         x0 = x0[None, :]
     if x0.ndim != 2 or x0.shape[1] != 12:
@@ -228,4 +244,30 @@ def check_initial_state(state: object, n: int | None = None) -> np.ndarray:
         raise ParameterError(f"initial_state must have shape (12,) or ({n}, 12), got {np.shape(state)}")
     if not np.all(np.isfinite(x0)):
         raise ParameterError("initial_state must be finite")
+    if bounds is not None:
+        check_inside_bounds(x0, bounds)
     return x0
+
+
+def check_inside_bounds(x0: np.ndarray, bounds: DivergenceBounds) -> None:
+    """Refuse an (N, 12) initial state that is already outside the divergence bounds (the same
+    tests as the kernel's, in the same order)."""
+    cphi, ctheta = np.cos(x0[:, 3]), np.cos(x0[:, 4])
+    with np.errstate(all="ignore"):
+        speed2 = np.sum(x0[:, 6:9] ** 2, axis=1)
+        dist2 = np.sum(x0[:, 0:3] ** 2, axis=1)
+        speed_max2, dist_max2 = np.float64(bounds.speed) ** 2, np.float64(bounds.distance) ** 2  # as the kernel
+    rules = (
+        (np.abs(cphi) < bounds.cos_phi_min, "|cos phi| >= bounds.cos_phi_min", lambda i: f"|cos phi| = {abs(cphi[i]):.3g}"),
+        (cphi * ctheta < np.cos(np.radians(bounds.tilt_deg)), f"a tilt <= bounds.tilt_deg = {bounds.tilt_deg:g} deg",
+         lambda i: f"tilt {np.degrees(np.arccos(np.clip(cphi[i] * ctheta[i], -1, 1))):.3g} deg"),
+        (speed2 > speed_max2, f"a speed <= bounds.speed = {bounds.speed:g} m/s", lambda i: f"{np.sqrt(speed2[i]):.3g} m/s"),
+        (dist2 > dist_max2, f"a distance from the origin <= bounds.distance = {bounds.distance:g} m",
+         lambda i: f"{np.sqrt(dist2[i]):.3g} m"),
+    )
+    for bad, rule, got in rules:
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise ParameterError(
+                f"initial_state of vehicle {i} must be inside the divergence bounds ({rule}), got {got(i)}"
+            )

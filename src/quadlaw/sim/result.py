@@ -31,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from ..conventions import STATE_NAMES, WRENCH_NAMES
-from ..errors import DivergedError, ParameterError
+from ..errors import DivergedError, ParameterError, ResultFileError
+from .result_file import FORMAT, read_result_file
 
 
 class Status(enum.StrEnum):
@@ -84,8 +85,6 @@ METRIC_UNITS = {
     "rms_thrust": "N", "peak_torque": "N m", "rms_torque": "N m", "n_limited": "samples",
 }
 
-FORMAT = "quadlaw.SimResult/2"
-_FORMATS = ("quadlaw.SimResult/1", FORMAT)
 # config entries that follow the "one shared entry or one per vehicle" convention of simulate
 _ONE_OR_N = ("vehicle", "reference")
 _PER_VEHICLE = "per_vehicle"  # config key: names of entries that are lists with one item per vehicle
@@ -666,23 +665,22 @@ class SimResult:
 
         Format-1 files have no reason codes: they are read from the messages (NONE for ok
         vehicles, the code whose text the message gives for diverged ones, UNKNOWN if none).
+        A file that is not one of ours, is truncated, or whose format tag, keys, shapes or
+        dtypes do not agree raises :class:`quadlaw.errors.ResultFileError` naming the file.
         """
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(bytes(z["meta_json"]).decode())
-            get = {k: (z[k] if k in z.files else None) for k in cls._ARRAYS}
-            metrics = {k[len("metric_"):]: z[k] for k in z.files if k.startswith("metric_")}
-        fmt = meta.get("format")
-        if fmt not in _FORMATS:
-            raise ParameterError(f"format must be one of {', '.join(_FORMATS)}, got {fmt!r} in {os.fspath(path)}")
+        meta, get, metrics = read_result_file(path, cls._ARRAYS)
         ent = meta["seed_entropy"]
-        return cls(
-            t=get["t"], state=get["state"], wrench_cmd=get["wrench_cmd"],
-            wrench_applied=get["wrench_applied"], rotor_speed=get["rotor_speed"],
-            attitude_cmd=get["attitude_cmd"], limit_flags=get["limit_flags"],
-            reference=get["reference"], final_state=get["final_state"],
-            status=np.array(meta["status"], dtype=str).reshape(-1), message=list(meta["message"]),
-            t_diverged=get["t_diverged"], metrics=metrics, config=meta["config"],
-            seed_entropy=int(ent) if isinstance(ent, str) else tuple(int(e) for e in ent),
-            spawn_keys=get["spawn_keys"] if get["spawn_keys"] is not None else np.zeros((0, 1), np.int64),
-            reason=get["reason"], quaternion=get["quaternion"], body_rate=get["body_rate"],
-        )
+        try:
+            return cls(
+                t=get["t"], state=get["state"], wrench_cmd=get["wrench_cmd"],
+                wrench_applied=get["wrench_applied"], rotor_speed=get["rotor_speed"],
+                attitude_cmd=get["attitude_cmd"], limit_flags=get["limit_flags"],
+                reference=get["reference"], final_state=get["final_state"],
+                status=np.array(meta["status"], dtype=str).reshape(-1), message=list(meta["message"]),
+                t_diverged=get["t_diverged"], metrics=metrics, config=meta["config"],
+                seed_entropy=int(ent) if isinstance(ent, str) else tuple(int(e) for e in ent),
+                spawn_keys=get["spawn_keys"] if get["spawn_keys"] is not None else np.zeros((0, 1), np.int64),
+                reason=get["reason"], quaternion=get["quaternion"], body_rate=get["body_rate"],
+            )
+        except ParameterError as exc:  # a status or reason the result itself refuses
+            raise ResultFileError(f"{os.fspath(path)}: not a readable quadlaw result ({exc})") from None

@@ -29,7 +29,9 @@ class Seeds(Sequence):
                 self.explicit, self.entropy = [seed], int(seed.entropy)
                 return
             root = seed
-        elif seed is None or isinstance(seed, (int, np.integer)):
+        elif seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_))):
+            if seed is not None and seed < 0:
+                raise ParameterError(f"seed must be an int >= 0, got {seed!r}")
             root = np.random.SeedSequence(seed)
         else:
             raise ParameterError(f"seed must be an int, a SeedSequence or a list of them, got {type(seed).__name__}")

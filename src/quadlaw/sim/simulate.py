@@ -14,6 +14,7 @@ from typing import Any
 from .. import references as refs
 from ..control.controllers import Controller
 from ..disturbances.base import Disturbance
+from ..errors import ParameterError
 from ..params import QuadParams
 from .options import DivergenceBounds, Floor, Measurement
 from .plan import ACTUATORS
@@ -74,6 +75,8 @@ def simulate(
     Same seed, same result, bit for bit. A vehicle that diverges is stopped and reported in
     ``result.status`` / ``result.message``; the rest of the batch goes on.
     """
+    if not isinstance(throw, bool):
+        raise ParameterError(f"throw must be True or False, got {throw!r}")
     sim = Simulation(
         vehicle, controller, reference, disturbance, duration=duration, dt=dt, control_rate=control_rate,
         initial_state=initial_state, n_vehicles=n_vehicles, actuators=actuators, nominal=nominal,

@@ -23,7 +23,7 @@ from ..params import QuadParams
 from . import _kernel as K
 from .assemble import build_result, status_array
 from .memory import check_memory
-from .plan import Plan, check_initial_state, make_plan, same_object
+from .plan import Plan, as_real_array, check_initial_state, check_inside_bounds, make_plan, same_object
 from .result import SimResult, _vehicle_index
 from .seeds import Generators, Seeds
 from ..plant_so3 import so3_state
@@ -35,16 +35,24 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def _check_finite_reference(table: np.ndarray, times: np.ndarray, plan: Plan) -> None:
-    """Refuse a reference whose values or derivatives are not finite at a control sample."""
-    if np.all(np.isfinite(table)):
-        return
-    v, j, a, b = (int(q[0]) for q in np.nonzero(~np.isfinite(table)))
-    ref = plan.references[v if len(plan.references) > 1 else 0]
-    what = ("value", "1st derivative", "2nd derivative", "3rd derivative", "4th derivative")[b]
-    raise ParameterError(
-        f"reference {ref.describe()}: its {what} of {('x', 'y', 'z', 'psi')[a]} is not finite at "
-        f"t = {times[j]:g} s (its parameters overflow float64)"
-    )
+    """Refuse a reference whose values or derivatives are not finite at a control sample, or
+    whose position leaves MAX_POSITION (its error, squared and integrated, would overflow)."""
+    if not np.all(np.isfinite(table)):
+        v, j, a, b = (int(q[0]) for q in np.nonzero(~np.isfinite(table)))
+        ref = plan.references[v if len(plan.references) > 1 else 0]
+        what = ("value", "1st derivative", "2nd derivative", "3rd derivative", "4th derivative")[b]
+        raise ParameterError(
+            f"reference {ref.describe()}: its {what} of {('x', 'y', 'z', 'psi')[a]} is not finite at "
+            f"t = {times[j]:g} s (its parameters overflow float64)"
+        )
+    far = np.abs(table[:, :, :3, 0]) > refs.MAX_POSITION
+    if np.any(far):
+        v, j, a = (int(q[0]) for q in np.nonzero(far))
+        ref = plan.references[v if len(plan.references) > 1 else 0]
+        raise ParameterError(
+            f"reference {ref.describe()}: its {'xyz'[a]} must stay within {refs.MAX_POSITION:g} m of the "
+            f"origin, got {table[v, j, a, 0]:.3g} m at t = {times[j]:g} s"
+        )
 
 
 class Simulation:
@@ -135,9 +143,10 @@ class Simulation:
         if seed is not None:
             Seeds(seed, n)  # checks the seed's type
             self.plan = plan = dataclasses.replace(plan, seed=seed)
-        x0 = plan.initial_state if state is None else check_initial_state(state, n)
+        x0 = plan.initial_state if state is None else check_initial_state(state, n, plan.bounds)
         if x0 is None:
             x0 = np.stack([r.initial_state() for r in plan.references])
+            check_inside_bounds(x0, plan.bounds)
         self._seeds = plan.seeds()
         rngs = Generators(self._seeds)
         self._dist = None
@@ -223,7 +232,7 @@ class Simulation:
         if state is None:
             x0 = np.stack([plan.references[i if len(plan.references) > 1 else 0].initial_state() for i in idx])
         else:
-            x0 = np.broadcast_to(check_initial_state(state, idx.size), (idx.size, 12))
+            x0 = np.broadcast_to(check_initial_state(state, idx.size, plan.bounds), (idx.size, 12))
         rngs = [np.random.default_rng(self._seeds[i]) for i in idx]
         if self._dist is not None:
             rows_p = plan.plant_rows()
@@ -325,7 +334,7 @@ class Simulation:
             raise ParameterError(f"the simulation has reached its duration ({plan.duration} s); reset() it")
         k1 = min(self._k + int(periods) * plan.ctrl_every, plan.n_steps)
         if command is not None:
-            cmd = np.asarray(command, dtype=float)
+            cmd = as_real_array("command", command)
             if cmd.shape == (4,):
                 cmd = np.broadcast_to(cmd, (plan.n, 4))
             if cmd.shape != (plan.n, 4):
