@@ -115,6 +115,7 @@ from .params import QuadParams, preset
 from .references import Reference
 from .registry import CONTROLLERS, DISTURBANCES, PRESETS, REFERENCES, Registry
 from .sim.options import DivergenceBounds, Measurement
+from .sim.plan import make_plan
 from .sim.simulate import ACTUATORS
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "TOP_LEVEL_KEYS"]
@@ -527,20 +528,23 @@ class Scenario:
                 c.fail("initial_state", f"must be finite, got {show(v)}")
             x0 = tuple(float(x) for x in v)
 
-        # timing, as simulate() will check it
+        # timing, initial state and seed: simulate()'s own checks (one validation layer)
         if duration is None:
             duration = float(reference.duration_hint())
-        n_steps = int(round(duration / dt))
-        if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
-            c.fail("duration", f"must be a whole number of steps dt = {dt:g} s, got {show(d.get('duration', duration))}")
-        dtc = dt
-        if control_rate is not None:
-            ratio = 1.0 / (control_rate * dt)
-            every = int(round(ratio))
-            if every < 1 or abs(every - ratio) > 1e-9 * ratio:
-                c.fail("control_rate", f"must divide the simulation rate {1 / dt:g} Hz into whole steps, "
-                       f"got {show(d['control_rate'])} Hz")
-            dtc = every * dt
+        try:
+            plan = make_plan(
+                vehicle, controller, reference, disturbances or None, duration=duration, dt=dt,
+                control_rate=control_rate, initial_state=None if x0 is None else np.array(x0),
+                actuators=actuators, nominal=nominal, measurement=measurement, save_every=save_every,
+                bounds=bounds, seed=seed,
+            )
+        except ParameterError as exc:
+            msg = " ".join(str(exc).split())
+            first = msg.split(" ", 1)[0]
+            if _FIELD_MSG.match(msg):
+                c.from_exception("", exc, [first])
+            c.fail(first if first in d else "", msg)
+        dtc = plan.control_period
         # the controller's design rules for its nominal vehicle and control period
         if isinstance(controller, CompiledController):
             params = dict(inspect.signature(type(controller)).parameters)
@@ -621,10 +625,15 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(source, "", f"invalid TOML (not UTF-8 text: {exc.reason} at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
+    except RecursionError:  # arrays or inline tables nested thousands deep
+        raise ScenarioError(source, "", "invalid TOML (arrays or tables nested too deeply)") from None
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         m = re.match(r"^(.*) \(at (line \d+, column \d+|end of document)\)$", msg, re.S)
         if m:
             raise ScenarioError(source, m.group(2), f"invalid TOML ({m.group(1)})") from None
         raise ScenarioError(source, "", f"invalid TOML ({msg})") from None
-    return Scenario.from_dict(data, source=source, name=p.stem)
+    try:
+        return Scenario.from_dict(data, source=source, name=p.stem)
+    except RecursionError:
+        raise ScenarioError(source, "", "values nested too deeply") from None
