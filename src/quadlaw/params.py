@@ -155,8 +155,8 @@ class QuadParams:
     def _check_derived(self) -> None:
         """Every derived value the kernels read must be finite (no field overflows another)."""
         f = np.float64  # overflows to inf (Python floats raise OverflowError instead)
-        w2 = f(self.rotor_speed_max) ** 2
         with np.errstate(all="ignore"):
+            w2 = f(self.rotor_speed_max) ** 2
             derived = {
                 "weight (mass g)": f(self.mass) * self.g,
                 "max_thrust (4 k_thrust rotor_speed_max^2)": 4.0 * self.k_thrust * w2,

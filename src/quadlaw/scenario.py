@@ -115,7 +115,8 @@ from .params import QuadParams, preset
 from .references import Reference
 from .registry import CONTROLLERS, DISTURBANCES, PRESETS, REFERENCES, Registry
 from .sim.options import DivergenceBounds, Measurement
-from .sim.plan import make_plan
+from .sim.memory import check_memory
+from .sim.plan import controller_gains, make_plan, reference_table
 from .sim.simulate import ACTUATORS
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "TOP_LEVEL_KEYS"]
@@ -552,6 +553,14 @@ class Scenario:
                 controller.spec(nominal or vehicle, dtc)
             except (ParameterError, ValueError) as exc:
                 c.from_exception("controller", exc, params)
+        # what simulate() derives and refuses when not finite: the reference table and the gains
+        for key, derive in (("reference", reference_table), ("controller", controller_gains)):
+            try:
+                if key == "reference":
+                    check_memory(plan)  # before the table is allocated
+                derive(plan)
+            except ParameterError as exc:
+                c.fail(key, " ".join(str(exc).split()))
 
         return cls(
             vehicle=vehicle, controller=controller, reference=reference,

@@ -166,8 +166,9 @@ def make_plan(
     if control_rate is None:
         ctrl_every = 1
     else:
-        check_positive("control_rate", control_rate, "Hz")
-        ratio = 1.0 / (control_rate * dt)
+        control_rate = check_positive("control_rate", control_rate, "Hz")
+        with np.errstate(all="ignore"):  # a product that underflows to 0 is refused below
+            ratio = float(np.float64(1.0) / (np.float64(control_rate) * dt))
         if not ratio <= MAX_STEPS:
             raise ParameterError(
                 f"control_rate must give a control period of at most {MAX_STEPS:.1e} steps of dt = {dt} s, "
@@ -228,7 +229,8 @@ def as_real_array(name: str, value: object) -> np.ndarray:
         raw = raw.astype(float)
     if raw.dtype.kind not in "iuf":
         kind = {"b": "bool", "c": "complex", "O": "object", "U": "str", "S": "bytes"}.get(raw.dtype.kind, str(raw.dtype))
-        raise ParameterError(f"{name} must be an array of real numbers, got dtype {kind}: {value!r:.80}")
+        shown = " ".join(repr(value).split())
+        raise ParameterError(f"{name} must be an array of real numbers, got dtype {kind}: {shown:.80}")
     return raw.astype(float)
 
 
@@ -271,3 +273,53 @@ def check_inside_bounds(x0: np.ndarray, bounds: DivergenceBounds) -> None:
             raise ParameterError(
                 f"initial_state of vehicle {i} must be inside the divergence bounds ({rule}), got {got(i)}"
             )
+
+
+# -- derived tables: computed once by Simulation, and by the scenario loader to check a file ------
+def check_reference_table(table: np.ndarray, times: np.ndarray, plan: Plan) -> None:
+    """Refuse a reference whose values or derivatives are not finite at a control sample, or
+    whose position leaves MAX_POSITION (its error, squared and integrated, would overflow)."""
+    if not np.all(np.isfinite(table)):
+        v, j, a, b = (int(q[0]) for q in np.nonzero(~np.isfinite(table)))
+        ref = plan.references[v if len(plan.references) > 1 else 0]
+        what = ("value", "1st derivative", "2nd derivative", "3rd derivative", "4th derivative")[b]
+        raise ParameterError(
+            f"reference {ref.describe()}: its {what} of {('x', 'y', 'z', 'psi')[a]} is not finite at "
+            f"t = {times[j]:g} s (its parameters overflow float64)"
+        )
+    far = np.abs(table[:, :, :3, 0]) > refs.MAX_POSITION
+    if np.any(far):
+        v, j, a = (int(q[0]) for q in np.nonzero(far))
+        ref = plan.references[v if len(plan.references) > 1 else 0]
+        raise ParameterError(
+            f"reference {ref.describe()}: its {'xyz'[a]} must stay within {refs.MAX_POSITION:g} m of the "
+            f"origin, got {table[v, j, a, 0]:.3g} m at t = {times[j]:g} s"
+        )
+
+
+def reference_table(plan: Plan) -> tuple[np.ndarray, np.ndarray]:
+    """(times (S + 1,), table (R, S + 1, 4, 5)): each reference at the control samples, then at
+    the end (closes the error integral); refused unless finite and within MAX_POSITION."""
+    tc = np.append(np.arange(plan.n_samples) * plan.control_period, plan.n_steps * plan.dt)
+    with np.errstate(all="ignore"):  # an overflow is refused by name
+        table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
+    check_reference_table(table, tc, plan)
+    return tc, table
+
+
+def controller_gains(plan: Plan) -> np.ndarray:
+    """(V, G) gains for each distinct nominal vehicle (one row if they are one object);
+    refused unless finite. A PythonController has none: (1, 1) zeros."""
+    ctrl = plan.controller
+    unique = plan.nominals[:1] if same_object(plan.nominals) else plan.nominals
+    if not isinstance(ctrl, (UserController, CompiledController)):
+        return np.zeros((1, 1))
+    with np.errstate(all="ignore"):  # an overflow is refused below, by name
+        gains = np.ascontiguousarray(np.stack([ctrl.spec(p, plan.control_period) for p in unique]))
+    if not np.all(np.isfinite(gains)):
+        row = int(np.flatnonzero(~np.all(np.isfinite(gains), axis=1))[0])
+        raise ParameterError(
+            f"controller {getattr(ctrl, 'registry_name', ctrl.name)}: its gains for vehicle "
+            f"{unique[row].name!r} are not finite (a parameter overflows); got {gains[row].tolist()}"
+        )
+    return gains

@@ -23,7 +23,10 @@ from ..params import QuadParams
 from . import _kernel as K
 from .assemble import build_result, status_array
 from .memory import check_memory
-from .plan import Plan, as_real_array, check_initial_state, check_inside_bounds, make_plan, same_object
+from .plan import (
+    Plan, as_real_array, check_initial_state, check_inside_bounds, controller_gains, make_plan, reference_table,
+    same_object,
+)
 from .result import SimResult, _vehicle_index
 from .seeds import Generators, Seeds
 from ..plant_so3 import so3_state
@@ -32,27 +35,6 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     v = a.view()
     v.flags.writeable = False
     return v
-
-
-def _check_finite_reference(table: np.ndarray, times: np.ndarray, plan: Plan) -> None:
-    """Refuse a reference whose values or derivatives are not finite at a control sample, or
-    whose position leaves MAX_POSITION (its error, squared and integrated, would overflow)."""
-    if not np.all(np.isfinite(table)):
-        v, j, a, b = (int(q[0]) for q in np.nonzero(~np.isfinite(table)))
-        ref = plan.references[v if len(plan.references) > 1 else 0]
-        what = ("value", "1st derivative", "2nd derivative", "3rd derivative", "4th derivative")[b]
-        raise ParameterError(
-            f"reference {ref.describe()}: its {what} of {('x', 'y', 'z', 'psi')[a]} is not finite at "
-            f"t = {times[j]:g} s (its parameters overflow float64)"
-        )
-    far = np.abs(table[:, :, :3, 0]) > refs.MAX_POSITION
-    if np.any(far):
-        v, j, a = (int(q[0]) for q in np.nonzero(far))
-        ref = plan.references[v if len(plan.references) > 1 else 0]
-        raise ParameterError(
-            f"reference {ref.describe()}: its {'xyz'[a]} must stay within {refs.MAX_POSITION:g} m of the "
-            f"origin, got {table[v, j, a, 0]:.3g} m at t = {times[j]:g} s"
-        )
 
 
 class Simulation:
@@ -95,32 +77,17 @@ class Simulation:
         ctrl = plan.controller
         dtc = plan.control_period
         check_memory(plan, ctrl.state_size if isinstance(ctrl, UserController) else C_SIZE)
-        # reference at the control samples, then at the end (closes the error integral)
-        tc = np.append(np.arange(plan.n_samples) * dtc, plan.n_steps * plan.dt)
-        self._ref_times = tc
-        with np.errstate(all="ignore"):  # an overflow is refused below, by name
-            self._ref_table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
-        _check_finite_reference(self._ref_table, tc, plan)
+        self._ref_times, self._ref_table = reference_table(plan)
         unique = plan.nominals[:1] if same_object(plan.nominals) else plan.nominals
+        gains = controller_gains(plan)
         self._step_fn = None
         self._se3 = None
         self._c_size = C_SIZE
         if isinstance(ctrl, UserController):
-            gains = np.stack([ctrl.spec(p, dtc) for p in unique])
             self._step_fn = ctrl.function
             self._c_size = max(1, int(ctrl.state_size))
-        elif isinstance(ctrl, CompiledController):
-            gains = np.stack([ctrl.spec(p, dtc) for p in unique])
-            if int(gains[0, G_FAMILY]) == FAMILY_SE3:
-                self._se3 = True
-        else:  # PythonController: the loop applies its wrench
-            gains = np.zeros((1, 1))
-        if not np.all(np.isfinite(gains)):
-            row = int(np.flatnonzero(~np.all(np.isfinite(gains), axis=1))[0])
-            raise ParameterError(
-                f"controller {getattr(ctrl, 'registry_name', ctrl.name)}: its gains for vehicle "
-                f"{unique[row].name!r} are not finite (a parameter overflows); got {gains[row].tolist()}"
-            )
+        elif isinstance(ctrl, CompiledController) and int(gains[0, G_FAMILY]) == FAMILY_SE3:
+            self._se3 = True
         self._gains = np.ascontiguousarray(gains)
         self._plant_p = np.ascontiguousarray(
             np.stack([p.packed for p in (plan.plants[:1] if same_object(plan.plants) else plan.plants)])
