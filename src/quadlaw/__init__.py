@@ -24,7 +24,9 @@ from .control import (
     make_controller,
 )
 from .disturbances import Disturbance
-from .errors import DivergedError, EulerSingularityError, ParameterError, QuadlawError, UnknownNameError
+from .errors import (
+    DivergedError, EulerSingularityError, ParameterError, QuadlawError, ResultFileError, UnknownNameError,
+)
 from .params import QuadParams, preset
 from .control.user import UserController
 from .layout import Field, Layout
@@ -59,6 +61,7 @@ __all__ = [
     "PythonController",
     "QuadParams",
     "QuadlawError",
+    "ResultFileError",
     "Reason",
     "ReferenceCheckError",
     "SimResult",

@@ -320,7 +320,7 @@ class SimResult:
     def summary(self) -> str:
         """How many vehicles ran, diverged, and why (first ten), then what was flown and the
         metrics with their units (for a batch: mean, min and max over the vehicles that stayed
-        ok)."""
+        ok; a diverged or crashed vehicle's NaN metrics never enter them)."""
         n_div = int(self.diverged.sum())
         n_crash = int(self.crashed.sum())
         lines = [f"{self.n_vehicles} vehicle(s), {n_div} diverged" + (f", {n_crash} crashed" if n_crash else "")]
@@ -331,7 +331,7 @@ class SimResult:
         lines.append(self._flown())
         rows = self._metric_rows()
         if rows:
-            n_ok = self.n_vehicles - n_div
+            n_ok = int(np.sum(self.status == Status.OK))  # neither diverged nor crashed
             head = ("value",) if self.n_vehicles == 1 else ("mean", "min", "max")
             width = max(len(r[0]) for r in rows)
             over = "" if self.n_vehicles == 1 else f"   (over the {n_ok} vehicle(s) ok)"

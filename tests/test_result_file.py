@@ -1,0 +1,114 @@
+"""SimResult.load on a file that is not a good result: one ResultFileError naming the file and
+what is wrong, for every way a file can be bad; good files of format 1 and 2 still load."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+import quadlaw
+from quadlaw import ResultFileError, SimResult
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """(path, arrays) of a good two-vehicle result with logs, and its arrays by name."""
+    res = quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "circle", duration=0.02, n_vehicles=2,
+                           actuators="rotors", save_every=5)
+    path = res.save(tmp_path_factory.mktemp("good") / "good.npz")
+    with np.load(path) as z:
+        arrays = dict(z)
+    return path, arrays
+
+
+def _meta(arrays):
+    return json.loads(bytes(arrays["meta_json"]).decode())
+
+
+def _with_meta(arrays, **changes):
+    meta = {**_meta(arrays), **changes}
+    return {**arrays, "meta_json": np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)}
+
+
+def _edit(arrays, drop=(), **replace):
+    out = {k: v for k, v in arrays.items() if k not in drop}
+    out.update(replace)
+    return out
+
+
+def _write_npz(path, arrays):
+    np.savez(path, **arrays)
+    return path
+
+
+BAD = [
+    # (id, how to make the file from (tmp path, good path, good arrays), what the message says)
+    ("empty", lambda p, g, a: p.write_bytes(b""), "the file is empty"),
+    ("text file", lambda p, g, a: p.write_text("time,x\n0,1\n"), "not an .npz archive"),
+    ("a .npy, not an .npz", lambda p, g, a: np.save(open(p, "wb"), np.zeros(3)), "not an .npz archive"),
+    ("truncated to half", lambda p, g, a: p.write_bytes(g.read_bytes()[: len(g.read_bytes()) // 2]), "truncated or damaged"),
+    ("truncated to 100 bytes", lambda p, g, a: p.write_bytes(g.read_bytes()[:100]), "truncated or damaged"),
+    ("a zip that is not ours", lambda p, g, a: zipfile.ZipFile(p, "w").writestr("notes.txt", "hello"), "no meta_json"),
+    ("a plain np.savez of other arrays", lambda p, g, a: _write_npz(p, {"x": np.arange(3), "y": np.ones(2)}), "no meta_json"),
+    ("meta_json not JSON", lambda p, g, a: _write_npz(p, _edit(a, meta_json=np.frombuffer(b"{oops", np.uint8))), "not JSON"),
+    ("meta_json a list", lambda p, g, a: _write_npz(p, _edit(a, meta_json=np.frombuffer(b"[1, 2]", np.uint8))),
+     "must be a JSON object"),
+    ("meta_json of floats", lambda p, g, a: _write_npz(p, _edit(a, meta_json=np.zeros(4))), "meta_json must be a 1-D uint8"),
+    ("unknown format tag", lambda p, g, a: _write_npz(p, _with_meta(a, format="otherlib/1")),
+     "format must be one of quadlaw.SimResult/1, quadlaw.SimResult/2, got 'otherlib/1'"),
+    ("newer format", lambda p, g, a: _write_npz(p, _with_meta(a, format="quadlaw.SimResult/3")),
+     "written by a newer quadlaw"),
+    ("no format tag", lambda p, g, a: _write_npz(p, _with_meta(a, format=None)), "format must be one of"),
+    ("meta without status", lambda p, g, a: _write_npz(p, _edit(a, meta_json=np.frombuffer(
+        json.dumps({k: v for k, v in _meta(a).items() if k != "status"}).encode(), np.uint8))), "lacks status"),
+    ("status not strings", lambda p, g, a: _write_npz(p, _with_meta(a, status=[1, 2])), "status must be a list of strings"),
+    ("unknown status", lambda p, g, a: _write_npz(p, _with_meta(a, status=["ok", "exploded"])), "exploded"),
+    ("messages disagree with status", lambda p, g, a: _write_npz(p, _with_meta(a, message=["ok"])), "2 status entries but 1"),
+    ("seed_entropy not a number", lambda p, g, a: _write_npz(p, _with_meta(a, seed_entropy="abc")), "seed_entropy"),
+    ("missing t", lambda p, g, a: _write_npz(p, _edit(a, drop=("t",))), "missing array(s) t"),
+    ("missing final_state", lambda p, g, a: _write_npz(p, _edit(a, drop=("final_state",))), "final_state"),
+    ("format 2 without reason", lambda p, g, a: _write_npz(p, _edit(a, drop=("reason",))), "missing array reason"),
+    ("state of the wrong length", lambda p, g, a: _write_npz(p, _edit(a, state=a["state"][:, :-1])), "state must have shape (2, 5, 12)"),
+    ("state for 3 vehicles", lambda p, g, a: _write_npz(p, _edit(a, state=np.zeros((3, 5, 12)))), "state must have shape"),
+    ("final_state (2, 11)", lambda p, g, a: _write_npz(p, _edit(a, final_state=np.zeros((2, 11)))), "final_state must have shape (2, 12)"),
+    ("t 2-D", lambda p, g, a: _write_npz(p, _edit(a, t=np.zeros((5, 1)))), "t must have shape (T,)"),
+    ("t_diverged for 1 vehicle", lambda p, g, a: _write_npz(p, _edit(a, t_diverged=np.zeros(1))), "t_diverged must have shape (2,)"),
+    ("state as strings", lambda p, g, a: _write_npz(p, _edit(a, state=a["state"].astype(str))), "state must have dtype float"),
+    ("reason as floats", lambda p, g, a: _write_npz(p, _edit(a, reason=np.zeros(2))), "reason must have dtype int"),
+    ("limit_flags as floats", lambda p, g, a: _write_npz(p, _edit(a, limit_flags=a["limit_flags"].astype(float))),
+     "limit_flags must have dtype int"),
+    ("reference of the wrong shape", lambda p, g, a: _write_npz(p, _edit(a, reference=np.zeros((5, 4)))), "reference must have shape"),
+    ("metric of the wrong length", lambda p, g, a: _write_npz(p, _edit(a, metric_rmse=np.zeros(3))), "metric_rmse must be a number per vehicle"),
+    ("spawn_keys as floats", lambda p, g, a: _write_npz(p, _edit(a, spawn_keys=np.zeros((2, 1)))), "spawn_keys must be an int array"),
+]
+
+
+@pytest.mark.parametrize("id, make, says", BAD, ids=[b[0] for b in BAD])
+def test_a_bad_file_gives_one_error_naming_the_file(saved, tmp_path, id, make, says):
+    good, arrays = saved
+    path = tmp_path / "bad.npz"
+    make(path, good, arrays)
+    with pytest.raises(ResultFileError) as info:
+        SimResult.load(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: "), message
+    assert says in message and "\n" not in message, message
+    assert isinstance(info.value, ValueError) and isinstance(info.value, quadlaw.ParameterError)
+
+
+def test_a_missing_file_is_the_os_error(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        SimResult.load(tmp_path / "absent.npz")
+
+
+def test_good_files_load_unchanged(saved, tmp_path):
+    good, arrays = saved
+    back = SimResult.load(good)
+    assert back.state.shape == (2, 5, 12) and list(back.status) == ["ok", "ok"]
+    no_logs = quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0, plant="so3")
+    again = SimResult.load(no_logs.save(tmp_path / "no_logs"))
+    np.testing.assert_array_equal(again.final_state, no_logs.final_state)
+    assert again.state is None and again.t.shape == (0,)
