@@ -92,7 +92,7 @@ sim("counts", "dt=1e-300", "duration", r"duration / dt must be at most", dt=1e-3
 sim("counts", "duration=1e17", "duration", r"duration / dt must be at most", duration=1e17)
 sim("counts", "duration=2**53 steps + 1", "duration", r"duration / dt must be at most", duration=2.0**54 * 1e-3)
 sim("counts", "duration=1e-12 (no step)", "duration", "at least one step", duration=1e-12)
-sim("counts", "duration=4e-4 (no step)", "duration", "at least one step", duration=4e-4)
+sim("counts", "duration=1e-10 (no step)", "duration", "at least one step", duration=1e-10)
 sim("counts", "control_rate=1e-300", "control_rate", "control_rate must give a control period of at most",
     control_rate=1e-300)
 sim("counts", "control_rate=1e-15", "control_rate", "control_rate must give a control period of at most",

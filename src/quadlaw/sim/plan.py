@@ -159,10 +159,10 @@ def make_plan(
             f"duration / dt must be at most {MAX_STEPS:.1e} steps, got {steps:.3g} (duration = {duration} s, dt = {dt} s)"
         )
     n_steps = int(round(steps))
-    if n_steps < 1:
-        raise ParameterError(f"duration must be at least one step dt = {dt} s, got {duration}")
     if abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ParameterError(f"duration must be a whole number of steps dt = {dt} s, got {duration}")
+    if n_steps < 1:
+        raise ParameterError(f"duration must be at least one step dt = {dt} s, got {duration}")
     if control_rate is None:
         ctrl_every = 1
     else:
