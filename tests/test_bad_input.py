@@ -442,6 +442,20 @@ def test_refused_before_any_simulation(monkeypatch, case):
         assert "\n" not in message
 
 
+def test_starts_at_the_edge_of_the_bounds_are_accepted(monkeypatch):
+    """The start-inside-the-bounds rule refuses only what the kernel would stop at once: a roll
+    just short of the Z-X-Y singularity on the Euler plant, and one past it on the SO(3) plant
+    (which has no singularity), are flown."""
+    monkeypatch.setattr(K, "run_batch", lambda *a, **k: pytest.fail("the kernel ran"))
+    edge = np.r_[0, 0, 0, np.arccos(0.06), np.zeros(8)]
+    quadlaw.Simulation(P, "fl-pd", "hover", duration=0.1, initial_state=edge,
+                       bounds=quadlaw.DivergenceBounds(tilt_deg=180.0))
+    rolled = np.r_[0, 0, 0, np.pi / 2, np.zeros(8)]
+    sim_so3 = quadlaw.Simulation(P, "fl-pd", "hover", duration=0.1, plant="so3", initial_state=rolled,
+                                 bounds=quadlaw.DivergenceBounds(tilt_deg=180.0))
+    sim_so3.reset(state=rolled)
+
+
 CLASS_COUNTS = collections.Counter(c.cls for c in CASES)
 
 

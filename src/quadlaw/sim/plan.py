@@ -188,7 +188,7 @@ def make_plan(
     ):
         raise ParameterError(f"n_vehicles must be an int in [1, {MAX_VEHICLES}], got {n_vehicles!r}")
 
-    x0 = None if initial_state is None else check_initial_state(initial_state, bounds=bounds)
+    x0 = None if initial_state is None else check_initial_state(initial_state, bounds=bounds, plant=plant)
     n = _batch_size(
         vehicle=len(plants), nominal=len(nominals), reference=len(references),
         initial_state=1 if x0 is None else x0.shape[0], n_vehicles=n_vehicles or 1,
@@ -234,9 +234,11 @@ def as_real_array(name: str, value: object) -> np.ndarray:
     return raw.astype(float)
 
 
-def check_initial_state(state: object, n: int | None = None, bounds: DivergenceBounds | None = None) -> np.ndarray:
+def check_initial_state(
+    state: object, n: int | None = None, bounds: DivergenceBounds | None = None, plant: str = "euler"
+) -> np.ndarray:
     """(N, 12) float array from a (12,) or (N, 12) state of real numbers; finite; N = n if
-    given (or 1); inside ``bounds`` if given (a start outside them would stop at once)."""
+    given (or 1); inside ``bounds`` on ``plant`` if given (a start outside would stop at once)."""
     x0 = as_real_array("initial_state", state)
     if x0.ndim == 1:
         x0 = x0[None, :]
@@ -247,32 +249,35 @@ def check_initial_state(state: object, n: int | None = None, bounds: DivergenceB
     if not np.all(np.isfinite(x0)):
         raise ParameterError("initial_state must be finite")
     if bounds is not None:
-        check_inside_bounds(x0, bounds)
+        check_inside_bounds(x0, bounds, plant)
     return x0
 
 
-def check_inside_bounds(x0: np.ndarray, bounds: DivergenceBounds) -> None:
-    """Refuse an (N, 12) initial state that is already outside the divergence bounds (the same
-    tests as the kernel's, in the same order)."""
+def check_inside_bounds(x0: np.ndarray, bounds: DivergenceBounds, plant: str = "euler") -> None:
+    """Refuse an (N, 12) initial state already outside the divergence bounds: the kernel's
+    tests in its order (the Z-X-Y singularity only on the Euler plant)."""
+    cos_tilt, cos_phi_min, speed, distance = bounds.packed()
+    if plant != "euler":
+        cos_phi_min = 0.0
     cphi, ctheta = np.cos(x0[:, 3]), np.cos(x0[:, 4])
-    with np.errstate(all="ignore"):
-        speed2 = np.sum(x0[:, 6:9] ** 2, axis=1)
-        dist2 = np.sum(x0[:, 0:3] ** 2, axis=1)
-        speed_max2, dist_max2 = np.float64(bounds.speed) ** 2, np.float64(bounds.distance) ** 2  # as the kernel
+    with np.errstate(all="ignore"):  # squares overflow to inf, as in the kernel
+        speed2, dist2 = np.sum(x0[:, 6:9] ** 2, axis=1), np.sum(x0[:, 0:3] ** 2, axis=1)
+        speed_max2, dist_max2 = np.float64(speed) ** 2, np.float64(distance) ** 2
+    tilt_deg = np.degrees(np.arccos(np.clip(cphi * ctheta, -1.0, 1.0)))
     rules = (
-        (np.abs(cphi) < bounds.cos_phi_min, "|cos phi| >= bounds.cos_phi_min", lambda i: f"|cos phi| = {abs(cphi[i]):.3g}"),
-        (cphi * ctheta < np.cos(np.radians(bounds.tilt_deg)), f"a tilt <= bounds.tilt_deg = {bounds.tilt_deg:g} deg",
-         lambda i: f"tilt {np.degrees(np.arccos(np.clip(cphi[i] * ctheta[i], -1, 1))):.3g} deg"),
-        (speed2 > speed_max2, f"a speed <= bounds.speed = {bounds.speed:g} m/s", lambda i: f"{np.sqrt(speed2[i]):.3g} m/s"),
-        (dist2 > dist_max2, f"a distance from the origin <= bounds.distance = {bounds.distance:g} m",
+        (np.abs(cphi) < cos_phi_min, "|cos phi| >= bounds.cos_phi_min", lambda i: f"|cos phi| = {abs(cphi[i]):.3g}"),
+        (cphi * ctheta < cos_tilt, f"a tilt <= bounds.tilt_deg = {bounds.tilt_deg:g} deg",
+         lambda i: f"a tilt of {tilt_deg[i]:.3g} deg"),
+        (speed2 > speed_max2, f"a speed <= bounds.speed = {speed:g} m/s",
+         lambda i: f"{np.sqrt(speed2[i]):.3g} m/s"),
+        (dist2 > dist_max2, f"a distance from the origin <= bounds.distance = {distance:g} m",
          lambda i: f"{np.sqrt(dist2[i]):.3g} m"),
     )
     for bad, rule, got in rules:
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
-            raise ParameterError(
-                f"initial_state of vehicle {i} must be inside the divergence bounds ({rule}), got {got(i)}"
-            )
+            raise ParameterError(f"initial_state of vehicle {i} must be inside the divergence bounds ({rule}), "
+                                 f"got {got(i)}")
 
 
 # -- derived tables: computed once by Simulation, and by the scenario loader to check a file ------

@@ -110,10 +110,10 @@ class Simulation:
         if seed is not None:
             Seeds(seed, n)  # checks the seed's type
             self.plan = plan = dataclasses.replace(plan, seed=seed)
-        x0 = plan.initial_state if state is None else check_initial_state(state, n, plan.bounds)
+        x0 = plan.initial_state if state is None else check_initial_state(state, n, plan.bounds, plan.plant)
         if x0 is None:
             x0 = np.stack([r.initial_state() for r in plan.references])
-            check_inside_bounds(x0, plan.bounds)
+            check_inside_bounds(x0, plan.bounds, plan.plant)
         self._seeds = plan.seeds()
         rngs = Generators(self._seeds)
         self._dist = None
@@ -199,7 +199,7 @@ class Simulation:
         if state is None:
             x0 = np.stack([plan.references[i if len(plan.references) > 1 else 0].initial_state() for i in idx])
         else:
-            x0 = np.broadcast_to(check_initial_state(state, idx.size, plan.bounds), (idx.size, 12))
+            x0 = np.broadcast_to(check_initial_state(state, idx.size, plan.bounds, plan.plant), (idx.size, 12))
         rngs = [np.random.default_rng(self._seeds[i]) for i in idx]
         if self._dist is not None:
             rows_p = plan.plant_rows()
