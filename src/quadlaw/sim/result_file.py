@@ -56,7 +56,10 @@ def _shape_rule(shape: tuple[Any, ...], n: int, t: int) -> tuple[int, ...]:
     return tuple(n if a == "N" else t if a == "T" else a for a in shape)
 
 
-def _read_arrays(path: str, names: Sequence[str]) -> tuple[dict[str, Any], dict[str, np.ndarray | None], dict[str, np.ndarray]]:
+Arrays = dict[str, np.ndarray | None]
+
+
+def _read_arrays(path: str, names: Sequence[str]) -> tuple[dict[str, Any], Arrays, dict[str, np.ndarray]]:
     try:
         if os.path.getsize(path) == 0:
             raise _fail(path, "the file is empty")
@@ -93,8 +96,8 @@ def _read_arrays(path: str, names: Sequence[str]) -> tuple[dict[str, Any], dict[
 def _check_meta(path: str, meta: dict[str, Any]) -> None:
     fmt = meta.get("format")
     if fmt not in FORMATS:
-        newer = isinstance(fmt, str) and re.fullmatch(r"quadlaw\.SimResult/(\d+)", fmt) and int(fmt.rsplit("/", 1)[1]) > 2
-        hint = " (written by a newer quadlaw: upgrade to read it)" if newer else ""
+        m = re.fullmatch(r"quadlaw\.SimResult/(\d+)", fmt) if isinstance(fmt, str) else None
+        hint = " (written by a newer quadlaw: upgrade to read it)" if m and int(m.group(1)) > int(FORMAT.rsplit("/", 1)[1]) else ""
         raise _fail(path, f"format must be one of {', '.join(FORMATS)}, got {fmt!r}{hint}")
     missing = [k for k in _META_KEYS if k not in meta]
     if missing:
@@ -110,8 +113,7 @@ def _check_meta(path: str, meta: dict[str, Any]) -> None:
         raise _fail(path, f"meta_json seed_entropy must be a decimal string or a list of them, got {ent!r:.60}")
 
 
-def _check_arrays(path: str, meta: dict[str, Any], arrays: dict[str, np.ndarray | None],
-                  metrics: dict[str, np.ndarray]) -> None:
+def _check_arrays(path: str, meta: dict[str, Any], arrays: Arrays, metrics: dict[str, np.ndarray]) -> None:
     missing = [k for k in _REQUIRED if arrays.get(k) is None]
     if missing:
         raise _fail(path, f"missing array(s) {', '.join(missing)}")
@@ -148,8 +150,7 @@ def _check_arrays(path: str, meta: dict[str, Any], arrays: dict[str, np.ndarray 
             raise _fail(path, f"metric_{name} must be a number per vehicle, shape ({n},), got {value.dtype} {value.shape}")
 
 
-def read_result_file(path: str | os.PathLike, names: Sequence[str]) -> tuple[
-        dict[str, Any], dict[str, np.ndarray | None], dict[str, np.ndarray]]:
+def read_result_file(path: str | os.PathLike, names: Sequence[str]) -> tuple[dict[str, Any], Arrays, dict[str, np.ndarray]]:
     """(meta, arrays by name (None if absent), metrics) of a checked result file."""
     where = os.fspath(path)
     meta, arrays, metrics = _read_arrays(where, names)
