@@ -4,13 +4,15 @@
 
 Order: fly every experiment and save its series (``data/``), run the step-size sweep, write
 ``metrics.csv``, draw each figure from the saved series, evaluate the claims on the metrics
-table, write ``REPORT.md``. Every file is written atomically.
+table, write ``REPORT.md``. Every file is written atomically, and ``quadlaw paper`` (like
+``main`` here) gives :func:`run` a fresh directory that replaces OUT_DIR whole once complete
+(:class:`quadlaw._files.OutputDir`), so an interrupted run leaves the previous output as it was.
 """
 
 from __future__ import annotations
 
 import argparse
-import shutil
+import os
 import time
 from pathlib import Path
 
@@ -26,6 +28,12 @@ from . import epsilon as EPS
 from . import roc as ROC
 from . import runner as R
 from .report import FigureOut, build_report, claims_rows
+
+
+TINY_ENV = "QUADLAW_TEST_PAPER_TINY"
+"""Test-only: with ``--quick``, fly the first experiment only and a 2 x 2 step map of one
+controller (every file is still written; most figures and claims then say why they are
+missing). The interruption test kills a few such runs in its time budget."""
 
 
 def metrics_frame(rows) -> pd.DataFrame:
@@ -50,7 +58,8 @@ def linear_analyses(labels):
 
 
 def run(out_dir: Path, quick: bool = False, console=None) -> Path:
-    """Regenerate everything into ``out_dir``; returns the path of REPORT.md.
+    """Regenerate everything into ``out_dir`` (new or empty: nothing is deleted first, so
+    files of an earlier run would stay beside the new ones); returns the path of REPORT.md.
 
     quick : fewer controllers and cases, shorter runs, a coarser sweep (every file and every
         claim row is still produced). console : a ``rich.console.Console`` for progress, or None.
@@ -59,14 +68,15 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     data_dir = out_dir / "data"
-    if data_dir.exists():
-        shutil.rmtree(data_dir)  # from scratch: no stale series from an earlier run
 
     def say(msg: str) -> None:
         if console is not None:
             console.log(msg)
 
     experiments = D.paper_experiments(quick)
+    tiny = quick and bool(os.environ.get(TINY_ENV))
+    if tiny:
+        experiments = experiments[:1]
     sweep = D.paper_sweep(quick)
     say(
         f"[bold]{len(experiments)} experiments[/] x {len(D.ACTUATORS)} actuator models ({'quick' if quick else 'full'})"
@@ -83,11 +93,11 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         write_text_atomic(data_dir / "epsilon" / "experiment.json", '{"name": "epsilon", "group": "epsilon", "plot": "epsilon"}')
         say(f"epsilon sweep: {len(eps_rows)} runs")
     say("[bold]regions of convergence[/]")
-    maps = ROC.run_maps(data_dir, quick, progress=say)
+    maps = ROC.run_maps(data_dir, quick, progress=say, tiny=tiny)
     table = metrics_frame(rows)
     metrics_path = write_metrics(table, out_dir / "metrics.csv")
     table = read_metrics(metrics_path)  # the claims see exactly what the file says
-    say(f"wrote {metrics_path} ({len(table)} rows)")
+    say(f"wrote {metrics_path.name} ({len(table)} rows)")
 
     figures: list[FigureOut] = []
     for spec in D.FIGURES:
@@ -127,8 +137,8 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     page = write_html_report(out_dir / "report.html", load_results(data_dir),
                              {"Claims": claims_rows(ideal, rotors), "Metrics": table},
                              title="Reproduction of the paper's simulation results", notes=notes)
-    say(f"wrote {page}")
-    say(f"[bold green]wrote {report}[/] in {elapsed:.1f} s")
+    say(f"wrote {page.name}")
+    say(f"[bold green]wrote {report.name}[/] in {elapsed:.1f} s")
     return report
 
 
@@ -139,7 +149,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from rich.console import Console
 
-    run(args.out_dir, quick=args.quick, console=Console())
+    from quadlaw._files import OutputDir
+
+    with OutputDir(args.out_dir, "paper").building() as work:
+        run(work, quick=args.quick, console=Console())
     return 0
 
 

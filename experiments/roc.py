@@ -19,14 +19,16 @@ FULL_CONTROLLERS = ("pid", "fl-pd", "fl-backstepping")
 QUICK_CONTROLLERS = ("pid", "fl-pd")
 
 
-def run_maps(data_dir: Path, quick: bool, progress=None) -> list[roc.RocMap]:
-    """Every map (ideal actuators); one batched call per map plus one per refinement round."""
+def run_maps(data_dir: Path, quick: bool, progress=None, tiny: bool = False) -> list[roc.RocMap]:
+    """Every map (ideal actuators); one batched call per map plus one per refinement round.
+    tiny (test-only, with quick): one controller's 2 x 2 step map."""
     p = R.vehicle()
     sim = {"dt": D.DT, "control_rate": D.CONTROL_RATE, "actuators": "ideal"}
     maps = []
-    for c in QUICK_CONTROLLERS if quick else FULL_CONTROLLERS:
+    for c in (QUICK_CONTROLLERS[:1] if tiny else QUICK_CONTROLLERS) if quick else FULL_CONTROLLERS:
         ctrl = R.make_controller(c, None)
-        kw = {"sizes": np.geomspace(0.25, 64.0, 8), "elevations": np.linspace(-90.0, 90.0, 12)} if quick else {}
+        kw = ({"sizes": np.geomspace(0.25, 64.0, 2), "elevations": np.linspace(-90.0, 90.0, 2)} if tiny else
+              {"sizes": np.geomspace(0.25, 64.0, 8), "elevations": np.linspace(-90.0, 90.0, 12)} if quick else {})
         azimuths = (0.0,) if quick else (0.0, 45.0)
         for az in azimuths:
             m = roc.step_map(p, ctrl, c, azimuth=az, **kw, **sim)

@@ -162,35 +162,42 @@ def test_run_reports_divergence_as_a_result(tmp_path, capsys):
     assert pd.read_csv(tmp_path / "out" / "metrics.csv")["status"][0] == "diverged"
 
 
+def _siblings(out: Path) -> list[str]:
+    """What an exchange of ``out`` left beside it (partial or old directories)."""
+    return sorted(p.name for p in out.parent.iterdir() if p.name.startswith(out.name + "."))
+
+
 def test_existing_outputs_are_replaced_atomically(tmp_path):
     scenario = _short_copy(tmp_path)
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "metrics.csv").write_text("old metrics\n")
+    assert cli.main(["run", str(scenario), "--out", str(out), "--quiet", "--duration", "0.1"]) == 0
+    old_text = (out / "metrics.csv").read_text()
     os.link(out / "metrics.csv", tmp_path / "old-link.csv")  # a second name for the old file
     assert cli.main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
     # replaced by a rename, not rewritten in place: the old inode still holds the old text
-    assert (tmp_path / "old-link.csv").read_text() == "old metrics\n"
-    assert (out / "metrics.csv").read_text().startswith("vehicle,status")
+    assert (tmp_path / "old-link.csv").read_text() == old_text
+    new_text = (out / "metrics.csv").read_text()
+    assert new_text.startswith("vehicle,status") and new_text != old_text
     assert not os.path.samefile(out / "metrics.csv", tmp_path / "old-link.csv")
-    assert _leftovers(out) == []
+    assert _leftovers(out) == [] and _siblings(out) == []
 
 
-def test_a_failed_write_keeps_the_old_file(tmp_path, monkeypatch):
+def test_a_failed_write_keeps_the_old_output(tmp_path, monkeypatch, capsys):
     scenario = _short_copy(tmp_path)
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "trajectory.png").write_bytes(b"old png")
+    assert cli.main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
 
     def broken_plot(result, path, title="", vehicle=0):
         Path(path).write_bytes(b"half a png")
         raise RuntimeError("disk full")
 
     monkeypatch.setattr(cli, "plot_trajectory", broken_plot)
-    with pytest.raises(RuntimeError, match="disk full"):  # unexpected errors propagate
-        cli.main(["run", str(scenario), "--out", str(out), "--quiet"])
-    assert (out / "trajectory.png").read_bytes() == b"old png"
-    assert _leftovers(out) == []
+    capsys.readouterr()
+    assert cli.main(["run", str(scenario), "--out", str(out), "--quiet", "--seed", "7"]) == 1  # a fault of ours
+    assert "RuntimeError: disk full" in _one_error_line(capsys.readouterr().err)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # the whole old output, unmixed
+    assert _leftovers(out) == [] and _siblings(out) == []
 
 
 def test_atomic_write_respects_the_umask(tmp_path):
@@ -226,7 +233,9 @@ def test_paper_calls_run_lazily(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "quadlaw_experiments.paper", fake)
     assert cli.main(["paper", "--out", str(tmp_path / "p"), "--quick"]) == 0
     ((out_dir, quick, console),) = calls
-    assert out_dir == tmp_path / "p" and isinstance(out_dir, Path) and out_dir.is_dir()
+    # run() writes into a fresh directory beside --out, which then becomes --out
+    assert out_dir.parent == tmp_path and out_dir.name.startswith("p.partial-") and isinstance(out_dir, Path)
+    assert (tmp_path / "p" / ".quadlaw-manifest.json").is_file() and not out_dir.exists()
     assert quick is True and hasattr(console, "print")
 
 

@@ -56,7 +56,9 @@ def say(msg: str) -> None:
         print(f"quadlaw: {msg}", file=sys.stderr, flush=True)
 
 
-def _home(path: str) -> str:
+def _home(path: str | None) -> str:
+    if path is None:  # no private cache directory (see quadlaw._jit)
+        return "nowhere: the disk cache is off"
     home = os.path.expanduser("~")
     return "~" + path[len(home):] if home != "~" and path.startswith(home + os.sep) else path
 

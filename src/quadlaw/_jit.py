@@ -9,15 +9,23 @@ numba invalidates a cached function only when its own file changes, not when a f
 calls (in another file) does. So the cache lives in a directory named after a hash of every
 source file that holds compiled code: any edit there, or another installed version, gets a
 fresh cache.
-The root is ``$QUADLAW_CACHE_DIR`` or ``~/.cache/quadlaw`` (a temporary directory if that is
-not writable).
+The root is ``$QUADLAW_CACHE_DIR`` or ``~/.cache/quadlaw``. If that is not writable (a
+read-only home on a cluster node), the fallback is ``quadlaw-<user>`` in the temporary
+directory, created with mode 0700. numba unpickles what it finds in its cache, so that
+fallback is used only if it is a directory of this user's that nobody else may write to;
+otherwise compiled code is not cached on disk (one warning line on stderr).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import re
+import stat
+import sys
+import tempfile
 from pathlib import Path
+from typing import Any
 
 import numba
 
@@ -50,20 +58,106 @@ def _writable(path: str) -> bool:
     return os.access(path, os.W_OK)
 
 
-CACHE_DIR = _cache_dir()
+def user_id() -> str:
+    """This user's numeric id where the platform has one (POSIX), else the login name."""
+    getuid = getattr(os, "getuid", None)
+    if getuid is not None:
+        return str(getuid())
+    import getpass
+
+    try:
+        name = getpass.getuser()
+    except Exception:  # noqa: BLE001 - no login name in the environment (Windows services)
+        name = "user"
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name) or "user"
+
+
+def private_dir_problem(path: str) -> str | None:
+    """Why ``path`` is not a private directory of this user's (None: it is one). Checks the
+    owner (where the platform has user ids) and that neither group nor others may write."""
+    try:
+        st = os.lstat(path)
+    except OSError as exc:
+        return f"cannot stat it ({exc.strerror})"
+    if not stat.S_ISDIR(st.st_mode):
+        return "it is not a directory"
+    getuid = getattr(os, "getuid", None)
+    if getuid is not None and st.st_uid != getuid():
+        return f"it belongs to user id {st.st_uid}, not to {getuid()}"
+    if os.name == "posix" and st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"group or others may write to it (mode {stat.S_IMODE(st.st_mode):04o})"
+    return None
+
+
+def fallback_cache_dir(name: str, tmp: str | None = None) -> str | None:
+    """``<tmp>/quadlaw-<user>/<name>``, the parent created with mode 0700; None (with one
+    warning line on stderr) if the parent exists and is not this user's private directory."""
+    root = os.path.join(tmp or tempfile.gettempdir(), f"quadlaw-{user_id()}")
+    try:
+        os.mkdir(root, 0o700)
+    except FileExistsError:
+        pass
+    except OSError as exc:
+        print(f"quadlaw: warning: cannot create the compile cache {root} ({exc.strerror}); "
+              "compiled code is not cached on disk", file=sys.stderr, flush=True)
+        return None
+    problem = private_dir_problem(root)
+    if problem is not None:
+        print(f"quadlaw: warning: not using the compile cache {root}: {problem}; "
+              "compiled code is not cached on disk", file=sys.stderr, flush=True)
+        return None
+    path = os.path.join(root, name)
+    try:
+        os.makedirs(path, mode=0o700, exist_ok=True)
+    except OSError as exc:
+        print(f"quadlaw: warning: cannot create the compile cache {path} ({exc.strerror}); "
+              "compiled code is not cached on disk", file=sys.stderr, flush=True)
+        return None
+    return path
+
+
+CACHE_DIR: str | None = _cache_dir()
 if not _writable(CACHE_DIR):  # e.g. a read-only home on a cluster node
-    import tempfile
+    CACHE_DIR = fallback_cache_dir(os.path.basename(CACHE_DIR))
+if CACHE_DIR is not None:
+    numba.config.CACHE_DIR = CACHE_DIR
+CACHE = CACHE_DIR is not None
+"""Whether compiled code is cached on disk (in :data:`CACHE_DIR`)."""
 
-    CACHE_DIR = os.path.join(tempfile.gettempdir(), f"quadlaw-{os.getuid()}", os.path.basename(CACHE_DIR))
-numba.config.CACHE_DIR = CACHE_DIR
+PRIVATE_OPTIONS = ("_nrt",)
+"""numba options that are not part of its public interface: dropped if a numba release no
+longer accepts them (the code is then reference counted, as plain ``njit`` is)."""
 
-njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+def accepts(options: dict[str, Any]) -> bool:
+    """Whether this numba's CPU target accepts ``options`` (as it checks them on compiling)."""
+    from numba.core.compiler import Flags
+    from numba.core.cpu import CPUTargetOptions
+
+    try:
+        CPUTargetOptions.parse_as_flags(Flags(), dict(options))
+    except Exception:  # noqa: BLE001 - KeyError today; any refusal means "not accepted"
+        return False
+    return True
+
+
+def decorator(**options: Any):
+    """``numba.njit(cache=CACHE, nogil=True, error_model="numpy", **options)``, without the
+    private options of :data:`PRIVATE_OPTIONS` if this numba refuses them."""
+    options = {"cache": CACHE, "nogil": True, "error_model": "numpy", **options}
+    target = {k: v for k, v in options.items() if k != "cache"}
+    if not accepts(target):
+        options = {k: v for k, v in options.items() if k not in PRIVATE_OPTIONS}
+    return numba.njit(**options)
+
+
+njit = decorator()
 """Decorator: compile one function in nopython mode, cached on disk."""
 
-njit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+njit_inline = decorator(inline="always")
 """Decorator: like :func:`njit`, inlined into its callers at numba IR level (hot, small code)."""
 
-njit_borrow = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+njit_borrow = decorator(_nrt=False)
 """Decorator: like :func:`njit`, for a function that allocates no array. It is compiled without
 reference counting (numba's ``_nrt=False``): its array arguments are borrowed from the caller
 instead of being counted in on entry and out on exit, two atomic operations per array
@@ -71,15 +165,13 @@ argument per call. The hot path (model, controller, actuators, disturbances, che
 from such functions; only the loop that allocates its scratch arrays counts references.
 Allocating inside one is a compile-time typing error, not a silent leak."""
 
-njit_internal = numba.njit(
-    cache=True, nogil=True, error_model="numpy", _nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True
-)
+njit_internal = decorator(_nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 """Decorator: like :func:`njit_borrow`, for a function that only compiled code calls. numba
 builds no CPython wrapper (the code that unboxes Python arguments and boxes the result) and
 no C wrapper for it: about 16 % less CPU time for a first compile of a flight, no change to
 the machine code its callers run. Calling such a function from Python crashes the
 interpreter, so ``tests/test_jit.py`` checks that no Python code calls one."""
 
-njit_callee = numba.njit(cache=True, nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+njit_callee = decorator(no_cpython_wrapper=True, no_cfunc_wrapper=True)
 """Decorator: like :func:`njit` (reference counted, may allocate), for a function that only
 compiled code calls: no CPython or C wrapper, as for :func:`njit_internal`."""

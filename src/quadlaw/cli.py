@@ -25,10 +25,23 @@ Commands::
     quadlaw animate DIR [--group G] [--controller NAME ...] [--vehicle K] --out flight.mp4|gif
         a saved flight (``quadlaw run`` or ``quadlaw paper`` output) in 3-D, side by side
 
-Every output file is written to a temporary file in the same directory and renamed over the
-old one, so an existing output is never half-overwritten. Errors (an invalid scenario, a bad
-value, a missing file) are one line on stderr, ``quadlaw: error: ...``, with exit code 2.
-A vehicle that diverges is a result, not an error: it is reported and the exit code is 0.
+Every output file is written to a temporary file in the same directory, flushed and renamed
+over the old one (:mod:`quadlaw._files`), so an existing output is never half-overwritten.
+``run`` and ``paper`` build their whole output directory in ``DIR.partial-<id>`` beside it and
+exchange it with ``DIR`` by renames when complete: a reader (or a killed run) sees the old
+complete directory or the new one, never a mix. ``DIR`` must be new, empty, or an earlier
+output of quadlaw (its ``.quadlaw-manifest.json`` lists what quadlaw wrote there); quadlaw
+never deletes a file it did not write, so a ``DIR`` holding other files is refused. What a
+killed run left beside ``DIR`` is recovered at the next start.
+
+Exit codes, each failure one line on stderr:
+
+* 0: done (a vehicle that diverges is a result, not an error: it is reported, exit 0);
+* 2: bad input (an invalid scenario, a bad value, a missing file, an unusable ``--out``,
+  checked before any work), ``quadlaw: error: ...``;
+* 1: a fault of quadlaw's: the line asks to report it and names the file that holds the
+  full traceback (under ``~/.cache/quadlaw/crash/``, or the temporary directory);
+* 130: interrupted (Ctrl-C), ``quadlaw: interrupted``; nothing half-written is left.
 """
 
 from __future__ import annotations
@@ -38,10 +51,12 @@ import dataclasses
 import inspect
 import json
 import os
-import secrets
+import platform
 import sys
+import tempfile
 import time
-from collections.abc import Callable, Sequence
+import traceback
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,10 +65,11 @@ from rich.table import Table
 from rich.text import Text
 
 from . import __version__
+from ._files import OutputDir, OutputError, atomic_write, check_out_dir, check_out_file, remove_stale_temporaries
 from .errors import ParameterError, QuadlawError
 
 PROG = "quadlaw"
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 KINDS = {"controllers": "CONTROLLERS", "references": "REFERENCES", "disturbances": "DISTURBANCES", "presets": "PRESETS"}
 KIND_ALIASES = {k[:-1]: k for k in KINDS}  # "controller" -> "controllers"
@@ -76,30 +92,70 @@ class _Console(Console):
 
 
 # -- files --------------------------------------------------------------------------------------
-def atomic_write(path: str | os.PathLike, write: Callable[[str], Any]) -> Path:
-    """Write ``path`` by calling ``write(tmp)`` on a temporary file in the same directory, then
-    ``os.replace`` it over ``path``; on any failure the old file stays and the temporary goes."""
-    path = Path(path)
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # umask-respecting mode
-    try:
-        write(str(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.remove(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+# Output kinds of the subcommands' --out, checked by main() before any work:
+OUT_EXCHANGED = "exchanged"  # a directory built beside itself and exchanged whole (run, paper)
+OUT_DIR = "dir"  # a directory written file by file (demo) or resumed (montecarlo, sweep, tune)
+OUT_FILE = "file"  # one file (animate)
 
 
-def _prepare_out(out: str) -> Path:
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise _CliError(f"--out {out}: exists and is not a directory")
+def _prepare_out(args: argparse.Namespace) -> Path:
+    """The directory a command writes into: the partial one of an exchanged ``--out``."""
+    work = getattr(args, "out_work", None)
+    if work is not None:
+        return work
+    path = Path(args.out)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def _shown(args: argparse.Namespace, path: Path) -> Path:
+    """Where a file written into the partial directory will be once it is exchanged."""
+    work = getattr(args, "out_work", None)
+    return Path(args.out) / Path(path).relative_to(work) if work is not None else Path(path)
+
+
+def _crash_dir() -> Path:
+    base = os.environ.get("QUADLAW_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "quadlaw")
+    return Path(base) / "crash"
+
+
+def write_crash_log(exc: BaseException, argv: Sequence[str] | None) -> Path | None:
+    """Write the full traceback of ``exc`` to a new private file (mode 0600, a name no one can
+    guess) under ``~/.cache/quadlaw/crash/``, or in the temporary directory; returns its path,
+    None if neither can be written."""
+    text = (f"quadlaw {__version__}, Python {platform.python_version()}, {platform.platform()}\n"
+            f"argv: {list(sys.argv[:1]) + list(sys.argv[1:] if argv is None else argv)}\n\n"
+            + "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+    for directory in (_crash_dir(), Path(tempfile.gettempdir())):
+        try:
+            directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(prefix=time.strftime("quadlaw-crash-%Y%m%d-%H%M%S-"), suffix=".txt",
+                                        dir=directory)
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            return Path(name)
+        except OSError:
+            continue
+    return None
+
+
+def _check_out(args: argparse.Namespace) -> OutputDir | None:
+    """Check ``--out`` before any work (exit 2 if unusable); for an exchanged directory,
+    recover what a killed run left, and start the partial directory."""
+    kind = getattr(args, "out_kind", None)
+    if kind is None or getattr(args, "out", None) is None:
+        return None
+    if kind == OUT_FILE:
+        check_out_file(args.out)
+        return None
+    if kind == OUT_DIR:
+        check_out_dir(args.out)
+        remove_stale_temporaries(args.out)
+        return None
+    out = OutputDir(args.out, args.command)
+    args.out_work = out.start()
+    return out
 
 
 # -- plots --------------------------------------------------------------------------------------
@@ -220,7 +276,7 @@ def _cmd_replay(args: argparse.Namespace, console: Console) -> int:
         raise _CliError("run --replay DIR RUN_ID takes no SCENARIO.toml")
     directory, run = args.replay
     study, row, result = replay(directory, run)
-    out = _prepare_out(args.out)
+    out = _prepare_out(args)
     written = [result.save(out / "result.npz")]
     written.append(atomic_write(out / "timeseries.csv", lambda tmp: result.to_pandas().to_csv(tmp, index=False)))
     written.append(atomic_write(out / "metrics.csv", lambda tmp: result.metrics_frame().to_csv(tmp, index=False)))
@@ -235,7 +291,7 @@ def _cmd_replay(args: argparse.Namespace, console: Console) -> int:
         console.print(Text(f"{run}: {result.message[0]}", style="red"))
     console.print(Text("metrics and status identical to the study's row" if same else
                        "WARNING: the replay differs from the study's row", style="green" if same else "bold red"))
-    console.print(Text("wrote " + ", ".join(str(p) for p in written)))
+    console.print(Text("wrote " + ", ".join(str(_shown(args, p)) for p in written)))
     return EXIT_OK if same else EXIT_FAILURE
 
 
@@ -264,7 +320,7 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     changes = {k: v for k, v in (("seed", args.seed), ("duration", args.duration)) if v is not None}
     if changes:  # re-validate with the command-line values
         sc = Scenario.from_dict({**sc.config, **changes}, source=sc.source, name=sc.name)
-    out = _prepare_out(args.out)
+    out = _prepare_out(args)
     for line in sc.describe():
         console.print(Text(line))
     result = sc.run()
@@ -288,7 +344,7 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
             console.print(Text(f"vehicle {i}: {msg}", style="red"))
     if not logged:
         console.print(Text("save_every = 0: no time series, so no timeseries.csv, trajectory.png or report.html"))
-    console.print(Text("wrote " + ", ".join(str(p) for p in written)))
+    console.print(Text("wrote " + ", ".join(str(_shown(args, p)) for p in written)))
     return EXIT_OK
 
 
@@ -366,7 +422,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     from .references import Step
     from .sim import simulate
 
-    out = _prepare_out(args.out)
+    out = _prepare_out(args)
     vehicle = preset("paper")
     reference = Step(end=DEMO_STEP)
     console.print(Text(f"demo: {', '.join(DEMO_CONTROLLERS)} on the {vehicle.name} vehicle, "
@@ -390,7 +446,7 @@ def _cmd_paper(args: argparse.Namespace, console: Console) -> int:
     except ModuleNotFoundError as exc:
         _error(f"cannot import quadlaw_experiments.paper ({exc}); `quadlaw paper` needs the experiments package")
         return EXIT_USAGE
-    out = _prepare_out(args.out)
+    out = _prepare_out(args)
     code = paper.run(out, args.quick, console)  # run(out_dir, quick, console)
     return int(code) if isinstance(code, int) else EXIT_OK
 
@@ -445,14 +501,12 @@ def _cmd_animate(args: argparse.Namespace, console: Console) -> int:
 
     from .report.animation import FORMATS, MAX_PANELS, animate, ffmpeg_available
 
-    out = Path(args.out)
+    out = Path(args.out)  # checked by main(): not a directory, writable
     if out.suffix.lower() not in FORMATS:
         raise _CliError(f"--out {args.out}: must end in .mp4 or .gif")
     if out.suffix.lower() == ".mp4" and not ffmpeg_available():
         raise _CliError(f"--out {args.out}: writing .mp4 needs ffmpeg, which is not installed; "
                         f"write a .gif instead (--out {out.with_suffix('.gif')})")
-    if out.exists() and out.is_dir():
-        raise _CliError(f"--out {args.out}: is a directory")
     flights = _animation_flights(args)
     if len(flights) > MAX_PANELS:
         raise _CliError(f"{len(flights)} flights asked for; at most {MAX_PANELS} side by side")
@@ -512,7 +566,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonnegative_int, metavar="N", help="override the scenario's seed")
     p.add_argument("--duration", type=_positive_float, metavar="S", help="override the duration (s)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
-    p.set_defaults(func=_cmd_run)
+    p.set_defaults(func=_cmd_run, out_kind=OUT_EXCHANGED)
 
     for name, helptext, func in (
         ("montecarlo", "a Monte Carlo study: success rates, distributions, worst cases", _cmd_montecarlo),
@@ -533,7 +587,7 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "tune":
             p.add_argument("--trials", type=_positive_int, metavar="N", help="override study.tune.trials")
         p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
-        p.set_defaults(func=func)
+        p.set_defaults(func=func, out_kind=OUT_DIR)
 
     p = sub.add_parser("check", help="validate scenario files without running them",
                        description="Validate scenario TOML files without flying them: each is read, checked "
@@ -554,7 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "DIR/demo.png comparing them (a few seconds; the first run compiles, ~10 s).")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
-    p.set_defaults(func=_cmd_demo)
+    p.set_defaults(func=_cmd_demo, out_kind=OUT_DIR)
 
     p = sub.add_parser("paper", help="reproduce the paper's figures 4-8 (1-3 minutes; --quick ~15 s)",
                        description="Reproduce the paper's figures 4-8 from scratch: fly every experiment, run "
@@ -565,7 +619,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
     p.add_argument("--quick", action="store_true", help="fewer controllers, shorter runs, a coarser sweep")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
-    p.set_defaults(func=_cmd_paper)
+    p.set_defaults(func=_cmd_paper, out_kind=OUT_EXCHANGED)
 
     p = sub.add_parser("animate", help="render a saved flight in 3-D to .mp4 or .gif",
                        description="Render saved flights in 3-D (arms, thrust vector, trail, reference), side by "
@@ -583,7 +637,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=_positive_float, default=1.0, metavar="X",
                    help="simulated seconds per second of video (default 1)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors (no progress bar)")
-    p.set_defaults(func=_cmd_animate)
+    p.set_defaults(func=_cmd_animate, out_kind=OUT_FILE)
     return parser
 
 
@@ -592,17 +646,37 @@ def _error(message: str) -> None:
     print(f"{PROG}: error: {line}", file=sys.stderr, flush=True)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 ok, 2 usage or input error)."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse has printed usage and its error (or --help)
-        return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_USAGE)
-    console = _Console(highlight=False, soft_wrap=True, quiet=bool(getattr(args, "quiet", False)))
-    try:
+def _run(args: argparse.Namespace, console: Console) -> int:
+    """Check --out, run the command, exchange an exchanged --out when the command is done."""
+    out = _check_out(args)
+    if out is None:
         return args.func(args, console)
-    except (ParameterError, _CliError) as exc:
+    try:
+        code = args.func(args, console)
+    except BaseException:
+        out.abort()
+        raise
+    out.commit()
+    for note in out.notes:
+        console.print(Text(note, style="yellow"))
+    return code
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code: 0 ok, 2 bad input, 1 a fault of ours (its
+    traceback written to a file), 130 interrupted. Every failure is one line on stderr."""
+    try:
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # argparse has printed usage and its error (or --help)
+            return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_USAGE)
+        console = _Console(highlight=False, soft_wrap=True, quiet=bool(getattr(args, "quiet", False)))
+        return _run(args, console)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
+    except (ParameterError, OutputError, _CliError) as exc:
         _error(str(exc))
         return EXIT_USAGE
     except OSError as exc:
@@ -610,6 +684,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except QuadlawError as exc:
         _error(str(exc))
+        return EXIT_FAILURE
+    except MemoryError:
+        _error("out of memory; ask for less (a shorter duration, a larger save_every, fewer vehicles)")
+        return EXIT_FAILURE
+    except Exception as exc:  # noqa: BLE001 - a fault of ours: one line, the traceback in a file
+        log = write_crash_log(exc, argv)
+        where = f"the full traceback is in {log}" if log is not None else "the traceback could not be written"
+        _error(f"internal error (a bug in quadlaw; please report it): {type(exc).__name__}: {exc}; {where}")
         return EXIT_FAILURE
 
 

@@ -7,7 +7,7 @@ builds the paper's report on top of these.
 from .colors import CONTROLLER_COLORS, REFERENCE_COLOR, REFERENCE_LINESTYLE, controller_color
 from .figures import new_figure, plot_tracking, save_figure
 from .plots import SIGNALS, compare, plot_result
-from .files import atomic_path, write_bytes_atomic, write_text_atomic
+from .files import atomic_path, atomic_write, write_bytes_atomic, write_text_atomic
 from .tables import NA, format_cell, markdown_table
 
 __all__ = [
@@ -17,6 +17,7 @@ __all__ = [
     "REFERENCE_COLOR",
     "REFERENCE_LINESTYLE",
     "atomic_path",
+    "atomic_write",
     "compare",
     "controller_color",
     "format_cell",

@@ -8,15 +8,14 @@ Rendering is headless (matplotlib's Agg canvas).
 
 from __future__ import annotations
 
-import os
 import shutil
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._files import atomic_path
 from ..errors import ParameterError
 from .colors import REFERENCE_COLOR, controller_color
 from .flight import _extent, flight_of
@@ -124,14 +123,7 @@ def animate(
     anim = mpl_animation.FuncAnimation(fig, draw, frames=n_frames, blit=False)
     writer = mpl_animation.FFMpegWriter(fps=fps, bitrate=1800) if mp4 else mpl_animation.PillowWriter(fps=fps)
     # written under a temporary name with the same suffix (the writers go by it), then renamed
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         anim.save(tmp, writer=writer, dpi=dpi,
                   progress_callback=None if progress is None else (lambda i, n: progress(i + 1, n)))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
     return path

@@ -23,7 +23,6 @@ import operator
 import os
 import re
 import string
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -649,15 +648,10 @@ class SimResult:
             "format": FORMAT,
         }
         arrays["meta_json"] = np.frombuffer(json.dumps(meta, default=str).encode(), dtype=np.uint8)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp.npz", dir=path.parent)
-        os.close(fd)
-        try:
+        from .._files import atomic_path
+
+        with atomic_path(path) as tmp:  # the temporary keeps the .npz suffix (numpy would add one)
             np.savez_compressed(tmp, **arrays)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.remove(tmp)
         return path
 
     @classmethod

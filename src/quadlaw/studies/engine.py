@@ -27,7 +27,6 @@ import hashlib
 import json
 import os
 import re
-import secrets
 import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -37,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
+from .._files import atomic_write
 from ..errors import ParameterError
 from ..progress import Progress
 from .batch import fly, max_chunk, rows, run_id
@@ -108,13 +108,7 @@ def run_chunk(payload: tuple[dict, str, str], chunk: Chunk, threads: int | None)
 
 # -- files ---------------------------------------------------------------------------------------------
 def _atomic(path: Path, write: Callable[[str], Any]) -> None:
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-    try:
-        write(str(tmp))
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    atomic_write(path, write)
 
 
 def _write_json(path: Path, obj: Any) -> None:

@@ -71,7 +71,7 @@ def montecarlo(study: Study | str | os.PathLike, out: str | os.PathLike, executo
 
 
 def write_report(df, study: Study, out: Path, figures: bool = True) -> tuple[Any, Any, list[Path]]:
-    from ..cli import atomic_write
+    from .._files import atomic_write
 
     summ = summary(df, study)
     worst = worst_cases(df, study)

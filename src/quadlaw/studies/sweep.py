@@ -186,7 +186,7 @@ def boundary_table(intervals: list[dict], study: Study):
 
 
 def _write(df, pts, bnd, study: Study, out: Path, figures: bool) -> tuple[list[Path], list[str]]:
-    from ..cli import atomic_write
+    from .._files import atomic_write
 
     files = [atomic_write(out / "points.csv", lambda t: pts.to_csv(t, index=False)),
              atomic_write(out / "boundary.csv", lambda t: bnd.to_csv(t, index=False))]

@@ -240,7 +240,7 @@ def tune(study: Study | str | os.PathLike, out: str | os.PathLike, executor: str
              f"  tuned {_fmt(best)}: cost {best_cost:.5g} (training), {held_best:.5g} (held-out)",
              f"  cost = {' + '.join(f'{w:g} {m}' for m, w in spec.cost.items())}"]
     text = "# " + lines[0] + "\n\n" + "\n".join(f"* {x.strip()}" for x in lines[1:]) + "\n"
-    from ..cli import atomic_write
+    from .._files import atomic_write
 
     files.append(atomic_write(out / "REPORT.md", lambda tmp: Path(tmp).write_text(text)))
     return TuneResult(best, start, res_train, res_hold, trials_df, lines, files)
@@ -251,7 +251,7 @@ def _fmt(d: dict) -> str:
 
 
 def _write(study, spec, entry, start, best, trials_df, train, held, out: Path, figures: bool) -> list[Path]:
-    from ..cli import atomic_write
+    from .._files import atomic_write
 
     files = [atomic_write(out / "trials.csv", lambda t: trials_df.to_csv(t, index=False))]
     cfg = copy.deepcopy(study.config)
