@@ -31,9 +31,9 @@ from .report import FigureOut, build_report, claims_rows
 
 
 TINY_ENV = "QUADLAW_TEST_PAPER_TINY"
-"""Test-only: with ``--quick``, fly the first experiment only and a 2 x 2 step map of one
-controller (every file is still written; most figures and claims then say why they are
-missing). The interruption test kills a few such runs in its time budget."""
+"""Test-only: with ``--quick``, fly the first experiment only, a 2 x 2 step map and the hover
+analysis of one controller (every file is still written; most figures and claims then say
+why they are missing). The interruption test kills eight such runs in its time budget."""
 
 
 def metrics_frame(rows) -> pd.DataFrame:
@@ -122,6 +122,7 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     rotors = C.evaluate_all(table, "rotors")
     sens = C.sensitivity(table, "ideal")
     analyses = linear_analyses(
+        D.QUICK_CONTROLLERS[:1] if tiny else
         D.QUICK_CONTROLLERS if quick else D.ALL_CONTROLLERS + D.BASELINE_VARIANTS + ("fl-backstepping-c1",)
     )
     if quick:
