@@ -289,7 +289,7 @@ def precompile(flights: Sequence[dict], workers: int | None = None, staged: bool
     if workers is None:
         workers = compile_workers()
     todo.sort(key=lambda t: (_groups(t[1]), t[1]))  # plainest first, kindred ones next to each other
-    if len(todo) == 1 or workers <= 1:
+    if len(todo) == 1 or workers <= 1 or not _jit.CACHE:  # worker processes share code through the disk cache
         for _flight, what, args in todo:
             ensure_compiled(K._run_range, args, what)
         return len(todo)
