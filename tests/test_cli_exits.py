@@ -144,3 +144,10 @@ def test_subprocess_ctrl_c_during_a_run(tmp_path):
     assert p.returncode == 130
     assert _one_line(err, "quadlaw: interrupted") == "quadlaw: interrupted"
     assert sorted(q.name for q in tmp_path.iterdir()) == ["long.toml"]  # nothing half-written
+
+
+def test_a_refused_paper_leaves_no_output(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "quadlaw_experiments.paper", None)  # import -> ModuleNotFoundError
+    assert cli.main(["paper", "--out", str(tmp_path / "paper")]) == 2
+    assert "quadlaw_experiments.paper" in _one_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []

@@ -231,3 +231,16 @@ def test_out_checks(tmp_path):
         _files.check_out_file(tmp_path / "file" / "x.gif")
     assert _files.check_out_dir(tmp_path / "a" / "b") == tmp_path / "a" / "b"
     assert not (tmp_path / "a").exists()  # a check creates nothing
+
+
+def test_a_directory_without_manifest_is_not_walked(tmp_path, monkeypatch):
+    """Any directory may be given as --out (a home directory): without a manifest it is refused
+    from its top-level entries, never walked or cleaned."""
+    home = tmp_path / "home"
+    (home / "deep" / "deeper").mkdir(parents=True)
+    stale_looking = home / "deep" / ".x.quadlaw-tmp-999999999-00ff.csv"
+    stale_looking.write_text("x")
+    monkeypatch.setattr(_files.os, "walk", lambda *a, **k: pytest.fail("walked"))
+    with pytest.raises(OutputError, match=r"holds 1 file\(s\) .*\(deep\)"):
+        OutputDir(home, "test").start()
+    assert stale_looking.exists() and _names(tmp_path) == ["home"]

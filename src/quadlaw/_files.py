@@ -168,14 +168,16 @@ def _owner_alive(ident: str) -> bool:
     return pid.isdigit() and _pid_alive(int(pid))
 
 
-def remove_stale_temporaries(directory: str | os.PathLike) -> list[Path]:
-    """Remove the temporary files of :func:`atomic_path` left under ``directory`` (recursively)
-    by processes that no longer run; returns what was removed."""
-    removed = []
+def remove_stale_temporaries(directory: str | os.PathLike, recursive: bool = True) -> list[Path]:
+    """Remove the temporary files of :func:`atomic_path` left in ``directory`` (and below it,
+    if ``recursive``) by processes that no longer run; returns what was removed."""
+    removed: list[Path] = []
     directory = Path(directory)
     if not directory.is_dir():
         return removed
-    for root, _dirs, files in os.walk(directory):
+    for root, dirs, files in os.walk(directory):
+        if not recursive:
+            dirs.clear()
         for name in files:
             m = _TMP_RE.match(name)
             if m and not _pid_alive(int(m.group(1))):
@@ -269,11 +271,13 @@ def read_manifest(directory: str | os.PathLike) -> dict[str, Any] | None:
 
 
 def _foreign_files(directory: Path) -> list[str]:
-    """Files in ``directory`` that its manifest does not list (all of them if it has none);
-    temporary files of :func:`atomic_path` are not counted."""
+    """Files in ``directory`` that its manifest does not list; without a manifest, every entry
+    at its top (not walked: it may be any directory). Temporary files of :func:`atomic_path`
+    are not counted."""
     meta = read_manifest(directory)
-    ours = set(meta["files"]) if meta else set()
-    return [f for f in _files_under(directory) if f not in ours and not _TMP_RE.match(Path(f).name)]
+    if meta is None:
+        return sorted(p.name for p in directory.iterdir() if not _TMP_RE.match(p.name))
+    return [f for f in _files_under(directory) if f not in meta["files"] and not _TMP_RE.match(Path(f).name)]
 
 
 def _remove_written(directory: Path) -> bool:
@@ -356,10 +360,12 @@ class OutputDir:
             if not _owner_alive(ident):
                 shutil.rmtree(partial, ignore_errors=True)  # our own scratch, never a user's directory
                 self.notes.append(f"removed {partial.name} (left by an interrupted run)")
-        remove_stale_temporaries(self.path)
+        if read_manifest(self.path) is not None:  # an output of ours: its stale temporaries go
+            remove_stale_temporaries(self.path)
 
     def check(self) -> None:
-        """Refuse, before any work, a ``DIR`` that cannot be written or holds foreign files."""
+        """Refuse, before any work, a ``DIR`` that cannot be written or holds foreign files
+        (anything its manifest does not list; with no manifest, anything at all)."""
         check_out_dir(self.shown, self.option, sibling=True)
         if self.path.is_dir():
             foreign = _foreign_files(self.path)
@@ -378,6 +384,7 @@ class OutputDir:
         try:
             self.recover()
             self.check()
+            remove_stale_temporaries(self.path)  # only now: DIR is known to be ours (or empty)
             os.mkdir(self.partial)
         except BaseException:
             _ACTIVE.discard(self.ident)

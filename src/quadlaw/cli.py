@@ -151,7 +151,7 @@ def _check_out(args: argparse.Namespace) -> OutputDir | None:
         return None
     if kind == OUT_DIR:
         check_out_dir(args.out)
-        remove_stale_temporaries(args.out)
+        remove_stale_temporaries(args.out, recursive=False)  # (a study's runs/ is its own to clean)
         return None
     out = OutputDir(args.out, args.command)
     args.out_work = out.start()
@@ -656,6 +656,9 @@ def _run(args: argparse.Namespace, console: Console) -> int:
     except BaseException:
         out.abort()
         raise
+    if code == EXIT_USAGE:  # refused: no output at all
+        out.abort()
+        return code
     out.commit()
     for note in out.notes:
         console.print(Text(note, style="yellow"))

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from .._files import atomic_write
+from .._files import atomic_write, remove_stale_temporaries
 from ..errors import ParameterError
 from ..progress import Progress
 from .batch import fly, max_chunk, rows, run_id
@@ -121,6 +121,7 @@ def prepare_out(study: Study, out: str | os.PathLike, command: str, restart: boo
     if out.exists() and not out.is_dir():
         raise StudyError(f"--out {out}: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out / "runs", recursive=False)  # of chunks whose worker was killed
     meta_path = out / "study.json"
     meta: dict[str, Any] = {}
     if meta_path.exists():
