@@ -409,8 +409,11 @@ class OutputDir:
             self.abort()
             raise
         _ACTIVE.discard(self.ident)
-        if os.path.lexists(self.old) and not _remove_written(self.old):
-            self.notes.append(f"kept {self.old}: it holds files quadlaw did not write")
+        try:  # the new output is in place: what is left of the old one is only tidying
+            if os.path.lexists(self.old) and not _remove_written(self.old):
+                self.notes.append(f"kept {self.old}: it holds files quadlaw did not write")
+        except OSError as exc:
+            self.notes.append(f"could not remove {self.old} ({exc.strerror}); the next run retries")
         return self.path
 
     def abort(self) -> None:
