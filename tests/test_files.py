@@ -244,3 +244,24 @@ def test_a_directory_without_manifest_is_not_walked(tmp_path, monkeypatch):
     with pytest.raises(OutputError, match=r"holds 1 file\(s\) .*\(deep\)"):
         OutputDir(home, "test").start()
     assert stale_looking.exists() and _names(tmp_path) == ["home"]
+
+
+@pytest.mark.skipif(os.name != "posix", reason="sends SIGINT")
+def test_ctrl_c_during_the_exchange_completes_it_then_stops(tmp_path, monkeypatch):
+    import signal
+
+    out = tmp_path / "out"
+    _build(out, {"a.txt": "old"})
+    target = OutputDir(out, "test")
+    work = target.start()
+    (work / "a.txt").write_text("new")
+    real_rename = os.rename
+
+    def interrupted(src, dst):
+        real_rename(src, dst)
+        os.kill(os.getpid(), signal.SIGINT)  # arrives between the renames
+
+    monkeypatch.setattr(_files.os, "rename", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        target.commit()
+    assert (out / "a.txt").read_text() == "new" and _names(tmp_path) == ["out"]  # old one removed too

@@ -299,19 +299,18 @@ def _remove_written(directory: Path) -> bool:
 
 # -- whole directories ---------------------------------------------------------------------------
 @contextlib.contextmanager
-def _sigint_deferred() -> Iterator[None]:
-    """Hold Ctrl-C back for the few renames of an exchange (main thread only)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
+def _sigint_deferred() -> Iterator[list[Any]]:
+    """Hold Ctrl-C back for the renames of an exchange and the removal of the old directory
+    (main thread only); yields the list of signals caught meanwhile, for the caller to raise."""
     caught: list[Any] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
     old = signal.signal(signal.SIGINT, lambda *a: caught.append(a))
     try:
-        yield
+        yield caught
     finally:
         signal.signal(signal.SIGINT, old)
-    if caught:
-        raise KeyboardInterrupt
 
 
 class OutputDir:
@@ -400,20 +399,26 @@ class OutputDir:
             meta = {"format": MANIFEST_FORMAT, "command": self.command, "files": files}
             write_text_atomic(self.partial / MANIFEST, json.dumps(meta, indent=1, sort_keys=True) + "\n")
             _fsync_dir(self.partial)
-            with _sigint_deferred():
+        except BaseException:
+            self.abort()
+            raise
+        with _sigint_deferred() as caught:
+            try:
                 if os.path.lexists(self.path):
                     os.rename(self.path, self.old)
                 os.rename(self.partial, self.path)
                 _fsync_dir(self.path.parent)
-        except BaseException:
-            self.abort()
-            raise
-        _ACTIVE.discard(self.ident)
-        try:  # the new output is in place: what is left of the old one is only tidying
-            if os.path.lexists(self.old) and not _remove_written(self.old):
-                self.notes.append(f"kept {self.old}: it holds files quadlaw did not write")
-        except OSError as exc:
-            self.notes.append(f"could not remove {self.old} ({exc.strerror}); the next run retries")
+            except BaseException:
+                self.abort()
+                raise
+            _ACTIVE.discard(self.ident)
+            try:  # the new output is in place: what is left of the old one is only tidying
+                if os.path.lexists(self.old) and not _remove_written(self.old):
+                    self.notes.append(f"kept {self.old}: it holds files quadlaw did not write")
+            except OSError as exc:
+                self.notes.append(f"could not remove {self.old} ({exc.strerror}); the next run retries")
+        if caught:  # Ctrl-C during the exchange: it is complete, and now the command stops
+            raise KeyboardInterrupt
         return self.path
 
     def abort(self) -> None:
