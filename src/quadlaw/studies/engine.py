@@ -322,11 +322,20 @@ def execute(
 
     try:
         while queue or inflight:
+            refused = False
             while queue and len(inflight) < pool.in_flight:
                 name = queue.popleft()
-                inflight[pool.submit(task, payload, by_name[name], pool.threads)] = name
-            finished, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
-            ok = all([handle(f) for f in finished])
+                try:
+                    inflight[pool.submit(task, payload, by_name[name], pool.threads)] = name
+                except cf.BrokenExecutor:  # a worker died since the last wait: the pool takes no more
+                    queue.appendleft(name)
+                    refused = True
+                    break
+            if refused:
+                finished, ok = set(), False
+            else:
+                finished, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
+                ok = all([handle(f) for f in finished])
             if not ok:
                 # a dead worker breaks the whole process pool: settle every chunk in flight
                 # (finished ones are kept), then rebuild it and resubmit the rest
