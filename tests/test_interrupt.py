@@ -27,7 +27,7 @@ pytestmark = pytest.mark.skipif(os.name != "posix", reason="sends POSIX signals"
 
 SEED = 20261215
 KILLS = [signal.SIGINT, signal.SIGKILL] * 4  # 8 moments, each signal 4 times
-PARALLEL = 4  # killed runs at once (their start-up, mostly imports, overlaps)
+PARALLEL = 4  # killed runs at once (their start-ups, mostly imports, overlap)
 
 
 def _env() -> dict[str, str]:
