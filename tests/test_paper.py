@@ -74,7 +74,7 @@ def test_run_writes_every_file(quick_run):
         else:  # only a figure whose disturbance is unavailable, or (quick) the ablations, may be missing
             assert spec.group in ("wind", "ablation") and "Not drawn" in text
     # no temporary files left behind
-    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp") or ".tmp." in p.name]
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp") or ".tmp." in p.name or "quadlaw-tmp" in p.name]
 
 
 def test_report_lists_every_claim_with_a_verdict(quick_run):
