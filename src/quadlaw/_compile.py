@@ -56,7 +56,9 @@ def say(msg: str) -> None:
         print(f"quadlaw: {msg}", file=sys.stderr, flush=True)
 
 
-def _home(path: str) -> str:
+def _home(path: str | None) -> str:
+    if path is None:  # no private cache directory (see quadlaw._jit)
+        return "nowhere: the disk cache is off"
     home = os.path.expanduser("~")
     return "~" + path[len(home):] if home != "~" and path.startswith(home + os.sep) else path
 
@@ -287,7 +289,7 @@ def precompile(flights: Sequence[dict], workers: int | None = None, staged: bool
     if workers is None:
         workers = compile_workers()
     todo.sort(key=lambda t: (_groups(t[1]), t[1]))  # plainest first, kindred ones next to each other
-    if len(todo) == 1 or workers <= 1:
+    if len(todo) == 1 or workers <= 1 or not _jit.CACHE:  # worker processes share code through the disk cache
         for _flight, what, args in todo:
             ensure_compiled(K._run_range, args, what)
         return len(todo)

@@ -27,7 +27,6 @@ import hashlib
 import json
 import os
 import re
-import secrets
 import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -37,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
+from .._files import atomic_write, remove_stale_temporaries
 from ..errors import ParameterError
 from ..progress import Progress
 from .batch import fly, max_chunk, rows, run_id
@@ -108,13 +108,7 @@ def run_chunk(payload: tuple[dict, str, str], chunk: Chunk, threads: int | None)
 
 # -- files ---------------------------------------------------------------------------------------------
 def _atomic(path: Path, write: Callable[[str], Any]) -> None:
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-    try:
-        write(str(tmp))
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    atomic_write(path, write)
 
 
 def _write_json(path: Path, obj: Any) -> None:
@@ -127,6 +121,7 @@ def prepare_out(study: Study, out: str | os.PathLike, command: str, restart: boo
     if out.exists() and not out.is_dir():
         raise StudyError(f"--out {out}: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out / "runs", recursive=False)  # of chunks whose worker was killed
     meta_path = out / "study.json"
     meta: dict[str, Any] = {}
     if meta_path.exists():
@@ -327,11 +322,20 @@ def execute(
 
     try:
         while queue or inflight:
+            refused = False
             while queue and len(inflight) < pool.in_flight:
                 name = queue.popleft()
-                inflight[pool.submit(task, payload, by_name[name], pool.threads)] = name
-            finished, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
-            ok = all([handle(f) for f in finished])
+                try:
+                    inflight[pool.submit(task, payload, by_name[name], pool.threads)] = name
+                except cf.BrokenExecutor:  # a worker died since the last wait: the pool takes no more
+                    queue.appendleft(name)
+                    refused = True
+                    break
+            if refused:
+                finished, ok = set(), False
+            else:
+                finished, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
+                ok = all([handle(f) for f in finished])
             if not ok:
                 # a dead worker breaks the whole process pool: settle every chunk in flight
                 # (finished ones are kept), then rebuild it and resubmit the rest
