@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import stat
 from pathlib import Path
 
@@ -132,18 +133,27 @@ def test_a_failed_build_leaves_the_old_directory(tmp_path):
     assert (out / "a.txt").read_text() == "1" and _names(tmp_path) == ["out"]
 
 
-def test_foreign_files_are_refused_before_any_work(tmp_path):
+def test_foreign_files_are_kept_and_the_outputs_written_beside_them(tmp_path):
     out = tmp_path / "out"
-    _build(out, {"a.txt": "1"})
+    _build(out, {"a.txt": "1", "data/x.csv": "1"})
     (out / "my notes.txt").write_text("mine")
-    with pytest.raises(OutputError, match=r"--out .*out: holds 1 file\(s\) quadlaw did not write there \(my notes.txt\)"):
-        OutputDir(out, "test").start()
-    assert (out / "my notes.txt").read_text() == "mine" and _names(tmp_path) == ["out"]
-    legacy = tmp_path / "legacy"  # no manifest: nothing in it is known to be ours
+    target = OutputDir(out, "test")
+    with target.building() as work:
+        (work / "a.txt").write_text("2")
+        (work / "data").mkdir()
+        (work / "data" / "y.csv").write_text("2")
+    assert target.in_place and any("did not write" in n and "my notes.txt" in n for n in target.notes)
+    assert (out / "my notes.txt").read_text() == "mine" and (out / "a.txt").read_text() == "2"
+    assert (out / "data" / "y.csv").read_text() == "2" and (out / "data" / "x.csv").read_text() == "1"
+    assert _names(tmp_path) == ["out"]  # no partial or old directory left beside it
+    legacy = tmp_path / "legacy"  # an earlier version's output (no manifest): written into, not refused
     legacy.mkdir()
     (legacy / "REPORT.md").write_text("x")
-    with pytest.raises(OutputError, match="did not write"):
-        OutputDir(legacy, "test").start()
+    (legacy / "old.png").write_text("x")
+    with OutputDir(legacy, "test").building() as work:
+        (work / "REPORT.md").write_text("y")
+    assert (legacy / "REPORT.md").read_text() == "y" and (legacy / "old.png").read_text() == "x"
+    assert not (legacy / MANIFEST).exists()
 
 
 def test_an_empty_directory_or_a_new_path_is_fine(tmp_path):
@@ -234,15 +244,17 @@ def test_out_checks(tmp_path):
 
 
 def test_a_directory_without_manifest_is_not_walked(tmp_path, monkeypatch):
-    """Any directory may be given as --out (a home directory): without a manifest it is refused
-    from its top-level entries, never walked or cleaned."""
+    """Any directory may be given as --out (a home directory): without a manifest it is judged
+    by its top-level entries (written into file by file), never walked or cleaned."""
     home = tmp_path / "home"
     (home / "deep" / "deeper").mkdir(parents=True)
     stale_looking = home / "deep" / ".x.quadlaw-tmp-999999999-00ff.csv"
     stale_looking.write_text("x")
     monkeypatch.setattr(_files.os, "walk", lambda *a, **k: pytest.fail("walked"))
-    with pytest.raises(OutputError, match=r"holds 1 file\(s\) .*\(deep\)"):
-        OutputDir(home, "test").start()
+    target = OutputDir(home, "test")
+    target.start()
+    assert target.in_place and any(re.search(r"holds 1 file\(s\) .*\(deep\)", n) for n in target.notes)
+    target.abort()
     assert stale_looking.exists() and _names(tmp_path) == ["home"]
 
 

@@ -11,7 +11,10 @@ included, the old file stays as it was and the temporary is removed.
 and, once complete, exchanges the two by renames: ``DIR -> DIR.old-<id>``, the partial ->
 ``DIR``, then the old one is removed. Each complete ``DIR`` holds a manifest,
 ``.quadlaw-manifest.json``, of the files quadlaw wrote there (size and SHA-256). Only those
-files are ever deleted; a ``DIR`` that holds anything else is refused before any work starts.
+files are ever deleted. A ``DIR`` that holds anything else (files of the user's, or an
+output of an earlier version, which has no manifest) is not refused and not exchanged: the new
+files are moved into it one by one (each rename atomic), over the old files of the same name,
+and everything else in it is kept.
 What a killed run leaves (``DIR.partial-*``, ``DIR.old-*``, temporary files of dead
 processes) is recovered at the next start: the old complete ``DIR`` is put back if it had
 been moved away, and the rest is removed.
@@ -331,6 +334,7 @@ class OutputDir:
         self.partial = self.path.parent / f"{self.path.name}.partial-{self.ident}"
         self.old = self.path.parent / f"{self.path.name}.old-{self.ident}"
         self.notes: list[str] = []
+        self.in_place = False  # DIR holds foreign files: move the outputs in one by one
 
     # leftovers of killed runs
     def _leftovers(self, kind: str) -> list[tuple[Path, str]]:
@@ -363,17 +367,18 @@ class OutputDir:
             remove_stale_temporaries(self.path)
 
     def check(self) -> None:
-        """Refuse, before any work, a ``DIR`` that cannot be written or holds foreign files
-        (anything its manifest does not list; with no manifest, anything at all)."""
+        """Refuse, before any work, a ``DIR`` that cannot be written; a ``DIR`` that holds
+        foreign files (anything its manifest does not list; with no manifest, anything at all)
+        will be written into file by file instead of exchanged (:attr:`in_place`)."""
         check_out_dir(self.shown, self.option, sibling=True)
         if self.path.is_dir():
             foreign = _foreign_files(self.path)
             if foreign:
+                self.in_place = True
                 listed = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
-                raise OutputError(
-                    f"{self.option} {self.shown}: holds {len(foreign)} file(s) quadlaw did not write there ({listed}); "
-                    f"quadlaw replaces its output directory whole and never deletes other files: "
-                    f"remove them or choose another directory")
+                self.notes.append(
+                    f"{self.shown} holds {len(foreign)} file(s) quadlaw did not write there ({listed}): "
+                    f"they are kept, and the new outputs replace the old ones file by file")
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
 
@@ -383,7 +388,8 @@ class OutputDir:
         try:
             self.recover()
             self.check()
-            remove_stale_temporaries(self.path)  # only now: DIR is known to be ours (or empty)
+            if not self.in_place:  # only now: DIR is known to be ours (or empty)
+                remove_stale_temporaries(self.path)
             os.mkdir(self.partial)
         except BaseException:
             _ACTIVE.discard(self.ident)
@@ -391,7 +397,10 @@ class OutputDir:
         return self.partial
 
     def commit(self) -> Path:
-        """Write the manifest and exchange the partial directory with ``DIR``; returns ``DIR``."""
+        """Write the manifest and exchange the partial directory with ``DIR``; returns ``DIR``.
+        Into a ``DIR`` with foreign files the outputs are moved one by one, with no manifest."""
+        if self.in_place:
+            return self._commit_in_place()
         try:
             remove_stale_temporaries(self.partial)
             files = {rel: {"size": (self.partial / rel).stat().st_size, "sha256": _sha256(self.partial / rel)}
@@ -418,6 +427,24 @@ class OutputDir:
             except OSError as exc:
                 self.notes.append(f"could not remove {self.old} ({exc.strerror}); the next run retries")
         if caught:  # Ctrl-C during the exchange: it is complete, and now the command stops
+            raise KeyboardInterrupt
+        return self.path
+
+    def _commit_in_place(self) -> Path:
+        """Move each file of the partial directory over its namesake in ``DIR`` (an atomic
+        rename each; the set is not atomic), keep every other file of ``DIR``."""
+        with _sigint_deferred() as caught:
+            try:
+                remove_stale_temporaries(self.partial)
+                for rel in _files_under(self.partial):
+                    target = self.path / rel
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    os.replace(self.partial / rel, target)
+                _fsync_dir(self.path)
+            finally:
+                _ACTIVE.discard(self.ident)
+                shutil.rmtree(self.partial, ignore_errors=True)
+        if caught:
             raise KeyboardInterrupt
         return self.path
 

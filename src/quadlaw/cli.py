@@ -29,10 +29,12 @@ Every output file is written to a temporary file in the same directory, flushed 
 over the old one (:mod:`quadlaw._files`), so an existing output is never half-overwritten.
 ``run`` and ``paper`` build their whole output directory in ``DIR.partial-<id>`` beside it and
 exchange it with ``DIR`` by renames when complete: a reader (or a killed run) sees the old
-complete directory or the new one, never a mix. ``DIR`` must be new, empty, or an earlier
-output of quadlaw (its ``.quadlaw-manifest.json`` lists what quadlaw wrote there); quadlaw
-never deletes a file it did not write, so a ``DIR`` holding other files is refused. What a
-killed run left beside ``DIR`` is recovered at the next start.
+complete directory or the new one, never a mix. That holds when ``DIR`` is new, empty, or an
+output of quadlaw (its ``.quadlaw-manifest.json`` lists what quadlaw wrote there). quadlaw
+never deletes a file it did not write: into a ``DIR`` that holds other files (the user's, or
+an earlier version's output, which has no manifest) the new files are moved one by one, each
+atomically, and the rest is kept; one line says so. What a killed run left beside ``DIR`` is
+recovered at the next start.
 
 Exit codes, each failure one line on stderr:
 
