@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit_borrow
-from ..model import _euler_trig
+from ..kinematics import euler_trig
 from .families.base import G_FAMILY
 from .families.cascade import (
     FAMILY_SMALL_ANGLE,
@@ -46,7 +46,7 @@ def controller_step(
     if int(gains[G_FAMILY]) == FAMILY_SE3:
         _se3_step(gains, pn, s, r, wrench, aux, ws, wm)
     else:
-        cascade_step(gains, pn, t, s, r, cstate, wrench, aux, _euler_trig(s))
+        cascade_step(gains, pn, t, s, r, cstate, wrench, aux, euler_trig(s))
 
 
 __all__ = [

@@ -9,26 +9,27 @@ import numpy as np
 from .._jit import njit
 from ..errors import ParameterError
 from ..params import QuadParams
-from ..model import _euler_trig
+from ..kinematics import euler_trig
 from ._kernel import WM_SIZE, WS_SIZE, _position_chain, attitude_reference_derivatives, controller_step
 from .controllers import CompiledController
 from .layout import AUX_SIZE, C_SIZE
 
 
 @njit
-def _step_batch(gains, pn, t, s, r, cstate, out, aux):
+def _step_batch(gains, pn, t, states, r, cstate, out, aux):
     ws, wm = np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3))
-    for k in range(s.shape[0]):
-        controller_step(gains, pn, t, s[k], r[k], cstate[k], out[k], aux[k], ws, wm)
+    for k in range(states.shape[0]):
+        controller_step(gains, pn, t, states[k], r[k], cstate[k], out[k], aux[k], ws, wm)
 
 
 @njit
-def _attitude_derivative_batch(gains, pn, s, r, cstate, out):
-    for k in range(s.shape[0]):
+def _attitude_derivative_batch(gains, pn, states, r, cstate, out):
+    for k in range(states.shape[0]):
+        s = states[k]
         yaw = (math.cos(r[k, 3, 0]), math.sin(r[k, 3, 0]))
-        phi, theta, T, ux, uy, uz, flags = _position_chain(gains, pn, s[k], r[k], cstate[k], yaw)
+        phi, theta, T, ux, uy, uz, flags = _position_chain(gains, pn, s, r[k], cstate[k], yaw)
         d = attitude_reference_derivatives(
-            gains, pn, s[k], r[k], T, phi, theta, cstate[k], _euler_trig(s[k]), yaw
+            gains, pn, s, r[k], T, phi, theta, cstate[k], euler_trig(s), yaw
         )
         out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
         out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]

@@ -76,9 +76,9 @@ def _invert_thrust_attitude_batch(u, psi, m, g, out):
 
 
 @njit
-def _invert_torque_batch(s, ue, J, out):
-    for k in range(s.shape[0]):
-        K.invert_torque(s[k], ue[k, 0], ue[k, 1], ue[k, 2], J, out[k], 0)
+def _invert_torque_batch(states, ue, J, out):
+    for k in range(states.shape[0]):
+        K.invert_torque(states[k], ue[k, 0], ue[k, 1], ue[k, 2], J, out[k], 0)
 
 
 @njit

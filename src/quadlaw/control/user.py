@@ -122,17 +122,19 @@ class UserController(Controller):
     ) -> np.ndarray:
         """Wrench (N, 4) of one control sample for states (N, 12) and references (N, 4, 5),
         each vehicle from a zero controller state (for checks and analysis)."""
-        s = np.ascontiguousarray(np.atleast_2d(np.asarray(state, dtype=float)))
+        states = np.ascontiguousarray(np.atleast_2d(np.asarray(state, dtype=float)))
         r = np.ascontiguousarray(np.asarray(reference, dtype=float).reshape(-1, 4, 5))
-        if s.shape[1:] != (12,) or r.shape[0] != s.shape[0]:
-            raise ParameterError(f"state (N, 12) and reference (N, 4, 5) must match, got {s.shape} and {r.shape}")
+        if states.shape[1:] != (12,) or r.shape[0] != states.shape[0]:
+            raise ParameterError(
+                f"state (N, 12) and reference (N, 4, 5) must match, got {states.shape} and {r.shape}"
+            )
         gains = np.ascontiguousarray(self.spec(params, dt), dtype=float)
         packed = np.ascontiguousarray(params.packed)
-        out = np.zeros((s.shape[0], 4))
+        out = np.zeros((states.shape[0], 4))
         aux = np.zeros(4)
-        for i in range(s.shape[0]):
+        for i in range(states.shape[0]):
             cstate = np.zeros(max(1, int(self.state_size)))
-            self.step(float(t), s[i], r[i], packed, gains, cstate, out[i], aux)
+            self.step(float(t), states[i], r[i], packed, gains, cstate, out[i], aux)
         return out
 
     @property

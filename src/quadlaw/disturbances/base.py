@@ -100,11 +100,11 @@ def realize(
 
 
 @njit
-def _evaluate(kinds, offsets, prm, t, s, p, out):
+def _evaluate(kinds, offsets, prm, t, states, p, out):
     ws = np.empty(DIST_SCRATCH)
     R = np.empty((3, 3))
     for k in range(t.shape[0]):
-        disturbance_into(kinds, offsets, prm, t[k], s[k], p, out[k], ws, R)
+        disturbance_into(kinds, offsets, prm, t[k], states[k], p, out[k], ws, R)
 
 
 def combine(

@@ -14,8 +14,8 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow, njit_internal
+from ...kinematics import R_WB_columns, euler, euler_rate, position_W, velocity_W, w_B_trig
 from ...layout import Field, Layout
-from ...model import _body_rates_cs, _rotation_columns_cs
 from ...params import P_G, P_J, P_MASS
 from ..laws import CHAN_SIZE, outer_law, outer_law_jet
 from . import fl, small_angle
@@ -102,12 +102,14 @@ def _position_chain(
     yaw: (cos, sin) of the commanded yaw r[3, 0].
     """
     law = int(gains[G_POS_LAW])
+    x, y, z = position_W(s)
+    xd, yd, zd = velocity_W(s)
     k = G_CHAN
-    ux = outer_law(law, gains, k, s[0] - r[0, 0], s[6] - r[0, 1], r[0, 2]) - gains[G_KI] * cstate[C_INT]
+    ux = outer_law(law, gains, k, x - r[0, 0], xd - r[0, 1], r[0, 2]) - gains[G_KI] * cstate[C_INT]
     k += CHAN_SIZE
-    uy = outer_law(law, gains, k, s[1] - r[1, 0], s[7] - r[1, 1], r[1, 2]) - gains[G_KI + 1] * cstate[C_INT + 1]
+    uy = outer_law(law, gains, k, y - r[1, 0], yd - r[1, 1], r[1, 2]) - gains[G_KI + 1] * cstate[C_INT + 1]
     k += CHAN_SIZE
-    uz = outer_law(law, gains, k, s[2] - r[2, 0], s[8] - r[2, 1], r[2, 2]) - gains[G_KI + 2] * cstate[C_INT + 2]
+    uz = outer_law(law, gains, k, z - r[2, 0], zd - r[2, 1], r[2, 2]) - gains[G_KI + 2] * cstate[C_INT + 2]
     m, g = pn[P_MASS], pn[P_G]
     ux, uy, uz, flags = limit_acceleration(
         ux, uy, uz, g, gains[G_VERT_MIN], gains[G_TILT_MAX], gains[G_ACCEL_MAX]
@@ -148,7 +150,7 @@ def attitude_reference_derivatives(
     actual attitude, the body rates and the commanded thrust); filter (a critically damped
     second-order state-variable filter of bandwidth ``filter_wn``). Flat and closed-loop are
     exact: second-order jets through the chain (:mod:`quadlaw.control._jets`).
-    trig: :func:`quadlaw.model._euler_trig` of ``s``; yaw: (cos, sin) of r[3, 0].
+    trig: :func:`quadlaw.kinematics.euler_trig` of ``s``; yaw: (cos, sin) of r[3, 0].
     """
     mode = int(gains[G_DERIV])
     if mode == DERIV_FILTER:
@@ -172,17 +174,17 @@ def attitude_reference_derivatives(
         ))
     # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
     # axis b3 = R_WB e3, and b3' = R_WB (w_B x e3) = R_WB [q, -p, 0] with the thrust held.
-    cf, sf, ct, st, cp, sp = trig
-    wBx, wBy, _ = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    wBx, wBy, _ = w_B_trig(s, trig)
     t_over_m = T_c / pn[P_MASS]
-    b1, b2, b3 = _rotation_columns_cs(cf, sf, ct, st, cp, sp)
+    b1, b2, b3 = R_WB_columns(trig)
+    p_W, v_W = position_W(s), velocity_W(s)
     law = int(gains[G_POS_LAW])
     ux = uy = uz = (0.0, 0.0, 0.0)
     for j in range(3):
         a = b3[j] * t_over_m - (g if j == 2 else 0.0)
         jerk = (b1[j] * wBy - b2[j] * wBx) * t_over_m
-        e1 = (s[j] - r[j, 0], s[6 + j] - r[j, 1], a - r[j, 2])
-        e2 = (s[6 + j] - r[j, 1], a - r[j, 2], jerk - r[j, 3])
+        e1 = (p_W[j] - r[j, 0], v_W[j] - r[j, 1], a - r[j, 2])
+        e2 = (v_W[j] - r[j, 1], a - r[j, 2], jerk - r[j, 3])
         uj = outer_law_jet(law, gains, G_CHAN + j * CHAN_SIZE, e1, e2, (r[j, 2], r[j, 3], r[j, 4]))
         uj = (uj[0] - gains[G_KI + j] * cstate[C_INT + j], uj[1], uj[2])  # integrals held
         if j == 0:
@@ -229,7 +231,7 @@ def cascade_step(
 ) -> None:
     """One control sample of the cascade families (exact FL, eqs. 10-11, or the small-angle
     PID): position law, limits, attitude map, attitude law, torque map. Arguments as for
-    :func:`quadlaw.control._kernel.controller_step`; trig is :func:`quadlaw.model._euler_trig`
+    :func:`quadlaw.control._kernel.controller_step`; trig is :func:`quadlaw.kinematics.euler_trig`
     of ``s`` (shared with the plant when the controller sees the true state).
     """
     family = int(gains[G_FAMILY])
@@ -243,15 +245,18 @@ def cascade_step(
     # Optionally also only within i_band of the reference (i_band = 0: always).
     if family == FAMILY_SMALL_ANGLE and flags == 0:
         imax, dt, band = gains[G_I_MAX], gains[G_DT], gains[G_I_BAND]
+        p_W = position_W(s)
         for j in range(3):
-            e = s[j] - r[j, 0]
+            e = p_W[j] - r[j, 0]
             if gains[G_KI + j] != 0.0 and (band <= 0.0 or abs(e) < band):
                 cstate[C_INT + j] = min(imax, max(-imax, cstate[C_INT + j] + dt * e))
     law = int(gains[G_ATT_LAW])
     k = G_CHAN + 3 * CHAN_SIZE
-    u_phi = outer_law(law, gains, k, s[3] - phi_c, s[9] - phid_c, phidd_c)
-    u_theta = outer_law(law, gains, k + CHAN_SIZE, s[4] - theta_c, s[10] - thetad_c, thetadd_c)
-    u_psi = outer_law(law, gains, k + 2 * CHAN_SIZE, wrap_angle(s[5] - r[3, 0]), s[11] - r[3, 1], r[3, 2])
+    phi, theta, psi = euler(s)
+    phid, thetad, psid = euler_rate(s)
+    u_phi = outer_law(law, gains, k, phi - phi_c, phid - phid_c, phidd_c)
+    u_theta = outer_law(law, gains, k + CHAN_SIZE, theta - theta_c, thetad - thetad_c, thetadd_c)
+    u_psi = outer_law(law, gains, k + 2 * CHAN_SIZE, wrap_angle(psi - r[3, 0]), psid - r[3, 1], r[3, 2])
     wrench[0] = T
     J = pn[P_J : P_J + 9]
     if family == FAMILY_FL:

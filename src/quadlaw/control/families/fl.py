@@ -13,7 +13,8 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow
-from ...model import _body_rates_cs, _euler_rate_bias_cs, _euler_trig
+from ...kinematics import euler_rate, euler_trig, w_B_trig
+from ...model import _euler_rate_bias_cs
 from .._jets import Jet, jadd, jatan2_rates, jcos_sin, jmul, jsqrt, jsub
 
 CODE = 0
@@ -71,7 +72,7 @@ def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray,
 
     J is the controller's nominal inertia, row-major (9,).
     """
-    invert_torque_cs(s, _euler_trig(s), up, ut, us, J, out, k)
+    invert_torque_cs(s, euler_trig(s), up, ut, us, J, out, k)
 
 
 @njit_borrow
@@ -79,13 +80,14 @@ def invert_torque_cs(
     s: np.ndarray, trig: tuple[float, float, float, float, float, float], up: float, ut: float, us: float,
     J: np.ndarray, out: np.ndarray, k: int,
 ):
-    """eq. (11) with the state's :func:`quadlaw.model._euler_trig` given."""
+    """eq. (11) with the state's :func:`quadlaw.kinematics.euler_trig` given."""
     cf, sf, ct, st = trig[0], trig[1], trig[2], trig[3]
-    wBx, wBy, wBz = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    wBx, wBy, wBz = w_B_trig(s, trig)
+    phid, thetad, psid = euler_rate(s)
     hx = J[0] * wBx + J[1] * wBy + J[2] * wBz
     hy = J[3] * wBx + J[4] * wBy + J[5] * wBz
     hz = J[6] * wBx + J[7] * wBy + J[8] * wBz
-    a0, a1, a2 = _euler_rate_bias_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    a0, a1, a2 = _euler_rate_bias_cs(cf, sf, ct, st, phid, thetad, psid)
     v0 = a0 + ct * up - st * cf * us
     v1 = a1 + ut + sf * us
     v2 = a2 + st * up + cf * ct * us
@@ -101,8 +103,9 @@ def invert_torque_ablated_cs(
 ):
     """eq. (11) with the terms named by the bits ``ablate`` (:data:`ABLATE_BITS`) removed."""
     cf, sf, ct, st = trig[0], trig[1], trig[2], trig[3]
-    wBx, wBy, wBz = _body_rates_cs(cf, sf, ct, st, s[9], s[10], s[11])
-    a0, a1, a2 = _euler_rate_bias_cs(cf, sf, ct, st, s[9], s[10], s[11])
+    wBx, wBy, wBz = w_B_trig(s, trig)
+    phid, thetad, psid = euler_rate(s)
+    a0, a1, a2 = _euler_rate_bias_cs(cf, sf, ct, st, phid, thetad, psid)
     if ablate & 1:
         a0 = a1 = a2 = 0.0
     if ablate & 2:

@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow
+from ...kinematics import R_WB_into, position_W, velocity_W, w_B
 from ...layout import Field, Layout
-from ...model import _body_rates, _rotation_into
 from ...params import P_G, P_J, P_MASS
 from .base import (
     AUX_FLAGS,
@@ -63,8 +63,9 @@ def _se3_step(
     m, g = pn[P_MASS], pn[P_G]
     J = pn[P_J : P_J + 9]
     u0 = ws[0:3]
+    p_W, v_W = position_W(s), velocity_W(s)
     for j in range(3):
-        u0[j] = r[j, 2] - gains[G_KX + j] * (s[j] - r[j, 0]) - gains[G_KV + j] * (s[6 + j] - r[j, 1])
+        u0[j] = r[j, 2] - gains[G_KX + j] * (p_W[j] - r[j, 0]) - gains[G_KV + j] * (v_W[j] - r[j, 1])
     ux, uy, uz, flags = limit_acceleration(
         u0[0], u0[1], u0[2], g, gains[G_VERT_MIN], gains[G_TILT_MAX], gains[G_ACCEL_MAX]
     )
@@ -83,7 +84,7 @@ def _se3_step(
     R_WD[0, 1], R_WD[1, 1], R_WD[2, 1] = b2x, b2y, b2z
     R_WD[0, 2], R_WD[1, 2], R_WD[2, 2] = b3x, b3y, b3z
     R_WB = wm[1]
-    _rotation_into(s[3], s[4], s[5], R_WB)
+    R_WB_into(s, R_WB)
     R_BD = wm[2]  # R_WB^T R_WD
     for i in range(3):
         for j in range(3):
@@ -94,7 +95,7 @@ def _se3_step(
         0.5 * (R_BD[2, 0] - R_BD[0, 2]),
         0.5 * (R_BD[0, 1] - R_BD[1, 0]),
     )
-    wBx, wBy, wBz = _body_rates(s[3], s[4], s[9], s[10], s[11])
+    wBx, wBy, wBz = w_B(s)
     # Desired body rates from differential flatness (Mellinger & Kumar 2011) with the
     # reference jerk: h = (m / |f_W|) (j - (b3_d . j) b3_d), w_D = (-h . b2_d, h . b1_d, psi_d' b3_d,z).
     jx, jy, jz = r[0, 3], r[1, 3], r[2, 3]

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow
+from ...kinematics import coordinate
 from ...layout import Field, Layout
 from .base import KINDS, Kind
 
@@ -29,7 +30,7 @@ CHANNEL, INDEX, AMPLITUDE, WAVENUMBER, PHASE = (PARAMS.offset(n) for n in PARAMS
 def add_into(prm: np.ndarray, o: int, t: float, s: np.ndarray, p: np.ndarray, out: np.ndarray,
              ws: np.ndarray, R_WB: np.ndarray) -> None:
     out[int(prm[o + CHANNEL])] += prm[o + AMPLITUDE] * math.sin(
-        prm[o + WAVENUMBER] * s[int(prm[o + INDEX])] + prm[o + PHASE]
+        prm[o + WAVENUMBER] * coordinate(s, int(prm[o + INDEX])) + prm[o + PHASE]
     )
 
 

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow
+from ...kinematics import euler
 from ...layout import Field, Layout
 from ...model import _inverse_euler_rates_cs
 from ...params import P_JINV
@@ -38,7 +39,8 @@ def add_into(prm: np.ndarray, o: int, t: float, s: np.ndarray, p: np.ndarray, ou
     ax = p[k] * tx + p[k + 1] * ty + p[k + 2] * tz  # J^-1 tau_B, rad/s^2 (body)
     ay = p[k + 3] * tx + p[k + 4] * ty + p[k + 5] * tz
     az = p[k + 6] * tx + p[k + 7] * ty + p[k + 8] * tz
-    cf, sf, ct, st = math.cos(s[3]), math.sin(s[3]), math.cos(s[4]), math.sin(s[4])
+    phi, theta, _ = euler(s)
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
     e0, e1, e2 = _inverse_euler_rates_cs(cf, sf, ct, st, ax, ay, az)
     out[3] += e0
     out[4] += e1

@@ -16,8 +16,8 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow
+from ...kinematics import R_WB_into, velocity_W
 from ...layout import Field, Layout
-from ...model import _rotation_into
 from ...params import P_DRAG, P_MASS
 from .base import KINDS, SC_AMPLITUDE, SC_OMEGA, SC_PHASE, SC_SIZE, SINE_COMPONENT, Kind
 
@@ -69,9 +69,10 @@ def drag_into(s: np.ndarray, p: np.ndarray, out: np.ndarray, ws: np.ndarray, R_W
     """The plant's linear airframe drag on the air velocity v_W - wind_W (wind_W: the sum of
     the wind terms at ws[0:3]): ``a = -R_WB diag(drag) R_WB^T (v_W - wind_W) / m`` on x y z."""
     wind_W, v_air_W, f_B = ws[0:3], ws[3:6], ws[6:9]
-    _rotation_into(s[3], s[4], s[5], R_WB)
+    R_WB_into(s, R_WB)
+    v_W = velocity_W(s)
     for a in range(3):
-        v_air_W[a] = s[6 + a] - wind_W[a]
+        v_air_W[a] = v_W[a] - wind_W[a]
     # body-frame air velocity, drag force in body frame, back to world
     for b in range(3):
         v_air_B = R_WB[0, b] * v_air_W[0] + R_WB[1, b] * v_air_W[1] + R_WB[2, b] * v_air_W[2]
