@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-from .conventions import PSI, REFERENCE_ORDER, STATE_SIZE
+from .conventions import POSITION, PSI, REFERENCE_ORDER, STATE_SIZE
 from .errors import ParameterError, check_finite, check_nonnegative, check_positive
 from .registry import REFERENCES
 
@@ -127,7 +127,7 @@ class Reference(abc.ABC):
 
 def _rest_state(position: Sequence[float], yaw: float) -> np.ndarray:
     x = np.zeros(STATE_SIZE)
-    x[:3] = position
+    x[POSITION] = position
     x[PSI] = yaw
     return x
 

@@ -34,9 +34,10 @@ from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _
 from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
+from ..kinematics import euler, euler_rate, position_W, velocity_W
 from ..model import _derivative_trig_into, _euler_trig
 from ..params import P_WMAX, P_WMIN, PACKED_SIZE
-from ..plant_so3 import Z_SIZE, _euler_view_into, _normalize_quaternion, _so3_derivative_into
+from ..plant_so3 import Z_BODY_RATE, Z_QUATERNION, Z_SIZE, _euler_view_into, _normalize_quaternion, _so3_derivative_into
 
 # Actuator modes.
 MODE_IDEAL = 0  # wrench applied as commanded (the paper)
@@ -105,8 +106,8 @@ def _normal(rng: np.ndarray, i: int) -> float:
 
 @njit_internal
 def _divergence_reason(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: float, ctheta: float) -> int:
-    """Divergence reason for state y and rotor speeds (0 = fine); cphi, ctheta: cos(y[3]),
-    cos(y[4])."""
+    """Divergence reason for state y and rotor speeds (0 = fine); cphi, ctheta: cos(phi),
+    cos(theta) of y."""
     for c in range(12):
         if not math.isfinite(y[c]):
             return REASON_NONFINITE
@@ -118,9 +119,11 @@ def _divergence_reason(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarra
     ctilt = cphi * ctheta
     if ctilt < bounds[B_TILT]:
         return REASON_TILT
-    if y[6] * y[6] + y[7] * y[7] + y[8] * y[8] > bounds[B_SPEED] ** 2:
+    vx, vy, vz = velocity_W(y)
+    if vx * vx + vy * vy + vz * vz > bounds[B_SPEED] ** 2:
         return REASON_SPEED
-    if y[0] * y[0] + y[1] * y[1] + y[2] * y[2] > bounds[B_DISTANCE] ** 2:
+    px, py, pz = position_W(y)
+    if px * px + py * py + pz * pz > bounds[B_DISTANCE] ** 2:
         return REASON_DISTANCE
     return REASON_NONE
 
@@ -130,18 +133,20 @@ def _contact_into(s: np.ndarray, floor: np.ndarray, d: np.ndarray) -> None:
     """Add the floor's contact accelerations for state s to the channel accelerations d (6,):
     a unilateral spring-damper per unit mass below the plane, viscous friction on the
     horizontal velocity and the Euler rates while in contact."""
-    pen = floor[F_HEIGHT] - s[2]
+    pen = floor[F_HEIGHT] - position_W(s)[2]
     if pen <= 0.0:
         return
+    vx, vy, vz = velocity_W(s)
     wn = floor[F_WN]
-    a_n = wn * wn * pen - 2.0 * floor[F_ZETA] * wn * s[8]
+    a_n = wn * wn * pen - 2.0 * floor[F_ZETA] * wn * vz
     if a_n > 0.0:
         d[2] += a_n
     mu = floor[F_FRICTION]
-    d[0] -= mu * s[6]
-    d[1] -= mu * s[7]
+    d[0] -= mu * vx
+    d[1] -= mu * vy
+    eta_dot = euler_rate(s)
     for c in range(3):
-        d[3 + c] -= mu * s[9 + c]
+        d[3 + c] -= mu * eta_dot[c]
 
 
 @njit_internal
@@ -169,7 +174,8 @@ def _measure(
 @njit_internal
 def _position_error(y: np.ndarray, ref: np.ndarray, j: int) -> float:
     """|e|^2 of the position against reference row j (rows: (4, 5) samples)."""
-    ex, ey, ez = y[0] - ref[j, 0, 0], y[1] - ref[j, 1, 0], y[2] - ref[j, 2, 0]
+    px, py, pz = position_W(y)
+    ex, ey, ez = px - ref[j, 0, 0], py - ref[j, 1, 0], pz - ref[j, 2, 0]
     return ex * ex + ey * ey + ez * ez
 
 
@@ -346,7 +352,7 @@ def _run_vehicle(
         if save_every > 0:
             if k % save_every == 0:
                 _log_sample(i, k // save_every, y, om, u_cmd, u_rot, ax, M, logs, rotors, plant, zs)
-        z_before, vz_before = y[2], y[8]  # for the floor's touchdown check
+        z_before, vz_before = position_W(y)[2], velocity_W(y)[2]  # for the floor's touchdown check
         # classical RK4 with the wrench (or the rotor command) held over the step; one call
         # site of the (inlined) plant derivative, stage by stage. On SO(3) the stages step zs
         # and the disturbances read each stage's Euler view yt.
@@ -365,7 +371,7 @@ def _run_vehicle(
             ts = t if st == 0 else (t + dt if st == 3 else t + h2)
             if st > 0:
                 if plant is not None:
-                    _euler_view_into(zs_t, yt, y[5])
+                    _euler_view_into(zs_t, yt, euler(y)[2])
                 else:
                     trig = _euler_trig(yt)
             if dist is not None:
@@ -404,7 +410,7 @@ def _run_vehicle(
             for c in range(13):
                 zs[c] = zs_a[c]
             _normalize_quaternion(zs)
-            _euler_view_into(zs, y, y[5])
+            _euler_view_into(zs, y, euler(y)[2])
         else:
             for c in range(12):
                 y[c] = ya[c]
@@ -423,8 +429,8 @@ def _run_vehicle(
             k_end = k + 1
             break
         if floor is not None:
-            if z_before > floor[F_HEIGHT] and y[2] <= floor[F_HEIGHT]:
-                if max(-vz_before, -y[8]) > floor[F_CRASH]:
+            if z_before > floor[F_HEIGHT] and position_W(y)[2] <= floor[F_HEIGHT]:
+                if max(-vz_before, -velocity_W(y)[2]) > floor[F_CRASH]:
                     status[i] = STATUS_CRASHED
                     reason[i] = REASON_CRASH
                     t_div[i] = (k + 1) * dt
@@ -648,9 +654,9 @@ def _log_so3(i: int, j: int, zs: np.ndarray, plant: tuple) -> None:
     """Log row j of vehicle i on SO(3): the quaternion q_WB and the body rates w_B."""
     log_q, log_w = plant[1], plant[2]
     for c in range(4):
-        log_q[i, j, c] = zs[3 + c]
+        log_q[i, j, c] = zs[Z_QUATERNION + c]
     for c in range(3):
-        log_w[i, j, c] = zs[10 + c]
+        log_w[i, j, c] = zs[Z_BODY_RATE + c]
 
 
 def compiled_entry(*args: object) -> object | None:

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from ..conventions import EULER, EULER_RATE, POSITION, STATE_SIZE, VELOCITY
 from ..errors import ParameterError, check_nonnegative, check_positive, check_range
 
 
@@ -60,8 +61,15 @@ class Measurement:
         check_range("delay", self.delay, 0.0, 10.0, "s")
 
     def noise_std(self) -> np.ndarray:
-        """(12,) per-state standard deviations."""
-        return np.repeat([self.position_std, self.angle_std, self.velocity_std, self.rate_std], 3).astype(float)
+        """(12,) per-state standard deviations, by the state's groups (:mod:`quadlaw.conventions`):
+        position_std on the position, angle_std on the Euler angles, velocity_std on the
+        velocity, rate_std on the Euler-angle rates."""
+        std = np.zeros(STATE_SIZE)
+        std[POSITION] = self.position_std
+        std[EULER] = self.angle_std
+        std[VELOCITY] = self.velocity_std
+        std[EULER_RATE] = self.rate_std
+        return std
 
     def delay_steps(self, dt: float) -> int:
         return int(round(self.delay / dt))
