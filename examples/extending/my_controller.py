@@ -13,7 +13,10 @@ from __future__ import annotations
 import numba
 
 import quadlaw
-from quadlaw.kernels import P_G, P_J, P_MASS, invert_thrust_attitude, invert_torque, limit_acceleration, wrap_angle
+from quadlaw.kernels import (
+    P_G, P_J, P_MASS, euler, euler_rate, invert_thrust_attitude, invert_torque, limit_acceleration, position_W,
+    velocity_W, wrap_angle,
+)
 
 # 1. Declare the parameters by name; the offsets are generated. Module-level ints are
 #    compile-time constants inside numba functions.
@@ -31,18 +34,23 @@ KP, KV, KP_ATT, KV_ATT, LIMITS = GAINS.offsets("kp_position", "kv_position", "kp
 @numba.njit(nogil=True)  # add cache=True to keep the compiled step on disk between processes
 def fl_pd_step(t, state, reference, params, gains, cstate, wrench, aux):
     m, g = params[P_MASS], params[P_G]
+    # read the state through the kinematics accessors (frames in their names), not by index
+    x, y, z = position_W(state)
+    xd, yd, zd = velocity_W(state)
+    phi, theta, psi = euler(state)
+    phid, thetad, psid = euler_rate(state)
     # outer PD law per position channel: u = s_d'' - kp e - kv e'   (eqs. 13-15)
-    ux = reference[0, 2] - gains[KP] * (state[0] - reference[0, 0]) - gains[KV] * (state[6] - reference[0, 1])
-    uy = reference[1, 2] - gains[KP] * (state[1] - reference[1, 0]) - gains[KV] * (state[7] - reference[1, 1])
-    uz = reference[2, 2] - gains[KP] * (state[2] - reference[2, 0]) - gains[KV] * (state[8] - reference[2, 1])
+    ux = reference[0, 2] - gains[KP] * (x - reference[0, 0]) - gains[KV] * (xd - reference[0, 1])
+    uy = reference[1, 2] - gains[KP] * (y - reference[1, 0]) - gains[KV] * (yd - reference[1, 1])
+    uz = reference[2, 2] - gains[KP] * (z - reference[2, 0]) - gains[KV] * (zd - reference[2, 1])
     ux, uy, uz, flags = limit_acceleration(ux, uy, uz, g, gains[LIMITS], gains[LIMITS + 1], gains[LIMITS + 2])
     psi_c = reference[3, 0]
     phi_c, theta_c, thrust = invert_thrust_attitude(ux, uy, uz, psi_c, m, g)  # eq. (10)
     # attitude PD law; the commanded angles are held constant (zero derivatives)
-    u_phi = -gains[KP_ATT] * (state[3] - phi_c) - gains[KV_ATT] * state[9]
-    u_theta = -gains[KP_ATT] * (state[4] - theta_c) - gains[KV_ATT] * state[10]
-    u_psi = (reference[3, 2] - gains[KP_ATT] * wrap_angle(state[5] - psi_c)
-             - gains[KV_ATT] * (state[11] - reference[3, 1]))
+    u_phi = -gains[KP_ATT] * (phi - phi_c) - gains[KV_ATT] * phid
+    u_theta = -gains[KP_ATT] * (theta - theta_c) - gains[KV_ATT] * thetad
+    u_psi = (reference[3, 2] - gains[KP_ATT] * wrap_angle(psi - psi_c)
+             - gains[KV_ATT] * (psid - reference[3, 1]))
     wrench[0] = thrust
     invert_torque(state, u_phi, u_theta, u_psi, params[P_J : P_J + 9], wrench, 1)  # eq. (11)
     aux[0], aux[1], aux[2], aux[3] = phi_c, theta_c, psi_c, flags
