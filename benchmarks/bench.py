@@ -6,8 +6,9 @@ object on the last line).
     only) in vehicle-steps per second for N = 1, 100, 10 000 and 100 000;
 (c) cold start: a fresh process from ``import quadlaw`` to the first result, with a warm
     compile cache and with an empty one.
-Context rows: control at 100 Hz, 'zero' attitude derivatives, and a batch half of which
-diverges at once (one fixed share per thread against chunks taken in turn).
+Context rows: control at 100 Hz, 'zero' attitude derivatives, a batch half of which
+diverges at once (one fixed share per thread against chunks taken in turn), and the SO(3)
+plant against the Euler plant (N = 1 and 10 000, same controller and flight, alternating).
 Baseline in the same process: the same flight through the Python-controller slow path
 (``PythonController`` wrapping the same built-in controller), so the ratio says what the
 compiled loop buys.
@@ -123,6 +124,24 @@ def user_controller_rates(params, repeats: int) -> dict[str, float] | None:
     return {k: statistics.median(v) for k, v in samples.items()}
 
 
+def plant_rates(params, controller, repeats: int) -> dict[str, dict[str, float]] | None:
+    """Throughput at N = 1 and N = 10 000 of the Euler plant and of the SO(3) plant
+    (``plant="so3"``), same controller and flight, alternating in this run; None if the tree
+    has no SO(3) plant."""
+    import inspect
+
+    if "plant" not in inspect.signature(quadlaw.simulate).parameters:
+        return None
+    out = {}
+    for n in (1, 10_000):
+        samples: dict[str, list[float]] = {"euler": [], "so3": []}
+        for _ in range(repeats):
+            for plant, rates in samples.items():
+                rates.append(throughput(params, controller, n, 1, plant=plant)[0])
+        out[str(n)] = {plant: statistics.median(rates) for plant, rates in samples.items()}
+    return out
+
+
 def python_overhead_us(params, n: int, periods: int = 1000) -> float | None:
     """us per control period of a do-nothing PythonController (it returns the hover wrench)
     for N vehicles at 1 kHz: the cost of the Python path itself."""
@@ -212,6 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     controller_ns = 1e9 * (t_1k - t_100) / 0.9
     split = {"plant_ns_per_step": 1e9 * t_1k - controller_ns, "controller_ns_per_sample": controller_ns}
     user = user_controller_rates(params, 3)
+    plants = plant_rates(params, controller, 3)
     overhead = {f"N={n}": python_overhead_us(params, n) for n in (1, 100)}
     warm, first = cold_start_s(3 if not args.quick else 1)
     probe = machine_probe_ns(repeats)
@@ -232,6 +252,11 @@ def main(argv: list[str] | None = None) -> int:
         for label, r in user.items():
             rows.append((f"    N=10000, zero derivatives, {label}", f"{r / 1e6:.2f} M vehicle-steps/s",
                          f"x{r / user['built-in fl-pd']:.2f}"))
+    if plants is not None:
+        for n, pair in plants.items():
+            for plant, r in pair.items():
+                rows.append((f"    N={int(n):,}, {'SO(3)' if plant == 'so3' else 'Euler'} plant",
+                             f"{r / 1e6:.2f} M vehicle-steps/s", f"x{r / pair['euler']:.2f}"))
     for label, us in overhead.items():
         rows.append((f"    Python path, do-nothing controller, {label}", f"{us:.1f} us/period", "overhead"))
     rows.append(("    per thread: plant per RK4 step", f"{split['plant_ns_per_step']:.0f} ns", "derived"))
@@ -263,6 +288,7 @@ def main(argv: list[str] | None = None) -> int:
         "half_diverging_batch_s": balance,
         "machine_probe_sincos_ns": probe,
         "user_controller_vehicle_steps_per_s": user,
+        "plant_vehicle_steps_per_s": plants,
         "python_path_overhead_us_per_period": overhead,
         "config": {
             "controller": "fl-pd (closed-loop attitude derivatives)",
