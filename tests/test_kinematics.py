@@ -112,3 +112,16 @@ def test_controllers_and_disturbances_read_the_state_through_kinematics(package)
 def test_the_simulators_monitors_read_the_state_through_kinematics():
     hits = raw_state_reads((SRC / "sim" / "_kernel.py").read_text(), KERNEL_STATE_NAMES, any_subscript=False)
     assert not hits, f"raw state indices in sim/_kernel.py (read through quadlaw.kinematics instead): {hits}"
+
+
+def test_the_compile_cache_follows_the_state_indices(tmp_path, monkeypatch):
+    """Compiled code inlines the indices of conventions.py: editing them must change the cache."""
+    from quadlaw import _jit
+
+    root = tmp_path / "quadlaw"
+    root.mkdir()
+    (root / "conventions.py").write_text("X = 0\n")
+    monkeypatch.setattr(_jit, "__file__", str(root / "_jit.py"))
+    before = _jit._source_hash()
+    (root / "conventions.py").write_text("X = 1\n")
+    assert _jit._source_hash() != before
