@@ -23,6 +23,8 @@ State and input order
 
   positions and velocities in the world frame (the paper's "body frame" velocities are
   inertial, errata minor note), Euler angles and **Euler-angle rates** (not body rates).
+  The indices below are its one definition; code reads the state through the accessors of
+  :mod:`quadlaw.kinematics` (``position_W``, ``euler``, ``w_B``, ...), never by raw index.
 * Wrench ``u``, shape ``(..., 4)``: ``[T, tau_phi, tau_theta, tau_psi]``: total thrust (N) along
   ``b3`` and the **body-frame moments** (N m) about ``b1, b2, b3``.
 * Disturbance ``delta``, shape ``(..., 6)``: additive accelerations on the six second-order
