@@ -39,7 +39,8 @@ def test_trig_rotation_and_body_rates_match_the_model(states):
     for s in states:
         phi, theta, psi = s[C.PHI], s[C.THETA], s[C.PSI]
         trig = K.euler_trig(s)
-        assert trig == (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi))
+        cs = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi))
+        assert trig == cs
         R = np.empty((3, 3))
         K.R_WB_into(s, R)
         np.testing.assert_array_equal(R, rotation(phi, theta, psi))  # eq. (1), the same bits
@@ -109,9 +110,10 @@ def test_controllers_and_disturbances_read_the_state_through_kinematics(package)
     assert not bad, f"raw state indices (read through quadlaw.kinematics instead): {bad}"
 
 
-def test_the_simulators_monitors_read_the_state_through_kinematics():
-    hits = raw_state_reads((SRC / "sim" / "_kernel.py").read_text(), KERNEL_STATE_NAMES, any_subscript=False)
-    assert not hits, f"raw state indices in sim/_kernel.py (read through quadlaw.kinematics instead): {hits}"
+@pytest.mark.parametrize("module", ["sim/_kernel.py", "plant_so3.py"])
+def test_the_simulators_monitors_and_the_euler_view_use_no_raw_index(module):
+    hits = raw_state_reads((SRC / module).read_text(), KERNEL_STATE_NAMES, any_subscript=False)
+    assert not hits, f"raw state indices in {module} (read through quadlaw.kinematics instead): {hits}"
 
 
 def test_the_compile_cache_follows_the_state_indices(tmp_path, monkeypatch):

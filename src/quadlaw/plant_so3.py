@@ -24,7 +24,9 @@ import math
 import numpy as np
 
 from ._jit import njit, njit_borrow
+from .conventions import PHI, PHID, PSI, PSID, THETA, THETAD, X, XD
 from .errors import ParameterError
+from .kinematics import euler, position_W, velocity_W, w_B
 from .model import _body_rates_cs, _inverse_euler_rates_cs
 from .params import P_G, P_J, P_JINV, P_MASS
 
@@ -48,13 +50,14 @@ def _quaternion_from_euler(phi: float, theta: float, psi: float):
 @njit_borrow
 def _euler_state_to_z(y: np.ndarray, z: np.ndarray) -> None:
     """The SO(3) state z (13,) of a 12-state Euler state y (the same motion)."""
+    p_W, v_W = position_W(y), velocity_W(y)
     for c in range(3):
-        z[Z_POSITION + c] = y[c]
-        z[Z_VELOCITY + c] = y[6 + c]
-    qw, qx, qy, qz = _quaternion_from_euler(y[3], y[4], y[5])
+        z[Z_POSITION + c] = p_W[c]
+        z[Z_VELOCITY + c] = v_W[c]
+    phi, theta, psi = euler(y)
+    qw, qx, qy, qz = _quaternion_from_euler(phi, theta, psi)
     z[3], z[4], z[5], z[6] = qw, qx, qy, qz
-    cf, sf, ct, st = math.cos(y[3]), math.sin(y[3]), math.cos(y[4]), math.sin(y[4])
-    wx, wy, wz = _body_rates_cs(cf, sf, ct, st, y[9], y[10], y[11])
+    wx, wy, wz = w_B(y)
     z[10], z[11], z[12] = wx, wy, wz
 
 
@@ -78,13 +81,13 @@ def _euler_view_into(z: np.ndarray, y: np.ndarray, psi_prev: float) -> None:
     theta = math.atan2(-r2[0], r2[2])
     psi = math.atan2(-r0[1], r1[1])
     psi = psi_prev + (psi - psi_prev) - 2.0 * math.pi * math.floor((psi - psi_prev + math.pi) / (2.0 * math.pi))
-    for c in range(3):
-        y[c] = z[Z_POSITION + c]
-        y[6 + c] = z[Z_VELOCITY + c]
-    y[3], y[4], y[5] = phi, theta, psi
+    for c in range(3):  # the Euler view's slots, by the conventions' indices
+        y[X + c] = z[Z_POSITION + c]
+        y[XD + c] = z[Z_VELOCITY + c]
+    y[PHI], y[THETA], y[PSI] = phi, theta, psi
     cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
     e0, e1, e2 = _inverse_euler_rates_cs(cf, sf, ct, st, z[10], z[11], z[12])
-    y[9], y[10], y[11] = e0, e1, e2
+    y[PHID], y[THETAD], y[PSID] = e0, e1, e2
 
 
 @njit_borrow
@@ -117,7 +120,8 @@ def _so3_derivative_into(
     rz = wrench[3] - (wx * hy - wy * hx)
     k = P_JINV
     # R_omega delta_eta (eq. 3): the body angular acceleration of the Euler-channel terms
-    cf, sf, ct, st = math.cos(y[3]), math.sin(y[3]), math.cos(y[4]), math.sin(y[4])
+    phi, theta, _ = euler(y)
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
     dx, dy, dz = _body_rates_cs(cf, sf, ct, st, delta[3], delta[4], delta[5])
     out[10] = p[k] * rx + p[k + 1] * ry + p[k + 2] * rz + dx
     out[11] = p[k + 3] * rx + p[k + 4] * ry + p[k + 5] * rz + dy

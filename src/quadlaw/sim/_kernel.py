@@ -37,7 +37,9 @@ from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..kinematics import euler, euler_rate, position_W, velocity_W
 from ..model import _derivative_trig_into, _euler_trig
 from ..params import P_WMAX, P_WMIN, PACKED_SIZE
-from ..plant_so3 import Z_BODY_RATE, Z_QUATERNION, Z_SIZE, _euler_view_into, _normalize_quaternion, _so3_derivative_into
+from ..plant_so3 import (
+    Z_BODY_RATE, Z_QUATERNION, Z_SIZE, _euler_view_into, _normalize_quaternion, _so3_derivative_into,
+)
 
 # Actuator modes.
 MODE_IDEAL = 0  # wrench applied as commanded (the paper)
