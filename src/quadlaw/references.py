@@ -20,8 +20,8 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-from .conventions import PSI, REFERENCE_ORDER, STATE_SIZE
-from .errors import ParameterError, check_finite, check_number, check_nonnegative, check_positive
+from .conventions import POSITION, PSI, REFERENCE_ORDER, STATE_SIZE
+from .errors import ParameterError, check_finite, check_nonnegative, check_number, check_positive
 from .registry import REFERENCES
 
 __all__ = [
@@ -128,7 +128,7 @@ class Reference(abc.ABC):
 
 def _rest_state(position: Sequence[float], yaw: float) -> np.ndarray:
     x = np.zeros(STATE_SIZE)
-    x[:3] = position
+    x[POSITION] = position
     x[PSI] = yaw
     return x
 
