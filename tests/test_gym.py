@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import quadlaw
 import quadlaw.gym
-from quadlaw.disturbances import BandLimitedRandomDelta, Disturbance, StateSineDelta
+from quadlaw.disturbances import BandLimitedRandomDelta, Disturbance, Gust, StateSineDelta, StepDelta
 from quadlaw.disturbances._kernel import KIND_CONSTANT
 from quadlaw.disturbances.base import Term
 from quadlaw.gym import HoverEnv, QuadlawVectorEnv, TrackEnv
@@ -104,14 +104,22 @@ def test_seeded_resets_replay_state_and_disturbance_draws():
 
 
 NOISY = quadlaw.Measurement(position_std=0.01, angle_std=0.01, velocity_std=0.05, rate_std=0.1, delay=0.02)
+# time-varying: a gust and a step inside the 0.3 s episode, a random delta all along it, on a
+# circle; an env restarted mid-batch meets them at its own time or the equality fails
+TIME_VARYING = dict(task="track", reference="circle", disturbance=[
+    Gust(amplitude=(4.0, -2.0, 1.0), t_start=0.05, length=0.2), StepDelta(t_on=0.15),
+    BandLimitedRandomDelta(amplitude=1.0)])
 
 
-@pytest.mark.parametrize("measurement", [None, NOISY], ids=["exact", "noise-and-delay"])
-def test_vector_env_equals_single_envs_with_the_same_seeds_and_actions(measurement):
+@pytest.mark.parametrize("measurement, case", [(None, {}), (NOISY, {}), (None, TIME_VARYING)],
+                         ids=["exact", "noise-and-delay", "gust-step-random-on-a-circle"])
+def test_vector_env_equals_single_envs_with_the_same_seeds_and_actions(measurement, case):
     n = 5
     kw = dict(duration=0.3, disturbance=[RandomConstant(), StateSineDelta()], init_tilt=0.4, measurement=measurement)
-    venv = QuadlawVectorEnv(n, task="hover", **kw)
-    singles = [HoverEnv(**kw) for _ in range(n)]
+    kw.update({k: v for k, v in case.items() if k != "task"})
+    task = case.get("task", "hover")
+    venv = QuadlawVectorEnv(n, task=task, **kw)
+    singles = [(HoverEnv if task == "hover" else TrackEnv)(**kw) for _ in range(n)]
     rng = np.random.default_rng(0)
     obs, infos = venv.reset(seed=100)
     assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
@@ -131,6 +139,7 @@ def test_vector_env_equals_single_envs_with_the_same_seeds_and_actions(measureme
                 o, r, te, tr, info = e.step(actions[i])
                 assert infos["status"][i] == info["status"] and infos["reason"][i] == info["reason"]
                 assert np.array_equal(infos["position_error"][i], info["position_error"])
+                assert infos["t"][i] == info["t"]
             assert np.array_equal(obs[i], o), i
             assert rew[i] == r and term[i] == te and trunc[i] == tr, i
         pending = term | trunc
@@ -138,10 +147,26 @@ def test_vector_env_equals_single_envs_with_the_same_seeds_and_actions(measureme
     assert n_term >= 1 and n_trunc >= 4 and venv.observation_space.contains(obs)
 
 
-def test_vector_env_refuses_time_varying_disturbances_and_bad_input():
-    with pytest.raises(quadlaw.ParameterError, match="disturbance"):
-        QuadlawVectorEnv(2, disturbance=BandLimitedRandomDelta())
-    QuadlawVectorEnv(1, disturbance=BandLimitedRandomDelta())  # one env: its clock is the batch's
+def test_restarted_rows_keep_their_own_clock_through_time_varying_disturbances(paper):
+    kw = dict(disturbance=[StepDelta(t_on=0.05, value=(1.0, 0.0, 2.0, 0.5, 0.0, 0.0)),
+                           BandLimitedRandomDelta(amplitude=2.0)], duration=0.2, dt=0.005, control_rate=100.0,
+              save_every=0)  # 20 periods of 2 steps
+    sim = quadlaw.Simulation(paper, "fl-pd", "circle", n_vehicles=2, **kw)
+    sim.step(7)
+    sim.reset_rows([1], seed=[42])
+    sim.step(13)  # row 0 has flown its 0.2 s, row 1 0.13 s of its own
+    first = sim.state[0].copy()
+    sim.rewind()
+    sim.step(9)  # row 0 stands still at its end; row 1 flies on to its end, 2 periods past
+    one = quadlaw.Simulation(paper, "fl-pd", "circle", seed=42, **kw)
+    one.run()
+    assert np.array_equal(sim.state[1], one.state[0])
+    assert np.array_equal(sim.state[0], first)
+    whole = quadlaw.Simulation(paper, "fl-pd", "circle", n_vehicles=2, **kw).run()
+    assert np.array_equal(first, whole.state[0])  # the row never restarted flies as before
+
+
+def test_vector_env_refuses_bad_input():
     with pytest.raises(quadlaw.ParameterError, match="num_envs"):
         QuadlawVectorEnv(0)
     with pytest.raises(quadlaw.ParameterError, match="actuators"):

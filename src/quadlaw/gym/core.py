@@ -220,24 +220,6 @@ def make_settings(
     return s
 
 
-def time_invariant(s: Settings) -> bool:
-    """Whether every disturbance is the same at every time the loop evaluates it (the RK4
-    stage times k dt and k dt + dt / 2 of one episode), for a few states: then the batch clock
-    of a vector environment does not matter and env i equals a single env exactly."""
-    if not s.disturbances:
-        return True
-    n_steps = int(round(s.duration / s.dt))
-    tt = np.arange(2 * n_steps + 1) * (0.5 * s.dt)
-    rng = np.random.default_rng(0)
-    for _ in range(3):
-        x = np.concatenate([rng.normal(0, 1, 3), rng.normal(0, 0.2, 3), rng.normal(0, 1, 6)])
-        for d in s.disturbances:
-            out = d.evaluate(tt, x, s.vehicle, np.random.default_rng(1))
-            if not np.array_equal(out, np.broadcast_to(out[:1], out.shape)):
-                return False
-    return True
-
-
 class Core:
     """N environments on one :class:`quadlaw.Simulation` of N vehicles (see the module doc).
 

@@ -14,7 +14,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..errors import ParameterError
 from ..sim.plan import check_initial_state
-from .core import Core, make_settings, time_invariant
+from .core import Core, make_settings
 
 _OPTIONS = ("state",)
 
@@ -113,9 +113,9 @@ class QuadlawVectorEnv(VectorEnv):
     observation. ``infos`` holds ``t``, ``position_error``, ``status`` and ``reason`` for every
     env (each with its ``_key`` mask).
 
-    The batch has one clock (the compiled loop's), each env its own: disturbances must not
-    depend on time (constant, state-sine, constant wind, rotor drag; a ParameterError says so),
-    else use ``gymnasium.vector.SyncVectorEnv`` over single environments.
+    Each env keeps its own clock from its reset (``Simulation.reset_rows``): its reference and
+    any time-varying disturbance (a step, a gust, Dryden turbulence) meet it as they meet a
+    single environment.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -124,13 +124,6 @@ class QuadlawVectorEnv(VectorEnv):
         if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
             raise ParameterError(f"num_envs must be an int >= 1, got {num_envs!r}")
         self.settings = make_settings(task, scenario, **keywords)
-        if num_envs > 1 and not time_invariant(self.settings):
-            raise ParameterError(
-                "disturbance: the vector environment needs disturbances that do not depend on time "
-                f"(got {', '.join(d.describe() for d in self.settings.disturbances)}); the compiled loop "
-                "has one clock per batch, an env restarted mid-run would meet them late. Use "
-                "gymnasium.vector.SyncVectorEnv over quadlaw.gym.TrackEnv instead"
-            )
         self.num_envs = int(num_envs)
         self._core = Core(self.settings, self.num_envs)
         self.single_observation_space = self._core.observation_space()
@@ -189,7 +182,7 @@ class QuadlawVectorEnv(VectorEnv):
         sim = c.sim
         cmd = c.command(actions)
         if sim._k + c.ctrl_every > sim.plan.n_steps:
-            sim.rewind()  # the batch clock is not the envs' clocks (time-invariant dynamics)
+            sim.rewind()  # the batch clock only counts; every row keeps its own
         sim.step(1, command=cmd)
         reset = self._autoreset
         c.periods += 1

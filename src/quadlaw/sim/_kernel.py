@@ -230,12 +230,15 @@ def _run_vehicle(
     rotors, SE(3), a user's step function, the floor or the SO(3) plant compiles none of
     their code.
     """
-    x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics = run
+    x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics, k_start = run
     status, reason, t_div, cancel = outcome
     plant_p, ctrl_p, gains, ref, bounds = model
     delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
     if status[i] != STATUS_OK:
         return
+    # the vehicle's own clock: batch step k is its step k - k_start[i] (a row restarted
+    # mid-batch); it stands still once that reaches n_total, as a one-vehicle flight ends
+    k0, k1 = k0 - k_start[i], min(k1 - k_start[i], n_total)
     # y: state (12,); om, om_cmd: rotor speeds and their commands (rad/s); u_cmd: commanded
     # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
     # parameters; gains_i: the controller's gains row; sm: what the controller sees
@@ -541,7 +544,9 @@ def run_batch(
     Groups of arrays (N vehicles):
 
     * run: per-vehicle running state, updated in place: x (N, 12), rotor_speed, rotor_cmd,
-      ucmd (N, 4), cstate (N, C), aux (N, AUX_SIZE), sat_flags (N,) int64, metrics (N, M_SIZE);
+      ucmd (N, 4), cstate (N, C), aux (N, AUX_SIZE), sat_flags (N,) int64, metrics (N, M_SIZE),
+      k_start (N,) int64: the batch step at which each vehicle's own clock reads 0 (its time,
+      reference sample, disturbances and end are at step k - k_start; 0 but for restarted rows);
     * outcome: status, reason (N,) int64, t_div (N,) float and cancel (1,) int64 (non-zero:
       stop as soon as possible; set by ``run_batch`` itself on KeyboardInterrupt);
     * model: plant_p, ctrl_p (N or 1, PACKED_SIZE), gains (N or 1, G), ref (N or 1, K + 1,

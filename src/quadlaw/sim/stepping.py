@@ -64,8 +64,8 @@ class Simulation:
 
     For callers that keep one clock per vehicle (``quadlaw.gym``'s vector environment), with
     ``save_every=0`` and a compiled controller: ``reset_rows(rows, seed=None, state=None)``
-    restarts some vehicles and leaves the others running; ``rewind()`` sets the batch clock
-    back to t = 0 keeping every vehicle as it is.
+    restarts some vehicles (each then keeps its own clock) and leaves the others running;
+    ``rewind()`` sets the batch clock back to t = 0 keeping every vehicle as it is.
     """
 
     def __init__(
@@ -160,9 +160,10 @@ class Simulation:
         self._ext = np.zeros((n, 4))
         self._pending = np.zeros(n, dtype=np.int64)
         self._meas = np.zeros((n, 12))
+        self._k_start = np.zeros(n, dtype=np.int64)  # batch step at which each row's own clock is 0
         self._run = (
             self._x, rotor_speed, rotor_speed.copy(), np.zeros((n, 4)), np.zeros((n, self._c_size)),
-            np.zeros((n, AUX_SIZE)), np.zeros(n, dtype=np.int64), self._metrics,
+            np.zeros((n, AUX_SIZE)), np.zeros(n, dtype=np.int64), self._metrics, self._k_start,
         )
         self._outcome = (self._status, self._reason, self._t_div, np.zeros(1, dtype=np.int64))
         self._interrupted = False
@@ -204,8 +205,10 @@ class Simulation:
         rotor speeds, zero controller state, status ok, metrics zero, and, with ``seed`` (one
         int or SeedSequence per row, each the seed of that one-vehicle simulation), the random
         draws of its disturbances and noise; without ``seed`` it draws as at its last reset.
-        (Disturbances draw vehicle i's parameters from vehicle i's generator only.) The clock
-        is the batch's: a time-varying disturbance meets the restarted vehicle at ``t``.
+        (Disturbances draw vehicle i's parameters from vehicle i's generator only.) A restarted
+        vehicle keeps its own clock from 0 (its reference, disturbances and duration are read at
+        its own time, so a gust meets it as it meets a fresh one-vehicle flight) and stands still
+        once its own clock reaches ``duration``; the batch clock ``t`` goes on.
         """
         self._check_row_api("reset_rows")
         plan, n = self.plan, self.plan.n
@@ -238,7 +241,8 @@ class Simulation:
         self._x[idx] = x0
         if self._plant is not None:
             self._plant[0][idx] = so3_state(x0)
-        x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat, metrics = self._run
+        x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat, metrics, _ = self._run
+        self._k_start[idx] = self._k
         hover = 0.0
         if plan.actuators == "rotors":
             rows_p = plan.plant_rows()
@@ -253,9 +257,10 @@ class Simulation:
         return self.state
 
     def rewind(self) -> None:
-        """Set the batch clock back to t = 0 and keep every vehicle as it is, for callers that
-        keep their own clocks; time-varying disturbances then meet the vehicles at the new ``t``."""
+        """Set the batch clock back to t = 0 and keep every vehicle as it is, its own clock
+        included (callers that restart rows with :meth:`reset_rows` step on past ``duration``)."""
         self._check_row_api("rewind")
+        self._k_start -= self._k
         self._k = 0
         self._measured_k = -1
 
