@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 import quadlaw
+from quadlaw.progress import Phase
 from quadlaw.registry import CONTROLLERS
 
 from . import definitions as D
@@ -28,13 +29,15 @@ def _case():
     return exp, R.prepare(exp)
 
 
-def sweep(quick: bool = False) -> list[dict]:
-    """One row per (law, eps): measured bound or chattering."""
+def sweep(quick: bool = False, progress: Phase | None = None) -> list[dict]:
+    """One row per (law, eps): measured bound or chattering; ``progress`` counts the runs."""
     exp, p = _case()
     duration = 20.0 if quick else 30.0
     rows = []
     eps_bs = EPS_BS[::2] if quick else EPS_BS
     eps_smc = EPS_SMC[::2] if quick else EPS_SMC
+    if progress:
+        progress.total = len(eps_bs) + len(eps_smc)
     for law, values in (("fl-backstepping", eps_bs), ("fl-smc", eps_smc)):
         for eps in values:
             ctrl = CONTROLLERS.create(law, eps_position=eps)
@@ -58,6 +61,8 @@ def sweep(quick: bool = False) -> list[dict]:
                     row["bound eps/(8 min(c, kappa))"] = eps / (8.0 * min(c, kappa))
                     row["eps/4"] = eps / 4.0
             rows.append(row)
+            if progress:
+                progress.advance(detail=f"{law}, eps = {eps:g}" + (": diverged" if row["diverged"] else ""))
     return rows
 
 

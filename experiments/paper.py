@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import argparse
 import shutil
+import textwrap
 import time
 from pathlib import Path
 
 import pandas as pd
+from rich.text import Text
 
+from quadlaw.progress import Display
 from quadlaw.report import save_figure, write_text_atomic
 from quadlaw.report.html import load_results, write_html_report
 
@@ -49,11 +52,13 @@ def linear_analyses(labels):
     return [hover_analysis(R.make_controller(c, None), p, c) for c in labels]
 
 
-def run(out_dir: Path, quick: bool = False, console=None) -> Path:
+def run(out_dir: Path, quick: bool = False, console=None, progress: Display | None = None) -> Path:
     """Regenerate everything into ``out_dir``; returns the path of REPORT.md.
 
     quick : fewer controllers and cases, shorter runs, a coarser sweep (every file and every
-        claim row is still produced). console : a ``rich.console.Console`` for progress, or None.
+        claim row is still produced). console : a ``rich.console.Console`` for the closing
+        lines (what was written, what --quick cannot judge), or None. progress : a
+        :class:`quadlaw.progress.Display` that shows the phases, or None (nothing shown).
     """
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
@@ -61,74 +66,85 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     data_dir = out_dir / "data"
     if data_dir.exists():
         shutil.rmtree(data_dir)  # from scratch: no stale series from an earlier run
+    shown = progress if progress is not None else Display(quiet=True)
 
-    def say(msg: str) -> None:
+    def say(text: str, style: str = "") -> None:  # word-wrapped, continued under the text
         if console is not None:
-            console.log(msg)
+            indent = " " * (len(text) - len(text.lstrip()) + 4)
+            width = min(console.width, 80)
+            lines = textwrap.wrap(text, width, subsequent_indent=indent, break_on_hyphens=False)
+            console.print(Text("\n".join(lines), style=style), soft_wrap=True)
 
     experiments = D.paper_experiments(quick)
     sweep = D.paper_sweep(quick)
-    say(
-        f"[bold]{len(experiments)} experiments[/] x {len(D.ACTUATORS)} actuator models ({'quick' if quick else 'full'})"
-    )
-    rows, prepared = R.run_experiments(experiments, data_dir, progress=say)
-    notes = [f"Experiment {p.exp.name} skipped: {p.skipped}." for p in prepared if p.skipped]
-    for n in notes:
-        say(f"[yellow]{n}")
-    say("[bold]step-size sweep[/]")
-    rows += R.run_sweep(sweep, data_dir, progress=say)
-    eps_rows = [] if quick else EPS.sweep()
-    if eps_rows:
-        write_text_atomic(data_dir / "epsilon" / "epsilon.csv", pd.DataFrame(eps_rows).to_csv(index=False, na_rep="n/a"))
-        write_text_atomic(data_dir / "epsilon" / "experiment.json", '{"name": "epsilon", "group": "epsilon", "plot": "epsilon"}')
-        say(f"epsilon sweep: {len(eps_rows)} runs")
-    say("[bold]regions of convergence[/]")
-    maps = ROC.run_maps(data_dir, quick, progress=say)
-    table = metrics_frame(rows)
-    metrics_path = write_metrics(table, out_dir / "metrics.csv")
-    table = read_metrics(metrics_path)  # the claims see exactly what the file says
-    say(f"wrote {metrics_path} ({len(table)} rows)")
+    with shown:
+        shown.note(f"{len(experiments)} experiments x {len(D.ACTUATORS)} actuator models "
+                   f"({'quick' if quick else 'full'})")
+        with shown.phase("experiments", unit="flights") as ph:
+            rows, prepared = R.run_experiments(experiments, data_dir, progress=ph)
+        notes = [f"Experiment {p.exp.name} skipped: {p.skipped}." for p in prepared if p.skipped]
+        for n in notes:
+            shown.note(n, "yellow")
+        with shown.phase("step-size sweep", unit="sweeps") as ph:
+            rows += R.run_sweep(sweep, data_dir, progress=ph)
+        eps_rows = []
+        if not quick:
+            with shown.phase("epsilon sweep", unit="runs") as ph:
+                eps_rows = EPS.sweep(progress=ph)
+            write_text_atomic(data_dir / "epsilon" / "epsilon.csv",
+                              pd.DataFrame(eps_rows).to_csv(index=False, na_rep="n/a"))
+            write_text_atomic(data_dir / "epsilon" / "experiment.json",
+                              '{"name": "epsilon", "group": "epsilon", "plot": "epsilon"}')
+        with shown.phase("convergence regions", unit="controllers") as ph:
+            maps = ROC.run_maps(data_dir, quick, progress=ph)
+        table = metrics_frame(rows)
+        metrics_path = write_metrics(table, out_dir / "metrics.csv")
+        table = read_metrics(metrics_path)  # the claims see exactly what the file says
 
-    figures: list[FigureOut] = []
-    for spec in D.FIGURES:
-        if spec.group == "sweep":
-            names = [sweep.name]
-        else:
-            names = [p.exp.name for p in prepared if p.exp.group == spec.group and not p.skipped]
-        if not names:
-            why = (
-                "; ".join(p.skipped or "" for p in prepared if p.exp.group == spec.group) or "no experiments"
+        figures: list[FigureOut] = []
+        with shown.phase("figures", total=len(D.FIGURES) + 1, unit="figures") as ph:
+            for spec in D.FIGURES:
+                if spec.group == "sweep":
+                    names = [sweep.name]
+                else:
+                    names = [p.exp.name for p in prepared if p.exp.group == spec.group and not p.skipped]
+                if not names:
+                    why = (
+                        "; ".join(p.skipped or "" for p in prepared if p.exp.group == spec.group) or "no experiments"
+                    )
+                    figures.append(FigureOut(spec, None, None, why))
+                    ph.advance()
+                    continue
+                fig = F.draw(spec, names, data_dir)
+                png, svg = save_figure(fig, out_dir / spec.stem)
+                figures.append(FigureOut(spec, png, svg))
+                ph.advance(detail=png.name)
+            roc_png, roc_svg = save_figure(ROC.draw(maps), out_dir / "roc_maps")
+            ph.advance(detail=roc_png.name)
+        with shown.phase("reports", total=2, unit="files") as ph:
+            ideal = C.evaluate_all(table, "ideal")
+            rotors = C.evaluate_all(table, "rotors")
+            sens = C.sensitivity(table, "ideal")
+            analyses = linear_analyses(
+                D.QUICK_CONTROLLERS if quick else D.ALL_CONTROLLERS + D.BASELINE_VARIANTS + ("fl-backstepping-c1",)
             )
-            figures.append(FigureOut(spec, None, None, why))
-            continue
-        fig = F.draw(spec, names, data_dir)
-        png, svg = save_figure(fig, out_dir / spec.stem)
-        figures.append(FigureOut(spec, png, svg))
-        say(f"figure {png.name}")
-
-    roc_png, roc_svg = save_figure(ROC.draw(maps), out_dir / "roc_maps")
-    say(f"figure {roc_png.name}")
-    ideal = C.evaluate_all(table, "ideal")
-    rotors = C.evaluate_all(table, "rotors")
-    sens = C.sensitivity(table, "ideal")
-    analyses = linear_analyses(
-        D.QUICK_CONTROLLERS if quick else D.ALL_CONTROLLERS + D.BASELINE_VARIANTS + ("fl-backstepping-c1",)
-    )
+            elapsed = time.perf_counter() - t0
+            text = build_report(
+                out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses,
+                ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows),
+            )
+            report = write_text_atomic(out_dir / "REPORT.md", text)
+            ph.advance(detail=report.name)
+            page = write_html_report(out_dir / "report.html", load_results(data_dir),
+                                     {"Claims": claims_rows(ideal, rotors), "Metrics": table},
+                                     title="Reproduction of the paper's simulation results", notes=notes)
+            ph.advance(detail=page.name)
     if quick:
-        say("[yellow]--quick cannot judge these verdicts (run the full `quadlaw paper`):")
+        say("--quick cannot judge these verdicts (run the full `quadlaw paper`):", "yellow")
         for k, v in D.QUICK_CANNOT_JUDGE.items():
-            say(f"[yellow]  {k}: {v}")
-    elapsed = time.perf_counter() - t0
-    text = build_report(
-        out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses,
-        ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows),
-    )
-    report = write_text_atomic(out_dir / "REPORT.md", text)
-    page = write_html_report(out_dir / "report.html", load_results(data_dir),
-                             {"Claims": claims_rows(ideal, rotors), "Metrics": table},
-                             title="Reproduction of the paper's simulation results", notes=notes)
-    say(f"wrote {page}")
-    say(f"[bold green]wrote {report}[/] in {elapsed:.1f} s")
+            say(f"  {k}: {v}", "yellow")
+    say(f"wrote {metrics_path} ({len(table)} rows), {sum(f.png is not None for f in figures) + 1} figures, {page}")
+    say(f"wrote {report} in {time.perf_counter() - t0:.1f} s", "bold green")
     return report
 
 
@@ -139,7 +155,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from rich.console import Console
 
-    run(args.out_dir, quick=args.quick, console=Console())
+    run(args.out_dir, quick=args.quick, console=Console(), progress=Display())
     return 0
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from quadlaw import roc
+from quadlaw.progress import Phase
 from quadlaw.report import markdown_table, write_text_atomic
 
 from . import definitions as D
@@ -19,12 +20,16 @@ FULL_CONTROLLERS = ("pid", "fl-pd", "fl-backstepping")
 QUICK_CONTROLLERS = ("pid", "fl-pd")
 
 
-def run_maps(data_dir: Path, quick: bool, progress=None) -> list[roc.RocMap]:
-    """Every map (ideal actuators); one batched call per map plus one per refinement round."""
+def run_maps(data_dir: Path, quick: bool, progress: Phase | None = None) -> list[roc.RocMap]:
+    """Every map (ideal actuators); one batched call per map plus one per refinement round;
+    ``progress`` counts the controllers."""
     p = R.vehicle()
     sim = {"dt": D.DT, "control_rate": D.CONTROL_RATE, "actuators": "ideal"}
     maps = []
-    for c in QUICK_CONTROLLERS if quick else FULL_CONTROLLERS:
+    controllers = QUICK_CONTROLLERS if quick else FULL_CONTROLLERS
+    if progress:
+        progress.total = len(controllers)
+    for c in controllers:
         ctrl = R.make_controller(c, None)
         kw = {"sizes": np.geomspace(0.25, 64.0, 8), "elevations": np.linspace(-90.0, 90.0, 12)} if quick else {}
         azimuths = (0.0,) if quick else (0.0, 45.0)
@@ -35,7 +40,8 @@ def run_maps(data_dir: Path, quick: bool, progress=None) -> list[roc.RocMap]:
             m = roc.initial_condition_map(p, ctrl, c, **sim)
             maps.append(roc.refine_boundary(m, p, ctrl, **sim))
         if progress:
-            progress(f"roc {c:16s} " + ", ".join(f"{_title(m)} {m.fraction_survived:.0%}" for m in maps if m.controller == c))
+            progress.advance(detail=f"{c}: " + ", ".join(
+                f"{_title(m)} {m.fraction_survived:.0%}" for m in maps if m.controller == c))
     rows = []
     for m in maps:
         for i, a in enumerate(m.rows):

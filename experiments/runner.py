@@ -34,6 +34,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from quadlaw.progress import Phase
+
 import numpy as np
 
 import quadlaw
@@ -93,7 +95,6 @@ KEPT_ON_DIVERGENCE = (
     "max_tilt_cmd_deg",
 )
 NAN = float("nan")
-Progress = Callable[[str], None]
 
 
 def vehicle() -> QuadParams:
@@ -330,9 +331,10 @@ def run_experiments(
     experiments: Sequence[D.Experiment],
     data_dir: Path,
     actuators: Sequence[str] = D.ACTUATORS,
-    progress: Progress | None = None,
+    progress: Phase | None = None,
 ) -> tuple[list[dict[str, Any]], list[Prepared]]:
-    """Fly every experiment, save its series and return (metrics rows, prepared experiments)."""
+    """Fly every experiment, save its series and return (metrics rows, prepared experiments);
+    ``progress`` counts the batched flights (one per controller, batch and actuator model)."""
     prepared = [prepare(e) for e in experiments]
     for p in prepared:
         _write_meta(data_dir, p)
@@ -349,6 +351,8 @@ def run_experiments(
                 p.exp.duration,
             )
             batches[key].append(p)
+    if progress:
+        progress.total = sum(flies(key[0], act) for key in batches for act in actuators)
     precompile_kernels(batches, actuators)
     rows: list[dict[str, Any]] = []
     for (ctrl_name, delta, _dist, duration), members in batches.items():
@@ -385,10 +389,8 @@ def run_experiments(
                 )
             if progress:
                 n_div = int(res.diverged.sum())
-                progress(
-                    f"{ctrl_name:16s} {act:6s} {len(members):2d} experiment(s), {duration:g} s"
-                    + (f", {n_div} diverged" if n_div else "")
-                )
+                progress.advance(detail=f"{ctrl_name} ({act}): {len(members)} experiment(s), {duration:g} s"
+                                 + (f", {n_div} diverged" if n_div else ""))
     order = {e.name: k for k, e in enumerate(experiments)}
     ctrl_order = {c: k for k, c in enumerate(D.ALL_CONTROLLERS + tuple(D.VARIANTS))}
     rows.sort(key=lambda r: (order[r["experiment"]], ctrl_order.get(r["controller"], 99), r["actuators"]))
@@ -450,7 +452,7 @@ def run_sweep(
     sweep: D.Sweep,
     data_dir: Path,
     actuators: Sequence[str] = D.ACTUATORS,
-    progress: Progress | None = None,
+    progress: Phase | None = None,
 ) -> list[dict[str, Any]]:
     """Coarse grid then bisection per controller and actuator model; rows for metrics.csv.
 
@@ -459,6 +461,8 @@ def run_sweep(
     """
     rows: list[dict[str, Any]] = []
     points: list[dict[str, Any]] = []
+    if progress:  # one unit per controller and actuator model
+        progress.total = sum(flies(c, act) for act in actuators for c in sweep.controllers)
     for act in actuators:
         for ctrl in sweep.controllers:
             if not flies(ctrl, act):
@@ -503,7 +507,7 @@ def run_sweep(
                 )
             if progress:
                 best = max([s for s, *_rest, ok in evaluated if ok], default=NAN)
-                progress(f"sweep {ctrl:16s} {act:6s} largest survived {best:.4g} m ({len(evaluated)} runs)")
+                progress.advance(detail=f"{ctrl} ({act}): largest survived {best:.4g} m ({len(evaluated)} runs)")
     import pandas as pd
 
     from quadlaw.report import write_text_atomic

@@ -222,12 +222,12 @@ def test_paper_without_the_experiments_package(tmp_path, monkeypatch, capsys):
 def test_paper_calls_run_lazily(tmp_path, monkeypatch):
     calls = []
     fake = types.ModuleType("quadlaw_experiments.paper")
-    fake.run = lambda out_dir, quick, console: calls.append((out_dir, quick, console))
+    fake.run = lambda out_dir, quick, console, progress: calls.append((out_dir, quick, console, progress))
     monkeypatch.setitem(sys.modules, "quadlaw_experiments.paper", fake)
     assert cli.main(["paper", "--out", str(tmp_path / "p"), "--quick"]) == 0
-    ((out_dir, quick, console),) = calls
+    ((out_dir, quick, console, progress),) = calls
     assert out_dir == tmp_path / "p" and isinstance(out_dir, Path) and out_dir.is_dir()
-    assert quick is True and hasattr(console, "print")
+    assert quick is True and hasattr(console, "print") and hasattr(progress, "phase")
 
 
 # -- as a subprocess ------------------------------------------------------------------------------

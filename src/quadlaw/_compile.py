@@ -23,8 +23,8 @@ Any exception inside the probe, and a failed compile, is swallowed: the call tha
 then does what it would have done anyway (and raises the compile error itself). Under
 ``NUMBA_DISABLE_JIT=1`` the "dispatcher" is the plain function and nothing happens.
 
-The lines go to the ``logging`` logger ``quadlaw`` at level INFO when the program has
-configured logging (a handler on it or on the root logger), else straight to stderr,
+The lines go to the progress display when one is open (:mod:`quadlaw.progress`), else to
+the ``logging`` logger ``quadlaw`` at level INFO when the program has configured logging (a handler on it or on the root logger), else straight to stderr,
 prefixed ``quadlaw:``. ``QUADLAW_QUIET=1`` silences them.
 """
 
@@ -36,7 +36,7 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from . import _jit
@@ -44,13 +44,18 @@ from . import _jit
 LOG = logging.getLogger("quadlaw")
 _HUSH: list[bool] = []  # non-empty while precompile speaks for the kernels it compiles
 _READY: set[tuple[int, bytes]] = set()  # (id of a dispatcher, fingerprint of its arguments) known compiled
+# while a progress display is open (quadlaw.progress.Display), the last one shows the lines
+LISTENERS: list[Callable[[str], None]] = []
 
 
 def say(msg: str) -> None:
-    """One line through the ``quadlaw`` logger, or plain stderr if logging is not configured."""
+    """One line through the open progress display, else the ``quadlaw`` logger, or plain
+    stderr if logging is not configured."""
     if os.environ.get("QUADLAW_QUIET") or _HUSH:
         return
-    if LOG.hasHandlers():
+    if LISTENERS:
+        LISTENERS[-1](msg)
+    elif LOG.hasHandlers():
         LOG.info(msg)
     else:
         print(f"quadlaw: {msg}", file=sys.stderr, flush=True)

@@ -51,6 +51,7 @@ from rich.text import Text
 
 from . import __version__
 from .errors import ParameterError, QuadlawError
+from .progress import Display
 
 PROG = "quadlaw"
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
@@ -391,7 +392,7 @@ def _cmd_paper(args: argparse.Namespace, console: Console) -> int:
         _error(f"cannot import quadlaw_experiments.paper ({exc}); `quadlaw paper` needs the experiments package")
         return EXIT_USAGE
     out = _prepare_out(args.out)
-    code = paper.run(out, args.quick, console)  # run(out_dir, quick, console)
+    code = paper.run(out, args.quick, console, progress=Display(quiet=args.quiet))  # run opens it
     return int(code) if isinstance(code, int) else EXIT_OK
 
 
