@@ -8,6 +8,7 @@ flips when the number its rule reads does.
 from __future__ import annotations
 
 import dataclasses
+import io
 import importlib
 import importlib.util
 import math
@@ -41,15 +42,30 @@ from quadlaw_experiments import definitions as D
 from quadlaw_experiments import figures as F
 from quadlaw_experiments import paper, runner
 
+from quadlaw.progress import Display
 from quadlaw.registry import CONTROLLERS
 from quadlaw.sim import SimResult
+from rich.console import Console
 
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    report = paper.run(out, quick=True)
+    report = paper.run(out, quick=True, console=Console(file=SHOWN["stdout"], width=80),
+                       progress=Display(stream=SHOWN["stderr"]))  # as in a CI log: not a terminal
     return out, report
+
+
+SHOWN = {"stdout": io.StringIO(), "stderr": io.StringIO()}
+
+
+def test_run_shows_its_phases_in_plain_lines_of_at_most_80_columns(quick_run):
+    err, out = SHOWN["stderr"].getvalue(), SHOWN["stdout"].getvalue()
+    for line in (err + out).splitlines():
+        assert len(line) <= 80 and not re.search(r"\w+\.py:\d+", line), line  # no source tags
+    done = [line.split(":")[0] for line in err.splitlines() if line.endswith(" s, done")]
+    assert done == ["experiments", "step-size sweep", "convergence regions", "figures", "reports"], err
+    assert "--quick cannot judge" in out and out.rstrip().splitlines()[-1].startswith("wrote ")
 
 
 # ----------------------------------------------------------------------------- the run

@@ -268,20 +268,28 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     out = _prepare_out(args.out)
     for line in sc.describe():
         console.print(Text(line))
-    result = sc.run()
+    with Display(quiet=args.quiet) as shown:
+        result = fly_with_progress(sc.simulate_kwargs(), shown)
+        logged = result.state is not None
+        with shown.phase("files", total=5 if logged else 2, unit="files") as files:
+            def wrote(path: Path) -> Path:
+                files.advance(detail=path.name)
+                return path
 
-    written = [result.save(out / "result.npz")]
-    logged = result.state is not None
-    if logged:
-        written.append(atomic_write(out / "timeseries.csv", lambda tmp: result.to_pandas().to_csv(tmp, index=False)))
-    written.append(atomic_write(out / "metrics.csv", lambda tmp: result.metrics_frame().to_csv(tmp, index=False)))
-    if logged:
-        from .report.html import write_html_report
+            written = [wrote(result.save(out / "result.npz"))]
+            if logged:
+                written.append(wrote(atomic_write(out / "timeseries.csv",
+                                                  lambda tmp: result.to_pandas().to_csv(tmp, index=False))))
+            written.append(wrote(atomic_write(out / "metrics.csv",
+                                              lambda tmp: result.metrics_frame().to_csv(tmp, index=False))))
+            if logged:
+                from .report.html import write_html_report
 
-        title = f"{sc.name}: {sc.controller.describe()} on {sc.vehicle.name}"
-        written.append(atomic_write(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp, title)))
-        written.append(write_html_report(out / "report.html", {sc.name: {str(result.config.get("controller", sc.name)): result}},
-                                         {"Metrics": result.metrics_frame()}, title=title))
+                title = f"{sc.name}: {sc.controller.describe()} on {sc.vehicle.name}"
+                written.append(wrote(atomic_write(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp, title))))
+                written.append(wrote(write_html_report(
+                    out / "report.html", {sc.name: {str(result.config.get("controller", sc.name)): result}},
+                    {"Metrics": result.metrics_frame()}, title=title)))
 
     console.print(results_table([(sc.name, result)]))
     for i, msg in enumerate(result.message):
@@ -291,6 +299,27 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         console.print(Text("save_every = 0: no time series, so no timeseries.csv, trajectory.png or report.html"))
     console.print(Text("wrote " + ", ".join(str(p) for p in written)))
     return EXIT_OK
+
+
+FLIGHT_CHUNKS = 100  # kernel calls of a flight shown with progress (the same bits as one call)
+
+
+def fly_with_progress(simulate_kwargs: dict[str, Any], shown: Display, label: str = "flight"):
+    """``simulate(**simulate_kwargs)`` flown in FLIGHT_CHUNKS steps of a :class:`Simulation`,
+    each counted in a phase of ``shown`` (stepping in chunks gives the same bits as one call)."""
+    from .sim import Simulation
+
+    sim = Simulation(**simulate_kwargs)
+    plan = sim.plan
+    periods = -(-plan.n_steps // plan.ctrl_every)
+    chunk = max(1, -(-periods // FLIGHT_CHUNKS))
+    with shown.phase(label, total=periods, unit="periods") as phase:
+        while not sim.done:
+            sim.step(chunk)
+            k = int(round(sim.t / plan.dt))
+            phase.advance(-(-k // plan.ctrl_every) - phase.done, detail=f"t = {sim.t:.3g} s")
+        sim.run()  # every vehicle stopped early: the clock still ends
+    return sim.result()
 
 
 def _study_progress(args: argparse.Namespace):
@@ -372,9 +401,17 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     reference = Step(end=DEMO_STEP)
     console.print(Text(f"demo: {', '.join(DEMO_CONTROLLERS)} on the {vehicle.name} vehicle, "
                        f"{reference.describe()}, {DEMO_DURATION:g} s"))
-    results = {name: simulate(vehicle, name, reference, duration=DEMO_DURATION, seed=0) for name in DEMO_CONTROLLERS}
-    title = f"{' vs '.join(DEMO_CONTROLLERS)}: {DEMO_STEP[0]:g} m step along x ({vehicle.name} vehicle)"
-    path = atomic_write(out / "demo.png", lambda tmp: plot_demo(results, tmp, title))
+    with Display(quiet=args.quiet) as shown:
+        with shown.phase("flights", total=len(DEMO_CONTROLLERS), unit="flights") as phase:
+            results = {}
+            for name in DEMO_CONTROLLERS:
+                shown.detail(f"flying {name}")
+                results[name] = simulate(vehicle, name, reference, duration=DEMO_DURATION, seed=0)
+                phase.advance(detail=name)
+        with shown.phase("figure", total=1, unit="files") as phase:
+            title = f"{' vs '.join(DEMO_CONTROLLERS)}: {DEMO_STEP[0]:g} m step along x ({vehicle.name} vehicle)"
+            path = atomic_write(out / "demo.png", lambda tmp: plot_demo(results, tmp, title))
+            phase.advance(detail=path.name)
     console.print(results_table(list(results.items()), title="demo"))
     for name, r in results.items():
         if r.status[0] != "ok":
@@ -442,8 +479,6 @@ def _animation_flights(args: argparse.Namespace) -> list[tuple[str, Any, int]]:
 
 
 def _cmd_animate(args: argparse.Namespace, console: Console) -> int:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
     from .report.animation import FORMATS, MAX_PANELS, animate, ffmpeg_available
 
     out = Path(args.out)
@@ -458,11 +493,13 @@ def _cmd_animate(args: argparse.Namespace, console: Console) -> int:
     if len(flights) > MAX_PANELS:
         raise _CliError(f"{len(flights)} flights asked for; at most {MAX_PANELS} side by side")
     console.print(Text(f"animate {', '.join(label for label, _r, _v in flights)} -> {out}"))
-    columns = (TextColumn("rendering"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=True, disable=console.quiet) as bar:
-        task = bar.add_task("frames", total=None)
-        path = animate(flights, out, fps=args.fps, speed=args.speed,
-                       progress=lambda i, n: bar.update(task, completed=i, total=n))
+    with Display(quiet=args.quiet) as shown, shown.phase("rendering", unit="frames") as phase:
+        def frame(i: int, n: int) -> None:
+            if phase.total != n:
+                phase.total = n
+            phase.advance(i - phase.done)
+
+        path = animate(flights, out, fps=args.fps, speed=args.speed, progress=frame)
     console.print(Text(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)"))
     return EXIT_OK
 

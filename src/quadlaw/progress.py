@@ -33,6 +33,7 @@ from . import _compile
 __all__ = ["Display", "Phase", "Progress"]
 
 WIDTH = 80  # columns of a plain line
+RATE_FROM = 10  # units done before a plain line shows a rate (2 files in 6 s is no rate)
 
 
 def _clock(seconds: float) -> str:
@@ -266,7 +267,7 @@ class Phase:
         else:
             pct = 100.0 * self.done / self._total if self._total else 100.0
             text = f"{self.label}: {self.done}/{self._total}{unit} ({pct:.0f} %)"
-        if self.done > self._start_done:
+        if self.done - self._start_done >= RATE_FROM:
             text += f", {_rate(self.rate)}{unit or ' units'}/s"
         if complete or force:
             text += f", {self.elapsed:.1f} s, done"
