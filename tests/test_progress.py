@@ -83,8 +83,8 @@ def test_a_terminal_gets_one_row_per_phase_and_the_compile_notice_on_one_line():
             phase.advance(2)
     text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", term.getvalue())  # the screen's text, no escapes
     assert "4/4 flights" in text and "2/2 figures" in text
-    words = " ".join(text.split())
-    assert "compiled the simulation kernel for the SE(3) controllers in 2.0 s (once per machine)" in words
+    assert any(line.strip() == "compiled the simulation kernel for the SE(3) controllers in 2.0 s"
+               for line in text.splitlines())  # one line: the start's detail folded into the end's
     assert "Traceback" not in text and not SOURCE_TAG.search(text)
 
 

@@ -40,6 +40,7 @@ import json
 import os
 import secrets
 import sys
+import textwrap
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -74,6 +75,13 @@ class _Console(Console):
 
     def log(self, *objects: Any, **_: Any) -> None:  # type: ignore[override]
         self.print(Text(time.strftime("[%H:%M:%S]"), style="dim"), *objects, soft_wrap=True)
+
+    def say(self, text: Text | str, indent: int = 2) -> None:
+        """A line word-wrapped at the console's width (80 off a terminal), continued indented."""
+        t = text if isinstance(text, Text) else Text(text)
+        lines = textwrap.wrap(t.plain, self.width, subsequent_indent=" " * indent, break_long_words=False,
+                              break_on_hyphens=False)
+        self.print(Text("\n".join(lines), style=t.style), soft_wrap=True)
 
 
 # -- files --------------------------------------------------------------------------------------
@@ -230,13 +238,13 @@ def _cmd_replay(args: argparse.Namespace, console: Console) -> int:
     same = str(result.status[0]) == row["status"] and all(
         (np.isnan(row[m]) and result.status[0] != "ok") or float(result.metrics[m][0]) == float(row[m])
         for m in METRIC_NAMES)
-    console.print(Text(f"replayed {run} of {directory}: {', '.join(f'{k.text} = {row[k.text]:.6g}' for k in study.keys)}"))
+    console.say(Text(f"replayed {run} of {directory}: {', '.join(f'{k.text} = {row[k.text]:.6g}' for k in study.keys)}"))
     console.print(results_table([(run, result)]))
     if result.status[0] != "ok":
-        console.print(Text(f"{run}: {result.message[0]}", style="red"))
-    console.print(Text("metrics and status identical to the study's row" if same else
+        console.say(Text(f"{run}: {result.message[0]}", style="red"))
+    console.say(Text("metrics and status identical to the study's row" if same else
                        "WARNING: the replay differs from the study's row", style="green" if same else "bold red"))
-    console.print(Text("wrote " + ", ".join(str(p) for p in written)))
+    console.say(Text("wrote " + ", ".join(str(p) for p in written)))
     return EXIT_OK if same else EXIT_FAILURE
 
 
@@ -267,7 +275,7 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         sc = Scenario.from_dict({**sc.config, **changes}, source=sc.source, name=sc.name)
     out = _prepare_out(args.out)
     for line in sc.describe():
-        console.print(Text(line))
+        console.say(Text(line), indent=11)  # under the values
     with Display(quiet=args.quiet) as shown:
         result = fly_with_progress(sc.simulate_kwargs(), shown)
         logged = result.state is not None
@@ -294,10 +302,10 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
     console.print(results_table([(sc.name, result)]))
     for i, msg in enumerate(result.message):
         if result.status[i] != "ok":
-            console.print(Text(f"vehicle {i}: {msg}", style="red"))
+            console.say(Text(f"vehicle {i}: {msg}", style="red"))
     if not logged:
-        console.print(Text("save_every = 0: no time series, so no timeseries.csv, trajectory.png or report.html"))
-    console.print(Text("wrote " + ", ".join(str(p) for p in written)))
+        console.say(Text("save_every = 0: no time series, so no timeseries.csv, trajectory.png or report.html"))
+    console.say(Text("wrote " + ", ".join(str(p) for p in written)))
     return EXIT_OK
 
 
@@ -344,11 +352,11 @@ def _cmd_montecarlo(args: argparse.Namespace, console: Console) -> int:
     mc = montecarlo(study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
                     restart=args.restart, progress=_study_progress(args))
     s = mc.stats
-    console.print(Text(f"{s['runs_on_disk']} run(s) were on disk, {s['chunks']} chunk(s) flown on {s['executor']}"
+    console.say(Text(f"{s['runs_on_disk']} run(s) were on disk, {s['chunks']} chunk(s) flown on {s['executor']}"
                        + (f" in {s['seconds']:.1f} s" if "seconds" in s else "")
                        + (f", {s['retries']} chunk(s) retried" if s["retries"] else "")))
     _print_summary(console, mc.summary, study.confidence)
-    console.print(Text("wrote " + ", ".join(str(p) for p in mc.files) + f", {args.out}/runs.parquet"))
+    console.say(Text("wrote " + ", ".join(str(p) for p in mc.files) + f", {args.out}/runs.parquet"))
     return EXIT_OK
 
 
@@ -358,8 +366,8 @@ def _cmd_sweep(args: argparse.Namespace, console: Console) -> int:
     res = sweep(args.study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
                 restart=args.restart, progress=_study_progress(args))
     for line in res.lines:
-        console.print(Text(line))
-    console.print(Text("wrote " + ", ".join(str(p) for p in res.files)))
+        console.say(Text(line))
+    console.say(Text("wrote " + ", ".join(str(p) for p in res.files)))
     return EXIT_OK
 
 
@@ -369,15 +377,15 @@ def _cmd_tune(args: argparse.Namespace, console: Console) -> int:
     res = tune(args.study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
                restart=args.restart, progress=_study_progress(args), trials=args.trials)
     for line in res.lines:
-        console.print(Text(line))
-    console.print(Text("wrote " + ", ".join(str(p) for p in res.files)))
+        console.say(Text(line))
+    console.say(Text("wrote " + ", ".join(str(p) for p in res.files)))
     return EXIT_OK
 
 
 def _cmd_check(args: argparse.Namespace, console: Console) -> int:
     for path in args.scenarios:
         sc = _scenario_of(path)
-        console.print(Text(f"{path}: ok ({sc.name})"))
+        console.say(Text(f"{path}: ok ({sc.name})"))
     return EXIT_OK
 
 
@@ -387,7 +395,7 @@ def _cmd_list(args: argparse.Namespace, console: Console) -> int:
     for kind in kinds:
         console.print(registry_table(kind))
         counts.append(f"{len(_registry(kind).names())} {kind}")
-    console.print(Text(", ".join(counts) + " registered"))
+    console.say(Text(", ".join(counts) + " registered"))
     return EXIT_OK
 
 
@@ -399,7 +407,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     out = _prepare_out(args.out)
     vehicle = preset("paper")
     reference = Step(end=DEMO_STEP)
-    console.print(Text(f"demo: {', '.join(DEMO_CONTROLLERS)} on the {vehicle.name} vehicle, "
+    console.say(Text(f"demo: {', '.join(DEMO_CONTROLLERS)} on the {vehicle.name} vehicle, "
                        f"{reference.describe()}, {DEMO_DURATION:g} s"))
     with Display(quiet=args.quiet) as shown:
         with shown.phase("flights", total=len(DEMO_CONTROLLERS), unit="flights") as phase:
@@ -415,8 +423,8 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     console.print(results_table(list(results.items()), title="demo"))
     for name, r in results.items():
         if r.status[0] != "ok":
-            console.print(Text(f"{name}: {r.message[0]}", style="red"))
-    console.print(Text(f"wrote {path}"))
+            console.say(Text(f"{name}: {r.message[0]}", style="red"))
+    console.say(Text(f"wrote {path}"))
     return EXIT_OK
 
 
@@ -492,7 +500,7 @@ def _cmd_animate(args: argparse.Namespace, console: Console) -> int:
     flights = _animation_flights(args)
     if len(flights) > MAX_PANELS:
         raise _CliError(f"{len(flights)} flights asked for; at most {MAX_PANELS} side by side")
-    console.print(Text(f"animate {', '.join(label for label, _r, _v in flights)} -> {out}"))
+    console.say(Text(f"animate {', '.join(label for label, _r, _v in flights)} -> {out}"))
     with Display(quiet=args.quiet) as shown, shown.phase("rendering", unit="frames") as phase:
         def frame(i: int, n: int) -> None:
             if phase.total != n:
@@ -500,7 +508,7 @@ def _cmd_animate(args: argparse.Namespace, console: Console) -> int:
             phase.advance(i - phase.done)
 
         path = animate(flights, out, fps=args.fps, speed=args.speed, progress=frame)
-    console.print(Text(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)"))
+    console.say(Text(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)"))
     return EXIT_OK
 
 

@@ -98,10 +98,11 @@ class Display:
         """A message line that does not break the bars (word-wrapped, never mid-word)."""
         if self.quiet:
             return
-        if self._bars is not None:
+        if self._bars is not None:  # wrapped here too: continued lines indented
             from rich.text import Text
 
-            self._bars.console.print(Text(text, style=style or ""), highlight=False)
+            lines = textwrap.wrap(text, self._bars.console.width, subsequent_indent="  ", break_on_hyphens=False)
+            self._bars.console.print(Text("\n".join(lines), style=style or ""), highlight=False, soft_wrap=True)
         else:
             self._plain(text)
 
@@ -123,8 +124,9 @@ class Display:
                 self.detail(f"{self._pending} (once per machine) ...")
             elif msg.startswith("compiled in "):  # one line: what, how long
                 self.detail("")
-                what = self._pending.replace("compiling", "compiled", 1)
-                self.note(f"{what} {msg[len('compiled '):]} (once per machine)", "dim")
+                what = f"{self._pending.replace('compiling', 'compiled', 1)} {msg[len('compiled '):]}"
+                once = f"{what} (once per machine)"
+                self.note(once if len(once) <= self._bars.console.width else what, "dim")
             else:
                 self.detail("")
                 self.note(msg, "dim")
