@@ -109,9 +109,8 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
                 else:
                     names = [p.exp.name for p in prepared if p.exp.group == spec.group and not p.skipped]
                 if not names:
-                    why = (
-                        "; ".join(p.skipped or "" for p in prepared if p.exp.group == spec.group) or "no experiments"
-                    )
+                    skipped = [p.skipped or "" for p in prepared if p.exp.group == spec.group]
+                    why = "; ".join(skipped) or "no experiments"
                     figures.append(FigureOut(spec, None, None, why))
                     ph.advance()
                     continue
@@ -125,13 +124,12 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
             ideal = C.evaluate_all(table, "ideal")
             rotors = C.evaluate_all(table, "rotors")
             sens = C.sensitivity(table, "ideal")
-            analyses = linear_analyses(
-                D.QUICK_CONTROLLERS if quick else D.ALL_CONTROLLERS + D.BASELINE_VARIANTS + ("fl-backstepping-c1",)
-            )
+            full = D.ALL_CONTROLLERS + D.BASELINE_VARIANTS + ("fl-backstepping-c1",)
+            analyses = linear_analyses(D.QUICK_CONTROLLERS if quick else full)
             elapsed = time.perf_counter() - t0
             text = build_report(
-                out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses,
-                ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows),
+                out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens,
+                analyses, ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows),
             )
             report = write_text_atomic(out_dir / "REPORT.md", text)
             ph.advance(detail=report.name)
@@ -143,7 +141,8 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
         say("--quick cannot judge these verdicts (run the full `quadlaw paper`):", "yellow")
         for k, v in D.QUICK_CANNOT_JUDGE.items():
             say(f"  {k}: {v}", "yellow")
-    say(f"wrote {metrics_path} ({len(table)} rows), {sum(f.png is not None for f in figures) + 1} figures, {page}")
+    n_figures = sum(f.png is not None for f in figures) + 1  # and the ROC maps
+    say(f"wrote {metrics_path} ({len(table)} rows), {n_figures} figures, {page}")
     say(f"wrote {report} in {time.perf_counter() - t0:.1f} s", "bold green")
     return report
 

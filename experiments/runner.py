@@ -507,7 +507,8 @@ def run_sweep(
                 )
             if progress:
                 best = max([s for s, *_rest, ok in evaluated if ok], default=NAN)
-                progress.advance(detail=f"{ctrl} ({act}): largest survived {best:.4g} m ({len(evaluated)} runs)")
+                progress.advance(
+                    detail=f"{ctrl} ({act}): largest survived {best:.4g} m ({len(evaluated)} runs)")
     import pandas as pd
 
     from quadlaw.report import write_text_atomic

@@ -24,8 +24,9 @@ then does what it would have done anyway (and raises the compile error itself). 
 ``NUMBA_DISABLE_JIT=1`` the "dispatcher" is the plain function and nothing happens.
 
 The lines go to the progress display when one is open (:mod:`quadlaw.progress`), else to
-the ``logging`` logger ``quadlaw`` at level INFO when the program has configured logging (a handler on it or on the root logger), else straight to stderr,
-prefixed ``quadlaw:``. ``QUADLAW_QUIET=1`` silences them.
+the ``logging`` logger ``quadlaw`` at level INFO when the program has configured logging (a
+handler on it or on the root logger), else straight to stderr, prefixed ``quadlaw:``.
+``QUADLAW_QUIET=1`` silences them.
 """
 
 from __future__ import annotations

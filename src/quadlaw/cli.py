@@ -41,7 +41,6 @@ import os
 import secrets
 import sys
 import textwrap
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -70,11 +69,8 @@ class _CliError(Exception):
 
 
 class _Console(Console):
-    """The command line's console: ``log`` lines carry the time, no source tag (``paper.py:56``),
-    and are never wrapped mid-phrase."""
-
-    def log(self, *objects: Any, **_: Any) -> None:  # type: ignore[override]
-        self.print(Text(time.strftime("[%H:%M:%S]"), style="dim"), *objects, soft_wrap=True)
+    """The command line's console (stdout): ``say`` lines are word-wrapped, never mid-word, and
+    carry no source tag; progress goes to stderr (:mod:`quadlaw.progress`)."""
 
     def say(self, text: Text | str, indent: int = 2) -> None:
         """A line word-wrapped at the console's width (80 off a terminal), continued indented."""
@@ -294,7 +290,8 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
                 from .report.html import write_html_report
 
                 title = f"{sc.name}: {sc.controller.describe()} on {sc.vehicle.name}"
-                written.append(wrote(atomic_write(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp, title))))
+                written.append(wrote(atomic_write(out / "trajectory.png",
+                                                  lambda tmp: plot_trajectory(result, tmp, title))))
                 written.append(wrote(write_html_report(
                     out / "report.html", {sc.name: {str(result.config.get("controller", sc.name)): result}},
                     {"Metrics": result.metrics_frame()}, title=title)))

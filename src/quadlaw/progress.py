@@ -101,8 +101,9 @@ class Display:
         if self._bars is not None:  # wrapped here too: continued lines indented
             from rich.text import Text
 
-            lines = textwrap.wrap(text, self._bars.console.width, subsequent_indent="  ", break_on_hyphens=False)
-            self._bars.console.print(Text("\n".join(lines), style=style or ""), highlight=False, soft_wrap=True)
+            console = self._bars.console
+            lines = textwrap.wrap(text, console.width, subsequent_indent="  ", break_on_hyphens=False)
+            console.print(Text("\n".join(lines), style=style or ""), highlight=False, soft_wrap=True)
         else:
             self._plain(text)
 
@@ -163,8 +164,8 @@ def _live_bars(stream: TextIO) -> Any:
                 yield Text("  " + self.detail, style="dim", no_wrap=True, overflow="ellipsis")
 
     return _Bars(
-        TextColumn("{task.description}", table_column=Column(no_wrap=True)), BarColumn(bar_width=16), _Count(),
-        _Times(), console=Console(file=stream, highlight=False), transient=False, redirect_stdout=False,
+        TextColumn("{task.description}", table_column=Column(no_wrap=True)), BarColumn(bar_width=16),
+        _Count(), _Times(), console=Console(file=stream, highlight=False), transient=False, redirect_stdout=False,
         refresh_per_second=4,
     )
 
@@ -172,7 +173,8 @@ def _live_bars(stream: TextIO) -> Any:
 class Phase:
     """One phase of a :class:`Display`: work counted against a total (None: not known)."""
 
-    def __init__(self, display: Display, label: str, total: int | None = None, unit: str = "", done: int = 0) -> None:
+    def __init__(self, display: Display, label: str, total: int | None = None, unit: str = "",
+                 done: int = 0) -> None:
         self.display, self.label, self.unit = display, label, unit
         self._total = None if total is None else int(total)
         self.done = int(done)  # already done before this session (resumed): not in the rate
@@ -260,7 +262,8 @@ class Phase:
     def _line(self, force: bool = False) -> None:
         now = time.perf_counter()
         complete = self._total is not None and self.done >= self._total
-        if self._printed == self.done or (not force and now - self._last < self.display.every and not complete):
+        too_soon = now - self._last < self.display.every
+        if self._printed == self.done or (not force and too_soon and not complete):
             return
         self._last, self._printed = now, self.done
         unit = f" {self.unit}" if self.unit else ""
