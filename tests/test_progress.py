@@ -103,8 +103,9 @@ def test_run_piped_shows_its_phases_quiet_shows_nothing_and_the_chunked_flight_i
     assert cli.main(["run", str(scenario), "--out", str(tmp_path / "o")]) == 0
     out, err = capsys.readouterr()
     lines = check_plain(err)
-    assert [ln.split(":")[0] for ln in lines] == ["flight", "files"], err
-    assert lines[0].startswith("flight: 300/300 periods (100 %)") and "summary" in out
+    done = [ln for ln in lines if ln.endswith(" s, done")]  # (a slow machine adds lines between)
+    assert [ln.split(":")[0] for ln in done] == ["flight", "files"], err
+    assert done[0].startswith("flight: 300/300 periods (100 %)") and "summary" in out
     saved = SimResult.load(tmp_path / "o" / "result.npz")
     one = load_scenario(scenario).run()
     assert np.array_equal(saved.state, one.state) and np.array_equal(saved.metrics["rmse"], one.metrics["rmse"])
