@@ -41,6 +41,7 @@ import os
 import secrets
 import sys
 import textwrap
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -69,8 +70,12 @@ class _CliError(Exception):
 
 
 class _Console(Console):
-    """The command line's console (stdout): ``say`` lines are word-wrapped, never mid-word, and
-    carry no source tag; progress goes to stderr (:mod:`quadlaw.progress`)."""
+    """The command line's console (stdout): ``say`` lines are word-wrapped, never mid-word;
+    ``log`` lines carry the time, no source tag (``paper.py:56``), and are never wrapped.
+    Progress goes to stderr (:mod:`quadlaw.progress`)."""
+
+    def log(self, *objects: Any, **_: Any) -> None:  # type: ignore[override]
+        self.print(Text(time.strftime("[%H:%M:%S]"), style="dim"), *objects, soft_wrap=True)
 
     def say(self, text: Text | str, indent: int = 2) -> None:
         """A line word-wrapped at the console's width (80 off a terminal), continued indented."""
