@@ -229,14 +229,14 @@ def test_paper_without_the_experiments_package(tmp_path, monkeypatch, capsys):
 def test_paper_calls_run_lazily(tmp_path, monkeypatch):
     calls = []
     fake = types.ModuleType("quadlaw_experiments.paper")
-    fake.run = lambda out_dir, quick, console: calls.append((out_dir, quick, console))
+    fake.run = lambda out_dir, quick, console, progress: calls.append((out_dir, quick, console, progress))
     monkeypatch.setitem(sys.modules, "quadlaw_experiments.paper", fake)
     assert cli.main(["paper", "--out", str(tmp_path / "p"), "--quick"]) == 0
-    ((out_dir, quick, console),) = calls
+    ((out_dir, quick, console, progress),) = calls
     # run() writes into a fresh directory beside --out, which then becomes --out
     assert out_dir.parent == tmp_path and out_dir.name.startswith("p.partial-") and isinstance(out_dir, Path)
     assert (tmp_path / "p" / ".quadlaw-manifest.json").is_file() and not out_dir.exists()
-    assert quick is True and hasattr(console, "print")
+    assert quick is True and hasattr(console, "print") and hasattr(progress, "phase")
 
 
 # -- as a subprocess ------------------------------------------------------------------------------

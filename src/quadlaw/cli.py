@@ -56,6 +56,7 @@ import os
 import platform
 import sys
 import tempfile
+import textwrap
 import time
 import traceback
 from collections.abc import Sequence
@@ -69,6 +70,7 @@ from rich.text import Text
 from . import __version__
 from ._files import OutputDir, OutputError, atomic_write, check_out_dir, check_out_file, remove_stale_temporaries
 from .errors import ParameterError, QuadlawError
+from .progress import Display
 
 PROG = "quadlaw"
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -86,11 +88,19 @@ class _CliError(Exception):
 
 
 class _Console(Console):
-    """The command line's console: ``log`` lines carry the time, no source tag (``paper.py:56``),
-    and are never wrapped mid-phrase."""
+    """The command line's console (stdout): ``say`` lines are word-wrapped, never mid-word;
+    ``log`` lines carry the time, no source tag (``paper.py:56``), and are never wrapped.
+    Progress goes to stderr (:mod:`quadlaw.progress`)."""
 
     def log(self, *objects: Any, **_: Any) -> None:  # type: ignore[override]
         self.print(Text(time.strftime("[%H:%M:%S]"), style="dim"), *objects, soft_wrap=True)
+
+    def say(self, text: Text | str, indent: int = 2) -> None:
+        """A line word-wrapped at the console's width (80 off a terminal), continued indented."""
+        t = text if isinstance(text, Text) else Text(text)
+        lines = textwrap.wrap(t.plain, self.width, subsequent_indent=" " * indent, break_long_words=False,
+                              break_on_hyphens=False)
+        self.print(Text("\n".join(lines), style=t.style), soft_wrap=True)
 
 
 # -- files --------------------------------------------------------------------------------------
@@ -287,13 +297,13 @@ def _cmd_replay(args: argparse.Namespace, console: Console) -> int:
     same = str(result.status[0]) == row["status"] and all(
         (np.isnan(row[m]) and result.status[0] != "ok") or float(result.metrics[m][0]) == float(row[m])
         for m in METRIC_NAMES)
-    console.print(Text(f"replayed {run} of {directory}: {', '.join(f'{k.text} = {row[k.text]:.6g}' for k in study.keys)}"))
+    console.say(Text(f"replayed {run} of {directory}: {', '.join(f'{k.text} = {row[k.text]:.6g}' for k in study.keys)}"))
     console.print(results_table([(run, result)]))
     if result.status[0] != "ok":
-        console.print(Text(f"{run}: {result.message[0]}", style="red"))
-    console.print(Text("metrics and status identical to the study's row" if same else
+        console.say(Text(f"{run}: {result.message[0]}", style="red"))
+    console.say(Text("metrics and status identical to the study's row" if same else
                        "WARNING: the replay differs from the study's row", style="green" if same else "bold red"))
-    console.print(Text("wrote " + ", ".join(str(_shown(args, p)) for p in written)))
+    console.say(Text("wrote " + ", ".join(str(_shown(args, p)) for p in written)))
     return EXIT_OK if same else EXIT_FAILURE
 
 
@@ -324,30 +334,60 @@ def _cmd_run(args: argparse.Namespace, console: Console) -> int:
         sc = Scenario.from_dict({**sc.config, **changes}, source=sc.source, name=sc.name)
     out = _prepare_out(args)
     for line in sc.describe():
-        console.print(Text(line))
-    result = sc.run()
+        console.say(Text(line), indent=11)  # under the values
+    with Display(quiet=args.quiet) as shown:
+        result = fly_with_progress(sc.simulate_kwargs(), shown)
+        logged = result.state is not None
+        with shown.phase("files", total=5 if logged else 2, unit="files") as files:
+            def wrote(path: Path) -> Path:
+                files.advance(detail=path.name)
+                return path
 
-    written = [result.save(out / "result.npz")]
-    logged = result.state is not None
-    if logged:
-        written.append(atomic_write(out / "timeseries.csv", lambda tmp: result.to_pandas().to_csv(tmp, index=False)))
-    written.append(atomic_write(out / "metrics.csv", lambda tmp: result.metrics_frame().to_csv(tmp, index=False)))
-    if logged:
-        from .report.html import write_html_report
+            written = [wrote(result.save(out / "result.npz"))]
+            if logged:
+                written.append(wrote(atomic_write(out / "timeseries.csv",
+                                                  lambda tmp: result.to_pandas().to_csv(tmp, index=False))))
+            written.append(wrote(atomic_write(out / "metrics.csv",
+                                              lambda tmp: result.metrics_frame().to_csv(tmp, index=False))))
+            if logged:
+                from .report.html import write_html_report
 
-        title = f"{sc.name}: {sc.controller.describe()} on {sc.vehicle.name}"
-        written.append(atomic_write(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp, title)))
-        written.append(write_html_report(out / "report.html", {sc.name: {str(result.config.get("controller", sc.name)): result}},
-                                         {"Metrics": result.metrics_frame()}, title=title))
+                title = f"{sc.name}: {sc.controller.describe()} on {sc.vehicle.name}"
+                written.append(wrote(atomic_write(out / "trajectory.png",
+                                                  lambda tmp: plot_trajectory(result, tmp, title))))
+                written.append(wrote(write_html_report(
+                    out / "report.html", {sc.name: {str(result.config.get("controller", sc.name)): result}},
+                    {"Metrics": result.metrics_frame()}, title=title)))
 
     console.print(results_table([(sc.name, result)]))
     for i, msg in enumerate(result.message):
         if result.status[i] != "ok":
-            console.print(Text(f"vehicle {i}: {msg}", style="red"))
+            console.say(Text(f"vehicle {i}: {msg}", style="red"))
     if not logged:
-        console.print(Text("save_every = 0: no time series, so no timeseries.csv, trajectory.png or report.html"))
-    console.print(Text("wrote " + ", ".join(str(_shown(args, p)) for p in written)))
+        console.say(Text("save_every = 0: no time series, so no timeseries.csv, trajectory.png or report.html"))
+    console.say(Text("wrote " + ", ".join(str(_shown(args, p)) for p in written)))
     return EXIT_OK
+
+
+FLIGHT_CHUNKS = 100  # kernel calls of a flight shown with progress (the same bits as one call)
+
+
+def fly_with_progress(simulate_kwargs: dict[str, Any], shown: Display, label: str = "flight"):
+    """``simulate(**simulate_kwargs)`` flown in FLIGHT_CHUNKS steps of a :class:`Simulation`,
+    each counted in a phase of ``shown`` (stepping in chunks gives the same bits as one call)."""
+    from .sim import Simulation
+
+    sim = Simulation(**simulate_kwargs)
+    plan = sim.plan
+    periods = -(-plan.n_steps // plan.ctrl_every)
+    chunk = max(1, -(-periods // FLIGHT_CHUNKS))
+    with shown.phase(label, total=periods, unit="periods") as phase:
+        while not sim.done:
+            sim.step(chunk)
+            k = int(round(sim.t / plan.dt))
+            phase.advance(-(-k // plan.ctrl_every) - phase.done, detail=f"t = {sim.t:.3g} s")
+        sim.run()  # every vehicle stopped early: the clock still ends
+    return sim.result()
 
 
 def _study_progress(args: argparse.Namespace):
@@ -372,11 +412,11 @@ def _cmd_montecarlo(args: argparse.Namespace, console: Console) -> int:
     mc = montecarlo(study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
                     restart=args.restart, progress=_study_progress(args))
     s = mc.stats
-    console.print(Text(f"{s['runs_on_disk']} run(s) were on disk, {s['chunks']} chunk(s) flown on {s['executor']}"
+    console.say(Text(f"{s['runs_on_disk']} run(s) were on disk, {s['chunks']} chunk(s) flown on {s['executor']}"
                        + (f" in {s['seconds']:.1f} s" if "seconds" in s else "")
                        + (f", {s['retries']} chunk(s) retried" if s["retries"] else "")))
     _print_summary(console, mc.summary, study.confidence)
-    console.print(Text("wrote " + ", ".join(str(p) for p in mc.files) + f", {args.out}/runs.parquet"))
+    console.say(Text("wrote " + ", ".join(str(p) for p in mc.files) + f", {args.out}/runs.parquet"))
     return EXIT_OK
 
 
@@ -386,8 +426,8 @@ def _cmd_sweep(args: argparse.Namespace, console: Console) -> int:
     res = sweep(args.study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
                 restart=args.restart, progress=_study_progress(args))
     for line in res.lines:
-        console.print(Text(line))
-    console.print(Text("wrote " + ", ".join(str(p) for p in res.files)))
+        console.say(Text(line))
+    console.say(Text("wrote " + ", ".join(str(p) for p in res.files)))
     return EXIT_OK
 
 
@@ -397,15 +437,15 @@ def _cmd_tune(args: argparse.Namespace, console: Console) -> int:
     res = tune(args.study, args.out, executor=args.executor, threads=args.threads, chunk_size=args.chunk_size,
                restart=args.restart, progress=_study_progress(args), trials=args.trials)
     for line in res.lines:
-        console.print(Text(line))
-    console.print(Text("wrote " + ", ".join(str(p) for p in res.files)))
+        console.say(Text(line))
+    console.say(Text("wrote " + ", ".join(str(p) for p in res.files)))
     return EXIT_OK
 
 
 def _cmd_check(args: argparse.Namespace, console: Console) -> int:
     for path in args.scenarios:
         sc = _scenario_of(path)
-        console.print(Text(f"{path}: ok ({sc.name})"))
+        console.say(Text(f"{path}: ok ({sc.name})"))
     return EXIT_OK
 
 
@@ -415,7 +455,7 @@ def _cmd_list(args: argparse.Namespace, console: Console) -> int:
     for kind in kinds:
         console.print(registry_table(kind))
         counts.append(f"{len(_registry(kind).names())} {kind}")
-    console.print(Text(", ".join(counts) + " registered"))
+    console.say(Text(", ".join(counts) + " registered"))
     return EXIT_OK
 
 
@@ -427,16 +467,24 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
     out = _prepare_out(args)
     vehicle = preset("paper")
     reference = Step(end=DEMO_STEP)
-    console.print(Text(f"demo: {', '.join(DEMO_CONTROLLERS)} on the {vehicle.name} vehicle, "
+    console.say(Text(f"demo: {', '.join(DEMO_CONTROLLERS)} on the {vehicle.name} vehicle, "
                        f"{reference.describe()}, {DEMO_DURATION:g} s"))
-    results = {name: simulate(vehicle, name, reference, duration=DEMO_DURATION, seed=0) for name in DEMO_CONTROLLERS}
-    title = f"{' vs '.join(DEMO_CONTROLLERS)}: {DEMO_STEP[0]:g} m step along x ({vehicle.name} vehicle)"
-    path = atomic_write(out / "demo.png", lambda tmp: plot_demo(results, tmp, title))
+    with Display(quiet=args.quiet) as shown:
+        with shown.phase("flights", total=len(DEMO_CONTROLLERS), unit="flights") as phase:
+            results = {}
+            for name in DEMO_CONTROLLERS:
+                shown.detail(f"flying {name}")
+                results[name] = simulate(vehicle, name, reference, duration=DEMO_DURATION, seed=0)
+                phase.advance(detail=name)
+        with shown.phase("figure", total=1, unit="files") as phase:
+            title = f"{' vs '.join(DEMO_CONTROLLERS)}: {DEMO_STEP[0]:g} m step along x ({vehicle.name} vehicle)"
+            path = atomic_write(out / "demo.png", lambda tmp: plot_demo(results, tmp, title))
+            phase.advance(detail=path.name)
     console.print(results_table(list(results.items()), title="demo"))
     for name, r in results.items():
         if r.status[0] != "ok":
-            console.print(Text(f"{name}: {r.message[0]}", style="red"))
-    console.print(Text(f"wrote {path}"))
+            console.say(Text(f"{name}: {r.message[0]}", style="red"))
+    console.say(Text(f"wrote {path}"))
     return EXIT_OK
 
 
@@ -449,7 +497,7 @@ def _cmd_paper(args: argparse.Namespace, console: Console) -> int:
         _error(f"cannot import quadlaw_experiments.paper ({exc}); `quadlaw paper` needs the experiments package")
         return EXIT_USAGE
     out = _prepare_out(args)
-    code = paper.run(out, args.quick, console)  # run(out_dir, quick, console)
+    code = paper.run(out, args.quick, console, progress=Display(quiet=args.quiet))  # run opens it
     return int(code) if isinstance(code, int) else EXIT_OK
 
 
@@ -499,8 +547,6 @@ def _animation_flights(args: argparse.Namespace) -> list[tuple[str, Any, int]]:
 
 
 def _cmd_animate(args: argparse.Namespace, console: Console) -> int:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
     from .report.animation import FORMATS, MAX_PANELS, animate, ffmpeg_available
 
     out = Path(args.out)  # checked by main(): not a directory, writable
@@ -512,13 +558,15 @@ def _cmd_animate(args: argparse.Namespace, console: Console) -> int:
     flights = _animation_flights(args)
     if len(flights) > MAX_PANELS:
         raise _CliError(f"{len(flights)} flights asked for; at most {MAX_PANELS} side by side")
-    console.print(Text(f"animate {', '.join(label for label, _r, _v in flights)} -> {out}"))
-    columns = (TextColumn("rendering"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=True, disable=console.quiet) as bar:
-        task = bar.add_task("frames", total=None)
-        path = animate(flights, out, fps=args.fps, speed=args.speed,
-                       progress=lambda i, n: bar.update(task, completed=i, total=n))
-    console.print(Text(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)"))
+    console.say(Text(f"animate {', '.join(label for label, _r, _v in flights)} -> {out}"))
+    with Display(quiet=args.quiet) as shown, shown.phase("rendering", unit="frames") as phase:
+        def frame(i: int, n: int) -> None:
+            if phase.total != n:
+                phase.total = n
+            phase.advance(i - phase.done)
+
+        path = animate(flights, out, fps=args.fps, speed=args.speed, progress=frame)
+    console.say(Text(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)"))
     return EXIT_OK
 
 
