@@ -408,8 +408,23 @@ def claim_c4(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
         {**n_s, **n_l, **_ratio_cases(t, small + large)[0]},
         _c4_line(cs, cl),
         tuple(notes),
-        {"whole-run RMSE (start from rest included)": f"{whole}: {_c4_line(cs_w, cl_w)}"},
+        {"whole-run RMSE (start from rest included)": f"{whole}: {_c4_line(cs_w, cl_w)}",
+         **_c4_on_reference(_rows(table, actuators, group="fig6-onref"))},
     )
+
+
+def _c4_on_reference(t: pd.DataFrame) -> dict[str, str]:
+    """C4's rule on the flights started on the reference: last 5 s, and the whole run."""
+    if t.empty:
+        return {}
+    small = list(dict.fromkeys(t[t["scale"] == "small"]["experiment"]))
+    large = list(dict.fromkeys(t[t["scale"] == "large"]["experiment"]))
+    out = {}
+    for label, column in (("last 5 s", "rms_last_5s"), ("whole run", "rmse")):
+        _, cs = _ratio_cases(t, small, column)
+        _, cl = _ratio_cases(t, large, column)
+        out[f"start on the reference, {label}"] = f"{_c4_judge(cs, cl)}: {_c4_line(cs, cl)}"
+    return out
 
 
 def _bounded(t: pd.DataFrame, e: str, c: str) -> bool:
@@ -469,7 +484,34 @@ def claim_c5(table: pd.DataFrame, actuators: str = "ideal") -> ClaimResult:
             else f"growth {_fmt(_get(t, e, PID, 'growth'))}, RMS last 5 s {_fmt(pid_ss, ' m')}"
         ),
         tuple(notes),
+        _c5_on_reference(_rows(table, actuators, experiment=e + D.ON_REFERENCE_SUFFIX), e + D.ON_REFERENCE_SUFFIX),
     )
+
+
+def _c5_on_reference(t: pd.DataFrame, e: str) -> dict[str, str]:
+    """C5's rule on the flight started on the reference (growth and RMS over the last 5 s), and
+    the whole-run RMSE of both laws beside it."""
+    if t.empty:
+        return {}
+    bs_ok, pid_ok = _bounded(t, e, BS), _bounded(t, e, PID)
+    pid_div = _diverged(t, e, PID) or (not pid_ok and math.isfinite(_get(t, e, PID, "growth")))
+    bs_ss, pid_ss = _get(t, e, BS, "rms_last_5s"), _get(t, e, PID, "rms_last_5s")
+    verdict = SUPPORTED if bs_ok and pid_div else MIXED if bs_ok and _better(bs_ss, pid_ss) else NOT_SUPPORTED
+
+    def one(c: str, col: str) -> str:
+        return "diverged" if _diverged(t, e, c) else _fmt(_get(t, e, c, col), " m")
+
+    bs_w, pid_w = _get(t, e, BS, "rmse"), _get(t, e, PID, "rmse")
+    whole = SUPPORTED if bs_ok and pid_div else MIXED if bs_ok and _better(bs_w, pid_w) else NOT_SUPPORTED
+    return {
+        "start on the reference, last 5 s": (
+            f"{verdict}: fl-backstepping growth {_fmt(_get(t, e, BS, 'growth'))}, RMS last 5 s {one(BS, 'rms_last_5s')}; "
+            f"pid growth {_fmt(_get(t, e, PID, 'growth'))}, RMS last 5 s {one(PID, 'rms_last_5s')}"
+        ),
+        "start on the reference, whole run": (
+            f"{whole}: RMSE fl-backstepping {one(BS, 'rmse')} vs pid {one(PID, 'rmse')} (bounded as above)"
+        ),
+    }
 
 
 def _c6_judge(t: pd.DataFrame, e: str, suffix: str) -> tuple[str, str, dict[str, Any]]:

@@ -148,6 +148,24 @@ class Experiment:
     mass_factor: float = 1.0
     inertia_factor: float = 1.0
     period: float | None = None
+    start: str = "rest"
+
+    def __post_init__(self) -> None:
+        if self.start not in STARTS:
+            raise ValueError(f"start must be one of {', '.join(STARTS)}, got {self.start!r}")
+
+
+STARTS = ("rest", "on reference")
+ON_REFERENCE_SUFFIX = "_onref"  # the experiment name of a start on the reference
+
+
+def on_reference(exps: list[Experiment], controllers: tuple[str, ...]) -> list[Experiment]:
+    """The same experiments started on the reference (group ``<group>-onref``, name suffixed)."""
+    return [
+        dataclasses.replace(e, name=e.name + ON_REFERENCE_SUFFIX, group=e.group + "-onref", start="on reference",
+                            case=e.case + ", start on the reference", controllers=controllers)
+        for e in exps
+    ]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -450,7 +468,10 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
     out += _steps("fig4", SMALL_STEP, pair if quick else every_v, step_t, "small", directions)
     out += _steps("fig5", LARGE_STEP, pair if quick else every_v, step_t, "large", directions)
     out += _fig6(pair if quick else every_v, track_t, fig6_keys)
+    out += on_reference(_fig6(pair, track_t, fig6_keys), pair)  # C4's second reading
     out += _disturbed("fig7", ("pid", "fl-backstepping", *literal_bs, *variants), dist_t, not quick)
+    out += on_reference([e for e in _disturbed("fig7", (), dist_t, False) if e.name == FIG7_MAIN],
+                        ("pid", "fl-backstepping"))  # C5's second reading
     out += _disturbed("fig8", ("fl-backstepping", *literal_bs, "fl-smc", "fl-smc-eq"), dist_t, not quick)
     out.append(
         Experiment(

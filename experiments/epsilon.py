@@ -21,6 +21,10 @@ from . import runner as R
 
 EPS_BS = (0.01, 0.03, 0.1, 0.3, 1.0, 3.0)  # (m/s^2)^2 s... the backstepping layer on x y z
 EPS_SMC = (0.005, 0.01, 0.03, 0.1, 0.3, 1.0)  # m/s, the sliding-mode layer on x y z (>= 2.4e-3: sampled rule)
+# "small eps gives near-global stability", scored on step maps (quadlaw.roc) at three eps per law
+EPS_MAP = {"fl-backstepping": (0.01, 0.3, 3.0), "fl-smc": (0.005, 0.1, 1.0)}
+EPS_MAP_CELLS = {"sizes": np.geomspace(0.25, 64.0, 8), "elevations": np.linspace(-90.0, 90.0, 12)}
+NEAR_GLOBAL = 0.9  # "near-global": at least 90 % of the map's cells survive and none diverges
 
 
 def _case():
@@ -61,7 +65,53 @@ def sweep(quick: bool = False) -> list[dict]:
     return rows
 
 
-def section(rows: list[dict]) -> list[str]:
+def roc_maps() -> list:
+    """Step maps (8 sizes x 12 elevations at azimuth 0, ideal actuators) of each law at each eps
+    of :data:`EPS_MAP`, one batched call each; the map's controller label carries eps."""
+    from quadlaw import roc
+
+    p = R.vehicle()
+    return [
+        roc.step_map(p, CONTROLLERS.create(law, eps_position=eps), f"{law} eps={eps:g}", **EPS_MAP_CELLS,
+                     dt=D.DT, control_rate=D.CONTROL_RATE, actuators="ideal")
+        for law, values in EPS_MAP.items() for eps in values
+    ]
+
+
+def draw_maps(maps):
+    """One row per law, one column per eps (smallest first), drawn like the report's ROC maps."""
+    from quadlaw.report import controller_color
+
+    from . import roc as ROC
+
+    law = lambda m: m.controller.split(" eps=")[0]  # noqa: E731
+    col = {m.controller: k for ms in [[m for m in maps if law(m) == lw] for lw in EPS_MAP] for k, m in enumerate(ms)}
+    return ROC.draw_grid(maps, law, lambda m: col[m.controller], lambda m: f"{m.controller} (step map, azimuth 0)",
+                         "Step maps against the boundary layer eps (ideal actuators)",
+                         color_of=lambda m: controller_color(law(m)))
+
+
+def near_global_verdict(maps) -> dict:
+    """The verdict row of "small eps gives near-global stability" from :func:`roc_maps`.
+
+    Per law: near-global at its smallest eps = no cell diverges and at least NEAR_GLOBAL of the
+    cells survive. Supported if both laws are, mixed if one is, not supported otherwise; the
+    numbers give every eps, so the trend with eps can be read beside the verdict."""
+    by_law: dict[str, list] = {}
+    for m in maps:
+        by_law.setdefault(m.controller.split(" eps=")[0], []).append(m)
+    held, numbers = [], {}
+    for law, ms in by_law.items():
+        for m in ms:
+            numbers[m.controller] = f"{m.fraction_survived:.0%} survive, {m.fraction_diverged:.0%} diverge"
+        small = ms[0]
+        if small.fraction_diverged == 0.0 and small.fraction_survived >= NEAR_GLOBAL:
+            held.append(law)
+    verdict = "supported" if len(held) == len(by_law) else "mixed" if held else "not supported"
+    return {"verdict": verdict, "near-global at the smallest eps": ", ".join(held) or "none", **numbers}
+
+
+def section(rows: list[dict], maps=(), png=None, out_dir=None) -> list[str]:
     from quadlaw.report import markdown_table
 
     if not rows:
@@ -97,4 +147,26 @@ def section(rows: list[dict]) -> list[str]:
         ]),
         "",
     ]
+    if maps:
+        v = near_global_verdict(maps)
+        n = maps[0].survived.size
+        out += [
+            "### Small eps gives near-global stability",
+            "",
+            (
+                f"Scored on step maps of `quadlaw.roc` ({len(EPS_MAP_CELLS['sizes'])} sizes 0.25-64 m x "
+                f"{len(EPS_MAP_CELLS['elevations'])} elevations -90..90 deg at azimuth 0, {n} cells, from hover, "
+                "ideal actuators; coarser than the report's maps to keep the run in budget), eps on the position "
+                "channels. Near-global at a law's smallest eps = no cell diverges and at least "
+                f"{NEAR_GLOBAL:.0%} survive (not diverged, within 5 cm at 20 s). Supported if both laws are "
+                "near-global there, mixed if one is, not supported otherwise."
+            ),
+            "",
+            markdown_table([{"claim": "small eps gives near-global stability", **v}]),
+            "",
+        ]
+        if png is not None:
+            out += [f"![Step maps against eps]({png.relative_to(out_dir).as_posix()})", "",
+                    "Look at how the light (survived) region changes from the smallest eps (left) to the largest "
+                    "(right), per law (rows).", ""]
     return out

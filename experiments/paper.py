@@ -84,6 +84,10 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
         say(f"epsilon sweep: {len(eps_rows)} runs")
     say("[bold]regions of convergence[/]")
     maps = ROC.run_maps(data_dir, quick, progress=say)
+    eps_maps = [] if quick else EPS.roc_maps()
+    if eps_maps:
+        ROC.write_maps(eps_maps, data_dir / "epsilon_roc")
+        say("epsilon step maps: " + ", ".join(f"{m.controller} {m.fraction_survived:.0%}" for m in eps_maps))
     table = metrics_frame(rows)
     metrics_path = write_metrics(table, out_dir / "metrics.csv")
     table = read_metrics(metrics_path)  # the claims see exactly what the file says
@@ -108,6 +112,10 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
 
     roc_png, roc_svg = save_figure(ROC.draw(maps), out_dir / "roc_maps")
     say(f"figure {roc_png.name}")
+    eps_png = None
+    if eps_maps:
+        eps_png, _ = save_figure(EPS.draw_maps(eps_maps), out_dir / "epsilon_roc_maps")
+        say(f"figure {eps_png.name}")
     ideal = C.evaluate_all(table, "ideal")
     rotors = C.evaluate_all(table, "rotors")
     sens = C.sensitivity(table, "ideal")
@@ -121,7 +129,7 @@ def run(out_dir: Path, quick: bool = False, console=None) -> Path:
     elapsed = time.perf_counter() - t0
     text = build_report(
         out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens, analyses,
-        ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows),
+        ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows, eps_maps, eps_png, out_dir),
     )
     report = write_text_atomic(out_dir / "REPORT.md", text)
     page = write_html_report(out_dir / "report.html", load_results(data_dir),

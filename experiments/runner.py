@@ -38,6 +38,7 @@ import numpy as np
 
 import quadlaw
 from quadlaw import metrics as M
+from quadlaw import roc
 from quadlaw.errors import UnknownNameError
 from quadlaw.params import QuadParams
 from quadlaw.registry import CONTROLLERS, DISTURBANCES
@@ -155,6 +156,15 @@ def prepare(exp: D.Experiment) -> Prepared:
     else:
         delta = None if exp.assumed_delta is None else float(exp.assumed_delta)
     return Prepared(exp, dists, plant, nominal, delta)
+
+
+def initial_state(p: Prepared) -> np.ndarray:
+    """(12,) start of an experiment: at rest at its reference's start, or on its reference."""
+    if p.exp.start == "on reference":
+        from quadlaw.control import state_on_reference
+
+        return state_on_reference(p.exp.reference, p.nominal)
+    return p.exp.reference.initial_state()
 
 
 def make_controller(label: str, delta: float | None):
@@ -319,6 +329,7 @@ def _write_meta(data_dir: Path, p: Prepared) -> None:
         "mass_factor": exp.mass_factor,
         "inertia_factor": exp.inertia_factor,
         "skipped": p.skipped,
+        "start": exp.start,
     }
     path = Path(data_dir) / exp.name / "experiment.json"
     from quadlaw.report import write_text_atomic
@@ -368,6 +379,7 @@ def run_experiments(
                 nominal=[m.nominal for m in members],
                 save_every=D.SAVE_EVERY,
                 seed=experiment_seeds([m.exp.name for m in members]),
+                initial_state=np.stack([initial_state(m) for m in members]),
             )
             for i, m in enumerate(members):
                 single = take(res, i, m.exp.name)
@@ -436,8 +448,6 @@ def _default_delta(controller: str) -> float:
 # ----------------------------------------------------------------------------- sweep
 def _sweep_batch(sweep: D.Sweep, controller: str, act: str, sizes: Sequence[float]):
     """The sweep's steps as a one-column step map of :mod:`quadlaw.roc` (one batched call)."""
-    from quadlaw import roc
-
     el, az = roc.direction_angles(sweep.direction)
     m = roc.step_map(
         vehicle(), make_controller(controller, None), controller, sizes=sizes, elevations=[el], azimuth=az,
@@ -464,25 +474,24 @@ def run_sweep(
             if not flies(ctrl, act):
                 continue
             evaluated: list[tuple[float, str, SimResult, int, bool]] = []
-            grid = sweep.grid()
-            res, surv = _sweep_batch(sweep, ctrl, act, grid)
-            evaluated += [(s, "grid", res, k, bool(surv[k])) for k, s in enumerate(grid)]
-            failed = [k for k in range(len(grid)) if not surv[k]]
-            if failed and failed[0] > 0:
-                lo, hi = grid[failed[0] - 1], grid[failed[0]]
-                for rnd in range(sweep.bisect_rounds):
-                    sizes = list(np.linspace(lo, hi, sweep.bisect_points + 2)[1:-1])
-                    res_b, surv_b = _sweep_batch(sweep, ctrl, act, sizes)
-                    evaluated += [
-                        (float(s), f"bisect {rnd + 1}", res_b, k, bool(surv_b[k]))
-                        for k, s in enumerate(sizes)
-                    ]
-                    bad = [k for k in range(len(sizes)) if not surv_b[k]]
-                    if bad:
-                        hi = float(sizes[bad[0]])
-                        lo = float(sizes[bad[0] - 1]) if bad[0] > 0 else lo
-                    else:
-                        lo = float(sizes[-1])
+            calls = [0]
+
+            def survive(cells: np.ndarray, ctrl=ctrl, act=act, evaluated=evaluated, calls=calls) -> np.ndarray:
+                """One batched call for a round's sizes (cells: size, elevation); records every flight."""
+                sizes = [float(v) for v in cells[:, 0]]
+                res, surv = _sweep_batch(sweep, ctrl, act, sizes)
+                phase = f"bisect {calls[0]}" if calls[0] else "grid"
+                calls[0] += 1
+                evaluated.extend((s, phase, res, k, bool(surv[k])) for k, s in enumerate(sizes))
+                return surv
+
+            grid = np.asarray(sweep.grid(), dtype=float)
+            el, _az = roc.direction_angles(sweep.direction)
+            surv = survive(np.stack([grid, np.full(len(grid), el)], axis=-1))
+            # the sweep is a one-column step map: the first edge from the small end, bisected by
+            # quadlaw.roc with bisect_points evenly spaced sizes per round
+            roc.bisect_edges(grid, [el], surv[:, None], survive, rounds=sweep.bisect_rounds,
+                             points=sweep.bisect_points, pairs=roc.edge_pairs(surv[:, None], first_only=True))
             for s, phase, r, k, ok in evaluated:
                 name = f"{sweep.name}_{s:.6g}m"
                 row = metrics_row(None, ctrl, act, r, k, None, experiment=name)

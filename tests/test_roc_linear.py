@@ -36,7 +36,43 @@ def test_initial_condition_map_and_refinement(paper):
     m = roc.initial_condition_map(paper, "pid", "pid", tilts=[0.0, 40.0], speeds=[0.0, 5.0], duration=3.0)
     assert m.survived[0, 0] and m.kind == "initial"
     r = roc.refine_boundary(m, paper, CONTROLLERS.create("pid"), rounds=1, points=2)
-    assert r.boundary.shape == (2,)
+    # one crossing per pair of neighbours that differ, on both axes
+    assert len(r.edges.axis) == len(roc.edge_pairs(m.survived))
+    assert r.edges.points.shape == (len(r.edges.axis), 2)
+
+
+def test_bisection_finds_a_known_boundary_on_both_axes():
+    """A synthetic survival function: survive inside the quarter disc r^2 + c^2 < 1 (no flight)."""
+    rows = np.linspace(0.0, 1.5, 7)
+    cols = np.linspace(0.0, 1.5, 7)
+    inside = lambda p: p[:, 0] ** 2 + p[:, 1] ** 2 < 1.0  # noqa: E731
+    survived = inside(np.stack(np.meshgrid(rows, cols, indexing="ij"), -1).reshape(-1, 2)).reshape(7, 7)
+    calls = []
+
+    def survive(points):
+        calls.append(len(points))
+        return inside(points)
+
+    e = roc.bisect_edges(rows, cols, survived, survive, rounds=8)
+    pairs = roc.edge_pairs(survived)
+    assert len(calls) == 8 and all(n == len(pairs) for n in calls)  # every pair of a round in one call
+    assert set(e.axis.tolist()) == {roc.ROW, roc.COL}
+    radius = np.hypot(e.points[:, 0], e.points[:, 1])
+    assert np.allclose(radius, 1.0, atol=0.25 / 2**8 + 1e-9)  # 0.25 m cells halved 8 times
+    # each last interval brackets the edge: inside at lo, outside at hi
+    lo_pts = np.where(e.axis[:, None] == roc.ROW, np.stack([e.lo, e.points[:, 1]], -1), np.stack([e.points[:, 0], e.lo], -1))
+    hi_pts = np.where(e.axis[:, None] == roc.ROW, np.stack([e.hi, e.points[:, 1]], -1), np.stack([e.points[:, 0], e.hi], -1))
+    assert np.all(inside(lo_pts) == e.survived_lo) and np.all(inside(hi_pts) != e.survived_lo)
+
+
+def test_bisection_in_log_space_and_first_edge_only():
+    rows = np.geomspace(0.25, 64.0, 9)  # 0.25 x 2^k
+    survived = (rows < 5.0)[:, None] | (rows > 40.0)[:, None]  # fails between 5 and 40 m only
+    pairs = roc.edge_pairs(survived, first_only=True)
+    assert pairs == [((4, 0), (5, 0), roc.ROW)]  # 4 m survives, 8 m fails; the 32-64 edge is left alone
+    e = roc.bisect_edges(rows, [0.0], survived, lambda p: (p[:, 0] < 5.0) | (p[:, 0] > 40.0), rounds=10,
+                         scales=("log", "linear"), pairs=pairs)
+    assert e.lo[0] < 5.0 < e.hi[0] and e.hi[0] / e.lo[0] < 2.0 ** (1 / 2**10) + 1e-12
 
 
 def test_hover_analysis_is_stable_with_margins(paper):

@@ -20,6 +20,7 @@ from .inversion import (
     invert_thrust_attitude,
     invert_torque,
     limit_acceleration,
+    state_on_reference,
 )
 
 __all__ = [
@@ -39,5 +40,6 @@ __all__ = [
     "invert_thrust_attitude",
     "invert_torque",
     "limit_acceleration",
+    "state_on_reference",
     "make_controller",
 ]

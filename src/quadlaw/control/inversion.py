@@ -157,3 +157,23 @@ def limit_acceleration(
     _limit_batch(uf, limits.g, limits.vertical_min, math.tan(limits.tilt_max), limits.accel_max, out, flags)
     return out.reshape(u.shape), flags.reshape(u.shape[:-1])
 
+
+
+def state_on_reference(reference, params: QuadParams, t: float = 0.0, dt: float = 1e-5) -> np.ndarray:
+    """State (12,) on the reference at time ``t`` (s): its position and velocity, the attitude
+    eq. (10) gives for its acceleration and yaw (thrust along ``r'' + g e3``), and the Euler
+    rates of that attitude (central difference over +-``dt`` s) with the reference's yaw rate.
+
+    A vehicle started here flies the reference from the first instant (no catch-up from rest).
+    """
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ParameterError(f"dt must be > 0 s, got {dt!r}")
+    r = reference.evaluate(np.array([t - dt, t, t + dt]))  # (3, 4, 5)
+    phi, theta, _ = invert_thrust_attitude(r[:, :3, 2], r[:, 3, 0], params)
+    x = np.zeros(12)
+    x[0:3] = r[1, :3, 0]
+    x[3], x[4], x[5] = phi[1], theta[1], r[1, 3, 0]
+    x[6:9] = r[1, :3, 1]
+    x[9], x[10] = (phi[2] - phi[0]) / (2 * dt), (theta[2] - theta[0]) / (2 * dt)
+    x[11] = r[1, 3, 1]
+    return x
