@@ -1,0 +1,97 @@
+"""The paper layer's region-of-convergence pieces: the x-step sweep flown by quadlaw.roc
+(numbers equal to the sweep's own earlier implementation), the start on the reference of C4
+and C5's second reading, and the eps verdict row."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import quadlaw
+from quadlaw import references as refs
+from quadlaw import roc
+from quadlaw.control import invert_thrust_attitude, state_on_reference
+from quadlaw.model import state_derivative
+
+pytest.importorskip("quadlaw_experiments")
+from quadlaw_experiments import claims as C  # noqa: E402
+from quadlaw_experiments import definitions as D  # noqa: E402
+from quadlaw_experiments import epsilon as EPS  # noqa: E402
+from quadlaw_experiments import runner  # noqa: E402
+
+
+def test_sweep_is_a_step_map_with_the_earlier_numbers(tmp_path):
+    """A small sweep through quadlaw.roc's bisection gives, bit for bit in size and survival and
+    to 1e-12 in RMSE, what the sweep's own loop gave before (main at 46cde7d)."""
+    sw = D.Sweep("sweep_t", D.DIRECTIONS["x"], ("pid-ff",), base=2.0, max_size=8.0, duration=6.0,
+                 bisect_rounds=2, bisect_points=3)
+    runner.run_sweep(sw, tmp_path, actuators=("ideal",))
+    df = pd.read_csv(tmp_path / "sweep_t" / "sweep.csv", na_values=["n/a"])
+    assert df.step_size.tolist() == [2.0, 4.0, 4.25, 4.5, 4.75, 5.0, 6.0, 7.0, 8.0]
+    assert df.phase.tolist() == ["grid", "grid", "bisect 2", "bisect 2", "bisect 2", "bisect 1", "bisect 1",
+                                 "bisect 1", "grid"]
+    assert df.survived.tolist() == [True, True, True] + [False] * 6
+    assert df.diverged.tolist() == [False] * 3 + [True] * 6
+    assert np.allclose(df.rmse.to_numpy()[:3], [0.6443474440228009, 1.3387952397963405, 1.4305066170458913],
+                       rtol=1e-12, atol=0)
+    # and the grid equals the column of a step map at elevation 0 (the same flights)
+    m = roc.step_map(runner.vehicle(), runner.make_controller("pid-ff", None), "pid-ff", sizes=[2.0, 4.0, 8.0],
+                     elevations=[0.0], duration=6.0, dt=D.DT, control_rate=D.CONTROL_RATE)
+    assert m.survived[:, 0].tolist() == [True, True, False]
+    assert np.allclose(m.extra["rmse"][:2, 0], df.rmse.to_numpy()[[0, 1]], rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("reference", [
+    refs.Circle(radius=5.0, frequency=0.2),
+    refs.Sinusoid(amplitude=(2.0, 0.5, 0.3), frequency=(0.1, 0.2, 0.3)),
+    refs.Circle(radius=2.0, frequency=0.3, yaw=math.pi / 3),
+])
+def test_state_on_reference_is_the_reference(reference):
+    p = quadlaw.preset("paper")
+    x = state_on_reference(reference, p)
+    r = reference.evaluate(0.0)
+    assert np.allclose(x[0:3], r[:3, 0]) and np.allclose(x[6:9], r[:3, 1]) and x[5] == pytest.approx(r[3, 0])
+    # with the thrust m |a + g e3| the model accelerates exactly as the reference does
+    T = p.mass * np.linalg.norm(r[:3, 2] + [0.0, 0.0, p.g])
+    xdot = state_derivative(x, [T, 0.0, 0.0, 0.0], p)
+    assert np.allclose(xdot[6:9], r[:3, 2], atol=1e-9)
+    # the Euler rates are those of the attitude eq. (10) gives along the reference
+    h = 1e-3
+    ang = [invert_thrust_attitude(reference.evaluate(t)[:3, 2], reference.evaluate(t)[3, 0], p)[:2] for t in (-h, h)]
+    assert np.allclose(x[9:11], (np.array(ang[1]) - np.array(ang[0])) / (2 * h), atol=1e-5)
+
+
+def test_start_on_reference_experiments_start_there():
+    exps = {e.name: e for e in D.paper_experiments(False)}
+    onref = [e for e in exps.values() if e.start == "on reference"]
+    assert {e.group for e in onref} == {"fig6-onref", "fig7-onref"}
+    for e in onref:
+        base = exps[e.name[: -len(D.ON_REFERENCE_SUFFIX)]]
+        assert e.reference == base.reference and e.duration == base.duration
+        x0 = runner.initial_state(runner.prepare(e))
+        assert np.allclose(x0[6:9], e.reference.evaluate(0.0)[:3, 1]) and np.any(x0[6:9] != 0.0)
+    rest = exps[D.FIG7_MAIN]
+    assert np.array_equal(runner.initial_state(runner.prepare(rest)), rest.reference.initial_state())
+    with pytest.raises(ValueError, match="start must be one of"):
+        D.Experiment("x", "g", "c", refs.Hover(), ("pid",), start="moving")
+
+
+def _map(name, survived, diverged):
+    s = np.asarray(survived, dtype=bool).reshape(2, 2)
+    return roc.RocMap("step", name, "step size (m)", "elevation (deg)", np.array([1.0, 2.0]), np.array([0.0, 1.0]),
+                      s, np.asarray(diverged, dtype=bool).reshape(2, 2), np.zeros((2, 2)))
+
+
+def test_near_global_verdict_reads_the_smallest_eps():
+    ok = [True] * 4
+    bs = [_map("fl-backstepping eps=0.01", ok, [False] * 4), _map("fl-backstepping eps=3", [True, False] * 2, [False] * 4)]
+    smc_ok = [_map("fl-smc eps=0.005", ok, [False] * 4)]
+    smc_div = [_map("fl-smc eps=0.005", [True, True, True, False], [False, False, False, True])]
+    assert EPS.near_global_verdict(bs + smc_ok)["verdict"] == C.SUPPORTED
+    v = EPS.near_global_verdict(bs + smc_div)
+    assert v["verdict"] == C.MIXED and v["near-global at the smallest eps"] == "fl-backstepping"
+    assert EPS.near_global_verdict(smc_div)["verdict"] == C.NOT_SUPPORTED
+    assert v["fl-backstepping eps=3"] == "50% survive, 0% diverge"
