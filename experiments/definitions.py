@@ -71,8 +71,8 @@ QUICK_CANNOT_JUDGE = {
     "C7": "a 4 s wind run (no last-5 s window) and a 6 s mismatch step",
     "sensitivity": "no baseline variants, literal laws or ablations are flown",
     "R1": "no ablations are flown (its verdict row is empty of data)",
-    "eps": "no boundary-layer sweep (Lyapunov bound, chattering)",
-    "ROC": "an 8 x 12 step map at azimuth 0 for pid and fl-pd, no bisection, no initial-condition map",
+    "eps": "no boundary-layer sweep (Lyapunov bound, chattering) and no eps step maps (near-global stability)",
+    "ROC": "an 8 x 12 step map at azimuth 0 for pid and fl-pd only, no bisection, no initial-condition map",
 }
 
 SMALL_STEP = 0.5  # m (fig. 4)
@@ -232,7 +232,8 @@ FIGURES = (
         "fig5",
         "Fig. 5: large position steps (5 m), FL+PD vs PID",
         "As fig. 4 with 5 m steps (C2 scores the RMSE). A cross marks where a run diverged (the simulator "
-        "stops a vehicle that leaves the divergence bounds, e.g. tilt > 85 deg).",
+        "stops a vehicle that leaves the divergence bounds, e.g. tilt > 85 deg), a dotted stub follows it and "
+        "the panel's legend gives the divergence time.",
         PAIR,
     ),
     FigureSpec(

@@ -80,8 +80,27 @@ def figure_lines(experiment_name: str, data_dir: str | Path) -> Lines:
                 if ok.size:
                     k = int(ok[-1])
                     out[f"{ctrl} [{act}] diverged"] = (line[0][k : k + 1], line[1][k : k + 1])
+                    if meta["plot"] != "xy":  # the run stopped: a dotted stub at its last value to the end
+                        end = float(meta.get("duration") or r.t[-1])
+                        out[f"{ctrl} [{act}] after divergence"] = (np.array([line[0][k], end]),
+                                                                    np.array([line[1][k], line[1][k]]))
         if ref_line is not None:
             out[f"reference [{act}]"] = ref_line
+    return out
+
+
+def divergence_times(experiment_name: str, data_dir: str | Path) -> dict[str, float]:
+    """``"<controller> [<actuators>]"`` -> divergence time (s) of each saved run that diverged."""
+    data_dir = Path(data_dir)
+    meta = load_meta(experiment_name, data_dir)
+    out = {}
+    for act in D.ACTUATORS:
+        for ctrl in meta.get("controllers", ()):
+            path = data_dir / experiment_name / f"{ctrl}__{act}.npz"
+            if meta["plot"] != "sweep" and path.exists():
+                r = SimResult.load(path)
+                if r.diverged[0]:
+                    out[f"{ctrl} [{act}]"] = float(r.t_diverged[0])
     return out
 
 
@@ -116,9 +135,14 @@ ACTUATOR_TITLES = {"ideal": "ideal actuators", "rotors": "rotor model"}
 LEGEND_COLUMNS = 10
 
 
-def _markers(ax, lines: Lines, controllers, suffix: str) -> set[str]:
-    """Draw the 'diverged' / 'largest survived' markers of each controller; returns kinds drawn."""
+AFTER_DIVERGENCE = {"linestyle": (0, (1, 2)), "linewidth": 1.6}  # dotted: the vehicle was stopped here
+
+
+def _markers(ax, lines: Lines, controllers, suffix: str, t_div: dict[str, float] | None = None) -> set[str]:
+    """Draw the 'diverged' / 'largest survived' markers of each controller, the dotted stub after
+    a divergence, and a legend in the panel naming each divergence time; returns kinds drawn."""
     drawn = set()
+    diverged = []
     for ctrl in controllers:
         for what, style in MARKERS.items():
             key = f"{ctrl}{suffix} {what}"
@@ -126,6 +150,16 @@ def _markers(ax, lines: Lines, controllers, suffix: str) -> set[str]:
                 (ln,) = ax.plot(*lines[key], color=controller_color(ctrl), label=f"_{key}", **style)
                 ln.set_gid(key)
                 drawn.add(what)
+                if what == "diverged" and f"{ctrl}{suffix}" in (t_div or {}):
+                    diverged.append((ln, f"{ctrl} diverged at t = {t_div[ctrl + suffix]:.2f} s"))
+        key = f"{ctrl}{suffix} after divergence"
+        if key in lines:
+            (ln,) = ax.plot(*lines[key], color=controller_color(ctrl), label=f"_{key}", **AFTER_DIVERGENCE)
+            ln.set_gid(key)
+            drawn.add("after divergence")
+    if diverged:
+        ax.legend([h for h, _ in diverged], [t for _, t in diverged], loc="best", fontsize="x-small",
+                  framealpha=0.85, handlelength=1.0)
     return drawn
 
 
@@ -142,6 +176,9 @@ def _legend(fig: Figure, axes, markers: set[str] = frozenset()) -> None:
         if what in markers:
             handles[what] = Line2D([], [], color="0.3", **style)
             labels.append(what)
+    if "after divergence" in markers:
+        handles["stopped (after its divergence)"] = Line2D([], [], color="0.3", **AFTER_DIVERGENCE)
+        labels.append("stopped (after its divergence)")
     fig.legend(
         [handles[k] for k in labels],
         labels,
@@ -167,6 +204,7 @@ def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: s
     for r, name in enumerate(experiments):
         meta = load_meta(name, data_dir)
         lines = figure_lines(name, data_dir)
+        t_div = divergence_times(name, data_dir)
         xlabel, ylabel = AXIS_LABELS[meta["plot"]]
         for c, act in enumerate(D.ACTUATORS):
             suffix = f" [{act}]"
@@ -186,7 +224,7 @@ def draw_experiments(spec: D.FigureSpec, experiments: Sequence[str], data_dir: s
                 title=f"{meta['case']} ({ACTUATOR_TITLES.get(act, act)})",
                 gid_suffix=suffix,
             )
-            drawn |= _markers(ax, lines, list(series), suffix)
+            drawn |= _markers(ax, lines, list(series), suffix, t_div)
             if meta["plot"] == "xy":
                 ax.set_aspect("equal", adjustable="datalim")
             if spec.group == "ablation":

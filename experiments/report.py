@@ -255,7 +255,10 @@ def _figures_section(figs: Sequence[FigureOut], out_dir: Path) -> list[str]:
         (
             "Drawn from the saved series in `data/` (`experiments.figures.figure_lines`). Reference dashed black; "
             "one colour per controller in every figure; left column ideal actuators (the paper's), right column "
-            "the rotor model (allocation, rotor-speed saturation, 20 ms motor lag)."
+            "the rotor model (allocation, rotor-speed saturation, 20 ms motor lag). Where a run diverged: a cross "
+            "in its colour at its last logged point, a dotted stub at that value to the end of the run (the "
+            "simulator stopped the vehicle there; the stub is not a measured error), and a legend inside the "
+            "panel that says when (\"pid-ff diverged at t = 1.23 s\")."
         ),
         "",
     ]
@@ -299,7 +302,9 @@ def _sweep_section(table: pd.DataFrame, sweep: D.Sweep) -> list[str]:
             f"Steps along x of {sweep.base:g} m x {sweep.ratio:g}^k up to {sweep.max_size:g} m, then "
             f"{sweep.bisect_rounds} round(s) of {sweep.bisect_points} evenly spaced sizes between the last survived "
             f"and the first failed size. Survive = not diverged and |error| < {sweep.tolerance * 100:g} cm at "
-            f"{sweep.duration:g} s. Every point is a row of `metrics.csv` (group `sweep`)."
+            f"{sweep.duration:g} s. Every point is a row of `metrics.csv` (group `sweep`). The sweep is a "
+            "one-column step map of `quadlaw.roc` (elevation 0, azimuth 0) refined by the same bisection as the "
+            "maps below (`quadlaw.roc.bisect_edges`, the first edge from the small end only): one implementation."
         ),
         "",
         markdown_table(rows),

@@ -103,7 +103,7 @@ def draw_grid(maps: list[roc.RocMap], row_of, col_of, title_of, suptitle: str, c
     color_of = color_of or (lambda m: controller_color(m.controller))
     prow = list(dict.fromkeys(row_of(m) for m in maps))
     pcol = list(dict.fromkeys(col_of(m) for m in maps))
-    fig, axes = plt.subplots(len(prow), len(pcol), figsize=(4.4 * len(pcol), 2.9 * len(prow) + 0.9), squeeze=False,
+    fig, axes = plt.subplots(len(prow), len(pcol), figsize=(max(4.4 * len(pcol), 9.0), 2.9 * len(prow) + 0.9), squeeze=False,
                              constrained_layout=True)
     cmap = ListedColormap([DIVERGED, BOUNDED, SURVIVED])
     for m in maps:

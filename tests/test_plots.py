@@ -54,6 +54,11 @@ def test_plot_marks_the_divergence_and_overlays_into_given_axes(batch):
     vlines = [ln for ln in fig.axes[0].get_lines() if np.ptp(ln.get_xdata()) == 0]
     assert vlines and vlines[0].get_xdata()[0] == pytest.approx(batch.t_diverged[1])
     assert "diverged at t = " in fig.get_suptitle()
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert f"diverged at t = {batch.t_diverged[1]:.2f} s" in legend
+    crosses = [ln for ln in fig.axes[0].get_lines() if ln.get_marker() == "x"]
+    x = batch.state[1, :, 0]
+    assert crosses and crosses[0].get_ydata()[0] == x[np.flatnonzero(np.isfinite(x))[-1]]
     again = batch.plot(("position", "thrust"), vehicle=0, ax=fig.axes)
     assert again is fig and len(fig.axes) == 4
     single = batch.plot("thrust", ax=fig.axes[3])

@@ -10,7 +10,8 @@ backend). A result's panels, row by row (``signals``):
 * ``thrust``: total thrust T (N) applied, and commanded (dotted) where it differs (rotors);
 * ``torque``: body moments tau_phi, tau_theta, tau_psi (N m), the same way.
 
-A vehicle that diverged gets a dotted vertical line at its divergence time.
+A vehicle that diverged gets a cross on its last point in every panel and a dotted vertical line
+at its divergence time, with a legend entry "diverged at t = ... s".
 """
 
 from __future__ import annotations
@@ -152,8 +153,15 @@ def _draw(
             if extra is not None:  # commanded: dotted, grey for one result, the result's colour in a comparison
                 ax.plot(t, extra, color=COMMANDED_COLOR if single else color, linestyle=COMMANDED_LINESTYLE,
                         linewidth=1.1, label="commanded" if single else "_commanded")
-            if np.isfinite(td):
-                ax.axvline(td, color="#d62728" if single else color, linestyle=":", linewidth=1.0)
+            if np.isfinite(td):  # where it stopped: a cross on its last point, a dotted line at the time
+                mark = "#d62728" if single else color
+                first = k == 1  # one legend entry per result
+                ax.axvline(td, color=mark, linestyle=":", linewidth=1.2,
+                           label=f"{'' if single else label + ' '}diverged at t = {td:.2f} s" if first else "_diverged")
+                ok = np.flatnonzero(np.isfinite(y))
+                if ok.size:
+                    ax.plot(t[ok[-1]], y[ok[-1]], linestyle="none", marker="x", markersize=8, markeredgewidth=2,
+                            color=mark, label="_diverged")
             ax.set_ylabel(f"{name} ({unit})", fontsize="small")
             ax.tick_params(labelsize="small")
             ax.grid(True, alpha=0.3)

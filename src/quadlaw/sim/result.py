@@ -211,7 +211,7 @@ class SimResult:
     (scalar first) and body_rate : (N, S, 3) w_B rad/s on the SO(3) plant (else None; ``state``
     holds the Euler view there); attitude_cmd : (N, S, 3)
     [phi_c, theta_c, psi_c] rad; limit_flags : (N, S) int (bits: 1 vertical, 2 tilt,
-    4 thrust); reference : (S, 4, 5) shared or (N, S, 4, 5) per vehicle; final_state : (N, 12);
+    4 thrust, 8 angle clamp of the small-angle cascade on the commanded roll/pitch); reference : (S, 4, 5) shared or (N, S, 4, 5) per vehicle; final_state : (N, 12);
     status : (N,) object array of :class:`Status` (compares equal to ``"ok"``/``"diverged"``);
     message : list of N strings; t_diverged : (N,) s (NaN if not); metrics : dict of (N,)
     arrays (see METRIC_NAMES); config : what was run; reason : (N,) int64 :class:`Reason`
