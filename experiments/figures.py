@@ -151,7 +151,7 @@ def _markers(ax, lines: Lines, controllers, suffix: str, t_div: dict[str, float]
                 ln.set_gid(key)
                 drawn.add(what)
                 if what == "diverged" and f"{ctrl}{suffix}" in (t_div or {}):
-                    diverged.append((ln, f"{ctrl} diverged at t = {t_div[ctrl + suffix]:.2f} s"))
+                    diverged.append((ln, f"{ctrl} diverged at t = {t_div[ctrl + suffix]:.3g} s"))
         key = f"{ctrl}{suffix} after divergence"
         if key in lines:
             (ln,) = ax.plot(*lines[key], color=controller_color(ctrl), label=f"_{key}", **AFTER_DIVERGENCE)

@@ -55,7 +55,7 @@ def test_plot_marks_the_divergence_and_overlays_into_given_axes(batch):
     assert vlines and vlines[0].get_xdata()[0] == pytest.approx(batch.t_diverged[1])
     assert "diverged at t = " in fig.get_suptitle()
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert f"diverged at t = {batch.t_diverged[1]:.2f} s" in legend
+    assert f"diverged at t = {batch.t_diverged[1]:.3g} s" in legend
     crosses = [ln for ln in fig.axes[0].get_lines() if ln.get_marker() == "x"]
     x = batch.state[1, :, 0]
     assert crosses and crosses[0].get_ydata()[0] == x[np.flatnonzero(np.isfinite(x))[-1]]

@@ -157,7 +157,7 @@ def _draw(
                 mark = "#d62728" if single else color
                 first = k == 1  # one legend entry per result
                 ax.axvline(td, color=mark, linestyle=":", linewidth=1.2,
-                           label=f"{'' if single else label + ' '}diverged at t = {td:.2f} s" if first else "_diverged")
+                           label=f"{'' if single else label + ' '}diverged at t = {td:.3g} s" if first else "_diverged")
                 ok = np.flatnonzero(np.isfinite(y))
                 if ok.size:
                     ax.plot(t[ok[-1]], y[ok[-1]], linestyle="none", marker="x", markersize=8, markeredgewidth=2,
