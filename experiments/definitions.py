@@ -272,6 +272,27 @@ FIGURES = (
         "As fig. 6." + _SUPP,
     ),
     FigureSpec(
+        "fig6_on_reference",
+        "fig6-onref",
+        "Fig. 6 started on the reference (C4's second reading), FL+PD vs PID",
+        "The cases of fig. 6 flown again from the reference's own state at t = 0 (position, velocity and the "
+        "attitude of its acceleration, `quadlaw.control.state_on_reference`), so no catch-up from rest: what is "
+        "left is each law's tracking error on the trajectory. Look at the 1 g sinusoid (pid lags and loses "
+        "amplitude) and the 0.9 g circle (pid's 30 deg clamp cannot give the 42 deg tilt it needs, so pid leaves the "
+        "circle from the first second); fl-pd stays on the reference line in every scored case. The 1 g circle is "
+        "the limit case (not scored).",
+        PAIR,
+    ),
+    FigureSpec(
+        "fig7_on_reference",
+        "fig7-onref",
+        "Fig. 7 started on the reference (C5's second reading), backstepping vs PID",
+        "z against t under z'' += sin(x), started on the 2 m, 0.1 Hz sinusoid in x. Look at the steady "
+        "amplitude of z: both stay bounded from the first period on (pid about +-0.15 m, backstepping about "
+        "+-0.085 m); C5 scores the growth and the RMS error over the last 5 s.",
+        ("pid", "fl-backstepping"),
+    ),
+    FigureSpec(
         "fig7_disturbance_pid_vs_backstepping",
         "fig7",
         "Fig. 7: z'' += sin(x), backstepping vs PID",

@@ -108,7 +108,18 @@ def near_global_verdict(maps) -> dict:
         if small.fraction_diverged == 0.0 and small.fraction_survived >= NEAR_GLOBAL:
             held.append(law)
     verdict = "supported" if len(held) == len(by_law) else "mixed" if held else "not supported"
-    return {"verdict": verdict, "near-global at the smallest eps": ", ".join(held) or "none", **numbers}
+    return {"verdict": verdict, "near-global at the smallest eps": ", ".join(held) or "neither law", **numbers}
+
+
+def _trend(maps) -> str:
+    """Per law: the surviving fraction from its smallest to its largest eps, in words."""
+    parts = []
+    for law in EPS_MAP:
+        ms = [m for m in maps if m.controller.split(" eps=")[0] == law]
+        if ms:
+            parts.append(f"{law} " + " -> ".join(f"{m.fraction_survived:.0%}" for m in ms)
+                         + f" survive from eps = {ms[0].controller.split('=')[1]} to {ms[-1].controller.split('=')[1]}")
+    return "; ".join(parts)
 
 
 def section(rows: list[dict], maps=(), png=None, out_dir=None) -> list[str]:
@@ -168,5 +179,5 @@ def section(rows: list[dict], maps=(), png=None, out_dir=None) -> list[str]:
         if png is not None:
             out += [f"![Step maps against eps]({png.relative_to(out_dir).as_posix()})", "",
                     "Look at how the light (survived) region changes from the smallest eps (left) to the largest "
-                    "(right), per law (rows).", ""]
+                    "(right), per law (rows): " + _trend(maps) + ".", ""]
     return out
