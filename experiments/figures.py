@@ -9,6 +9,7 @@ functions plot exactly those arrays (tests compare them with the Line2D data). L
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -133,6 +134,7 @@ MARKERS = {
 }
 ACTUATOR_TITLES = {"ideal": "ideal actuators", "rotors": "rotor model"}
 LEGEND_COLUMNS = 10
+LEGEND_ENTRY_WIDTH = 1.6  # inches a legend entry needs at fontsize small (the longest labels)
 
 
 AFTER_DIVERGENCE = {"linestyle": (0, (1, 2)), "linewidth": 1.6}  # dotted: the vehicle was stopped here
@@ -179,15 +181,32 @@ def _legend(fig: Figure, axes, markers: set[str] = frozenset()) -> None:
     if "after divergence" in markers:
         handles["stopped (after its divergence)"] = Line2D([], [], color="0.3", **AFTER_DIVERGENCE)
         labels.append("stopped (after its divergence)")
+    ncols = max(1, min(LEGEND_COLUMNS, len(labels), int(fig.get_figwidth() / LEGEND_ENTRY_WIDTH)))
+    _room_below(fig, math.ceil(len(labels) / ncols))
     fig.legend(
         [handles[k] for k in labels],
         labels,
         loc="lower center",
         bbox_to_anchor=(0.5, 0.0),
-        ncols=min(LEGEND_COLUMNS, len(labels)),
+        ncols=ncols,
         fontsize="small",
         frameon=False,
     )
+
+
+def _room_below(fig: Figure, legend_rows: int) -> None:
+    """Grow the figure at the bottom until the x labels and ``legend_rows`` rows of legend fit
+    under the panels (the panels keep their size; the title stays 0.1 inch below the top)."""
+    h = fig.get_figheight()
+    below, above = fig.subplotpars.bottom * h, (1.0 - fig.subplotpars.top) * h
+    need = 0.5 + 0.22 * legend_rows  # inches: tick labels and x label, then the legend
+    if need <= below:
+        return
+    new_h = h + need - below
+    fig.set_figheight(new_h)
+    fig.subplots_adjust(bottom=need / new_h, top=1.0 - above / new_h)
+    if fig.get_suptitle():
+        _suptitle(fig, fig.get_suptitle())
 
 
 def _suptitle(fig: Figure, title: str) -> None:
