@@ -141,7 +141,10 @@ SURVIVED, BOUNDED, DIVERGED = "#e8f1e4", "#d9a441", "#3b3b3b"
 def _edge_range(m: roc.RocMap) -> str:
     """min .. max of the row value of the crossings bisected along the row axis."""
     e = m.edges.along(roc.ROW)
-    return f"{e.points[:, 0].min():.3g} .. {e.points[:, 0].max():.3g}" if len(e.axis) else "no edge"
+    if not len(e.axis):
+        return "no edge"
+    name, _, unit = m.row_label.partition(" (")
+    return f"{name} {e.points[:, 0].min():.3g} .. {e.points[:, 0].max():.3g} {unit.rstrip(')')}"
 
 
 def section(maps: list[roc.RocMap], png: Path | None, out_dir: Path, svg: Path | None = None) -> list[str]:
@@ -155,7 +158,7 @@ def section(maps: list[roc.RocMap], png: Path | None, out_dir: Path, svg: Path |
             "diverged": f"{m.fraction_diverged:.0%}",
             "bisected crossings (rows / cols)": f"{int(np.sum(m.edges.axis == roc.ROW))} / "
                                                 f"{int(np.sum(m.edges.axis == roc.COL))}",
-            f"row-axis edge, min .. max ({m.row_label})": _edge_range(m),
+            "bisected edge along the row axis, min .. max": _edge_range(m),
         })
     refined = any(len(m.edges.axis) for m in maps)
     out = [
