@@ -71,8 +71,8 @@ QUICK_CANNOT_JUDGE = {
     "C7": "a 4 s wind run (no last-5 s window) and a 6 s mismatch step",
     "sensitivity": "no baseline variants, literal laws or ablations are flown",
     "R1": "no ablations are flown (its verdict row is empty of data)",
-    "eps": "no boundary-layer sweep (Lyapunov bound, chattering)",
-    "ROC": "an 8 x 12 step map at azimuth 0 for pid and fl-pd, no bisection, no initial-condition map",
+    "eps": "no boundary-layer sweep (Lyapunov bound, chattering) and no eps step maps (near-global stability)",
+    "ROC": "an 8 x 12 step map at azimuth 0 for pid and fl-pd only, no bisection, no initial-condition map",
 }
 
 SMALL_STEP = 0.5  # m (fig. 4)
@@ -148,6 +148,24 @@ class Experiment:
     mass_factor: float = 1.0
     inertia_factor: float = 1.0
     period: float | None = None
+    start: str = "rest"
+
+    def __post_init__(self) -> None:
+        if self.start not in STARTS:
+            raise ValueError(f"start must be one of {', '.join(STARTS)}, got {self.start!r}")
+
+
+STARTS = ("rest", "on reference")
+ON_REFERENCE_SUFFIX = "_onref"  # the experiment name of a start on the reference
+
+
+def on_reference(exps: list[Experiment], controllers: tuple[str, ...]) -> list[Experiment]:
+    """The same experiments started on the reference (group ``<group>-onref``, name suffixed)."""
+    return [
+        dataclasses.replace(e, name=e.name + ON_REFERENCE_SUFFIX, group=e.group + "-onref", start="on reference",
+                            case=e.case + ", start on the reference", controllers=controllers)
+        for e in exps
+    ]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -214,7 +232,8 @@ FIGURES = (
         "fig5",
         "Fig. 5: large position steps (5 m), FL+PD vs PID",
         "As fig. 4 with 5 m steps (C2 scores the RMSE). A cross marks where a run diverged (the simulator "
-        "stops a vehicle that leaves the divergence bounds, e.g. tilt > 85 deg).",
+        "stops a vehicle that leaves the divergence bounds, e.g. tilt > 85 deg), a dotted stub follows it and "
+        "the panel's legend gives the divergence time.",
         PAIR,
     ),
     FigureSpec(
@@ -251,6 +270,27 @@ FIGURES = (
         "fig6",
         "Fig. 6 (supplementary): tracking, every controller",
         "As fig. 6." + _SUPP,
+    ),
+    FigureSpec(
+        "fig6_on_reference",
+        "fig6-onref",
+        "Fig. 6 started on the reference (C4's second reading), FL+PD vs PID",
+        "The cases of fig. 6 flown again from the reference's own state at t = 0 (position, velocity and the "
+        "attitude of its acceleration, `quadlaw.control.state_on_reference`), so no catch-up from rest: what is "
+        "left is each law's tracking error on the trajectory. Look at the 1 g sinusoid (pid lags and loses "
+        "amplitude) and the 0.9 g circle (pid's 30 deg clamp cannot give the 42 deg tilt it needs, so pid leaves the "
+        "circle from the first second); fl-pd stays on the reference line in every scored case. The 1 g circle is "
+        "the limit case (not scored).",
+        PAIR,
+    ),
+    FigureSpec(
+        "fig7_on_reference",
+        "fig7-onref",
+        "Fig. 7 started on the reference (C5's second reading), backstepping vs PID",
+        "z against t under z'' += sin(x), started on the 2 m, 0.1 Hz sinusoid in x. Look at the steady "
+        "amplitude of z: both stay bounded from the first period on (pid about +-0.15 m, backstepping about "
+        "+-0.085 m); C5 scores the growth and the RMS error over the last 5 s.",
+        ("pid", "fl-backstepping"),
     ),
     FigureSpec(
         "fig7_disturbance_pid_vs_backstepping",
@@ -450,7 +490,10 @@ def paper_experiments(quick: bool = False) -> list[Experiment]:
     out += _steps("fig4", SMALL_STEP, pair if quick else every_v, step_t, "small", directions)
     out += _steps("fig5", LARGE_STEP, pair if quick else every_v, step_t, "large", directions)
     out += _fig6(pair if quick else every_v, track_t, fig6_keys)
+    out += on_reference(_fig6(pair, track_t, fig6_keys), pair)  # C4's second reading
     out += _disturbed("fig7", ("pid", "fl-backstepping", *literal_bs, *variants), dist_t, not quick)
+    out += on_reference([e for e in _disturbed("fig7", (), dist_t, False) if e.name == FIG7_MAIN],
+                        ("pid", "fl-backstepping"))  # C5's second reading
     out += _disturbed("fig8", ("fl-backstepping", *literal_bs, "fl-smc", "fl-smc-eq"), dist_t, not quick)
     out.append(
         Experiment(

@@ -107,12 +107,18 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
                               '{"name": "epsilon", "group": "epsilon", "plot": "epsilon"}')
         with shown.phase("convergence regions", unit="controllers") as ph:
             maps = ROC.run_maps(data_dir, quick, progress=ph, tiny=tiny)
+        eps_maps = []
+        if not quick:
+            with shown.phase("epsilon step maps", unit="maps") as ph:
+                eps_maps = EPS.roc_maps()
+                ROC.write_maps(eps_maps, data_dir / "epsilon_roc")
+                ph.advance(detail=", ".join(f"{m.controller} {m.fraction_survived:.0%}" for m in eps_maps))
         table = metrics_frame(rows)
         metrics_path = write_metrics(table, out_dir / "metrics.csv")
         table = read_metrics(metrics_path)  # the claims see exactly what the file says
 
         figures: list[FigureOut] = []
-        with shown.phase("figures", total=len(D.FIGURES) + 1, unit="figures") as ph:
+        with shown.phase("figures", total=len(D.FIGURES) + 1 + bool(eps_maps), unit="figures") as ph:
             for spec in D.FIGURES:
                 if spec.group == "sweep":
                     names = [sweep.name]
@@ -130,6 +136,10 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
                 ph.advance(detail=png.name)
             roc_png, roc_svg = save_figure(ROC.draw(maps), out_dir / "roc_maps")
             ph.advance(detail=roc_png.name)
+            eps_png = None
+            if eps_maps:
+                eps_png, _ = save_figure(EPS.draw_maps(eps_maps), out_dir / "epsilon_roc_maps")
+                ph.advance(detail=eps_png.name)
         with shown.phase("reports", total=2, unit="files") as ph:
             ideal = C.evaluate_all(table, "ideal")
             rotors = C.evaluate_all(table, "rotors")
@@ -139,7 +149,7 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
             elapsed = time.perf_counter() - t0
             text = build_report(
                 out_dir, table, ideal, rotors, figures, prepared, sweep, quick, elapsed, notes, sens,
-                analyses, ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows),
+                analyses, ROC.section(maps, roc_png, out_dir, roc_svg) + EPS.section(eps_rows, eps_maps, eps_png, out_dir),
             )
             report = write_text_atomic(out_dir / "REPORT.md", text)
             ph.advance(detail=report.name)
