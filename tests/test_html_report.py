@@ -177,3 +177,20 @@ def test_page_in_a_headless_browser(page):
         assert errors == [], errors
     finally:
         driver.quit()
+
+
+def test_a_page_over_the_size_limit_is_rebuilt_with_fewer_points(groups, tmp_path, monkeypatch):
+    import quadlaw.report.html as H
+
+    full = write_html_report(tmp_path / "full.html", groups)
+    size = full.stat().st_size
+    from plotly.offline import get_plotlyjs
+
+    plotly_js = len(get_plotlyjs().encode())
+    limit = plotly_js + (size - plotly_js) // 2  # half the page's data must go
+    monkeypatch.setattr(H, "MAX_PAGE_BYTES", limit)
+    small = write_html_report(tmp_path / "small.html", groups)
+    assert small.stat().st_size <= limit < size
+    points = [int(re.search(r"at most (\d+) points per trace", p.read_text()).group(1)) for p in (full, small)]
+    assert H.MIN_SHRUNK_POINTS <= points[1] < points[0]
+    assert set(_figures(small.read_text())) == set(_figures(full.read_text()))  # every figure still there

@@ -12,7 +12,9 @@ a network: plotly.js is embedded once, each figure is JSON in the page. It shows
 
 Every trace has at most ``max_points`` points (evenly strided, so a fast oscillation can
 alias: the PNG figures and ``data/`` keep the full series); with many traces, fewer, so that
-the page stays small (``point_budget`` points in all, but never fewer than 500 per trace).
+the page stays small (``point_budget`` points in all, but never fewer than 400 per trace).
+A page that would still exceed 19 MB is rebuilt with proportionally fewer points per trace
+(at least 100) and fewer slider steps, so it stays under 20 MB.
 
 The command line writes it for ``quadlaw run`` and ``quadlaw paper``; any other command can
 call :func:`write_html_report` with its own results and tables.
@@ -45,6 +47,8 @@ __all__ = ["load_results", "write_html_report"]
 MAX_POINTS = 2000
 POINT_BUDGET = 800_000
 MIN_POINTS = 400
+MAX_PAGE_BYTES = 19_000_000  # a page over this is rebuilt with fewer points (the limit is 20 MB)
+MIN_SHRUNK_POINTS = 100
 FRAMES = 120
 FRAME_BUDGET = 15_000  # flights x slider steps per page; more flights get fewer steps (>= 60)
 MAX_VEHICLES = 10  # per result; a larger batch shows its first ten
@@ -427,46 +431,58 @@ def write_html_report(
     n_flights = sum(len(f) for f in flights.values())
     steps = frames if n_flights * frames <= FRAME_BUDGET else max(min(60, frames), FRAME_BUDGET // n_flights)
 
-    parts: list[str] = []
-    scripts: list[str] = []
-    parts.append(f"<h1>{html.escape(title)}</h1>")
-    parts.append(
-        f'<p class="meta">{n_flights} flight(s) in {len(groups)} group(s); at most {points} points per trace; '
-        f"quadlaw {html.escape(version('quadlaw'))}, plotly.js embedded (works offline).</p>"
-    )
-    if intro:
-        parts.append(f"<p>{html.escape(intro)}</p>")
-    if notes:
-        parts.append('<ul class="notes">' + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
-    for name, table in tables.items():
-        parts.append(_table_html(name, table))
-    plots = 0
-    if groups:
-        names = list(groups)
-        parts.append("<h2>Flight in 3-D</h2>")
-        if len(names) > 1:
-            opts = "".join(f'<option value="fl-{k}">{html.escape(g)}</option>' for k, g in enumerate(names))
-            parts.append(f'<p><label for="flight-group">flights of</label><select id="flight-group">{opts}</select></p>')
-        parts.append('<div id="flight" class="plot" data-first="fl-0"></div>')
-        plots += 1
-        for k, g in enumerate(names):
-            scripts.append(f'<script type="application/json" id="fl-{k}">{_json(_flight_figure(flights[g], points, steps))}</script>')
-        parts.append("<h2>Signals</h2>")
-        for k, g in enumerate(names):
-            parts.append(f"<h3>{html.escape(g)}</h3>")
-            parts.append(f'<div class="plot signals" id="sig-{k}" data-figure="sg-{k}"></div>')
-            scripts.append(f'<script type="application/json" id="sg-{k}">{_json(_signal_figure(flights[g], points))}</script>')
+    def build(points: int, steps: int) -> str:
+        parts: list[str] = []
+        scripts: list[str] = []
+        parts.append(f"<h1>{html.escape(title)}</h1>")
+        parts.append(
+            f'<p class="meta">{n_flights} flight(s) in {len(groups)} group(s); at most {points} points per trace; '
+            f"quadlaw {html.escape(version('quadlaw'))}, plotly.js embedded (works offline).</p>"
+        )
+        if intro:
+            parts.append(f"<p>{html.escape(intro)}</p>")
+        if notes:
+            parts.append('<ul class="notes">' + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+        for name, table in tables.items():
+            parts.append(_table_html(name, table))
+        plots = 0
+        if groups:
+            names = list(groups)
+            parts.append("<h2>Flight in 3-D</h2>")
+            if len(names) > 1:
+                opts = "".join(f'<option value="fl-{k}">{html.escape(g)}</option>' for k, g in enumerate(names))
+                parts.append(f'<p><label for="flight-group">flights of</label><select id="flight-group">{opts}</select></p>')
+            parts.append('<div id="flight" class="plot" data-first="fl-0"></div>')
             plots += 1
-    import plotly.io as pio
+            for k, g in enumerate(names):
+                scripts.append(f'<script type="application/json" id="fl-{k}">{_json(_flight_figure(flights[g], points, steps))}</script>')
+            parts.append("<h2>Signals</h2>")
+            for k, g in enumerate(names):
+                parts.append(f"<h3>{html.escape(g)}</h3>")
+                parts.append(f'<div class="plot signals" id="sig-{k}" data-figure="sg-{k}"></div>')
+                scripts.append(f'<script type="application/json" id="sg-{k}">{_json(_signal_figure(flights[g], points))}</script>')
+                plots += 1
+        import plotly.io as pio
 
-    scripts.append(f'<script type="application/json" id="plotly-template">{_json(pio.templates["plotly_white"].to_plotly_json())}</script>')
-    js = _JS % {"plots": plots, "groups": json.dumps(list(groups))}
-    page = "\n".join([
-        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>{html.escape(title)}</title>",
-        '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<style>{_CSS}</style>",
-        f"<script>{get_plotlyjs()}</script>",
-        "</head><body>", *parts, *scripts, f"<script>{js}</script>", "</body></html>",
-    ])
+        scripts.append(f'<script type="application/json" id="plotly-template">{_json(pio.templates["plotly_white"].to_plotly_json())}</script>')
+        js = _JS % {"plots": plots, "groups": json.dumps(list(groups))}
+        page = "\n".join([
+            "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+            f"<title>{html.escape(title)}</title>",
+            '<meta name="viewport" content="width=device-width, initial-scale=1">',
+            f"<style>{_CSS}</style>",
+            f"<script>{get_plotlyjs()}</script>",
+            "</head><body>", *parts, *scripts, f"<script>{js}</script>", "</body></html>",
+        ])
+        return page
+
+    page = build(points, steps)
+    for _ in range(4):  # over the size limit: fewer points per trace and slider steps, pro rata
+        size = len(page.encode())
+        if size <= MAX_PAGE_BYTES or points <= MIN_SHRUNK_POINTS:
+            break
+        fixed = len(get_plotlyjs().encode()) + 200_000  # plotly.js, the tables and the page's script
+        ratio = 0.95 * (MAX_PAGE_BYTES - fixed) / max(size - fixed, 1)
+        points, steps = max(MIN_SHRUNK_POINTS, int(points * ratio)), max(30, int(steps * ratio))
+        page = build(points, steps)
     return write_text_atomic(path, page)
