@@ -167,6 +167,15 @@ def _measure(
 
 
 @njit_internal
+def _any_positive(v: np.ndarray) -> bool:
+    """Whether any entry of v is > 0 (a literal False then a bool would compile a callee twice)."""
+    for c in range(v.shape[0]):
+        if v[c] > 0.0:
+            return True
+    return False
+
+
+@njit_internal
 def _position_error(y: np.ndarray, ref: np.ndarray, j: int) -> float:
     """|e|^2 of the position against reference row j (rows: (4, 5) samples)."""
     ex, ey, ez = y[0] - ref[j, 0, 0], y[1] - ref[j, 1, 0], y[2] - ref[j, 2, 0]
@@ -261,10 +270,7 @@ def _run_vehicle(
     sat = sat_flags[i]
     if plant is not None:
         _load_row(zs, plant[0], i)
-    has_noise = False
-    for c in range(12):
-        if noise_std[c] > 0.0:
-            has_noise = True
+    has_noise = _any_positive(noise_std)  # a bool, never a literal: one _measure
     if dist is not None:
         kinds, offsets, dprm = dist
         _load_row(dp, dprm, i if dprm.shape[0] > 1 else 0)

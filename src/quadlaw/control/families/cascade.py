@@ -102,7 +102,7 @@ def _position_chain(
     yaw: (cos, sin) of the commanded yaw r[3, 0].
     """
     law = int(gains[G_POS_LAW])
-    k = G_CHAN
+    k = int(G_CHAN)  # an int64: a bare constant would type as a literal and compile outer_law twice
     ux = outer_law(law, gains, k, s[0] - r[0, 0], s[6] - r[0, 1], r[0, 2]) - gains[G_KI] * cstate[C_INT]
     k += CHAN_SIZE
     uy = outer_law(law, gains, k, s[1] - r[1, 0], s[7] - r[1, 1], r[1, 2]) - gains[G_KI + 1] * cstate[C_INT + 1]
@@ -157,7 +157,7 @@ def attitude_reference_derivatives(
             cstate[C_FILT], cstate[C_FILT + 1] = phi_c, 0.0
             cstate[C_FILT + 2], cstate[C_FILT + 3] = theta_c, 0.0
             cstate[C_INIT] = 1.0
-        p0, v0 = _filter_update(cstate, C_FILT, phi_c, wn, dt)
+        p0, v0 = _filter_update(cstate, int(C_FILT), phi_c, wn, dt)  # int(): one specialization, as above
         p1, v1 = _filter_update(cstate, C_FILT + 2, theta_c, wn, dt)
         return v0, wn * wn * (phi_c - p0) - 2.0 * wn * v0, v1, wn * wn * (theta_c - p1) - 2.0 * wn * v1
     if mode != DERIV_FLAT and mode != DERIV_CLOSED_LOOP:
