@@ -8,6 +8,7 @@ keywords are errors that list what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
@@ -27,6 +28,11 @@ class Entry(Generic[T]):
 
     def parameters(self) -> dict[str, Any]:
         """Keyword parameters of the factory with their defaults (``inspect.Parameter.empty`` if required)."""
+        return dict(self._parameters)
+
+    @functools.cached_property
+    def _parameters(self) -> dict[str, Any]:
+        # inspect.signature costs about 0.1 ms, on every simulate() that names its parts
         sig = inspect.signature(self.factory)
         return {
             p.name: p.default
@@ -66,7 +72,7 @@ class Registry(Generic[T]):
     def create(self, name: str, **kwargs: Any) -> T:
         """Build the part ``name`` with ``kwargs``; unknown keywords are errors."""
         entry = self.entry(name)
-        allowed = entry.parameters()
+        allowed = entry._parameters
         unknown = sorted(set(kwargs) - set(allowed))
         if unknown:
             raise ParameterError(

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import resource
+import time
 from typing import TYPE_CHECKING
 
 from ..control.layout import AUX_SIZE, C_SIZE
@@ -87,7 +88,8 @@ def memory_limit() -> tuple[int | None, str]:
     """(bytes a run may plan to allocate, where that comes from); None when nothing is known.
 
     ``$QUADLAW_MEMORY_LIMIT`` (bytes, or with a K/M/G suffix) overrides; otherwise the smallest
-    of MEMORY_FRACTION x MemAvailable, the RLIMIT_AS headroom and the cgroup's headroom.
+    of MEMORY_FRACTION x MemAvailable, the RLIMIT_AS headroom and the cgroup's headroom, read
+    again when the last reading is more than SYSTEM_LIMIT_TTL seconds old.
     """
     text = os.environ.get("QUADLAW_MEMORY_LIMIT", "").strip()
     if text:
@@ -99,6 +101,19 @@ def memory_limit() -> tuple[int | None, str]:
         if not value > 0:
             raise ParameterError(f"QUADLAW_MEMORY_LIMIT must be > 0, got {text!r}")
         return int(value), "QUADLAW_MEMORY_LIMIT"
+    now = time.monotonic()
+    if _SYSTEM_LIMIT and now - _SYSTEM_LIMIT[0] < SYSTEM_LIMIT_TTL:
+        return _SYSTEM_LIMIT[1]
+    _SYSTEM_LIMIT[:] = [now, _system_limit()]
+    return _SYSTEM_LIMIT[1]
+
+
+SYSTEM_LIMIT_TTL = 1.0  # s the system's reading is reused (reading it costs about 0.1 ms a run)
+_SYSTEM_LIMIT: list = []  # [time.monotonic() of the reading, (bytes, where)]
+
+
+def _system_limit() -> tuple[int | None, str]:
+    """The smallest of MEMORY_FRACTION x MemAvailable, the RLIMIT_AS and the cgroup headroom."""
     candidates = []
     avail = _mem_available()
     if avail is not None:

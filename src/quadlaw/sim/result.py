@@ -141,6 +141,19 @@ def _as_status(value: Any, n: int) -> np.ndarray:
     return out
 
 
+class _ReasonTable:
+    """Which integers are Reason codes: table[c - offset] for offset <= c < offset + table.size."""
+
+    def __init__(self) -> None:
+        codes = [int(r) for r in Reason]
+        self.offset = min(codes)
+        self.table = np.zeros(max(codes) - self.offset + 1, dtype=bool)
+        self.table[[c - self.offset for c in codes]] = True
+
+
+_REASON_VALID = _ReasonTable()
+
+
 def _as_reason(value: Any, n: int) -> np.ndarray:
     arr = np.asarray(value)
     if arr.shape != (n,):
@@ -148,7 +161,10 @@ def _as_reason(value: Any, n: int) -> np.ndarray:
     if arr.size and not np.issubdtype(arr.dtype, np.integer):
         raise ParameterError(f"reason must hold integer Reason codes, got dtype {arr.dtype}")
     codes = arr.astype(np.int64)
-    bad = ~np.isin(codes, [int(r) for r in Reason])
+    lo, hi = _REASON_VALID.offset, _REASON_VALID.table.size + _REASON_VALID.offset
+    bad = (codes < lo) | (codes >= hi)
+    if not bad.any():  # a table look-up: np.isin costs about 50 us, on every simulate()
+        bad = ~_REASON_VALID.table[codes - lo]
     if bad.any():
         raise ParameterError(f"reason must hold Reason codes {[int(r) for r in Reason]}, got {int(codes[bad][0])}")
     return codes
