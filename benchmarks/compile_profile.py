@@ -1,7 +1,7 @@
 """Where the first compile goes: the tree of numba compilations (total and own seconds) of
 one flight, in a fresh process with an empty compile cache.
 
-    python benchmarks/compile_profile.py [CONTROLLER] [--threshold SECONDS]
+    python benchmarks/compile_profile.py [CONTROLLER] [--actuators MODE] [--threshold SECONDS]
 
 Uses numba's compile events (``numba.core.event``); each node is one function compiled for
 one signature, its children the functions it needed first. Timing overhead is small, but the
@@ -44,7 +44,7 @@ rec = Recorder()
 event.register("numba:compile", rec)
 import quadlaw
 t1 = time.perf_counter()
-quadlaw.simulate(quadlaw.preset("paper"), sys.argv[1], "hover", duration=0.01, save_every=0)
+quadlaw.simulate(quadlaw.preset("paper"), sys.argv[1], "hover", duration=0.01, save_every=0, actuators=sys.argv[3])
 t2 = time.perf_counter()
 print(f"import {t1 - t0:.2f} s, first flight {t2 - t1:.2f} s (total, own seconds per compiled function)")
 threshold = float(sys.argv[2])
@@ -63,12 +63,13 @@ show(rec.root, 0)
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("controller", nargs="?", default="fl-pd")
+    ap.add_argument("--actuators", default="ideal", help="simulate's actuators (ideal, rotors, ...)")
     ap.add_argument("--threshold", type=float, default=0.1, help="hide functions below this many seconds")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, QUADLAW_CACHE_DIR=cache)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", CHILD, args.controller, str(args.threshold)], env=env, check=True)
+        subprocess.run([sys.executable, "-c", CHILD, args.controller, str(args.threshold), args.actuators], env=env, check=True)
         print(f"process wall time {time.perf_counter() - t0:.2f} s")
 
 

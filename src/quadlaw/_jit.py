@@ -1,7 +1,8 @@
 """The one place that configures numba.
 
-Every compiled function of quadlaw is decorated with :func:`njit` (``cache=True`` so a second
-process loads machine code from disk instead of compiling). With the environment variable
+Every compiled function of quadlaw is decorated with :func:`njit` (cached on disk, as with
+``cache=True``, so a second process loads machine code from disk instead of compiling).
+With the environment variable
 ``NUMBA_DISABLE_JIT=1`` the same source runs as plain Python, which the test-suite uses to
 check that the compiled path computes what the source says.
 
@@ -17,7 +18,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numba
 
@@ -57,13 +60,47 @@ if not _writable(CACHE_DIR):  # e.g. a read-only home on a cluster node
     CACHE_DIR = os.path.join(tempfile.gettempdir(), f"quadlaw-{os.getuid()}", os.path.basename(CACHE_DIR))
 numba.config.CACHE_DIR = CACHE_DIR
 
-njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+class _DiskCacheOnFirstUse:
+    """Stands in for a dispatcher's disk cache until the dispatcher first compiles or loads.
+
+    ``numba.njit(cache=True)`` builds each function's cache when the module is imported (it
+    locates and creates the cache directory, test-writes a file there, stats the source):
+    about 0.25 ms per function, for some 200 functions on ``import quadlaw``, while a warm
+    flight loads one. The first attribute asked for builds numba's own ``FunctionCache`` and
+    puts it in the dispatcher's place, so the dispatcher behaves as with ``cache=True``.
+    """
+
+    def __init__(self, dispatcher: Any) -> None:
+        self._dispatcher = dispatcher
+
+    def __getattr__(self, name: str) -> Any:
+        from numba.core.caching import FunctionCache
+
+        real = FunctionCache(self._dispatcher.py_func)
+        self._dispatcher._cache = real
+        return getattr(real, name)
+
+
+def _cached(**options: Any) -> Callable[[Callable], Any]:
+    """numba.njit(**options) with the on-disk cache built on first use (as ``cache=True``)."""
+    plain = numba.njit(**options)
+
+    def decorate(fn: Callable) -> Any:
+        dispatcher = plain(fn)
+        if hasattr(dispatcher, "enable_caching"):  # not under NUMBA_DISABLE_JIT
+            dispatcher._cache = _DiskCacheOnFirstUse(dispatcher)
+        return dispatcher
+
+    return decorate
+
+
+njit = _cached(nogil=True, error_model="numpy")
 """Decorator: compile one function in nopython mode, cached on disk."""
 
-njit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+njit_inline = _cached(nogil=True, error_model="numpy", inline="always")
 """Decorator: like :func:`njit`, inlined into its callers at numba IR level (hot, small code)."""
 
-njit_borrow = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+njit_borrow = _cached(nogil=True, error_model="numpy", _nrt=False)
 """Decorator: like :func:`njit`, for a function that allocates no array. It is compiled without
 reference counting (numba's ``_nrt=False``): its array arguments are borrowed from the caller
 instead of being counted in on entry and out on exit, two atomic operations per array
@@ -71,8 +108,8 @@ argument per call. The hot path (model, controller, actuators, disturbances, che
 from such functions; only the loop that allocates its scratch arrays counts references.
 Allocating inside one is a compile-time typing error, not a silent leak."""
 
-njit_internal = numba.njit(
-    cache=True, nogil=True, error_model="numpy", _nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True
+njit_internal = _cached(
+    nogil=True, error_model="numpy", _nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True
 )
 """Decorator: like :func:`njit_borrow`, for a function that only compiled code calls. numba
 builds no CPython wrapper (the code that unboxes Python arguments and boxes the result) and
@@ -80,6 +117,6 @@ no C wrapper for it: about 16 % less CPU time for a first compile of a flight, n
 the machine code its callers run. Calling such a function from Python crashes the
 interpreter, so ``tests/test_jit.py`` checks that no Python code calls one."""
 
-njit_callee = numba.njit(cache=True, nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+njit_callee = _cached(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
 """Decorator: like :func:`njit` (reference counted, may allocate), for a function that only
 compiled code calls: no CPython or C wrapper, as for :func:`njit_internal`."""
