@@ -14,14 +14,14 @@ import pytest
 
 JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
-# Fly, then list every quadlaw dispatcher compiled twice for the same types up to literals.
+# Fly (the rotor plant: the most callees), then list every quadlaw dispatcher compiled twice for the same types up to literals.
 CHILD = r"""
 import sys
 import quadlaw
 from numba.core import types
 from numba.core.registry import CPUDispatcher
 
-quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0)
+quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0, actuators="rotors")
 seen = set()
 for name, mod in list(sys.modules.items()):
     if not name.startswith("quadlaw"):
@@ -37,7 +37,7 @@ print("compiled", len(seen))
 
 # What the child compiles anew (the callers, whose typing requests their callees' types);
 # the leaves load from this session's cache.
-RECOMPILED = ("_kernel.", "cascade.", "__init__.outer_law")
+RECOMPILED = ("_kernel.", "cascade.", "__init__.outer_law", "actuators._allocate")
 
 
 @pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
@@ -45,7 +45,7 @@ def test_a_flight_compiles_each_function_once(tmp_path):
     import quadlaw
     from quadlaw import _jit
 
-    quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0)
+    quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0, actuators="rotors")
     src = Path(_jit.CACHE_DIR)
     shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith(RECOMPILED)])
     env = dict(os.environ, QUADLAW_CACHE_DIR=str(tmp_path), QUADLAW_QUIET="1")

@@ -6,14 +6,6 @@ SE(3) controller, flown by one fast batched simulator.
 """
 
 from . import references as references
-from .checks import (
-    ControllerCheckError,
-    DisturbanceCheckError,
-    ReferenceCheckError,
-    check_controller,
-    check_disturbance,
-    check_reference,
-)
 from .control import (
     AccelerationLimits,
     Controller,
@@ -33,14 +25,32 @@ from .sim import DivergenceBounds, Floor, Measurement, Reason, SimResult, Simula
 __version__ = "0.1.0"
 
 
-def __getattr__(name: str):
-    # quadlaw.compare lives with the figures; imported on first use (matplotlib is not needed
-    # to simulate)
-    if name == "compare":
-        from .report.plots import compare
+# Imported on first use (PEP 562): the checkers fly simulations but a simulation needs none of
+# them (without bytecode files every imported line is compiled at each start); quadlaw.compare
+# lives with the figures (matplotlib is not needed to simulate).
+_LAZY = {
+    "ControllerCheckError": "checks",
+    "DisturbanceCheckError": "checks",
+    "ReferenceCheckError": "checks",
+    "check_controller": "checks",
+    "check_disturbance": "checks",
+    "check_reference": "checks",
+    "compare": "report.plots",
+}
 
-        return compare
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'quadlaw' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
     "AccelerationLimits",

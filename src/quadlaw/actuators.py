@@ -98,18 +98,20 @@ def _wrench_from_speeds(M: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit_internal
-def _max_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
-    """Largest lam in [0, 1] with lo <= base + lam delta <= hi (base assumed inside)."""
+def _max_fraction(ws: np.ndarray, base: int, delta: int, lo: float, hi: float) -> float:
+    """Largest lam in [0, 1] with lo <= b + lam d <= hi (b inside), for the 4 entries of b at
+    ws[base:] and of d at ws[delta:] (offsets, not slices: a slice costs a second of compile)."""
     lam = 1.0
     for i in range(4):
-        if delta[i] > 0.0:
-            room = hi - base[i]
-            if room < lam * delta[i]:
-                lam = max(room, 0.0) / delta[i]
-        elif delta[i] < 0.0:
-            room = base[i] - lo
-            if room < -lam * delta[i]:
-                lam = max(room, 0.0) / (-delta[i])
+        d = ws[delta + i]
+        if d > 0.0:
+            room = hi - ws[base + i]
+            if room < lam * d:
+                lam = max(room, 0.0) / d
+        elif d < 0.0:
+            room = ws[base + i] - lo
+            if room < -lam * d:
+                lam = max(room, 0.0) / (-d)
     return lam
 
 
@@ -131,30 +133,32 @@ def _allocate(p: np.ndarray, Minv: np.ndarray, wrench: np.ndarray, w_cmd: np.nda
         T, flags = 4.0 * kf * lo, flags | 1
     elif T > 4.0 * kf * hi:
         T, flags = 4.0 * kf * hi, flags | 1
-    base, d_rp, d_y = ws[0:4], ws[4:8], ws[8:12]
+    # ws[B + i]: thrust part, ws[RP + i]: roll/pitch part, ws[Y + i]: yaw part; int() so that
+    # the offsets type as int64, not as literals (one _max_fraction, not one per literal pair)
+    B, RP, Y = int(0), int(4), int(8)
     for i in range(4):
-        base[i] = Minv[i, 0] * T
-        d_rp[i] = Minv[i, 1] * wrench[1] + Minv[i, 2] * wrench[2]
-        d_y[i] = Minv[i, 3] * wrench[3]
+        ws[B + i] = Minv[i, 0] * T
+        ws[RP + i] = Minv[i, 1] * wrench[1] + Minv[i, 2] * wrench[2]
+        ws[Y + i] = Minv[i, 3] * wrench[3]
     feasible = True
     for i in range(4):
-        w2 = base[i] + d_rp[i] + d_y[i]
+        w2 = ws[B + i] + ws[RP + i] + ws[Y + i]
         if w2 < lo or w2 > hi:
             feasible = False
     if feasible:  # the whole (thrust-clipped) wrench fits: give it exactly
         for i in range(4):
-            w_cmd[i] = math.sqrt(base[i] + d_rp[i] + d_y[i])
+            w_cmd[i] = math.sqrt(ws[B + i] + ws[RP + i] + ws[Y + i])
         return flags
-    lam = _max_fraction(base, d_rp, lo, hi)
+    lam = _max_fraction(ws, B, RP, lo, hi)
     if lam < 1.0:
         flags |= 2
     for i in range(4):
-        base[i] += lam * d_rp[i]
-    lam = _max_fraction(base, d_y, lo, hi)
+        ws[B + i] += lam * ws[RP + i]
+    lam = _max_fraction(ws, B, Y, lo, hi)
     if lam < 1.0:
         flags |= 4
     for i in range(4):
-        w2 = min(max(base[i] + lam * d_y[i], lo), hi)
+        w2 = min(max(ws[B + i] + lam * ws[Y + i], lo), hi)
         w_cmd[i] = math.sqrt(w2)
     return flags
 
