@@ -53,3 +53,22 @@ def test_reason_codes_are_checked(paper):
     for bad in (7, -2, 1000):
         with pytest.raises(quadlaw.ParameterError, match=f"reason must hold Reason codes .*, got {bad}"):
             dataclasses.replace(res, reason=np.array([0, bad, 0]))
+
+
+def test_one_vehicle_flies_in_the_calling_thread_until_it_is_long(paper, monkeypatch):
+    from quadlaw.sim import _kernel as K
+
+    monkeypatch.setattr(K, "_POOL", None)
+    one = quadlaw.simulate(paper, "fl-pd", "hover", duration=10.0, save_every=0)  # 10 000 steps
+    assert K._POOL is None  # no thread hand-off for one vehicle
+    assert 10_000 > K.SERIAL_WORK and 10_000 < K.SERIAL_WORK_ONE
+    if K._threads() >= 2:
+        two = quadlaw.simulate(paper, "fl-pd", "hover", duration=10.0, save_every=0, n_vehicles=2)
+        assert K._POOL is not None  # two vehicles share the threads
+        assert np.array_equal(two.final_state[0], one.final_state[0])
+
+
+def test_a_finite_reference_whose_sum_overflows_is_not_refused(paper):
+    # the finiteness check sums the table first; an overflowing sum must not read as "not finite"
+    res = quadlaw.simulate(paper, "fl-pd", quadlaw.references.Step(end=(1.5e308, 0.0, 0.0)), duration=0.5)
+    assert res.status[0] == "diverged"

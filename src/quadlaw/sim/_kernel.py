@@ -528,6 +528,9 @@ def _serial_scratch(run: tuple, model: tuple, dist: tuple | None) -> tuple:
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid that made it, pool)
 CHUNKS_PER_THREAD = 8  # load balancing across threads (a chunk costs a few microseconds to start)
 SERIAL_WORK = 4096  # vehicle-steps below which one thread is faster than the pool's hand-offs
+# vehicle-steps below which one vehicle (nothing to share between threads) flies in the calling
+# thread: at most about half a second before Ctrl-C is seen, for no hand-off (a 10 s flight)
+SERIAL_WORK_ONE = 2**20
 CANCEL_EVERY = 4095  # the loop reads the cancel flag every CANCEL_EVERY + 1 steps (a mask)
 
 
@@ -572,8 +575,8 @@ def run_batch(
 
     ``entry``: :func:`compiled_entry` for these argument types (skips numba's dispatch, about
     40 us a call with this many arguments; the Python-controller path calls once a period).
-    ``work``: vehicle-steps this call will run (default N (k1 - k0)); below SERIAL_WORK the
-    call runs in the calling thread. Otherwise the vehicles are split into contiguous chunks,
+    ``work``: vehicle-steps this call will run (default N (k1 - k0)); below SERIAL_WORK (or
+    SERIAL_WORK_ONE when only one thread would work) the call runs in the calling thread. Otherwise the vehicles are split into contiguous chunks,
     CHUNKS_PER_THREAD per worker thread (``NUMBA_NUM_THREADS``), which the threads take in
     turn, so that a thread whose vehicles diverged early takes more of the rest. The compiled
     code releases the GIL, and vehicles never interact, so the result does not depend on the
@@ -586,7 +589,7 @@ def run_batch(
             floor, plant)
     if work is None:
         work = n * (k1 - k0)
-    if work < SERIAL_WORK:  # a few milliseconds at most: no hand-off
+    if work < SERIAL_WORK or (workers == 1 and work < SERIAL_WORK_ONE):  # no hand-off
         scratch = _serial_scratch(run, model, dist)
         if entry is not None:
             entry(0, n, *args, scratch)

@@ -36,6 +36,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 def _check_finite_reference(table: np.ndarray, times: np.ndarray, plan: Plan) -> None:
     """Refuse a reference whose values or derivatives are not finite at a control sample."""
+    if np.isfinite(table.sum()):  # no NaN or inf in the table (no allocation; else look closer)
+        return
     if np.all(np.isfinite(table)):
         return
     v, j, a, b = (int(q[0]) for q in np.nonzero(~np.isfinite(table)))
