@@ -1,7 +1,8 @@
 """The one place that configures numba.
 
-Every compiled function of quadlaw is decorated with :func:`njit` (``cache=True`` so a second
-process loads machine code from disk instead of compiling). With the environment variable
+Every compiled function of quadlaw is decorated with :func:`njit` (cached on disk, as with
+``cache=True``, so a second process loads machine code from disk instead of compiling).
+With the environment variable
 ``NUMBA_DISABLE_JIT=1`` the same source runs as plain Python, which the test-suite uses to
 check that the compiled path computes what the source says.
 
@@ -24,6 +25,7 @@ import re
 import stat
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -142,14 +144,43 @@ def accepts(options: dict[str, Any]) -> bool:
     return True
 
 
-def decorator(**options: Any):
+class _DiskCacheOnFirstUse:
+    """Stands in for a dispatcher's disk cache until the dispatcher first compiles or loads.
+
+    ``numba.njit(cache=True)`` builds each function's cache when the module is imported (it
+    locates and creates the cache directory, test-writes a file there, stats the source):
+    about 0.25 ms per function, for some 200 functions on ``import quadlaw``, while a warm
+    flight loads one. The first attribute asked for builds numba's own ``FunctionCache`` and
+    puts it in the dispatcher's place, so the dispatcher behaves as with ``cache=True``.
+    """
+
+    def __init__(self, dispatcher: Any) -> None:
+        self._dispatcher = dispatcher
+
+    def __getattr__(self, name: str) -> Any:
+        from numba.core.caching import FunctionCache
+
+        real = FunctionCache(self._dispatcher.py_func)
+        self._dispatcher._cache = real
+        return getattr(real, name)
+
+
+def decorator(**options: Any) -> Callable[[Callable], Any]:
     """``numba.njit(cache=CACHE, nogil=True, error_model="numpy", **options)``, without the
-    private options of :data:`PRIVATE_OPTIONS` if this numba refuses them."""
-    options = {"cache": CACHE, "nogil": True, "error_model": "numpy", **options}
-    target = {k: v for k, v in options.items() if k != "cache"}
-    if not accepts(target):
+    private options of :data:`PRIVATE_OPTIONS` if this numba refuses them; the on-disk cache
+    (when there is one) is built on the function's first compile or load, not at decoration."""
+    options = {"nogil": True, "error_model": "numpy", **options}
+    if not accepts(options):
         options = {k: v for k, v in options.items() if k not in PRIVATE_OPTIONS}
-    return numba.njit(**options)
+    plain = numba.njit(**options)
+
+    def decorate(fn: Callable) -> Any:
+        dispatcher = plain(fn)
+        if CACHE and hasattr(dispatcher, "enable_caching"):  # not under NUMBA_DISABLE_JIT
+            dispatcher._cache = _DiskCacheOnFirstUse(dispatcher)
+        return dispatcher
+
+    return decorate
 
 
 njit = decorator()
