@@ -69,6 +69,8 @@ def test_one_vehicle_flies_in_the_calling_thread_until_it_is_long(paper, monkeyp
 
 
 def test_a_finite_reference_whose_sum_overflows_is_not_refused(paper):
-    # the finiteness check sums the table first; an overflowing sum must not read as "not finite"
-    res = quadlaw.simulate(paper, "fl-pd", quadlaw.references.Step(end=(1.5e308, 0.0, 0.0)), duration=0.5)
-    assert res.status[0] == "diverged"
+    # the finiteness check sums the table first; an overflowing sum must not read as "not
+    # finite": such a reference is refused by the position rule, which names the bound
+    with pytest.raises(quadlaw.ParameterError, match=r"its x must stay within 1e\+09 m") as err:
+        quadlaw.simulate(paper, "fl-pd", quadlaw.references.Step(end=(1.5e308, 0.0, 0.0)), duration=0.5)
+    assert "not finite" not in str(err.value)

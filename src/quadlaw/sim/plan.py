@@ -284,7 +284,9 @@ def check_inside_bounds(x0: np.ndarray, bounds: DivergenceBounds, plant: str = "
 def check_reference_table(table: np.ndarray, times: np.ndarray, plan: Plan) -> None:
     """Refuse a reference whose values or derivatives are not finite at a control sample, or
     whose position leaves MAX_POSITION (its error, squared and integrated, would overflow)."""
-    if not np.isfinite(table.sum()) and not np.all(np.isfinite(table)):  # the sum first: no mask
+    with np.errstate(over="ignore", invalid="ignore"):  # the sum first (no mask); it may overflow
+        total = table.sum()
+    if not np.isfinite(total) and not np.all(np.isfinite(table)):
         v, j, a, b = (int(q[0]) for q in np.nonzero(~np.isfinite(table)))
         ref = plan.references[v if len(plan.references) > 1 else 0]
         what = ("value", "1st derivative", "2nd derivative", "3rd derivative", "4th derivative")[b]
