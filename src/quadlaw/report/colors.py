@@ -29,7 +29,7 @@ CONTROLLER_COLORS: dict[str, str] = {
     # the baseline's variants (warm), the paper's literal backstepping and eq. (11)'s ablations
     "pid-ff": "#e377c2",  # pink
     "pid-ff-zero": "#bcbd22",  # olive
-    "pid-noclamp": "#843c39",  # dark red
+    "pid-noclamp": "#c51b7d",  # dark magenta (a dark red read as fl-smc-eq's brown)
     "pid-band": "#e7969c",  # light red
     "fl-backstepping-c1": "#98df8a",  # light green
     "fl-pd-noA": "#393b79",  # dark blue
