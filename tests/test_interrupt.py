@@ -103,7 +103,10 @@ def test_killed_paper_leaves_the_old_or_the_new_output(tmp_path):
         for k, sig, m, out, proc in batch:
             err = proc.communicate(timeout=300)[1]
             if sig == signal.SIGINT:
-                assert proc.returncode in (130, 0), err
+                # -SIGINT: the signal came after the command had finished, while the interpreter
+                # was shutting down (its handlers are gone by then): no traceback, nothing printed
+                assert proc.returncode in (130, 0, -signal.SIGINT), err
+                assert "Traceback" not in err, err
                 if proc.returncode == 130:  # one line, no traceback
                     assert err.splitlines()[-1:] == ["quadlaw: interrupted"] and "Traceback" not in err, err
             else:

@@ -41,6 +41,7 @@ def _with_threads(monkeypatch, threads: int, serial: bool):
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", threads)
     monkeypatch.setattr(K, "_POOL", None)  # a pool of exactly `threads` workers
     monkeypatch.setattr(K, "SERIAL_WORK", 10**12 if serial else SERIAL_WORK)
+    monkeypatch.setattr(K, "SERIAL_WORK_ONE", 10**12 if serial else 0)  # (a lone thread would run serially)
     used = []
 
     def spy(*args, **kwargs):
