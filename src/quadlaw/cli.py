@@ -711,7 +711,7 @@ def _run(args: argparse.Namespace, console: Console) -> int:
         return code
     out.commit()
     for note in out.notes:
-        console.print(Text(note, style="yellow"))
+        console.say(Text(note, style="yellow"))
     return code
 
 
