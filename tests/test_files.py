@@ -142,7 +142,7 @@ def test_foreign_files_are_kept_and_the_outputs_written_beside_them(tmp_path):
         (work / "a.txt").write_text("2")
         (work / "data").mkdir()
         (work / "data" / "y.csv").write_text("2")
-    assert target.in_place and any("did not write" in n and "my notes.txt" in n for n in target.notes)
+    assert target.in_place and any("no quadlaw manifest lists" in n and "my notes.txt" in n for n in target.notes)
     assert (out / "my notes.txt").read_text() == "mine" and (out / "a.txt").read_text() == "2"
     assert (out / "data" / "y.csv").read_text() == "2" and (out / "data" / "x.csv").read_text() == "1"
     assert _names(tmp_path) == ["out"]  # no partial or old directory left beside it

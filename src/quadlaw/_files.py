@@ -14,7 +14,7 @@ and, once complete, exchanges the two by renames: ``DIR -> DIR.old-<id>``, the p
 files are ever deleted. A ``DIR`` that holds anything else (files of the user's, or an
 output of an earlier version, which has no manifest) is not refused and not exchanged: the new
 files are moved into it one by one (each rename atomic), over the old files of the same name,
-and everything else in it is kept.
+and everything else in it is kept (no manifest is written there).
 What a killed run leaves (``DIR.partial-*``, ``DIR.old-*``, temporary files of dead
 processes) is recovered at the next start: the old complete ``DIR`` is put back if it had
 been moved away, and the rest is removed.
@@ -377,8 +377,8 @@ class OutputDir:
                 self.in_place = True
                 listed = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
                 self.notes.append(
-                    f"{self.shown} holds {len(foreign)} file(s) quadlaw did not write there ({listed}): "
-                    f"they are kept, and the new outputs replace the old ones file by file")
+                    f"{self.shown} holds {len(foreign)} file(s) that no quadlaw manifest lists ({listed}): "
+                    f"the new outputs are written over their namesakes one by one, every other file is kept")
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
 
@@ -432,7 +432,9 @@ class OutputDir:
 
     def _commit_in_place(self) -> Path:
         """Move each file of the partial directory over its namesake in ``DIR`` (an atomic
-        rename each; the set is not atomic), keep every other file of ``DIR``."""
+        rename each; the set is not atomic), keep every other file of ``DIR``. No manifest is
+        written: with files of others in it, ``DIR`` is never exchanged or walked, and the next
+        run writes into it the same way."""
         with _sigint_deferred() as caught:
             try:
                 remove_stale_temporaries(self.partial)
