@@ -68,7 +68,7 @@ def test_one_vehicle_flies_in_the_calling_thread_until_it_is_long(paper, monkeyp
         assert np.array_equal(two.final_state[0], one.final_state[0])
 
 
-def test_a_finite_reference_whose_sum_overflows_is_not_refused(paper):
+def test_a_reference_whose_table_sum_overflows_is_refused_by_the_position_rule(paper):
     # the finiteness check sums the table first; an overflowing sum must not read as "not
     # finite": such a reference is refused by the position rule, which names the bound
     with pytest.raises(quadlaw.ParameterError, match=r"its x must stay within 1e\+09 m") as err:

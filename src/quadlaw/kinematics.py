@@ -10,7 +10,8 @@ functions, never by raw index, so the layout is written in one place:
 * ``euler_rate(s)`` -> (phid, thetad, psid): their time derivatives, rad/s (not body rates);
 * ``euler_trig(s)`` -> (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi), computed
   once and shared where one state is read more than once;
-* ``R_WB_into(s, R_WB)``: the body-to-world rotation (3, 3), eq. (1) corrected (E1-E2);
+* ``R_WB_into(s, R_WB)`` / ``R_WB_trig_into(trig, R_WB)``: the body-to-world rotation (3, 3),
+  eq. (1) corrected (E1-E2);
   ``R_WB_columns(trig)`` -> (b1, b2, b3), the body axes in the world frame;
 * ``w_B(s)`` / ``w_B_trig(s, trig)`` -> (p, q, r): the body rates w_WB_B = R_omega eta_dot,
   eq. (3), rad/s;
@@ -77,12 +78,16 @@ def R_WB_columns(trig: Trig) -> tuple[Vec3, Vec3, Vec3]:
 
 
 @njit_inline
+def R_WB_trig_into(trig: Trig, R_WB: np.ndarray) -> None:
+    """Fill ``R_WB`` (3, 3) with the body-to-world rotation from :func:`euler_trig`."""
+    cf, sf, ct, st, cp, sp = trig
+    _rotation_cs_into(cf, sf, ct, st, cp, sp, R_WB)
+
+
+@njit_inline
 def R_WB_into(s: np.ndarray, R_WB: np.ndarray) -> None:
     """Fill ``R_WB`` (3, 3) with the body-to-world rotation of the state: v_W = R_WB v_B."""
-    phi, theta, psi = euler(s)
-    _rotation_cs_into(
-        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi), R_WB
-    )
+    R_WB_trig_into(euler_trig(s), R_WB)
 
 
 @njit_inline
@@ -110,6 +115,7 @@ def coordinate(s: np.ndarray, index: int) -> float:
 __all__ = [
     "R_WB_columns",
     "R_WB_into",
+    "R_WB_trig_into",
     "coordinate",
     "euler",
     "euler_rate",

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow
-from ...kinematics import R_WB_into, position_W, velocity_W, w_B
+from ...kinematics import R_WB_trig_into, euler_trig, position_W, velocity_W, w_B_trig
 from ...layout import Field, Layout
 from ...params import P_G, P_J, P_MASS
 from .base import (
@@ -84,7 +84,8 @@ def _se3_step(
     R_WD[0, 1], R_WD[1, 1], R_WD[2, 1] = b2x, b2y, b2z
     R_WD[0, 2], R_WD[1, 2], R_WD[2, 2] = b3x, b3y, b3z
     R_WB = wm[1]
-    R_WB_into(s, R_WB)
+    trig = euler_trig(s)  # one set of cos/sin for R_WB and the body rates
+    R_WB_trig_into(trig, R_WB)
     R_BD = wm[2]  # R_WB^T R_WD
     for i in range(3):
         for j in range(3):
@@ -95,7 +96,7 @@ def _se3_step(
         0.5 * (R_BD[2, 0] - R_BD[0, 2]),
         0.5 * (R_BD[0, 1] - R_BD[1, 0]),
     )
-    wBx, wBy, wBz = w_B(s)
+    wBx, wBy, wBz = w_B_trig(s, trig)
     # Desired body rates from differential flatness (Mellinger & Kumar 2011) with the
     # reference jerk: h = (m / |f_W|) (j - (b3_d . j) b3_d), w_D = (-h . b2_d, h . b1_d, psi_d' b3_d,z).
     jx, jy, jz = r[0, 3], r[1, 3], r[2, 3]
