@@ -111,6 +111,7 @@ def ensure_compiled(dispatcher: Any, args: Sequence[Any], what: str) -> None:
     key = _fingerprint(dispatcher, args)
     if key is not None and key in _READY:
         return
+    _jit.load_registries()  # the first call of a process: numba's registries, minus a scipy import
     try:
         sig = will_compile(dispatcher, args)
     except Exception:  # a probe must never break a run

@@ -207,3 +207,51 @@ interpreter, so ``tests/test_jit.py`` checks that no Python code calls one."""
 njit_callee = decorator(no_cpython_wrapper=True, no_cfunc_wrapper=True)
 """Decorator: like :func:`njit` (reference counted, may allocate), for a function that only
 compiled code calls: no CPython or C wrapper, as for :func:`njit_internal`."""
+
+
+_REGISTRIES_READY = False
+
+
+def _blas_known() -> None:
+    """Stands in for numba's BLAS probe while its registries load (see :func:`load_registries`):
+    scipy is a dependency of quadlaw, so the answer is known without importing scipy.linalg."""
+    import importlib.util
+
+    if importlib.util.find_spec("scipy") is None:
+        raise ImportError("scipy is not installed")
+
+
+def load_registries() -> None:
+    """Load numba's typing and lowering registries (what its first compile or cache load of a
+    process does anyway), without importing ``scipy.linalg`` on the way.
+
+    numba's array-math module imports ``scipy.linalg.cython_blas`` when it is first imported,
+    only to learn whether ``np.dot`` may call BLAS (``numba.np.arraymath._HAVE_BLAS``): 0.2 to
+    0.3 s of a warm start (``scipy.linalg`` pulls in ``numpy.f2py``), for a flight that calls
+    no BLAS. The probe is answered from the installed packages instead; numba's own check
+    (``ensure_blas``, with its integer-width guard) still runs wherever it compiles a BLAS or
+    LAPACK call. Idempotent; does nothing if numba has loaded them already or is disabled."""
+    global _REGISTRIES_READY
+    if _REGISTRIES_READY:
+        return
+    _REGISTRIES_READY = True
+    if numba.config.DISABLE_JIT or "numba.np.arraymath" in sys.modules:
+        return
+    try:
+        from numba.np import linalg
+    except ImportError:  # a numba without this layout: let it load as it does
+        return
+    probe = getattr(linalg, "ensure_blas", None)
+    if probe is None:
+        return
+    linalg.ensure_blas = _blas_known
+    try:
+        import importlib
+
+        arraymath = importlib.import_module("numba.np.arraymath")  # runs its probe with the stand-in
+        if getattr(arraymath, "ensure_blas", None) is _blas_known:  # its own name for the probe
+            arraymath.ensure_blas = probe
+    except Exception:  # noqa: BLE001 - numba imports it again on its first compile, as usual
+        pass
+    finally:
+        linalg.ensure_blas = probe
