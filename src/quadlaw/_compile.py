@@ -132,6 +132,28 @@ def ensure_compiled(dispatcher: Any, args: Sequence[Any], what: str) -> None:
         _READY.add(key)
 
 
+def ensure_signature(dispatcher: Any, sig: tuple, what: str) -> None:
+    """Compile dispatcher for the argument types sig now, announced, unless it is in memory
+    or in the disk cache (then the compile below loads it); never raises."""
+    _jit.load_registries()
+    try:
+        sig = tuple(sig)
+        known = sig in dispatcher.overloads or in_disk_cache(dispatcher, sig)
+    except Exception:
+        known = True  # cannot tell: compile silently
+    if not known:
+        say(f"compiling {what} (once per machine; cached in {_home(_jit.CACHE_DIR)})")
+    t0 = time.perf_counter()
+    try:
+        dispatcher.compile(sig)
+    except Exception:  # the call itself reports it
+        if not known:
+            say("compile failed")
+        return
+    if not known:
+        say(f"compiled in {time.perf_counter() - t0:.1f} s")
+
+
 @contextlib.contextmanager
 def compiling(dispatcher: Any, args: Sequence[Any], what: str) -> Iterator[bool]:
     """Context manager form: announce around the block if the call inside will compile.
@@ -153,8 +175,8 @@ def compiling(dispatcher: Any, args: Sequence[Any], what: str) -> Iterator[bool]
 
 def kernel_variant(dist: Any, rotors: Any, se3: Any, step_fn: Any = None, floor: Any = None, plant: Any = None) -> str:
     """What a specialization of the simulation kernel is, from run_batch's optional groups."""
-    head = "the SE(3) controllers" if se3 is not None else (
-        "a user's step function" if step_fn is not None else "the cascade controllers"
+    head = "the SE(3) controller" if se3 is not None else (
+        "controller steps" if step_fn is not None else "external commands"
     )
     parts = [name for name, group in (
         ("disturbances", dist), ("the rotor plant", rotors), ("the floor", floor), ("the SO(3) plant", plant),
@@ -248,7 +270,7 @@ def missing_kernels(flights: Sequence[dict]) -> list[tuple[dict, str, tuple]]:
 
 def _groups(what: str) -> int:
     """How many optional groups a kernel_variant text names (the plainest compiles first)."""
-    return (" with " in what) + what.count(" and ") + ("SE(3)" in what) + ("step function" in what)
+    return (" with " in what) + what.count(" and ") + ("SE(3)" in what) + ("external" in what)
 
 
 def compile_workers(limit: int = 2) -> int:

@@ -30,38 +30,18 @@ from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
-from numba import types
 from numba.core import config as numba_config
 
 from ..errors import ParameterError
 from ..params import QuadParams
+from . import step as _step
 from .controllers import Controller
 
-_V = types.float64[::1]
-STEP_SIGNATURE = types.void(types.float64, _V, types.float64[:, ::1], _V, _V, _V, _V, _V)
+STEP_FUNCTION_TYPE = _step.STEP_FUNCTION_TYPE
+STEP_SIGNATURE = _step.STEP_SIGNATURE
 """numba signature of a user's step function: ``void(t, state, reference, params, gains,
-cstate, wrench, aux)`` with C-contiguous float64 arrays."""
-STEP_FUNCTION_TYPE = types.FunctionType(STEP_SIGNATURE)
-
-
-class _StepFunction:
-    """A compiled step function as numba's first-class function type: the loop takes it as a
-    function pointer of :data:`STEP_SIGNATURE`, so one cached loop serves every user's step."""
-
-    def __init__(self, dispatcher: Any) -> None:
-        self.dispatcher = dispatcher
-        self._numba_type_ = STEP_FUNCTION_TYPE
-        self._address: int | None = None
-
-    def __wrapper_address__(self) -> int:  # numba's wrapper-address protocol
-        if self._address is None:
-            self.dispatcher.compile(STEP_SIGNATURE)
-            cres = self.dispatcher.get_compile_result(STEP_SIGNATURE)
-            self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
-        return self._address
-
-    def __call__(self, *args: Any) -> None:  # the loop run as Python (NUMBA_DISABLE_JIT=1)
-        self.dispatcher(*args)
+cstate, wrench, aux)`` with C-contiguous float64 arrays (the built-in families' too)."""
+_StepFunction = _step.StepFunction
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -95,7 +75,7 @@ class UserController(Controller):
             raise ParameterError(f"name must be a non-empty string, got {self.name!r}")
         if not callable(self.gains):
             object.__setattr__(self, "gains", self._checked(self.gains))
-        object.__setattr__(self, "_function", _StepFunction(self.step))
+        object.__setattr__(self, "_function", _StepFunction(self.step, f"the step of controller {self.name!r}"))
 
     @staticmethod
     def _checked(gains: object) -> np.ndarray:

@@ -31,7 +31,7 @@ import numba
 from .._compile import ensure_compiled, kernel_variant
 from .._jit import njit_borrow, njit_internal
 from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
-from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step, cascade_step
+from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..kinematics import euler, euler_rate, position_W, velocity_W
@@ -320,13 +320,11 @@ def _run_vehicle(
                     _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
                 if se3 is not None:
                     _se3_step(gains_i, pn, y if exact else sm, r, u_cmd, ax, ws, wm)
-                elif step_fn is not None:
+                elif step_fn is not None:  # a family's or a user's step, through its pointer
                     if exact:
                         for c in range(12):
                             sm[c] = y[c]
                     step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax)
-                else:
-                    cascade_step(gains_i, pn, t, y if exact else sm, r, cs, u_cmd, ax, trig if exact else _euler_trig(sm))
             elif source == SOURCE_EXTERNAL:
                 if pending[i] == 0:  # measure, hand it to the caller and wait for its command
                     _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
@@ -602,6 +600,8 @@ def run_batch(
             floor, plant)
     if work is None:
         work = n * (k1 - k0)
+    if entry is None and step_fn is not None and hasattr(step_fn, "prepare"):
+        step_fn.prepare()  # the controller's step compiles (or loads) on its own, announced
     if work < SERIAL_WORK or (workers == 1 and work < SERIAL_WORK_ONE):  # no hand-off
         scratch = _serial_scratch(run, model, dist)
         if entry is not None:

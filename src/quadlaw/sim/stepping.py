@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import references as refs
 from ..control.controllers import CompiledController, Controller, PythonController
+from ..control.families import FAMILIES
 from ..control.layout import AUX_SIZE, C_SIZE, FAMILY_SE3, G_FAMILY
 from ..control.user import UserController
 from ..disturbances.base import Disturbance, combine
@@ -86,8 +87,11 @@ class Simulation:
         if isinstance(ctrl, UserController):
             self._step_fn = ctrl.function
             self._c_size = max(1, int(ctrl.state_size))
-        elif isinstance(ctrl, CompiledController) and int(gains[0, G_FAMILY]) == FAMILY_SE3:
-            self._se3 = True
+        elif isinstance(ctrl, CompiledController):
+            family = FAMILIES.by_code(int(gains[0, G_FAMILY]))
+            self._step_fn = family.step_function()  # through a pointer: one loop for every family
+            if family.code == FAMILY_SE3:
+                self._se3 = True
         self._gains = np.ascontiguousarray(gains)
         self._plant_p = np.ascontiguousarray(
             np.stack([p.packed for p in (plan.plants[:1] if same_object(plan.plants) else plan.plants)])

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Iterator
+from typing import Any
 
 from ...errors import ParameterError, UnknownNameError
 from ...layout import Field, Layout
@@ -65,6 +66,24 @@ class Family:
     state: Layout
     step: Callable[..., None]
     summary: str = ""
+    entry: Callable[..., None] | None = None
+    """The family's step with the one calling convention (:data:`quadlaw.control.step.STEP_SIGNATURE`),
+    which the loop calls through a function pointer; None: the loop calls ``step`` inline."""
+
+    def step_function(self) -> Any:
+        """``entry`` as the loop takes it (:class:`quadlaw.control.step.StepFunction`), one per
+        family and process; None if the family has no entry."""
+        if self.entry is None:
+            return None
+        fn = _STEP_FUNCTIONS.get(self.code)
+        if fn is None:
+            from ..step import StepFunction
+
+            fn = _STEP_FUNCTIONS[self.code] = StepFunction(self.entry, f"the {self.name} controller step")
+        return fn
+
+
+_STEP_FUNCTIONS: dict[int, Any] = {}
 
 
 class FamilyRegistry:

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow, njit_internal
-from ...kinematics import R_WB_columns, euler, euler_rate, position_W, velocity_W, w_B_trig
+from ...kinematics import R_WB_columns, euler, euler_rate, euler_trig, position_W, velocity_W, w_B_trig
 from ...layout import Field, Layout
 from ...params import P_G, P_J, P_MASS
 from ..laws import CHAN_SIZE, outer_law, outer_law_jet
@@ -271,9 +271,21 @@ def cascade_step(
     aux[AUX_FLAGS] = flags
 
 
+@njit_borrow
+def step(
+    t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
+) -> None:
+    """:func:`cascade_step` with the one calling convention of a controller step
+    (:data:`quadlaw.control.step.STEP_SIGNATURE`), for the loop's function pointer."""
+    cascade_step(gains, pn, t, s, r, cstate, wrench, aux, euler_trig(s))
+
+
 FL = FAMILIES.register(
-    Family(FAMILY_FL, "fl", GAINS, STATE, cascade_step, "exact feedback linearization cascade, eqs. (10)-(11)")
+    Family(FAMILY_FL, "fl", GAINS, STATE, cascade_step, "exact feedback linearization cascade, eqs. (10)-(11)",
+           entry=step)
 )
 SMALL_ANGLE = FAMILIES.register(
-    Family(FAMILY_SMALL_ANGLE, "small-angle", GAINS, STATE, cascade_step, "cascade on the small-angle model (PID)")
+    Family(FAMILY_SMALL_ANGLE, "small-angle", GAINS, STATE, cascade_step, "cascade on the small-angle model (PID)",
+           entry=step)
 )
