@@ -14,24 +14,10 @@ from quadlaw import _compile
 
 JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
-# The simulator calls ensure_compiled before its compiled loop; where it does not (yet), the
-# child wraps run_batch the same way, so that the test checks the helper either way.
+# The simulator calls ensure_compiled before its compiled loop.
 CHILD = r"""
-import inspect
 import quadlaw
-from quadlaw import _compile
-from quadlaw.sim import _kernel as K
 
-if "ensure_compiled" not in inspect.getsource(K.run_batch):
-    plain = K.run_batch
-
-    def run_batch(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                  dist=None, rotors=None, se3=None):
-        args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3)
-        _compile.ensure_compiled(K._run_range, (0, run[0].shape[0], *args), _compile.kernel_variant(dist, rotors, se3))
-        plain(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3)
-
-    K.run_batch = run_batch
 for _ in range(2):
     quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0)
 print("ok")
@@ -120,7 +106,7 @@ def test_kernel_call_captures_the_loop_arguments_without_flying():
 
     flight = dict(vehicle=quadlaw.preset("paper"), controller="fl-pd", reference="hover", duration=0.01, save_every=0)
     args, what = _compile.kernel_call(flight)
-    assert len(args) == 20 and args[:2] == (0, 1)  # i0, i1, run_batch's 17 arguments, the scratch
+    assert len(args) == 19 and args[:2] == (0, 1)  # i0, i1, run_batch's 16 arguments, the scratch
     assert what == "the simulation kernel for controller steps"  # every family and user step shares it
     rotors = _compile.kernel_call(dict(flight, actuators="rotors"))[1]
     assert rotors == "the simulation kernel for controller steps with the rotor plant"

@@ -173,11 +173,9 @@ def compiling(dispatcher: Any, args: Sequence[Any], what: str) -> Iterator[bool]
     say(f"compiled in {time.perf_counter() - t0:.1f} s")
 
 
-def kernel_variant(dist: Any, rotors: Any, se3: Any, step_fn: Any = None, floor: Any = None, plant: Any = None) -> str:
+def kernel_variant(dist: Any, rotors: Any, step_fn: Any = None, floor: Any = None, plant: Any = None) -> str:
     """What a specialization of the simulation kernel is, from run_batch's optional groups."""
-    head = "the SE(3) controller" if se3 is not None else (
-        "controller steps" if step_fn is not None else "external commands"
-    )
+    head = "controller steps" if step_fn is not None else "external commands"
     parts = [name for name, group in (
         ("disturbances", dist), ("the rotor plant", rotors), ("the floor", floor), ("the SO(3) plant", plant),
     ) if group is not None]
@@ -203,10 +201,10 @@ def kernel_call(flight: dict) -> tuple[tuple, str]:
     got: list[tuple[tuple, str]] = []
 
     def capture(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                dist=None, rotors=None, se3=None, step_fn=None, floor=None, plant=None, **_):
+                dist=None, rotors=None, step_fn=None, floor=None, plant=None, **_):
         args = (0, run[0].shape[0], k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing,
-                logs, dist, rotors, se3, step_fn, floor, plant, K.make_scratch(run, model, dist))
-        got.append((args, kernel_variant(dist, rotors, se3, step_fn, floor, plant)))
+                logs, dist, rotors, step_fn, floor, plant, K.make_scratch(run, model, dist))
+        got.append((args, kernel_variant(dist, rotors, step_fn, floor, plant)))
         raise _Captured
 
     with _CAPTURE_LOCK:
@@ -270,7 +268,7 @@ def missing_kernels(flights: Sequence[dict]) -> list[tuple[dict, str, tuple]]:
 
 def _groups(what: str) -> int:
     """How many optional groups a kernel_variant text names (the plainest compiles first)."""
-    return (" with " in what) + what.count(" and ") + ("SE(3)" in what) + ("external" in what)
+    return (" with " in what) + what.count(" and ") + ("external" in what)
 
 
 def compile_workers(limit: int = 2) -> int:

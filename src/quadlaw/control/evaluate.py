@@ -10,16 +10,26 @@ from .._jit import njit
 from ..errors import ParameterError
 from ..params import QuadParams
 from ..kinematics import euler_trig
-from ._kernel import WM_SIZE, WS_SIZE, _position_chain, attitude_reference_derivatives, controller_step
+from ._kernel import WM_SIZE, WS_SIZE, _position_chain, _se3_step, attitude_reference_derivatives
+from .families import FAMILIES
+from .families.base import G_FAMILY
 from .controllers import CompiledController
 from .layout import AUX_SIZE, C_SIZE
 
 
 @njit
-def _step_batch(gains, pn, t, states, r, cstate, out, aux):
+def _step_batch(step, gains, pn, t, states, r, cstate, out, aux):
+    """One sample of each row through a family's step pointer (the simulator's own step)."""
+    for k in range(states.shape[0]):
+        step(t, states[k], r[k], pn, gains, cstate[k], out[k], aux[k])
+
+
+@njit
+def _se3_batch(gains, pn, t, states, r, out, aux):
+    """One sample of each row of the SE(3) family, which the simulator calls inline."""
     ws, wm = np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3))
     for k in range(states.shape[0]):
-        controller_step(gains, pn, t, states[k], r[k], cstate[k], out[k], aux[k], ws, wm)
+        _se3_step(gains, pn, states[k], r[k], out[k], aux[k], ws, wm)
 
 
 @njit
@@ -43,8 +53,9 @@ def _inputs(state: object, reference: object) -> tuple[np.ndarray, np.ndarray]:
     if r.shape[-2:] != (4, 5):
         raise ParameterError(f"reference must have trailing shape (4, 5), got {r.shape}")
     shape = np.broadcast_shapes(s.shape[:-1], r.shape[:-2])
-    s = np.ascontiguousarray(np.broadcast_to(s, shape + (12,)).reshape(-1, 12))
-    r = np.ascontiguousarray(np.broadcast_to(r, shape + (4, 5)).reshape(-1, 4, 5))
+    # private, writeable C-contiguous copies: the step's pointer type takes mutable arrays
+    s = np.array(np.broadcast_to(s, shape + (12,)).reshape(-1, 12), order="C")
+    r = np.array(np.broadcast_to(r, shape + (4, 5)).reshape(-1, 4, 5), order="C")
     return s, r
 
 
@@ -64,9 +75,22 @@ def controller_output(
     s, r = _inputs(state, reference)
     shape = np.broadcast_shapes(np.shape(state)[:-1], np.shape(reference)[:-2])
     cs = np.zeros((s.shape[0], C_SIZE)) if controller_state is None else controller_state
+    if not (isinstance(cs, np.ndarray) and cs.dtype == np.float64 and cs.shape == (s.shape[0], C_SIZE)
+            and cs.flags.c_contiguous and cs.flags.writeable):
+        raise ParameterError(
+            f"controller_state must be a writeable C-contiguous float64 array of shape ({s.shape[0]}, {C_SIZE}), "
+            f"got {type(cs).__name__} {getattr(cs, 'dtype', '')} {getattr(cs, 'shape', '')}"
+        )
     out = np.empty((s.shape[0], 4))
     aux = np.empty((s.shape[0], AUX_SIZE))
-    _step_batch(controller.spec(params, dt), params.packed, float(t), s, r, cs, out, aux)
+    gains = np.array(controller.spec(params, dt), dtype=float, order="C")
+    pn = np.array(params.packed, dtype=float, order="C")
+    step = FAMILIES.by_code(int(gains[G_FAMILY])).step_function()
+    if step is None:
+        _se3_batch(gains, pn, float(t), s, r, out, aux)
+    else:
+        step.prepare()
+        _step_batch(step, gains, pn, float(t), s, r, cs, out, aux)
     return out.reshape(shape + (4,)), aux.reshape(shape + (AUX_SIZE,))
 
 

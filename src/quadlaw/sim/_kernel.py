@@ -31,7 +31,6 @@ import numba
 from .._compile import ensure_compiled, kernel_variant
 from .._jit import njit_borrow, njit_internal
 from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
-from ..control._kernel import WM_SIZE, WS_SIZE, _se3_step
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..kinematics import euler, euler_rate, position_W, velocity_W
@@ -234,7 +233,7 @@ def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
 @njit_internal
 def _run_vehicle(
     i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor, plant,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, step_fn, floor, plant,
     scratch: tuple, first: bool,
 ) -> None:
     """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
@@ -244,7 +243,7 @@ def _run_vehicle(
     and a call that advances many vehicles by one period allocates nothing per vehicle; rows
     the whole batch shares (parameters, gains, mixer) are loaded only when ``first``. An
     optional group that is None is pruned before compilation: a flight without disturbances,
-    rotors, SE(3), a user's step function, the floor or the SO(3) plant compiles none of
+    rotors, a controller step, the floor or the SO(3) plant compiles none of
     their code.
     """
     x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics, k_start = run
@@ -260,7 +259,7 @@ def _run_vehicle(
     # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
     # parameters; gains_i: the controller's gains row; sm: what the controller sees
     (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
-     ws, wm, sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs) = scratch
+     sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs) = scratch
     dtc = dt * ctrl_every
     # private copies of the rows the batch shares, loaded once per call's share of vehicles
     if first or plant_p.shape[0] > 1:
@@ -318,9 +317,7 @@ def _run_vehicle(
             if source == SOURCE_CONTROLLER:
                 if not exact:
                     _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
-                if se3 is not None:
-                    _se3_step(gains_i, pn, y if exact else sm, r, u_cmd, ax, ws, wm)
-                elif step_fn is not None:  # a family's or a user's step, through its pointer
+                if step_fn is not None:  # a family's or a user's step, through its pointer
                     if exact:
                         for c in range(12):
                             sm[c] = y[c]
@@ -481,7 +478,7 @@ def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
 @njit_borrow
 def _run_range(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, se3, step_fn, floor,
+    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, step_fn, floor,
     plant, scratch: tuple,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch) in ``scratch``
@@ -497,7 +494,7 @@ def _run_range(
         if outcome[0][i] == STATUS_OK:
             _run_vehicle(
                 i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                dist, rotors, se3, step_fn, floor, plant, scratch, fresh != 0,
+                dist, rotors, step_fn, floor, plant, scratch, fresh != 0,
             )
             fresh = 0
 
@@ -514,7 +511,7 @@ def make_scratch(run: tuple, model: tuple, dist: tuple | None) -> tuple:
         e(run[4].shape[1]), e(AUX_SIZE), e(M_SIZE),  # cs, ax, mt
         e(12), e(4), e(12), e(12), np.zeros(4), e(4),  # yt om_t ky ya k_om om_a
         np.zeros(6), e(4),  # d6 (zero without disturbances), u_rot
-        e(WS_SIZE), e((WM_SIZE, 3, 3)), e(12), e(4), e((4, 5)),  # ws wm sm u_prev r
+        e(12), e(4), e((4, 5)),  # sm u_prev r
         e(n_dist), e(DIST_SCRATCH), e((3, 3)),  # dp, dws, Rs
         e((4, 4)), e((4, 4)), e(ALLOC_SCRATCH),  # M, Minv, aws
         e(Z_SIZE), e(Z_SIZE), e(Z_SIZE), e(Z_SIZE),  # SO(3): zs zs_t zs_a k_zs
@@ -550,7 +547,7 @@ def _threads() -> int:
 def run_batch(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple,
-    dist: tuple | None = None, rotors: tuple | None = None, se3: bool | None = None,
+    dist: tuple | None = None, rotors: tuple | None = None,
     step_fn: object | None = None, floor: np.ndarray | None = None, plant: tuple | None = None,
     work: int | None = None, entry: object | None = None,
 ) -> None:
@@ -578,8 +575,9 @@ def run_batch(
     * dist: (kinds, offsets, prm (N or 1, L)) of :mod:`quadlaw.disturbances._kernel`;
     * rotors: (MODE_ROTORS or MODE_ROTORS_INSTANT, mixers, their inverses (P, 4, 4)) of
       :func:`rotor_group` (None: ideal actuators);
-    * se3: True for the SE(3) controller family;
-    * step_fn: a user's compiled controller step (:mod:`quadlaw.control.user`);
+    * step_fn: the controller's compiled step as a function pointer (a family's
+      ``step_function()`` or a user's, :mod:`quadlaw.control.step`); None: no controller
+      (a Python controller's or a command's wrench through ``ext``);
     * floor: the ground plane (``options.Floor.packed``, F_* offsets);
     * plant: the SO(3) plant (:mod:`quadlaw.plant_so3`): (zs (N, 13) its states, log_q (N, S, 4)
       and log_w (N, S, 3), the logged quaternions and body rates); None: the Euler plant.
@@ -596,7 +594,7 @@ def run_batch(
     global _POOL
     n = run[0].shape[0]
     workers = min(_threads(), n)
-    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, se3, step_fn,
+    args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, step_fn,
             floor, plant)
     if work is None:
         work = n * (k1 - k0)
@@ -607,7 +605,7 @@ def run_batch(
         if entry is not None:
             entry(0, n, *args, scratch)
         else:
-            ensure_compiled(_run_range, (0, n, *args, scratch), kernel_variant(dist, rotors, se3, step_fn, floor, plant))
+            ensure_compiled(_run_range, (0, n, *args, scratch), kernel_variant(dist, rotors, step_fn, floor, plant))
             _run_range(0, n, *args, scratch)
         return
     # Longer work runs off the main thread, even for one vehicle, so that Ctrl-C reaches the
@@ -619,7 +617,7 @@ def run_batch(
     chunks = min(n, workers * CHUNKS_PER_THREAD)
     edges = [n * c // chunks for c in range(chunks + 1)]
     scratches = [make_scratch(run, model, dist) for _ in range(chunks)]  # one per concurrent chunk
-    ensure_compiled(_run_range, (0, n, *args, scratches[0]), kernel_variant(dist, rotors, se3, step_fn, floor, plant))
+    ensure_compiled(_run_range, (0, n, *args, scratches[0]), kernel_variant(dist, rotors, step_fn, floor, plant))
     futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args, scratches[c]) for c in range(chunks)]
     cancel = outcome[3]
     try:

@@ -82,7 +82,6 @@ class Simulation:
         unique = plan.nominals[:1] if same_object(plan.nominals) else plan.nominals
         gains = controller_gains(plan)
         self._step_fn = None
-        self._se3 = None
         self._c_size = C_SIZE
         if isinstance(ctrl, UserController):
             self._step_fn = ctrl.function
@@ -90,8 +89,6 @@ class Simulation:
         elif isinstance(ctrl, CompiledController):
             family = FAMILIES.by_code(int(gains[0, G_FAMILY]))
             self._step_fn = family.step_function()  # through a pointer: one loop for every family
-            if family.code == FAMILY_SE3:
-                self._se3 = True
         self._gains = np.ascontiguousarray(gains)
         self._plant_p = np.ascontiguousarray(
             np.stack([p.packed for p in (plan.plants[:1] if same_object(plan.plants) else plan.plants)])
@@ -289,7 +286,7 @@ class Simulation:
         args = (
             k0, k1, plan.n_steps, plan.dt, plan.ctrl_every, plan.save_every,
             self._run, self._outcome, self._model, self._sensing(source), self._logs,
-            self._dist, self._mode, self._se3, self._step_fn, self._floor, self._plant,
+            self._dist, self._mode, self._step_fn, self._floor, self._plant,
         )
         try:
             K.run_batch(*args, work=work, entry=self._entry if fast else None)

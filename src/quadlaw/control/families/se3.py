@@ -20,7 +20,6 @@ from .base import (
     G_TILT_MAX,
     G_VERT_MIN,
     HEADER,
-    NO_STATE,
     Family,
 )
 from .limits import limit_acceleration
@@ -127,6 +126,30 @@ def _se3_step(
     aux[AUX_FLAGS] = flags
 
 
-step = _se3_step
+STATE = Layout(
+    "se3 scratch",
+    [
+        Field("scratch_floats", WS_SIZE, "", "scratch of one step (no state is kept between samples)"),
+        Field("scratch_matrices", 9 * WM_SIZE, "", "scratch 3x3 matrices of one step, row-major"),
+    ],
+)
+C_WS = STATE.offset("scratch_floats")
+C_WM = STATE.offset("scratch_matrices")
 
-SE3 = FAMILIES.register(Family(CODE, "se3", GAINS, NO_STATE, _se3_step, "geometric tracking on SE(3)"))
+
+@njit_borrow
+def step(
+    t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
+) -> None:
+    """:func:`_se3_step` with the one calling convention of a controller step
+    (:data:`quadlaw.control.step.STEP_SIGNATURE`), for the loop's function pointer; its scratch
+    lives in the vehicle's controller-state row (which the step overwrites every sample)."""
+    ws = cstate[C_WS : C_WS + WS_SIZE]
+    wm = cstate[C_WM : C_WM + 9 * WM_SIZE].reshape((WM_SIZE, 3, 3))
+    _se3_step(gains, pn, s, r, wrench, aux, ws, wm)
+
+
+SE3 = FAMILIES.register(
+    Family(CODE, "se3", GAINS, STATE, _se3_step, "geometric tracking on SE(3)", entry=step)
+)
