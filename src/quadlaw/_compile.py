@@ -225,19 +225,22 @@ def _quiet() -> None:
     os.environ["QUADLAW_QUIET"] = "1"  # the parent speaks for its workers
 
 
-def _fly(flights: Sequence[dict]) -> float:
-    """In a worker process: fly each, which compiles into the shared disk cache."""
-    from .sim.simulate import simulate
+def _compile_jobs(jobs: Sequence[tuple]) -> float:
+    """In a worker process (or this one): compile each job into the shared disk cache, a
+    kernel (``("kernel", flight, what)``) without flying, or a family's step (``("step", code,
+    what)``). Kernels and steps are independent: a kernel takes its step as a pointer."""
+    from .sim import _kernel as K
 
     t0 = time.perf_counter()
-    for flight in flights:
-        simulate(**flight)
+    for job in jobs:
+        if job[0] == "step":
+            from .control.families import FAMILIES
+
+            FAMILIES.by_code(job[1]).step_function().prepare()
+        else:
+            args, what = kernel_call(job[1])
+            ensure_compiled(K._run_range, args, what)
     return time.perf_counter() - t0
-
-
-def _ready() -> None:
-    """In a worker process: import the simulator while the parent compiles the first kernel."""
-    from .sim import simulate  # noqa: F401
 
 
 def missing_kernels(flights: Sequence[dict]) -> list[tuple[dict, str, tuple]]:
@@ -266,9 +269,38 @@ def missing_kernels(flights: Sequence[dict]) -> list[tuple[dict, str, tuple]]:
     return out
 
 
-def _groups(what: str) -> int:
-    """How many optional groups a kernel_variant text names (the plainest compiles first)."""
-    return (" with " in what) + what.count(" and ") + ("external" in what)
+def missing_steps(flights: Sequence[dict]) -> list[tuple[int, str]]:
+    """The built-in families whose step the flights fly and the disk cache lacks: (family
+    code, what it is). A user's step is left out (it compiles when flown)."""
+    from .control.families import FAMILIES
+    from .control.step import STEP_SIGNATURE
+
+    out, seen = [], set()
+    for flight in flights:
+        try:
+            args, _ = kernel_call(flight)
+            fn = args[15]  # _run_range's step_fn
+            family = next((f for f in FAMILIES if f.entry is not None and fn is f.step_function()), None)
+            if family is None or family.entry in seen:
+                continue
+            seen.add(family.entry)
+            sig = STEP_SIGNATURE.args
+            if sig in family.entry.overloads or in_disk_cache(family.entry, sig):
+                continue
+        except Exception:
+            continue
+        out.append((family.code, fn.what))
+    return out
+
+
+def _cost(job: tuple) -> float:
+    """Rough compile seconds of a job (for splitting jobs between processes): a kernel about
+    5 s and 1 s more per option group; a family's step about 7 s (the cascade: its laws, jets
+    and maps) or 2 s (SE(3))."""
+    if job[0] == "step":
+        return 7.0 if "fl" in job[2] or "small-angle" in job[2] else 2.0
+    what = job[2]
+    return 5.0 + (" with " in what) + what.count(" and ")
 
 
 def compile_workers(limit: int = 2) -> int:
@@ -287,41 +319,42 @@ def compile_workers(limit: int = 2) -> int:
     return max(1, min(limit, int(idle + 0.5)))
 
 
-def precompile(flights: Sequence[dict], workers: int | None = None, staged: bool = True) -> int:
-    """Compile, before they are flown, the simulation kernels that ``simulate(**flight)``
-    for each flight needs and the disk cache lacks; returns how many were missing.
+def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
+    """Compile, before they are flown, the simulation kernels and the controller steps that
+    ``simulate(**flight)`` for each flight needs and the disk cache lacks; returns how many
+    were missing.
 
     flights : keyword arguments of :func:`quadlaw.simulate` (short ones: ``duration=0.01,
         save_every=0``; what matters is which optional parts they use: disturbances, the
-        rotor plant, the SE(3) family). One per specialization is enough; the rest are
-        dropped by a probe that costs about a millisecond each.
+        rotor plant, the floor, the SO(3) plant, and which controller family). One per
+        specialization is enough; the rest are dropped by a probe that costs about a
+        millisecond each.
     workers : processes that compile at once, this one included (None:
-        :func:`compile_workers`, at most 2). With two or more kernels
-        missing, this process compiles the plainest first, which puts the callees every
-        kernel shares (the controllers, the plant) in the disk cache, while a worker process
-        starts; then the others are split into ``workers`` groups of kindred kernels, one
-        compiled here, the rest in fresh worker processes that load the shared callees from
-        the disk cache and write theirs into it. This process loads those when it flies.
-    staged : False compiles every missing kernel in worker processes from the start (each
-        worker then compiles the shared callees again: more CPU, on an idle machine less
-        wall time when many kernels are missing).
+        :func:`compile_workers`, at most 2). A kernel takes its controller step as a function
+        pointer, so kernels and steps compile independently: the jobs are split between this
+        process and ``workers - 1`` fresh worker processes by their rough cost (longest
+        first, each to the least loaded process), and all write into the shared disk cache,
+        from which this process loads what the workers compiled when it flies.
 
-    Never raises: a worker that fails leaves its kernels to be compiled when flown.
+    Never raises: a worker that fails leaves its jobs to be compiled when flown.
     """
-    from .sim import _kernel as K
-
-    todo = missing_kernels(flights)
-    if not todo:
+    jobs = [("step", code, what) for code, what in missing_steps(flights)]
+    jobs += [("kernel", flight, what) for flight, what, _args in missing_kernels(flights)]
+    if not jobs:
         return 0
     if workers is None:
         workers = compile_workers()
-    todo.sort(key=lambda t: (_groups(t[1]), t[1]))  # plainest first, kindred ones next to each other
-    if len(todo) == 1 or workers <= 1 or not _jit.CACHE:  # worker processes share code through the disk cache
-        for _flight, what, args in todo:
-            ensure_compiled(K._run_range, args, what)
-        return len(todo)
-    n = min(workers, len(todo))
-    say(f"compiling {len(todo)} specializations of the simulation kernel, {n} at a time "
+    if len(jobs) == 1 or workers <= 1 or not _jit.CACHE:  # worker processes share code through the disk cache
+        _compile_jobs(jobs)
+        return len(jobs)
+    n = min(workers, len(jobs))
+    bins: list[list[tuple]] = [[] for _ in range(n)]
+    load = [0.0] * n
+    for job in sorted(jobs, key=_cost, reverse=True):
+        b = load.index(min(load))
+        bins[b].append(job)
+        load[b] += _cost(job)
+    say(f"compiling {len(jobs)} parts of the simulator (kernels and controller steps), {n} at a time "
         f"(once per machine; cached in {_home(_jit.CACHE_DIR)})")
     t0 = time.perf_counter()
     _HUSH.append(True)  # one line for all of them
@@ -329,27 +362,15 @@ def precompile(flights: Sequence[dict], workers: int | None = None, staged: bool
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        if staged:
-            with ProcessPoolExecutor(n - 1, multiprocessing.get_context("spawn"), _quiet) as pool:
-                starting = [pool.submit(_ready) for _ in range(n - 1)]
-                ensure_compiled(K._run_range, todo[0][2], todo[0][1])
-                rest = todo[1:]
-                groups = [rest[len(rest) * g // n: len(rest) * (g + 1) // n] for g in range(n)]
-                futures = [pool.submit(_fly, [f for f, _, _ in grp]) for grp in groups[:-1] if grp]
-                for _flight, what, args in groups[-1]:
-                    ensure_compiled(K._run_range, args, what)
-                for fut in starting + futures:
-                    with contextlib.suppress(Exception):
-                        fut.result()
-        else:
-            with ProcessPoolExecutor(n, multiprocessing.get_context("spawn"), _quiet) as pool:
-                groups = [todo[g::n] for g in range(n)]
-                for fut in [pool.submit(_fly, [f for f, _, _ in grp]) for grp in groups if grp]:
-                    with contextlib.suppress(Exception):
-                        fut.result()
+        with ProcessPoolExecutor(n - 1, multiprocessing.get_context("spawn"), _quiet) as pool:
+            futures = [pool.submit(_compile_jobs, grp) for grp in bins[1:]]
+            _compile_jobs(bins[0])
+            for fut in futures:
+                with contextlib.suppress(Exception):
+                    fut.result()
     except Exception:  # no processes here (a sandbox, a frozen program): compile when flown
         pass
     finally:
         _HUSH.pop()
     say(f"compiled in {time.perf_counter() - t0:.1f} s")
-    return len(todo)
+    return len(jobs)
