@@ -132,9 +132,10 @@ def ensure_compiled(dispatcher: Any, args: Sequence[Any], what: str) -> None:
         _READY.add(key)
 
 
-def ensure_signature(dispatcher: Any, sig: tuple, what: str) -> None:
+def ensure_signature(dispatcher: Any, sig: tuple, what: str, cached: bool = True) -> None:
     """Compile dispatcher for the argument types sig now, announced, unless it is in memory
-    or in the disk cache (then the compile below loads it); never raises."""
+    or in the disk cache (then the compile below loads it); never raises. ``cached``: whether
+    the dispatcher keeps its code in the disk cache (else the line says "once per process")."""
     _jit.load_registries()
     try:
         sig = tuple(sig)
@@ -142,7 +143,8 @@ def ensure_signature(dispatcher: Any, sig: tuple, what: str) -> None:
     except Exception:
         known = True  # cannot tell: compile silently
     if not known:
-        say(f"compiling {what} (once per machine; cached in {_home(_jit.CACHE_DIR)})")
+        where = f"once per machine; cached in {_home(_jit.CACHE_DIR)}" if cached else "once per process"
+        say(f"compiling {what} ({where})")
     t0 = time.perf_counter()
     try:
         dispatcher.compile(sig)
@@ -273,7 +275,7 @@ def missing_steps(flights: Sequence[dict]) -> list[tuple[int, str]]:
     """The built-in families whose step the flights fly and the disk cache lacks: (family
     code, what it is). A user's step is left out (it compiles when flown)."""
     from .control.families import FAMILIES
-    from .control.step import STEP_SIGNATURE
+    from .control.step import LOOP_SIGNATURE
 
     out, seen = [], set()
     for flight in flights:
@@ -284,7 +286,7 @@ def missing_steps(flights: Sequence[dict]) -> list[tuple[int, str]]:
             if family is None or family.entry in seen:
                 continue
             seen.add(family.entry)
-            sig = STEP_SIGNATURE.args
+            sig = LOOP_SIGNATURE.args
             if sig in family.entry.overloads or in_disk_cache(family.entry, sig):
                 continue
         except Exception:

@@ -10,7 +10,7 @@ from .._jit import njit
 from ..errors import ParameterError
 from ..params import QuadParams
 from ..kinematics import euler_trig
-from ._kernel import WM_SIZE, WS_SIZE, _position_chain, _se3_step, attitude_reference_derivatives
+from ._kernel import _position_chain, attitude_reference_derivatives
 from .families import FAMILIES
 from .families.base import G_FAMILY
 from .controllers import CompiledController
@@ -20,16 +20,12 @@ from .layout import AUX_SIZE, C_SIZE
 @njit
 def _step_batch(step, gains, pn, t, states, r, cstate, out, aux):
     """One sample of each row through a family's step pointer (the simulator's own step)."""
+    tg = np.empty(6)
     for k in range(states.shape[0]):
-        step(t, states[k], r[k], pn, gains, cstate[k], out[k], aux[k])
-
-
-@njit
-def _se3_batch(gains, pn, t, states, r, out, aux):
-    """One sample of each row of the SE(3) family, which the simulator calls inline."""
-    ws, wm = np.empty(WS_SIZE), np.empty((WM_SIZE, 3, 3))
-    for k in range(states.shape[0]):
-        _se3_step(gains, pn, states[k], r[k], out[k], aux[k], ws, wm)
+        tr = euler_trig(states[k])
+        for c in range(6):
+            tg[c] = tr[c]
+        step(t, states[k], r[k], pn, gains, cstate[k], out[k], aux[k], tg)
 
 
 @njit
@@ -86,11 +82,8 @@ def controller_output(
     gains = np.array(controller.spec(params, dt), dtype=float, order="C")
     pn = np.array(params.packed, dtype=float, order="C")
     step = FAMILIES.by_code(int(gains[G_FAMILY])).step_function()
-    if step is None:
-        _se3_batch(gains, pn, float(t), s, r, out, aux)
-    else:
-        step.prepare()
-        _step_batch(step, gains, pn, float(t), s, r, cs, out, aux)
+    step.prepare()
+    _step_batch(step, gains, pn, float(t), s, r, cs, out, aux)
     return out.reshape(shape + (4,)), aux.reshape(shape + (AUX_SIZE,))
 
 

@@ -1,13 +1,23 @@
-"""The one calling convention of a compiled controller step, and its function-pointer form.
+"""The calling conventions of a compiled controller step, and the function-pointer form the
+simulator takes.
 
-A built-in family's step and a user's step both have :data:`STEP_SIGNATURE`::
+A user's step has :data:`STEP_SIGNATURE` (arguments and units: :mod:`quadlaw.control.user`)::
 
     step(t, state, reference, params, gains, cstate, wrench, aux) -> None
 
-(arguments and units: :mod:`quadlaw.control.user`). The simulator takes a step as numba's
-first-class function type (:class:`StepFunction`), so that one compiled loop serves every
-controller: the loop is compiled once per machine for a group of options (disturbances,
-rotors, floor, plant), the step once per family, and neither is compiled again for the other.
+The loop calls every step, a built-in family's or a user's, with one more argument,
+:data:`LOOP_SIGNATURE`::
+
+    step(t, state, reference, params, gains, cstate, wrench, aux, trig) -> None
+
+``trig`` (6,) holds (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of ``state``
+(:func:`quadlaw.kinematics.euler_trig`), which the loop has computed for the plant already:
+a cascade needs all six, and computing them again would cost about a tenth of a step. A
+user's step is wrapped in a small adapter that drops ``trig``. The loop takes the step as
+numba's first-class function type (:class:`StepFunction`), so that one compiled loop serves
+every controller: the loop is compiled once per machine for a group of options (disturbances,
+rotors, floor, plant), each family's step once per machine, and a user's step once per
+process, none of them again for the others.
 """
 
 from __future__ import annotations
@@ -15,22 +25,28 @@ from __future__ import annotations
 from typing import Any
 
 from numba import types
+from numba.core import config as numba_config
 
 _V = types.float64[::1]
 STEP_SIGNATURE = types.void(types.float64, _V, types.float64[:, ::1], _V, _V, _V, _V, _V)
-"""numba signature of a controller step: ``void(t, state, reference, params, gains, cstate,
+"""numba signature of a user's step: ``void(t, state, reference, params, gains, cstate,
 wrench, aux)`` with C-contiguous float64 arrays."""
+LOOP_SIGNATURE = types.void(types.float64, _V, types.float64[:, ::1], _V, _V, _V, _V, _V, _V)
+"""numba signature of a step as the loop calls it: :data:`STEP_SIGNATURE` and ``trig`` (6,)."""
+LOOP_FUNCTION_TYPE = types.FunctionType(LOOP_SIGNATURE)
 STEP_FUNCTION_TYPE = types.FunctionType(STEP_SIGNATURE)
 
 
 class StepFunction:
-    """A compiled step as numba's first-class function type: the loop takes it as a function
-    pointer of :data:`STEP_SIGNATURE`. ``what`` names it in the line that announces its compile."""
+    """A compiled step of :data:`LOOP_SIGNATURE` as numba's first-class function type: the loop
+    takes it as a function pointer. ``what`` names it in the line that announces its compile;
+    ``cached``: whether its machine code is kept in the disk cache (a user's adapter is not)."""
 
-    def __init__(self, dispatcher: Any, what: str = "a user's controller step") -> None:
+    def __init__(self, dispatcher: Any, what: str, cached: bool = True) -> None:
         self.dispatcher = dispatcher
         self.what = what
-        self._numba_type_ = STEP_FUNCTION_TYPE
+        self.cached = cached
+        self._numba_type_ = LOOP_FUNCTION_TYPE
         self._address: int | None = None
 
     def prepare(self) -> None:
@@ -38,14 +54,31 @@ class StepFunction:
         if self._address is None and hasattr(self.dispatcher, "compile"):
             from .._compile import ensure_signature
 
-            ensure_signature(self.dispatcher, STEP_SIGNATURE.args, self.what)
+            ensure_signature(self.dispatcher, LOOP_SIGNATURE.args, self.what, cached=self.cached)
 
     def __wrapper_address__(self) -> int:  # numba's wrapper-address protocol
         if self._address is None:
-            self.dispatcher.compile(STEP_SIGNATURE)
-            cres = self.dispatcher.get_compile_result(STEP_SIGNATURE)
+            self.dispatcher.compile(LOOP_SIGNATURE)
+            cres = self.dispatcher.get_compile_result(LOOP_SIGNATURE)
             self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
         return self._address
 
     def __call__(self, *args: Any) -> None:  # the loop run as Python (NUMBA_DISABLE_JIT=1)
         self.dispatcher(*args)
+
+
+def adapt(user_step: Any, what: str) -> StepFunction:
+    """A user's step of :data:`STEP_SIGNATURE` in the loop's form (``trig`` dropped), compiled
+    once per process with the user's code inlined into it."""
+    if numba_config.DISABLE_JIT:
+        def loop_step(t, s, r, pn, gains, cstate, wrench, aux, trig):
+            user_step(t, s, r, pn, gains, cstate, wrench, aux)
+
+        return StepFunction(loop_step, what, cached=False)
+    import numba
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def loop_step(t, s, r, pn, gains, cstate, wrench, aux, trig):  # pragma: no cover - compiled
+        user_step(t, s, r, pn, gains, cstate, wrench, aux)
+
+    return StepFunction(loop_step, what, cached=False)

@@ -75,7 +75,7 @@ class UserController(Controller):
             raise ParameterError(f"name must be a non-empty string, got {self.name!r}")
         if not callable(self.gains):
             object.__setattr__(self, "gains", self._checked(self.gains))
-        object.__setattr__(self, "_function", _StepFunction(self.step, f"the step of controller {self.name!r}"))
+        object.__setattr__(self, "_function", _step.adapt(self.step, f"the step of controller {self.name!r}"))
 
     @staticmethod
     def _checked(gains: object) -> np.ndarray:

@@ -259,7 +259,7 @@ def _run_vehicle(
     # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
     # parameters; gains_i: the controller's gains row; sm: what the controller sees
     (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
-     sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs) = scratch
+     sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs, tg) = scratch
     dtc = dt * ctrl_every
     # private copies of the rows the batch shares, loaded once per call's share of vehicles
     if first or plant_p.shape[0] > 1:
@@ -321,7 +321,10 @@ def _run_vehicle(
                     if exact:
                         for c in range(12):
                             sm[c] = y[c]
-                    step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax)
+                    tr = trig if exact else _euler_trig(sm)  # of what it sees: the plant's when exact
+                    for c in range(6):
+                        tg[c] = tr[c]
+                    step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax, tg)
             elif source == SOURCE_EXTERNAL:
                 if pending[i] == 0:  # measure, hand it to the caller and wait for its command
                     _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
@@ -515,6 +518,7 @@ def make_scratch(run: tuple, model: tuple, dist: tuple | None) -> tuple:
         e(n_dist), e(DIST_SCRATCH), e((3, 3)),  # dp, dws, Rs
         e((4, 4)), e((4, 4)), e(ALLOC_SCRATCH),  # M, Minv, aws
         e(Z_SIZE), e(Z_SIZE), e(Z_SIZE), e(Z_SIZE),  # SO(3): zs zs_t zs_a k_zs
+        e(6),  # tg: the cos/sin of what the controller sees, for its step
     )
 
 

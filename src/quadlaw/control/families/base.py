@@ -67,8 +67,8 @@ class Family:
     step: Callable[..., None]
     summary: str = ""
     entry: Callable[..., None] | None = None
-    """The family's step with the one calling convention (:data:`quadlaw.control.step.STEP_SIGNATURE`),
-    which the loop calls through a function pointer; None: the loop calls ``step`` inline."""
+    """The family's step as the loop calls it (:data:`quadlaw.control.step.LOOP_SIGNATURE`),
+    through a function pointer; None: the family cannot be flown."""
 
     def step_function(self) -> Any:
         """``entry`` as the loop takes it (:class:`quadlaw.control.step.StepFunction`), one per

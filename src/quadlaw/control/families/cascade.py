@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow, njit_internal
-from ...kinematics import R_WB_columns, euler, euler_rate, euler_trig, position_W, velocity_W, w_B_trig
+from ...kinematics import R_WB_columns, euler, euler_rate, position_W, velocity_W, w_B_trig
 from ...layout import Field, Layout
 from ...params import P_G, P_J, P_MASS
 from ..laws import CHAN_SIZE, outer_law, outer_law_jet
@@ -274,11 +274,11 @@ def cascade_step(
 @njit_borrow
 def step(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
-    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
 ) -> None:
-    """:func:`cascade_step` with the one calling convention of a controller step
-    (:data:`quadlaw.control.step.STEP_SIGNATURE`), for the loop's function pointer."""
-    cascade_step(gains, pn, t, s, r, cstate, wrench, aux, euler_trig(s))
+    """:func:`cascade_step` as the loop calls a step (:data:`quadlaw.control.step.LOOP_SIGNATURE`,
+    through its function pointer); trig (6,): :func:`quadlaw.kinematics.euler_trig` of s."""
+    cascade_step(gains, pn, t, s, r, cstate, wrench, aux, (trig[0], trig[1], trig[2], trig[3], trig[4], trig[5]))
 
 
 FL = FAMILIES.register(

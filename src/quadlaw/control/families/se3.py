@@ -140,11 +140,11 @@ C_WM = STATE.offset("scratch_matrices")
 @njit_borrow
 def step(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
-    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
 ) -> None:
-    """:func:`_se3_step` with the one calling convention of a controller step
-    (:data:`quadlaw.control.step.STEP_SIGNATURE`), for the loop's function pointer; its scratch
-    lives in the vehicle's controller-state row (which the step overwrites every sample)."""
+    """:func:`_se3_step` as the loop calls a step (:data:`quadlaw.control.step.LOOP_SIGNATURE`,
+    through its function pointer; it computes its own trig); its scratch lives in the
+    vehicle's controller-state row (which the step overwrites every sample)."""
     ws = cstate[C_WS : C_WS + WS_SIZE]
     wm = cstate[C_WM : C_WM + 9 * WM_SIZE].reshape((WM_SIZE, 3, 3))
     _se3_step(gains, pn, s, r, wrench, aux, ws, wm)
