@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import numba
+import numpy as np
 import pytest
 
 from quadlaw import _compile
@@ -53,6 +54,46 @@ def test_first_flight_says_it_compiles_once_and_a_second_process_says_nothing(tm
     second = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
     assert _notices(second.stderr) == ([], []), second.stderr
     assert first.stdout.strip() == second.stdout.strip() == "ok"
+
+
+@pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
+def test_kernel_and_step_compile_at_once_in_two_processes(tmp_path):
+    """An empty cache for both the kernel and the family's step, an idle core (forced here):
+    one line for both, the kernel compiled by the worker process from a replica of the
+    arguments (a replica of other types would make this process compile it again, with a
+    second line), and the next process loads both silently."""
+    import shutil
+    from pathlib import Path
+
+    import quadlaw
+    from quadlaw import _jit
+
+    quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0)
+    missing = ("_kernel._run_range", "cascade.step-")
+    src = Path(_jit.CACHE_DIR)
+    shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith(missing)])
+    env = {k: v for k, v in os.environ.items() if k != "QUADLAW_QUIET"}
+    env.update(QUADLAW_CACHE_DIR=str(tmp_path), QUADLAW_COMPILE_WORKERS="2")
+    first = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
+    compiling, done = _notices(first.stderr)
+    assert len(compiling) == 1 and len(done) == 1, first.stderr
+    assert "simulation kernel" in compiling[0] and "fl controller step, 2 at a time" in compiling[0]
+    second = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
+    assert _notices(second.stderr) == ([], []), second.stderr
+
+
+def test_a_replica_has_the_arguments_types():
+    from numba.core.typing.typeof import Purpose, typeof
+
+    a = np.zeros((5, 12))
+    ro = np.ones((3, 4, 5))
+    ro.flags.writeable = False
+    args = (0, 2.5, (a, ro, np.zeros(7, dtype=np.int64)), None, np.zeros(3, dtype=np.uint64))
+    replica = _compile._replica(args)
+    assert tuple(typeof(x, Purpose.argument) for x in replica) == tuple(typeof(x, Purpose.argument) for x in args)
+    assert replica[2][0].shape == (1, 1) and not replica[2][1].flags.writeable
+    with pytest.raises(ValueError):
+        _compile._replica((np.zeros((4, 4))[:, ::2],))
 
 
 @pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")

@@ -42,12 +42,30 @@ class StepFunction:
     takes it as a function pointer. ``what`` names it in the line that announces its compile;
     ``cached``: whether its machine code is kept in the disk cache (a user's adapter is not)."""
 
-    def __init__(self, dispatcher: Any, what: str, cached: bool = True) -> None:
+    def __init__(self, dispatcher: Any, what: str, cached: bool = True, family: int | None = None) -> None:
         self.dispatcher = dispatcher
         self.what = what
         self.cached = cached
+        self.family = family  # the built-in family's code, None for a user's step
         self._numba_type_ = LOOP_FUNCTION_TYPE
         self._address: int | None = None
+
+    def __reduce__(self) -> tuple:
+        """A family's step pickles as its family code (to a worker process that compiles)."""
+        if self.family is None:
+            raise TypeError(f"{self.what} cannot be sent to another process")
+        return _family_step_function, (self.family,)
+
+    def missing(self) -> bool:
+        """Whether the step would compile (neither in memory nor in the disk cache)."""
+        from .._compile import in_disk_cache
+
+        try:
+            sig = LOOP_SIGNATURE.args
+            return not (self._address is not None or sig in self.dispatcher.overloads
+                        or in_disk_cache(self.dispatcher, sig))
+        except Exception:  # noqa: BLE001 - cannot tell (numba disabled, another layout)
+            return False
 
     def prepare(self) -> None:
         """Compile (or load from the disk cache) the step now, announced if it compiles."""
@@ -65,6 +83,12 @@ class StepFunction:
 
     def __call__(self, *args: Any) -> None:  # the loop run as Python (NUMBA_DISABLE_JIT=1)
         self.dispatcher(*args)
+
+
+def _family_step_function(code: int) -> StepFunction:
+    from .families import FAMILIES
+
+    return FAMILIES.by_code(code).step_function()
 
 
 def adapt(user_step: Any, what: str) -> StepFunction:

@@ -28,7 +28,7 @@ import numpy as np
 
 import numba
 
-from .._compile import ensure_compiled, kernel_variant
+from .._compile import compile_first, ensure_compiled, kernel_variant
 from .._jit import njit_borrow, njit_internal
 from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control.layout import AUX_FLAGS, AUX_SIZE
@@ -602,10 +602,15 @@ def run_batch(
             floor, plant)
     if work is None:
         work = n * (k1 - k0)
+    serial = work < SERIAL_WORK or (workers == 1 and work < SERIAL_WORK_ONE)  # no hand-off
+    scratch = _serial_scratch(run, model, dist) if serial else make_scratch(run, model, dist)
     if entry is None and step_fn is not None and hasattr(step_fn, "prepare"):
-        step_fn.prepare()  # the controller's step compiles (or loads) on its own, announced
-    if work < SERIAL_WORK or (workers == 1 and work < SERIAL_WORK_ONE):  # no hand-off
-        scratch = _serial_scratch(run, model, dist)
+        # the controller's step compiles (or loads) on its own, announced; on an empty cache
+        # with an idle core, at the same time as the kernel in a worker process
+        what = kernel_variant(dist, rotors, step_fn, floor, plant)
+        if not compile_first(step_fn, _run_range, (0, n, *args, scratch), what):
+            step_fn.prepare()
+    if serial:
         if entry is not None:
             entry(0, n, *args, scratch)
         else:
@@ -620,7 +625,7 @@ def run_batch(
         _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=max(workers, _threads()), thread_name_prefix="quadlaw"))
     chunks = min(n, workers * CHUNKS_PER_THREAD)
     edges = [n * c // chunks for c in range(chunks + 1)]
-    scratches = [make_scratch(run, model, dist) for _ in range(chunks)]  # one per concurrent chunk
+    scratches = [scratch] + [make_scratch(run, model, dist) for _ in range(chunks - 1)]  # one per concurrent chunk
     ensure_compiled(_run_range, (0, n, *args, scratches[0]), kernel_variant(dist, rotors, step_fn, floor, plant))
     futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args, scratches[c]) for c in range(chunks)]
     cancel = outcome[3]

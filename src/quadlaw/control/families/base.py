@@ -79,7 +79,8 @@ class Family:
         if fn is None:
             from ..step import StepFunction
 
-            fn = _STEP_FUNCTIONS[self.code] = StepFunction(self.entry, f"the {self.name} controller step")
+            fn = StepFunction(self.entry, f"the {self.name} controller step", family=self.code)
+            _STEP_FUNCTIONS[self.code] = fn
         return fn
 
 
