@@ -117,10 +117,9 @@ class Simulation:
             check_inside_bounds(x0, plan.bounds, plan.plant)
         self._seeds = plan.seeds()
         rngs = Generators(self._seeds)
-        self._dist = None
-        kinds, offsets, dprm = combine(plan.disturbances, n, rngs, plan.plant_rows())
-        if kinds.shape[0] > 0:
-            self._dist = (kinds, offsets, dprm)
+        # always a disturbance group, with no terms for a flight without disturbances: one
+        # kernel then serves both (the loop over no terms costs about nothing)
+        self._dist = combine(plan.disturbances, n, rngs, plan.plant_rows())
         counters = np.zeros(n, dtype=np.uint64)
         if np.any(self._noise > 0):
             counters[:] = [self._seeds[i].generate_state(1, np.uint64)[0] for i in range(n)]
@@ -205,7 +204,7 @@ class Simulation:
         else:
             x0 = np.broadcast_to(check_initial_state(state, idx.size, plan.bounds, plan.plant), (idx.size, 12))
         rngs = [np.random.default_rng(self._seeds[i]) for i in idx]
-        if self._dist is not None:
+        if self._dist[0].shape[0] > 0:  # terms to redraw for the restarted rows
             rows_p = plan.plant_rows()
             kinds, offsets, prm = combine(plan.disturbances, idx.size, rngs, [rows_p[i] for i in idx])
             full = self._dist[2]
