@@ -97,13 +97,25 @@ def will_compile(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
     return sig
 
 
-def _fingerprint(dispatcher: Any, args: Sequence[Any]) -> tuple[int, bytes] | None:
+def _fingerprint(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
+    """A key of the argument types for dispatcher: numba's C fingerprint of the arguments
+    (the key of its own type cache), with each argument that declares its numba type (a
+    controller step's function pointer, which numba cannot fingerprint) in by that type."""
     try:
         from numba._dispatcher import compute_fingerprint
 
-        return id(dispatcher), compute_fingerprint(tuple(args))
+        args = tuple(args)
+        typed = tuple(k for k, a in enumerate(args) if hasattr(a, "_numba_type_"))
+        if typed:
+            kinds = tuple(id(args[k]._numba_type_) for k in typed)  # numba types are interned
+            args = tuple(None if hasattr(a, "_numba_type_") else a for a in args)
+            return id(dispatcher), compute_fingerprint(args), typed, kinds
+        return id(dispatcher), compute_fingerprint(args)
     except Exception:  # a value numba cannot fingerprint: probe by types every time
         return None
+
+
+fingerprint = _fingerprint
 
 
 def ensure_compiled(dispatcher: Any, args: Sequence[Any], what: str) -> None:

@@ -28,7 +28,7 @@ import numpy as np
 
 import numba
 
-from .._compile import compile_first, ensure_compiled, kernel_variant
+from .._compile import compile_first, ensure_compiled, fingerprint, kernel_variant
 from .._jit import njit_borrow, njit_internal
 from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control.layout import AUX_FLAGS, AUX_SIZE
@@ -281,8 +281,10 @@ def _run_vehicle(
     if plant is not None:
         _load_row(zs, plant[0], i)
     has_noise = _any_positive(noise_std)  # a bool, never a literal: one _measure
+    disturbed = False  # terms to evaluate: the group of a flight without disturbances has none
     if dist is not None:
         kinds, offsets, dprm = dist
+        disturbed = kinds.shape[0] > 0
         _load_row(dp, dprm, i if dprm.shape[0] > 1 else 0)
     lagged = False
     if rotors is not None:
@@ -384,9 +386,10 @@ def _run_vehicle(
                 else:
                     trig = _euler_trig(yt)
             if dist is not None:
-                disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
+                if disturbed:  # else d6 stays zero (no call: a call per stage costs a tenth)
+                    disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
             if floor is not None:
-                if dist is None:
+                if not disturbed:
                     for c in range(6):
                         d6[c] = 0.0
                 _contact_into(yt, floor, d6)
@@ -604,18 +607,10 @@ def run_batch(
         work = n * (k1 - k0)
     serial = work < SERIAL_WORK or (workers == 1 and work < SERIAL_WORK_ONE)  # no hand-off
     scratch = _serial_scratch(run, model, dist) if serial else make_scratch(run, model, dist)
-    if entry is None and step_fn is not None and hasattr(step_fn, "prepare"):
-        # the controller's step compiles (or loads) on its own, announced; on an empty cache
-        # with an idle core, at the same time as the kernel in a worker process
-        what = kernel_variant(dist, rotors, step_fn, floor, plant)
-        if not compile_first(step_fn, _run_range, (0, n, *args, scratch), what):
-            step_fn.prepare()
+    if entry is None:
+        entry = _entry(args, scratch, n)
     if serial:
-        if entry is not None:
-            entry(0, n, *args, scratch)
-        else:
-            ensure_compiled(_run_range, (0, n, *args, scratch), kernel_variant(dist, rotors, step_fn, floor, plant))
-            _run_range(0, n, *args, scratch)
+        entry(0, n, *args, scratch)
         return
     # Longer work runs off the main thread, even for one vehicle, so that Ctrl-C reaches the
     # main thread at once: it raises the cancel flag, which the loop reads between vehicles and
@@ -626,8 +621,7 @@ def run_batch(
     chunks = min(n, workers * CHUNKS_PER_THREAD)
     edges = [n * c // chunks for c in range(chunks + 1)]
     scratches = [scratch] + [make_scratch(run, model, dist) for _ in range(chunks - 1)]  # one per concurrent chunk
-    ensure_compiled(_run_range, (0, n, *args, scratches[0]), kernel_variant(dist, rotors, step_fn, floor, plant))
-    futures = [_POOL[1].submit(_run_range, edges[c], edges[c + 1], *args, scratches[c]) for c in range(chunks)]
+    futures = [_POOL[1].submit(entry, edges[c], edges[c + 1], *args, scratches[c]) for c in range(chunks)]
     cancel = outcome[3]
     try:
         for f in futures:
@@ -644,6 +638,33 @@ def run_batch(
                     pass
         cancel[0] = 0
         raise
+
+
+_ENTRIES: dict = {}  # fingerprint of _run_range's argument types -> its compiled entry point
+
+
+def _entry(args: tuple, scratch: tuple, n: int) -> object:
+    """The compiled ``_run_range`` for these arguments' types, compiled (announced) or loaded
+    first if need be, remembered by the arguments' fingerprint: a warm call costs a few
+    microseconds, not numba's dispatch (a controller step's pointer is an argument numba
+    cannot fingerprint, so its dispatcher would type every argument on every call)."""
+    full = (0, n, *args, scratch)
+    key = fingerprint(_run_range, full)
+    found = _ENTRIES.get(key) if key is not None else None
+    if found is not None:
+        return found
+    dist, rotors, step_fn, floor, plant = args[11:16]
+    what = kernel_variant(dist, rotors, step_fn, floor, plant)
+    if step_fn is not None and hasattr(step_fn, "prepare"):
+        # the controller's step compiles (or loads) on its own, announced; on an empty cache
+        # with an idle core, at the same time as the kernel in a worker process
+        if not compile_first(step_fn, _run_range, full, what):
+            step_fn.prepare()
+    ensure_compiled(_run_range, full, what)
+    found = compiled_entry(*args) or _run_range  # plain Python under NUMBA_DISABLE_JIT
+    if key is not None and found is not _run_range:
+        _ENTRIES[key] = found
+    return found
 
 
 def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
