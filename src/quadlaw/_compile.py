@@ -1,8 +1,8 @@
 """Say so before compiling: one line on stderr when a kernel specialization is not in the
 on-disk cache and is about to be compiled, one more when it is done.
 
-    quadlaw: compiling the simulation kernel for the cascade controllers (once per machine; cached in ~/.cache/quadlaw/numba-0.68.1-...)
-    quadlaw: compiled in 7.9 s
+    quadlaw: compiling the simulation kernel for controller steps (once per machine; cached in ~/.cache/quadlaw/numba-0.68.1-...)
+    quadlaw: compiled in 4.8 s
 
 :func:`ensure_compiled` is called with the dispatcher and the arguments of the call that is
 about to be made. It computes the argument types as the dispatcher would (``numba.typeof``

@@ -8,7 +8,9 @@ same bits (``quadlaw.Simulation``).
 
 Where the command comes from, per call (``SOURCE_*``):
 
-* the built-in controller (a family's compiled step) or a user's compiled step function;
+* ``SOURCE_CONTROLLER``: the controller's compiled step, a built-in family's or a user's,
+  called through a function pointer (``step_fn``, :mod:`quadlaw.control.step`): one compiled
+  loop per group of options serves every controller;
 * ``SOURCE_EXTERNAL``: a Python controller. At each control sample the kernel takes the
   measurement (delay buffer, noise: the same streams as the compiled path), writes it to
   ``meas_out`` and pauses there (``pending = 1``); the caller computes the wrench, puts it in
