@@ -16,7 +16,7 @@ import numpy as np
 from .. import references as refs
 from ..control.controllers import CompiledController, Controller, PythonController
 from ..control.families import FAMILIES
-from ..control.layout import AUX_SIZE, C_SIZE, FAMILY_SE3, G_FAMILY
+from ..control.layout import AUX_SIZE, C_SIZE, G_FAMILY
 from ..control.user import UserController
 from ..disturbances.base import Disturbance, combine
 from ..errors import ParameterError

@@ -4,8 +4,8 @@ A built-in controller is data: a gains vector whose first fields (:data:`HEADER`
 family runs it and with which control period and explicit limits; the family's own block
 follows the header (every family's block starts at ``HEADER.stop``, so the blocks of different
 families overlap: a vector holds one family). Each family module declares its block by name
-and provides its compiled step; :func:`quadlaw.control._kernel.controller_step` is the one
-dispatch point.
+and provides its compiled step (``entry``, which the simulator calls through a function
+pointer: :meth:`Family.step_function`); the registry is the one dispatch point.
 """
 
 from __future__ import annotations

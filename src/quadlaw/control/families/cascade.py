@@ -230,8 +230,8 @@ def cascade_step(
     trig: tuple[float, float, float, float, float, float],
 ) -> None:
     """One control sample of the cascade families (exact FL, eqs. 10-11, or the small-angle
-    PID): position law, limits, attitude map, attitude law, torque map. Arguments as for
-    :func:`quadlaw.control._kernel.controller_step`; trig is :func:`quadlaw.kinematics.euler_trig`
+    PID): position law, limits, attitude map, attitude law, torque map. Arguments as for a
+    step (:mod:`quadlaw.control.user`), gains and parameters first; trig is :func:`quadlaw.kinematics.euler_trig`
     of ``s`` (shared with the plant when the controller sees the true state).
     """
     family = int(gains[G_FAMILY])
