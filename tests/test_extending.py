@@ -133,20 +133,20 @@ def test_the_page_shows_the_templates_code(stem, head):
 
 
 def test_every_controller_flies_in_one_kernel(template):
-    """Built-in cascade, SE(3) and a user's step, with and without disturbances: the compiled
-    loop's arguments have one type for all (each passes its step as a pointer of one type, and a
-    flight without disturbances an empty disturbance group), so one kernel serves them."""
+    """Built-in cascade, SE(3) and a user's step: the compiled loop's arguments have one type
+    for all (each passes its step as a pointer of one type), so one kernel serves them; with
+    disturbances, one more."""
     from quadlaw import _compile
     from quadlaw.sim import _kernel as K
 
     vehicle = quadlaw.preset("paper")
-    flights = [("fl-pd", None), ("pid", None), ("se3", None), (template("my_controller").make_controller(2.0, 20.0), None),
-               ("fl-smc", quadlaw.disturbances.SinusoidDelta())]
-    keys = set()
-    for controller, dist in flights:
-        flight = dict(vehicle=vehicle, controller=controller, reference="hover", disturbance=dist, duration=0.05)
-        args, what = _compile.kernel_call(flight)
-        assert what == "the simulation kernel for controller steps"
-        keys.add(_compile.fingerprint(K._run_range, args))
-        assert quadlaw.simulate(**flight).success.all()
-    assert len(keys) == 1
+    mine = template("my_controller").make_controller(2.0, 20.0)
+    for dist, text in ((None, ""), (quadlaw.disturbances.SinusoidDelta(), " with disturbances")):
+        keys = set()
+        for controller in ("fl-pd", "pid", "se3", mine):
+            flight = dict(vehicle=vehicle, controller=controller, reference="hover", disturbance=dist, duration=0.05)
+            args, what = _compile.kernel_call(flight)
+            assert what == "the simulation kernel for controller steps" + text
+            keys.add(_compile.fingerprint(K._run_range, args))
+            assert quadlaw.simulate(**flight).success.all()
+        assert len(keys) == 1

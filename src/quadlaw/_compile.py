@@ -190,8 +190,8 @@ def compiling(dispatcher: Any, args: Sequence[Any], what: str) -> Iterator[bool]
 def kernel_variant(dist: Any, rotors: Any, step_fn: Any = None, floor: Any = None, plant: Any = None) -> str:
     """What a specialization of the simulation kernel is, from run_batch's optional groups."""
     head = "controller steps" if step_fn is not None else "external commands"
-    parts = [name for name, group in (  # the simulator always passes disturbances (maybe none)
-        ("the rotor plant", rotors), ("the floor", floor), ("the SO(3) plant", plant),
+    parts = [name for name, group in (
+        ("disturbances", dist), ("the rotor plant", rotors), ("the floor", floor), ("the SO(3) plant", plant),
     ) if group is not None]
     return "the simulation kernel for " + head + (" with " + " and ".join(parts) if parts else "")
 
