@@ -149,4 +149,4 @@ def test_every_controller_flies_in_one_kernel(template):
             assert what == "the simulation kernel for controller steps" + text
             keys.add(_compile.fingerprint(K._run_range, args))
             assert quadlaw.simulate(**flight).success.all()
-        assert len(keys) == 1
+        assert len(keys) == 1 and None not in keys  # a key, not a failed fingerprint

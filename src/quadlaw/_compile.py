@@ -37,7 +37,7 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from . import _jit
@@ -87,17 +87,20 @@ def in_disk_cache(dispatcher: Any, sig: tuple) -> bool:
     return key in cache._cache_file._load_index()
 
 
+def known(dispatcher: Any, sig: tuple) -> bool:
+    """Whether dispatcher holds sig in memory or its disk cache's index holds it."""
+    return sig in dispatcher.overloads or in_disk_cache(dispatcher, sig)
+
+
 def will_compile(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
     """The signature a call with args would compile (neither in memory nor on disk), or None."""
     sig = _signature(dispatcher, args)
-    if sig is None or sig in dispatcher.overloads:
-        return None
-    if in_disk_cache(dispatcher, sig):
+    if sig is None or known(dispatcher, sig):
         return None
     return sig
 
 
-def _fingerprint(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
+def fingerprint(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
     """A key of the argument types for dispatcher: numba's C fingerprint of the arguments
     (the key of its own type cache), with each argument that declares its numba type (a
     controller step's function pointer, which numba cannot fingerprint) in by that type."""
@@ -115,12 +118,10 @@ def _fingerprint(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
         return None
 
 
-fingerprint = _fingerprint
-
 
 def ensure_compiled(dispatcher: Any, args: Sequence[Any], what: str) -> None:
     """Compile dispatcher for args now, announced, if that needs a compile; never raises."""
-    key = _fingerprint(dispatcher, args)
+    key = fingerprint(dispatcher, args)
     if key is not None and key in _READY:
         return
     _jit.load_registries()  # the first call of a process: numba's registries, minus a scipy import
@@ -151,40 +152,21 @@ def ensure_signature(dispatcher: Any, sig: tuple, what: str, cached: bool = True
     _jit.load_registries()
     try:
         sig = tuple(sig)
-        known = sig in dispatcher.overloads or in_disk_cache(dispatcher, sig)
+        there = known(dispatcher, sig)
     except Exception:
-        known = True  # cannot tell: compile silently
-    if not known:
+        there = True  # cannot tell: compile silently
+    if not there:
         where = f"once per machine; cached in {_home(_jit.CACHE_DIR)}" if cached else "once per process"
         say(f"compiling {what} ({where})")
     t0 = time.perf_counter()
     try:
         dispatcher.compile(sig)
     except Exception:  # the call itself reports it
-        if not known:
+        if not there:
             say("compile failed")
         return
-    if not known:
+    if not there:
         say(f"compiled in {time.perf_counter() - t0:.1f} s")
-
-
-@contextlib.contextmanager
-def compiling(dispatcher: Any, args: Sequence[Any], what: str) -> Iterator[bool]:
-    """Context manager form: announce around the block if the call inside will compile.
-
-    Yields whether it will. The "compiled in" time includes whatever else the block does,
-    so prefer :func:`ensure_compiled` right before the call."""
-    try:
-        sig = will_compile(dispatcher, args)
-    except Exception:
-        sig = None
-    if sig is None:
-        yield False
-        return
-    say(f"compiling {what} (once per machine; cached in {_home(_jit.CACHE_DIR)})")
-    t0 = time.perf_counter()
-    yield True
-    say(f"compiled in {time.perf_counter() - t0:.1f} s")
 
 
 def kernel_variant(dist: Any, rotors: Any, step_fn: Any = None, floor: Any = None, plant: Any = None) -> str:
@@ -314,18 +296,29 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
     return time.perf_counter() - t0
 
 
-def missing_kernels(flights: Sequence[dict]) -> list[tuple[dict, str, tuple]]:
+def _captures(flights: Sequence[dict]) -> list[tuple[dict, tuple, str]]:
+    """(flight, kernel arguments, what) of each flight that can be probed (:func:`kernel_call`);
+    one that cannot is left out (it compiles when flown)."""
+    out = []
+    for flight in flights:
+        try:
+            out.append((flight, *kernel_call(flight)))
+        except Exception:
+            continue
+    return out
+
+
+def missing_kernels(flights: Sequence[dict], captures: Sequence[tuple] | None = None) -> list[tuple[dict, str, tuple]]:
     """The flights (one per specialization) whose simulation kernel is neither in memory nor
-    in the disk cache, with what each is and the kernel's arguments. A flight that cannot be
-    probed is left out (it compiles when flown)."""
+    in the disk cache, with what each is and the kernel's arguments (``captures``: those of
+    :func:`_captures`, if already taken)."""
     from .sim import _kernel as K
 
     seen: set = set()
     out = []
-    for flight in flights:
+    for flight, args, what in _captures(flights) if captures is None else captures:
         try:
-            args, what = kernel_call(flight)
-            key = _fingerprint(K._run_range, args)
+            key = fingerprint(K._run_range, args)
             if key is not None and (key in seen or key in _READY):
                 continue
             if key is not None:
@@ -340,27 +333,21 @@ def missing_kernels(flights: Sequence[dict]) -> list[tuple[dict, str, tuple]]:
     return out
 
 
-def missing_steps(flights: Sequence[dict]) -> list[tuple[int, str]]:
+def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = None) -> list[tuple[int, str]]:
     """The built-in families whose step the flights fly and the disk cache lacks: (family
     code, what it is). A user's step is left out (it compiles when flown)."""
-    from .control.families import FAMILIES
-    from .control.step import LOOP_SIGNATURE
-
     out, seen = [], set()
-    for flight in flights:
+    for _flight, args, _what in _captures(flights) if captures is None else captures:
+        fn = args[15]  # _run_range's step_fn
+        code = getattr(fn, "family", None)
+        if code is None or code in seen:
+            continue
+        seen.add(code)
         try:
-            args, _ = kernel_call(flight)
-            fn = args[15]  # _run_range's step_fn
-            family = next((f for f in FAMILIES if f.entry is not None and fn is f.step_function()), None)
-            if family is None or family.entry in seen:
-                continue
-            seen.add(family.entry)
-            sig = LOOP_SIGNATURE.args
-            if sig in family.entry.overloads or in_disk_cache(family.entry, sig):
-                continue
+            if fn.missing():
+                out.append((code, fn.what))
         except Exception:
             continue
-        out.append((family.code, fn.what))
     return out
 
 
@@ -369,7 +356,9 @@ def _cost(job: tuple) -> float:
     5 s and 1 s more per option group; a family's step about 7 s (the cascade: its laws, jets
     and maps) or 2 s (SE(3))."""
     if job[0] == "step":
-        return 7.0 if "fl" in job[2] or "small-angle" in job[2] else 2.0
+        from .control.families.se3 import CODE as FAMILY_SE3
+
+        return 2.0 if job[1] == FAMILY_SE3 else 7.0
     what = job[2]
     return 5.0 + (" with " in what) + what.count(" and ")
 
@@ -409,8 +398,9 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
 
     Never raises: a worker that fails leaves its jobs to be compiled when flown.
     """
-    jobs = [("step", code, what) for code, what in missing_steps(flights)]
-    jobs += [("kernel", flight, what) for flight, what, _args in missing_kernels(flights)]
+    captures = _captures(flights)  # one probe per flight serves both lists
+    jobs = [("step", code, what) for code, what in missing_steps(flights, captures)]
+    jobs += [("kernel", flight, what) for flight, what, _args in missing_kernels(flights, captures)]
     if not jobs:
         return 0
     if workers is None:

@@ -58,12 +58,10 @@ class StepFunction:
 
     def missing(self) -> bool:
         """Whether the step would compile (neither in memory nor in the disk cache)."""
-        from .._compile import in_disk_cache
+        from .._compile import known
 
         try:
-            sig = LOOP_SIGNATURE.args
-            return not (self._address is not None or sig in self.dispatcher.overloads
-                        or in_disk_cache(self.dispatcher, sig))
+            return self._address is None and not known(self.dispatcher, LOOP_SIGNATURE.args)
         except Exception:  # noqa: BLE001 - cannot tell (numba disabled, another layout)
             return False
 
@@ -94,15 +92,11 @@ def _family_step_function(code: int) -> StepFunction:
 def adapt(user_step: Any, what: str) -> StepFunction:
     """A user's step of :data:`STEP_SIGNATURE` in the loop's form (``trig`` dropped), compiled
     once per process with the user's code inlined into it."""
-    if numba_config.DISABLE_JIT:
-        def loop_step(t, s, r, pn, gains, cstate, wrench, aux, trig):
-            user_step(t, s, r, pn, gains, cstate, wrench, aux)
-
-        return StepFunction(loop_step, what, cached=False)
-    import numba
-
-    @numba.njit(nogil=True, error_model="numpy")
-    def loop_step(t, s, r, pn, gains, cstate, wrench, aux, trig):  # pragma: no cover - compiled
+    def loop_step(t, s, r, pn, gains, cstate, wrench, aux, trig):
         user_step(t, s, r, pn, gains, cstate, wrench, aux)
 
+    if not numba_config.DISABLE_JIT:
+        import numba
+
+        loop_step = numba.njit(nogil=True, error_model="numpy")(loop_step)
     return StepFunction(loop_step, what, cached=False)
