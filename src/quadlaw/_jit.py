@@ -210,6 +210,46 @@ compiled code calls: no CPython or C wrapper, as for :func:`njit_internal`."""
 
 
 _REGISTRIES_READY = False
+_OPTION_DEFAULTS: dict[type, dict[str, Any]] = {}
+
+
+def _option_values(self: Any) -> dict[str, Any]:
+    """numba's ``TargetConfig.values()`` (every option by name: its set value, else its
+    default), read from the instance's dict and the class's defaults in one pass."""
+    cls = type(self)
+    defaults = _OPTION_DEFAULTS.get(cls)
+    if defaults is None:
+        defaults = _OPTION_DEFAULTS[cls] = {name: option.default for name, option in cls.options.items()}
+    get = self._values.get
+    return {name: get(name, default) for name, default in defaults.items()}
+
+
+def faster_option_values() -> bool:
+    """Put :func:`_option_values` in the place of numba's ``TargetConfig.values`` if it gives
+    the same answer; returns whether it did.
+
+    numba's overload-template cache keys every lookup by the compile flags, whose hash and
+    equality call ``values()``, which reads some 25 options through properties: typing one
+    ``a[i]`` tries about seven overload templates twice, so a first flight calls it about
+    60 000 times."""
+    try:
+        from numba.core import targetconfig
+        from numba.core.compiler import Flags
+    except ImportError:
+        return False
+    cls = targetconfig.TargetConfig
+    if cls.values is _option_values:
+        return True
+    probe = Flags()
+    probe.nrt = True
+    probe.error_model = "numpy"
+    try:
+        same = _option_values(probe) == cls.values(probe) and list(_option_values(probe)) == list(cls.values(probe))
+    except Exception:  # noqa: BLE001 - another layout of numba's options: leave it as it is
+        return False
+    if same:
+        cls.values = _option_values
+    return same
 
 
 def _blas_known() -> None:
@@ -235,7 +275,10 @@ def load_registries() -> None:
     if _REGISTRIES_READY:
         return
     _REGISTRIES_READY = True
-    if numba.config.DISABLE_JIT or "numba.np.arraymath" in sys.modules:
+    if numba.config.DISABLE_JIT:
+        return
+    faster_option_values()
+    if "numba.np.arraymath" in sys.modules:
         return
     try:
         from numba.np import linalg
