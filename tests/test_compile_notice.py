@@ -69,7 +69,7 @@ def test_kernel_and_step_compile_at_once_in_two_processes(tmp_path):
     from quadlaw import _jit
 
     quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0)
-    missing = ("_kernel._run_range", "cascade.step-")
+    missing = ("_kernel._run_range", "cascade.step_fl-")
     src = Path(_jit.CACHE_DIR)
     shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith(missing)])
     env = {k: v for k, v in os.environ.items() if k != "QUADLAW_QUIET"}

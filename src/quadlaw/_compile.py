@@ -289,7 +289,8 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
         if job[0] == "step":
             from .control.families import FAMILIES
 
-            FAMILIES.by_code(job[1]).step_function().prepare()
+            code, variant = job[1]
+            FAMILIES.by_code(code).step_function(variant=variant).prepare()
         else:
             args, what = kernel_call(job[1])
             ensure_compiled(K._run_range, args, what)
@@ -333,19 +334,20 @@ def missing_kernels(flights: Sequence[dict], captures: Sequence[tuple] | None = 
     return out
 
 
-def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = None) -> list[tuple[int, str]]:
-    """The built-in families whose step the flights fly and the disk cache lacks: (family
-    code, what it is). A user's step is left out (it compiles when flown)."""
+def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = None) -> list[tuple[tuple[int, str], str]]:
+    """The built-in families' steps the flights fly and the disk cache lacks: ((family code,
+    variant), what it is). A user's step is left out (it compiles when flown)."""
     out, seen = [], set()
     for _flight, args, _what in _captures(flights) if captures is None else captures:
         fn = args[15]  # _run_range's step_fn
         code = getattr(fn, "family", None)
-        if code is None or code in seen:
+        key = (code, getattr(fn, "variant", ""))
+        if code is None or key in seen:
             continue
-        seen.add(code)
+        seen.add(key)
         try:
             if fn.missing():
-                out.append((code, fn.what))
+                out.append((key, fn.what))
         except Exception:
             continue
     return out
@@ -353,12 +355,12 @@ def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = No
 
 def _cost(job: tuple) -> float:
     """Rough compile seconds of a job (for splitting jobs between processes): a kernel about
-    5 s and 1 s more per option group; a family's step about 7 s (the cascade: its laws, jets
+    5 s and 1 s more per option group; a family's step about 4 s (a cascade: its laws, jets
     and maps) or 2 s (SE(3))."""
     if job[0] == "step":
         from .control.families.se3 import CODE as FAMILY_SE3
 
-        return 2.0 if job[1] == FAMILY_SE3 else 7.0
+        return 2.0 if job[1][0] == FAMILY_SE3 else 4.0
     what = job[2]
     return 5.0 + (" with " in what) + what.count(" and ")
 
@@ -399,7 +401,7 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
     Never raises: a worker that fails leaves its jobs to be compiled when flown.
     """
     captures = _captures(flights)  # one probe per flight serves both lists
-    jobs = [("step", code, what) for code, what in missing_steps(flights, captures)]
+    jobs = [("step", key, what) for key, what in missing_steps(flights, captures)]
     jobs += [("kernel", flight, what) for flight, what, _args in missing_kernels(flights, captures)]
     if not jobs:
         return 0

@@ -13,6 +13,7 @@ from ..kinematics import euler_trig
 from ._kernel import _position_chain, attitude_reference_derivatives
 from .families import FAMILIES
 from .families.base import G_FAMILY
+from .families.cascade import FAMILY_SMALL_ANGLE
 from .controllers import CompiledController
 from .layout import AUX_SIZE, C_SIZE
 
@@ -29,13 +30,14 @@ def _step_batch(step, gains, pn, t, states, r, cstate, out, aux):
 
 
 @njit
-def _attitude_derivative_batch(gains, pn, states, r, cstate, out):
+def _attitude_derivative_batch(small, gains, pn, states, r, cstate, out):
+    """small: None for the fl family, True for the small-angle family (as the cascade takes it)."""
     for k in range(states.shape[0]):
         s = states[k]
         yaw = (math.cos(r[k, 3, 0]), math.sin(r[k, 3, 0]))
-        phi, theta, T, ux, uy, uz, flags = _position_chain(gains, pn, s, r[k], cstate[k], yaw)
+        phi, theta, T, ux, uy, uz, flags = _position_chain(small, gains, pn, s, r[k], cstate[k], yaw)
         d = attitude_reference_derivatives(
-            gains, pn, s, r[k], T, phi, theta, cstate[k], euler_trig(s), yaw
+            small, gains, pn, s, r[k], T, phi, theta, cstate[k], euler_trig(s), yaw
         )
         out[k, 0], out[k, 1], out[k, 2] = phi, d[0], d[1]
         out[k, 3], out[k, 4], out[k, 5] = theta, d[2], d[3]
@@ -81,7 +83,7 @@ def controller_output(
     aux = np.empty((s.shape[0], AUX_SIZE))
     gains = np.array(controller.spec(params, dt), dtype=float, order="C")
     pn = np.array(params.packed, dtype=float, order="C")
-    step = FAMILIES.by_code(int(gains[G_FAMILY])).step_function()
+    step = FAMILIES.by_code(int(gains[G_FAMILY])).step_function(gains)
     step.prepare()
     _step_batch(step, gains, pn, float(t), s, r, cs, out, aux)
     return out.reshape(shape + (4,)), aux.reshape(shape + (AUX_SIZE,))
@@ -96,5 +98,7 @@ def commanded_attitude(
     shape = np.broadcast_shapes(np.shape(state)[:-1], np.shape(reference)[:-2])
     cs = np.zeros((s.shape[0], C_SIZE))
     out = np.empty((s.shape[0], 6))
-    _attitude_derivative_batch(controller.spec(params, dt), params.packed, s, r, cs, out)
+    gains = np.asarray(controller.spec(params, dt), dtype=float)
+    small = True if int(gains[G_FAMILY]) == FAMILY_SMALL_ANGLE else None
+    _attitude_derivative_batch(small, gains, params.packed, s, r, cs, out)
     return out.reshape(shape + (6,))

@@ -42,19 +42,23 @@ class StepFunction:
     takes it as a function pointer. ``what`` names it in the line that announces its compile;
     ``cached``: whether its machine code is kept in the disk cache (a user's adapter is not)."""
 
-    def __init__(self, dispatcher: Any, what: str, cached: bool = True, family: int | None = None) -> None:
+    def __init__(
+        self, dispatcher: Any, what: str, cached: bool = True, family: int | None = None, variant: str = ""
+    ) -> None:
         self.dispatcher = dispatcher
         self.what = what
         self.cached = cached
         self.family = family  # the built-in family's code, None for a user's step
+        self.variant = variant  # which of the family's entries ("": its main one)
         self._numba_type_ = LOOP_FUNCTION_TYPE
         self._address: int | None = None
 
     def __reduce__(self) -> tuple:
-        """A family's step pickles as its family code (to a worker process that compiles)."""
+        """A family's step pickles as its family code and variant (to a worker process that
+        compiles)."""
         if self.family is None:
             raise TypeError(f"{self.what} cannot be sent to another process")
-        return _family_step_function, (self.family,)
+        return _family_step_function, (self.family, self.variant)
 
     def missing(self) -> bool:
         """Whether the step would compile (neither in memory nor in the disk cache)."""
@@ -83,10 +87,10 @@ class StepFunction:
         self.dispatcher(*args)
 
 
-def _family_step_function(code: int) -> StepFunction:
+def _family_step_function(code: int, variant: str = "") -> StepFunction:
     from .families import FAMILIES
 
-    return FAMILIES.by_code(code).step_function()
+    return FAMILIES.by_code(code).step_function(variant=variant)
 
 
 def adapt(user_step: Any, what: str) -> StepFunction:

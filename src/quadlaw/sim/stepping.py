@@ -88,7 +88,7 @@ class Simulation:
             self._c_size = max(1, int(ctrl.state_size))
         elif isinstance(ctrl, CompiledController):
             family = FAMILIES.by_code(int(gains[0, G_FAMILY]))
-            self._step_fn = family.step_function()  # through a pointer: one loop for every family
+            self._step_fn = family.step_function(gains)  # through a pointer: one loop for every family
         self._gains = np.ascontiguousarray(gains)
         self._plant_p = np.ascontiguousarray(
             np.stack([p.packed for p in (plan.plants[:1] if same_object(plan.plants) else plan.plants)])

@@ -11,8 +11,10 @@ pointer: :meth:`Family.step_function`); the registry is the one dispatch point.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
+
+import numpy as np
 
 from ...errors import ParameterError, UnknownNameError
 from ...layout import Field, Layout
@@ -69,22 +71,38 @@ class Family:
     entry: Callable[..., None] | None = None
     """The family's step as the loop calls it (:data:`quadlaw.control.step.LOOP_SIGNATURE`),
     through a function pointer; None: the family cannot be flown."""
+    variants: Mapping[str, Callable[..., None]] = dataclasses.field(default_factory=dict)
+    """Further entries by name, each compiled only for the flights that need it (the fl
+    family's Remark-1 ablations: a first flight of the whole law compiles none of them)."""
+    variant_of: Callable[[np.ndarray], str] | None = None
+    """Which entry a gains vector or a batch's gains rows need: "" (``entry``) or a name in
+    ``variants``; None: always ``entry``."""
 
-    def step_function(self) -> Any:
-        """``entry`` as the loop takes it (:class:`quadlaw.control.step.StepFunction`), one per
-        family and process; None if the family has no entry."""
+    def step_function(self, gains: np.ndarray | None = None, *, variant: str = "") -> Any:
+        """An entry as the loop takes it (:class:`quadlaw.control.step.StepFunction`), one per
+        family, variant and process: the one these gains need (``variant_of``), else the named
+        ``variant`` ("": ``entry``). None if the family has no entry."""
         if self.entry is None:
             return None
-        fn = _STEP_FUNCTIONS.get(self.code)
+        if gains is not None and self.variant_of is not None:
+            variant = self.variant_of(gains)
+        fn = _STEP_FUNCTIONS.get((self.code, variant))
         if fn is None:
             from ..step import StepFunction
 
-            fn = StepFunction(self.entry, f"the {self.name} controller step", family=self.code)
-            _STEP_FUNCTIONS[self.code] = fn
+            try:
+                entry = self.variants[variant] if variant else self.entry
+            except KeyError:
+                raise UnknownNameError(
+                    f"controller family {self.name!r} has no variant {variant!r}; known: {sorted(self.variants)}"
+                ) from None
+            what = f"the {self.name} controller step" + (f" ({variant})" if variant else "")
+            fn = StepFunction(entry, what, family=self.code, variant=variant)
+            _STEP_FUNCTIONS[(self.code, variant)] = fn
         return fn
 
 
-_STEP_FUNCTIONS: dict[int, Any] = {}
+_STEP_FUNCTIONS: dict[tuple[int, str], Any] = {}
 
 
 class FamilyRegistry:

@@ -93,7 +93,7 @@ def wrap_angle(a: float) -> float:
 
 @njit_borrow
 def _position_chain(
-    gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray, yaw: tuple[float, float]
+    small, gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray, yaw: tuple[float, float]
 ):
     """Outer position law, limits and attitude map: (phi_c, theta_c, T_c, ux, uy, uz, flags).
 
@@ -114,7 +114,7 @@ def _position_chain(
     ux, uy, uz, flags = limit_acceleration(
         ux, uy, uz, g, gains[G_VERT_MIN], gains[G_TILT_MAX], gains[G_ACCEL_MAX]
     )
-    if int(gains[G_FAMILY]) == FAMILY_SMALL_ANGLE:
+    if small is not None:
         phi, theta, T = small_angle.small_angle_attitude_cs(ux, uy, uz, yaw[0], yaw[1], m, g)
         amax = gains[G_ANGLE_MAX]
         if amax > 0.0:  # a practitioner's clamp on the commanded angles, not on the acceleration
@@ -128,17 +128,17 @@ def _position_chain(
 
 
 @njit_borrow
-def attitude_rates(family: int, ux, uy, uz, psi_c, yaw: tuple[float, float], g: float):
+def attitude_rates(small, ux, uy, uz, psi_c, yaw: tuple[float, float], g: float):
     """(phid, phidd, thetad, thetadd) of the family's attitude map applied to an acceleration
     jet; yaw is (cos, sin) of psi_c's value."""
-    if family == FAMILY_SMALL_ANGLE:
+    if small is not None:
         return small_angle.attitude_rates(ux, uy, psi_c, yaw, g)
     return fl.attitude_rates(ux, uy, uz, psi_c, yaw, g)
 
 
 @njit_internal
 def attitude_reference_derivatives(
-    gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
+    small, gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
     trig: tuple[float, float, float, float, float, float], yaw: tuple[float, float],
 ):
@@ -164,12 +164,11 @@ def attitude_reference_derivatives(
         return v0, wn * wn * (phi_c - p0) - 2.0 * wn * v0, v1, wn * wn * (theta_c - p1) - 2.0 * wn * v1
     if mode != DERIV_FLAT and mode != DERIV_CLOSED_LOOP:
         return 0.0, 0.0, 0.0, 0.0
-    family = int(gains[G_FAMILY])
     g = pn[P_G]
     psi_c = (r[3, 0], r[3, 1], r[3, 2])
     if mode == DERIV_FLAT:
-        return _clamped_rates(gains, phi_c, theta_c, attitude_rates(
-            family, (r[0, 2], r[0, 3], r[0, 4]), (r[1, 2], r[1, 3], r[1, 4]), (r[2, 2], r[2, 3], r[2, 4]),
+        return _clamped_rates(small, gains, phi_c, theta_c, attitude_rates(
+            small, (r[0, 2], r[0, 3], r[0, 4]), (r[1, 2], r[1, 3], r[1, 4]), (r[2, 2], r[2, 3], r[2, 4]),
             psi_c, yaw, g,
         ))
     # Model-predicted acceleration and jerk: the commanded thrust along the actual thrust
@@ -194,15 +193,15 @@ def attitude_reference_derivatives(
         else:
             uz = uj
     ux, uy, uz = limit_acceleration_jet(ux, uy, uz, g, gains[G_VERT_MIN], gains[G_TILT_MAX], gains[G_ACCEL_MAX])
-    return _clamped_rates(gains, phi_c, theta_c, attitude_rates(family, ux, uy, uz, psi_c, yaw, g))
+    return _clamped_rates(small, gains, phi_c, theta_c, attitude_rates(small, ux, uy, uz, psi_c, yaw, g))
 
 
 @njit_borrow
-def _clamped_rates(gains: np.ndarray, phi_c: float, theta_c: float, rates):
+def _clamped_rates(small, gains: np.ndarray, phi_c: float, theta_c: float, rates):
     """The rates with those of a commanded angle held at the small-angle family's clamp
     (``angle_max``, 0 for every other family) set to zero: a clamped command is constant."""
     amax = gains[G_ANGLE_MAX]
-    if not amax > 0.0 or int(gains[G_FAMILY]) != FAMILY_SMALL_ANGLE:
+    if small is None or not amax > 0.0:
         return rates
     phid, phidd, thetad, thetadd = rates
     if abs(phi_c) >= amax:
@@ -224,8 +223,8 @@ def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: flo
 
 
 @njit_internal
-def cascade_step(
-    gains: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
+def _cascade(
+    small, ablated, gains: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
     trig: tuple[float, float, float, float, float, float],
 ) -> None:
@@ -233,17 +232,21 @@ def cascade_step(
     PID): position law, limits, attitude map, attitude law, torque map. Arguments as for a
     step (:mod:`quadlaw.control.user`), gains and parameters first; trig is :func:`quadlaw.kinematics.euler_trig`
     of ``s`` (shared with the plant when the controller sees the true state).
+
+    ``small`` (None: the fl family; True: the small-angle family) and ``ablated`` (None, or
+    True to include Remark 1's ablated torque maps) choose what compiles: like the kernel's
+    option groups, a branch on an argument that is None is pruned before typing, so each
+    entry below compiles only its own family's maps (a quarter less compile than both).
     """
-    family = int(gains[G_FAMILY])
     yaw = (math.cos(r[3, 0]), math.sin(r[3, 0]))  # shared by the map and its derivatives
-    phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(gains, pn, s, r, cstate, yaw)
+    phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(small, gains, pn, s, r, cstate, yaw)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
-        gains, pn, s, r, T, phi_c, theta_c, cstate, trig, yaw
+        small, gains, pn, s, r, T, phi_c, theta_c, cstate, trig, yaw
     )
     # Integral action (small-angle cascade) with anti-windup: integrate only while unlimited.
     # Updated after the derivatives so that they see the integral phi_c was computed with.
     # Optionally also only within i_band of the reference (i_band = 0: always).
-    if family == FAMILY_SMALL_ANGLE and flags == 0:
+    if small is not None and flags == 0:
         imax, dt, band = gains[G_I_MAX], gains[G_DT], gains[G_I_BAND]
         p_W = position_W(s)
         for j in range(3):
@@ -259,33 +262,76 @@ def cascade_step(
     u_psi = outer_law(law, gains, k + 2 * CHAN_SIZE, wrap_angle(psi - r[3, 0]), psid - r[3, 1], r[3, 2])
     wrench[0] = T
     J = pn[P_J : P_J + 9]
-    if family == FAMILY_FL:
-        ablate = int(gains[G_ABLATE])
-        if ablate == 0:
+    if small is None:
+        if ablated is None or gains[G_ABLATE] == 0.0:
             fl.invert_torque_cs(s, trig, u_phi, u_theta, u_psi, J, wrench, 1)
-        else:  # Remark 1's ablations: a separate kernel, so the full law stays bit for bit
-            fl.invert_torque_ablated_cs(s, trig, u_phi, u_theta, u_psi, J, wrench, 1, ablate)
+        else:  # Remark 1's ablations: a separate function, so the full law stays bit for bit
+            fl.invert_torque_ablated_cs(s, trig, u_phi, u_theta, u_psi, J, wrench, 1, int(gains[G_ABLATE]))
     else:
         small_angle.torque_into(u_phi, u_theta, u_psi, J, wrench, 1)
     aux[AUX_PHI_C], aux[AUX_THETA_C], aux[AUX_PSI_C] = phi_c, theta_c, r[3, 0]
     aux[AUX_FLAGS] = flags
 
 
+@njit_internal
+def cascade_step(
+    gains: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
+    trig: tuple[float, float, float, float, float, float],
+) -> None:
+    """One control sample of either cascade family, read from the gains' ``family`` field
+    (the loop calls the families' entries below instead, each compiled for its own family)."""
+    if int(gains[G_FAMILY]) == FAMILY_SMALL_ANGLE:
+        _cascade(True, None, gains, pn, t, s, r, cstate, wrench, aux, trig)
+    else:
+        _cascade(None, True, gains, pn, t, s, r, cstate, wrench, aux, trig)
+
+
+# The entries the loop calls (:data:`quadlaw.control.step.LOOP_SIGNATURE`, through a function
+# pointer), one per family and variant; trig (6,): quadlaw.kinematics.euler_trig of s.
+
+
 @njit_borrow
-def step(
+def step_fl(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
 ) -> None:
-    """:func:`cascade_step` as the loop calls a step (:data:`quadlaw.control.step.LOOP_SIGNATURE`,
-    through its function pointer); trig (6,): :func:`quadlaw.kinematics.euler_trig` of s."""
-    cascade_step(gains, pn, t, s, r, cstate, wrench, aux, (trig[0], trig[1], trig[2], trig[3], trig[4], trig[5]))
+    """The fl family's step, with the whole torque map of eq. (11)."""
+    tr = (trig[0], trig[1], trig[2], trig[3], trig[4], trig[5])
+    _cascade(None, None, gains, pn, t, s, r, cstate, wrench, aux, tr)
+
+
+@njit_borrow
+def step_fl_ablated(
+    t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
+) -> None:
+    """The fl family's step with Remark 1's ablations (``ablate``; 0 flies the whole map)."""
+    tr = (trig[0], trig[1], trig[2], trig[3], trig[4], trig[5])
+    _cascade(None, True, gains, pn, t, s, r, cstate, wrench, aux, tr)
+
+
+@njit_borrow
+def step_small_angle(
+    t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
+    cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
+) -> None:
+    """The small-angle family's step (the PID)."""
+    tr = (trig[0], trig[1], trig[2], trig[3], trig[4], trig[5])
+    _cascade(True, None, gains, pn, t, s, r, cstate, wrench, aux, tr)
+
+
+def fl_variant(gains: np.ndarray) -> str:
+    """The fl entry that serves these gains (one vector or a batch's rows): "ablated" if any
+    row removes a term of eq. (11), else the whole map's ("")."""
+    return "ablated" if np.any(np.asarray(gains)[..., G_ABLATE] != 0.0) else ""
 
 
 FL = FAMILIES.register(
     Family(FAMILY_FL, "fl", GAINS, STATE, cascade_step, "exact feedback linearization cascade, eqs. (10)-(11)",
-           entry=step)
+           entry=step_fl, variants={"ablated": step_fl_ablated}, variant_of=fl_variant)
 )
 SMALL_ANGLE = FAMILIES.register(
     Family(FAMILY_SMALL_ANGLE, "small-angle", GAINS, STATE, cascade_step, "cascade on the small-angle model (PID)",
-           entry=step)
+           entry=step_small_angle)
 )
