@@ -1,14 +1,21 @@
-"""The numba decorators of ``quadlaw._jit``: functions compiled without a CPython wrapper
-(``njit_internal``, ``njit_callee``) must never be called from Python, where they would
-crash the interpreter instead of raising."""
+"""The numba decorators of ``quadlaw._jit``: functions compiled without numba's CPython
+wrapper (``njit_borrow``, ``njit_callee``, ``njit_pointer``), which Python cannot call, are
+called from Python through a twin compiled with the wrapper; the package's own Python code
+calls none of them (each such call would compile its twin as well)."""
 
 from __future__ import annotations
 
 import ast
+import os
+import subprocess
+import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
-NO_WRAPPER = ("njit_internal", "njit_callee")
+JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
+NO_WRAPPER = ("njit_borrow", "njit_callee", "njit_pointer")
 
 
 def _decorator_names(fn: ast.FunctionDef) -> list[str]:
@@ -44,7 +51,8 @@ def _wrapperless() -> set[str]:
 
 
 class _PythonCalls(ast.NodeVisitor):
-    """Calls of given names made by Python code: module level or a function that is not compiled."""
+    """Direct calls (``f(...)``, not ``obj.f(...)``) of given names made by Python code: module
+    level or a function that is not compiled."""
 
     def __init__(self, names: set[str]) -> None:
         self.names, self.compiled, self.found = names, [False], []
@@ -58,22 +66,61 @@ class _PythonCalls(ast.NodeVisitor):
 
     def visit_Call(self, node: ast.Call) -> None:
         f = node.func
-        name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else None
-        if name in self.names and not self.compiled[-1]:
-            self.found.append((name, node.lineno))
+        if isinstance(f, ast.Name) and f.id in self.names and not self.compiled[-1]:
+            self.found.append((f.id, node.lineno))
         self.generic_visit(node)
 
 
 def test_wrapperless_functions_exist():
-    # (quadlaw.kernels' functions keep their wrappers: they are callable from Python too)
-    assert {"cascade_step", "attitude_reference_derivatives", "_body_rates_cs"} <= _wrapperless()
+    # (quadlaw.kernels' functions keep their wrappers: they are public, for Python callers)
+    assert {"cascade_step", "attitude_reference_derivatives", "_body_rates_cs", "outer_law", "step_fl"} <= _wrapperless()
 
 
-def test_no_python_code_calls_a_function_compiled_without_a_wrapper():
+def test_the_package_calls_no_wrapperless_function_from_python():
     names = _wrapperless()
     offenders = []
-    for path in _sources():
-        v = _PythonCalls(names)
-        v.visit(ast.parse(path.read_text()))
+    for path in sorted((ROOT / "src" / "quadlaw").rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        # a plain function of the module's own by the same name is what its calls call
+        plain = {n.name for n in tree.body if isinstance(n, ast.FunctionDef) and not _compiled(n)}
+        v = _PythonCalls(names - plain)
+        v.visit(tree)
         offenders += [f"{path.relative_to(ROOT)}:{line} calls {name}" for name, line in v.found]
     assert not offenders, "\n".join(offenders)
+
+
+TWIN = r"""
+import math, sys
+import numpy as np
+import quadlaw
+from quadlaw.control.families.cascade import wrap_angle
+from quadlaw.sim._kernel import _position_error
+
+def python_calls():
+    y = np.zeros(12)
+    y[:3] = 1.0, 2.0, 2.0
+    ref = np.zeros((2, 4, 5))
+    ref[1, :3, 0] = 1.0, 0.0, 0.0
+    return wrap_angle(1.5 * math.pi), _position_error(y, ref, 1)
+
+if sys.argv[1] == "fly-first":
+    quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0)
+print(*python_calls())
+"""
+
+
+@pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
+def test_a_python_call_of_a_wrapperless_function_goes_to_its_twin(tmp_path):
+    """A wrapperless function called from Python, after compiled code has compiled it (and
+    cached it on disk, without the wrapper), and again in a process that finds both in the
+    cache: the twin's answer, no crash (the disk cache does not record the wrapper options,
+    so the twin must not load the wrapperless code)."""
+    env = dict(os.environ, QUADLAW_CACHE_DIR=str(tmp_path), QUADLAW_COMPILE_WORKERS="1")
+    outs = []
+    for mode in ("fly-first", "call-first", "fly-first"):
+        run = subprocess.run([sys.executable, "-c", TWIN, mode], env=env, capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr[-2000:]
+        outs.append(run.stdout.split())
+    for wrapped, e2 in outs:
+        assert float(wrapped) == pytest.approx(-0.5 * 3.141592653589793, abs=1e-15)
+        assert float(e2) == 8.0  # |(1, 2, 2) - (1, 0, 0)|^2

@@ -14,9 +14,9 @@ from quadlaw import _jit
 JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
 MODULE = '''
-from quadlaw._jit import njit_borrow
+from quadlaw._jit import njit_shared
 
-@njit_borrow
+@njit_shared
 def twice(x: float) -> float:
     return 2.0 * x
 '''

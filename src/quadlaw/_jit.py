@@ -25,6 +25,7 @@ import re
 import stat
 import sys
 import tempfile
+import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -165,17 +166,60 @@ class _DiskCacheOnFirstUse:
         return getattr(real, name)
 
 
+_WRAPPERS = ("no_cpython_wrapper", "no_cfunc_wrapper")
+
+
+def _python_twin(dispatcher: Any) -> Any:
+    """A dispatcher of the same source with numba's CPython wrapper, for calls from Python: a
+    copy of the function under another qualified name, so that its disk-cache entries (which
+    do not record the wrapper options) are its own."""
+    fn = dispatcher.py_func
+    copy = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = f"{fn.__qualname__}__from_python"
+    copy.__kwdefaults__, copy.__doc__ = fn.__kwdefaults__, fn.__doc__
+    options = {k: v for k, v in dispatcher.targetoptions.items() if k not in _WRAPPERS}
+    twin = numba.jit(**options)(copy)
+    if CACHE:
+        twin._cache = _DiskCacheOnFirstUse(twin)
+    return twin
+
+
+def _callers_only_class() -> type:
+    from numba.core.registry import CPUDispatcher
+
+    class CompiledCallersDispatcher(CPUDispatcher):
+        """A dispatcher compiled without numba's CPython wrapper (the code that unboxes Python
+        arguments and boxes the result), which compiled callers never run: about a sixth less
+        CPU time for a first compile. A call from Python, which would crash the interpreter
+        on such code, goes to a twin compiled with the wrapper on the first such call
+        (:func:`_python_twin`; tests and checks call law values, jets and maps this way)."""
+
+        def __call__(self, *args: Any, **kwargs: Any) -> Any:
+            twin = self.__dict__.get("_twin")
+            if twin is None:
+                twin = self._twin = _python_twin(self)
+            return twin(*args, **kwargs)
+
+    return CompiledCallersDispatcher
+
+
 def decorator(**options: Any) -> Callable[[Callable], Any]:
     """``numba.njit(cache=CACHE, nogil=True, error_model="numpy", **options)``, without the
     private options of :data:`PRIVATE_OPTIONS` if this numba refuses them; the on-disk cache
-    (when there is one) is built on the function's first compile or load, not at decoration."""
+    (when there is one) is built on the function's first compile or load, not at decoration.
+    With ``no_cpython_wrapper=True``, a call from Python goes to a twin that has the wrapper
+    (:class:`CompiledCallersDispatcher <_callers_only_class>`)."""
     options = {"nogil": True, "error_model": "numpy", **options}
     if not accepts(options):
         options = {k: v for k, v in options.items() if k not in PRIVATE_OPTIONS}
     plain = numba.njit(**options)
+    callers_only = options.get("no_cpython_wrapper", False)
 
     def decorate(fn: Callable) -> Any:
-        dispatcher = plain(fn)
+        if callers_only and not numba.config.DISABLE_JIT:
+            dispatcher = _callers_only_class()(py_func=fn, locals={}, targetoptions=dict(options, nopython=True))
+        else:
+            dispatcher = plain(fn)
         if CACHE and hasattr(dispatcher, "enable_caching"):  # not under NUMBA_DISABLE_JIT
             dispatcher._cache = _DiskCacheOnFirstUse(dispatcher)
         return dispatcher
@@ -184,29 +228,37 @@ def decorator(**options: Any) -> Callable[[Callable], Any]:
 
 
 njit = decorator()
-"""Decorator: compile one function in nopython mode, cached on disk."""
+"""Decorator: compile one function in nopython mode, cached on disk (public functions that
+Python calls)."""
 
 njit_inline = decorator(inline="always")
 """Decorator: like :func:`njit`, inlined into its callers at numba IR level (hot, small code)."""
 
-njit_borrow = decorator(_nrt=False)
-"""Decorator: like :func:`njit`, for a function that allocates no array. It is compiled without
-reference counting (numba's ``_nrt=False``): its array arguments are borrowed from the caller
-instead of being counted in on entry and out on exit, two atomic operations per array
-argument per call. The hot path (model, controller, actuators, disturbances, checks) is built
-from such functions; only the loop that allocates its scratch arrays counts references.
-Allocating inside one is a compile-time typing error, not a silent leak."""
-
-njit_internal = decorator(_nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True)
-"""Decorator: like :func:`njit_borrow`, for a function that only compiled code calls. numba
-builds no CPython wrapper (the code that unboxes Python arguments and boxes the result) and
-no C wrapper for it: about 16 % less CPU time for a first compile of a flight, no change to
-the machine code its callers run. Calling such a function from Python crashes the
-interpreter, so ``tests/test_jit.py`` checks that no Python code calls one."""
+njit_borrow = decorator(_nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+"""Decorator: compiled code's building block, for a function that allocates no array. It is
+compiled without reference counting (numba's ``_nrt=False``): its array arguments are
+borrowed from the caller instead of being counted in on entry and out on exit, two atomic
+operations per array argument per call. The hot path (model, controller, actuators,
+disturbances, checks) is built from such functions; only the loop that allocates its
+scratch arrays counts references. Allocating inside one is a compile-time typing error, not
+a silent leak. numba builds neither a CPython nor a C wrapper for it (compiled callers run
+neither): a call from Python goes to a twin with the wrapper, compiled on the first such
+call. No change to the machine code compiled callers run."""
 
 njit_callee = decorator(no_cpython_wrapper=True, no_cfunc_wrapper=True)
-"""Decorator: like :func:`njit` (reference counted, may allocate), for a function that only
-compiled code calls: no CPython or C wrapper, as for :func:`njit_internal`."""
+"""Decorator: like :func:`njit_borrow`, reference counted (it may allocate)."""
+
+njit_shared = decorator(_nrt=False)
+"""Decorator: like :func:`njit_borrow`, with both wrappers, for a function that compiled code
+and Python both call (the actuators' mixer and allocation)."""
+
+njit_entry = decorator(_nrt=False, no_cfunc_wrapper=True)
+"""Decorator: like :func:`njit_borrow`, for a function only Python calls (the simulation
+kernel): the CPython wrapper and no C wrapper."""
+
+njit_pointer = decorator(_nrt=False, no_cpython_wrapper=True)
+"""Decorator: like :func:`njit_borrow`, for a function compiled code calls through a function
+pointer (a controller step's entry): the C wrapper, which is what the pointer points to."""
 
 
 _REGISTRIES_READY = False

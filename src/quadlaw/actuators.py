@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit, njit_borrow, njit_internal
+from ._jit import njit, njit_borrow, njit_shared
 from .errors import ParameterError
 from .params import P_ARM, P_FRAME, P_KF, P_KM, P_TAU_M, P_WMAX, P_WMIN, QuadParams
 
@@ -35,7 +35,7 @@ ALLOC_SCRATCH = 12  # floats of scratch :func:`_allocate` needs
 SPIN = (1.0, -1.0, 1.0, -1.0)  # +1: clockwise seen from above -> +kM w^2 about b3
 
 
-@njit_borrow
+@njit_shared
 def _mixer_into(p: np.ndarray, M: np.ndarray) -> None:
     """Fill M (4, 4) so that wrench = M @ w^2 (rad^2/s^2)."""
     l, kf, km = p[P_ARM], p[P_KF], p[P_KM]
@@ -87,7 +87,7 @@ def _inverse4_into(M: np.ndarray, out: np.ndarray) -> None:
             out[r, c] = a[r, 4 + c]
 
 
-@njit_internal
+@njit_borrow
 def _wrench_from_speeds(M: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
     """wrench (4,) = M @ w^2 for rotor speeds w (4,) rad/s and mixer M (4, 4)."""
     for r in range(4):
@@ -97,7 +97,7 @@ def _wrench_from_speeds(M: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
         out[r] = acc
 
 
-@njit_internal
+@njit_borrow
 def _max_fraction(ws: np.ndarray, base: int, delta: int, lo: float, hi: float) -> float:
     """Largest lam in [0, 1] with lo <= b + lam d <= hi (b inside), for the 4 entries of b at
     ws[base:] and of d at ws[delta:] (offsets, not slices: a slice costs a second of compile)."""
@@ -115,7 +115,7 @@ def _max_fraction(ws: np.ndarray, base: int, delta: int, lo: float, hi: float) -
     return lam
 
 
-@njit_borrow
+@njit_shared
 def _allocate(p: np.ndarray, Minv: np.ndarray, wrench: np.ndarray, w_cmd: np.ndarray, ws: np.ndarray) -> int:
     """Rotor speed commands (4,) rad/s for a wrench, with saturation priority.
 
@@ -163,7 +163,7 @@ def _allocate(p: np.ndarray, Minv: np.ndarray, wrench: np.ndarray, w_cmd: np.nda
     return flags
 
 
-@njit_internal
+@njit_borrow
 def _motor_derivative(p: np.ndarray, w: np.ndarray, w_cmd: np.ndarray, out: np.ndarray) -> None:
     """First-order lag dw/dt = (w_cmd - w) / tau_m (rad/s^2); requires tau_m > 0."""
     tau = p[P_TAU_M]

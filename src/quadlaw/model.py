@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit, njit_borrow, njit_inline, njit_internal
+from ._jit import njit, njit_borrow, njit_inline
 from .errors import EulerSingularityError, ParameterError
 from .params import P_G, P_J, P_JINV, P_MASS, QuadParams
 
@@ -28,7 +28,7 @@ SINGULARITY_COS_PHI = 1e-6
 
 
 # --------------------------------------------------------------------------- compiled core
-@njit_internal
+@njit_borrow
 def _rotation_columns_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float):
     """The columns (b1, b2, b3) of R_WB = Rz(psi) Rx(phi) Ry(theta), eq. (1) corrected (E1, E2),
     from the cosines and sines of (phi, theta, psi): the body axes in the world frame."""
@@ -38,7 +38,7 @@ def _rotation_columns_cs(cf: float, sf: float, ct: float, st: float, cp: float, 
     return b1, b2, b3
 
 
-@njit_internal
+@njit_borrow
 def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, R_WB: np.ndarray) -> None:
     """Fill ``R_WB`` (3, 3) with the body-to-world rotation from the cosines and sines of
     (phi, theta, psi)."""
@@ -56,14 +56,14 @@ def _rotation_into(phi: float, theta: float, psi: float, R_WB: np.ndarray) -> No
     )
 
 
-@njit_internal
+@njit_borrow
 def _thrust_axis_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float):
     """b3 = R_WB e3 from the cosines and sines of (phi, theta, psi): the third column of
     eq. (1) corrected (= the corrected row of E7)."""
     return _rotation_columns_cs(cf, sf, ct, st, cp, sp)[2]
 
 
-@njit_internal
+@njit_borrow
 def _euler_rate_matrix_into(phi: float, theta: float, R_omega: np.ndarray) -> None:
     """Fill ``R_omega`` (3, 3) with the matrix of eq. (3): w_B = R_omega eta_dot."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -73,7 +73,7 @@ def _euler_rate_matrix_into(phi: float, theta: float, R_omega: np.ndarray) -> No
     R_omega[2, 0], R_omega[2, 1], R_omega[2, 2] = st, 0.0, cf * ct
 
 
-@njit_internal
+@njit_borrow
 def _body_rates_cs(cf: float, sf: float, ct: float, st: float, phid: float, thetad: float, psid: float):
     """w_B = R_omega eta_dot, eq. (3), from cos/sin of (phi, theta); (p, q, r) in rad/s."""
     return ct * phid - st * cf * psid, thetad + sf * psid, st * phid + cf * ct * psid
@@ -85,7 +85,7 @@ def _body_rates(phi: float, theta: float, phid: float, thetad: float, psid: floa
     return _body_rates_cs(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), phid, thetad, psid)
 
 
-@njit_internal
+@njit_borrow
 def _euler_rate_bias_cs(cf: float, sf: float, ct: float, st: float, phid: float, thetad: float, psid: float):
     """The A term of eq. (4), (d/dt R_omega) eta_dot (rad/s^2), from cos/sin of (phi, theta)."""
     a0 = sf * st * phid * psid - ct * cf * thetad * psid - st * thetad * phid
@@ -94,7 +94,7 @@ def _euler_rate_bias_cs(cf: float, sf: float, ct: float, st: float, phid: float,
     return a0, a1, a2
 
 
-@njit_internal
+@njit_borrow
 def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid: float):
     """The A term of eq. (4), (d/dt R_omega) eta_dot, in rad/s^2."""
     return _euler_rate_bias_cs(
@@ -102,7 +102,7 @@ def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid:
     )
 
 
-@njit_internal
+@njit_borrow
 def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, vx: float, vy: float, vz: float):
     """R_omega^-1 v for a body-frame vector v (body rates or their derivatives), closed form
     (errata section 2); singular at cos(phi) = 0."""

@@ -11,34 +11,34 @@ from __future__ import annotations
 
 import math
 
-from .._jit import njit_internal
+from .._jit import njit_borrow
 
 Jet = tuple[float, float, float]
 
 
-@njit_internal
+@njit_borrow
 def jadd(a: Jet, b: Jet) -> Jet:
     return a[0] + b[0], a[1] + b[1], a[2] + b[2]
 
 
-@njit_internal
+@njit_borrow
 def jsub(a: Jet, b: Jet) -> Jet:
     return a[0] - b[0], a[1] - b[1], a[2] - b[2]
 
 
-@njit_internal
+@njit_borrow
 def jscale(c: float, a: Jet) -> Jet:
     """c a for a constant c."""
     return c * a[0], c * a[1], c * a[2]
 
 
-@njit_internal
+@njit_borrow
 def jmul(a: Jet, b: Jet) -> Jet:
     """a b (Leibniz rule)."""
     return a[0] * b[0], a[1] * b[0] + a[0] * b[1], a[2] * b[0] + 2.0 * a[1] * b[1] + a[0] * b[2]
 
 
-@njit_internal
+@njit_borrow
 def jdiv(a: Jet, b: Jet) -> Jet:
     """a / b, from a = q b differentiated twice."""
     ib = 1.0 / b[0]
@@ -48,7 +48,7 @@ def jdiv(a: Jet, b: Jet) -> Jet:
     return q0, q1, q2
 
 
-@njit_internal
+@njit_borrow
 def jsqrt(a: Jet) -> Jet:
     """sqrt(a) for a > 0, from r^2 = a differentiated twice."""
     r0 = math.sqrt(a[0])
@@ -58,7 +58,7 @@ def jsqrt(a: Jet) -> Jet:
     return r0, r1, r2
 
 
-@njit_internal
+@njit_borrow
 def jatan2_rates(y: Jet, x: Jet) -> tuple[float, float]:
     """First and second derivatives of atan2(y, x) (the value itself is not needed).
 
@@ -71,14 +71,14 @@ def jatan2_rates(y: Jet, x: Jet) -> tuple[float, float]:
     return d1, ((x[0] * y[2] - y[0] * x[2]) - d1 * rho1) * irho
 
 
-@njit_internal
+@njit_borrow
 def jcos_sin(c: float, s: float, a: Jet) -> tuple[Jet, Jet]:
     """(cos a, sin a) as jets, given c = cos(a[0]) and s = sin(a[0])."""
     d1sq = a[1] * a[1]
     return (c, -s * a[1], -s * a[2] - c * d1sq), (s, c * a[1], c * a[2] - s * d1sq)
 
 
-@njit_internal
+@njit_borrow
 def jsat(a: Jet) -> Jet:
     """clip(a, -1, 1): a inside the band, a constant outside."""
     if a[0] > 1.0:
@@ -88,7 +88,7 @@ def jsat(a: Jet) -> Jet:
     return a
 
 
-@njit_internal
+@njit_borrow
 def jabs(a: Jet) -> Jet:
     """|a| (the jet of +a or -a, by the sign of the value)."""
     if a[0] < 0.0:

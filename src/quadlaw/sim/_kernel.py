@@ -31,7 +31,7 @@ import numpy as np
 import numba
 
 from .._compile import compile_first, ensure_compiled, fingerprint, kernel_variant
-from .._jit import njit_borrow, njit_internal
+from .._jit import njit_borrow, njit_entry
 from ..actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
@@ -88,7 +88,7 @@ M_EFFORT_TIME = 17  # s of effort integral accumulated (one control period per s
 M_SIZE = 18
 
 
-@njit_internal
+@njit_borrow
 def _splitmix_next(rng: np.ndarray, i: int) -> float:
     """Uniform (0, 1) from a per-vehicle splitmix64 counter (deterministic, thread-safe)."""
     z = rng[i] + np.uint64(0x9E3779B97F4A7C15)
@@ -99,7 +99,7 @@ def _splitmix_next(rng: np.ndarray, i: int) -> float:
     return (float(z >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
 
 
-@njit_internal
+@njit_borrow
 def _normal(rng: np.ndarray, i: int) -> float:
     """Standard normal sample (Box-Muller) from the vehicle's counter."""
     u1 = _splitmix_next(rng, i)
@@ -107,7 +107,7 @@ def _normal(rng: np.ndarray, i: int) -> float:
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit_internal
+@njit_borrow
 def _divergence_reason(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: float, ctheta: float) -> int:
     """Divergence reason for state y and rotor speeds (0 = fine); cphi, ctheta: cos(phi),
     cos(theta) of y."""
@@ -131,7 +131,7 @@ def _divergence_reason(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarra
     return REASON_NONE
 
 
-@njit_internal
+@njit_borrow
 def _contact_into(s: np.ndarray, floor: np.ndarray, d: np.ndarray) -> None:
     """Add the floor's contact accelerations for state s to the channel accelerations d (6,):
     a unilateral spring-damper per unit mass below the plane, viscous friction on the
@@ -152,7 +152,7 @@ def _contact_into(s: np.ndarray, floor: np.ndarray, d: np.ndarray) -> None:
         d[3 + c] -= mu * eta_dot[c]
 
 
-@njit_internal
+@njit_borrow
 def _measure(
     i: int, k: int, y: np.ndarray, delay: int, meas_buf: np.ndarray, noise_std: np.ndarray,
     has_noise: bool, rng: np.ndarray, out: np.ndarray,
@@ -174,7 +174,7 @@ def _measure(
                 out[c] += noise_std[c] * _normal(rng, i)
 
 
-@njit_internal
+@njit_borrow
 def _any_positive(v: np.ndarray) -> bool:
     """Whether any entry of v is > 0 (a literal False then a bool would compile a callee twice)."""
     for c in range(v.shape[0]):
@@ -183,7 +183,7 @@ def _any_positive(v: np.ndarray) -> bool:
     return False
 
 
-@njit_internal
+@njit_borrow
 def _position_error(y: np.ndarray, ref: np.ndarray, j: int) -> float:
     """|e|^2 of the position against reference row j (rows: (4, 5) samples)."""
     px, py, pz = position_W(y)
@@ -191,7 +191,7 @@ def _position_error(y: np.ndarray, ref: np.ndarray, j: int) -> float:
     return ex * ex + ey * ey + ez * ez
 
 
-@njit_internal
+@njit_borrow
 def _sample_metrics(
     mt: np.ndarray, k: int, e2: float, uc: np.ndarray, u_prev: np.ndarray, flags: float, sat: int, dtc: float
 ) -> None:
@@ -220,7 +220,7 @@ def _sample_metrics(
     mt[M_SS_TAU] += tau2 * dtc
 
 
-@njit_internal
+@njit_borrow
 def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
     """Close the trapezoid with the final state (e2: its |e|^2; span: s since the last sample)."""
     e = math.sqrt(e2)
@@ -232,7 +232,7 @@ def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
     mt[M_LAST_E2] = e2
 
 
-@njit_internal
+@njit_borrow
 def _run_vehicle(
     i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, step_fn, floor, plant,
@@ -469,21 +469,21 @@ def _run_vehicle(
         _store_row(plant[0], i, zs)
 
 
-@njit_internal
+@njit_borrow
 def _store_row(a: np.ndarray, i: int, v: np.ndarray) -> None:
     """a[i, :] = v, element by element."""
     for c in range(v.shape[0]):
         a[i, c] = v[c]
 
 
-@njit_internal
+@njit_borrow
 def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
     """v[:] = a[i, :], element by element."""
     for c in range(v.shape[0]):
         v[c] = a[i, c]
 
 
-@njit_borrow
+@njit_entry
 def _run_range(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, step_fn, floor,
@@ -679,7 +679,7 @@ def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.nda
     return mode, mixers, inverses
 
 
-@njit_internal
+@njit_borrow
 def _log_sample(
     i: int, j: int, y: np.ndarray, om: np.ndarray, u_cmd: np.ndarray, u_rot: np.ndarray, ax: np.ndarray,
     M: np.ndarray, logs: tuple, rotors, plant, zs: np.ndarray,
@@ -695,7 +695,7 @@ def _log_sample(
         _log_so3(i, j, zs, plant)
 
 
-@njit_internal
+@njit_borrow
 def _log_so3(i: int, j: int, zs: np.ndarray, plant: tuple) -> None:
     """Log row j of vehicle i on SO(3): the quaternion q_WB and the body rates w_B."""
     log_q, log_w = plant[1], plant[2]
@@ -716,7 +716,7 @@ def compiled_entry(*args: object) -> object | None:
         return None
 
 
-@njit_internal
+@njit_borrow
 def _log(
     i: int, j: int, y: np.ndarray, rotor_speed: np.ndarray, ucmd: np.ndarray, uapp: np.ndarray,
     aux: np.ndarray, logs: tuple,

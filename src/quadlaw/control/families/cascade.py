@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..._jit import njit_borrow, njit_internal
+from ..._jit import njit_borrow, njit_pointer
 from ...kinematics import R_WB_columns, euler, euler_rate, position_W, velocity_W, w_B_trig
 from ...layout import Field, Layout
 from ...params import P_G, P_J, P_MASS
@@ -136,7 +136,7 @@ def attitude_rates(small, ux, uy, uz, psi_c, yaw: tuple[float, float], g: float)
     return fl.attitude_rates(ux, uy, uz, psi_c, yaw, g)
 
 
-@njit_internal
+@njit_borrow
 def attitude_reference_derivatives(
     small, gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
@@ -222,7 +222,7 @@ def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: flo
     return p, v
 
 
-@njit_internal
+@njit_borrow
 def _cascade(
     small, ablated, gains: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
@@ -273,7 +273,7 @@ def _cascade(
     aux[AUX_FLAGS] = flags
 
 
-@njit_internal
+@njit_borrow
 def cascade_step(
     gains: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
@@ -291,7 +291,7 @@ def cascade_step(
 # pointer), one per family and variant; trig (6,): quadlaw.kinematics.euler_trig of s.
 
 
-@njit_borrow
+@njit_pointer
 def step_fl(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
@@ -301,7 +301,7 @@ def step_fl(
     _cascade(None, None, gains, pn, t, s, r, cstate, wrench, aux, tr)
 
 
-@njit_borrow
+@njit_pointer
 def step_fl_ablated(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
@@ -311,7 +311,7 @@ def step_fl_ablated(
     _cascade(None, True, gains, pn, t, s, r, cstate, wrench, aux, tr)
 
 
-@njit_borrow
+@njit_pointer
 def step_small_angle(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,

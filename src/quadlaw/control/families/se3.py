@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..._jit import njit_borrow
+from ..._jit import njit_borrow, njit_pointer
 from ...kinematics import R_WB_trig_into, euler_trig, position_W, velocity_W, w_B_trig
 from ...layout import Field, Layout
 from ...params import P_G, P_J, P_MASS
@@ -137,7 +137,7 @@ C_WS = STATE.offset("scratch_floats")
 C_WM = STATE.offset("scratch_matrices")
 
 
-@njit_borrow
+@njit_pointer
 def step(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
