@@ -280,8 +280,10 @@ def _quiet() -> None:
 
 def _compile_jobs(jobs: Sequence[tuple]) -> float:
     """In a worker process (or this one): compile each job into the shared disk cache, a
-    kernel (``("kernel", flight, what)``) without flying, or a family's step (``("step", code,
-    what)``). Kernels and steps are independent: a kernel takes its step as a pointer."""
+    kernel (``("kernel", flight, what)``) without flying, or a family's steps (``("step",
+    (code, variants), what)``, one after the other in one process: a family's variants share
+    most of their callees). Kernels and steps are independent: a kernel takes its step as a
+    pointer."""
     from .sim import _kernel as K
 
     t0 = time.perf_counter()
@@ -289,8 +291,9 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
         if job[0] == "step":
             from .control.families import FAMILIES
 
-            code, variant = job[1]
-            FAMILIES.by_code(code).step_function(variant=variant).prepare()
+            code, variants = job[1]
+            for variant in variants:
+                FAMILIES.by_code(code).step_function(variant=variant).prepare()
         else:
             args, what = kernel_call(job[1])
             ensure_compiled(K._run_range, args, what)
@@ -356,11 +359,13 @@ def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = No
 def _cost(job: tuple) -> float:
     """Rough compile seconds of a job (for splitting jobs between processes): a kernel about
     5 s and 1 s more per option group; a family's step about 4 s (a cascade: its laws, jets
-    and maps) or 2 s (SE(3))."""
+    and maps) or 2 s (SE(3)), and 1.5 s per further variant (compiled after the first, whose
+    callees it shares)."""
     if job[0] == "step":
         from .control.families.se3 import CODE as FAMILY_SE3
 
-        return 2.0 if job[1][0] == FAMILY_SE3 else 4.0
+        code, variants = job[1]
+        return (2.0 if code == FAMILY_SE3 else 4.0) + 1.5 * (len(variants) - 1)
     what = job[2]
     return 5.0 + (" with " in what) + what.count(" and ")
 
@@ -401,7 +406,13 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
     Never raises: a worker that fails leaves its jobs to be compiled when flown.
     """
     captures = _captures(flights)  # one probe per flight serves both lists
-    jobs = [("step", key, what) for key, what in missing_steps(flights, captures)]
+    by_family: dict[int, list[tuple[str, str]]] = {}
+    for (code, variant), what in missing_steps(flights, captures):
+        by_family.setdefault(code, []).append((variant, what))
+    jobs: list[tuple] = [
+        ("step", (code, tuple(v for v, _ in found)), " and ".join(w for _, w in found))
+        for code, found in by_family.items()
+    ]
     jobs += [("kernel", flight, what) for flight, what, _args in missing_kernels(flights, captures)]
     if not jobs:
         return 0
