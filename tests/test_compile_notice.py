@@ -25,6 +25,14 @@ print("ok")
 """
 
 
+STEP_HITS = r"""
+from quadlaw.control.families import FAMILIES
+from quadlaw.control.step import LOOP_SIGNATURE
+
+print(FAMILIES.by_name("fl").step_function().dispatcher.stats.cache_hits.get(LOOP_SIGNATURE.args, 0))
+"""
+
+
 def _notices(stderr: str) -> tuple[list[str], list[str]]:
     lines = stderr.splitlines()
     return [s for s in lines if s.startswith("quadlaw: compiling ")], [s for s in lines if s.startswith("quadlaw: compiled in ")]
@@ -59,9 +67,8 @@ def test_first_flight_says_it_compiles_once_and_a_second_process_says_nothing(tm
 @pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
 def test_kernel_and_step_compile_at_once_in_two_processes(tmp_path):
     """An empty cache for both the kernel and the family's step, an idle core (forced here):
-    one line for both, the kernel compiled by the worker process from a replica of the
-    arguments (a replica of other types would make this process compile it again, with a
-    second line), and the next process loads both silently."""
+    one line for both, the step compiled by the worker process (this process loads it from the
+    disk cache: a cache hit) and the kernel here, and the next process loads both silently."""
     import shutil
     from pathlib import Path
 
@@ -74,26 +81,13 @@ def test_kernel_and_step_compile_at_once_in_two_processes(tmp_path):
     shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith(missing)])
     env = {k: v for k, v in os.environ.items() if k != "QUADLAW_QUIET"}
     env.update(QUADLAW_CACHE_DIR=str(tmp_path), QUADLAW_COMPILE_WORKERS="2")
-    first = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
+    first = subprocess.run([sys.executable, "-c", CHILD + STEP_HITS], env=env, capture_output=True, text=True, check=True)
     compiling, done = _notices(first.stderr)
     assert len(compiling) == 1 and len(done) == 1, first.stderr
     assert "simulation kernel" in compiling[0] and "fl controller step, 2 at a time" in compiling[0]
+    assert first.stdout.split() == ["ok", "1"], first.stdout  # the worker's step, loaded here
     second = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
     assert _notices(second.stderr) == ([], []), second.stderr
-
-
-def test_a_replica_has_the_arguments_types():
-    from numba.core.typing.typeof import Purpose, typeof
-
-    a = np.zeros((5, 12))
-    ro = np.ones((3, 4, 5))
-    ro.flags.writeable = False
-    args = (0, 2.5, (a, ro, np.zeros(7, dtype=np.int64)), None, np.zeros(3, dtype=np.uint64))
-    replica = _compile._replica(args)
-    assert tuple(typeof(x, Purpose.argument) for x in replica) == tuple(typeof(x, Purpose.argument) for x in args)
-    assert replica[2][0].shape == (1, 1) and not replica[2][1].flags.writeable
-    with pytest.raises(ValueError):
-        _compile._replica((np.zeros((4, 4))[:, ::2],))
 
 
 @pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")

@@ -178,41 +178,23 @@ def kernel_variant(dist: Any, rotors: Any, step_fn: Any = None, floor: Any = Non
     return "the simulation kernel for " + head + (" with " + " and ".join(parts) if parts else "")
 
 
-def _replica(x: Any) -> Any:
-    """An argument of the same numba type as x, tiny: arrays of length 1 on every axis (C
-    layout, dtype and writeability kept), tuples element by element; others as they are.
-    Raises ValueError for an array that is not C-contiguous (its type would differ)."""
-    import numpy as np
-
-    if isinstance(x, np.ndarray):
-        if not x.flags.c_contiguous:
-            raise ValueError("not C-contiguous")
-        r = np.zeros((1,) * x.ndim, dtype=x.dtype)
-        r.flags.writeable = x.flags.writeable
-        return r
-    if isinstance(x, tuple):
-        return tuple(_replica(v) for v in x)
-    return x
-
-
-def _compile_kernel(args: tuple, what: str) -> None:
-    """In a worker process: compile the simulation kernel for args' types (a replica)."""
-    from .sim import _kernel as K
-
-    ensure_compiled(K._run_range, args, what)
+def _compile_step(step: Any) -> None:
+    """In a worker process: compile a family's step (it pickles as its family and variant)."""
+    step.prepare()
 
 
 def compile_first(step: Any, dispatcher: Any, args: Sequence[Any], what: str) -> bool:
     """The first flight on an empty cache, when both its kernel and its family's step are
-    missing and a core is idle: the step compiles here while a worker process compiles the
-    kernel (for a tiny replica of the arguments, into the shared disk cache), about the time
-    of the longer of the two instead of their sum. Returns False (nothing done) when that
-    does not apply; the caller then compiles both here, one after the other."""
+    missing and a core is idle: the kernel compiles here while a worker process compiles the
+    step (into the shared disk cache, from which this process then loads it), about the time
+    of the longer of the two instead of their sum. The kernel, the longer, compiles here: the
+    worker's start (about a second: an interpreter, numba, quadlaw) overlaps it. Returns False
+    (nothing done) when that does not apply; the caller then compiles both here, one after
+    the other."""
     try:
         if (not _jit.CACHE or getattr(step, "family", None) is None or compile_workers() < 2
                 or not step.missing() or will_compile(dispatcher, args) is None):
             return False
-        replica = _replica(tuple(args))
     except Exception:
         return False
     say(f"compiling {what} and {step.what}, 2 at a time (once per machine; cached in {_home(_jit.CACHE_DIR)})")
@@ -223,14 +205,17 @@ def compile_first(step: Any, dispatcher: Any, args: Sequence[Any], what: str) ->
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(1, multiprocessing.get_context("spawn"), _quiet) as pool:
-            kernel = pool.submit(_compile_kernel, replica, what)
-            step.prepare()
+            worker = pool.submit(_compile_step, step)
+            ensure_compiled(dispatcher, args, what)
             with contextlib.suppress(Exception):
-                kernel.result()
+                worker.result()
     except Exception:  # no processes here: the caller's ensure_compiled compiles the kernel
-        step.prepare()
+        pass
     finally:
-        _HUSH.pop()
+        try:
+            step.prepare()  # loads what the worker cached (compiles it, if the worker failed)
+        finally:
+            _HUSH.pop()
     say(f"compiled in {time.perf_counter() - t0:.1f} s")
     return True
 

@@ -659,7 +659,7 @@ def _entry(args: tuple, scratch: tuple, n: int) -> object:
     what = kernel_variant(dist, rotors, step_fn, floor, plant)
     if step_fn is not None and hasattr(step_fn, "prepare"):
         # the controller's step compiles (or loads) on its own, announced; on an empty cache
-        # with an idle core, at the same time as the kernel in a worker process
+        # with an idle core, in a worker process while the kernel compiles here
         if not compile_first(step_fn, _run_range, full, what):
             step_fn.prepare()
     ensure_compiled(_run_range, full, what)
