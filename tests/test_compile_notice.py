@@ -162,3 +162,18 @@ def test_compile_workers(monkeypatch):
     assert _compile.compile_workers() == 3
     monkeypatch.delenv("QUADLAW_COMPILE_WORKERS")
     assert 1 <= _compile.compile_workers() <= 2
+
+
+def test_idle_cores_are_measured_not_read_from_the_load_average(monkeypatch):
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    monkeypatch.setattr(os, "getloadavg", lambda: (3.5, 3.5, 3.5))  # waiting tasks, no CPU use
+    times = iter([(1000, 4000), (1300, 4400)])  # 300 of 400 jiffies idle on 4 CPUs: 3 idle
+    monkeypatch.setattr(_compile, "_cpu_times", lambda: next(times))
+    assert _compile.idle_cores(window=0.0) == pytest.approx(min(cores, 3.0))
+
+    def no_proc_stat():
+        raise OSError("no /proc/stat")
+
+    monkeypatch.setattr(_compile, "_cpu_times", no_proc_stat)
+    assert _compile.idle_cores(window=0.0) == pytest.approx(cores - 3.5)  # elsewhere: the load average

@@ -192,8 +192,8 @@ def compile_first(step: Any, dispatcher: Any, args: Sequence[Any], what: str) ->
     (nothing done) when that does not apply; the caller then compiles both here, one after
     the other."""
     try:
-        if (not _jit.CACHE or getattr(step, "family", None) is None or compile_workers() < 2
-                or not step.missing() or will_compile(dispatcher, args) is None):
+        if (not _jit.CACHE or getattr(step, "family", None) is None or not step.missing()
+                or will_compile(dispatcher, args) is None or compile_workers() < 2):
             return False
     except Exception:
         return False
@@ -355,20 +355,42 @@ def _cost(job: tuple) -> float:
     return 5.0 + (" with " in what) + what.count(" and ")
 
 
+def _cpu_times() -> tuple[int, int]:
+    """(idle, total) jiffies of all CPUs since boot, from /proc/stat (Linux)."""
+    with open("/proc/stat", encoding="ascii") as f:
+        fields = [int(v) for v in f.readline().split()[1:9]]
+    return fields[3] + fields[4], sum(fields)  # idle + iowait; user .. steal
+
+
+def idle_cores(window: float = 0.1) -> float:
+    """How many cores are idle: measured over ``window`` s from /proc/stat where there is one
+    (Linux), else the cores minus the 1-minute load average. The load average also counts
+    tasks that wait without using a CPU (a VM's kernel threads kept it at 1-2 on an idle
+    2-core machine, which made every first compile serial)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    try:
+        idle0, total0 = _cpu_times()
+        time.sleep(window)
+        idle1, total1 = _cpu_times()
+        if total1 > total0:
+            return min(cores, (os.cpu_count() or cores) * (idle1 - idle0) / (total1 - total0))
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return cores - os.getloadavg()[0]
+    except (OSError, AttributeError):  # no load average on this platform
+        return 1.0
+
+
 def compile_workers(limit: int = 2) -> int:
     """How many processes should compile at once: ``$QUADLAW_COMPILE_WORKERS`` if set, else
-    the cores the machine has idle (cores minus the 1-minute load average), 1 to limit. A
-    second compiling process only helps on an idle core: on a loaded machine it costs CPU and
-    saves nothing."""
+    the cores idle now (:func:`idle_cores`, rounded), 1 to limit. A second compiling process
+    is used only on an idle core: it should not take CPU from other work on the machine."""
     env = os.environ.get("QUADLAW_COMPILE_WORKERS")
     if env:
         with contextlib.suppress(ValueError):
             return max(1, int(env))
-    try:
-        idle = (os.cpu_count() or 1) - os.getloadavg()[0]
-    except (OSError, AttributeError):  # no load average on this platform
-        idle = 1.0
-    return max(1, min(limit, int(idle + 0.5)))
+    return max(1, min(limit, int(idle_cores() + 0.5)))
 
 
 def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
