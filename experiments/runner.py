@@ -417,17 +417,21 @@ def precompile_kernels(
     batch's controller, disturbances and actuators stands for every batch of the same kind.
     Returns how many were missing."""
     from quadlaw._compile import precompile
-
-    from quadlaw.control.controllers import GeometricSE3
+    from quadlaw.control.families import FAMILIES
+    from quadlaw.control.families.base import G_FAMILY
 
     flights, seen = [], set()
     for (ctrl_name, delta, _dist, _duration), members in batches.items():
         m = members[0]
         controller = make_controller(ctrl_name, delta)
+        gains = controller.spec(m.nominal, D.DT)
+        family = FAMILIES.by_code(int(gains[G_FAMILY]))
+        step = (family.code, family.variant_of(gains) if family.variant_of else "")
         for act in actuators:
-            # what selects a kernel: the SE(3) family or a cascade, disturbances, actuators (one
-            # probe each, about 5 ms; the probe itself tells kernels apart, this only skips)
-            key = (isinstance(controller, GeometricSE3), bool(m.disturbances), act)
+            # what selects the compiled parts: the family's step (family and variant: fl,
+            # fl with ablations, small-angle, se3), disturbances, actuators (one probe each,
+            # about 5 ms; the probe itself tells kernels and steps apart, this only skips)
+            key = (step, bool(m.disturbances), act)
             if key in seen:
                 continue
             seen.add(key)

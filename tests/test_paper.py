@@ -486,3 +486,28 @@ def test_run_writes_report_html(quick_run):
     groups = {p.name for p in (out / "data").iterdir() if p.is_dir() and any(p.glob("*.npz"))}
     assert len(re.findall(r'data-figure="sg-\d+"', text)) == len(groups)  # one signal figure per experiment
     assert all(f'">{g}</option>' in text for g in groups)  # and each in the 3-D view's list
+
+
+def test_the_up_front_compile_probes_every_controller_step_the_paper_flies(monkeypatch):
+    """One probe per compiled part: each family step and variant (fl, fl with Remark 1's
+    ablations, small-angle, se3) the batches fly, per disturbances and actuators; a step left
+    out would compile later, in the run, one process only."""
+    import quadlaw._compile as C
+    from quadlaw.control.families import FAMILIES
+    from quadlaw.control.families.base import G_FAMILY
+
+    hover = next(e for e in D.paper_experiments(True) if not e.disturbances)
+    p = runner.prepare(hover)
+    names = ("fl-pd", "fl-pd-noA", "fl-backstepping", "pid", "pid-ff", "se3")
+    batches = {(c, None, (), hover.duration): [p] for c in names}
+    seen: list[list[dict]] = []
+    monkeypatch.setattr(C, "precompile", lambda flights, workers=None: seen.append(flights) or 0)
+    runner.precompile_kernels(batches, ("ideal",))
+
+    def step_of(controller):
+        gains = controller.spec(p.nominal, D.DT)
+        family = FAMILIES.by_code(int(gains[G_FAMILY]))
+        return family.name, family.variant_of(gains) if family.variant_of else ""
+
+    probed = sorted(step_of(f["controller"]) for f in seen[0])
+    assert probed == [("fl", ""), ("fl", "ablated"), ("se3", ""), ("small-angle", "")]
