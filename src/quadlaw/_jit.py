@@ -19,6 +19,7 @@ otherwise compiled code is not cached on disk (one warning line on stderr).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -184,6 +185,7 @@ def _python_twin(dispatcher: Any) -> Any:
     return twin
 
 
+@functools.cache
 def _callers_only_class() -> type:
     from numba.core.registry import CPUDispatcher
 
