@@ -54,9 +54,11 @@ import inspect
 import json
 import os
 import platform
+import signal
 import sys
 import tempfile
 import textwrap
+import threading
 import time
 import traceback
 from collections.abc import Sequence
@@ -717,7 +719,19 @@ def _run(args: argparse.Namespace, console: Console) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code: 0 ok, 2 bad input, 1 a fault of ours (its
-    traceback written to a file), 130 interrupted. Every failure is one line on stderr."""
+    traceback written to a file), 130 interrupted. Every failure is one line on stderr.
+
+    Run as the program (``argv`` None), a Ctrl-C that comes after the command has finished,
+    while the interpreter shuts down (joining the simulator's worker threads), ends the
+    process at once, as the signal's default does: not a KeyboardInterrupt traceback from an
+    exit handler."""
+    code = _main(argv)
+    if argv is None and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+    return code
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         parser = build_parser()
         try:
