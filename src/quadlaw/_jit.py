@@ -19,7 +19,6 @@ otherwise compiled code is not cached on disk (one warning line on stderr).
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import os
 import re
@@ -32,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numba
+from numba.core.registry import CPUDispatcher
 
 
 def _source_hash() -> str:
@@ -185,24 +185,18 @@ def _python_twin(dispatcher: Any) -> Any:
     return twin
 
 
-@functools.cache
-def _callers_only_class() -> type:
-    from numba.core.registry import CPUDispatcher
+class CompiledCallersDispatcher(CPUDispatcher):
+    """A dispatcher compiled without numba's CPython wrapper (the code that unboxes Python
+    arguments and boxes the result), which compiled callers never run: about a sixth less
+    CPU time for a first compile. A call from Python, which would crash the interpreter on
+    such code, goes to a twin compiled with the wrapper on the first such call
+    (:func:`_python_twin`; tests and checks call law values, jets and maps this way)."""
 
-    class CompiledCallersDispatcher(CPUDispatcher):
-        """A dispatcher compiled without numba's CPython wrapper (the code that unboxes Python
-        arguments and boxes the result), which compiled callers never run: about a sixth less
-        CPU time for a first compile. A call from Python, which would crash the interpreter
-        on such code, goes to a twin compiled with the wrapper on the first such call
-        (:func:`_python_twin`; tests and checks call law values, jets and maps this way)."""
-
-        def __call__(self, *args: Any, **kwargs: Any) -> Any:
-            twin = self.__dict__.get("_twin")
-            if twin is None:
-                twin = self._twin = _python_twin(self)
-            return twin(*args, **kwargs)
-
-    return CompiledCallersDispatcher
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        twin = self.__dict__.get("_twin")
+        if twin is None:
+            twin = self._twin = _python_twin(self)
+        return twin(*args, **kwargs)
 
 
 def decorator(**options: Any) -> Callable[[Callable], Any]:
@@ -210,7 +204,7 @@ def decorator(**options: Any) -> Callable[[Callable], Any]:
     private options of :data:`PRIVATE_OPTIONS` if this numba refuses them; the on-disk cache
     (when there is one) is built on the function's first compile or load, not at decoration.
     With ``no_cpython_wrapper=True``, a call from Python goes to a twin that has the wrapper
-    (:class:`CompiledCallersDispatcher <_callers_only_class>`)."""
+    (:class:`CompiledCallersDispatcher`)."""
     options = {"nogil": True, "error_model": "numpy", **options}
     if not accepts(options):
         options = {k: v for k, v in options.items() if k not in PRIVATE_OPTIONS}
@@ -219,7 +213,7 @@ def decorator(**options: Any) -> Callable[[Callable], Any]:
 
     def decorate(fn: Callable) -> Any:
         if callers_only and not numba.config.DISABLE_JIT:
-            dispatcher = _callers_only_class()(py_func=fn, locals={}, targetoptions=dict(options, nopython=True))
+            dispatcher = CompiledCallersDispatcher(py_func=fn, locals={}, targetoptions=dict(options, nopython=True))
         else:
             dispatcher = plain(fn)
         if CACHE and hasattr(dispatcher, "enable_caching"):  # not under NUMBA_DISABLE_JIT
