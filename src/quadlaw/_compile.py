@@ -118,7 +118,6 @@ def fingerprint(dispatcher: Any, args: Sequence[Any]) -> tuple | None:
         return None
 
 
-
 def ensure_compiled(dispatcher: Any, args: Sequence[Any], what: str) -> None:
     """Compile dispatcher for args now, announced, if that needs a compile; never raises."""
     key = fingerprint(dispatcher, args)

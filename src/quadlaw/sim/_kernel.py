@@ -283,10 +283,8 @@ def _run_vehicle(
     if plant is not None:
         _load_row(zs, plant[0], i)
     has_noise = _any_positive(noise_std)  # a bool, never a literal: one _measure
-    disturbed = False  # terms to evaluate: the group of a flight without disturbances has none
     if dist is not None:
         kinds, offsets, dprm = dist
-        disturbed = kinds.shape[0] > 0
         _load_row(dp, dprm, i if dprm.shape[0] > 1 else 0)
     lagged = False
     if rotors is not None:
@@ -388,10 +386,9 @@ def _run_vehicle(
                 else:
                     trig = _euler_trig(yt)
             if dist is not None:
-                if disturbed:  # else d6 stays zero (no call: a call per stage costs a tenth)
-                    disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
+                disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
             if floor is not None:
-                if not disturbed:
+                if dist is None:
                     for c in range(6):
                         d6[c] = 0.0
                 _contact_into(yt, floor, d6)
@@ -581,7 +578,8 @@ def run_batch(
 
     Optional groups, None when not used (then compiled out):
 
-    * dist: (kinds, offsets, prm (N or 1, L)) of :mod:`quadlaw.disturbances._kernel`;
+    * dist: (kinds, offsets, prm (N or 1, L)) of :mod:`quadlaw.disturbances._kernel`, with at
+      least one term (a flight without disturbances passes None: ``Simulation``);
     * rotors: (MODE_ROTORS or MODE_ROTORS_INSTANT, mixers, their inverses (P, 4, 4)) of
       :func:`rotor_group` (None: ideal actuators);
     * step_fn: the controller's compiled step as a function pointer (a family's
