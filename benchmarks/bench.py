@@ -6,7 +6,8 @@ object on the last line).
     only) in vehicle-steps per second for N = 1, 100, 10 000 and 100 000;
 (c) cold start: a fresh process from ``import quadlaw`` to the first result, with a warm
     compile cache and with an empty one.
-Context rows: control at 100 Hz, 'zero' attitude derivatives, a batch half of which
+Context rows: control at 100 Hz, 'zero' attitude derivatives, a disturbed batch and one under
+the rotor plant (the kernels with option groups), a batch half of which
 diverges at once (one fixed share per thread against chunks taken in turn), and the SO(3)
 plant against the Euler plant (N = 1 and 10 000, same controller and flight, alternating).
 Baseline in the same process: the same flight through the Python-controller slow path
@@ -218,6 +219,11 @@ def main(argv: list[str] | None = None) -> int:
         "N=10000, attitude derivatives 'zero'": throughput(
             params, quadlaw.make_controller("fl-pd", attitude_derivatives="zero"), 10_000, 3
         )[0],
+        # the kernels with option groups: a disturbance (fig. 8's z += sin x), the rotor plant
+        "N=10000, disturbed (z += sin x)": throughput(
+            params, controller, 10_000, 3, disturbance=quadlaw.disturbances.SinusoidDelta()
+        )[0],
+        "N=10000, rotor plant": throughput(params, controller, 10_000, 3, actuators="rotors")[0],
     }
     balance = {
         "one share per thread": half_diverging_s(params, controller, 1, 3),
