@@ -144,7 +144,7 @@ def test_kernel_call_captures_the_loop_arguments_without_flying():
     assert len(args) == 19 and args[:2] == (0, 1)  # i0, i1, run_batch's 16 arguments, the scratch
     assert what == "the simulation kernel for controller steps"  # every family and user step shares it
     rotors = _compile.kernel_call(dict(flight, actuators="rotors"))[1]
-    assert rotors == "the simulation kernel for controller steps with the rotor plant"
+    assert rotors == "the simulation kernel for controller steps with disturbances or the rotor plant"
 
 
 @pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")

@@ -141,7 +141,7 @@ def test_every_controller_flies_in_one_kernel(template):
 
     vehicle = quadlaw.preset("paper")
     mine = template("my_controller").make_controller(2.0, 20.0)
-    for dist, text in ((None, ""), (quadlaw.disturbances.SinusoidDelta(), " with disturbances")):
+    for dist, text in ((None, ""), (quadlaw.disturbances.SinusoidDelta(), " with disturbances or the rotor plant")):
         keys = set()
         for controller in ("fl-pd", "pid", "se3", mine):
             flight = dict(vehicle=vehicle, controller=controller, reference="hover", disturbance=dist, duration=0.05)

@@ -169,10 +169,12 @@ def ensure_signature(dispatcher: Any, sig: tuple, what: str, cached: bool = True
 
 
 def kernel_variant(dist: Any, rotors: Any, step_fn: Any = None, floor: Any = None, plant: Any = None) -> str:
-    """What a specialization of the simulation kernel is, from run_batch's optional groups."""
+    """What a specialization of the simulation kernel is, from run_batch's optional groups
+    (disturbances and rotors come together: one kernel serves a flight with either)."""
     head = "controller steps" if step_fn is not None else "external commands"
     parts = [name for name, group in (
-        ("disturbances", dist), ("the rotor plant", rotors), ("the floor", floor), ("the SO(3) plant", plant),
+        ("disturbances or the rotor plant", dist if dist is not None else rotors),
+        ("the floor", floor), ("the SO(3) plant", plant),
     ) if group is not None]
     return "the simulation kernel for " + head + (" with " + " and ".join(parts) if parts else "")
 

@@ -283,13 +283,17 @@ def _run_vehicle(
     if plant is not None:
         _load_row(zs, plant[0], i)
     has_noise = _any_positive(noise_std)  # a bool, never a literal: one _measure
+    terms = False  # whether there are disturbance terms (a kernel with the group flies without)
     if dist is not None:
         kinds, offsets, dprm = dist
+        terms = kinds.shape[0] > 0
         _load_row(dp, dprm, i if dprm.shape[0] > 1 else 0)
     lagged = False
+    rotor_plant = False  # whether rotors stand between the commanded wrench and the plant
     if rotors is not None:
         mode, mixers, mixer_invs = rotors
         lagged = mode == MODE_ROTORS  # only then do the rotor speeds have dynamics
+        rotor_plant = mode != MODE_IDEAL
         if first or mixers.shape[0] > 1:  # like the parameter rows: a shared mixer once
             q = i if mixers.shape[0] > 1 else 0
             for a in range(4):
@@ -343,11 +347,14 @@ def _run_vehicle(
             else:  # a command overrides the controller for this call
                 for c in range(AUX_SIZE):
                     ax[c] = 0.0
-                if source == SOURCE_COMMAND_WRENCH or rotors is None:
+                if source == SOURCE_COMMAND_WRENCH or not rotor_plant:
                     for c in range(4):
                         u_cmd[c] = ext[i, c]
             if rotors is not None:
-                if source == SOURCE_COMMAND_ROTORS:
+                if not rotor_plant:  # ideal actuators in this kernel: the wrench as commanded
+                    for c in range(4):
+                        u_rot[c] = u_cmd[c]
+                elif source == SOURCE_COMMAND_ROTORS:
                     sat = 0
                     for c in range(4):
                         om_cmd[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
@@ -356,7 +363,7 @@ def _run_vehicle(
                     _wrench_from_speeds(M, om_cmd, u_cmd)
                 else:
                     sat = _allocate(p, Minv, u_cmd, om_cmd, aws)
-                if not lagged:
+                if rotor_plant and not lagged:
                     for c in range(4):
                         om[c] = om_cmd[c]
             _sample_metrics(mt, k, _position_error(y, rr, j), u_cmd, u_prev, ax[AUX_FLAGS], sat, dtc)
@@ -386,9 +393,10 @@ def _run_vehicle(
                 else:
                     trig = _euler_trig(yt)
             if dist is not None:
-                disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
+                if terms:  # else d6 stays zero, as the scratch has it
+                    disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
             if floor is not None:
-                if dist is None:
+                if not terms:
                     for c in range(6):
                         d6[c] = 0.0
                 _contact_into(yt, floor, d6)
@@ -396,7 +404,7 @@ def _run_vehicle(
                 if lagged:
                     _wrench_from_speeds(M, om_t, u_rot)
                     _motor_derivative(p, om_t, om_cmd, k_om)
-                else:
+                elif rotor_plant:
                     _wrench_from_speeds(M, om_cmd, u_rot)
             wgt = h6 if st == 0 or st == 3 else 2.0 * h6
             nxt = h2 if st < 2 else dt
@@ -578,10 +586,11 @@ def run_batch(
 
     Optional groups, None when not used (then compiled out):
 
-    * dist: (kinds, offsets, prm (N or 1, L)) of :mod:`quadlaw.disturbances._kernel`, with at
-      least one term (a flight without disturbances passes None: ``Simulation``);
+    * dist: (kinds, offsets, prm (N or 1, L)) of :mod:`quadlaw.disturbances._kernel` (no terms:
+      a flight under the rotor plant without disturbances passes it so; ``Simulation``);
     * rotors: (MODE_ROTORS or MODE_ROTORS_INSTANT, mixers, their inverses (P, 4, 4)) of
-      :func:`rotor_group` (None: ideal actuators);
+      :func:`rotor_group` (None: ideal actuators), or MODE_IDEAL (ideal actuators in the
+      kernel that has the group: a flight with disturbances passes it so);
     * step_fn: the controller's compiled step as a function pointer (a family's
       ``step_function()`` or a user's, :mod:`quadlaw.control.step`); None: no controller
       (a Python controller's or a command's wrench through ``ext``);
@@ -668,7 +677,10 @@ def _entry(args: tuple, scratch: tuple, n: int) -> object:
 
 
 def rotor_group(mode: int, plant_p: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
-    """The rotors group for ``run_batch``: the mode and each plant row's mixer and inverse."""
+    """The rotors group for ``run_batch``: the mode and each plant row's mixer and inverse
+    (under MODE_IDEAL, which uses neither, one row of zeros: nothing to compute or compile)."""
+    if mode == MODE_IDEAL:
+        return mode, np.zeros((1, 4, 4)), np.zeros((1, 4, 4))
     mixers = np.empty((plant_p.shape[0], 4, 4))
     inverses = np.empty_like(mixers)
     for q in range(plant_p.shape[0]):
@@ -684,7 +696,7 @@ def _log_sample(
 ) -> None:
     """Log row j of vehicle i: the applied wrench is the rotors' (from their speeds om, written
     to u_rot) under the rotor plant, the commanded one otherwise; on SO(3) also the attitude."""
-    if rotors is not None:
+    if rotors is not None and rotors[0] != MODE_IDEAL:
         _wrench_from_speeds(M, om, u_rot)
         _log(i, j, y, om, u_cmd, u_rot, ax, logs)
     else:

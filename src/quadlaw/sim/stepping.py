@@ -97,10 +97,10 @@ class Simulation:
         self._bounds = plan.bounds.packed()
         if plan.plant == "so3":  # the Z-X-Y singularity is the Euler plant's, not the motion's
             self._bounds[K.B_COS_PHI] = 0.0
-        self._mode = None
+        self._rotors = None  # the rotor plant's group (the kernel's: self._mode, set by reset)
         if plan.actuators == "rotors":
             lagged = plan.plants[0].motor_time_constant > 0
-            self._mode = K.rotor_group(K.MODE_ROTORS if lagged else K.MODE_ROTORS_INSTANT, self._plant_p)
+            self._rotors = K.rotor_group(K.MODE_ROTORS if lagged else K.MODE_ROTORS_INSTANT, self._plant_p)
         self._floor = None if plan.floor is None else plan.floor.packed()
         self._noise = plan.measurement.noise_std()
         self._delay = plan.measurement.delay_steps(plan.dt)
@@ -117,11 +117,16 @@ class Simulation:
             check_inside_bounds(x0, plan.bounds, plan.plant)
         self._seeds = plan.seeds()
         rngs = Generators(self._seeds)
-        # no disturbance group without terms: a group with none would let one kernel serve
-        # both, but its code in the loop costs about a tenth of the throughput at N = 10 000
         self._dist = combine(plan.disturbances, n, rngs, plan.plant_rows())
-        if self._dist[0].shape[0] == 0:
+        self._mode = self._rotors
+        # One kernel serves every flight with disturbances or the rotor plant: the one that has
+        # both groups, a group the flight does not use empty at run time (no terms; ideal
+        # actuators). Only the plain flight, the one most flown, has a kernel of its own: the
+        # groups' code in its loop would cost about a tenth of its throughput at N = 10 000.
+        if self._dist[0].shape[0] == 0 and self._rotors is None:
             self._dist = None
+        elif self._rotors is None:
+            self._mode = K.rotor_group(K.MODE_IDEAL, self._plant_p)
         counters = np.zeros(n, dtype=np.uint64)
         if np.any(self._noise > 0):
             counters[:] = [self._seeds[i].generate_state(1, np.uint64)[0] for i in range(n)]
