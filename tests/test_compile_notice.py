@@ -68,7 +68,9 @@ def test_first_flight_says_it_compiles_once_and_a_second_process_says_nothing(tm
 def test_kernel_and_step_compile_at_once_in_two_processes(tmp_path):
     """An empty cache for both the kernel and the family's step, an idle core (forced here):
     one line for both, the step compiled by the worker process (this process loads it from the
-    disk cache: a cache hit) and the kernel here, and the next process loads both silently."""
+    disk cache: a cache hit) and the kernel here, and the next process loads both silently.
+    The program is a script without a ``__main__`` guard, as a user's often is: the worker
+    must not run it again (it would print "ok" twice)."""
     import shutil
     from pathlib import Path
 
@@ -81,7 +83,9 @@ def test_kernel_and_step_compile_at_once_in_two_processes(tmp_path):
     shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith(missing)])
     env = {k: v for k, v in os.environ.items() if k != "QUADLAW_QUIET"}
     env.update(QUADLAW_CACHE_DIR=str(tmp_path), QUADLAW_COMPILE_WORKERS="2")
-    first = subprocess.run([sys.executable, "-c", CHILD + STEP_HITS], env=env, capture_output=True, text=True, check=True)
+    script = tmp_path / "first_flight.py"
+    script.write_text(CHILD + STEP_HITS)
+    first = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
     compiling, done = _notices(first.stderr)
     assert len(compiling) == 1 and len(done) == 1, first.stderr
     assert "simulation kernel" in compiling[0] and "fl controller step, 2 at a time" in compiling[0]

@@ -179,9 +179,51 @@ def kernel_variant(dist: Any, rotors: Any, step_fn: Any = None, floor: Any = Non
     return "the simulation kernel for " + head + (" with " + " and ".join(parts) if parts else "")
 
 
-def _compile_step(step: Any) -> None:
-    """In a worker process: compile a family's step (it pickles as its family and variant)."""
-    step.prepare()
+# What a compile worker runs: ``python -c WORKER``, the jobs and this process's sys.path pickled
+# on its standard input (as multiprocessing's spawn passes sys.path).
+WORKER = (
+    "import pickle, sys; path, jobs = pickle.load(sys.stdin.buffer); sys.path[:] = path; "
+    "from quadlaw._compile import _compile_jobs; _compile_jobs(jobs)"
+)
+
+
+class Worker:
+    """A fresh interpreter that compiles jobs (:func:`_compile_jobs`) into the shared disk
+    cache, silently. Not multiprocessing: its spawn start re-runs the program's main script
+    in the worker, so a user's script without an ``if __name__ == "__main__":`` guard would
+    run twice on its first flight (its output printed twice, its flights flown twice, and
+    this process waiting for the copy to end)."""
+
+    def __init__(self, jobs: Sequence[tuple]) -> None:
+        import pickle
+        import subprocess
+
+        if getattr(sys, "frozen", False) or not sys.executable:  # no interpreter to start
+            raise OSError("no Python interpreter to start a compile worker with")
+        payload = pickle.dumps((list(sys.path), list(jobs)))
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", WORKER], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL, env=dict(os.environ, QUADLAW_QUIET="1"),
+        )
+        try:
+            self.proc.stdin.write(payload)
+            self.proc.stdin.close()
+        except BaseException:
+            self.stop()
+            raise
+
+    def wait(self) -> bool:
+        """Wait for the worker to end (stopping it if the wait is interrupted); whether it
+        compiled everything."""
+        try:
+            return self.proc.wait() == 0
+        finally:
+            self.stop()
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
 
 
 def compile_first(step: Any, dispatcher: Any, args: Sequence[Any], what: str) -> bool:
@@ -202,21 +244,20 @@ def compile_first(step: Any, dispatcher: Any, args: Sequence[Any], what: str) ->
     t0 = time.perf_counter()
     _HUSH.append(True)
     try:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(1, multiprocessing.get_context("spawn"), _quiet) as pool:
-            worker = pool.submit(_compile_step, step)
-            ensure_compiled(dispatcher, args, what)
-            with contextlib.suppress(Exception):
-                worker.result()
-    except Exception:  # no processes here: the caller's ensure_compiled compiles the kernel
-        pass
-    finally:
         try:
-            step.prepare()  # loads what the worker cached (compiles it, if the worker failed)
+            worker = Worker([("step", (step.family, (step.variant,)), step.what)])
+        except Exception:  # no processes here: both compile here
+            worker = None
+        interrupted = True
+        try:
+            ensure_compiled(dispatcher, args, what)
+            interrupted = False
         finally:
-            _HUSH.pop()
+            if worker is not None:
+                worker.stop() if interrupted else worker.wait()  # Ctrl-C stops the worker too
+        step.prepare()  # loads what the worker cached (compiles it, if the worker failed)
+    finally:
+        _HUSH.pop()
     say(f"compiled in {time.perf_counter() - t0:.1f} s")
     return True
 
@@ -258,10 +299,6 @@ def kernel_call(flight: dict) -> tuple[tuple, str]:
     if not got:
         raise RuntimeError("simulate did not reach the compiled loop")
     return got[0]
-
-
-def _quiet() -> None:
-    os.environ["QUADLAW_QUIET"] = "1"  # the parent speaks for its workers
 
 
 def _compile_jobs(jobs: Sequence[tuple]) -> float:
@@ -440,19 +477,18 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
         f"(once per machine; cached in {_home(_jit.CACHE_DIR)})")
     t0 = time.perf_counter()
     _HUSH.append(True)  # one line for all of them
+    started: list[Worker] = []
+    interrupted = True
     try:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(n - 1, multiprocessing.get_context("spawn"), _quiet) as pool:
-            futures = [pool.submit(_compile_jobs, grp) for grp in bins[1:]]
+        for grp in bins[1:]:
+            with contextlib.suppress(Exception):  # no processes here (a sandbox): compiled when flown
+                started.append(Worker(grp))
+        with contextlib.suppress(Exception):
             _compile_jobs(bins[0])
-            for fut in futures:
-                with contextlib.suppress(Exception):
-                    fut.result()
-    except Exception:  # no processes here (a sandbox, a frozen program): compile when flown
-        pass
+        interrupted = False
     finally:
+        for w in started:
+            w.stop() if interrupted else w.wait()  # Ctrl-C stops the workers too
         _HUSH.pop()
     say(f"compiled in {time.perf_counter() - t0:.1f} s")
     return len(jobs)
