@@ -274,7 +274,12 @@ class _Captured(Exception):
 def kernel_call(flight: dict) -> tuple[tuple, str]:
     """The arguments ``simulate(**flight)`` would pass to the compiled loop, and what that
     specialization is (``kernel_variant``), without flying: ``sim._kernel.run_batch`` is
-    swapped for a function that records its arguments and stops ``simulate`` there."""
+    swapped for a function that records its arguments and stops ``simulate`` there, and
+    ``rotor_group`` for one that gives arrays of its types without values (its compiled
+    mixer and inverse would compile here, in series, before the compile workers start; a
+    kernel job compiles them, :func:`_compile_jobs`)."""
+    import numpy as np
+
     from .sim import _kernel as K
     from .sim.simulate import simulate
 
@@ -287,15 +292,18 @@ def kernel_call(flight: dict) -> tuple[tuple, str]:
         got.append((args, kernel_variant(dist, rotors, step_fn, floor, plant)))
         raise _Captured
 
+    def rotor_group(mode, plant_p):
+        return mode, np.zeros((plant_p.shape[0], 4, 4)), np.zeros((plant_p.shape[0], 4, 4))
+
     with _CAPTURE_LOCK:
-        plain = K.run_batch
-        K.run_batch = capture
+        plain, plain_rotors = K.run_batch, K.rotor_group
+        K.run_batch, K.rotor_group = capture, rotor_group
         try:
             simulate(**flight)
         except _Captured:
             pass
         finally:
-            K.run_batch = plain
+            K.run_batch, K.rotor_group = plain, plain_rotors
     if not got:
         raise RuntimeError("simulate did not reach the compiled loop")
     return got[0]
@@ -320,6 +328,9 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
         else:
             args, what = kernel_call(job[1])
             ensure_compiled(K._run_range, args, what)
+            rotors, model = args[14], args[10]
+            if rotors is not None:  # the mixer and its inverse that rotor_group computes
+                K.rotor_group(rotors[0], model[0][:1])
     return time.perf_counter() - t0
 
 
