@@ -181,3 +181,21 @@ def test_idle_cores_are_measured_not_read_from_the_load_average(monkeypatch):
 
     monkeypatch.setattr(_compile, "_cpu_times", no_proc_stat)
     assert _compile.idle_cores(window=0.0) == pytest.approx(cores - 3.5)  # elsewhere: the load average
+
+
+def test_precompile_gathers_kernels_in_one_process_and_steps_in_the_other():
+    """quadlaw paper's parts: two kernels (plain; disturbances or rotors) and the fl (two
+    variants), small-angle and se3 steps. Jobs of a kind share callees, so they gather: each
+    process compiles the shared callees of one kind once, not both kinds' twice."""
+    from quadlaw.control.families import FAMILIES
+
+    def step(name, *variants):
+        return ("step", (FAMILIES.by_name(name).code, variants or ("",)), name)
+
+    kernels = [("kernel", {}, "the simulation kernel for controller steps"),
+               ("kernel", {}, "the simulation kernel for controller steps with disturbances or the rotor plant")]
+    steps = [step("fl", "", "ablated"), step("small-angle"), step("se3")]
+    bins = _compile.split_jobs(steps + kernels, 2)
+    assert sorted(j[2] for j in bins[0]) == sorted(j[2] for j in kernels)  # here: no start to wait for
+    assert sorted(j[2] for j in bins[1]) == sorted(j[2] for j in steps)
+    assert _compile.split_jobs(kernels, 3)[2] == []  # more processes than jobs: one left empty

@@ -390,11 +390,15 @@ def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = No
     return out
 
 
+SHARED_S = 1.5  # compile seconds a job saves after one of its kind in the same process
+WORKER_START_S = 0.7  # a compile worker's start: an interpreter, numba, quadlaw
+
+
 def _cost(job: tuple) -> float:
-    """Rough compile seconds of a job (for splitting jobs between processes): a kernel about
-    5 s and 1 s more per option group; a family's step about 4 s (a cascade: its laws, jets
-    and maps) or 2 s (SE(3)), and 1.5 s per further variant (compiled after the first, whose
-    callees it shares)."""
+    """Rough compile seconds of a job alone in a process (for splitting jobs between
+    processes): a kernel about 5 s and 1 s more per option group; a family's step about 4 s
+    (a cascade: its laws, jets and maps) or 2 s (SE(3)), and 1.5 s per further variant
+    (compiled after the first, whose callees it shares)."""
     if job[0] == "step":
         from .control.families.se3 import CODE as FAMILY_SE3
 
@@ -402,6 +406,23 @@ def _cost(job: tuple) -> float:
         return (2.0 if code == FAMILY_SE3 else 4.0) + 1.5 * (len(variants) - 1)
     what = job[2]
     return 5.0 + (" with " in what) + what.count(" and ")
+
+
+def split_jobs(jobs: Sequence[tuple], n: int, cost: Callable[[tuple], float] = _cost) -> list[list[tuple]]:
+    """The jobs in n bins, bin 0 for this process and the others for workers (which start
+    WORKER_START_S later): longest first, each to the bin it finishes soonest in. A job
+    costs SHARED_S less in a bin that already has one of its kind (kernels share the loop's
+    callees, steps the model's): same-kind jobs gather, not each process compiling the
+    shared callees again."""
+    bins: list[list[tuple]] = [[] for _ in range(n)]
+    load = [0.0] + [WORKER_START_S] * (n - 1)
+    for job in sorted(jobs, key=cost, reverse=True):
+        ends = [load[b] + max(0.5, cost(job) - (SHARED_S if any(j[0] == job[0] for j in bins[b]) else 0.0))
+                for b in range(n)]
+        b = ends.index(min(ends))
+        bins[b].append(job)
+        load[b] = ends[b]
+    return bins
 
 
 def _cpu_times() -> tuple[int, int]:
@@ -478,12 +499,7 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
         _compile_jobs(jobs)
         return len(jobs)
     n = min(workers, len(jobs))
-    bins: list[list[tuple]] = [[] for _ in range(n)]
-    load = [0.0] * n
-    for job in sorted(jobs, key=_cost, reverse=True):
-        b = load.index(min(load))
-        bins[b].append(job)
-        load[b] += _cost(job)
+    bins = split_jobs(jobs, n)
     say(f"compiling {len(jobs)} parts of the simulator (kernels and controller steps), {n} at a time "
         f"(once per machine; cached in {_home(_jit.CACHE_DIR)})")
     t0 = time.perf_counter()
@@ -491,7 +507,7 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
     started: list[Worker] = []
     interrupted = True
     try:
-        for grp in bins[1:]:
+        for grp in (g for g in bins[1:] if g):
             with contextlib.suppress(Exception):  # no processes here (a sandbox): compiled when flown
                 started.append(Worker(grp))
         with contextlib.suppress(Exception):
