@@ -514,3 +514,16 @@ def test_ablations_change_nothing_on_an_x_step_and_something_on_a_yawing_circle(
         CONTROLLERS.create("fl-pd", ablate=("B",))
     with pytest.raises(quadlaw.ParameterError, match="ablate"):
         CONTROLLERS.create("pid", ablate=("A",))
+
+
+def test_the_ablated_fl_entry_is_picked_for_a_vector_or_any_row_that_ablates(paper):
+    """Family.variant_of: a gains vector (the Python path asks once a period) or a batch's
+    rows; one ablating row among whole-map rows needs the ablated entry."""
+    from quadlaw.control.families import FAMILIES
+
+    fl = FAMILIES.by_name("fl")
+    whole = CONTROLLERS.create("fl-pd").spec(paper, 1e-3)
+    ablated = CONTROLLERS.create("fl-pd", ablate=("A",)).spec(paper, 1e-3)
+    assert whole.ndim == 1 and fl.variant_of(whole) == "" and fl.variant_of(ablated) == "ablated"
+    assert fl.variant_of(np.stack([whole, whole])) == ""
+    assert fl.variant_of(np.stack([whole, ablated, whole])) == "ablated"

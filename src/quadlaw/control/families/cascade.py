@@ -324,7 +324,10 @@ def step_small_angle(
 def fl_variant(gains: np.ndarray) -> str:
     """The fl entry that serves these gains (one vector or a batch's rows): "ablated" if any
     row removes a term of eq. (11), else the whole map's ("")."""
-    return "ablated" if np.any(np.asarray(gains)[..., G_ABLATE] != 0.0) else ""
+    g = np.asarray(gains)
+    if g.ndim == 1:  # one vector (the Python path asks once a control period): a scalar test
+        return "ablated" if g[G_ABLATE] != 0.0 else ""
+    return "ablated" if np.any(g[..., G_ABLATE] != 0.0) else ""
 
 
 FL = FAMILIES.register(
