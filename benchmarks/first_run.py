@@ -11,6 +11,13 @@ empty - warm.
 
 With ``--repeats N`` each pair (empty, warm) is measured N times, alternating, and medians
 are printed. Wall times of the whole process (interpreter start included).
+
+A whole ``quadlaw paper`` runs for minutes, and on a shared machine its warm run alone varies
+by tens of seconds from run to run: more than the compile overhead. So its row also gives the
+time up to its first flown batch (its first ``experiments:`` progress line on stderr), which
+comes after the up-front compile and before the long part: empty - warm of that is the
+compile overhead without the noise of the rest (the compiles that happen later, in the run,
+are not in it: about half a second of batch functions the report calls).
 """
 
 from __future__ import annotations
@@ -31,35 +38,58 @@ FLIGHT = (
 )
 
 
-def _timed(cmd: list[str], cache: str, log: list[str] | None = None) -> float:
+MARK = "experiments: "  # quadlaw paper's first progress line of its flights (stderr, not a terminal)
+
+
+def _timed(cmd: list[str], cache: str, log: list[str] | None = None) -> tuple[float, float | None]:
+    """(wall seconds of cmd, seconds until its first stderr line that starts with MARK, or
+    None), with QUADLAW_CACHE_DIR=cache."""
     env = dict(os.environ, QUADLAW_CACHE_DIR=cache)
-    t0 = time.perf_counter()
-    out = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    dt = time.perf_counter() - t0
-    if out.returncode != 0:
-        sys.stderr.write(out.stdout + out.stderr)
-        raise SystemExit(f"failed ({out.returncode}): {' '.join(cmd)}")
+    marked = None
+    lines: list[str] = []
+    with tempfile.TemporaryFile("w+") as stdout:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, env=env, stdout=stdout, stderr=subprocess.PIPE, text=True)
+        for line in proc.stderr:
+            if marked is None and line.startswith(MARK):
+                marked = time.perf_counter() - t0
+            lines.append(line.rstrip("\n"))
+        proc.wait()
+        dt = time.perf_counter() - t0
+        if proc.returncode != 0:
+            stdout.seek(0)
+            sys.stderr.write(stdout.read() + "\n".join(lines))
+            raise SystemExit(f"failed ({proc.returncode}): {' '.join(cmd)}")
     if log is not None:
-        log.extend(line for line in out.stderr.splitlines() if line.startswith("quadlaw: compil"))
-    return dt
+        log.extend(line for line in lines if line.startswith("quadlaw: compil") or line.startswith("compil"))
+    return dt, marked
 
 
 def measure(cmd: list[str], repeats: int, show_log: bool = False) -> dict:
     """Median wall time of cmd with an empty cache and right after with the cache it left."""
-    empty, warm = [], []
+    empty, warm, empty_mark, warm_mark = [], [], [], []
     for _ in range(repeats):
         cache = tempfile.mkdtemp(prefix="quadlaw-first-run-")
         try:
             log: list[str] = []
-            empty.append(_timed(cmd, cache, log))
-            warm.append(_timed(cmd, cache))
+            first = _timed(cmd, cache, log)  # empty cache
+            again = _timed(cmd, cache)  # the cache the first run left
+            empty.append(first[0])
+            warm.append(again[0])
+            if first[1] is not None and again[1] is not None:
+                empty_mark.append(first[1])
+                warm_mark.append(again[1])
             if show_log:
                 for line in log:
                     print("   ", line)
         finally:
             shutil.rmtree(cache, ignore_errors=True)
     e, w = statistics.median(empty), statistics.median(warm)
-    return {"empty_cache_s": e, "warm_cache_s": w, "compile_overhead_s": e - w, "runs": repeats}
+    out = {"empty_cache_s": e, "warm_cache_s": w, "compile_overhead_s": e - w, "runs": repeats}
+    if empty_mark:
+        em, wm = statistics.median(empty_mark), statistics.median(warm_mark)
+        out.update(to_first_batch_empty_s=em, to_first_batch_warm_s=wm, up_front_overhead_s=em - wm)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,6 +116,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"  compile overhead {r['compile_overhead_s']:5.1f} s",
                 flush=True,
             )
+            if "up_front_overhead_s" in r:
+                print(
+                    f"{'  up to its first flown batch':44s} empty {r['to_first_batch_empty_s']:6.1f} s  warm "
+                    f"{r['to_first_batch_warm_s']:6.1f} s  compile overhead {r['up_front_overhead_s']:5.1f} s",
+                    flush=True,
+                )
     finally:
         shutil.rmtree(out_dir, ignore_errors=True)
     if args.json:
