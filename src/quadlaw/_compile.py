@@ -328,9 +328,8 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
         else:
             args, what = kernel_call(job[1])
             ensure_compiled(K._run_range, args, what)
-            rotors, model = args[14], args[10]
-            if rotors is not None:  # the mixer and its inverse that rotor_group computes
-                K.rotor_group(rotors[0], model[0][:1])
+            if args[14] is not None:  # a kernel that serves the rotor plant: its Python-side
+                K.rotor_group(K.MODE_ROTORS, args[10][0][:1])  # mixer and inverse compile too
     return time.perf_counter() - t0
 
 
