@@ -7,7 +7,7 @@ empty - warm.
 (b) the whole ``quadlaw paper --out DIR`` (minutes; ``--quick`` runs ``quadlaw paper --quick``,
     ``--skip-paper`` leaves it out).
 
-    python benchmarks/first_run.py [--quick] [--skip-paper] [--repeats N] [--json]
+    python benchmarks/first_run.py [--quick] [--skip-paper] [--up-front] [--repeats N] [--json]
 
 With ``--repeats N`` each pair (empty, warm) is measured N times, alternating, and medians
 are printed. Wall times of the whole process (interpreter start included).
@@ -17,7 +17,9 @@ by tens of seconds from run to run: more than the compile overhead. So its row a
 time up to its first flown batch (its first ``experiments:`` progress line on stderr), which
 comes after the up-front compile and before the long part: empty - warm of that is the
 compile overhead without the noise of the rest (the compiles that happen later, in the run,
-are not in it: about half a second of batch functions the report calls).
+are not in it: about half a second of batch functions the report calls). ``--up-front``
+stops the paper there: seconds per run, not minutes, so that ``--repeats`` can alternate
+enough pairs for a median.
 """
 
 from __future__ import annotations
@@ -41,9 +43,10 @@ FLIGHT = (
 MARK = "experiments: "  # quadlaw paper's first progress line of its flights (stderr, not a terminal)
 
 
-def _timed(cmd: list[str], cache: str, log: list[str] | None = None) -> tuple[float, float | None]:
+def _timed(cmd: list[str], cache: str, log: list[str] | None = None, stop: bool = False) -> tuple[float, float | None]:
     """(wall seconds of cmd, seconds until its first stderr line that starts with MARK, or
-    None), with QUADLAW_CACHE_DIR=cache."""
+    None), with QUADLAW_CACHE_DIR=cache; ``stop``: end cmd at that line (then both are the
+    time to it)."""
     env = dict(os.environ, QUADLAW_CACHE_DIR=cache)
     marked = None
     lines: list[str] = []
@@ -53,6 +56,10 @@ def _timed(cmd: list[str], cache: str, log: list[str] | None = None) -> tuple[fl
         for line in proc.stderr:
             if marked is None and line.startswith(MARK):
                 marked = time.perf_counter() - t0
+                if stop:
+                    proc.kill()
+                    proc.wait()
+                    return marked, marked
             lines.append(line.rstrip("\n"))
         proc.wait()
         dt = time.perf_counter() - t0
@@ -65,15 +72,15 @@ def _timed(cmd: list[str], cache: str, log: list[str] | None = None) -> tuple[fl
     return dt, marked
 
 
-def measure(cmd: list[str], repeats: int, show_log: bool = False) -> dict:
+def measure(cmd: list[str], repeats: int, show_log: bool = False, stop: bool = False) -> dict:
     """Median wall time of cmd with an empty cache and right after with the cache it left."""
     empty, warm, empty_mark, warm_mark = [], [], [], []
     for _ in range(repeats):
         cache = tempfile.mkdtemp(prefix="quadlaw-first-run-")
         try:
             log: list[str] = []
-            first = _timed(cmd, cache, log)  # empty cache
-            again = _timed(cmd, cache)  # the cache the first run left
+            first = _timed(cmd, cache, log, stop)  # empty cache
+            again = _timed(cmd, cache, stop=stop)  # the cache the first run left
             empty.append(first[0])
             warm.append(again[0])
             if first[1] is not None and again[1] is not None:
@@ -99,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=1, help="pairs (empty, warm) per measure; medians")
     ap.add_argument("--log", action="store_true", help="show the 'quadlaw: compiling' lines of each empty run")
     ap.add_argument("--json", action="store_true", help="one JSON object on the last line")
+    ap.add_argument("--up-front", action="store_true",
+                    help="stop the paper at its first flown batch: its up-front compile only, in seconds, not minutes")
     args = ap.parse_args(argv)
 
     results = {}
@@ -109,16 +118,18 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((f"quadlaw paper{' --quick' if args.quick else ''}", cmd))
     try:
         for label, cmd in rows:
-            r = measure(cmd, args.repeats, args.log)
+            up_front = args.up_front and "paper" in label
+            r = measure(cmd, args.repeats, args.log, stop=up_front)
             results[label] = r
-            print(
-                f"{label:44s} empty {r['empty_cache_s']:6.1f} s  warm {r['warm_cache_s']:6.1f} s"
-                f"  compile overhead {r['compile_overhead_s']:5.1f} s",
-                flush=True,
-            )
+            if not up_front:
+                print(
+                    f"{label:44s} empty {r['empty_cache_s']:6.1f} s  warm {r['warm_cache_s']:6.1f} s"
+                    f"  compile overhead {r['compile_overhead_s']:5.1f} s",
+                    flush=True,
+                )
             if "up_front_overhead_s" in r:
                 print(
-                    f"{'  up to its first flown batch':44s} empty {r['to_first_batch_empty_s']:6.1f} s  warm "
+                    f"{label + ', to its first flown batch' if up_front else '  up to its first flown batch':44s} empty {r['to_first_batch_empty_s']:6.1f} s  warm "
                     f"{r['to_first_batch_warm_s']:6.1f} s  compile overhead {r['up_front_overhead_s']:5.1f} s",
                     flush=True,
                 )
