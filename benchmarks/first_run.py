@@ -14,7 +14,7 @@ are printed. Wall times of the whole process (interpreter start included).
 
 A whole ``quadlaw paper`` runs for minutes, and on a shared machine its warm run alone varies
 by tens of seconds from run to run: more than the compile overhead. So its row also gives the
-time up to its first flown batch (its first ``experiments:`` progress line on stderr), which
+time up to its first flown batch (the first ``quadlaw.simulate`` of its experiments returns), which
 comes after the up-front compile and before the long part: empty - warm of that is the
 compile overhead without the noise of the rest (the compiles that happen later, in the run,
 are not in it: about half a second of batch functions the report calls). ``--up-front``
@@ -40,7 +40,20 @@ FLIGHT = (
 )
 
 
-MARK = "experiments: "  # quadlaw paper's first progress line of its flights (stderr, not a terminal)
+MARK = "quadlaw-first-run: first flown batch"
+# quadlaw paper, with a line on stderr when its first flown batch returns (its experiments fly
+# through quadlaw.simulate; the up-front compile's probes do not)
+PAPER = (
+    "import sys, quadlaw; plain = quadlaw.simulate\n"
+    "def first(*args, **kwargs):\n"
+    "    out = plain(*args, **kwargs)\n"
+    "    quadlaw.simulate = plain\n"
+    f"    print({MARK!r}, file=sys.stderr, flush=True)\n"
+    "    return out\n"
+    "quadlaw.simulate = first\n"
+    "from quadlaw.cli import main\n"
+    "sys.exit(main(sys.argv[1:]))\n"
+)
 
 
 def _timed(cmd: list[str], cache: str, log: list[str] | None = None, stop: bool = False) -> tuple[float, float | None]:
@@ -56,14 +69,14 @@ def _timed(cmd: list[str], cache: str, log: list[str] | None = None, stop: bool 
         for line in proc.stderr:
             if marked is None and line.startswith(MARK):
                 marked = time.perf_counter() - t0
-                if stop:
-                    proc.kill()
-                    proc.wait()
-                    return marked, marked
             lines.append(line.rstrip("\n"))
+            if stop and marked is not None:
+                break
+        if stop and marked is not None:
+            proc.kill()
         proc.wait()
-        dt = time.perf_counter() - t0
-        if proc.returncode != 0:
+        dt = marked if stop and marked is not None else time.perf_counter() - t0
+        if proc.returncode != 0 and not (stop and marked is not None):
             stdout.seek(0)
             sys.stderr.write(stdout.read() + "\n".join(lines))
             raise SystemExit(f"failed ({proc.returncode}): {' '.join(cmd)}")
@@ -114,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = [("first plain flight (fl-pd, hover, 0.01 s)", [sys.executable, "-c", FLIGHT])]
     out_dir = tempfile.mkdtemp(prefix="quadlaw-first-run-out-")
     if not args.skip_paper:
-        cmd = [sys.executable, "-m", "quadlaw.cli", "paper", "--out", out_dir] + (["--quick"] if args.quick else [])
+        cmd = [sys.executable, "-c", PAPER, "paper", "--out", out_dir] + (["--quick"] if args.quick else [])
         rows.append((f"quadlaw paper{' --quick' if args.quick else ''}", cmd))
     try:
         for label, cmd in rows:
