@@ -183,19 +183,37 @@ def test_idle_cores_are_measured_not_read_from_the_load_average(monkeypatch):
     assert _compile.idle_cores(window=0.0) == pytest.approx(cores - 3.5)  # elsewhere: the load average
 
 
-def test_precompile_gathers_kernels_in_one_process_and_steps_in_the_other():
+def test_precompile_splits_the_papers_parts_by_their_measured_costs():
     """quadlaw paper's parts: two kernels (plain; disturbances or rotors) and the fl (two
-    variants), small-angle and se3 steps. Jobs of a kind share callees, so they gather: each
-    process compiles the shared callees of one kind once, not both kinds' twice."""
+    variants), small-angle and se3 steps. The kernel with the groups costs about as much as
+    the other four together; a job after one of its kind costs less (shared callees). The
+    split's longest process is the best of every assignment's under that model, to 5 %."""
+    import itertools
+
     from quadlaw.control.families import FAMILIES
 
     def step(name, *variants):
         return ("step", (FAMILIES.by_name(name).code, variants or ("",)), name)
 
-    kernels = [("kernel", {}, "the simulation kernel for controller steps"),
-               ("kernel", {}, "the simulation kernel for controller steps with disturbances or the rotor plant")]
-    steps = [step("fl", "", "ablated"), step("small-angle"), step("se3")]
-    bins = _compile.split_jobs(steps + kernels, 2)
-    assert sorted(j[2] for j in bins[0]) == sorted(j[2] for j in kernels)  # here: no start to wait for
-    assert sorted(j[2] for j in bins[1]) == sorted(j[2] for j in steps)
-    assert _compile.split_jobs(kernels, 3)[2] == []  # more processes than jobs: one left empty
+    plain = ("kernel", {}, "the simulation kernel for controller steps")
+    grouped = ("kernel", {}, "the simulation kernel for controller steps with disturbances or the rotor plant")
+    jobs = [step("fl", "", "ablated"), step("small-angle"), step("se3"), plain, grouped]
+
+    def makespan(bins):
+        ends = []
+        for b, grp in enumerate(bins):
+            t, seen = (0.0 if b == 0 else _compile.WORKER_START_S), set()
+            for job in sorted(grp, key=_compile._cost, reverse=True):
+                shared = _compile.SHARED_S[job[0]] if job[0] in seen else 0.0
+                t += max(0.3, _compile._cost(job) - shared)
+                seen.add(job[0])
+            ends.append(t)
+        return max(ends)
+
+    bins = _compile.split_jobs(jobs, 2)
+    assert sorted(j[2] for j in bins[0]) == sorted([grouped[2], "se3"])  # here
+    assert sorted(j[2] for j in bins[1]) == sorted([plain[2], "fl", "small-angle"])  # the worker
+    best = min(makespan([[j for j, b in zip(jobs, pick) if b == k] for k in (0, 1)])
+               for pick in itertools.product((0, 1), repeat=len(jobs)))
+    assert makespan(bins) <= 1.05 * best
+    assert _compile.split_jobs([plain, grouped], 3)[2] == []  # more processes than jobs: one left empty

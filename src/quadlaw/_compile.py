@@ -389,34 +389,38 @@ def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = No
     return out
 
 
-SHARED_S = 1.5  # compile seconds a job saves after one of its kind in the same process
-WORKER_START_S = 0.7  # a compile worker's start: an interpreter, numba, quadlaw
+# Rough compile seconds (for splitting jobs between processes), measured one job after another
+# in fresh processes on this project's 2-core VM: the plain kernel 3.8 s, the one with
+# disturbances or rotors 7.5 s (every disturbance kind, the allocation, and rotor_group's mixer
+# and inverse); a cascade family's step 2.9 s and 0.6 s per further variant, SE(3)'s 1.3 s.
+# A job after one of its kind in the same process costs less: a kernel 1.4 s (the plain one
+# after the other took 2.4 s), a step 1.3 s (the model's callees are compiled already).
+SHARED_S = {"kernel": 1.4, "step": 1.3}
+WORKER_START_S = 0.4  # a compile worker's start: an interpreter, numba, quadlaw
 
 
 def _cost(job: tuple) -> float:
-    """Rough compile seconds of a job alone in a process (for splitting jobs between
-    processes): a kernel about 5 s and 1 s more per option group; a family's step about 4 s
-    (a cascade: its laws, jets and maps) or 2 s (SE(3)), and 1.5 s per further variant
-    (compiled after the first, whose callees it shares)."""
+    """Rough compile seconds of a job alone in a fresh process (see SHARED_S)."""
     if job[0] == "step":
         from .control.families.se3 import CODE as FAMILY_SE3
 
         code, variants = job[1]
-        return (2.0 if code == FAMILY_SE3 else 4.0) + 1.5 * (len(variants) - 1)
+        return (1.3 if code == FAMILY_SE3 else 2.9) + 0.6 * (len(variants) - 1)
     what = job[2]
-    return 5.0 + (" with " in what) + what.count(" and ")
+    groups = what.split(" with ", 1)[1].split(" and ") if " with " in what else []
+    return 3.8 + sum(3.7 if g == "disturbances or the rotor plant" else 1.0 for g in groups)
 
 
 def split_jobs(jobs: Sequence[tuple], n: int, cost: Callable[[tuple], float] = _cost) -> list[list[tuple]]:
     """The jobs in n bins, bin 0 for this process and the others for workers (which start
-    WORKER_START_S later): longest first, each to the bin it finishes soonest in. A job
-    costs SHARED_S less in a bin that already has one of its kind (kernels share the loop's
-    callees, steps the model's): same-kind jobs gather, not each process compiling the
-    shared callees again."""
+    WORKER_START_S later): longest first, each to the bin it finishes soonest in, where a job
+    costs SHARED_S[kind] less after one of its kind (kernels share the loop's callees, steps
+    the model's)."""
     bins: list[list[tuple]] = [[] for _ in range(n)]
     load = [0.0] + [WORKER_START_S] * (n - 1)
     for job in sorted(jobs, key=cost, reverse=True):
-        ends = [load[b] + max(0.5, cost(job) - (SHARED_S if any(j[0] == job[0] for j in bins[b]) else 0.0))
+        shared = SHARED_S.get(job[0], 0.0)
+        ends = [load[b] + max(0.3, cost(job) - (shared if any(j[0] == job[0] for j in bins[b]) else 0.0))
                 for b in range(n)]
         b = ends.index(min(ends))
         bins[b].append(job)
