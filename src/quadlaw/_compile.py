@@ -479,8 +479,8 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
     workers : processes that compile at once, this one included (None:
         :func:`compile_workers`, at most 2). A kernel takes its controller step as a function
         pointer, so kernels and steps compile independently: the jobs are split between this
-        process and ``workers - 1`` fresh worker processes by their rough cost (longest
-        first, each to the least loaded process), and all write into the shared disk cache,
+        process and ``workers - 1`` fresh worker processes by their rough cost
+        (:func:`split_jobs`), and all write into the shared disk cache,
         from which this process loads what the workers compiled when it flies.
 
     Never raises: a worker that fails leaves its jobs to be compiled when flown.
