@@ -170,10 +170,16 @@ def test_compile_workers(monkeypatch):
 
 def test_idle_cores_are_measured_not_read_from_the_load_average(monkeypatch):
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if os.path.exists("/proc/self/stat"):  # the real files parse
+        idle, total, own = _compile._cpu_times()
+        assert 0 <= idle <= total and own >= 0
     monkeypatch.setattr(os, "cpu_count", lambda: 4)
     monkeypatch.setattr(os, "getloadavg", lambda: (3.5, 3.5, 3.5))  # waiting tasks, no CPU use
-    times = iter([(1000, 4000), (1300, 4400)])  # 300 of 400 jiffies idle on 4 CPUs: 3 idle
+    times = iter([(1000, 4000, 50), (1300, 4400, 50)])  # 300 of 400 jiffies idle on 4 CPUs: 3 idle
     monkeypatch.setattr(_compile, "_cpu_times", lambda: next(times))
+    assert _compile.idle_cores(window=0.0) == pytest.approx(min(cores, 3.0))
+    # 100 of the busy jiffies are this process's own (its threads): they count as idle
+    times = iter([(1000, 4000, 50), (1200, 4400, 150)])
     assert _compile.idle_cores(window=0.0) == pytest.approx(min(cores, 3.0))
 
     def no_proc_stat():

@@ -428,25 +428,34 @@ def split_jobs(jobs: Sequence[tuple], n: int, cost: Callable[[tuple], float] = _
     return bins
 
 
-def _cpu_times() -> tuple[int, int]:
-    """(idle, total) jiffies of all CPUs since boot, from /proc/stat (Linux)."""
+def _cpu_times() -> tuple[int, int, int]:
+    """(idle, total) jiffies of all CPUs since boot, from /proc/stat, and this process's own
+    CPU jiffies (all its threads, /proc/self/stat: user + system) (Linux)."""
     with open("/proc/stat", encoding="ascii") as f:
         fields = [int(v) for v in f.readline().split()[1:9]]
-    return fields[3] + fields[4], sum(fields)  # idle + iowait; user .. steal
+    with open("/proc/self/stat", encoding="ascii") as f:
+        own = f.read().rsplit(")", 1)[1].split()  # after the command's name, which may hold spaces
+    return fields[3] + fields[4], sum(fields), int(own[11]) + int(own[12])  # idle + iowait; user .. steal
 
 
 def idle_cores(window: float = 0.1) -> float:
-    """How many cores are idle: measured over ``window`` s from /proc/stat where there is one
-    (Linux), else the cores minus the 1-minute load average. The load average also counts
-    tasks that wait without using a CPU (a VM's kernel threads kept it at 1-2 on an idle
-    2-core machine, which made every first compile serial)."""
+    """How many cores are idle, or busy with this process only: measured over ``window`` s
+    from /proc/stat where there is one (Linux), else the cores minus the 1-minute load
+    average. The load average also counts tasks that wait without using a CPU (a VM's kernel
+    threads kept it at 1-2 on an idle 2-core machine, which made every first compile serial).
+    This process's own use counts as idle: it is about to compile, and its threads are no
+    other work. An OpenBLAS worker thread spins about 0.1 s after a BLAS call before it
+    sleeps; after ``quadlaw paper``'s probes (whose gains designs call BLAS) one kept a core
+    of an idle machine busy through the measure, and the paper compiled serially (gone with
+    ``OPENBLAS_NUM_THREADS=1``)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     try:
-        idle0, total0 = _cpu_times()
+        idle0, total0, own0 = _cpu_times()
         time.sleep(window)
-        idle1, total1 = _cpu_times()
+        idle1, total1, own1 = _cpu_times()
         if total1 > total0:
-            return min(cores, (os.cpu_count() or cores) * (idle1 - idle0) / (total1 - total0))
+            free = min(total1 - total0, idle1 - idle0 + own1 - own0)
+            return min(cores, (os.cpu_count() or cores) * free / (total1 - total0))
     except (OSError, ValueError, IndexError):
         pass
     try:
