@@ -390,7 +390,7 @@ def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = No
 
 
 # Rough compile seconds (for splitting jobs between processes), measured one job after another
-# in fresh processes on this project's 2-core VM: the plain kernel 3.8 s, the one with
+# in fresh processes on this project's 2-core VM (``benchmarks/compile_costs.py``): the plain kernel 3.8 s, the one with
 # disturbances or rotors 7.5 s (every disturbance kind, the allocation, and rotor_group's mixer
 # and inverse); a cascade family's step 2.9 s and 0.6 s per further variant, SE(3)'s 1.3 s.
 # A job after one of its kind in the same process costs less: a kernel 1.4 s (the plain one
@@ -411,16 +411,16 @@ def _cost(job: tuple) -> float:
     return 3.8 + sum(3.7 if g == "disturbances or the rotor plant" else 1.0 for g in groups)
 
 
-def split_jobs(jobs: Sequence[tuple], n: int, cost: Callable[[tuple], float] = _cost) -> list[list[tuple]]:
+def split_jobs(jobs: Sequence[tuple], n: int) -> list[list[tuple]]:
     """The jobs in n bins, bin 0 for this process and the others for workers (which start
     WORKER_START_S later): longest first, each to the bin it finishes soonest in, where a job
     costs SHARED_S[kind] less after one of its kind (kernels share the loop's callees, steps
     the model's)."""
     bins: list[list[tuple]] = [[] for _ in range(n)]
     load = [0.0] + [WORKER_START_S] * (n - 1)
-    for job in sorted(jobs, key=cost, reverse=True):
+    for job in sorted(jobs, key=_cost, reverse=True):
         shared = SHARED_S.get(job[0], 0.0)
-        ends = [load[b] + max(0.3, cost(job) - (shared if any(j[0] == job[0] for j in bins[b]) else 0.0))
+        ends = [load[b] + max(0.3, _cost(job) - (shared if any(j[0] == job[0] for j in bins[b]) else 0.0))
                 for b in range(n)]
         b = ends.index(min(ends))
         bins[b].append(job)
