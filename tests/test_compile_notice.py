@@ -49,7 +49,7 @@ def test_first_flight_says_it_compiles_once_and_a_second_process_says_nothing(tm
     # A fresh cache that lacks the simulation kernel but has its callees (copied from this
     # session's cache), so that the child compiles only the kernel: a few seconds, not eight.
     quadlaw.simulate(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.01, save_every=0)
-    kernel = ("_kernel._run_range", "_kernel._run_vehicle")
+    kernel = ("_kernel._run_range",)
     src = Path(_jit.CACHE_DIR)
     shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith(kernel)])
     env = {k: v for k, v in os.environ.items() if k != "QUADLAW_QUIET"}

@@ -233,248 +233,6 @@ def _final_metrics(mt: np.ndarray, e2: float, span: float) -> None:
 
 
 @njit_borrow
-def _run_vehicle(
-    i: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, step_fn, floor, plant,
-    scratch: tuple, first: bool,
-) -> None:
-    """Advance vehicle i from step k0 to k1 (the body of ``run_batch``; arguments there).
-
-    The vehicle's rows are copied into the call's scratch arrays (:func:`make_scratch`) first
-    and written back at the end, so the inner loop touches no row views of the batch arrays,
-    and a call that advances many vehicles by one period allocates nothing per vehicle; rows
-    the whole batch shares (parameters, gains, mixer) are loaded only when ``first``. An
-    optional group that is None is pruned before compilation: a flight without disturbances,
-    rotors, a controller step, the floor or the SO(3) plant compiles none of
-    their code.
-    """
-    x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics, k_start = run
-    status, reason, t_div, cancel = outcome
-    plant_p, ctrl_p, gains, ref, bounds = model
-    delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
-    if status[i] != STATUS_OK:
-        return
-    # the vehicle's own clock: batch step k is its step k - k_start[i] (a row restarted
-    # mid-batch); it stands still once that reaches n_total, as a one-vehicle flight ends
-    k0, k1 = k0 - k_start[i], min(k1 - k_start[i], n_total)
-    # y: state (12,); om, om_cmd: rotor speeds and their commands (rad/s); u_cmd: commanded
-    # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
-    # parameters; gains_i: the controller's gains row; sm: what the controller sees
-    (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
-     sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs, tg) = scratch
-    dtc = dt * ctrl_every
-    # private copies of the rows the batch shares, loaded once per call's share of vehicles
-    if first or plant_p.shape[0] > 1:
-        _load_row(p, plant_p, i if plant_p.shape[0] > 1 else 0)
-    if first or ctrl_p.shape[0] > 1:
-        _load_row(pn, ctrl_p, i if ctrl_p.shape[0] > 1 else 0)
-    if first or gains.shape[0] > 1:
-        _load_row(gains_i, gains, i if gains.shape[0] > 1 else 0)
-    rr = ref[i if ref.shape[0] > 1 else 0]
-    # local state
-    _load_row(y, x, i)
-    _load_row(om, rotor_speed, i)
-    _load_row(u_cmd, ucmd, i)
-    _load_row(om_cmd, rotor_cmd, i)
-    _load_row(cs, cstate, i)
-    _load_row(ax, aux, i)
-    _load_row(mt, metrics, i)
-    sat = sat_flags[i]
-    if plant is not None:
-        _load_row(zs, plant[0], i)
-    has_noise = _any_positive(noise_std)  # a bool, never a literal: one _measure
-    terms = False  # whether there are disturbance terms (a kernel with the group flies without)
-    if dist is not None:
-        kinds, offsets, dprm = dist
-        terms = kinds.shape[0] > 0
-        _load_row(dp, dprm, i if dprm.shape[0] > 1 else 0)
-    lagged = False
-    rotor_plant = False  # whether rotors stand between the commanded wrench and the plant
-    if rotors is not None:
-        mode, mixers, mixer_invs = rotors
-        lagged = mode == MODE_ROTORS  # only then do the rotor speeds have dynamics
-        rotor_plant = mode != MODE_IDEAL
-        if first or mixers.shape[0] > 1:  # like the parameter rows: a shared mixer once
-            q = i if mixers.shape[0] > 1 else 0
-            for a in range(4):
-                for b in range(4):
-                    M[a, b] = mixers[q, a, b]
-                    Minv[a, b] = mixer_invs[q, a, b]
-    nb = delay + 1
-    h2, h6 = 0.5 * dt, dt / 6.0
-    exact = delay == 0 and not has_noise  # the controller sees y itself
-    trig = _euler_trig(y)  # of y, kept up to date: the plant, the check and the controller share it
-    phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
-    k_end = k1  # where this call stops: k1, the step of divergence, or a pause for a command
-    for k in range(k0, k1):
-        if (k & CANCEL_EVERY) == 0 and cancel[0] != 0:  # Ctrl-C: stop here, the caller raises
-            k_end = k
-            break
-        t = k * dt
-        if delay > 0:
-            for c in range(12):
-                meas_buf[i, k % nb, c] = y[c]
-        if phase == 0:
-            for a in range(4):
-                for b in range(5):
-                    r[a, b] = rr[j, a, b]
-            for c in range(4):
-                u_prev[c] = u_cmd[c]
-            if source == SOURCE_CONTROLLER:
-                if not exact:
-                    _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
-                if step_fn is not None:  # a family's or a user's step, through its pointer
-                    if exact:
-                        for c in range(12):
-                            sm[c] = y[c]
-                    tr = trig if exact else _euler_trig(sm)  # of what it sees: the plant's when exact
-                    for c in range(6):
-                        tg[c] = tr[c]
-                    step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax, tg)
-            elif source == SOURCE_EXTERNAL:
-                if pending[i] == 0:  # measure, hand it to the caller and wait for its command
-                    _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
-                    for c in range(12):
-                        meas_out[i, c] = sm[c]
-                    pending[i] = 1
-                    k_end = k
-                    break
-                pending[i] = 0
-                for c in range(4):
-                    u_cmd[c] = ext[i, c]
-                for c in range(AUX_SIZE):
-                    ax[c] = 0.0
-            else:  # a command overrides the controller for this call
-                for c in range(AUX_SIZE):
-                    ax[c] = 0.0
-                if source == SOURCE_COMMAND_WRENCH or not rotor_plant:
-                    for c in range(4):
-                        u_cmd[c] = ext[i, c]
-            if rotors is not None:
-                if not rotor_plant:  # ideal actuators in this kernel: the wrench as commanded
-                    for c in range(4):
-                        u_rot[c] = u_cmd[c]
-                elif source == SOURCE_COMMAND_ROTORS:
-                    sat = 0
-                    for c in range(4):
-                        om_cmd[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
-                        if om_cmd[c] != ext[i, c]:
-                            sat = 1
-                    _wrench_from_speeds(M, om_cmd, u_cmd)
-                else:
-                    sat = _allocate(p, Minv, u_cmd, om_cmd, aws)
-                if rotor_plant and not lagged:
-                    for c in range(4):
-                        om[c] = om_cmd[c]
-            _sample_metrics(mt, k, _position_error(y, rr, j), u_cmd, u_prev, ax[AUX_FLAGS], sat, dtc)
-        if save_every > 0:
-            if k % save_every == 0:
-                _log_sample(i, k // save_every, y, om, u_cmd, u_rot, ax, M, logs, rotors, plant, zs)
-        z_before, vz_before = position_W(y)[2], velocity_W(y)[2]  # for the floor's touchdown check
-        # classical RK4 with the wrench (or the rotor command) held over the step; one call
-        # site of the (inlined) plant derivative, stage by stage. On SO(3) the stages step zs
-        # and the disturbances read each stage's Euler view yt.
-        for c in range(12):
-            yt[c] = y[c]
-            ya[c] = y[c]
-        if plant is not None:
-            for c in range(13):
-                zs_t[c] = zs[c]
-                zs_a[c] = zs[c]
-        if lagged:
-            for c in range(4):
-                om_t[c] = om[c]
-                om_a[c] = om[c]
-        for st in range(4):
-            ts = t if st == 0 else (t + dt if st == 3 else t + h2)
-            if st > 0:
-                if plant is not None:
-                    _euler_view_into(zs_t, yt, euler(y)[2])
-                else:
-                    trig = _euler_trig(yt)
-            if dist is not None:
-                if terms:  # else d6 stays zero, as the scratch has it
-                    disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
-            if floor is not None:
-                if not terms:
-                    for c in range(6):
-                        d6[c] = 0.0
-                _contact_into(yt, floor, d6)
-            if rotors is not None:
-                if lagged:
-                    _wrench_from_speeds(M, om_t, u_rot)
-                    _motor_derivative(p, om_t, om_cmd, k_om)
-                elif rotor_plant:
-                    _wrench_from_speeds(M, om_cmd, u_rot)
-            wgt = h6 if st == 0 or st == 3 else 2.0 * h6
-            nxt = h2 if st < 2 else dt
-            if plant is not None:
-                _so3_derivative_into(zs_t, yt, u_cmd if rotors is None else u_rot, p, d6, k_zs)
-                for c in range(13):
-                    zs_a[c] += wgt * k_zs[c]
-                    zs_t[c] = zs[c] + nxt * k_zs[c]
-            else:
-                if rotors is None:
-                    _derivative_trig_into(yt, trig, u_cmd, p, d6, ky)
-                else:
-                    _derivative_trig_into(yt, trig, u_rot, p, d6, ky)
-                for c in range(12):
-                    ya[c] += wgt * ky[c]
-                    yt[c] = y[c] + nxt * ky[c]
-            if lagged:
-                for c in range(4):
-                    om_a[c] += wgt * k_om[c]
-                    om_t[c] = om[c] + nxt * k_om[c]
-        if plant is not None:
-            for c in range(13):
-                zs[c] = zs_a[c]
-            _normalize_quaternion(zs)
-            _euler_view_into(zs, y, euler(y)[2])
-        else:
-            for c in range(12):
-                y[c] = ya[c]
-        if lagged:
-            for c in range(4):
-                om[c] = om_a[c]
-        trig = _euler_trig(y)
-        why = _divergence_reason(y, om, bounds, trig[0], trig[2])
-        phase += 1
-        if phase == ctrl_every:
-            phase, j = 0, j + 1
-        if why != REASON_NONE:
-            status[i] = STATUS_DIVERGED
-            reason[i] = why
-            t_div[i] = (k + 1) * dt
-            k_end = k + 1
-            break
-        if floor is not None:
-            if z_before > floor[F_HEIGHT] and position_W(y)[2] <= floor[F_HEIGHT]:
-                if max(-vz_before, -velocity_W(y)[2]) > floor[F_CRASH]:
-                    status[i] = STATUS_CRASHED
-                    reason[i] = REASON_CRASH
-                    t_div[i] = (k + 1) * dt
-                    k_end = k + 1
-                    break
-    if k0 < k1 and k_end == n_total and status[i] == STATUS_OK:
-        # the final state closes the error integral (the table's last row is t = n_total dt)
-        last = (n_total - 1) // ctrl_every  # the last control sample
-        _final_metrics(mt, _position_error(y, rr, rr.shape[0] - 1), (n_total - last * ctrl_every) * dt)
-        if save_every > 0 and n_total % save_every == 0:
-            _log_sample(i, n_total // save_every, y, om, u_cmd, u_rot, ax, M, logs, rotors, plant, zs)
-    # element loops, not row assignment: a broadcasting setitem costs seconds of compile
-    _store_row(x, i, y)
-    _store_row(rotor_speed, i, om)
-    _store_row(ucmd, i, u_cmd)
-    _store_row(rotor_cmd, i, om_cmd)
-    _store_row(cstate, i, cs)
-    _store_row(aux, i, ax)
-    _store_row(metrics, i, mt)
-    sat_flags[i] = sat
-    if plant is not None:
-        _store_row(plant[0], i, zs)
-
-
-@njit_borrow
 def _store_row(a: np.ndarray, i: int, v: np.ndarray) -> None:
     """a[i, :] = v, element by element."""
     for c in range(v.shape[0]):
@@ -490,26 +248,255 @@ def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
 
 @njit_entry
 def _run_range(
-    i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
+    i0: int, i1: int, k0_batch: int, k1_batch: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, step_fn, floor,
     plant, scratch: tuple,
 ) -> None:
-    """Advance vehicles i0 .. i1 - 1 (one worker thread's share of the batch) in ``scratch``
-    (:func:`make_scratch`, one per concurrent call), without reference counting: every array
-    is borrowed, so one vehicle's advance costs no atomic counter updates."""
-    # whether the scratch rows of shared parameters still need loading: an int, so that
-    # numba types one call (a literal True, then a bool, would compile _run_vehicle twice)
-    fresh = 1
-    cancel = outcome[3]
+    """Advance vehicles i0 .. i1 - 1 from batch step k0_batch to k1_batch (one worker thread's
+    share of ``run_batch``; arguments there) in ``scratch`` (:func:`make_scratch`, one per
+    concurrent call), without reference counting: every array is borrowed, so one vehicle's
+    advance costs no atomic counter updates.
+
+    Each vehicle's rows are copied into the scratch arrays first and written back at the end,
+    so the inner loop touches no row views of the batch arrays, and a call that advances many
+    vehicles by one period allocates nothing per vehicle; rows the whole batch shares
+    (parameters, gains, mixer) are loaded for the first vehicle only. An optional group that
+    is None is pruned before compilation: a flight without disturbances, rotors, a controller
+    step, the floor or the SO(3) plant compiles none of their code.
+
+    One function, not a loop calling a per-vehicle one: numba optimizes and generates machine
+    code for every compiled function with all its callees linked in, so a per-vehicle function
+    would have the whole loop compiled twice (about 0.5 s of a first flight's compile).
+    """
+    x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics, k_start = run
+    status, reason, t_div, cancel = outcome
+    plant_p, ctrl_p, gains, ref, bounds = model
+    delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
+    # y: state (12,); om, om_cmd: rotor speeds and their commands (rad/s); u_cmd: commanded
+    # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
+    # parameters; gains_i: the controller's gains row; sm: what the controller sees
+    (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
+     sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs, tg) = scratch
+    dtc = dt * ctrl_every
+    first = True  # whether the scratch rows of shared parameters still need loading
     for i in range(i0, i1):
         if cancel[0] != 0:
             return
-        if outcome[0][i] == STATUS_OK:
-            _run_vehicle(
-                i, k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                dist, rotors, step_fn, floor, plant, scratch, fresh != 0,
-            )
-            fresh = 0
+        if status[i] != STATUS_OK:
+            continue
+        # the vehicle's own clock: batch step k is its step k - k_start[i] (a row restarted
+        # mid-batch); it stands still once that reaches n_total, as a one-vehicle flight ends
+        k0, k1 = k0_batch - k_start[i], min(k1_batch - k_start[i], n_total)
+        # private copies of the rows the batch shares, loaded once per call's share of vehicles
+        if first or plant_p.shape[0] > 1:
+            _load_row(p, plant_p, i if plant_p.shape[0] > 1 else 0)
+        if first or ctrl_p.shape[0] > 1:
+            _load_row(pn, ctrl_p, i if ctrl_p.shape[0] > 1 else 0)
+        if first or gains.shape[0] > 1:
+            _load_row(gains_i, gains, i if gains.shape[0] > 1 else 0)
+        rr = ref[i if ref.shape[0] > 1 else 0]
+        # local state
+        _load_row(y, x, i)
+        _load_row(om, rotor_speed, i)
+        _load_row(u_cmd, ucmd, i)
+        _load_row(om_cmd, rotor_cmd, i)
+        _load_row(cs, cstate, i)
+        _load_row(ax, aux, i)
+        _load_row(mt, metrics, i)
+        sat = sat_flags[i]
+        if plant is not None:
+            _load_row(zs, plant[0], i)
+        has_noise = _any_positive(noise_std)  # a bool, never a literal: one _measure
+        terms = False  # whether there are disturbance terms (a kernel with the group flies without)
+        if dist is not None:
+            kinds, offsets, dprm = dist
+            terms = kinds.shape[0] > 0
+            _load_row(dp, dprm, i if dprm.shape[0] > 1 else 0)
+        lagged = False
+        rotor_plant = False  # whether rotors stand between the commanded wrench and the plant
+        if rotors is not None:
+            mode, mixers, mixer_invs = rotors
+            lagged = mode == MODE_ROTORS  # only then do the rotor speeds have dynamics
+            rotor_plant = mode != MODE_IDEAL
+            if first or mixers.shape[0] > 1:  # like the parameter rows: a shared mixer once
+                q = i if mixers.shape[0] > 1 else 0
+                for a in range(4):
+                    for b in range(4):
+                        M[a, b] = mixers[q, a, b]
+                        Minv[a, b] = mixer_invs[q, a, b]
+        nb = delay + 1
+        h2, h6 = 0.5 * dt, dt / 6.0
+        exact = delay == 0 and not has_noise  # the controller sees y itself
+        trig = _euler_trig(y)  # of y, kept up to date: the plant, the check and the controller share it
+        phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
+        k_end = k1  # where this call stops: k1, the step of divergence, or a pause for a command
+        for k in range(k0, k1):
+            if (k & CANCEL_EVERY) == 0 and cancel[0] != 0:  # Ctrl-C: stop here, the caller raises
+                k_end = k
+                break
+            t = k * dt
+            if delay > 0:
+                for c in range(12):
+                    meas_buf[i, k % nb, c] = y[c]
+            if phase == 0:
+                for a in range(4):
+                    for b in range(5):
+                        r[a, b] = rr[j, a, b]
+                for c in range(4):
+                    u_prev[c] = u_cmd[c]
+                if source == SOURCE_CONTROLLER:
+                    if not exact:
+                        _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
+                    if step_fn is not None:  # a family's or a user's step, through its pointer
+                        if exact:
+                            for c in range(12):
+                                sm[c] = y[c]
+                        tr = trig if exact else _euler_trig(sm)  # of what it sees: the plant's when exact
+                        for c in range(6):
+                            tg[c] = tr[c]
+                        step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax, tg)
+                elif source == SOURCE_EXTERNAL:
+                    if pending[i] == 0:  # measure, hand it to the caller and wait for its command
+                        _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
+                        for c in range(12):
+                            meas_out[i, c] = sm[c]
+                        pending[i] = 1
+                        k_end = k
+                        break
+                    pending[i] = 0
+                    for c in range(4):
+                        u_cmd[c] = ext[i, c]
+                    for c in range(AUX_SIZE):
+                        ax[c] = 0.0
+                else:  # a command overrides the controller for this call
+                    for c in range(AUX_SIZE):
+                        ax[c] = 0.0
+                    if source == SOURCE_COMMAND_WRENCH or not rotor_plant:
+                        for c in range(4):
+                            u_cmd[c] = ext[i, c]
+                if rotors is not None:
+                    if not rotor_plant:  # ideal actuators in this kernel: the wrench as commanded
+                        for c in range(4):
+                            u_rot[c] = u_cmd[c]
+                    elif source == SOURCE_COMMAND_ROTORS:
+                        sat = 0
+                        for c in range(4):
+                            om_cmd[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
+                            if om_cmd[c] != ext[i, c]:
+                                sat = 1
+                        _wrench_from_speeds(M, om_cmd, u_cmd)
+                    else:
+                        sat = _allocate(p, Minv, u_cmd, om_cmd, aws)
+                    if rotor_plant and not lagged:
+                        for c in range(4):
+                            om[c] = om_cmd[c]
+                _sample_metrics(mt, k, _position_error(y, rr, j), u_cmd, u_prev, ax[AUX_FLAGS], sat, dtc)
+            if save_every > 0:
+                if k % save_every == 0:
+                    _log_sample(i, k // save_every, y, om, u_cmd, u_rot, ax, M, logs, rotors, plant, zs)
+            z_before, vz_before = position_W(y)[2], velocity_W(y)[2]  # for the floor's touchdown check
+            # classical RK4 with the wrench (or the rotor command) held over the step; one call
+            # site of the (inlined) plant derivative, stage by stage. On SO(3) the stages step zs
+            # and the disturbances read each stage's Euler view yt.
+            for c in range(12):
+                yt[c] = y[c]
+                ya[c] = y[c]
+            if plant is not None:
+                for c in range(13):
+                    zs_t[c] = zs[c]
+                    zs_a[c] = zs[c]
+            if lagged:
+                for c in range(4):
+                    om_t[c] = om[c]
+                    om_a[c] = om[c]
+            for st in range(4):
+                ts = t if st == 0 else (t + dt if st == 3 else t + h2)
+                if st > 0:
+                    if plant is not None:
+                        _euler_view_into(zs_t, yt, euler(y)[2])
+                    else:
+                        trig = _euler_trig(yt)
+                if dist is not None:
+                    if terms:  # else d6 stays zero, as the scratch has it
+                        disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
+                if floor is not None:
+                    if not terms:
+                        for c in range(6):
+                            d6[c] = 0.0
+                    _contact_into(yt, floor, d6)
+                if rotors is not None:
+                    if lagged:
+                        _wrench_from_speeds(M, om_t, u_rot)
+                        _motor_derivative(p, om_t, om_cmd, k_om)
+                    elif rotor_plant:
+                        _wrench_from_speeds(M, om_cmd, u_rot)
+                wgt = h6 if st == 0 or st == 3 else 2.0 * h6
+                nxt = h2 if st < 2 else dt
+                if plant is not None:
+                    _so3_derivative_into(zs_t, yt, u_cmd if rotors is None else u_rot, p, d6, k_zs)
+                    for c in range(13):
+                        zs_a[c] += wgt * k_zs[c]
+                        zs_t[c] = zs[c] + nxt * k_zs[c]
+                else:
+                    if rotors is None:
+                        _derivative_trig_into(yt, trig, u_cmd, p, d6, ky)
+                    else:
+                        _derivative_trig_into(yt, trig, u_rot, p, d6, ky)
+                    for c in range(12):
+                        ya[c] += wgt * ky[c]
+                        yt[c] = y[c] + nxt * ky[c]
+                if lagged:
+                    for c in range(4):
+                        om_a[c] += wgt * k_om[c]
+                        om_t[c] = om[c] + nxt * k_om[c]
+            if plant is not None:
+                for c in range(13):
+                    zs[c] = zs_a[c]
+                _normalize_quaternion(zs)
+                _euler_view_into(zs, y, euler(y)[2])
+            else:
+                for c in range(12):
+                    y[c] = ya[c]
+            if lagged:
+                for c in range(4):
+                    om[c] = om_a[c]
+            trig = _euler_trig(y)
+            why = _divergence_reason(y, om, bounds, trig[0], trig[2])
+            phase += 1
+            if phase == ctrl_every:
+                phase, j = 0, j + 1
+            if why != REASON_NONE:
+                status[i] = STATUS_DIVERGED
+                reason[i] = why
+                t_div[i] = (k + 1) * dt
+                k_end = k + 1
+                break
+            if floor is not None:
+                if z_before > floor[F_HEIGHT] and position_W(y)[2] <= floor[F_HEIGHT]:
+                    if max(-vz_before, -velocity_W(y)[2]) > floor[F_CRASH]:
+                        status[i] = STATUS_CRASHED
+                        reason[i] = REASON_CRASH
+                        t_div[i] = (k + 1) * dt
+                        k_end = k + 1
+                        break
+        if k0 < k1 and k_end == n_total and status[i] == STATUS_OK:
+            # the final state closes the error integral (the table's last row is t = n_total dt)
+            last = (n_total - 1) // ctrl_every  # the last control sample
+            _final_metrics(mt, _position_error(y, rr, rr.shape[0] - 1), (n_total - last * ctrl_every) * dt)
+            if save_every > 0 and n_total % save_every == 0:
+                _log_sample(i, n_total // save_every, y, om, u_cmd, u_rot, ax, M, logs, rotors, plant, zs)
+        # element loops, not row assignment: a broadcasting setitem costs seconds of compile
+        _store_row(x, i, y)
+        _store_row(rotor_speed, i, om)
+        _store_row(ucmd, i, u_cmd)
+        _store_row(rotor_cmd, i, om_cmd)
+        _store_row(cstate, i, cs)
+        _store_row(aux, i, ax)
+        _store_row(metrics, i, mt)
+        sat_flags[i] = sat
+        if plant is not None:
+            _store_row(plant[0], i, zs)
+        first = False
 
 
 def make_scratch(run: tuple, model: tuple, dist: tuple | None) -> tuple:
