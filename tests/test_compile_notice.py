@@ -189,6 +189,33 @@ def test_idle_cores_are_measured_not_read_from_the_load_average(monkeypatch):
     assert _compile.idle_cores(window=0.0) == pytest.approx(cores - 3.5)  # elsewhere: the load average
 
 
+def test_idle_cores_measure_since_the_last_reading_without_waiting(monkeypatch):
+    """With ``reuse`` (what compile_workers asks), a reading of this process's from 0.1 to 5 s
+    ago (its import of quadlaw, or the last measure) is the window's start: no sleep. An older
+    one, or none, is no window: then it waits ``window`` s between two readings."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    slept: list[float] = []
+    monkeypatch.setattr(_compile.time, "sleep", slept.append)
+    now = _compile.time.monotonic()
+    # 1 s ago: 100 of 400 jiffies idle, 100 more the process's own: 2 of 4 cores free
+    monkeypatch.setattr(_compile, "_LAST_READING", [(now - 1.0, (1000, 4000, 50))])
+    monkeypatch.setattr(_compile, "_cpu_times", lambda: (1100, 4400, 150))
+    assert _compile.idle_cores(reuse=True) == pytest.approx(min(cores, 2.0))
+    assert slept == []
+    assert _compile._LAST_READING[0][1] == (1100, 4400, 150)  # the next window starts here
+    # without reuse (the default), a fresh window, waited for
+    times = iter([(1000, 4000, 50), (1300, 4400, 50)])
+    monkeypatch.setattr(_compile, "_cpu_times", lambda: next(times))
+    assert _compile.idle_cores(window=0.1) == pytest.approx(min(cores, 3.0))
+    assert slept == [0.1]
+    # a reading older than READING_MAX_AGE is not "now": a fresh window, waited for
+    monkeypatch.setattr(_compile, "_LAST_READING", [(now - 60.0, (0, 0, 0))])
+    times = iter([(1000, 4000, 50), (1300, 4400, 50)])
+    assert _compile.idle_cores(window=0.1, reuse=True) == pytest.approx(min(cores, 3.0))
+    assert slept == [0.1, 0.1]
+
+
 def test_precompile_splits_the_papers_parts_by_their_measured_costs():
     """quadlaw paper's parts: two kernels (plain; disturbances or rotors) and the fl (two
     variants), small-angle and se3 steps. The kernel with the groups costs about as much as

@@ -438,7 +438,20 @@ def _cpu_times() -> tuple[int, int, int]:
     return fields[3] + fields[4], sum(fields), int(own[11]) + int(own[12])  # idle + iowait; user .. steal
 
 
-def idle_cores(window: float = 0.1) -> float:
+# the last reading of the CPU times (time.monotonic() s, _cpu_times()): taken when this module
+# is imported and by each measure, so that the next measure can use the time since then as
+# its window instead of waiting (a first flight's import is about 0.4 s of it)
+_LAST_READING: list[tuple[float, tuple[int, int, int]]] = []
+READING_MAX_AGE = 5.0  # s: an older reading is no longer "now"
+
+
+def _take_reading() -> tuple[int, int, int]:
+    times = _cpu_times()
+    _LAST_READING[:] = [(time.monotonic(), times)]
+    return times
+
+
+def idle_cores(window: float = 0.1, reuse: bool = False) -> float:
     """How many cores are idle, or busy with this process only: measured over ``window`` s
     from /proc/stat where there is one (Linux), else the cores minus the 1-minute load
     average. The load average also counts tasks that wait without using a CPU (a VM's kernel
@@ -447,12 +460,20 @@ def idle_cores(window: float = 0.1) -> float:
     other work. An OpenBLAS worker thread spins about 0.1 s after a BLAS call before it
     sleeps; after ``quadlaw paper``'s probes (whose gains designs call BLAS) one kept a core
     of an idle machine busy through the measure, and the paper compiled serially (gone with
-    ``OPENBLAS_NUM_THREADS=1``)."""
+    ``OPENBLAS_NUM_THREADS=1``).
+
+    ``reuse``: if this process's last reading (its import of quadlaw, or the last measure)
+    is ``window`` to ``READING_MAX_AGE`` s old, the window runs from there, without waiting:
+    a first flight does not sleep 0.1 s before it compiles."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     try:
-        idle0, total0, own0 = _cpu_times()
-        time.sleep(window)
-        idle1, total1, own1 = _cpu_times()
+        last = _LAST_READING[0] if reuse and _LAST_READING else None
+        if last is not None and window <= time.monotonic() - last[0] <= READING_MAX_AGE:
+            idle0, total0, own0 = last[1]
+        else:
+            idle0, total0, own0 = _cpu_times()
+            time.sleep(window)
+        idle1, total1, own1 = _take_reading()
         if total1 > total0:
             free = min(total1 - total0, idle1 - idle0 + own1 - own0)
             return min(cores, (os.cpu_count() or cores) * free / (total1 - total0))
@@ -466,13 +487,14 @@ def idle_cores(window: float = 0.1) -> float:
 
 def compile_workers(limit: int = 2) -> int:
     """How many processes should compile at once: ``$QUADLAW_COMPILE_WORKERS`` if set, else
-    the cores idle now (:func:`idle_cores`, rounded), 1 to limit. A second compiling process
-    is used only on an idle core: it should not take CPU from other work on the machine."""
+    the cores idle now (:func:`idle_cores`, since the last reading if that is recent;
+    rounded), 1 to limit. A second compiling process is used only on an idle core: it should
+    not take CPU from other work on the machine."""
     env = os.environ.get("QUADLAW_COMPILE_WORKERS")
     if env:
         with contextlib.suppress(ValueError):
             return max(1, int(env))
-    return max(1, min(limit, int(idle_cores() + 0.5)))
+    return max(1, min(limit, int(idle_cores(reuse=True) + 0.5)))
 
 
 def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
@@ -531,3 +553,7 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
         _HUSH.pop()
     say(f"compiled in {time.perf_counter() - t0:.1f} s")
     return len(jobs)
+
+
+with contextlib.suppress(OSError, ValueError, IndexError):  # the first reading: quadlaw's import
+    _take_reading()
