@@ -145,10 +145,14 @@ def test_kernel_call_captures_the_loop_arguments_without_flying():
 
     flight = dict(vehicle=quadlaw.preset("paper"), controller="fl-pd", reference="hover", duration=0.01, save_every=0)
     args, what = _compile.kernel_call(flight)
-    assert len(args) == 19 and args[:2] == (0, 1)  # i0, i1, run_batch's 16 arguments, the scratch
+    assert len(args) == 20 and args[:2] == (0, 1)  # i0, i1, run_batch's 17 arguments, the scratch
     assert what == "the simulation kernel for controller steps"  # every family and user step shares it
+    assert args[18] is None  # no measurement noise or delay: the kernel compiles no sensor
     rotors = _compile.kernel_call(dict(flight, actuators="rotors"))[1]
     assert rotors == "the simulation kernel for controller steps with disturbances or the rotor plant"
+    noisy = _compile.kernel_call(dict(flight, measurement=quadlaw.Measurement(delay=0.002)))
+    assert noisy[1] == "the simulation kernel for controller steps with measurement noise or delay"
+    assert noisy[0][18][0] == 2  # the delay in steps
 
 
 @pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")

@@ -48,3 +48,59 @@ def test_empty_groups_fly_bit_for_bit_as_the_kernel_without_them(controller):
         np.testing.assert_array_equal(getattr(grouped, field), getattr(plain, field), err_msg=field)
     for name, value in plain.metrics.items():
         np.testing.assert_array_equal(grouped.metrics[name], value, err_msg=name)
+
+
+def test_measurement_noise_or_delay_is_a_group_of_its_own():
+    """The controller sees the state itself unless there is noise or delay: then, and only
+    then, the kernel has the measurement group (delay, buffer, noise, counters)."""
+    vehicle = quadlaw.preset("paper")
+    flight = dict(vehicle=vehicle, controller="fl-pd", reference="hover", duration=0.05)
+    keys = {}
+    for name, m in (("plain", None), ("zero", quadlaw.Measurement()), ("noise", quadlaw.Measurement(rate_std=1e-3)),
+                    ("delay", quadlaw.Measurement(delay=0.003))):
+        args, what = _compile.kernel_call(dict(flight, measurement=m))
+        assert (args[18] is None) == (name in ("plain", "zero")), name
+        assert ("measurement noise or delay" in what) == (name in ("noise", "delay")), what
+        keys[name] = _compile.fingerprint(K._run_range, args)
+    assert keys["plain"] == keys["zero"] != keys["noise"] == keys["delay"]
+
+
+@pytest.mark.skipif(JIT_OFF, reason="the kernels are plain Python with NUMBA_DISABLE_JIT=1")
+def test_an_exact_measurement_group_flies_bit_for_bit_as_the_kernel_without_it():
+    """A flight without noise or delay, forced through the kernel with the measurement group
+    (delay 0, zero noise), equals the kernel without the group."""
+    vehicle = quadlaw.preset("paper")
+    plain = quadlaw.simulate([vehicle, vehicle], "fl-pd", "circle", duration=1.0)
+    sim = quadlaw.Simulation([vehicle, vehicle], "fl-pd", "circle", duration=1.0)
+    assert sim._measurement is None
+    sim._measurement = (0, sim._meas_buf, np.zeros(12), sim._counters)
+    sim.run()
+    grouped = sim.result()
+    for field in ("state", "wrench_cmd", "final_state"):
+        np.testing.assert_array_equal(getattr(grouped, field), getattr(plain, field), err_msg=field)
+    for name, value in plain.metrics.items():
+        np.testing.assert_array_equal(grouped.metrics[name], value, err_msg=name)
+
+
+def test_a_controller_kernel_flies_only_its_step_and_commands_take_the_kernel_without_one(monkeypatch):
+    """The kernel with a controller step compiles no other source of commands: a command that
+    overrides a compiled controller is flown by the kernel without a step (that of Python
+    controllers), and run_batch refuses a step with a sensing group (another source)."""
+    calls = []
+    plain = K.run_batch
+
+    def record(*args, **kwargs):
+        calls.append((K.SOURCE_CONTROLLER if args[9] is None else args[9][3], args[13] is not None))  # source, step?
+        return plain(*args, **kwargs)
+
+    monkeypatch.setattr(K, "run_batch", record)
+    sim = quadlaw.Simulation(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.05)
+    sim.step(2)
+    sim.step(1, command=[7.0, 0.0, 0.0, 0.0])
+    sim.step(1)
+    assert calls == [(K.SOURCE_CONTROLLER, True), (K.SOURCE_COMMAND_WRENCH, False), (K.SOURCE_CONTROLLER, True)]
+    args = list(_compile.kernel_call(dict(vehicle=quadlaw.preset("paper"), controller="fl-pd", duration=0.01))[0][2:19])
+    assert args[9] is None  # the controller's call: no sensing group
+    args[9] = (sim._ext, sim._pending, sim._meas, K.SOURCE_COMMAND_WRENCH)
+    with pytest.raises(ValueError, match="a step_fn goes with sensing None"):
+        plain(*args)

@@ -168,13 +168,15 @@ def ensure_signature(dispatcher: Any, sig: tuple, what: str, cached: bool = True
         say(f"compiled in {time.perf_counter() - t0:.1f} s")
 
 
-def kernel_variant(dist: Any, rotors: Any, step_fn: Any = None, floor: Any = None, plant: Any = None) -> str:
+def kernel_variant(
+    dist: Any, rotors: Any, step_fn: Any = None, floor: Any = None, plant: Any = None, measurement: Any = None
+) -> str:
     """What a specialization of the simulation kernel is, from run_batch's optional groups
     (disturbances and rotors come together: one kernel serves a flight with either)."""
     head = "controller steps" if step_fn is not None else "external commands"
     parts = [name for name, group in (
         ("disturbances or the rotor plant", dist if dist is not None else rotors),
-        ("the floor", floor), ("the SO(3) plant", plant),
+        ("the floor", floor), ("the SO(3) plant", plant), ("measurement noise or delay", measurement),
     ) if group is not None]
     return "the simulation kernel for " + head + (" with " + " and ".join(parts) if parts else "")
 
@@ -286,10 +288,10 @@ def kernel_call(flight: dict) -> tuple[tuple, str]:
     got: list[tuple[tuple, str]] = []
 
     def capture(k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs,
-                dist=None, rotors=None, step_fn=None, floor=None, plant=None, **_):
+                dist=None, rotors=None, step_fn=None, floor=None, plant=None, measurement=None, **_):
         args = (0, run[0].shape[0], k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing,
-                logs, dist, rotors, step_fn, floor, plant, K.make_scratch(run, model, dist))
-        got.append((args, kernel_variant(dist, rotors, step_fn, floor, plant)))
+                logs, dist, rotors, step_fn, floor, plant, measurement, K.make_scratch(run, model, dist))
+        got.append((args, kernel_variant(dist, rotors, step_fn, floor, plant, measurement)))
         raise _Captured
 
     def rotor_group(mode, plant_p):

@@ -250,7 +250,7 @@ def _load_row(v: np.ndarray, a: np.ndarray, i: int) -> None:
 def _run_range(
     i0: int, i1: int, k0_batch: int, k1_batch: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple, dist, rotors, step_fn, floor,
-    plant, scratch: tuple,
+    plant, measurement, scratch: tuple,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 from batch step k0_batch to k1_batch (one worker thread's
     share of ``run_batch``; arguments there) in ``scratch`` (:func:`make_scratch`, one per
@@ -262,7 +262,9 @@ def _run_range(
     vehicles by one period allocates nothing per vehicle; rows the whole batch shares
     (parameters, gains, mixer) are loaded for the first vehicle only. An optional group that
     is None is pruned before compilation: a flight without disturbances, rotors, a controller
-    step, the floor or the SO(3) plant compiles none of their code.
+    step, the floor, the SO(3) plant or measurement noise and delay compiles none of their
+    code; a kernel with a controller step flies only that step (``SOURCE_CONTROLLER``), and
+    the other sources (a Python controller's wrench, a command) are the kernel's without one.
 
     One function, not a loop calling a per-vehicle one: numba optimizes and generates machine
     code for every compiled function with all its callees linked in, so a per-vehicle function
@@ -271,7 +273,14 @@ def _run_range(
     x, rotor_speed, rotor_cmd, ucmd, cstate, aux, sat_flags, metrics, k_start = run
     status, reason, t_div, cancel = outcome
     plant_p, ctrl_p, gains, ref, bounds = model
-    delay, meas_buf, noise_std, rng, ext, pending, meas_out, source = sensing
+    if sensing is not None:  # None: the controller's step is the only source (pruned below)
+        ext, pending, meas_out, source = sensing
+    exact = True  # the controller sees the state itself: no measurement group
+    if measurement is not None:
+        delay, meas_buf, noise_std, rng = measurement
+        has_noise = _any_positive(noise_std)  # a bool, never a literal: one _measure
+        exact = delay == 0 and not has_noise
+        nb = delay + 1
     # y: state (12,); om, om_cmd: rotor speeds and their commands (rad/s); u_cmd: commanded
     # wrench [T (N), tau_B (N m)], u_rot: the wrench the rotors give; p, pn: plant and nominal
     # parameters; gains_i: the controller's gains row; sm: what the controller sees
@@ -306,7 +315,6 @@ def _run_range(
         sat = sat_flags[i]
         if plant is not None:
             _load_row(zs, plant[0], i)
-        has_noise = _any_positive(noise_std)  # a bool, never a literal: one _measure
         terms = False  # whether there are disturbance terms (a kernel with the group flies without)
         if dist is not None:
             kinds, offsets, dprm = dist
@@ -324,9 +332,7 @@ def _run_range(
                     for b in range(4):
                         M[a, b] = mixers[q, a, b]
                         Minv[a, b] = mixer_invs[q, a, b]
-        nb = delay + 1
         h2, h6 = 0.5 * dt, dt / 6.0
-        exact = delay == 0 and not has_noise  # the controller sees y itself
         trig = _euler_trig(y)  # of y, kept up to date: the plant, the check and the controller share it
         phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
         k_end = k1  # where this call stops: k1, the step of divergence, or a pause for a command
@@ -335,50 +341,59 @@ def _run_range(
                 k_end = k
                 break
             t = k * dt
-            if delay > 0:
-                for c in range(12):
-                    meas_buf[i, k % nb, c] = y[c]
+            if measurement is not None:
+                if delay > 0:
+                    for c in range(12):
+                        meas_buf[i, k % nb, c] = y[c]
             if phase == 0:
                 for a in range(4):
                     for b in range(5):
                         r[a, b] = rr[j, a, b]
                 for c in range(4):
                     u_prev[c] = u_cmd[c]
-                if source == SOURCE_CONTROLLER:
-                    if not exact:
+                if step_fn is not None:  # a family's or a user's step, through its pointer
+                    if measurement is not None and not exact:
                         _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
-                    if step_fn is not None:  # a family's or a user's step, through its pointer
-                        if exact:
-                            for c in range(12):
-                                sm[c] = y[c]
-                        tr = trig if exact else _euler_trig(sm)  # of what it sees: the plant's when exact
-                        for c in range(6):
-                            tg[c] = tr[c]
-                        step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax, tg)
-                elif source == SOURCE_EXTERNAL:
-                    if pending[i] == 0:  # measure, hand it to the caller and wait for its command
-                        _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
+                    else:
                         for c in range(12):
-                            meas_out[i, c] = sm[c]
-                        pending[i] = 1
-                        k_end = k
-                        break
-                    pending[i] = 0
-                    for c in range(4):
-                        u_cmd[c] = ext[i, c]
-                    for c in range(AUX_SIZE):
-                        ax[c] = 0.0
-                else:  # a command overrides the controller for this call
-                    for c in range(AUX_SIZE):
-                        ax[c] = 0.0
-                    if source == SOURCE_COMMAND_WRENCH or not rotor_plant:
+                            sm[c] = y[c]
+                    # the cos/sin of what it sees: the plant's when it sees the state
+                    tr = _euler_trig(sm) if measurement is not None and not exact else trig
+                    for c in range(6):
+                        tg[c] = tr[c]
+                    step_fn(t, sm, r, pn, gains_i, cs, u_cmd, ax, tg)
+                # a Python controller's wrench, or a command: numba prunes a branch before typing
+                # only on an argument that is None, not on one that is not (a step), so a call
+                # with a step passes no sensing group
+                if sensing is not None:
+                    if source == SOURCE_EXTERNAL:
+                        if pending[i] == 0:  # measure, hand it to the caller and wait for its command
+                            if measurement is not None:
+                                _measure(i, k, y, delay, meas_buf, noise_std, has_noise, rng, sm)
+                            else:
+                                for c in range(12):
+                                    sm[c] = y[c]
+                            for c in range(12):
+                                meas_out[i, c] = sm[c]
+                            pending[i] = 1
+                            k_end = k
+                            break
+                        pending[i] = 0
                         for c in range(4):
                             u_cmd[c] = ext[i, c]
+                        for c in range(AUX_SIZE):
+                            ax[c] = 0.0
+                    elif source != SOURCE_CONTROLLER:  # a command overrides the controller for this call
+                        for c in range(AUX_SIZE):
+                            ax[c] = 0.0
+                        if source == SOURCE_COMMAND_WRENCH or not rotor_plant:
+                            for c in range(4):
+                                u_cmd[c] = ext[i, c]
                 if rotors is not None:
                     if not rotor_plant:  # ideal actuators in this kernel: the wrench as commanded
                         for c in range(4):
                             u_rot[c] = u_cmd[c]
-                    elif source == SOURCE_COMMAND_ROTORS:
+                    elif sensing is not None and source == SOURCE_COMMAND_ROTORS:
                         sat = 0
                         for c in range(4):
                             om_cmd[c] = min(max(ext[i, c], p[P_WMIN]), p[P_WMAX])
@@ -550,7 +565,7 @@ def run_batch(
     run: tuple, outcome: tuple, model: tuple, sensing: tuple, logs: tuple,
     dist: tuple | None = None, rotors: tuple | None = None,
     step_fn: object | None = None, floor: np.ndarray | None = None, plant: tuple | None = None,
-    work: int | None = None, entry: object | None = None,
+    measurement: tuple | None = None, work: int | None = None, entry: object | None = None,
 ) -> None:
     """Advance every running vehicle from step k0 to k1 (time k dt); see the module docstring.
 
@@ -564,10 +579,11 @@ def run_batch(
       stop as soon as possible; set by ``run_batch`` itself on KeyboardInterrupt);
     * model: plant_p, ctrl_p (N or 1, PACKED_SIZE), gains (N or 1, G), ref (N or 1, K + 1,
       4, 5) at the K control samples and, last, at t = n_total dt; bounds (4,);
-    * sensing: what the controller sees and where its command comes from: delay in steps,
-      meas_buf (N, delay + 1, 12), noise_std (12,), the noise generators' counters (N,)
-      uint64, ext (N, 4) the external wrench or command, pending (N,) int64 (1: measured,
-      waiting for ext), meas_out (N, 12) the measurement handed out, source (SOURCE_*);
+    * sensing: where the command comes from when it is not the controller's step: ext (N, 4)
+      the external wrench or command, pending (N,) int64 (1: measured, waiting for ext),
+      meas_out (N, 12) the measurement handed out, source (SOURCE_EXTERNAL or a
+      SOURCE_COMMAND_*); None exactly when step_fn is given (SOURCE_CONTROLLER), so that the
+      controller's kernel compiles no other source;
     * logs: (log_x, log_ucmd, log_uapp, log_w, log_aux), each (N, n_save, ...), written every
       save_every steps (save_every = 0: none).
 
@@ -580,10 +596,14 @@ def run_batch(
       kernel that has the group: a flight with disturbances passes it so);
     * step_fn: the controller's compiled step as a function pointer (a family's
       ``step_function()`` or a user's, :mod:`quadlaw.control.step`); None: no controller
-      (a Python controller's or a command's wrench through ``ext``);
+      (a Python controller's or a command's wrench through ``ext``; a command overriding a
+      compiled controller passes None too: the controller's kernel compiles only its step);
     * floor: the ground plane (``options.Floor.packed``, F_* offsets);
     * plant: the SO(3) plant (:mod:`quadlaw.plant_so3`): (zs (N, 13) its states, log_q (N, S, 4)
-      and log_w (N, S, 3), the logged quaternions and body rates); None: the Euler plant.
+      and log_w (N, S, 3), the logged quaternions and body rates); None: the Euler plant;
+    * measurement: what the controller sees when it is not the state: (delay in steps,
+      meas_buf (N, delay + 1, 12), noise_std (12,), the noise generators' counters (N,)
+      uint64); None: no delay and no noise (the controller sees the state itself).
 
     ``entry``: :func:`compiled_entry` for these argument types (skips numba's dispatch, about
     40 us a call with this many arguments; the Python-controller path calls once a period).
@@ -595,10 +615,12 @@ def run_batch(
     number of threads or chunks.
     """
     global _POOL
+    if (step_fn is None) == (sensing is None):
+        raise ValueError("run_batch: a step_fn goes with sensing None (the step is the only source), and only it")
     n = run[0].shape[0]
     workers = min(_threads(), n)
     args = (k0, k1, n_total, dt, ctrl_every, save_every, run, outcome, model, sensing, logs, dist, rotors, step_fn,
-            floor, plant)
+            floor, plant, measurement)
     if work is None:
         work = n * (k1 - k0)
     serial = work < SERIAL_WORK or (workers == 1 and work < SERIAL_WORK_ONE)  # no hand-off
@@ -649,8 +671,8 @@ def _entry(args: tuple, scratch: tuple, n: int) -> object:
     found = _ENTRIES.get(key) if key is not None else None
     if found is not None:
         return found
-    dist, rotors, step_fn, floor, plant = args[11:16]
-    what = kernel_variant(dist, rotors, step_fn, floor, plant)
+    dist, rotors, step_fn, floor, plant, measurement = args[11:17]
+    what = kernel_variant(dist, rotors, step_fn, floor, plant, measurement)
     if step_fn is not None and hasattr(step_fn, "prepare"):
         # the controller's step compiles (or loads) on its own, announced; on an empty cache
         # with an idle core, in a worker process while the kernel compiles here

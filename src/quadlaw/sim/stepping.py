@@ -152,6 +152,9 @@ class Simulation:
         self._interrupted = False
         self._model = (self._plant_p, self._ctrl_p, self._gains, self._ref_table, self._bounds)
         self._meas_buf = np.zeros((n, self._delay + 1, 12))
+        # what the controller sees when it is not the state (else the kernel compiles no sensor)
+        noisy = bool(np.any(self._noise > 0))
+        self._measurement = (self._delay, self._meas_buf, self._noise, counters) if self._delay or noisy else None
         rows, n_save = (n if plan.n_save else 0), plan.n_save
         self._logs = (
             np.full((rows, n_save, 12), np.nan), np.full((rows, n_save, 4), np.nan),
@@ -283,8 +286,9 @@ class Simulation:
         return self.plan.n
 
     # -- stepping ----------------------------------------------------------------------------------
-    def _sensing(self, source: int) -> tuple:
-        return (self._delay, self._meas_buf, self._noise, self._counters, self._ext, self._pending, self._meas, source)
+    def _sensing(self, source: int) -> tuple | None:
+        """run_batch's sensing group: None for the controller's step (its kernel has no other source)."""
+        return None if source == K.SOURCE_CONTROLLER else (self._ext, self._pending, self._meas, source)
 
     def _kernel(self, k0: int, k1: int, source: int, work: int | None = None, fast: bool = False) -> None:
         """One kernel call; ``fast``: reuse the compiled entry point (the per-period calls)."""
@@ -292,7 +296,8 @@ class Simulation:
         args = (
             k0, k1, plan.n_steps, plan.dt, plan.ctrl_every, plan.save_every,
             self._run, self._outcome, self._model, self._sensing(source), self._logs,
-            self._dist, self._mode, self._step_fn, self._floor, self._plant,
+            self._dist, self._mode, self._step_fn if source == K.SOURCE_CONTROLLER else None, self._floor,
+            self._plant, self._measurement,
         )
         try:
             K.run_batch(*args, work=work, entry=self._entry if fast else None)
