@@ -172,6 +172,49 @@ def test_compile_workers(monkeypatch):
     assert 1 <= _compile.compile_workers() <= 2
 
 
+UNPREPARED = r"""
+from numba.core import event
+from quadlaw.control.families import FAMILIES
+
+compiled = []
+
+
+class Count(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__name__)
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Count())
+FAMILIES.by_name("fl").step_function(variant="ablated").__wrapper_address__()  # no prepare() first
+print(compiled)
+"""
+
+
+@pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
+def test_a_step_first_reached_through_its_pointer_loads_what_the_cache_holds(tmp_path):
+    """A kernel call unboxes the step's pointer (``__wrapper_address__``); a step not
+    prepared in this process (a batch flown by a kernel already known) must load what another
+    process compiled into the disk cache, not compile it again under another key, silently
+    (quadlaw paper recompiled its worker's ablated fl step so)."""
+    import shutil
+    from pathlib import Path
+
+    from quadlaw import _jit
+    from quadlaw.control.families import FAMILIES
+
+    FAMILIES.by_name("fl").step_function(variant="ablated").prepare()  # in this session's cache
+    src = Path(_jit.CACHE_DIR)
+    shutil.copytree(src, tmp_path / src.name)
+    env = {k: v for k, v in os.environ.items() if k != "QUADLAW_QUIET"}
+    env["QUADLAW_CACHE_DIR"] = str(tmp_path)
+    child = subprocess.run([sys.executable, "-c", UNPREPARED], env=env, capture_output=True, text=True, check=True)
+    assert child.stdout.strip() == "[]", child.stdout + child.stderr
+    assert _notices(child.stderr) == ([], []), child.stderr
+
+
 def test_idle_cores_are_measured_not_read_from_the_load_average(monkeypatch):
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     if os.path.exists("/proc/self/stat"):  # the real files parse

@@ -78,7 +78,11 @@ class StepFunction:
 
     def __wrapper_address__(self) -> int:  # numba's wrapper-address protocol
         if self._address is None:
-            self.dispatcher.compile(LOOP_SIGNATURE)
+            # as prepare() does: by the argument types, the disk cache's key for what a
+            # worker process compiled (a signature with its return type is another key: a
+            # step reached here first recompiled, silently, what the cache held)
+            self.prepare()
+            self.dispatcher.compile(LOOP_SIGNATURE.args)
             cres = self.dispatcher.get_compile_result(LOOP_SIGNATURE)
             self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
         return self._address
