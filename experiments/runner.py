@@ -442,7 +442,23 @@ def precompile_kernels(
                     actuators=act, nominal=m.nominal, save_every=D.SAVE_EVERY,
                 )
             )
-    return precompile(flights, workers=workers)
+    return precompile(flights, workers=workers, calls=(f"{__name__}:warm_batch_functions",))
+
+
+def warm_batch_functions() -> None:
+    """Compile (or load) the batch functions quadlaw paper calls after its flights: the
+    rotations of the flight plots, the thrust-attitude inversion and the batch evaluation of a
+    controller's step (the report's checks). On an empty cache they compiled there one after the other (about
+    0.5 s); as a job of the up-front compile (:func:`precompile_kernels`) they compile beside
+    the kernels. Each takes its inputs as C-contiguous float64 batches, so one small call
+    compiles what every later call uses."""
+    from quadlaw.control.evaluate import compile_batch_step
+    from quadlaw.control.inversion import invert_thrust_attitude
+    from quadlaw.model import rotation
+
+    rotation(np.zeros(1), np.zeros(1), np.zeros(1))
+    invert_thrust_attitude(np.zeros((1, 3)), np.zeros(1), vehicle())
+    compile_batch_step()  # without compiling a step: the workers compile those
 
 
 def _default_delta(controller: str) -> float:

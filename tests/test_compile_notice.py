@@ -165,6 +165,74 @@ def test_precompile_of_a_flown_kernel_does_nothing():
     assert _compile.precompile([flight]) == 0
 
 
+def test_precompile_runs_its_calls_beside_missing_parts_only(monkeypatch):
+    """``calls`` name functions that compile more by calling (the paper's batch functions):
+    a call job runs them, in this process or a worker; on a warm cache nothing runs."""
+    import types
+
+    import quadlaw
+
+    called: list[str] = []
+    fake = types.ModuleType("quadlaw_fake_warm")
+    fake.warm = lambda: called.append("warm")
+    monkeypatch.setitem(sys.modules, "quadlaw_fake_warm", fake)
+    _compile._compile_jobs([("call", "quadlaw_fake_warm:warm", "fake")])
+    assert called == ["warm"]
+    flight = dict(vehicle=quadlaw.preset("paper"), controller="fl-pd", reference="hover", duration=0.01, save_every=0)
+    quadlaw.simulate(**flight)
+    assert _compile.precompile([flight], calls=("quadlaw_fake_warm:warm",)) == 0
+    assert called == ["warm"]  # nothing missing: the call is not made
+    assert _compile._cost(("call", "quadlaw_fake_warm:warm", "fake")) == _compile.CALL_S
+
+
+BATCH_STEP = r"""
+import numpy as np
+from numba.core import event
+
+import quadlaw
+from quadlaw.control import evaluate
+
+compiled = []
+
+
+class Count(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__name__)
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Count())
+evaluate.compile_batch_step()
+first = list(compiled)
+evaluate.controller_output(quadlaw.make_controller("fl-pd"), quadlaw.preset("paper"), np.zeros(12), np.zeros((4, 5)))
+print(first.count("_step_batch"), compiled.count("_step_batch"))
+"""
+
+
+@pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
+def test_the_batch_step_compiles_by_its_signature_without_a_step(tmp_path):
+    """compile_batch_step gives controller_output's batch function the types a call has: in a
+    process whose cache lacks it, it compiles once, and a controller's output afterwards
+    compiles it no more."""
+    import shutil
+    from pathlib import Path
+
+    import numpy as np
+
+    import quadlaw
+    from quadlaw import _jit
+    from quadlaw.control import evaluate
+
+    evaluate.controller_output(quadlaw.make_controller("fl-pd"), quadlaw.preset("paper"), np.zeros(12), np.zeros((4, 5)))
+    src = Path(_jit.CACHE_DIR)
+    shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith("evaluate._step_batch")])
+    env = dict(os.environ, QUADLAW_CACHE_DIR=str(tmp_path), QUADLAW_QUIET="1")
+    child = subprocess.run([sys.executable, "-c", BATCH_STEP], env=env, capture_output=True, text=True, check=True)
+    assert child.stdout.split() == ["1", "1"], child.stdout + child.stderr
+
+
 def test_compile_workers(monkeypatch):
     monkeypatch.setenv("QUADLAW_COMPILE_WORKERS", "3")
     assert _compile.compile_workers() == 3

@@ -315,13 +315,19 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
     """In a worker process (or this one): compile each job into the shared disk cache, a
     kernel (``("kernel", flight, what)``) without flying, or a family's steps (``("step",
     (code, variants), what)``, one after the other in one process: a family's variants share
-    most of their callees). Kernels and steps are independent: a kernel takes its step as a
-    pointer."""
+    most of their callees), or a call (``("call", "module:function", what)``: a function of no
+    arguments that compiles or loads what it calls). Kernels and steps are independent: a
+    kernel takes its step as a pointer."""
+    import importlib
+
     from .sim import _kernel as K
 
     t0 = time.perf_counter()
     for job in jobs:
-        if job[0] == "step":
+        if job[0] == "call":
+            module, name = job[1].split(":")
+            getattr(importlib.import_module(module), name)()
+        elif job[0] == "step":
             from .control.families import FAMILIES
 
             code, variants = job[1]
@@ -401,8 +407,13 @@ SHARED_S = {"kernel": 1.4, "step": 1.3}
 WORKER_START_S = 0.4  # a compile worker's start: an interpreter, numba, quadlaw
 
 
+CALL_S = 0.6  # a call job (precompile's ``calls``): the paper's batch functions, 0.5-0.8 s
+
+
 def _cost(job: tuple) -> float:
     """Rough compile seconds of a job alone in a fresh process (see SHARED_S)."""
+    if job[0] == "call":
+        return CALL_S
     if job[0] == "step":
         from .control.families.se3 import CODE as FAMILY_SE3
 
@@ -499,7 +510,7 @@ def compile_workers(limit: int = 2) -> int:
     return max(1, min(limit, int(idle_cores(reuse=True) + 0.5)))
 
 
-def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
+def precompile(flights: Sequence[dict], workers: int | None = None, calls: Sequence[str] = ()) -> int:
     """Compile, before they are flown, the simulation kernels and the controller steps that
     ``simulate(**flight)`` for each flight needs and the disk cache lacks; returns how many
     were missing.
@@ -515,6 +526,10 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
         process and ``workers - 1`` fresh worker processes by their rough cost
         (:func:`split_jobs`), and all write into the shared disk cache,
         from which this process loads what the workers compiled when it flies.
+    calls : ``"module:function"`` names of functions of no arguments that compile (or load)
+        more compiled code by calling it on small inputs (a program's batch functions, which
+        would compile later, one after the other): jobs beside the others when anything else
+        is missing (on a warm cache, none runs), not counted in the result.
 
     Never raises: a worker that fails leaves its jobs to be compiled when flown.
     """
@@ -529,14 +544,17 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
     jobs += [("kernel", flight, what) for flight, what, _args in missing_kernels(flights, captures)]
     if not jobs:
         return 0
+    parts = len(jobs)
+    jobs += [("call", name, name) for name in calls]
     if workers is None:
         workers = compile_workers()
     if len(jobs) == 1 or workers <= 1 or not _jit.CACHE:  # worker processes share code through the disk cache
-        _compile_jobs(jobs)
-        return len(jobs)
+        with contextlib.suppress(Exception):  # a failed part compiles (and reports) when flown
+            _compile_jobs(jobs)
+        return parts
     n = min(workers, len(jobs))
     bins = split_jobs(jobs, n)
-    say(f"compiling {len(jobs)} parts of the simulator (kernels and controller steps), {n} at a time "
+    say(f"compiling {parts} parts of the simulator (kernels and controller steps), {n} at a time "
         f"(once per machine; cached in {_home(_jit.CACHE_DIR)})")
     t0 = time.perf_counter()
     _HUSH.append(True)  # one line for all of them
@@ -554,7 +572,7 @@ def precompile(flights: Sequence[dict], workers: int | None = None) -> int:
             w.stop() if interrupted else w.wait()  # Ctrl-C stops the workers too
         _HUSH.pop()
     say(f"compiled in {time.perf_counter() - t0:.1f} s")
-    return len(jobs)
+    return parts
 
 
 with contextlib.suppress(OSError, ValueError, IndexError):  # the first reading: quadlaw's import

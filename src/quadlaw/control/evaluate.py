@@ -29,6 +29,20 @@ def _step_batch(step, gains, pn, t, states, r, cstate, out, aux):
         step(t, states[k], r[k], pn, gains, cstate[k], out[k], aux[k], tg)
 
 
+def compile_batch_step() -> None:
+    """Compile (or load) :func:`controller_output`'s batch evaluation of a step now, without
+    compiling a step: its argument types are the loop's step type and C-contiguous float64
+    batches, whatever the family (a program's up-front compile runs it beside the kernels)."""
+    from numba import types
+
+    from .._compile import ensure_signature
+    from .step import LOOP_FUNCTION_TYPE
+
+    v, m, c3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
+    ensure_signature(_step_batch, (LOOP_FUNCTION_TYPE, v, v, types.float64, m, c3, m, m, m),
+                     "the batch evaluation of a controller step")
+
+
 @njit
 def _attitude_derivative_batch(small, gains, pn, states, r, cstate, out):
     """small: None for the fl family, True for the small-angle family (as the cascade takes it)."""
