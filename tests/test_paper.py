@@ -501,8 +501,13 @@ def test_the_up_front_compile_probes_every_controller_step_the_paper_flies(monke
     names = ("fl-pd", "fl-pd-noA", "fl-backstepping", "pid", "pid-ff", "se3")
     batches = {(c, None, (), hover.duration): [p] for c in names}
     seen: list[list[dict]] = []
-    monkeypatch.setattr(C, "precompile", lambda flights, workers=None: seen.append(flights) or 0)
+    asked: list[tuple[str, ...]] = []
+    monkeypatch.setattr(
+        C, "precompile", lambda flights, workers=None, calls=(): seen.append(flights) or asked.append(tuple(calls)) or 0
+    )
     runner.precompile_kernels(batches, ("ideal",))
+    # and the batch functions its report calls after the flights, beside them
+    assert asked == [("quadlaw_experiments.runner:warm_batch_functions",)]
 
     def step_of(controller):
         gains = controller.spec(p.nominal, D.DT)
