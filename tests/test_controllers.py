@@ -527,3 +527,28 @@ def test_the_ablated_fl_entry_is_picked_for_a_vector_or_any_row_that_ablates(pap
     assert whole.ndim == 1 and fl.variant_of(whole) == "" and fl.variant_of(ablated) == "ablated"
     assert fl.variant_of(np.stack([whole, whole])) == ""
     assert fl.variant_of(np.stack([whole, ablated, whole])) == "ablated"
+
+
+@pytest.mark.skipif(
+    __import__("os").environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="nothing compiles without the JIT"
+)
+def test_the_batch_inversions_compile_one_specialization_for_any_input():
+    """Broadcast, unbroadcast and read-only inputs reach the compiled batch functions as the
+    same array type: an unbroadcast input passed through as a read-only view compiled a
+    second specialization (quadlaw paper compiled the thrust-attitude inversion twice)."""
+    from quadlaw.control import inversion as I
+
+    p = quadlaw.preset("paper")
+    frozen = np.zeros((4, 3))
+    frozen.setflags(write=False)
+    state = np.zeros((4, 12))
+    state.setflags(write=False)
+    for u, psi in ((np.zeros((1, 3)), np.zeros(1)), (np.zeros((5, 3)), 0.3), (frozen, np.zeros(4)), (frozen[0], 0.0)):
+        invert_thrust_attitude(u, psi, p)
+    for s, ue in ((np.zeros(12), np.zeros(3)), (state, np.zeros((4, 3))), (state, frozen)):
+        invert_torque(s, ue, p)
+    limits = AccelerationLimits().for_vehicle(p)
+    for u in (np.zeros((2, 3)), frozen, frozen[::2]):
+        limit_acceleration(u, limits)
+    for fn in (I._invert_thrust_attitude_batch, I._invert_torque_batch, I._limit_batch):
+        assert len(fn.overloads) == 1, (fn.py_func.__name__, list(fn.overloads))

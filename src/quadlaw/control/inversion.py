@@ -96,6 +96,15 @@ def _last(name: str, a: object, n: int) -> np.ndarray:
     return arr
 
 
+def _rows(a: np.ndarray, shape: tuple[int, ...], n: int | None = None) -> np.ndarray:
+    """a broadcast to shape (+ (n,)) as a fresh writeable C-contiguous batch of rows: the
+    compiled batch functions see one array type whatever the input (a read-only view, as
+    ``np.ascontiguousarray`` passes an unbroadcast input through, compiled a second
+    specialization)."""
+    full = shape if n is None else shape + (n,)
+    return np.array(np.broadcast_to(a, full).reshape((-1,) if n is None else (-1, n)), dtype=float, order="C")
+
+
 def invert_thrust_attitude(
     u_xyz: object, psi_c: object, params: QuadParams
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -108,8 +117,7 @@ def invert_thrust_attitude(
     u = _last("u_xyz", u_xyz, 3)
     psi = np.asarray(psi_c, dtype=float)
     shape = np.broadcast_shapes(u.shape[:-1], psi.shape)
-    uf = np.ascontiguousarray(np.broadcast_to(u, shape + (3,)).reshape(-1, 3))
-    pf = np.ascontiguousarray(np.broadcast_to(psi, shape).reshape(-1))
+    uf, pf = _rows(u, shape, 3), _rows(psi, shape)
     out = np.empty((uf.shape[0], 3))
     _invert_thrust_attitude_batch(uf, pf, params.mass, params.g, out)
     out = out.reshape(shape + (3,))
@@ -125,8 +133,7 @@ def invert_torque(state: object, u_euler: object, params: QuadParams) -> np.ndar
     s = _last("state", state, 12)
     ue = _last("u_euler", u_euler, 3)
     shape = np.broadcast_shapes(s.shape[:-1], ue.shape[:-1])
-    sf = np.ascontiguousarray(np.broadcast_to(s, shape + (12,)).reshape(-1, 12))
-    uf = np.ascontiguousarray(np.broadcast_to(ue, shape + (3,)).reshape(-1, 3))
+    sf, uf = _rows(s, shape, 12), _rows(ue, shape, 3)
     out = np.empty((sf.shape[0], 3))
     _invert_torque_batch(sf, uf, params.J.ravel(), out)
     return out.reshape(shape + (3,))
@@ -151,7 +158,7 @@ def limit_acceleration(
     if not isinstance(limits, VehicleLimits):
         raise ParameterError(f"limits must be a VehicleLimits or an AccelerationLimits, got {type(limits).__name__}")
     u = _last("u_xyz", u_xyz, 3)
-    uf = np.ascontiguousarray(u.reshape(-1, 3))
+    uf = _rows(u, u.shape[:-1], 3)
     out = np.empty_like(uf)
     flags = np.empty(uf.shape[0], dtype=np.int64)
     _limit_batch(uf, limits.g, limits.vertical_min, math.tan(limits.tilt_max), limits.accel_max, out, flags)
