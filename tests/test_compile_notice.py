@@ -185,12 +185,9 @@ def test_precompile_runs_its_calls_beside_missing_parts_only(monkeypatch):
     assert _compile._cost(("call", "quadlaw_fake_warm:warm", "fake")) == _compile.CALL_S
 
 
-BATCH_STEP = r"""
-import numpy as np
+# a child's prelude: the names of the functions numba compiles (not loads) go to ``compiled``
+COUNT_COMPILES = r"""
 from numba.core import event
-
-import quadlaw
-from quadlaw.control import evaluate
 
 compiled = []
 
@@ -204,6 +201,14 @@ class Count(event.Listener):
 
 
 event.register("numba:compile", Count())
+"""
+
+BATCH_STEP = COUNT_COMPILES + r"""
+import numpy as np
+
+import quadlaw
+from quadlaw.control import evaluate
+
 evaluate.compile_batch_step()
 first = list(compiled)
 evaluate.controller_output(quadlaw.make_controller("fl-pd"), quadlaw.preset("paper"), np.zeros(12), np.zeros((4, 5)))
@@ -240,22 +245,9 @@ def test_compile_workers(monkeypatch):
     assert 1 <= _compile.compile_workers() <= 2
 
 
-UNPREPARED = r"""
-from numba.core import event
+UNPREPARED = COUNT_COMPILES + r"""
 from quadlaw.control.families import FAMILIES
 
-compiled = []
-
-
-class Count(event.Listener):
-    def on_start(self, ev):
-        compiled.append(ev.data["dispatcher"].py_func.__name__)
-
-    def on_end(self, ev):
-        pass
-
-
-event.register("numba:compile", Count())
 FAMILIES.by_name("fl").step_function(variant="ablated").__wrapper_address__()  # no prepare() first
 print(compiled)
 """

@@ -82,7 +82,7 @@ class StepFunction:
             # worker process compiled (a signature with its return type is another key: a
             # step reached here first recompiled, silently, what the cache held)
             self.prepare()
-            self.dispatcher.compile(LOOP_SIGNATURE.args)
+            self.dispatcher.compile(LOOP_SIGNATURE.args)  # a no-op, or the error prepare() swallows
             cres = self.dispatcher.get_compile_result(LOOP_SIGNATURE)
             self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
         return self._address

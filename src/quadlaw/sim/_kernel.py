@@ -287,6 +287,7 @@ def _run_range(
     (p, pn, gains_i, y, om, u_cmd, om_cmd, cs, ax, mt, yt, om_t, ky, ya, k_om, om_a, d6, u_rot,
      sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs, tg) = scratch
     dtc = dt * ctrl_every
+    h2, h6 = 0.5 * dt, dt / 6.0  # RK4's half step and weight
     first = True  # whether the scratch rows of shared parameters still need loading
     for i in range(i0, i1):
         if cancel[0] != 0:
@@ -332,7 +333,6 @@ def _run_range(
                     for b in range(4):
                         M[a, b] = mixers[q, a, b]
                         Minv[a, b] = mixer_invs[q, a, b]
-        h2, h6 = 0.5 * dt, dt / 6.0
         trig = _euler_trig(y)  # of y, kept up to date: the plant, the check and the controller share it
         phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
         k_end = k1  # where this call stops: k1, the step of divergence, or a pause for a command

@@ -128,7 +128,8 @@ class Simulation:
         elif self._rotors is None:
             self._mode = K.rotor_group(K.MODE_IDEAL, self._plant_p)
         counters = np.zeros(n, dtype=np.uint64)
-        if np.any(self._noise > 0):
+        noisy = bool(np.any(self._noise > 0))
+        if noisy:
             counters[:] = [self._seeds[i].generate_state(1, np.uint64)[0] for i in range(n)]
 
         self._x = np.ascontiguousarray(np.broadcast_to(x0, (n, 12))).copy()
@@ -153,7 +154,6 @@ class Simulation:
         self._model = (self._plant_p, self._ctrl_p, self._gains, self._ref_table, self._bounds)
         self._meas_buf = np.zeros((n, self._delay + 1, 12))
         # what the controller sees when it is not the state (else the kernel compiles no sensor)
-        noisy = bool(np.any(self._noise > 0))
         self._measurement = (self._delay, self._meas_buf, self._noise, counters) if self._delay or noisy else None
         rows, n_save = (n if plan.n_save else 0), plan.n_save
         self._logs = (
