@@ -105,9 +105,17 @@ def vehicle() -> QuadParams:
 
 
 # What the report reads of a saved series, kept bit for bit: the positions and the reference's
-# (every figure), z's velocity and the reference's dz/dt (V(t) of fig. 7/8's laws). The other
-# columns are stored as float32 (SimResult.save), which halves data/.
-EXACT_COLUMNS = {"state": (0, 1, 2, 8), "reference": (0, 5, 10, 11)}
+# (every figure: state columns x, y, z; reference outputs x, y, z, derivative 0) and, in the
+# files V(t) reads (fig. 7/8's main experiment, ideal actuators), z's velocity and the
+# reference's dz/dt. The other columns are stored as float32, packed (SimResult.save).
+EXACT_COLUMNS = {"state": (0, 1, 2), "reference": (0, 5, 10)}
+LYAPUNOV_COLUMNS = {"state": (0, 1, 2, 8), "reference": (0, 5, 10, 11)}
+LYAPUNOV_FILES = frozenset({(D.FIG7_MAIN, "ideal"), (D.FIG8_MAIN, "ideal")})  # lyapunov.CASES' experiments
+
+
+def exact_columns(experiment: str, actuators: str) -> dict[str, tuple[int, ...]]:
+    """The columns of a saved series that the figures and REPORT.md read bit for bit."""
+    return LYAPUNOV_COLUMNS if (experiment, actuators) in LYAPUNOV_FILES else EXACT_COLUMNS
 
 
 def series_path(data_dir: Path, experiment: str, controller: str, actuators: str) -> Path:
@@ -422,7 +430,8 @@ def run_experiments(
             for i, m in enumerate(members):
                 single = take(res, i, m.exp.name)
                 if save and D.MODE_SEP not in ctrl_name:  # the mode variants are sensitivity rows, not lines
-                    single.save(series_path(data_dir, m.exp.name, ctrl_name, act), float32=True, exact=EXACT_COLUMNS)
+                    single.save(series_path(data_dir, m.exp.name, ctrl_name, act), float32=True,
+                                exact=exact_columns(m.exp.name, act), packed=True)
                 rows.append(
                     metrics_row(
                         m.exp,

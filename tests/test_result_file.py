@@ -58,8 +58,8 @@ BAD = [
      "must be a JSON object"),
     ("meta_json of floats", lambda p, g, a: _write_npz(p, _edit(a, meta_json=np.zeros(4))), "meta_json must be a 1-D uint8"),
     ("unknown format tag", lambda p, g, a: _write_npz(p, _with_meta(a, format="otherlib/1")),
-     "format must be one of quadlaw.SimResult/1, quadlaw.SimResult/2, quadlaw.SimResult/3, got 'otherlib/1'"),
-    ("newer format", lambda p, g, a: _write_npz(p, _with_meta(a, format="quadlaw.SimResult/4")),
+     "format must be one of quadlaw.SimResult/1, quadlaw.SimResult/2, quadlaw.SimResult/3, quadlaw.SimResult/4, got 'otherlib/1'"),
+    ("newer format", lambda p, g, a: _write_npz(p, _with_meta(a, format="quadlaw.SimResult/5")),
      "written by a newer quadlaw"),
     ("no format tag", lambda p, g, a: _write_npz(p, _with_meta(a, format=None)), "format must be one of"),
     ("meta without status", lambda p, g, a: _write_npz(p, _edit(a, meta_json=np.frombuffer(
@@ -206,3 +206,77 @@ def test_exact_columns_beyond_float32_still_read_back_bit_for_bit(flown, tmp_pat
     assert np.array_equal(back.t, t) and meta["t_rule"] == {}
     plain = SimResult.load(flown.save(tmp_path / "plain.npz", float32=True, exact=EXACT))
     assert np.array_equal(plain.state[..., [0, 1, 2, 8]], flown.state[..., [0, 1, 2, 8]])
+
+
+# -- format 4: packed ------------------------------------------------------------------------------
+def _bits(a):
+    return None if a is None else np.ascontiguousarray(a).view(np.uint64 if a.dtype.itemsize == 8 else np.uint32)
+
+
+def test_packed_files_read_back_bit_for_bit_as_the_compact_ones_and_pack_smaller(flown, tmp_path):
+    compact = flown.save(tmp_path / "c.npz", float32=True, exact=EXACT)
+    packed = flown.save(tmp_path / "p.npz", float32=True, exact=EXACT, packed=True)
+    a, b = SimResult.load(compact), SimResult.load(packed)
+    for name in (*SimResult._ARRAYS, "status"):
+        u, v = getattr(a, name), getattr(b, name)
+        if u is None or v is None:
+            assert u is v, name
+        elif u.dtype.kind == "f":  # bit for bit, NaN payloads too
+            assert u.shape == v.shape and v.flags.c_contiguous and np.array_equal(_bits(u), _bits(v)), name
+        else:
+            assert np.array_equal(u, v), name
+    assert a.metrics.keys() == b.metrics.keys() and all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True)
+                                                        for k in a.metrics)
+    assert packed.stat().st_size < 0.85 * compact.stat().st_size
+    with np.load(packed) as z:  # what np.load alone sees: byte planes, float32 ones differenced
+        meta = json.loads(bytes(z["meta_json"]).decode())
+        assert meta["format"] == "quadlaw.SimResult/4"
+        assert z["state"].dtype == np.uint8 and z["state"].shape == (4, flown.state.size)
+        assert z["exact_state"].shape == (8, flown.state[..., :4].size)
+        assert meta["packed"]["state"] == {"dtype": "float32", "shape": list(flown.state.shape), "time_axis": 1,
+                                           "delta": True}
+        assert meta["packed"]["exact_state"]["delta"] is False
+
+
+def test_packing_is_exact_for_any_bits_and_the_plain_save_is_unchanged(flown, tmp_path):
+    """NaN, inf, subnormals, sign flips and values beyond float32 between neighbouring samples:
+    the wrapping integer differences give every bit back."""
+    import dataclasses
+
+    rng = np.random.default_rng(5)
+    state = flown.state.copy()
+    state[..., 3:6] = rng.standard_normal(state[..., 3:6].shape) * 10.0 ** rng.integers(-40, 40, state[..., 3:6].shape)
+    state[0, 1, 4], state[0, 2, 4], state[1, 3, 5], state[1, 4, 6] = np.nan, np.inf, -np.inf, 1e-45
+    state[1, :, 0] = rng.standard_normal(state.shape[1]) * 1e300  # an exact column beyond float32
+    odd = dataclasses.replace(flown, state=state)
+    a = SimResult.load(odd.save(tmp_path / "c.npz", float32=True, exact=EXACT))
+    b = SimResult.load(odd.save(tmp_path / "p.npz", float32=True, exact=EXACT, packed=True))
+    assert np.array_equal(_bits(a.state), _bits(b.state)) and np.array_equal(_bits(a.reference), _bits(b.reference))
+    assert np.array_equal(_bits(b.state[..., [0, 1, 2, 8]]), _bits(state[..., [0, 1, 2, 8]]))
+    full = SimResult.load(flown.save(tmp_path / "f.npz", packed=False))
+    assert np.array_equal(full.state, flown.state)
+    with pytest.raises(quadlaw.ParameterError, match="packed must be True or False"):
+        flown.save(tmp_path / "x.npz", float32=True, packed="yes")
+    with pytest.raises(quadlaw.ParameterError, match="packed=True needs float32=True or exact columns"):
+        flown.save(tmp_path / "x.npz", packed=True)
+
+
+def test_a_packed_file_whose_planes_or_entries_do_not_fit_is_refused(flown, tmp_path):
+    path = flown.save(tmp_path / "p.npz", float32=True, exact=EXACT, packed=True)
+    with np.load(path) as z:
+        arrays = dict(z)
+    meta = _meta(arrays)
+    bad = tmp_path / "bad.npz"
+    cases = [
+        (_edit(arrays, state=arrays["state"][:, :-1]), r"packed state must be uint8 of shape \(4, \d+\), got uint8"),
+        (_edit(arrays, drop=("exact_state",)), "packed exact_state must be uint8 .* got nothing"),
+        (_with_meta(arrays, packed={**meta["packed"], "state": {**meta["packed"]["state"], "dtype": "int8"}}),
+         r"meta_json packed\['state'\] must give dtype"),
+        (_with_meta(arrays, packed={**meta["packed"], "state": {**meta["packed"]["state"], "time_axis": 7}}),
+         r"meta_json packed\['state'\] must give"),
+        (_with_meta(arrays, packed=[1]), "meta_json packed must be an object"),
+    ]
+    for edited, message in cases:
+        np.savez(bad, **edited)
+        with pytest.raises(ResultFileError, match="bad.npz: .*" + message):
+            SimResult.load(bad)

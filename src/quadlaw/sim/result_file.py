@@ -25,6 +25,16 @@ column reads back bit-identical and any other within float32's rounding (2^-24 r
 Evenly spaced times are ``meta_json["t_rule"]`` (``t = start + arange(n) * step``, kept
 only when that gives ``t`` bit for bit) instead of an array.
 ``np.load`` alone sees the float32 arrays and the exact columns beside them.
+
+Format 4 is format 3 packed for the compressor (``SimResult.save(..., packed=True)``): each
+float time series and exact column is stored as a ``uint8`` array of shape (itemsize, count),
+its bytes split into planes (the first byte of every number, then the second, ...) with the
+time axis innermost, and for the float32 series each sample as the integer difference of its
+bit pattern to the previous sample's (wrapping, so exact for any bits, NaN and inf included).
+Smooth signals then give planes of nearly constant bytes, which deflate packs 30-45 % smaller
+than the numbers themselves (``benchmarks/result_files.py``). ``meta_json["packed"]`` holds,
+per packed array, its dtype, shape, time axis and whether it is differenced; reading undoes
+both steps bit for bit, then reads the file as format 3. ``np.load`` alone sees the planes.
 """
 
 from __future__ import annotations
@@ -43,7 +53,8 @@ from ..errors import ResultFileError
 
 FORMAT = "quadlaw.SimResult/2"
 COMPACT_FORMAT = "quadlaw.SimResult/3"
-FORMATS = ("quadlaw.SimResult/1", FORMAT, COMPACT_FORMAT)
+PACKED_FORMAT = "quadlaw.SimResult/4"
+FORMATS = ("quadlaw.SimResult/1", FORMAT, COMPACT_FORMAT, PACKED_FORMAT)
 SERIES = ("state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd", "reference", "quaternion",
           "body_rate")  # the float arrays with a time axis, which format 3 may store as float32
 _SHAREABLE = {"wrench_applied": "wrench_cmd"}  # stored once when equal
@@ -261,7 +272,9 @@ def read_result_file(path: str | os.PathLike, names: Sequence[str]) -> tuple[dic
     where = os.fspath(path)
     meta, arrays, metrics = _read_arrays(where, names)
     _check_meta(where, meta)
-    if meta["format"] == COMPACT_FORMAT:
+    if meta["format"] == PACKED_FORMAT:
+        _unpack(where, meta, arrays)
+    if meta["format"] in (COMPACT_FORMAT, PACKED_FORMAT):
         try:
             _expand(where, meta, arrays)
         except (ValueError, TypeError) as exc:  # an array whose shape the meta does not fit
@@ -270,3 +283,63 @@ def read_result_file(path: str | os.PathLike, names: Sequence[str]) -> tuple[dic
         del arrays[k]  # (a format-2 file holds none)
     _check_arrays(where, meta, arrays, metrics)
     return meta, arrays, metrics
+
+
+_UINT = {4: np.uint32, 8: np.uint64}
+
+
+def _time_axis(name: str, ndim: int) -> int:
+    """The T axis of a series (``reference`` ends in (4, 5)) or of an ``exact_`` array (ends in k)."""
+    return ndim - 3 if name == "reference" else ndim - 2
+
+
+def pack(arrays: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
+    """Replace, in place, the float series and exact columns of a format-3 array set by their
+    byte planes (format 4, see the module doc); returns ``meta_json["packed"]``."""
+    info: dict[str, dict[str, Any]] = {}
+    for name in list(arrays):
+        v = arrays[name]
+        base = name[len("exact_"):] if name.startswith("exact_") else name
+        if base not in SERIES or v.dtype.itemsize not in _UINT or v.dtype.kind != "f" or v.ndim < 2:
+            continue
+        axis = _time_axis(name, v.ndim)
+        if axis < 0:
+            continue
+        moved = np.ascontiguousarray(np.moveaxis(v, axis, -1))  # each channel's samples contiguous
+        bits = moved.view(_UINT[v.dtype.itemsize])
+        delta = v.dtype == np.float32  # (an exact column's residual is noise: differences do not help it)
+        if delta and bits.shape[-1] > 1:
+            bits = bits.copy()
+            bits[..., 1:] -= moved.view(bits.dtype)[..., :-1]  # wraps: exact for any bit pattern
+        planes = bits.reshape(-1).view(np.uint8).reshape(-1, v.dtype.itemsize).T
+        arrays[name] = np.ascontiguousarray(planes)
+        info[name] = {"dtype": v.dtype.name, "shape": list(v.shape), "time_axis": axis, "delta": bool(delta)}
+    return info
+
+
+def _unpack(path: str, meta: dict[str, Any], arrays: Arrays) -> None:
+    """Undo :func:`pack` in place (format 4 -> format 3), checking each entry against its array."""
+    info = meta.get("packed")
+    if not isinstance(info, dict):
+        raise _fail(path, "meta_json packed must be an object (format 4)")
+    for name, spec in info.items():
+        v = arrays.get(name)
+        ok = (isinstance(spec, dict) and spec.get("dtype") in ("float32", "float64")
+              and isinstance(spec.get("shape"), list) and all(isinstance(n, int) and n >= 0 for n in spec["shape"])
+              and isinstance(spec.get("time_axis"), int) and 0 <= spec["time_axis"] < len(spec["shape"])
+              and isinstance(spec.get("delta"), bool))
+        if not ok:
+            raise _fail(path, f"meta_json packed[{name!r}] must give dtype (float32 or float64), shape, "
+                              f"time_axis and delta, got {spec!r:.80}")
+        dtype = np.dtype(spec["dtype"])
+        shape = tuple(spec["shape"])
+        count = int(np.prod(shape))
+        if v is None or v.dtype != np.uint8 or v.shape != (dtype.itemsize, count):
+            got = "nothing" if v is None else f"{v.dtype} {v.shape}"
+            raise _fail(path, f"packed {name} must be uint8 of shape ({dtype.itemsize}, {count}), got {got}")
+        axis = spec["time_axis"]
+        moved_shape = tuple(n for k, n in enumerate(shape) if k != axis) + (shape[axis],)
+        bits = np.ascontiguousarray(v.T).view(_UINT[dtype.itemsize]).reshape(moved_shape)
+        if spec["delta"]:
+            bits = np.cumsum(bits, axis=-1, dtype=bits.dtype)  # wraps as the differences did
+        arrays[name] = np.moveaxis(bits.view(dtype), -1, axis)
