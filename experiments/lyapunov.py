@@ -168,4 +168,4 @@ def section(png: Path | None, out_dir: Path, data_dir: Path) -> list[str]:
              "backstepping's W stays below the dotted one once V is small: the disturbance sin(x) keeps feeding "
              "both laws, and the cascade's attitude lag adds to what Delta bounds."), "",
             f"![Lyapunov functions]({png.relative_to(out_dir).as_posix()})", "",
-            f"([SVG]({png.with_suffix('.svg').relative_to(out_dir).as_posix()}))", "", markdown_table(rows), ""]
+            f"([SVG]({png.with_suffix('.svgz').relative_to(out_dir).as_posix()}))", "", markdown_table(rows), ""]

@@ -168,23 +168,23 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
                     ph.advance()
                     continue
                 fig = F.draw(spec, names, data_dir)
-                png, svg = save_figure(fig, out_dir / spec.stem)
+                png, svg = save_figure(fig, out_dir / spec.stem, svgz=True)
                 figures.append(FigureOut(spec, png, svg))
                 ph.advance(detail=png.name)
-            roc_png, roc_svg = save_figure(ROC.draw(maps), out_dir / "roc_maps")
+            roc_png, roc_svg = save_figure(ROC.draw(maps), out_dir / "roc_maps", svgz=True)
             ph.advance(detail=roc_png.name)
             eps_png = None
             if eps_maps:
-                eps_png, _ = save_figure(EPS.draw_maps(eps_maps), out_dir / "epsilon_roc_maps")
+                eps_png, _ = save_figure(EPS.draw_maps(eps_maps), out_dir / "epsilon_roc_maps", svgz=True)
                 ph.advance(detail=eps_png.name)
             extra_pngs = {}
             if mode_maps:
-                extra_pngs["modes"], _ = save_figure(ROC.draw_modes(mode_maps), out_dir / "roc_modes")
-                extra_pngs["ablations"], _ = save_figure(ROC.draw_ablations(abl_maps), out_dir / "roc_ablations")
+                extra_pngs["modes"], _ = save_figure(ROC.draw_modes(mode_maps), out_dir / "roc_modes", svgz=True)
+                extra_pngs["ablations"], _ = save_figure(ROC.draw_ablations(abl_maps), out_dir / "roc_ablations", svgz=True)
                 ph.advance(detail=extra_pngs["modes"].name)
                 ph.advance(detail=extra_pngs["ablations"].name)
             v_fig = LY.draw(data_dir)
-            v_png = save_figure(v_fig, out_dir / "lyapunov_V")[0] if v_fig is not None else None
+            v_png = save_figure(v_fig, out_dir / "lyapunov_V", svgz=True)[0] if v_fig is not None else None
             ph.advance(detail="lyapunov_V.png")
         with shown.phase("reports", total=2, unit="files") as ph:
             ideal, rotors, sens = judge(table, maps, mode_maps, eps_rows, eps_maps, mc)

@@ -425,7 +425,7 @@ def extra_section(modes: list[roc.RocMap], ablations: list[roc.RocMap], pngs: di
                        ("ablations", "Step maps of the ablated laws")):
         if key in pngs:
             out += [f"![{title}]({pngs[key].relative_to(out_dir).as_posix()})", "",
-                    f"([SVG]({pngs[key].with_suffix('.svg').relative_to(out_dir).as_posix()}))", ""]
+                    f"([SVG]({pngs[key].with_suffix('.svgz').relative_to(out_dir).as_posix()}))", ""]
     return out
 
 

@@ -78,6 +78,37 @@ def test_run_keeps_its_series_in_the_result_file_and_the_page_links_it(tmp_path)
     assert quadlaw.SimResult.load(tmp_path / "o" / "result.npz").state.shape == (1, 501, 12)
 
 
+def test_run_saves_packed_with_the_positions_exact_and_full_precision_on_request(tmp_path):
+    """result.npz: format 4 by default (positions and reference positions bit for bit, the rest
+    float32, the metrics exact), float64 format 2 with --full-precision; both smaller than or
+    equal to what they hold."""
+    import json
+
+    from quadlaw.scenario import load_scenario
+
+    src = (quadlaw_root() / "examples" / "fig4_small_step.toml").read_text().replace("duration = 10.0", "duration = 0.5")
+    (tmp_path / "s.toml").write_text(src)
+    flown = load_scenario(tmp_path / "s.toml").run()
+    for flag, fmt in (([], "quadlaw.SimResult/4"), (["--full-precision"], "quadlaw.SimResult/2")):
+        out = tmp_path / ("f" if flag else "c")
+        assert cli.main(["run", str(tmp_path / "s.toml"), "--out", str(out), "-q", *flag]) == 0
+        with np.load(out / "result.npz") as z:
+            assert json.loads(bytes(z["meta_json"]).decode())["format"] == fmt
+        back = quadlaw.SimResult.load(out / "result.npz")
+        assert all(np.array_equal(back.metrics[k], v, equal_nan=True) for k, v in flown.metrics.items())
+        assert np.array_equal(back.final_state, flown.final_state) and np.array_equal(back.t, flown.t)
+        assert np.array_equal(back.state[..., :3], flown.state[..., :3])
+        assert np.array_equal(back.reference_of(0)[:, :3, 0], flown.reference_of(0)[:, :3, 0])
+        rest = flown.state[..., 3:]
+        if flag:
+            assert np.array_equal(back.state, flown.state) and np.array_equal(back.wrench_cmd, flown.wrench_cmd)
+        else:
+            assert not np.array_equal(back.state[..., 3:], rest)  # float32: this flight's rates are not all exact
+            assert np.array_equal(back.state[..., 3:], rest.astype(np.float32).astype(np.float64))
+    sizes = [(tmp_path / d / "result.npz").stat().st_size for d in ("c", "f")]
+    assert sizes[0] < 0.6 * sizes[1]
+
+
 def quadlaw_root():
     from pathlib import Path
 

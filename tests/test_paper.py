@@ -85,13 +85,13 @@ def test_run_writes_every_file(quick_run):
     assert set(table["actuators"]) == set(D.ACTUATORS)
     # every figure the report references exists, and every figure of the paper is referenced
     pngs = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text)
-    svgs = re.findall(r"\[SVG\]\(([^)]+\.svg)\)", text)
+    svgs = re.findall(r"\[SVG\]\(([^)]+\.svgz)\)", text)  # gzipped SVG
     assert pngs and len(pngs) == len(svgs)
     for rel in pngs + svgs:
         assert (out / rel).is_file(), rel
     for spec in D.FIGURES:
         if (out / f"{spec.stem}.png").exists():
-            assert f"{spec.stem}.png" in pngs and (out / f"{spec.stem}.svg").exists()
+            assert f"{spec.stem}.png" in pngs and (out / f"{spec.stem}.svgz").exists()
         else:  # only a figure whose disturbance is unavailable, or (quick) the ablations, may be missing
             assert spec.group in ("wind", "ablation") and "Not drawn" in text
     # no temporary files left behind

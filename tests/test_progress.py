@@ -100,7 +100,7 @@ def test_progress_of_a_study_is_a_one_phase_display():
 
 def test_run_piped_shows_its_phases_quiet_shows_nothing_and_the_chunked_flight_is_one_call(tmp_path, capsys):
     scenario = _short_scenario(tmp_path)
-    assert cli.main(["run", str(scenario), "--out", str(tmp_path / "o")]) == 0
+    assert cli.main(["run", str(scenario), "--out", str(tmp_path / "o"), "--full-precision"]) == 0
     out, err = capsys.readouterr()
     lines = check_plain(err)
     done = [ln for ln in lines if ln.endswith(" s, done")]  # (a slow machine adds lines between)

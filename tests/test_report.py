@@ -8,6 +8,8 @@ import os
 import numpy as np
 import pytest
 
+import quadlaw
+
 from quadlaw.registry import CONTROLLERS
 from quadlaw.report import (
     CONTROLLER_COLORS,
@@ -118,3 +120,19 @@ def test_plot_tracking_colours_gids_and_reference():
     assert lines["reference [ideal]"].get_linestyle() == REFERENCE_LINESTYLE
     np.testing.assert_array_equal(lines["pid [ideal]"].get_ydata(), t**2)
     assert axes[0, 0].get_xlabel() == "t (s)" and axes[0, 0].get_ylabel() == "x (m)"
+
+
+def test_save_figure_svgz_is_the_same_svg_gzipped_and_repeatable(tmp_path):
+    import gzip
+
+    fig, axes = new_figure(1, 1)
+    fig.axes[0].plot([0, 1, 2], [0, 1, 4])
+    _, svg = save_figure(fig, tmp_path / "a.png")
+    png, svgz = save_figure(fig, tmp_path / "b", svgz=True)
+    assert svgz.name == "b.svgz" and png.name == "b.png"
+    assert gzip.decompress(svgz.read_bytes()) == svg.read_bytes()
+    first = svgz.read_bytes()
+    save_figure(fig, tmp_path / "b.svgz", svgz=True)
+    assert svgz.read_bytes() == first  # no time stamp in the gzip header
+    with pytest.raises(quadlaw.ParameterError, match="svgz must be True or False"):
+        save_figure(fig, tmp_path / "c", svgz="yes")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.text import Text
@@ -14,6 +15,9 @@ from ._common import (
     EXIT_FAILURE, EXIT_OK, OUT_EXCHANGED, _CliError, _nonnegative_int, _positive_float, _prepare_out, _scenario_of,
     _shown, fly_with_progress, plot_trajectory, results_table,
 )
+
+if TYPE_CHECKING:
+    from ..sim.result import SimResult
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -30,8 +34,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=_positive_float, metavar="S", help="override the duration (s)")
     p.add_argument("--csv", action="store_true",
                    help="also write the time series as timeseries.csv (they are in result.npz either way)")
+    p.add_argument("--full-precision", action="store_true",
+                   help="store every time series in result.npz as float64 (by default the positions and "
+                        "the reference positions are bit for bit, the other series float32, packed: about "
+                        "a third of the bytes; metrics, final states and times are exact either way)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     p.set_defaults(func=run, out_kind=OUT_EXCHANGED)
+
+
+# What result.npz keeps bit for bit by default: the positions and the reference's (state x, y,
+# z; reference outputs x, y, z, derivative 0), from which trajectory.png and the report are drawn.
+EXACT_COLUMNS = {"state": (0, 1, 2), "reference": (0, 5, 10)}
+
+
+def save_result(result: SimResult, path: Path, full_precision: bool) -> Path:
+    """``result.npz``: format 2 (float64) with ``--full-precision``, else packed format 4."""
+    if full_precision:
+        return result.save(path)
+    return result.save(path, float32=True, exact=EXACT_COLUMNS, packed=True)
 
 
 def run(args: argparse.Namespace, console: Console) -> int:
@@ -57,7 +77,7 @@ def run(args: argparse.Namespace, console: Console) -> int:
                 files.advance(detail=path.name)
                 return path
 
-            written = [wrote(result.save(out / "result.npz"))]  # the time series, compressed
+            written = [wrote(save_result(result, out / "result.npz", args.full_precision))]
             if logged and args.csv:
                 written.append(wrote(atomic_write(out / "timeseries.csv",
                                                   lambda tmp: result.to_pandas().to_csv(tmp, index=False))))
@@ -97,7 +117,7 @@ def replay(args: argparse.Namespace, console: Console) -> int:
     directory, run = args.replay
     study, row, result = replay(directory, run)
     out = _prepare_out(args)
-    written = [result.save(out / "result.npz")]
+    written = [save_result(result, out / "result.npz", args.full_precision)]
     if args.csv:
         written.append(atomic_write(out / "timeseries.csv", lambda tmp: result.to_pandas().to_csv(tmp, index=False)))
     written.append(atomic_write(out / "metrics.csv", lambda tmp: result.metrics_frame().to_csv(tmp, index=False)))

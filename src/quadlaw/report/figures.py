@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .colors import REFERENCE_COLOR, REFERENCE_LINESTYLE, controller_color
+from ..errors import ParameterError
 from .files import atomic_path
 
 __all__ = ["new_figure", "plot_tracking", "save_figure"]
@@ -98,20 +99,34 @@ def plot_tracking(
     return lines
 
 
-def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120) -> tuple[Path, Path]:
+def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120, *, svgz: bool = False) -> tuple[Path, Path]:
     """Write ``fig`` as PNG and SVG next to each other (``path`` with either suffix or none).
 
     Each file is written atomically (temporary file + :func:`os.replace`); dates are omitted
     and SVG ids use a fixed salt, so the same figure gives the same bytes. Returns
     (png_path, svg_path).
+
+    svgz : write the SVG gzipped as ``NAME.svgz`` (the same SVG bytes, a fifth of the size for
+        the paper's figures; Inkscape and most editors open it, ``gunzip -c NAME.svgz`` gives the
+        ``.svg``) instead of ``NAME.svg``.
     """
+    import gzip
+    import io
+
+    if not isinstance(svgz, bool):
+        raise ParameterError(f"svgz must be True or False, got {svgz!r}")
     base = Path(path)
-    if base.suffix.lower() in (".png", ".svg"):
+    if base.suffix.lower() in (".png", ".svg", ".svgz"):
         base = base.with_suffix("")
     out = []
     for fmt, meta in (("png", {"Software": None}), ("svg", {"Date": None})):
-        target = base.with_name(base.name + "." + fmt)
+        target = base.with_name(base.name + "." + fmt + ("z" if fmt == "svg" and svgz else ""))
         with atomic_path(target) as tmp, matplotlib.rc_context({"svg.hashsalt": "quadlaw"}):
-            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta)
+            if target.suffix == ".svgz":  # gzip with no time stamp: the same figure, the same bytes
+                buf = io.BytesIO()
+                fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
+                Path(tmp).write_bytes(gzip.compress(buf.getvalue(), 9, mtime=0))
+            else:
+                fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta)
         out.append(target)
     return out[0], out[1]
