@@ -235,7 +235,7 @@ def test_packed_files_read_back_bit_for_bit_as_the_compact_ones_and_pack_smaller
         assert z["exact_state"].shape == (8, flown.state[..., :4].size)
         assert meta["packed"]["state"] == {"dtype": "float32", "shape": list(flown.state.shape), "time_axis": 1,
                                            "delta": True}
-        assert meta["packed"]["exact_state"]["delta"] is False
+        assert meta["packed"]["exact_state"]["delta"] is True and meta["exact_residual"] == []
 
 
 def test_packing_is_exact_for_any_bits_and_the_plain_save_is_unchanged(flown, tmp_path):

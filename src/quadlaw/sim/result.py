@@ -704,7 +704,7 @@ class SimResult:
         arrays = {k: getattr(self, k) for k in self._ARRAYS if getattr(self, k) is not None}
         extra: dict[str, Any] = {}
         if float32 or exact:
-            arrays, extra = compact(arrays, float32, exact)
+            arrays, extra = compact(arrays, float32, exact, for_packing=packed)
             if packed:
                 extra["packed"] = pack(arrays)
         for k, v in self.metrics.items():

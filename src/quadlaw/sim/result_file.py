@@ -26,11 +26,12 @@ Evenly spaced times are ``meta_json["t_rule"]`` (``t = start + arange(n) * step`
 only when that gives ``t`` bit for bit) instead of an array.
 ``np.load`` alone sees the float32 arrays and the exact columns beside them.
 
-Format 4 is format 3 packed for the compressor (``SimResult.save(..., packed=True)``): each
-float time series and exact column is stored as a ``uint8`` array of shape (itemsize, count),
-its bytes split into planes (the first byte of every number, then the second, ...) with the
-time axis innermost, and for the float32 series each sample as the integer difference of its
-bit pattern to the previous sample's (wrapping, so exact for any bits, NaN and inf included).
+Format 4 is format 3 packed for the compressor (``SimResult.save(..., packed=True)``): the
+exact columns are stored as their values (no residuals) and their float32 copies as zeros;
+each float time series and exact column is stored as a ``uint8`` array of shape (itemsize,
+count), its bytes split into planes (the first byte of every number, then the second, ...)
+with the time axis innermost, each sample as the integer difference of its bit pattern to the
+previous sample's (wrapping, so exact for any bits, NaN and inf included).
 Smooth signals then give planes of nearly constant bytes, which deflate packs 30-45 % smaller
 than the numbers themselves (``benchmarks/result_files.py``). ``meta_json["packed"]`` holds,
 per packed array, its dtype, shape, time axis and whether it is differenced; reading undoes
@@ -188,8 +189,12 @@ def _check_arrays(path: str, meta: dict[str, Any], arrays: Arrays, metrics: dict
             raise _fail(path, f"metric_{name} must be a number per vehicle, shape ({n},), got {value.dtype} {value.shape}")
 
 
-def compact(arrays: Arrays, float32: bool, exact: dict[str, tuple[int, ...]]) -> tuple[dict[str, np.ndarray], dict]:
-    """The arrays of format 3 and the meta_json entries that undo them (see the module doc)."""
+def compact(arrays: Arrays, float32: bool, exact: dict[str, tuple[int, ...]],
+            for_packing: bool = False) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays of format 3 and the meta_json entries that undo them (see the module doc).
+
+    for_packing : the exact columns as values (never residuals) and their float32 copies
+        zeros (format 4: a differenced value packs smaller than a residual beside its copy)."""
     out = {k: v for k, v in arrays.items() if v is not None}
     same = {k: src for k, src in _SHAREABLE.items()
             if k in out and src in out and np.array_equal(out[k], out[src], equal_nan=True)}
@@ -207,7 +212,11 @@ def compact(arrays: Arrays, float32: bool, exact: dict[str, tuple[int, ...]]) ->
         flat = v.reshape(v.shape[: v.ndim - (2 if name == "reference" else 1)] + (-1,))
         cut = np.ascontiguousarray(flat[..., list(cols)], dtype=np.float64)
         kept[name] = [int(c) for c in cols]
-        if name in low:  # the difference to the float32 value: half its bits are zeros, it packs smaller
+        if name in low and for_packing:
+            low_flat = low[name].reshape(flat.shape)
+            low_flat[..., list(cols)] = 0.0  # reading puts the values back over these zeros
+            low[name] = low_flat.reshape(v.shape)
+        elif name in low:  # the difference to the float32 value: half its bits are zeros, it packs smaller
             base = low[name].reshape(flat.shape)[..., list(cols)].astype(np.float64)
             with np.errstate(invalid="ignore", over="ignore"):
                 diff = cut - base
@@ -307,8 +316,8 @@ def pack(arrays: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
             continue
         moved = np.ascontiguousarray(np.moveaxis(v, axis, -1))  # each channel's samples contiguous
         bits = moved.view(_UINT[v.dtype.itemsize])
-        delta = v.dtype == np.float32  # (an exact column's residual is noise: differences do not help it)
-        if delta and bits.shape[-1] > 1:
+        delta = True  # (kept per array in the meta: a reader also takes undifferenced planes)
+        if bits.shape[-1] > 1:
             bits = bits.copy()
             bits[..., 1:] -= moved.view(bits.dtype)[..., :-1]  # wraps: exact for any bit pattern
         planes = bits.reshape(-1).view(np.uint8).reshape(-1, v.dtype.itemsize).T
