@@ -155,6 +155,16 @@ def test_page_in_a_headless_browser(page):
         assert expected == 3  # the 3-D view and one signal figure per group
         assert len(driver.find_elements(By.CSS_SELECTOR, "div.js-plotly-plot")) == expected
         assert driver.execute_script("return document.querySelectorAll('#flight .gl-container canvas').length") >= 1
+        from quadlaw.report.html import read_figures, trace_values
+
+        stored = read_figures(page.read_text())["sg-0"]["data"]  # the rounded traces as integer steps
+        drawn = driver.execute_script("return document.getElementById('sig-0').data.map(function(t){return [t.x, t.y];})")
+        steps = [k for k, tr in enumerate(stored) if isinstance(tr["y"], dict) and "d" in tr["y"]]
+        assert steps and len(drawn) == len(stored)
+        for k in steps:  # the page's script adds the steps up as trace_values does
+            np.testing.assert_allclose(np.array(drawn[k][1], dtype=float), trace_values(stored[k]["y"]), rtol=1e-12)
+            if isinstance(stored[k].get("x"), dict) and "d" in stored[k]["x"]:
+                np.testing.assert_allclose(np.array(drawn[k][0], dtype=float), trace_values(stored[k]["x"]), rtol=1e-12)
 
         read = "var d=document.getElementById('flight'), i=window.quadlawReport.moving[0]; return [d.data[i].x, d.data[i].y, d.data[i].z];"
         before = driver.execute_script(read)

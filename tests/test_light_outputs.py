@@ -4,7 +4,6 @@ CSV unless asked), the page links the full-rate file."""
 
 from __future__ import annotations
 
-import base64
 import itertools
 
 import numpy as np
@@ -50,7 +49,9 @@ def test_short_series_are_kept_whole_and_bad_sizes_refused():
 
 
 def _decode(trace: dict) -> np.ndarray:
-    return np.frombuffer(base64.b64decode(trace["y"]["bdata"]), dtype="<f4")
+    from quadlaw.report.html import trace_values
+
+    return trace_values(trace["y"])
 
 
 def test_every_html_signal_trace_spans_its_full_series(paper):
@@ -63,9 +64,11 @@ def test_every_html_signal_trace_spans_its_full_series(paper):
     traces = [t for t in fig["data"] if t["name"] == "smc"]
     assert len(traces) == len(full)
     for tr, y in zip(traces, full):
+        from quadlaw.report.html import trace_values
+
         got = _decode(tr)
-        assert got.size <= 400 and len(tr["x"]["bdata"]) > 0
-        assert got.max() == np.float32(y.max()) and got.min() == np.float32(y.min())
+        assert got.size <= 400 and trace_values(tr["x"]).size == got.size
+        assert got.max() == pytest.approx(y.max(), rel=2.0**-23) and got.min() == pytest.approx(y.min(), rel=2.0**-23)
 
 
 def test_run_keeps_its_series_in_the_result_file_and_the_page_links_it(tmp_path):
@@ -192,7 +195,7 @@ def test_a_path_keeps_every_coordinate_within_its_own_bound():
 def test_each_html_trace_is_within_its_stated_bound_of_the_full_series(paper):
     """The page's own data: decode each trace (float32 times and values) and hold it to the
     bound it states (meta.tolerance, also in its hover text), plus float32's rounding."""
-    from quadlaw.report.html import _signal_figure
+    from quadlaw.report.html import QUANTUM, _signal_figure, trace_values
     from quadlaw.report.html import _signals as page_signals
 
     r = quadlaw.simulate(paper, "fl-smc", quadlaw.references.Step(end=(2.0, 0.0, 0.0)), duration=4.0)
@@ -202,15 +205,21 @@ def test_each_html_trace_is_within_its_stated_bound_of_the_full_series(paper):
     assert len(traces) == len(full)
     for tr, y in zip(traces, full):
         got = _decode(tr)
-        x = (np.frombuffer(base64.b64decode(tr["x"]["bdata"]), dtype="<f4").astype(float) if "x" in tr
-             else tr["x0"] + tr["dx"] * np.arange(got.size))
+        x = trace_values(tr["x"]) if "x" in tr else tr["x0"] + tr["dx"] * np.arange(got.size)
         idx = np.searchsorted(r.t, x - 1e-6)  # the samples drawn (float32 times: to a microsecond)
         assert np.allclose(r.t[idx], x, atol=2e-6, rtol=0)
         tol = tr["meta"]["tolerance"]
         assert f"within {tol:.2g}" in tr["hovertemplate"] or tol == 0
-        rounding = 2.0**-24 * np.nanmax(np.abs(y))
-        assert np.all(np.abs(got - y[idx]) <= rounding)
-        assert _worst(r.t, y, idx) <= tol * (1 + 1e-12) + 1e-15
+        if isinstance(tr["y"], dict) and "d" in tr["y"]:  # rounded to steps: the line as drawn within tol
+            decimated = tol / (1 + QUANTUM / 2)
+            assert np.all(np.abs(got - y[idx]) <= QUANTUM / 2 * decimated * (1 + 1e-9))
+            assert _worst(r.t, y, idx) <= decimated * (1 + 1e-12) + 1e-15
+            drawn = np.interp(r.t, x, got)
+            assert np.nanmax(np.abs(drawn - y)) <= tol * (1 + 1e-9)
+        else:
+            rounding = 2.0**-24 * np.nanmax(np.abs(y))
+            assert np.all(np.abs(got - y[idx]) <= rounding)
+            assert _worst(r.t, y, idx) <= tol * (1 + 1e-12) + 1e-15
 
 
 # -- quadlaw paper's data/: what the figures and the V(t) numbers read is kept bit for bit -----------

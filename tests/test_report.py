@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import quadlaw
-
 from quadlaw.registry import CONTROLLERS
 from quadlaw.report import (
     CONTROLLER_COLORS,
@@ -125,7 +124,7 @@ def test_plot_tracking_colours_gids_and_reference():
 def test_save_figure_svgz_is_the_same_svg_gzipped_and_repeatable(tmp_path):
     import gzip
 
-    fig, axes = new_figure(1, 1)
+    fig, _ = new_figure(1, 1)
     fig.axes[0].plot([0, 1, 2], [0, 1, 4])
     _, svg = save_figure(fig, tmp_path / "a.png")
     png, svgz = save_figure(fig, tmp_path / "b", svgz=True)

@@ -16,8 +16,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from .colors import REFERENCE_COLOR, REFERENCE_LINESTYLE, controller_color
 from ..errors import ParameterError
+from .colors import REFERENCE_COLOR, REFERENCE_LINESTYLE, controller_color
 from .files import atomic_path
 
 __all__ = ["new_figure", "plot_tracking", "save_figure"]

@@ -15,8 +15,11 @@ Every signal trace is decimated with an error bound (:func:`quadlaw.report.decim
 the line through its points is within 1/1000 of the signal's range of every sample of the full
 series, each trace's smallest and largest sample kept (peaks at full height); a trace that would
 need more than ``max_points`` points at that bound gets a larger one, and a chattering band its
-envelope (per bucket of time the smallest and largest sample). Each trace's bound is in its hover
-text and its ``meta.tolerance``. The 3-D trails keep 1/1000 of the scene's extent in each coordinate (evenly strided if that
+envelope (per bucket of time the smallest and largest sample). A decimated trace's values are
+then rounded to a quarter of that bound (stored as integer steps, which gzip packs to about a
+third of float32's bytes; its sample times as sample numbers), so the drawn line is within 1.125
+times the decimation's bound of every sample. Each trace's bound is in its hover text and its
+``meta.tolerance``. The 3-D trails keep 1/1000 of the scene's extent in each coordinate (evenly strided if that
 needs more than ``max_points``). The full series are one click
 away: the page links the result files it was drawn from when it is told them (``links``). With
 many traces, fewer points each, so that the page stays small (``point_budget`` points in all,
@@ -184,13 +187,64 @@ def _f32(a: np.ndarray) -> dict[str, str]:
     return {"dtype": "f4", "bdata": base64.b64encode(np.ascontiguousarray(a, dtype="<f4").tobytes()).decode("ascii")}
 
 
+QUANTUM = 0.25  # of a signal trace's decimation bound: the step its drawn values are rounded to
+
+
+def _steps(k: np.ndarray, offset: float, scale: float) -> dict[str, Any]:
+    """Values ``offset + scale * k`` as the differences of the integers k (NaN as null), which
+    gzip packs to a third of float32's bytes; the page's script (and :func:`trace_values`)
+    adds them up again."""
+    out: list[int | None] = []
+    last = 0
+    for v in k.tolist():
+        if v is None:
+            out.append(None)
+        else:
+            out.append(v - last)
+            last = v
+    return {"offset": offset, "scale": scale, "d": out}
+
+
+def trace_values(v: Any) -> np.ndarray:
+    """The numbers of a trace's x or y as the page draws them: a list, float32 ``bdata`` or the
+    integer steps of :func:`_steps` (float64, NaN for a gap)."""
+    if isinstance(v, dict) and "d" in v:
+        k = np.array([np.nan if d is None else d for d in v["d"]], dtype=float)
+        gaps = np.isnan(k)
+        k[gaps] = 0.0
+        k = np.cumsum(k)
+        k[gaps] = np.nan
+        return v["offset"] + v["scale"] * k
+    if isinstance(v, dict) and "bdata" in v:
+        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=np.dtype(v["dtype"]).newbyteorder("<")).astype(float)
+    return np.asarray(v, dtype=float)
+
+
+def _quantized(y: np.ndarray, tol: float | None) -> tuple[dict[str, Any], float | None]:
+    """(the trace's y, its bound): with a decimation bound ``tol`` > 0, y rounded to steps of at
+    most ``QUANTUM * tol`` from its smallest value, its largest on a step (the peaks keep their
+    height), which adds half a step to the bound; else float32 and ``tol`` as is."""
+    finite = np.isfinite(y)
+    if tol is None or not tol > 0 or not finite.any():
+        return _f32(y), tol
+    lo, hi = float(np.min(y[finite])), float(np.max(y[finite]))
+    step = (hi - lo) / math.ceil((hi - lo) / (QUANTUM * tol)) if hi > lo else QUANTUM * tol  # hi on a step
+    k = np.where(finite, np.round((np.where(finite, y, lo) - lo) / step), np.nan)
+    ints = [None if not f else int(v) for v, f in zip(k.tolist(), finite.tolist())]
+    return _steps(np.array(ints, dtype=object), lo, step), tol * (1.0 + QUANTUM / 2.0)
+
+
 def _time_axis(t: np.ndarray, idx: np.ndarray) -> dict[str, Any]:
-    """x of a trace: x0/dx where the samples are evenly spaced (half the bytes), else x."""
+    """x of a trace: x0/dx where the drawn samples are evenly spaced, the sample numbers (as
+    integer steps) where the log is evenly spaced, else float32 times."""
     ts = t[idx]
     if ts.size > 2:
         d = np.diff(ts)
         if np.allclose(d, d[0], rtol=1e-6, atol=1e-9):
             return {"x0": float(ts[0]), "dx": float(d[0])}
+        dt = (float(t[-1]) - float(t[0])) / (t.size - 1)
+        if dt > 0 and np.allclose(t, t[0] + dt * np.arange(t.size), rtol=0, atol=1e-9 * max(1.0, abs(float(t[-1])))):
+            return {"x": _steps(np.asarray(idx, dtype=np.int64).astype(object), float(t[0]), dt)}
     return {"x": _f32(ts)}
 
 
@@ -261,8 +315,9 @@ def _signal_figure(flights: list[dict[str, Any]], points: int, rel: float = REL_
         for key, names, unit in _SIGNAL_PANELS:
             for name, y in zip(names, sig.get(key, [])):
                 idx, tol = _decimated(r.t, y, points, rel)
+                values, tol = _quantized(y[idx], tol)
                 data.append({
-                    "type": "scatter", "mode": "lines", "y": _f32(y[idx]), **_time_axis(r.t, idx), **_axes(panel),
+                    "type": "scatter", "mode": "lines", "y": values, **_time_axis(r.t, idx), **_axes(panel),
                     "name": f["label"], "legendgroup": f["label"], "showlegend": panel == 0,
                     "line": {"color": f["color"], "width": 1.3, "dash": f["dash"]}, "meta": {"tolerance": tol},
                     "hovertemplate": f"{label}: %{{y:.4g}} {unit}{_within(tol, unit)}<extra></extra>",
@@ -273,8 +328,9 @@ def _signal_figure(flights: list[dict[str, Any]], points: int, rel: float = REL_
             if not any(q.shape == ref.shape and np.allclose(q, ref, equal_nan=True) for q in refs_drawn):
                 for col in range(3):
                     idx, tol = _decimated(r.t, ref[:, col], points, rel)
+                    values, tol = _quantized(ref[idx, col], tol)
                     data.append({
-                        "type": "scatter", "mode": "lines", "y": _f32(ref[idx, col]), **_time_axis(r.t, idx),
+                        "type": "scatter", "mode": "lines", "y": values, **_time_axis(r.t, idx),
                         **_axes(col),
                         "name": "reference", "legendgroup": "reference", "showlegend": not refs_drawn and col == 0,
                         "line": {"color": REFERENCE_COLOR, "width": 1.0, "dash": "dash"}, "meta": {"tolerance": tol},
@@ -482,6 +538,12 @@ _JS = """
     for(var i=0;i<b.length;i++)u[i]=b.charCodeAt(i);
     return new Response(new Blob([u]).stream().pipeThrough(new DecompressionStream('gzip'))).text().then(JSON.parse);
   }
+  function steps(v){  // offset + scale * (running sum of d): a trace's rounded values (null: a gap)
+    if(!v||!v.d)return v;
+    var out=new Array(v.d.length),k=0;
+    for(var i=0;i<v.d.length;i++){var d=v.d[i];if(d===null){out[i]=null;continue;}k+=d;out[i]=v.offset+v.scale*k;}
+    return out;
+  }
   var T=fig('plotly-template');
   var flight=document.getElementById('flight'), pick=document.getElementById('flight-group');
   var R=window.quadlawReport={plots:%(plots)d,groups:%(groups)s,moving:[],ready:false,rendered:0};
@@ -489,6 +551,7 @@ _JS = """
     if(div.dataset.drawn)return div._done;
     div.dataset.drawn='1';
     div._done=unpack(div.dataset.figure).then(function(f){f.layout.template=T;
+      f.data.forEach(function(tr){tr.x=steps(tr.x);tr.y=steps(tr.y);});
       return Plotly.newPlot(div,f.data,f.layout,cfg);}).then(function(){R.rendered++;});
     return div._done;
   }
@@ -612,7 +675,7 @@ def write_html_report(
         scripts: list[str] = []
         parts.append(f"<h1>{html.escape(title)}</h1>")
         parts.append(
-            f'<p class="meta">{n_flights} flight(s) in {len(groups)} group(s); each signal line within {rel * 100:.2g} % of '
+            f'<p class="meta">{n_flights} flight(s) in {len(groups)} group(s); each signal line within {rel * (1 + QUANTUM / 2) * 100:.2g} % of '
             f"its range of the full series (at most {points} points per trace; a trace's bound is in its hover "
             f"text); quadlaw {html.escape(version('quadlaw'))}, plotly.js embedded, compressed (works offline).</p>"
         )

@@ -308,7 +308,7 @@ def pack(arrays: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
     info: dict[str, dict[str, Any]] = {}
     for name in list(arrays):
         v = arrays[name]
-        base = name[len("exact_"):] if name.startswith("exact_") else name
+        base = name.removeprefix("exact_")
         if base not in SERIES or v.dtype.itemsize not in _UINT or v.dtype.kind != "f" or v.ndim < 2:
             continue
         axis = _time_axis(name, v.ndim)
