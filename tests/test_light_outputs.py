@@ -250,3 +250,19 @@ def test_the_figures_and_lyapunov_lines_from_compact_files_equal_those_from_full
             np.array_equal(u.values, v.values) and u.line == v.line for u, v in zip(a.curves, b.curves)), law
     sizes = [sum(f.stat().st_size for f in (tmp_path / d).rglob("*.npz")) for d in ("compact", "full")]
     assert sizes[0] < 0.7 * sizes[1]
+
+
+def test_the_exact_columns_of_data_are_those_the_figures_and_lyapunov_read():
+    """runner's exact columns: the positions and reference positions everywhere (figure_lines
+    reads state[..., 0:3] and reference_of(0)[:, 0:3, 0]), z velocity and dz/dt added exactly in
+    the files lyapunov_series reads (its CASES, ideal actuators)."""
+    from quadlaw_experiments import definitions as D
+    from quadlaw_experiments import lyapunov as LY
+    from quadlaw_experiments import runner as R
+
+    assert R.LYAPUNOV_FILES == {(e, "ideal") for e, _ in LY.CASES}
+    assert R.exact_columns(D.FIG8_MAIN, "ideal") == R.LYAPUNOV_COLUMNS
+    assert R.exact_columns(D.FIG8_MAIN, "rotors") == R.exact_columns("fig4_step_x_0.5m", "ideal") == R.EXACT_COLUMNS
+    assert R.EXACT_COLUMNS == {"state": (0, 1, 2), "reference": (0, 5, 10)}
+    assert set(R.LYAPUNOV_COLUMNS["state"]) - set(R.EXACT_COLUMNS["state"]) == {8}  # vz
+    assert set(R.LYAPUNOV_COLUMNS["reference"]) - set(R.EXACT_COLUMNS["reference"]) == {11}  # z output, d/dt
