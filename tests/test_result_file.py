@@ -234,8 +234,8 @@ def test_packed_files_read_back_bit_for_bit_as_the_compact_ones_and_pack_smaller
         assert z["state"].dtype == np.uint8 and z["state"].shape == (4, flown.state.size)
         assert z["exact_state"].shape == (8, flown.state[..., :4].size)
         assert meta["packed"]["state"] == {"dtype": "float32", "shape": list(flown.state.shape), "time_axis": 1,
-                                           "delta": True}
-        assert meta["packed"]["exact_state"]["delta"] is True and meta["exact_residual"] == []
+                                           "order": 3}
+        assert meta["packed"]["exact_state"]["order"] == 5 and meta["exact_residual"] == []
 
 
 def test_packing_is_exact_for_any_bits_and_the_plain_save_is_unchanged(flown, tmp_path):
@@ -274,6 +274,8 @@ def test_a_packed_file_whose_planes_or_entries_do_not_fit_is_refused(flown, tmp_
          r"meta_json packed\['state'\] must give dtype"),
         (_with_meta(arrays, packed={**meta["packed"], "state": {**meta["packed"]["state"], "time_axis": 7}}),
          r"meta_json packed\['state'\] must give"),
+        (_with_meta(arrays, packed={**meta["packed"], "state": {**meta["packed"]["state"], "order": 9}}),
+         r"meta_json packed\['state'\] must give .*order \(0..8\)"),
         (_with_meta(arrays, packed=[1]), "meta_json packed must be an object"),
     ]
     for edited, message in cases:

@@ -677,7 +677,7 @@ class SimResult:
             (4, 5) as output * 5 + derivative) kept bit for bit beside the float32 array, e.g.
             ``{"state": (0, 1, 2)}`` for the positions a figure is drawn from (format 3 too).
         packed : with ``float32`` or ``exact``, store each time series by byte planes, the
-            float32 ones differenced in time (format 4): 30-45 % fewer bytes for smooth signals,
+            differenced in time (format 4): about half the bytes of format 3 for smooth signals,
             every value read back as in format 3, but ``np.load`` alone sees the planes.
         """
         for flag, value in (("float32", float32), ("packed", packed)):

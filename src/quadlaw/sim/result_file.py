@@ -30,12 +30,12 @@ Format 4 is format 3 packed for the compressor (``SimResult.save(..., packed=Tru
 exact columns are stored as their values (no residuals) and their float32 copies as zeros;
 each float time series and exact column is stored as a ``uint8`` array of shape (itemsize,
 count), its bytes split into planes (the first byte of every number, then the second, ...)
-with the time axis innermost, each sample as the integer difference of its bit pattern to the
-previous sample's (wrapping, so exact for any bits, NaN and inf included).
-Smooth signals then give planes of nearly constant bytes, which deflate packs 30-45 % smaller
-than the numbers themselves (``benchmarks/result_files.py``). ``meta_json["packed"]`` holds,
-per packed array, its dtype, shape, time axis and whether it is differenced; reading undoes
-both steps bit for bit, then reads the file as format 3. ``np.load`` alone sees the planes.
+with the time axis innermost, its bit patterns as integers differenced along time ``order``
+times (3 for float32, 5 for float64; wrapping, so exact for any bits, NaN and inf included).
+Smooth signals then give planes of nearly constant bytes, which deflate packs to about half
+of format 3's bytes (``benchmarks/result_files.py``). ``meta_json["packed"]`` holds,
+per packed array, its dtype, shape, time axis and order; reading undoes both steps bit for
+bit, then reads the file as format 3. ``np.load`` alone sees the planes.
 """
 
 from __future__ import annotations
@@ -295,6 +295,11 @@ def read_result_file(path: str | os.PathLike, names: Sequence[str]) -> tuple[dic
 
 
 _UINT = {4: np.uint32, 8: np.uint64}
+# How many times each packed series is differenced in time, by item size: a smooth signal's
+# higher differences need fewer bits, and these orders pack the paper's 10 ms series smallest
+# (docs/architecture.md, "Measured costs behind the code's choices").
+_ORDER = {4: 3, 8: 5}
+MAX_ORDER = 8
 
 
 def _time_axis(name: str, ndim: int) -> int:
@@ -315,14 +320,13 @@ def pack(arrays: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
         if axis < 0:
             continue
         moved = np.ascontiguousarray(np.moveaxis(v, axis, -1))  # each channel's samples contiguous
-        bits = moved.view(_UINT[v.dtype.itemsize])
-        delta = True  # (kept per array in the meta: a reader also takes undifferenced planes)
-        if bits.shape[-1] > 1:
-            bits = bits.copy()
-            bits[..., 1:] -= moved.view(bits.dtype)[..., :-1]  # wraps: exact for any bit pattern
+        bits = moved.view(_UINT[v.dtype.itemsize]).copy()
+        order = _ORDER[v.dtype.itemsize]
+        for _ in range(order):  # wraps: exact for any bit pattern
+            bits[..., 1:] = np.diff(bits, axis=-1)
         planes = bits.reshape(-1).view(np.uint8).reshape(-1, v.dtype.itemsize).T
         arrays[name] = np.ascontiguousarray(planes)
-        info[name] = {"dtype": v.dtype.name, "shape": list(v.shape), "time_axis": axis, "delta": bool(delta)}
+        info[name] = {"dtype": v.dtype.name, "shape": list(v.shape), "time_axis": axis, "order": order}
     return info
 
 
@@ -336,10 +340,11 @@ def _unpack(path: str, meta: dict[str, Any], arrays: Arrays) -> None:
         ok = (isinstance(spec, dict) and spec.get("dtype") in ("float32", "float64")
               and isinstance(spec.get("shape"), list) and all(isinstance(n, int) and n >= 0 for n in spec["shape"])
               and isinstance(spec.get("time_axis"), int) and 0 <= spec["time_axis"] < len(spec["shape"])
-              and isinstance(spec.get("delta"), bool))
+              and isinstance(spec.get("order"), int) and not isinstance(spec["order"], bool)
+              and 0 <= spec["order"] <= MAX_ORDER)
         if not ok:
             raise _fail(path, f"meta_json packed[{name!r}] must give dtype (float32 or float64), shape, "
-                              f"time_axis and delta, got {spec!r:.80}")
+                              f"time_axis and order (0..{MAX_ORDER}), got {spec!r:.80}")
         dtype = np.dtype(spec["dtype"])
         shape = tuple(spec["shape"])
         count = int(np.prod(shape))
@@ -349,6 +354,6 @@ def _unpack(path: str, meta: dict[str, Any], arrays: Arrays) -> None:
         axis = spec["time_axis"]
         moved_shape = tuple(n for k, n in enumerate(shape) if k != axis) + (shape[axis],)
         bits = np.ascontiguousarray(v.T).view(_UINT[dtype.itemsize]).reshape(moved_shape)
-        if spec["delta"]:
+        for _ in range(spec["order"]):
             bits = np.cumsum(bits, axis=-1, dtype=bits.dtype)  # wraps as the differences did
         arrays[name] = np.moveaxis(bits.view(dtype), -1, axis)
