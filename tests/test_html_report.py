@@ -161,6 +161,12 @@ def test_page_in_a_headless_browser(page):
         drawn = driver.execute_script("return document.getElementById('sig-0').data.map(function(t){return [t.x, t.y];})")
         steps = [k for k, tr in enumerate(stored) if isinstance(tr["y"], dict) and "d" in tr["y"]]
         assert steps and len(drawn) == len(stored)
+        trails = read_figures(page.read_text())["fl-0"]["data"]
+        shown = driver.execute_script("return document.getElementById('flight').data.map(function(t){return t.x;})")
+        stepped = [k for k, tr in enumerate(trails) if isinstance(tr.get("x"), dict) and "d" in tr["x"]]
+        assert stepped  # the 3-D view's trails too
+        for k in stepped:
+            np.testing.assert_allclose(np.array(shown[k], dtype=float), trace_values(trails[k]["x"]), rtol=1e-12)
         for k in steps:  # the page's script adds the steps up as trace_values does
             np.testing.assert_allclose(np.array(drawn[k][1], dtype=float), trace_values(stored[k]["y"]), rtol=1e-12)
             if isinstance(stored[k].get("x"), dict) and "d" in stored[k]["x"]:

@@ -266,3 +266,24 @@ def test_the_exact_columns_of_data_are_those_the_figures_and_lyapunov_read():
     assert R.EXACT_COLUMNS == {"state": (0, 1, 2), "reference": (0, 5, 10)}
     assert set(R.LYAPUNOV_COLUMNS["state"]) - set(R.EXACT_COLUMNS["state"]) == {8}  # vz
     assert set(R.LYAPUNOV_COLUMNS["reference"]) - set(R.EXACT_COLUMNS["reference"]) == {11}  # z output, d/dt
+
+
+def test_a_3d_trail_is_within_its_stated_bound_of_the_full_path(paper):
+    """The 3-D view's trail, decoded from its integer steps: every logged position within
+    1.125 x TRAIL_TOLERANCE of the scene of the line drawn, in each coordinate."""
+    from quadlaw.report.flight import _extent
+    from quadlaw.report.html import QUANTUM, TRAIL_TOLERANCE, _flight_figure, trace_values
+
+    r = quadlaw.simulate(paper, "fl-pd", "circle", duration=3.0)
+    fig = _flight_figure([{"result": r, "vehicle": 0, "label": "pd", "color": "#000", "dash": "solid"}], 400, 10)
+    trail = next(tr for tr in fig["data"] if tr["name"] == "pd trail")
+    drawn = np.stack([trace_values(trail[k]) for k in "xyz"], axis=1)
+    p = r.state[0, :, 0:3]
+    extent = _extent(p, r.reference_of(0)[:, 0:3, 0])
+    tol = TRAIL_TOLERANCE * extent
+    idx = bounded_indices(r.t, p, tol)
+    assert drawn.shape == (idx.size, 3) and idx.size < r.t.size / 4
+    assert np.all(np.abs(drawn - p[idx]) <= QUANTUM / 2 * tol * (1 + 1e-9))
+    for c in range(3):
+        line = np.interp(r.t, r.t[idx], drawn[:, c])
+        assert np.max(np.abs(line - p[:, c])) <= (1 + QUANTUM / 2) * tol * (1 + 1e-9)

@@ -20,7 +20,8 @@ then rounded to a quarter of that bound (stored as integer steps, which gzip pac
 third of float32's bytes; its sample times as sample numbers), so the drawn line is within 1.125
 times the decimation's bound of every sample. Each trace's bound is in its hover text and its
 ``meta.tolerance``. The 3-D trails keep 1/1000 of the scene's extent in each coordinate (evenly strided if that
-needs more than ``max_points``). The full series are one click
+needs more than ``max_points``), rounded to integer steps of at most 1/4000 of it (so within
+1.125/1000). The full series are one click
 away: the page links the result files it was drawn from when it is told them (``links``). With
 many traces, fewer points each, so that the page stays small (``point_budget`` points in all,
 but never fewer than 400 per trace).
@@ -351,6 +352,12 @@ def _xyz(points: np.ndarray, f32: bool = False, digits: int = 3) -> dict[str, An
     return {k: _rounded(points[:, c], digits) for c, k in enumerate("xyz")}
 
 
+def _trail_xyz(points: np.ndarray, extent: float) -> dict[str, Any]:
+    """A 3-D trail's x, y, z as integer steps of at most ``QUANTUM * TRAIL_TOLERANCE`` of the
+    scene (the trail within 1.125 x ``TRAIL_TOLERANCE`` of the scene of every sample)."""
+    return {k: _quantized(points[:, c], TRAIL_TOLERANCE * extent)[0] for c, k in enumerate("xyz")}
+
+
 def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) -> dict[str, Any]:
     fl = [(f, flight_of(f["result"], f["vehicle"])) for f in flights]
     extent = _extent(*[g.position for _, g in fl], *[g.reference for _, g in fl if g.reference is not None])
@@ -367,11 +374,11 @@ def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) ->
 
     if ref is not None:
         idx = trail(ref.t, ref.reference)
-        data.append({**line3d, **_xyz(ref.reference[idx], True), "name": "reference",
+        data.append({**line3d, **_trail_xyz(ref.reference[idx], extent), "name": "reference",
                      "line": {"color": REFERENCE_COLOR, "width": 3, "dash": "dash"}})
     for f, g in fl:
         idx = trail(g.t, g.position)
-        data.append({**line3d, **_xyz(g.position[idx], True), "name": f"{f['label']} trail",
+        data.append({**line3d, **_trail_xyz(g.position[idx], extent), "name": f"{f['label']} trail",
                      "legendgroup": f["label"], "showlegend": False, "opacity": 0.45,
                      "line": {"color": f["color"], "width": 3}})
     t_end = max(float(g.t[-1]) for _, g in fl)
@@ -569,6 +576,7 @@ _JS = """
       if(wanted!==id)return;  // another group was picked meanwhile
       f.layout.template=T;
       R.moving=f.quadlaw.moving;
+      f.data.forEach(function(tr){tr.x=steps(tr.x);tr.y=steps(tr.y);tr.z=steps(tr.z);});  // the trails
       Plotly.purge(flight);
       return Plotly.newPlot(flight,{data:f.data,layout:f.layout,frames:f.frames,config:cfg});
     });
