@@ -626,7 +626,7 @@ def build_report(
         "",
         (
             "Files: `metrics.csv` (one row per experiment, controller and actuator model), `data/<experiment>/` "
-            "(the saved series each figure is drawn from), the figures as PNG and SVG."
+            "(the saved series each figure is drawn from), the figures as PNG and as gzipped SVG (`.svgz`)."
         ),
         "",
     ]

@@ -18,7 +18,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``paper`` to the subcommands ``sub``."""
     p = sub.add_parser("paper", help="reproduce the paper's figures 4-8 (minutes; --quick under a minute)",
                        description="Reproduce the paper's figures 4-8 from scratch: fly every experiment, run "
-                                   "the step-size sweep, and write metrics.csv, the figures (PNG, SVG), REPORT.md "
+                                   "the step-size sweep, and write metrics.csv, the figures (PNG, gzipped SVG), REPORT.md "
                                    "(claims, verdicts, numbers) and report.html (interactive) into --out, then "
                                    "print the run's time, peak memory and bytes written (the README states a "
                                    "measured full run). Needs the quadlaw_experiments package.")
