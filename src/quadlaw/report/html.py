@@ -57,7 +57,7 @@ from .tables import format_cell
 if TYPE_CHECKING:
     from ..sim.result import SimResult
 
-__all__ = ["ResultFiles", "load_results", "read_figures", "result_files", "write_html_report"]
+__all__ = ["ResultFiles", "load_results", "read_figures", "result_files", "trace_values", "write_html_report"]
 
 MAX_POINTS = 2000
 POINT_BUDGET = 800_000
