@@ -191,13 +191,13 @@ def _f32(a: np.ndarray) -> dict[str, str]:
 QUANTUM = 0.25  # of a signal trace's decimation bound: the step its drawn values are rounded to
 
 
-def _steps(k: np.ndarray, offset: float, scale: float) -> dict[str, Any]:
-    """Values ``offset + scale * k`` as the differences of the integers k (NaN as null), which
+def _steps(k: Sequence[int | None], offset: float, scale: float) -> dict[str, Any]:
+    """Values ``offset + scale * k`` as the differences of the integers k (None: a gap), which
     gzip packs to a third of float32's bytes; the page's script (and :func:`trace_values`)
     adds them up again."""
     out: list[int | None] = []
     last = 0
-    for v in k.tolist():
+    for v in k:
         if v is None:
             out.append(None)
         else:
@@ -230,9 +230,9 @@ def _quantized(y: np.ndarray, tol: float | None) -> tuple[dict[str, Any], float 
         return _f32(y), tol
     lo, hi = float(np.min(y[finite])), float(np.max(y[finite]))
     step = (hi - lo) / math.ceil((hi - lo) / (QUANTUM * tol)) if hi > lo else QUANTUM * tol  # hi on a step
-    k = np.where(finite, np.round((np.where(finite, y, lo) - lo) / step), np.nan)
-    ints = [None if not f else int(v) for v, f in zip(k.tolist(), finite.tolist())]
-    return _steps(np.array(ints, dtype=object), lo, step), tol * (1.0 + QUANTUM / 2.0)
+    k = np.round((np.where(finite, y, lo) - lo) / step).astype(np.int64)
+    ints = [int(v) if f else None for v, f in zip(k.tolist(), finite.tolist())]
+    return _steps(ints, lo, step), tol * (1.0 + QUANTUM / 2.0)
 
 
 def _time_axis(t: np.ndarray, idx: np.ndarray) -> dict[str, Any]:
@@ -245,7 +245,7 @@ def _time_axis(t: np.ndarray, idx: np.ndarray) -> dict[str, Any]:
             return {"x0": float(ts[0]), "dx": float(d[0])}
         dt = (float(t[-1]) - float(t[0])) / (t.size - 1)
         if dt > 0 and np.allclose(t, t[0] + dt * np.arange(t.size), rtol=0, atol=1e-9 * max(1.0, abs(float(t[-1])))):
-            return {"x": _steps(np.asarray(idx, dtype=np.int64).astype(object), float(t[0]), dt)}
+            return {"x": _steps([int(i) for i in idx], float(t[0]), dt)}
     return {"x": _f32(ts)}
 
 
