@@ -37,13 +37,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--full-precision", action="store_true",
                    help="store every time series in result.npz as float64 (by default the positions and "
                         "the reference positions are bit for bit, the other series float32, packed: about "
-                        "a third of the bytes; metrics, final states and times are exact either way)")
+                        "a fifth of the bytes; metrics, final states and times are exact either way)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     p.set_defaults(func=run, out_kind=OUT_EXCHANGED)
 
 
 # What result.npz keeps bit for bit by default: the positions and the reference's (state x, y,
-# z; reference outputs x, y, z, derivative 0), from which trajectory.png and the report are drawn.
+# z; reference outputs x, y, z, derivative 0), so trajectory.png's lines redrawn from the file
+# are those drawn from the flight.
 EXACT_COLUMNS = {"state": (0, 1, 2), "reference": (0, 5, 10)}
 
 
