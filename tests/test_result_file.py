@@ -282,3 +282,19 @@ def test_a_packed_file_whose_planes_or_entries_do_not_fit_is_refused(flown, tmp_
         np.savez(bad, **edited)
         with pytest.raises(ResultFileError, match="bad.npz: .*" + message):
             SimResult.load(bad)
+
+
+def test_an_empty_or_one_sample_result_saves_compact_and_packed(tmp_path):
+    """A Simulation's result before its first step (T = 0) and after one (T = 1): the compact and
+    packed forms reshape and difference nothing and read back as they were."""
+    sim = quadlaw.Simulation(quadlaw.preset("paper"), "fl-pd", "hover", duration=0.05, save_every=1)
+    for steps in (0, 1):
+        if steps:
+            sim.step(1)
+        r = sim.result()
+        assert r.state.shape[1] == steps
+        for packed in (False, True):
+            back = SimResult.load(r.save(tmp_path / f"{steps}{packed}.npz", float32=True, exact=EXACT, packed=packed))
+            assert back.state.shape == r.state.shape and back.reference.shape == r.reference.shape
+            assert np.array_equal(back.state[..., [0, 1, 2, 8]], r.state[..., [0, 1, 2, 8]])
+            assert np.array_equal(back.t, r.t)

@@ -209,7 +209,7 @@ def compact(arrays: Arrays, float32: bool, exact: dict[str, tuple[int, ...]],
         if name not in out or not cols:
             continue
         v = out[name]
-        flat = v.reshape(v.shape[: v.ndim - (2 if name == "reference" else 1)] + (-1,))
+        flat = v.reshape(_flat_shape(name, v.shape))
         cut = np.ascontiguousarray(flat[..., list(cols)], dtype=np.float64)
         kept[name] = [int(c) for c in cols]
         if name in low and for_packing:
@@ -238,6 +238,13 @@ def compact(arrays: Arrays, float32: bool, exact: dict[str, tuple[int, ...]],
     return out, {"float32": bool(float32), "exact": kept, "exact_residual": residual, "same_as": same, "t_rule": rule}
 
 
+def _flat_shape(name: str, shape: tuple[int, ...]) -> tuple[int, ...]:
+    """A series' shape with its trailing axes flattened into one (the reference's (4, 5) into 20),
+    the columns that ``exact`` indexes; written out, so an empty series (T = 0) reshapes too."""
+    k = len(shape) - (2 if name == "reference" else 1)
+    return (*shape[:k], int(np.prod(shape[k:])))
+
+
 def _even(start: float, step: float, n: int) -> np.ndarray:
     return start + np.arange(n) * step
 
@@ -257,7 +264,7 @@ def _expand(path: str, meta: dict[str, Any], arrays: Arrays) -> None:
         v, cut = arrays.get(name), arrays.pop(f"exact_{name}", None)
         if name not in SERIES or v is None or cut is None:
             raise _fail(path, f"meta_json exact names {name!r}, which the file does not hold with exact_{name}")
-        flat = v.reshape(v.shape[: v.ndim - (2 if name == "reference" else 1)] + (-1,))
+        flat = v.reshape(_flat_shape(name, v.shape))
         if (not isinstance(cols, list) or cut.shape != flat.shape[:-1] + (len(cols),)
                 or not all(isinstance(c, int) and 0 <= c < flat.shape[-1] for c in cols)):
             raise _fail(path, f"exact_{name} {cut.shape} does not match {name} {v.shape} and columns {cols!r:.60}")
