@@ -11,7 +11,11 @@ How: the compiled cascade step (fl-pd, pid, pid-ff: PD laws, the explicit limits
 the small-angle map, the angle clamp, the position integrals with their anti-windup, eq. (11)
 or J u_eta) and the plant written as CasADi expressions (:mod:`quadlaw.symbolic`), one control
 period as a function, the flight as its ``mapaccum``, and reverse-mode AD through it (one
-sweep for the weighted sum of the metrics asked). Every gradient comes with the compiled
+sweep for the weighted sum of the metrics asked). When only the controller's fields are asked
+(``wrt="fields"``, the tuner's case), the forward sensitivities along d(gains)/d(field) are
+carried through the same period function instead, compiled to C over 8 vehicles at once
+(:mod:`quadlaw.symbolic.lanes`): one pass for the value and the few directions, no tape.
+Every gradient comes with the compiled
 simulator's own flight of the same vehicles (``check=True``), and the result reports how far
 the two are apart (they are the same computation, to rounding).
 
@@ -61,6 +65,14 @@ METRICS = ("rmse", "iae", "max_error", "final_error", "peak_thrust", "rms_thrust
            "chattering_T", "chattering_tau")
 """The running metrics :func:`flight_gradient` differentiates (the simulator's names)."""
 
+WRT = ("fields", "gains", "initial_state", "plant", "nominal")
+"""What :func:`flight_gradient` differentiates with respect to (``wrt``)."""
+
+METHODS = ("forward", "reverse", "reverse-jit")
+"""The paths of :func:`flight_gradient`: ``forward`` sensitivities along the fields' directions
+in C over 8 vehicles (:mod:`quadlaw.symbolic.lanes`; a C compiler), CasADi's ``reverse`` sweep
+in its virtual machine, or compiled to C (``reverse-jit``)."""
+
 # The vehicle's physical parameters as the symbolic loop takes them (packed by _packed_of).
 PHYS_NAMES = ("mass", "g") + tuple(f"J{i}{j}" for i in range(3) for j in range(3)) + (
     "arm_length", "k_thrust", "k_moment", "frame", "rotor_speed_min", "rotor_speed_max",
@@ -83,8 +95,10 @@ class MetricGradient:
     (a symmetric change of J_ij = J_ji adds the (i, j) and (j, i) entries) of the plant, with the
     controller's vehicle moving with it when it is the plant (no ``nominal``); d_nominal_mass,
     d_nominal_inertia : the same for a fixed ``nominal`` (zero when the nominal is the plant:
-    already in d_mass); status : (N,) the simulator's status; final_state_gap :
-    max |x_symbolic(T) - x_simulator(T)| / max(1, |x_simulator(T)|).
+    already in d_mass); each of d_gains to d_nominal_inertia is None when ``wrt`` did not ask
+    for it; status : (N,) the simulator's status; final_state_gap :
+    max |x_symbolic(T) - x_simulator(T)| / max(1, |x_simulator(T)|); method : the path that ran
+    (:data:`METHODS`).
     """
 
     metrics: dict[str, np.ndarray]
@@ -92,14 +106,15 @@ class MetricGradient:
     weights: dict[str, float]
     objective: np.ndarray
     d_fields: dict[str, np.ndarray]
-    d_gains: np.ndarray
-    d_initial_state: np.ndarray
-    d_mass: np.ndarray
-    d_inertia: np.ndarray
-    d_nominal_mass: np.ndarray
-    d_nominal_inertia: np.ndarray
+    d_gains: np.ndarray | None
+    d_initial_state: np.ndarray | None
+    d_mass: np.ndarray | None
+    d_inertia: np.ndarray | None
+    d_nominal_mass: np.ndarray | None
+    d_nominal_inertia: np.ndarray | None
     status: tuple[str, ...]
     final_state_gap: float = math.nan
+    method: str = "reverse"
 
     @property
     def agreement(self) -> float:
@@ -278,6 +293,89 @@ def _loop_function(key: _Key, G: int) -> Any:
     return F
 
 
+_FORWARD: dict[tuple[_Key, int], Any] = {}
+N_ROWS = 7
+"""The forward loop's rows per sample: |e|^2, |e|, T^2, |T|, |tau|^2, |dT|, sum |dtau| (then
+each row's tangent along each direction, row-major by direction)."""
+
+
+def _forward_step(key: _Key, G: int, nd: int) -> Any:
+    """One control period and its tangents along ``nd`` directions of the gains vector:
+    ([xa, vec(dxa) (24, nd)], r, d, pk, pn, gains, vec(dgains) (G, nd)) -> ([xa', vec(dxa')],
+    [the N_ROWS rows, vec(their tangents) (N_ROWS, nd)]); an SX function (CasADi's jtimes)."""
+    import casadi as ca
+
+    period = _period_function(key, G)
+    xa, dxa = ca.SX.sym("xa", XA_SIZE), ca.SX.sym("dxa", XA_SIZE, nd)
+    r, d = ca.SX.sym("r", 20), ca.SX.sym("d", period.size1_in(2))
+    pk, pn = ca.SX.sym("p", 30), ca.SX.sym("pn", 30)
+    gv, dg = ca.SX.sym("gains", G), ca.SX.sym("dgains", G, nd)
+    xn, out = period(xa, r, d, pk, pn, gv)
+    rows = ca.vertcat(out[0], out[1], out[2] * out[2], out[3], out[4], out[5], out[6])
+    wrt, seed = ca.vertcat(xa, gv), ca.vertcat(dxa, dg)
+    dxn, drows = ca.jtimes(xn, wrt, seed), ca.jtimes(rows, wrt, seed)
+    return ca.Function("period_forward", [ca.vertcat(xa, ca.vec(dxa)), r, d, pk, pn, gv, ca.vec(dg)],
+                       [ca.vertcat(xn, ca.vec(dxn)), ca.vertcat(rows, ca.vec(drows))], {"cse": True})
+
+
+def _forward_loop(key: _Key, G: int, nd: int) -> Any:
+    """The flight's lane loop (symbolic.lanes) of :func:`_forward_step`, the peaks of |e|^2,
+    |T| and |tau|^2 with their tangents."""
+    from .symbolic import lanes
+
+    k = (dataclasses.replace(key, jit=False), nd)
+    if k not in _FORWARD:
+        tangents = [tuple(N_ROWS + N_ROWS * q + m for q in range(nd)) for m in range(N_ROWS)]
+        _FORWARD[k] = lanes.lane_loop(_forward_step(key, G, nd), (1, 2),
+                                      (lanes.Peak(0, tangents[0]), lanes.Peak(3, tangents[3]), lanes.Peak(4, tangents[4])))
+    return _FORWARD[k]
+
+
+def _forward_metrics(res: Any, r_end: np.ndarray, nd: int, S: int, dtc: float) -> tuple[np.ndarray, np.ndarray]:
+    """(metrics (N, M) in METRICS' order, their tangents (N, M, nd)) from the lane loop's sums,
+    first and last samples and peaks, closed by the final state (as :func:`_loop_function`)."""
+    T = S * dtc
+
+    def row(a: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+        return a[:, m], a[:, [N_ROWS + N_ROWS * q + m for q in range(nd)]]
+
+    def trapezoid(m: int, end: np.ndarray, d_end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        (s, ds), (f, df), (la, dla) = row(res.total, m), row(res.first, m), row(res.last, m)
+        return (dtc * (s - 0.5 * f - 0.5 * la) + 0.5 * (la + end) * dtc,
+                dtc * (ds - 0.5 * df - 0.5 * dla) + 0.5 * (dla + d_end) * dtc)
+
+    def root(v: np.ndarray, dv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """sqrt with the derivative 0 where v = 0 (the piece |e| = 0, as _norm)."""
+        out = np.sqrt(np.maximum(v, 0.0))
+        return out, np.where((v > 0)[:, None], dv / (2.0 * np.where(out > 0, out, 1.0))[:, None], 0.0)
+
+    x_end = res.state[:, :12]
+    dx_end = np.stack([res.state[:, XA_SIZE * (1 + q) : XA_SIZE * (1 + q) + 3] for q in range(nd)], axis=1)
+    gap = x_end[:, :3] - r_end
+    e2_end = np.sum(gap * gap, axis=1)
+    de2_end = 2.0 * np.einsum("nj,nqj->nq", gap, dx_end)
+    e_end, de_end = root(e2_end, de2_end)
+    values: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    tr, dtr = trapezoid(0, e2_end, de2_end)
+    values["rmse"] = root(tr / T, dtr / T)
+    values["iae"] = trapezoid(1, e_end, de_end)
+    peak_e2, peak_de2 = res.peaks[0][:, 0], res.peaks[0][:, 1:]
+    # fmax(peak, end) on the piece it is on (CasADi's fmax: each side half at a tie)
+    side = np.where(peak_e2 > e2_end, 1.0, np.where(peak_e2 < e2_end, 0.0, 0.5))[:, None]
+    values["max_error"] = root(np.fmax(peak_e2, e2_end), side * peak_de2 + (1.0 - side) * de2_end)
+    values["final_error"] = (e_end, de_end)
+    values["peak_thrust"] = (res.peaks[1][:, 0], res.peaks[1][:, 1:])
+    s2, ds2 = row(res.total, 2)
+    values["rms_thrust"] = root(s2 * dtc / T, ds2 * dtc / T)
+    values["peak_torque"] = root(res.peaks[2][:, 0], res.peaks[2][:, 1:])
+    s4, ds4 = row(res.total, 4)
+    values["rms_torque"] = root(s4 * dtc / T, ds4 * dtc / T)
+    for name, m in (("chattering_T", 5), ("chattering_tau", 6)):
+        (s, ds), (f, df) = row(res.total, m), row(res.first, m)
+        values[name] = ((s - f) / T, (ds - df) / T)
+    return (np.stack([values[m][0] for m in METRICS], axis=1), np.stack([values[m][1] for m in METRICS], axis=1))
+
+
 def _stage_disturbances(kinds: np.ndarray, offsets: np.ndarray, prm: np.ndarray, times: np.ndarray) -> np.ndarray:
     """(6, len(times)) channel accelerations of time-only terms at ``times`` (one vehicle's
     row ``prm``), as :func:`quadlaw.disturbances._kernel.disturbance_into` sums them."""
@@ -454,6 +552,8 @@ def flight_gradient(
     check: bool = True,
     jit: bool = False,
     threads: int | None = 1,
+    wrt: str | Sequence[str] = "all",
+    method: str = "auto",
 ) -> MetricGradient:
     """Running metrics of every vehicle of ``flight`` and the exact gradient of their weighted sum.
 
@@ -466,8 +566,12 @@ def flight_gradient(
     check : also fly the compiled simulator (``simulator``, ``status``, ``final_state_gap``);
     jit : compile the differentiated flight to C with the system's compiler (CasADi's
         ``shell`` compiler): a few seconds once per flight shape, then several times faster;
-    threads : the vehicles' flights in this many threads (CasADi's ``map``); None: as many as
-        the simulator's kernel uses (numba's thread count).
+    threads : the vehicles' flights in this many threads (CasADi's ``map``, or groups of 8 on
+        the forward path); None: as many as the simulator's kernel uses (numba's thread count);
+    wrt : "all" or names of :data:`WRT`: what to differentiate with respect to (what is not
+        asked is None in the result);
+    method : "auto" (``forward`` when only ``fields`` are asked and a C compiler is there, else
+        ``reverse``, compiled with ``jit``), "forward" or "reverse" (:data:`METHODS`).
     """
     from .sim.flight import Flight
     from .sim.simulate import simulate
@@ -480,6 +584,7 @@ def flight_gradient(
     if not isinstance(jit, bool):
         raise ParameterError(f"jit must be True or False, got {jit!r}")
     weights = _as_weights(objective)
+    asked = _as_wrt(wrt)
     plan = flight.plan
     _check_covered(plan)
     ctrl = plan.controller
@@ -488,6 +593,7 @@ def flight_gradient(
     for name in fields:
         if name not in known:
             raise ParameterError(f"fields: {name!r} is not a field of {ctrl.name}; fields: {', '.join(sorted(known))}")
+    path = _choose_method(method, asked, fields, jit)
     n, dt, E = plan.n, plan.dt, plan.ctrl_every
     Tc, S = plan.control_period, plan.n_samples
     plants = plan.plant_rows()
@@ -525,6 +631,87 @@ def flight_gradient(
         inputs.append((gains, x0[i], _phys(plants[i]), _phys(design), tables[id(ref)], d, weight_vec))
         calls.setdefault(_Key(shape, S, E, float(dt), disturbed, jit), []).append(i)
     threads = _threads(threads)
+    if path == "forward":
+        try:
+            values, d_fields, ends = _run_forward(calls, inputs, plans_rows=(plants, nominals), jacobians=jacobians,
+                                                  mask=mask, weight_vec=weight_vec, n=n, nd=len(fields), S=S, dtc=Tc,
+                                                  threads=threads)
+        except ParameterError:
+            if method == "forward":
+                raise
+            path = "reverse-jit" if jit else "reverse"  # an operation without a vector form: CasADi's sweep
+    if path != "forward":
+        rows = _run_reverse(calls, inputs, jacobians=jacobians, nominals=nominals, mask=mask, believes=believes,
+                            n=n, G=G, threads=threads)
+        values = np.stack([r[0] for r in rows])
+        d_fields = np.stack([r[5] for r in rows]) if fields else np.zeros((n, 0))
+        ends = np.stack([r[6] for r in rows])
+    metrics = {name: values[:, k] for k, name in enumerate(METRICS) if name in weights}
+    simulator: dict[str, np.ndarray] = {}
+    status: tuple[str, ...] = ()
+    gap = math.nan
+    if check:
+        res = simulate(dataclasses.replace(flight, save_every=0))
+        simulator = {name: np.asarray(res.metrics[name], dtype=float) for name in metrics}
+        status = tuple(str(s.value if hasattr(s, "value") else s) for s in res.status)
+        ok = np.asarray(res.success, dtype=bool)
+        if ok.any():
+            gap = float(np.max(np.abs(ends[ok] - res.final_state[ok]) / np.maximum(1.0, np.abs(res.final_state[ok]))))
+    others: dict[str, Any] = dict.fromkeys(("d_gains", "d_initial_state", "d_mass", "d_inertia", "d_nominal_mass",
+                                            "d_nominal_inertia"))
+    if path != "forward":
+        d_plant = np.stack([r[3] for r in rows])
+        d_nom = np.stack([r[4] for r in rows])
+        full = {
+            "gains": {"d_gains": np.stack([r[1] for r in rows])},
+            "initial_state": {"d_initial_state": np.stack([r[2] for r in rows])},
+            "plant": {"d_mass": d_plant[:, 0], "d_inertia": d_plant[:, 2:11].reshape(n, 3, 3)},
+            "nominal": {"d_nominal_mass": d_nom[:, 0], "d_nominal_inertia": d_nom[:, 2:11].reshape(n, 3, 3)},
+        }
+        for name in asked:
+            others.update(full.get(name, {}))
+    return MetricGradient(
+        metrics=metrics, simulator=simulator, weights=weights,
+        objective=values @ weight_vec,
+        d_fields={name: d_fields[:, k].copy() for k, name in enumerate(fields)},
+        status=status, final_state_gap=gap, method=path, **others,
+    )
+
+
+def _as_wrt(wrt: str | Sequence[str]) -> tuple[str, ...]:
+    names = (wrt,) if isinstance(wrt, str) else tuple(wrt)
+    if names == ("all",):
+        return WRT
+    bad = [w for w in names if w not in WRT]
+    if bad or not names:
+        raise ParameterError(f"wrt must be 'all' or names of {', '.join(WRT)}, got {wrt!r}")
+    return names
+
+
+def _choose_method(method: str, asked: Sequence[str], fields: Sequence[str], jit: bool) -> str:
+    """The path :func:`flight_gradient` takes (:data:`METHODS`)."""
+    from .symbolic.lanes import compiler
+
+    reverse = "reverse-jit" if jit else "reverse"
+    if method == "reverse":
+        return reverse
+    fields_only = set(asked) <= {"fields"} and len(fields) > 0
+    if method == "forward":
+        if not fields_only:
+            raise ParameterError(f"method: 'forward' differentiates controller fields only (wrt='fields', at least one "
+                                 f"field), got wrt={tuple(asked)!r} and fields={tuple(fields)!r}")
+        if compiler() is None:
+            raise ParameterError("method: 'forward' needs a C compiler (gcc or cc on the PATH, or $CC)")
+        return "forward"
+    if method != "auto":
+        raise ParameterError(f"method must be 'auto', 'forward' or 'reverse', got {method!r}")
+    return "forward" if fields_only and compiler() is not None else reverse
+
+
+def _run_reverse(calls: dict, inputs: list, *, jacobians: dict, nominals: Sequence[QuadParams], mask: np.ndarray,
+                 believes: bool, n: int, G: int, threads: int) -> list[tuple]:
+    """CasADi's reverse sweep per flight shape: per vehicle (metrics, d_gains, d_x0, d_plant,
+    d_nominal, d_fields, final state)."""
     outputs: list[Any] = [None] * n
     for key, idx in calls.items():  # one call of the batch's map per flight shape
         F = _loop_function(key, G)
@@ -546,30 +733,36 @@ def flight_gradient(
         if believes:
             d_plant, d_nom = d_plant + d_nom, np.zeros_like(d_nom)
         rows.append((m, d_g, grad[G : G + 12], d_plant, d_nom, d_fields, x_end))
-    values = np.stack([r[0] for r in rows])
-    metrics = {name: values[:, k] for k, name in enumerate(METRICS) if name in weights}
-    simulator: dict[str, np.ndarray] = {}
-    status: tuple[str, ...] = ()
-    gap = math.nan
-    if check:
-        res = simulate(dataclasses.replace(flight, save_every=0))
-        simulator = {name: np.asarray(res.metrics[name], dtype=float) for name in metrics}
-        status = tuple(str(s.value if hasattr(s, "value") else s) for s in res.status)
-        ends = np.stack([r[6] for r in rows])
-        ok = np.asarray(res.success, dtype=bool)
-        if ok.any():
-            gap = float(np.max(np.abs(ends[ok] - res.final_state[ok]) / np.maximum(1.0, np.abs(res.final_state[ok]))))
-    d_plant = np.stack([r[3] for r in rows])
-    d_nom = np.stack([r[4] for r in rows])
-    return MetricGradient(
-        metrics=metrics, simulator=simulator, weights=weights,
-        objective=values @ weight_vec,
-        d_fields={name: np.array([r[5][k] for r in rows]) for k, name in enumerate(fields)},
-        d_gains=np.stack([r[1] for r in rows]), d_initial_state=np.stack([r[2] for r in rows]),
-        d_mass=d_plant[:, 0], d_inertia=d_plant[:, 2:11].reshape(n, 3, 3),
-        d_nominal_mass=d_nom[:, 0], d_nominal_inertia=d_nom[:, 2:11].reshape(n, 3, 3),
-        status=status, final_state_gap=gap,
-    )
+    return rows
+
+
+def _run_forward(calls: dict, inputs: list, *, plans_rows: tuple, jacobians: dict, mask: np.ndarray,
+                 weight_vec: np.ndarray, n: int, nd: int, S: int, dtc: float,
+                 threads: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The forward lane loops per flight shape: (metrics (N, M), d(objective)/d(field) (N, nd),
+    final states (N, 12)). The directions are d(gains)/d(field) (structural entries zero), so
+    each tangent is a field's derivative."""
+    plants, nominals = plans_rows
+    values = np.empty((n, len(METRICS)))
+    d_fields = np.empty((n, nd))
+    ends = np.empty((n, 12))
+    G = mask.size
+    for key, idx in calls.items():
+        loop = _forward_loop(key, G, nd)
+        x0 = np.zeros((len(idx), XA_SIZE * (1 + nd)))
+        x0[:, :12] = [inputs[i][1] for i in idx]
+        seeds = [np.where(mask[:, None], 0.0, jacobians[id(nominals[i])][1].T).T.ravel() for i in idx]
+        fixed = [np.array([plants[i].packed for i in idx]), np.array([nominals[i].packed for i in idx]),
+                 np.array([inputs[i][0] for i in idx]), np.array(seeds)]
+        tables = {id(inputs[i][4]): np.ascontiguousarray(inputs[i][4].T[:S]) for i in idx}
+        res = loop.run(x0, fixed, [[tables[id(inputs[i][4])] for i in idx], [np.ascontiguousarray(inputs[i][5].T) for i in idx]],
+                       threads=threads)
+        r_end = np.array([inputs[i][4][[0, 5, 10], S] for i in idx])
+        m, dm = _forward_metrics(res, r_end, nd, S, dtc)
+        values[idx] = m
+        d_fields[idx] = np.einsum("nmq,m->nq", dm, weight_vec)
+        ends[idx] = res.state[:, :12]
+    return values, d_fields, ends
 
 
 def _threads(threads: int | None) -> int:
