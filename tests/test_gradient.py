@@ -122,7 +122,7 @@ def test_refuses_what_it_does_not_cover():
 
 # -- flight_gradient: the other cascades, a disturbance, the other running metrics ----------------
 from quadlaw.disturbances.random import BandLimitedRandomDelta
-from quadlaw.gradient import METRICS, flight_gradient
+from quadlaw.gradient import GAIN_FIELDS, METRICS, flight_gradient
 from quadlaw.sim.flight import Flight
 
 H = 1e-6  # relative step of the differences: below the distance to the flight's next switch
@@ -249,3 +249,64 @@ def test_a_batch_in_threads_is_the_batch_in_one_thread():
     assert alone.d_fields["omega_position"][0] == one.d_fields["omega_position"][2]
     with pytest.raises(quadlaw.ParameterError, match="threads must be an int >= 1 or None"):
         flight_gradient(fl, "iae", threads=0)
+
+
+# -- the forward lane loops (wrt="fields"): the reverse sweep's numbers, in groups of 8 ----------
+lanes = pytest.importorskip("quadlaw.symbolic.lanes")
+needs_cc = pytest.mark.skipif(lanes.compiler() is None, reason="no C compiler for the lane loops")
+
+
+@needs_cc
+def test_forward_lanes_are_the_reverse_sweep(pid_case):
+    """The fields' forward sensitivities in C over 8 lanes against CasADi's reverse sweep
+    (pid_case's g, every metric), and against central differences of the simulator."""
+    plant, nominal, ctrl, kw, g = pid_case
+    fl = Flight([plant], ctrl, **kw)
+    f = flight_gradient(fl, {m: 1.0 for m in METRICS}, PID_FIELDS, check=True, wrt="fields")
+    assert f.method == "forward" and g.method == "reverse"
+    assert f.d_gains is None and f.d_initial_state is None and f.d_mass is None
+    assert f.agreement <= 1e-12 and f.final_state_gap <= 1e-12
+    assert f.objective[0] == pytest.approx(g.objective[0], rel=1e-13)
+    for name in PID_FIELDS:
+        assert f.d_fields[name][0] == pytest.approx(g.d_fields[name][0], rel=1e-10, abs=1e-12), name
+    r = flight_gradient(fl, "rmse", PID_FIELDS, check=False, wrt="fields")
+    for name in ("omega_position", "integrator_ratio"):
+        v = _field(ctrl, nominal, name)
+        fd = _central(lambda a, n=name: _metric(plant, dataclasses.replace(ctrl, **{n: a}), kw, "rmse"), v, H * v)
+        assert r.d_fields[name][0] == pytest.approx(fd, rel=RTOL, abs=1e-9), name
+
+
+@needs_cc
+def test_forward_batch_of_more_than_eight_is_each_vehicle_alone():
+    """Eleven vehicles (a full group of 8 and a padded one, two threads): each vehicle's
+    numbers are the reverse sweep's of that vehicle, and threads change nothing."""
+    p = quadlaw.preset("paper")
+    vehicles = [dataclasses.replace(p, mass=0.42 + 0.01 * k) for k in range(11)]
+    kw = {"reference": Step(end=(1.0, 0.5, 0.0)), "duration": 0.4, "control_rate": 500.0, "save_every": 0,
+          "nominal": p}
+    fl = Flight(vehicles, "fl-pd", **kw)
+    one = flight_gradient(fl, ("rmse", "peak_torque"), GAIN_FIELDS, check=False, wrt="fields", threads=1)
+    two = flight_gradient(fl, ("rmse", "peak_torque"), GAIN_FIELDS, check=False, wrt="fields", threads=2)
+    rev = flight_gradient(fl, ("rmse", "peak_torque"), GAIN_FIELDS, check=False, method="reverse")
+    for name in GAIN_FIELDS:
+        np.testing.assert_array_equal(one.d_fields[name], two.d_fields[name])
+        np.testing.assert_allclose(one.d_fields[name], rev.d_fields[name], rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(one.objective, rev.objective, rtol=1e-13)
+    assert len(set(np.round(one.objective, 12))) == 11  # the lanes are eleven different flights
+
+
+def test_method_and_wrt_are_checked(monkeypatch):
+    fl = Flight(quadlaw.preset("paper"), "fl-pd", Step(end=(1.0, 0.0, 0.0)), duration=0.1, save_every=0)
+    with pytest.raises(quadlaw.ParameterError, match="wrt must be 'all' or names of fields"):
+        flight_gradient(fl, wrt="everything")
+    with pytest.raises(quadlaw.ParameterError, match="method must be 'auto', 'forward' or 'reverse'"):
+        flight_gradient(fl, method="adjoint")
+    with pytest.raises(quadlaw.ParameterError, match="'forward' differentiates controller fields only"):
+        flight_gradient(fl, method="forward")
+    g = flight_gradient(fl, "rmse", GAIN_FIELDS, check=False, wrt=("fields", "initial_state"))
+    assert g.method == "reverse" and g.d_initial_state is not None and g.d_gains is None
+    monkeypatch.setattr(lanes, "compiler", lambda: None)  # a machine without a C compiler
+    g = flight_gradient(fl, "rmse", GAIN_FIELDS, check=False, wrt="fields")
+    assert g.method == "reverse" and g.d_fields["damping"].shape == (1,)
+    with pytest.raises(quadlaw.ParameterError, match="'forward' needs a C compiler"):
+        flight_gradient(fl, "rmse", GAIN_FIELDS, wrt="fields", method="forward")

@@ -140,8 +140,8 @@ def cost_gradient(study: Any, draws: Any, weights: dict, names: list[str], jit: 
     """d(cost)/d(field) for ``names``: the mean over the surviving ``draws`` of the gradient of
     each flight's weighted metrics (``weights``: the cost's, its ``diverged`` term and counts
     left out: piecewise constant). ``study``: the variant whose only controller is the point
-    evaluated; ``jit``: compile the differentiated flight to C (default: when a C compiler is
-    on the PATH)."""
+    evaluated; ``jit``: compile CasADi's reverse sweep to C where the forward lane loops do not
+    run (default: when a C compiler is on the PATH)."""
     import shutil
 
     from ..gradient import flight_gradient
@@ -157,7 +157,8 @@ def cost_gradient(study: Any, draws: Any, weights: dict, names: list[str], jit: 
         jit = shutil.which("gcc") is not None or shutil.which("cc") is not None
     for chunk in plan_chunks(study, [(None, ())], ok, set()):
         flight = build_flight(study, chunk.controller, chunk.draws, chunk.values, save_every=0)
-        g = flight_gradient(flight, objective, names, check=False, jit=jit, threads=None)  # the simulator's threads
+        # the fields only: the forward lane loops when a C compiler is there (quadlaw.gradient.METHODS)
+        g = flight_gradient(flight, objective, names, check=False, jit=jit, threads=None, wrt="fields")
         for n in names:
             total[n] += float(np.sum(g.d_fields[n]))
     return {n: v / ok.size for n, v in total.items()}
