@@ -5,11 +5,15 @@
 For each controller, a 10 s flight of the 1 m step at dt = 1 ms (10 000 steps, control at 1 kHz),
 N vehicles in one batch; alternating in one process, medians of ``--runs``:
 
-* ``flight``: the compiled simulator's batch (``--threads`` threads), per vehicle;
+* ``flight (vector kernel)``: the compiled simulator's batch as ``simulate`` flies it (the
+  struct-of-arrays kernel for these flights), per vehicle: the baseline of the ratios;
+* ``flight (scalar kernel)``: the same batch on the scalar kernel (``vector.ENABLED`` off);
 * ``symbolic flight``: one vehicle's flight through the CasADi loop (C JIT), no derivative;
-* ``gradient call``: one vehicle's differentiated loop (value and reverse sweep);
-* ``flight_gradient``: the whole batched call (setup, spec derivatives, tables, the batch's
-  map in ``--threads`` threads), per vehicle.
+* ``reverse call``: one vehicle's differentiated loop (value and reverse sweep, C JIT);
+* ``flight_gradient reverse``: the whole batched call, every derivative (``method="reverse"``,
+  ``jit=True``), per vehicle;
+* ``flight_gradient forward``: the whole batched call for the design fields only
+  (``wrt="fields"``: the forward lane loops, symbolic/lanes.py), per vehicle.
 
 ``--threads 1`` compares one core with one core. The machine is shared: say so beside the
 numbers, and read the ratios (same process, alternating).
@@ -57,37 +61,52 @@ def bench(name: str, n: int, runs: int, threads: int) -> None:
     gains = ctrl.spec(p, 1e-3)
     key = G._Key(SC.cascade_shape(gains), 10000, 1, 1e-3, False, True)
     t0 = time.perf_counter()
-    G.flight_gradient(fl, check=False, jit=True, threads=threads)
+    G.flight_gradient(fl, check=False, jit=True, threads=threads, method="reverse")
     build = time.perf_counter() - t0
     F = G._loop_function(key, C.GAINS.size)
     E = _eval_only(key)
     table = np.ascontiguousarray(ref.evaluate(np.arange(10001) * 1e-3).reshape(-1, 20).T)
     args = (gains, ref.initial_state(), G._phys(p), G._phys(p), table, np.zeros((1, 10000)))
     w = np.array([1.0 if m == "rmse" else 0.0 for m in G.METRICS])
-    quadlaw.simulate(fl)
-    t: dict[str, list[float]] = {"flight": [], "symbolic flight": [], "gradient call": [], "flight_gradient": []}
+    from quadlaw.sim.vector import kernel as VK
+
+    def flight(vector: bool) -> None:
+        VK.ENABLED = vector
+        try:
+            quadlaw.simulate(fl)
+        finally:
+            VK.ENABLED = True
+
+    flight(True)
+    flight(False)
+    G.flight_gradient(fl, check=False, threads=threads, wrt="fields")  # compile the lane loop
+    t: dict[str, list[float]] = {k: [] for k in ("flight (vector kernel)", "flight (scalar kernel)", "symbolic flight",
+                                                 "reverse call", "flight_gradient reverse", "flight_gradient forward")}
     for _ in range(runs):
-        t0 = time.perf_counter()
-        quadlaw.simulate(fl)
-        t["flight"].append((time.perf_counter() - t0) / n)
-        t0 = time.perf_counter()
-        E(*args)
-        t["symbolic flight"].append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        F(*args, w)
-        t["gradient call"].append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        G.flight_gradient(fl, check=False, jit=True, threads=threads)
-        t["flight_gradient"].append((time.perf_counter() - t0) / n)
-    base = float(np.median(t["flight"]))
+        for k, call, per in (
+            ("flight (vector kernel)", lambda: flight(True), n),
+            ("flight (scalar kernel)", lambda: flight(False), n),
+            ("symbolic flight", lambda: E(*args), 1),
+            ("reverse call", lambda: F(*args, w), 1),
+            ("flight_gradient reverse", lambda: G.flight_gradient(fl, check=False, jit=True, threads=threads,
+                                                                  method="reverse"), n),
+            ("flight_gradient forward", lambda: G.flight_gradient(fl, check=False, threads=threads, wrt="fields"), n),
+        ):
+            t0 = time.perf_counter()
+            call()
+            t[k].append((time.perf_counter() - t0) / per)
+    base = float(np.median(t["flight (vector kernel)"]))
+    scalar = float(np.median(t["flight (scalar kernel)"]))
     period = G._period_function(key, C.GAINS.size)
-    print(f"\n{name} ({SC.cascade_shape(gains).mode} derivatives), {n} vehicles, {threads} thread(s), 10 s at 1 kHz; medians of {runs} "
-          f"alternating runs; first call (build and C compile) {build:.1f} s; period: {period.n_instructions()} "
-          f"instructions, its reverse {period.reverse(1).n_instructions()}")
-    print("| what | per vehicle (ms) | / flight |")
-    print("|---|---|---|")
+    forward = G._forward_step(key, C.GAINS.size, len(G.GAIN_FIELDS))
+    print(f"\n{name} ({SC.cascade_shape(gains).mode} derivatives), {n} vehicles, {threads} thread(s), 10 s at 1 kHz; medians of "
+          f"{runs} alternating runs; first reverse call (build and C compile) {build:.1f} s; period: "
+          f"{period.n_instructions()} instructions, its reverse {period.reverse(1).n_instructions()}, forward with "
+          f"{len(G.GAIN_FIELDS)} directions {forward.n_instructions()}")
+    print("| what | per vehicle (ms) | / flight (vector kernel) | / flight (scalar kernel) |")
+    print("|---|---|---|---|")
     for k, v in t.items():
-        print(f"| {k} | {1e3 * np.median(v):.1f} | {np.median(v) / base:.1f}x |")
+        print(f"| {k} | {1e3 * np.median(v):.2f} | {np.median(v) / base:.1f}x | {np.median(v) / scalar:.1f}x |")
 
 
 def main() -> None:
