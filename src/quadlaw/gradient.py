@@ -754,7 +754,10 @@ def _run_forward(calls: dict, inputs: list, *, plans_rows: tuple, jacobians: dic
         seeds = [np.where(mask[:, None], 0.0, jacobians[id(nominals[i])][1].T).T.ravel() for i in idx]
         fixed = [np.array([plants[i].packed for i in idx]), np.array([nominals[i].packed for i in idx]),
                  np.array([inputs[i][0] for i in idx]), np.array(seeds)]
-        tables = {id(inputs[i][4]): np.ascontiguousarray(inputs[i][4].T[:S]) for i in idx}
+        tables: dict[int, np.ndarray] = {}  # one row-major copy per distinct reference table
+        for i in idx:
+            if id(inputs[i][4]) not in tables:
+                tables[id(inputs[i][4])] = np.ascontiguousarray(inputs[i][4].T[:S])
         res = loop.run(x0, fixed, [[tables[id(inputs[i][4])] for i in idx], [np.ascontiguousarray(inputs[i][5].T) for i in idx]],
                        threads=threads)
         r_end = np.array([inputs[i][4][[0, 5, 10], S] for i in idx])
