@@ -234,7 +234,7 @@ def compiler() -> str | None:
     return None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _compiler_id(cc: str) -> str:
     out = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False)
     return out.stdout.splitlines()[0] if out.stdout else cc
@@ -244,7 +244,8 @@ def _compiler_id(cc: str) -> str:
 def _cpu_id() -> str:
     """The CPU's model and feature flags (``-march=native`` compiles for them)."""
     try:
-        text = open("/proc/cpuinfo", encoding="utf-8", errors="replace").read()
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            text = fh.read()
     except OSError:
         return platform.processor() or platform.machine()
     keep = [ln for ln in text.splitlines() if ln.startswith(("model name", "flags"))][:2]
