@@ -16,11 +16,12 @@ pytestmark = pytest.mark.skipif(lanes.compiler() is None, reason="no C compiler 
 
 def _step() -> ca.Function:
     """A step with every form the emitter writes: arithmetic, comparisons and logic, if_else
-    (a NaN in the branch not taken), CasADi's sign (0 stays 0) and the lane-wise library calls."""
+    (a NaN in the branch not taken), CasADi's sign (0 stays 0), the lane-wise library calls and
+    a sin and cos of one argument (one sincos)."""
     x, a, b = ca.SX.sym("x", 3), ca.SX.sym("a", 2), ca.SX.sym("b", 2)
     guarded = ca.if_else(x[2] > 0, ca.sqrt(ca.if_else(x[2] > 0, x[2], -1.0)), -x[2] / 3.0)
     logic = ca.logic_and(x[0] < a[0], ca.logic_not(x[1] >= 0.2)) + ca.logic_or(x[0] == a[1], x[1] != b[0])
-    lib = (ca.sin(x[0]) * ca.cos(a[0]) + ca.atan2(x[1], a[1] + 2.5) + ca.asin(ca.tanh(x[2])) + ca.exp(-ca.fabs(x[0]))
+    lib = (ca.sin(x[0]) * ca.cos(a[0]) + ca.cos(x[1]) - ca.sin(x[1]) * x[2] + ca.atan2(x[1], a[1] + 2.5) + ca.asin(ca.tanh(x[2])) + ca.exp(-ca.fabs(x[0]))
            + ca.fmin(x[0], b[1]) - ca.fmax(x[1], b[0]) + ca.floor(3 * x[2]) + ca.ceil(x[0]) + ca.sign(ca.floor(x[1]))
            + ca.log(1 + x[0] ** 2) + x[1] ** 3 + ca.power(1.5 + ca.fabs(x[2]), a[0]) + 1 / (2 + x[0] ** 2))
     xn = ca.vertcat(x[0] + 1e-2 * lib, 0.99 * x[1] + 1e-2 * guarded * b[0], x[2] - 1e-2 * (logic + a[1]))
@@ -30,6 +31,7 @@ def _step() -> ca.Function:
 
 def test_the_lane_loop_is_casadis_evaluation_bit_for_bit():
     f = _step()
+    assert "SINCOS(" in lanes.step_source(f)  # sin and cos of x[1] in one call
     loop = lanes.lane_loop(f, (1,), (lanes.Peak(0, (1, 3)), lanes.Peak(2)))
     rng = np.random.default_rng(3)
     n, S = 11, 40  # a full group and a padded one

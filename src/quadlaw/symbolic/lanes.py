@@ -55,6 +55,7 @@ _LANEWISE2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.
               ca.OP_FMAX: "fmax", ca.OP_FMOD: "fmod", ca.OP_COPYSIGN: "copysign", ca.OP_HYPOT: "hypot"}
 
 _PRELUDE = """\
+#define _GNU_SOURCE
 #include <math.h>
 #include <string.h>
 typedef double v8d __attribute__((vector_size(64)));
@@ -73,6 +74,9 @@ static const v8l ABSM = {0x7FFFFFFFFFFFFFFFLL, 0x7FFFFFFFFFFFFFFFLL, 0x7FFFFFFFF
 /* CasADi's sign: -1, 1, or x itself (0, -0, NaN) */
 static inline double qsign(double x) { return x < 0 ? -1.0 : (x > 0 ? 1.0 : x); }
 #define LANE1(r, fn, a) do { v8d t_ = (a); for (int j_ = 0; j_ < 8; ++j_) t_[j_] = fn(t_[j_]); (r) = t_; } while (0)
+/* sin and cos of one argument in one call (glibc's sincos: the same results as sin and cos) */
+#define SINCOS(s, c, a) do { v8d t_ = (a); double s_[8], c_[8]; for (int j_ = 0; j_ < 8; ++j_) sincos(t_[j_], s_ + j_, c_ + j_); \\
+  memcpy(&(s), s_, sizeof s_); memcpy(&(c), c_, sizeof c_); } while (0)
 #define LANE2(r, fn, a, b) do { v8d t_ = (a), u_ = (b); for (int j_ = 0; j_ < 8; ++j_) t_[j_] = fn(t_[j_], u_[j_]); (r) = t_; } while (0)
 """
 
@@ -93,9 +97,19 @@ def step_source(f: ca.Function, name: str = "step") -> str:
         raise ParameterError(f"f must be an SX function, got {f.class_name()}")
     lines = []
     top = -1
+    partner = _sincos_pairs(f)
     for k in range(f.n_instructions()):
         op, i_in, i_out = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
         w = [f"w{i}" for i in i_in]
+        if k in partner:
+            j = partner[k]
+            if j > k:  # the first of the pair: both values now, the second's kept in p<k>
+                s_, c_ = (f"w{i_out[0]}", f"p{k}") if op == ca.OP_SIN else (f"p{k}", f"w{i_out[0]}")
+                lines.append(f"v8d p{k}; SINCOS({s_}, {c_}, {w[0]});")
+            else:
+                lines.append(f"w{i_out[0]} = p{j};")
+            top = max(top, i_out[0])
+            continue
         if op == ca.OP_INPUT:
             lines.append(f"w{i_out[0]} = LD(arg[{i_in[0]}] + {8 * i_in[1]});")
             top = max(top, i_out[0])
@@ -131,6 +145,29 @@ def step_source(f: ca.Function, name: str = "step") -> str:
     decl = f"v8d {', '.join(f'w{i}' for i in range(top + 1))};" if top >= 0 else ""
     body = "\n  ".join([decl, *lines])
     return f"static void {name}(const double *const *arg, double *const *res) {{\n  {body}\n}}\n"
+
+
+def _sincos_pairs(f: ca.Function) -> dict[int, int]:
+    """{k: j, j: k} for each sin at k and cos at j (or cos, then sin) of the same work variable,
+    unchanged between them: computed together by one sincos."""
+    pairs: dict[int, int] = {}
+    n = f.n_instructions()
+    other = {ca.OP_SIN: ca.OP_COS, ca.OP_COS: ca.OP_SIN}
+    for k in range(n):
+        op = f.instruction_id(k)
+        if op not in other or k in pairs:
+            continue
+        a = f.instruction_input(k)[0]
+        if f.instruction_output(k)[0] == a:
+            continue
+        for j in range(k + 1, n):
+            op_j = f.instruction_id(j)
+            if op_j == other[op] and f.instruction_input(j)[0] == a and j not in pairs:
+                pairs[k], pairs[j] = j, k
+                break
+            if op_j != ca.OP_OUTPUT and f.instruction_output(j)[0] == a:
+                break
+    return pairs
 
 
 @dataclasses.dataclass(frozen=True)
