@@ -31,7 +31,8 @@ What is differentiated, and how:
   on: the derivative of a clipped quantity is zero where it is clipped, and a switch (limit on
   or off, integrating or holding) is held where the flight put it. A metric that only counts
   samples (``time_limited``, ``n_limited``) is piecewise constant and is not offered;
-* ``max_error`` and the peaks are differentiated at the sample that attains them, the
+* ``max_error`` and the peaks are differentiated at the sample that attains them (at an exact
+  tie: the first such sample on the forward path, a share of each on the reverse one), the
   chattering (total variation) on the signs the flight's increments have;
 * covered: ideal actuators, the Euler plant, disturbances that depend on time only
   (``constant``, ``step``, ``sinusoid``, the band-limited ``random``; evaluated as the kernel
@@ -359,7 +360,7 @@ def _forward_metrics(res: Any, r_end: np.ndarray, nd: int, S: int, dtc: float) -
     tr, dtr = trapezoid(0, e2_end, de2_end)
     values["rmse"] = root(tr / T, dtr / T)
     values["iae"] = trapezoid(1, e_end, de_end)
-    peak_e2, peak_de2 = res.peaks[0][:, 0], res.peaks[0][:, 1:]
+    peak_e2, peak_de2 = res.peaks[0][:, 0], res.peaks[0][:, 1:]  # at the first sample that attains it
     # fmax(peak, end) on the piece it is on (CasADi's fmax: each side half at a tie)
     side = np.where(peak_e2 > e2_end, 1.0, np.where(peak_e2 < e2_end, 0.0, 0.5))[:, None]
     values["max_error"] = root(np.fmax(peak_e2, e2_end), side * peak_de2 + (1.0 - side) * de2_end)
