@@ -310,3 +310,29 @@ def test_method_and_wrt_are_checked(monkeypatch):
     assert g.method == "reverse" and g.d_fields["damping"].shape == (1,)
     with pytest.raises(quadlaw.ParameterError, match="'forward' needs a C compiler"):
         flight_gradient(fl, "rmse", GAIN_FIELDS, wrt="fields", method="forward")
+
+
+def test_a_draws_disturbance_is_kept_for_the_next_call(monkeypatch):
+    """The stage disturbances of a vehicle's terms are computed once per terms and clock (a
+    tuner differentiates the same draws at every evaluation): the kept samples are the computed
+    ones, and the least recently used go beyond the byte budget."""
+    from quadlaw import gradient as G
+
+    rng = np.random.default_rng(2)
+    dist = BandLimitedRandomDelta(channel="y", amplitude=1.0)
+    flight = Flight([quadlaw.preset("paper")] * 2, "pid", Step(end=(1.0, 0.0, 0.0)), dist, duration=0.2, seed=4)
+    _, (kinds, offsets, prm) = G._start(flight)
+    times = np.sort(rng.uniform(0.0, 0.2, 301))
+    monkeypatch.setattr(G, "_DISTURBANCES", type(G._DISTURBANCES)())
+    first = G._disturbance_samples(kinds, offsets, prm[0], times, (100, 1, 1e-3))
+    np.testing.assert_array_equal(first, G._stage_disturbances(kinds, offsets, prm[0], times))
+    assert np.count_nonzero(np.any(first != 0, axis=1)) == 1 and len(G._DISTURBANCES) == 1
+    again = G._disturbance_samples(kinds, offsets, prm[0], times, (100, 1, 1e-3))
+    np.testing.assert_array_equal(again, first)
+    assert len(G._DISTURBANCES) == 1
+    G._disturbance_samples(kinds, offsets, prm[1], times, (100, 1, 1e-3))  # another draw
+    G._disturbance_samples(kinds, offsets, prm[0], times, (100, 2, 1e-3))  # another clock
+    assert len(G._DISTURBANCES) == 3
+    monkeypatch.setattr(G, "DISTURBANCE_CACHE_BYTES", 2 * times.size * 8)
+    G._disturbance_samples(kinds, offsets, prm[1], times, (100, 3, 1e-3))
+    assert len(G._DISTURBANCES) == 2

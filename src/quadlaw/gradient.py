@@ -42,7 +42,9 @@ What is differentiated, and how:
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import hashlib
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -377,6 +379,35 @@ def _forward_metrics(res: Any, r_end: np.ndarray, nd: int, S: int, dtc: float) -
     return (np.stack([values[m][0] for m in METRICS], axis=1), np.stack([values[m][1] for m in METRICS], axis=1))
 
 
+DISTURBANCE_CACHE_BYTES = 128 * 2**20
+"""The most bytes :func:`_disturbance_samples` keeps (a choice of this module: the shipped tune
+study's 200 draws of 8 s at 1 kHz take 38 MB). A tuner differentiates the same draws at every
+evaluation, and a draw's disturbance does not depend on the gains."""
+_DISTURBANCES: collections.OrderedDict[bytes, tuple[tuple[int, ...], np.ndarray]] = collections.OrderedDict()
+
+
+def _disturbance_samples(kinds: np.ndarray, offsets: np.ndarray, prm: np.ndarray, times: np.ndarray,
+                         clock: tuple[int, int, float]) -> np.ndarray:
+    """:func:`_stage_disturbances`, kept for the next call with the same terms, parameters and
+    clock (S, ctrl_every, dt): the channels that are not zero, least recently used dropped
+    beyond :data:`DISTURBANCE_CACHE_BYTES`."""
+    key = hashlib.sha256(b"".join([np.asarray(kinds, np.int64).tobytes(), np.asarray(offsets, np.int64).tobytes(),
+                                   np.asarray(prm, float).tobytes(), repr(clock).encode()])).digest()
+    hit = _DISTURBANCES.get(key)
+    if hit is not None:
+        _DISTURBANCES.move_to_end(key)
+        out = np.zeros((6, times.size))
+        out[list(hit[0])] = hit[1]
+        return out
+    out = _stage_disturbances(kinds, offsets, prm, times)
+    channels = tuple(int(c) for c in np.flatnonzero(np.any(out != 0.0, axis=1)))
+    _DISTURBANCES[key] = (channels, out[list(channels)].copy())
+    total = sum(v[1].nbytes for v in _DISTURBANCES.values())
+    while total > DISTURBANCE_CACHE_BYTES and len(_DISTURBANCES) > 1:
+        total -= _DISTURBANCES.popitem(last=False)[1][1].nbytes
+    return out
+
+
 def _stage_disturbances(kinds: np.ndarray, offsets: np.ndarray, prm: np.ndarray, times: np.ndarray) -> np.ndarray:
     """(6, len(times)) channel accelerations of time-only terms at ``times`` (one vehicle's
     row ``prm``), as :func:`quadlaw.disturbances._kernel.disturbance_into` sums them."""
@@ -626,7 +657,7 @@ def flight_gradient(
             tables[id(ref)] = np.ascontiguousarray(ref.evaluate(tc).reshape(-1, 20).T)
         if disturbed:
             prm = dist[2][i if dist[2].shape[0] > 1 else 0]
-            d = _stage_disturbances(dist[0], dist[1], prm, stage_t).T.reshape(S, -1).T
+            d = _disturbance_samples(dist[0], dist[1], prm, stage_t, (S, E, float(dt))).T.reshape(S, -1).T
         else:
             d = np.zeros((1, S))
         inputs.append((gains, x0[i], _phys(plants[i]), _phys(design), tables[id(ref)], d, weight_vec))
