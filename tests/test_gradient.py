@@ -336,3 +336,24 @@ def test_a_draws_disturbance_is_kept_for_the_next_call(monkeypatch):
     monkeypatch.setattr(G, "DISTURBANCE_CACHE_BYTES", 2 * times.size * 8)
     G._disturbance_samples(kinds, offsets, prm[1], times, (100, 3, 1e-3))
     assert len(G._DISTURBANCES) == 2
+
+
+@needs_cc
+def test_a_compiler_failure_falls_back_to_the_reverse_sweep(monkeypatch, capsys):
+    """A C compiler that fails (here: flags it refuses) is reported in one warning line and the
+    reverse sweep answers, with the same numbers; method="forward" raises instead."""
+    from quadlaw import gradient as G
+
+    fl = Flight(quadlaw.preset("paper"), "fl-pd", Step(end=(1.0, 0.0, 0.0)), duration=0.1, save_every=0)
+    ref = flight_gradient(fl, "rmse", GAIN_FIELDS, check=False, method="reverse")
+    monkeypatch.setattr(G, "_FORWARD", {})
+    monkeypatch.setattr(G, "_WARNED", set())
+    monkeypatch.setattr(lanes, "_LOADED", {})
+    monkeypatch.setattr(lanes, "FLAGS", (*lanes.FLAGS, "--no-such-flag"))
+    g = flight_gradient(fl, "rmse", GAIN_FIELDS, check=False, wrt="fields")
+    assert g.method == "reverse" and "forward lane loop is unavailable" in capsys.readouterr().err
+    assert g.d_fields["damping"][0] == pytest.approx(ref.d_fields["damping"][0], rel=1e-12)
+    g = flight_gradient(fl, "rmse", GAIN_FIELDS, check=False, wrt="fields")  # not compiled again, not warned again
+    assert g.method == "reverse" and capsys.readouterr().err == ""
+    with pytest.raises(RuntimeError, match="the C compiler failed on the lane loop"):
+        flight_gradient(fl, "rmse", GAIN_FIELDS, check=False, wrt="fields", method="forward")

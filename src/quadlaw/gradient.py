@@ -46,6 +46,7 @@ import collections
 import dataclasses
 import hashlib
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -296,7 +297,8 @@ def _loop_function(key: _Key, G: int) -> Any:
     return F
 
 
-_FORWARD: dict[tuple[_Key, int], Any] = {}
+_FORWARD: dict[tuple[_Key, int], Any] = {}  # the lane loop, or why it could not be built
+_WARNED: set[str] = set()
 N_ROWS = 7
 """The forward loop's rows per sample: |e|^2, |e|, T^2, |T|, |tau|^2, |dT|, sum |dtau| (then
 each row's tangent along each direction, row-major by direction)."""
@@ -329,8 +331,13 @@ def _forward_loop(key: _Key, G: int, nd: int) -> Any:
     k = (dataclasses.replace(key, jit=False), nd)
     if k not in _FORWARD:
         tangents = [tuple(N_ROWS + N_ROWS * q + m for q in range(nd)) for m in range(N_ROWS)]
-        _FORWARD[k] = lanes.lane_loop(_forward_step(key, G, nd), (1, 2),
-                                      (lanes.Peak(0, tangents[0]), lanes.Peak(3, tangents[3]), lanes.Peak(4, tangents[4])))
+        try:
+            _FORWARD[k] = lanes.lane_loop(_forward_step(key, G, nd), (1, 2), (
+                lanes.Peak(0, tangents[0]), lanes.Peak(3, tangents[3]), lanes.Peak(4, tangents[4])))
+        except (ParameterError, RuntimeError, OSError) as exc:
+            _FORWARD[k] = exc  # not tried again in this process
+    if isinstance(_FORWARD[k], Exception):
+        raise _FORWARD[k]
     return _FORWARD[k]
 
 
@@ -668,10 +675,15 @@ def flight_gradient(
             values, d_fields, ends = _run_forward(calls, inputs, plans_rows=(plants, nominals), jacobians=jacobians,
                                                   mask=mask, weight_vec=weight_vec, n=n, nd=len(fields), S=S, dtc=Tc,
                                                   threads=threads)
-        except ParameterError:
+        except (ParameterError, RuntimeError, OSError) as exc:  # no vector form of an operation, a compiler failure
             if method == "forward":
                 raise
-            path = "reverse-jit" if jit else "reverse"  # an operation without a vector form: CasADi's sweep
+            why = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+            if why not in _WARNED:
+                _WARNED.add(why)
+                print(f"quadlaw: warning: the gradient's forward lane loop is unavailable ({why}); "
+                      "CasADi's reverse sweep instead", file=sys.stderr, flush=True)
+            path = "reverse-jit" if jit else "reverse"
     if path != "forward":
         rows = _run_reverse(calls, inputs, jacobians=jacobians, nominals=nominals, mask=mask, believes=believes,
                             n=n, G=G, threads=threads)
