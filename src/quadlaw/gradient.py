@@ -47,6 +47,7 @@ import dataclasses
 import hashlib
 import math
 import sys
+import threading
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -391,6 +392,7 @@ DISTURBANCE_CACHE_BYTES = 128 * 2**20
 study's 200 draws of 8 s at 1 kHz take 38 MB). A tuner differentiates the same draws at every
 evaluation, and a draw's disturbance does not depend on the gains."""
 _DISTURBANCES: collections.OrderedDict[bytes, tuple[tuple[int, ...], np.ndarray]] = collections.OrderedDict()
+_DISTURBANCES_LOCK = threading.Lock()
 
 
 def _disturbance_samples(kinds: np.ndarray, offsets: np.ndarray, prm: np.ndarray, times: np.ndarray,
@@ -400,18 +402,21 @@ def _disturbance_samples(kinds: np.ndarray, offsets: np.ndarray, prm: np.ndarray
     beyond :data:`DISTURBANCE_CACHE_BYTES`."""
     key = hashlib.sha256(b"".join([np.asarray(kinds, np.int64).tobytes(), np.asarray(offsets, np.int64).tobytes(),
                                    np.asarray(prm, float).tobytes(), repr(clock).encode()])).digest()
-    hit = _DISTURBANCES.get(key)
+    with _DISTURBANCES_LOCK:
+        hit = _DISTURBANCES.get(key)
+        if hit is not None:
+            _DISTURBANCES.move_to_end(key)
     if hit is not None:
-        _DISTURBANCES.move_to_end(key)
         out = np.zeros((6, times.size))
         out[list(hit[0])] = hit[1]
         return out
     out = _stage_disturbances(kinds, offsets, prm, times)
     channels = tuple(int(c) for c in np.flatnonzero(np.any(out != 0.0, axis=1)))
-    _DISTURBANCES[key] = (channels, out[list(channels)].copy())
-    total = sum(v[1].nbytes for v in _DISTURBANCES.values())
-    while total > DISTURBANCE_CACHE_BYTES and len(_DISTURBANCES) > 1:
-        total -= _DISTURBANCES.popitem(last=False)[1][1].nbytes
+    with _DISTURBANCES_LOCK:
+        _DISTURBANCES[key] = (channels, out[list(channels)].copy())
+        total = sum(v[1].nbytes for v in _DISTURBANCES.values())
+        while total > DISTURBANCE_CACHE_BYTES and len(_DISTURBANCES) > 1:
+            total -= _DISTURBANCES.popitem(last=False)[1][1].nbytes
     return out
 
 
@@ -603,8 +608,9 @@ def flight_gradient(
     fields : controller fields to differentiate (default: :data:`GAIN_FIELDS`; any number
         field of the controller, e.g. pid's ``integrator_ratio``);
     check : also fly the compiled simulator (``simulator``, ``status``, ``final_state_gap``);
-    jit : compile the differentiated flight to C with the system's compiler (CasADi's
-        ``shell`` compiler): a few seconds once per flight shape, then several times faster;
+    jit : compile the reverse path's differentiated flight to C with the system's compiler
+        (CasADi's ``shell`` compiler): a few seconds once per flight shape and process, then
+        several times faster (the forward path is always compiled);
     threads : the vehicles' flights in this many threads (CasADi's ``map``, or groups of 8 on
         the forward path); None: as many as the simulator's kernel uses (numba's thread count);
     wrt : "all" or names of :data:`WRT`: what to differentiate with respect to (what is not
