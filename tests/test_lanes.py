@@ -64,3 +64,18 @@ def test_refusals():
         lanes.lane_loop(ca.Function("f", [x], [x]), ())
     with pytest.raises(quadlaw.ParameterError, match="sequence: input 3 is not an input"):
         lanes.lane_loop(ca.Function("f", [x], [x, x]), (3,))
+
+
+def test_the_arrays_are_checked_before_the_c_loop_reads_them():
+    f = _step()
+    loop = lanes.lane_loop(f, (1,))
+    x0, fixed, seq = np.zeros((2, 3)), [np.zeros((2, 2))], [[np.zeros((5, 2))] * 2]
+    loop.run(x0, fixed, seq)
+    with pytest.raises(quadlaw.ParameterError, match=r"x0 must be \(N >= 1, 3\)"):
+        loop.run(np.zeros((2, 4)), fixed, seq)
+    with pytest.raises(quadlaw.ParameterError, match="fixed: input 2 must be"):
+        loop.run(x0, [np.zeros((2, 1))], seq)
+    with pytest.raises(quadlaw.ParameterError, match="sequences: input 1 needs 2 arrays of"):
+        loop.run(x0, fixed, [[np.zeros((5, 2)), np.zeros((4, 2))]])
+    with pytest.raises(quadlaw.ParameterError, match="fixed and sequences must hold 1 and 1"):
+        loop.run(x0, [], seq)

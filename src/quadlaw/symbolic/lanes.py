@@ -345,16 +345,29 @@ class LaneLoop:
         be shared between lanes); ``threads`` groups of 8 at once."""
         x0 = np.atleast_2d(np.asarray(x0, dtype=float))
         n = x0.shape[0]
-        S = int(sequences[0][0].shape[0]) if sequences else 0
-        n_out = self.f.size1_out(1)
+        f = self.f
+        fixed_inputs = [i for i in range(1, f.n_in()) if i not in self.sequence]
+        if x0.ndim != 2 or x0.shape[1] != f.size1_in(0) or n < 1:
+            raise ParameterError(f"x0 must be (N >= 1, {f.size1_in(0)}), got {x0.shape}")
+        if len(fixed) != len(fixed_inputs) or len(sequences) != len(self.sequence):
+            raise ParameterError(f"fixed and sequences must hold {len(fixed_inputs)} and {len(self.sequence)} inputs, "
+                                 f"got {len(fixed)} and {len(sequences)}")
+        fixed = [np.asarray(a, dtype=float) for a in fixed]
+        for a, i in zip(fixed, fixed_inputs):
+            if a.shape != (n, f.size1_in(i)):
+                raise ParameterError(f"fixed: input {i} must be ({n}, {f.size1_in(i)}), got {a.shape}")
+        S = int(np.asarray(sequences[0][0]).shape[0]) if sequences else 1
+        seqs = [[np.ascontiguousarray(a, dtype=float) for a in q] for q in sequences]
+        for q, i in zip(seqs, self.sequence):
+            if len(q) != n or any(a.shape != (S, f.size1_in(i)) for a in q):
+                raise ParameterError(f"sequences: input {i} needs {n} arrays of ({S}, {f.size1_in(i)}), one per lane")
+        if S < 1:
+            raise ParameterError("sequences: at least one sample is needed")
+        n_out = f.size1_out(1)
         peak_size = sum(1 + len(p.with_rows) for p in self.peaks)
         groups = [list(range(s, min(s + LANES, n))) for s in range(0, n, LANES)]
         state = np.empty((n, x0.shape[1]))
         acc = np.empty((n, 3 * n_out + peak_size))
-        seqs = [[np.ascontiguousarray(a, dtype=float) for a in q] for q in sequences]
-        for q in seqs:
-            if any(a.shape[0] != S for a in q):
-                raise ParameterError("sequences: every lane's array needs the same number of samples")
 
         def lanes(idx: list[int]) -> np.ndarray:
             return np.array(idx + [idx[0]] * (LANES - len(idx)))  # pad with the group's first vehicle
@@ -362,7 +375,7 @@ class LaneLoop:
         def one(idx: list[int]) -> None:
             sel = lanes(idx)
             xg = np.ascontiguousarray(x0[sel].T)
-            fx = np.ascontiguousarray(np.vstack([np.asarray(a, dtype=float)[sel].T for a in fixed])) if fixed else np.zeros((1, LANES))
+            fx = np.ascontiguousarray(np.vstack([a[sel].T for a in fixed])) if fixed else np.zeros((1, LANES))
             ptrs = (ctypes.c_void_p * max(LANES * len(seqs), 1))(*[seqs[q][i].ctypes.data for q in range(len(seqs)) for i in sel])
             xe = np.empty_like(xg)
             ac = np.empty((3 * n_out + peak_size, LANES))
@@ -394,7 +407,7 @@ def lane_loop(f: ca.Function, sequence: Sequence[int], peaks: Sequence[Peak] = (
         row per step, each lane its own array); the others are fixed per lane; peaks : the
         rows whose maximum is tracked (:class:`Peak`).
     Raises ParameterError when there is no C compiler or ``f`` holds an operation without a
-    vector form.
+    vector form, RuntimeError when the compiler fails.
     """
     if f.n_out() != 2 or f.size1_out(0) != f.size1_in(0):
         raise ParameterError("f must return (the next state, the sample's outputs) with the state's size first")
