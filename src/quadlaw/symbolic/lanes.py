@@ -26,13 +26,14 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import time
 from collections.abc import Sequence
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from .. import _jit
+from .. import _compile, _jit
 from ..errors import ParameterError
 
 LANES = 8
@@ -301,8 +302,9 @@ def _cache_root() -> str:
 _LOADED: dict[str, Any] = {}
 
 
-def _load(source: str) -> Any:
-    """The compiled library of ``source`` (from the disk cache, or compiled now)."""
+def _load(source: str, what: str = "a lane loop") -> Any:
+    """The compiled library of ``source`` (from the disk cache, or compiled now, with the
+    compile notice naming ``what``)."""
     cc = compiler()
     if cc is None:
         raise ParameterError("a C compiler (gcc or cc on the PATH, or $CC) is needed for the lane loop")
@@ -312,6 +314,8 @@ def _load(source: str) -> Any:
     root = _cache_root()
     lib = os.path.join(root, f"lanes_{key}.so")
     if not os.path.exists(lib):
+        _compile.say(f"compiling {what} in C (once per machine; cached in {_compile._home(root)})")
+        start = time.perf_counter()
         with tempfile.TemporaryDirectory(dir=root) as tmp:
             src = os.path.join(tmp, "loop.c")
             with open(src, "w", encoding="utf-8") as fh:
@@ -321,6 +325,7 @@ def _load(source: str) -> Any:
             if run.returncode != 0:
                 raise RuntimeError(f"the C compiler failed on the lane loop: {run.stderr.strip()[:2000]}")
             os.replace(built, lib)
+        _compile.say(f"compiled in {time.perf_counter() - start:.1f} s")
     handle = ctypes.CDLL(lib)
     fn = handle.lane_loop
     fn.restype = ctypes.c_int
@@ -418,7 +423,8 @@ def lane_loop(f: ca.Function, sequence: Sequence[int], peaks: Sequence[Peak] = (
         if not all(0 <= r < f.size1_out(1) for r in (p.row, *p.with_rows)):
             raise ParameterError(f"peaks: a row of {p} is not an output row (0..{f.size1_out(1) - 1})")
     source = _loop_source(f, sequence, peaks)
-    return LaneLoop(f=f, sequence=tuple(sequence), peaks=tuple(peaks), fn=_load(source))
+    what = f"the lane loop of {f.name()} ({f.n_instructions()} instructions a step)"
+    return LaneLoop(f=f, sequence=tuple(sequence), peaks=tuple(peaks), fn=_load(source, what))
 
 
 __all__ = ["FLAGS", "LANES", "LaneLoop", "LoopResult", "Peak", "compiler", "lane_loop", "step_source"]
