@@ -85,7 +85,8 @@ def table(only: list[str] | None = None) -> None:
 def gradient(runs: int) -> None:
     import shutil
 
-    from quadlaw.gradient import rmse_gradient
+    from quadlaw.gradient import GAIN_FIELDS, flight_gradient, rmse_gradient
+    from quadlaw.sim.flight import Flight
 
     p = quadlaw.preset("paper")
     ref = Step(end=(1.0, 0.0, 0.0))
@@ -98,9 +99,12 @@ def gradient(runs: int) -> None:
         rmse_gradient(p, reference=ref, duration=10.0, check=False, jit=True)
     build_jit = time.perf_counter() - t0
     quadlaw.simulate(p, "fl-pd", ref, duration=10.0, save_every=0)
+    one = Flight(p, "fl-pd", ref, duration=10.0, save_every=0)
+    flight_gradient(one, "rmse", GAIN_FIELDS, check=False, wrt="fields")  # the forward lane loop, compiled once
     batch = [p] * 16
     quadlaw.simulate(batch, "fl-pd", ref, duration=10.0, save_every=0)
-    t = {"flight": [], "flight x16 / 16": [], "gradient (VM)": [], "gradient (JIT)": []}
+    t = {"flight": [], "flight x16 / 16": [], "gradient (VM)": [], "gradient (JIT)": [],
+         "fields only (forward lanes, one vehicle)": []}
     for _ in range(runs):  # alternating, one process
         t0 = time.perf_counter()
         quadlaw.simulate(p, "fl-pd", ref, duration=10.0, save_every=0)
@@ -115,6 +119,9 @@ def gradient(runs: int) -> None:
             t0 = time.perf_counter()
             rmse_gradient(p, reference=ref, duration=10.0, check=False, jit=True)
             t["gradient (JIT)"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        flight_gradient(one, "rmse", GAIN_FIELDS, check=False, wrt="fields")
+        t["fields only (forward lanes, one vehicle)"].append(time.perf_counter() - t0)
     base = np.median(t["flight"])
     print(f"fl-pd, 1 m step, 10 s at dt = 1 ms (10 000 steps), paper preset; medians of {runs} alternating runs; "
           "shared 2-core machine")
