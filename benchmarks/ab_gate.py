@@ -1,5 +1,7 @@
 """The A/B gate's two rows, tightly alternated: a single 10 s flight (fl-pd, full log, ms)
-and N = 10 000 throughput (fl-pd, 1 s, vehicle-steps/s) of two git revisions.
+and N = 10 000 throughput (fl-pd, 1 s, vehicle-steps/s) of two git revisions; beside them the
+Python path's overhead (us per ``Simulation.step()`` of one period, a do-nothing
+``PythonController``, N = 1, as ``benchmarks/python_path.py`` times it).
 
 ``benchmarks/ab.py`` alternates whole ``bench.py`` runs (minutes each); on a shared machine
 whose speed drifts by more than the effect being measured within such a run, its medians
@@ -26,6 +28,7 @@ from ab import Revision  # noqa: E402
 
 CHILD = r"""
 import json, statistics, time
+import numpy as np
 import quadlaw
 from quadlaw.references import Step
 p, ref = quadlaw.preset("paper"), Step(end=(1.0, 0.0, 0.0))
@@ -39,7 +42,19 @@ def med(fn, k):
     return statistics.median(ts)
 single = 1e3 * med(lambda: quadlaw.simulate(p, c, ref, duration=10.0), 7)
 rate = 10000 * 1000 / med(lambda: quadlaw.simulate(p, c, ref, duration=1.0, n_vehicles=10000, save_every=0), 3)
-print(json.dumps({"single_flight_ms": single, "n10000_vehicle_steps_per_s": rate, "file": quadlaw.__file__}))
+class Hover(quadlaw.PythonController):
+    def reset(self, n_vehicles, params):
+        self.u = np.array([params.hover_thrust, 0.0, 0.0, 0.0])
+    def compute(self, t, state, reference):
+        return np.broadcast_to(self.u, (state.shape[0], 4))
+def stepped():
+    sim = quadlaw.Simulation(p, Hover(), "hover", duration=2.0, save_every=0)
+    for _ in range(2000):
+        sim.step()
+stepped()
+step_us = 1e6 * med(stepped, 5) / 2000
+print(json.dumps({"single_flight_ms": single, "n10000_vehicle_steps_per_s": rate, "python_step_us_per_period": step_us,
+                  "file": quadlaw.__file__}))
 """
 
 
@@ -64,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
         b = Revision("b", args.rev_b, Path(tmp), sys.executable)
         a.warm()
         b.warm()
-        rows = {"single_flight_ms": ([], [], []), "n10000_vehicle_steps_per_s": ([], [], [])}
+        rows = {"single_flight_ms": ([], [], []), "n10000_vehicle_steps_per_s": ([], [], []),
+                "python_step_us_per_period": ([], [], [])}
         for k in range(args.pairs):
             first, second = (a, b) if k % 2 == 0 else (b, a)
             r1, r2 = run(first), run(second)
@@ -74,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
                 vb.append(rb[name])
                 ratio.append(rb[name] / ra[name])
             print(f"pair {k + 1}/{args.pairs}: single {ra['single_flight_ms']:.1f} / {rb['single_flight_ms']:.1f} ms, "
-                  f"N=10000 {ra['n10000_vehicle_steps_per_s'] / 1e6:.2f} / {rb['n10000_vehicle_steps_per_s'] / 1e6:.2f} M/s",
+                  f"N=10000 {ra['n10000_vehicle_steps_per_s'] / 1e6:.2f} / {rb['n10000_vehicle_steps_per_s'] / 1e6:.2f} M/s, "
+                  f"Python step {ra['python_step_us_per_period']:.1f} / {rb['python_step_us_per_period']:.1f} us",
                   flush=True)
         print(f"A = {args.rev_a} {a.commit[:10]}, B = {args.rev_b} {b.commit[:10]}, {args.pairs} pairs")
         for name, (va, vb, ratio) in rows.items():

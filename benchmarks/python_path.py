@@ -1,6 +1,9 @@
 """Per-control-period overhead of the Python-controller path: a do-nothing
 ``PythonController`` (it returns the hover wrench) at N = 1 and N = 100, 1 kHz control,
-against the compiled ``fl-pd`` flight of the same length (medians of several runs).
+flown by ``simulate`` and by ``Simulation.step()`` called once a period (as a
+hardware-in-the-loop bridge or a gym loop drives it), against the compiled ``fl-pd`` flight
+of the same length (medians of several runs). Only the public API: run it with another
+tree's ``src`` on ``PYTHONPATH`` to compare revisions.
 
     python benchmarks/python_path.py [--periods 2000] [--repeats 5] [--json]
 """
@@ -39,6 +42,20 @@ def per_period_us(controller, n: int, periods: int, repeats: int) -> float:
     return 1e6 * statistics.median(times) / periods
 
 
+def per_step_us(controller, n: int, periods: int, repeats: int) -> float:
+    """us per ``Simulation.step()`` of one period (the loop in Python, one call a period)."""
+    vehicle = quadlaw.preset("paper")
+    kw = dict(duration=periods * 1e-3, n_vehicles=n, save_every=0)
+    times = []
+    for _ in range(repeats + 1):  # the first one warms
+        sim = quadlaw.Simulation(vehicle, controller, "hover", **kw)
+        t0 = time.perf_counter()
+        for _ in range(periods):
+            sim.step()
+        times.append(time.perf_counter() - t0)
+    return 1e6 * statistics.median(times[1:]) / periods
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--periods", type=int, default=2000)
@@ -48,6 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = {}
     for n in (1, 100):
         rows[f"python do-nothing, N = {n} (us/period)"] = per_period_us(Hover(), n, a.periods, a.repeats)
+        rows[f"python do-nothing, step() a period, N = {n} (us)"] = per_step_us(Hover(), n, a.periods, a.repeats)
         rows[f"compiled fl-pd, N = {n} (us/period)"] = per_period_us("fl-pd", n, a.periods, a.repeats)
     for k, v in rows.items():
         print(f"{k:44s} {v:10.2f}")

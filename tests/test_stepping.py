@@ -166,6 +166,40 @@ def test_python_path_sees_the_compiled_measurement(paper, measurement, monkeypat
     assert np.array_equal(a.state[0], a.state[2]) == measurement.is_ideal  # each vehicle its own draws
 
 
+def test_python_path_stepped_period_by_period_with_commands(paper, monkeypatch):
+    """A Python controller stepped one period at a time (each call measures ahead at its end),
+    with commands in between, flies the compiled controller's flight with the same commands
+    bit for bit, noise and delay included: a command undoes the measurement taken ahead."""
+    from quadlaw.sim.vector import kernel as vector_kernel
+
+    monkeypatch.setattr(vector_kernel, "ENABLED", False)  # the scalar kernel's trig, as above
+    builtin = quadlaw.make_controller("fl-pd")
+
+    class Wrapped(quadlaw.PythonController):
+        def compute(self, t, state, reference):
+            return controller_output(builtin, paper, state, reference)[0]
+
+    command = np.array([paper.hover_thrust * 1.05, 1e-3, -1e-3, 0.0])
+    kw = dict(duration=0.06, n_vehicles=2, control_rate=500.0, seed=5, save_every=1,
+              measurement=quadlaw.Measurement(position_std=1e-3, rate_std=2e-2, delay=2e-3))
+    compiled = quadlaw.Simulation(paper, builtin, Circle(), **kw)
+    compiled.step(4)
+    compiled.step(3, command=command)
+    compiled.run()
+    python = quadlaw.Simulation(paper, Wrapped(), Circle(), **kw)
+    for _ in range(4):
+        python.step()
+    python.step(3, command=command)
+    while not python.done:
+        python.step()
+    want, got = compiled.result(), python.result()
+    assert list(got.status) == ["ok", "ok"]
+    assert np.array_equal(want.state, got.state) and np.array_equal(want.final_state, got.final_state)
+    assert np.array_equal(want.wrench_cmd[:, :-1], got.wrench_cmd[:, :-1])  # the last sample: no control
+    assert np.array_equal(got.wrench_cmd[0, 8:14], np.repeat(command[None], 6, axis=0))  # 2 steps a period
+    assert not np.array_equal(got.state[0], got.state[1])  # each vehicle its own draws
+
+
 INTERRUPTED = """
 import sys, quadlaw
 p = quadlaw.preset("paper")

@@ -26,6 +26,7 @@ import math
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -811,6 +812,40 @@ def _entry(args: KernelArgs, scratch: Scratch, n: int) -> object:
     if key is not None and found is not _run_range:
         _ENTRIES[key] = found
     return found
+
+
+class PreparedCall(NamedTuple):
+    """A ``run_batch`` call whose arguments, but its step range, are fixed: the Python path's
+    and the commands' calls, period after period, on one Simulation (:func:`run_prepared`)."""
+
+    entry: Any
+    """The compiled ``_run_range`` for these arguments' types (:func:`compiled_entry`)."""
+    args: KernelArgs
+    """``run_batch``'s arguments; k0 and k1 are replaced at each call."""
+    scratch: Scratch
+    """A scratch of this call's own, for its serial calls: no other flight writes its d6."""
+
+
+def prepare(args: KernelArgs) -> PreparedCall | None:
+    """The prepared form of run_batch's call ``args`` (compiled before: a call of
+    :func:`run_batch` with them has run), or None when it has no compiled entry point (numba
+    disabled)."""
+    entry = compiled_entry(*args)
+    if entry is None:
+        return None
+    return PreparedCall(entry, args, make_scratch(args.run, args.model, args.dist))
+
+
+def run_prepared(call: PreparedCall, k0: int, k1: int, work: int) -> None:
+    """``run_batch`` of ``call``'s arguments from step k0 to k1 (``work`` vehicle-steps): in the
+    calling thread as run_batch's thresholds say, with no type lookup and no argument records
+    built; through run_batch otherwise (its threads)."""
+    args = call.args
+    n = args.run.x.shape[0]
+    if work < SERIAL_WORK or (work < SERIAL_WORK_ONE and min(_threads(), n) == 1):
+        call.entry(0, n, k0, k1, *args[2:], call.scratch)
+    else:
+        run_batch(k0, k1, *args[2:], work=work, entry=call.entry)
 
 
 def rotor_group(mode: int, plant_p: np.ndarray) -> Rotors:

@@ -252,8 +252,11 @@ class Simulation:
                 log_q=np.full((rows, n_save, 4), np.nan), log_w=np.full((rows, n_save, 3), np.nan),
             )
         self._k = 0
-        self._entry = None
+        self._prepared: dict[int, K.PreparedCall | None] = {}  # per SOURCE_*, see _kernel_prepared
         self._measured_k = -1  # the sample at which the Python path holds a measurement
+        self._counters_before = counters.copy()  # the noise counters before that measurement
+        self._state_view = _readonly(self._x)
+        self._shared_ref = np.empty((n, 4, 5))  # one reference sample for every vehicle
         if isinstance(plan.controller, PythonController):
             plan.controller.reset(n, plan.nominals[0])
             plan.controller.set_references(plan.references)
@@ -306,6 +309,7 @@ class Simulation:
             if full.shape[0] != n:
                 full = np.ascontiguousarray(np.broadcast_to(full, (n, full.shape[1])))
                 self._dist = self._dist._replace(prm=full)
+                self._prepared.clear()  # they hold the old rows
             full[idx] = prm
         user = split_user(plan.disturbances)[1]
         if user is not None:  # its rows redrawn, its own state zero
@@ -354,7 +358,7 @@ class Simulation:
     @property
     def state(self) -> np.ndarray:
         """(N, 12) current true state (read-only view)."""
-        return _readonly(self._x)
+        return self._state_view
 
     @property
     def status(self) -> np.ndarray:
@@ -414,18 +418,36 @@ class Simulation:
             self._floor, self._plant, self._measurement, self._dist_fn, self._udist, self._events,
         )
 
-    def _kernel(self, k0: int, k1: int, source: int, work: int | None = None, fast: bool = False) -> None:
-        """One kernel call; ``fast``: reuse the compiled entry point (the per-period calls)."""
+    def _kernel(self, k0: int, k1: int, source: int, work: int | None = None) -> None:
+        """One kernel call."""
         args = self._kernel_args(k0, k1, source)
         try:
             # the struct-of-arrays kernel flies the plain flights it covers, the scalar one the rest
             if not vector.run_batch_if_covered(args, work=work):
-                K.run_batch(*args, work=work, entry=self._entry if fast else None)
+                K.run_batch(*args, work=work)
         except BaseException:
             self._interrupted = True  # the vehicles may stand at different steps now
             raise
-        if fast and self._entry is None:
-            self._entry = K.compiled_entry(*args)
+
+    def _kernel_prepared(self, k0: int, k1: int, source: int, work: int) -> None:
+        """One kernel call of the calls made period after period (the Python path, commands):
+        the first through :meth:`_kernel` (it compiles or loads), the next ones through a
+        :class:`quadlaw.sim._kernel.PreparedCall` of this simulation's arguments, which only
+        the scalar kernel flies (a source other than the controller's step)."""
+        if source not in self._prepared:
+            self._kernel(k0, k1, source, work=work)
+            args = self._kernel_args(k0, k1, source)
+            self._prepared[source] = None if vector.accepts(args) else K.prepare(args)
+            return
+        call = self._prepared[source]
+        if call is None:  # numba disabled
+            self._kernel(k0, k1, source, work=work)
+            return
+        try:
+            K.run_prepared(call, k0, k1, work)
+        except BaseException:
+            self._interrupted = True
+            raise
 
     @_one_thread
     def step(self, periods: int = 1, command: object | None = None) -> np.ndarray:
@@ -447,10 +469,12 @@ class Simulation:
             if not np.all(np.isfinite(cmd)):
                 raise ParameterError("command must be finite")
             self._ext[:] = cmd
+            if self._measured_k == self._k and self._measurement is not None:
+                self._counters[:] = self._counters_before  # the Python path's measurement ahead, undone
             self._pending[:] = 0
             self._measured_k = -1
             source = K.SOURCE_COMMAND_ROTORS if plan.actuators == "rotors" else K.SOURCE_COMMAND_WRENCH
-            self._kernel(self._k, k1, source)
+            self._kernel_prepared(self._k, k1, source, plan.n * (k1 - self._k))
         elif plan.external:
             self._step_python(k1)
         else:
@@ -461,17 +485,21 @@ class Simulation:
     def _step_python(self, k1: int) -> None:
         """Python controller: the kernel pauses at each sample with the measurement.
 
-        One kernel call and one ``compute`` per period; while every vehicle runs, the arrays
-        handed over are the simulator's own buffers (no fancy indexing per period)."""
+        One kernel call and one ``compute`` per period, also when stepped period by period: a
+        call runs to the next sample and measures there (the last one of a step too, unless
+        the duration ends there; a command that follows undoes its noise draws). While every
+        vehicle runs, the arrays handed over are the simulator's own buffers (no fancy
+        indexing per period)."""
         plan, ctrl = self.plan, self.plan.controller
         assert isinstance(ctrl, PythonController)
-        ce, n, tab = plan.ctrl_every, plan.n, self._ref_table
-        run_kernel, compute = self._kernel, ctrl.compute
-        shared_ref = np.empty((n, 4, 5))
+        ce, n, tab, n_steps = plan.ctrl_every, plan.n, self._ref_table, plan.n_steps
+        run_kernel, compute = self._kernel_prepared, ctrl.compute
+        shared_ref = self._shared_ref
+        external = K.SOURCE_EXTERNAL
         k = self._k
         while k < k1:
             if self._measured_k != k:  # take the measurement at sample k
-                run_kernel(k, k1, K.SOURCE_EXTERNAL, work=0, fast=True)
+                run_kernel(k, k1, external, 0)
             everyone = not self._status.any()  # STATUS_OK is 0
             j = k // ce
             if everyone:
@@ -496,10 +524,14 @@ class Simulation:
                 self._ext[:] = w
             else:
                 self._ext[idx] = w
-            # applies the wrench from sample k and pauses at the next sample with its measurement
-            run_kernel(k, k1, K.SOURCE_EXTERNAL, work=m * min(ce, k1 - k), fast=True)
-            k = min(k + ce, k1)
-            self._measured_k = k if k < k1 else -1
+            # applies the wrench from sample k and pauses at the next sample with its
+            # measurement: at k1 too (a call to k1 + 1 stops there), unless the flight ends
+            nxt = min(k + ce, k1)
+            if nxt == k1 and self._measurement is not None:
+                self._counters_before[:] = self._counters
+            run_kernel(k, min(k1 + 1, n_steps), external, m * (nxt - k))
+            k = nxt
+            self._measured_k = k if k < n_steps else -1
 
     @_one_thread
     def run(self) -> Simulation:
