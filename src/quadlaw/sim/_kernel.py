@@ -826,14 +826,11 @@ class PreparedCall(NamedTuple):
     """A scratch of this call's own, for its serial calls: no other flight writes its d6."""
 
 
-def prepare(args: KernelArgs) -> PreparedCall | None:
-    """The prepared form of run_batch's call ``args`` (compiled before: a call of
-    :func:`run_batch` with them has run), or None when it has no compiled entry point (numba
-    disabled)."""
-    entry = compiled_entry(*args)
-    if entry is None:
-        return None
-    return PreparedCall(entry, args, make_scratch(args.run, args.model, args.dist))
+def prepare(args: KernelArgs) -> PreparedCall:
+    """The prepared form of run_batch's call ``args``, whose types a call of :func:`run_batch`
+    has compiled (or loaded) before: its entry point found by their fingerprint."""
+    scratch = make_scratch(args.run, args.model, args.dist)
+    return PreparedCall(_entry(args, scratch, args.run.x.shape[0]), args, scratch)
 
 
 def run_prepared(call: PreparedCall, k0: int, k1: int, work: int) -> None:

@@ -252,7 +252,8 @@ class Simulation:
                 log_q=np.full((rows, n_save, 4), np.nan), log_w=np.full((rows, n_save, 3), np.nan),
             )
         self._k = 0
-        self._prepared: dict[int, K.PreparedCall | None] = {}  # per SOURCE_*, see _kernel_prepared
+        # per SOURCE_*: None after one call, then its PreparedCall, or False (_kernel_repeated)
+        self._prepared: dict[int, K.PreparedCall | bool | None] = {}
         self._measured_k = -1  # the sample at which the Python path holds a measurement
         self._counters_before = counters.copy()  # the noise counters before that measurement
         self._state_view = _readonly(self._x)
@@ -309,7 +310,6 @@ class Simulation:
             if full.shape[0] != n:
                 full = np.ascontiguousarray(np.broadcast_to(full, (n, full.shape[1])))
                 self._dist = self._dist._replace(prm=full)
-                self._prepared.clear()  # they hold the old rows
             full[idx] = prm
         user = split_user(plan.disturbances)[1]
         if user is not None:  # its rows redrawn, its own state zero
@@ -338,6 +338,7 @@ class Simulation:
         self._t_div[idx] = np.nan
         self._meas_buf[idx] = x0[:, None, :]  # before t = delay dt the measurement is the new state
         self._measured_k = -1
+        self._prepared.clear()  # the rows' clocks (which kernel flies them) and the terms' rows change
         return self.state
 
     @_one_thread
@@ -348,6 +349,7 @@ class Simulation:
         self._k_start -= self._k
         self._k = 0
         self._measured_k = -1
+        self._prepared.clear()  # which kernel flies the rows may change with their clocks
 
     # -- read-only views --------------------------------------------------------------------------
     @property
@@ -429,24 +431,28 @@ class Simulation:
             self._interrupted = True  # the vehicles may stand at different steps now
             raise
 
-    def _kernel_prepared(self, k0: int, k1: int, source: int, work: int) -> None:
-        """One kernel call of the calls made period after period (the Python path, commands):
-        the first through :meth:`_kernel` (it compiles or loads), the next ones through a
-        :class:`quadlaw.sim._kernel.PreparedCall` of this simulation's arguments, which only
-        the scalar kernel flies (a source other than the controller's step)."""
-        if source not in self._prepared:
+    def _kernel_repeated(self, k0: int, k1: int, source: int, work: int) -> None:
+        """One kernel call of those made again and again (a step a period, the Python path,
+        commands): the first one through :meth:`_kernel` (it compiles or loads, and a flight
+        flown in one call prepares nothing), the next ones through a prepared call of this
+        simulation's arguments (:class:`quadlaw.sim._kernel.PreparedCall`: no argument records,
+        no type lookup) when the scalar kernel flies them."""
+        call = self._prepared.get(source)
+        if call is None:
             self._kernel(k0, k1, source, work=work)
-            args = self._kernel_args(k0, k1, source)
-            self._prepared[source] = None if vector.accepts(args) else K.prepare(args)
+            if source in self._prepared:  # the second call: prepared from now on
+                args = self._kernel_args(k0, k1, source)
+                self._prepared[source] = False if vector.accepts(args) else K.prepare(args)
+            else:
+                self._prepared[source] = None
             return
-        call = self._prepared[source]
-        if call is None:  # numba disabled
+        if call is False:  # the struct-of-arrays kernel flies them
             self._kernel(k0, k1, source, work=work)
             return
         try:
             K.run_prepared(call, k0, k1, work)
         except BaseException:
-            self._interrupted = True
+            self._interrupted = True  # as in _kernel
             raise
 
     @_one_thread
@@ -474,11 +480,11 @@ class Simulation:
             self._pending[:] = 0
             self._measured_k = -1
             source = K.SOURCE_COMMAND_ROTORS if plan.actuators == "rotors" else K.SOURCE_COMMAND_WRENCH
-            self._kernel_prepared(self._k, k1, source, plan.n * (k1 - self._k))
+            self._kernel_repeated(self._k, k1, source, plan.n * (k1 - self._k))
         elif plan.external:
             self._step_python(k1)
         else:
-            self._kernel(self._k, k1, K.SOURCE_CONTROLLER)
+            self._kernel_repeated(self._k, k1, K.SOURCE_CONTROLLER, plan.n * (k1 - self._k))
         self._k = k1
         return self.state
 
@@ -493,7 +499,7 @@ class Simulation:
         plan, ctrl = self.plan, self.plan.controller
         assert isinstance(ctrl, PythonController)
         ce, n, tab, n_steps = plan.ctrl_every, plan.n, self._ref_table, plan.n_steps
-        run_kernel, compute = self._kernel_prepared, ctrl.compute
+        run_kernel, compute = self._kernel_repeated, ctrl.compute
         shared_ref = self._shared_ref
         external = K.SOURCE_EXTERNAL
         k = self._k
