@@ -815,11 +815,13 @@ def _entry(args: KernelArgs, scratch: Scratch, n: int) -> object:
 
 
 class PreparedCall(NamedTuple):
-    """A ``run_batch`` call whose arguments, but its step range, are fixed: the Python path's
-    and the commands' calls, period after period, on one Simulation (:func:`run_prepared`)."""
+    """A ``run_batch`` call whose arguments, but its step range, are fixed: the calls one
+    Simulation makes period after period (a step a period, the Python path, commands;
+    :func:`run_prepared`)."""
 
     entry: Any
-    """The compiled ``_run_range`` for these arguments' types (:func:`compiled_entry`)."""
+    """The compiled ``_run_range`` for these arguments' types (``_entry``; plain Python under
+    ``NUMBA_DISABLE_JIT``)."""
     args: KernelArgs
     """``run_batch``'s arguments; k0 and k1 are replaced at each call."""
     scratch: Scratch
