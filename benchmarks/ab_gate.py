@@ -10,6 +10,11 @@ compare different machines. Here each pair is one short process per revision, A 
 machine; the ratio reported is the median of the per-pair ratios, beside each revision's
 median. Exports, caches and the import check are ab.py's.
 
+Beside the wall-clock rows, the single flight and the Python path in CPU time of the calling
+thread (``time.thread_time``; both run in it): a process that waits for a core, on a machine
+shared with other work, is not charged for the wait, so these rows hold under load where the
+wall-clock rows do not (cache and core sharing still cost CPU time).
+
     python benchmarks/ab_gate.py REV_A REV_B [--pairs 8]
 """
 
@@ -17,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -35,12 +41,13 @@ p, ref = quadlaw.preset("paper"), Step(end=(1.0, 0.0, 0.0))
 c = quadlaw.make_controller("fl-pd")
 quadlaw.simulate(p, c, ref, duration=0.1)
 quadlaw.simulate(p, c, ref, duration=0.01, n_vehicles=10000, save_every=0)
-def med(fn, k):
+def med(fn, k, clock=time.perf_counter):
     ts = []
     for _ in range(k):
-        t0 = time.perf_counter(); fn(); ts.append(time.perf_counter() - t0)
+        t0 = clock(); fn(); ts.append(clock() - t0)
     return statistics.median(ts)
 single = 1e3 * med(lambda: quadlaw.simulate(p, c, ref, duration=10.0), 7)
+single_cpu = 1e3 * med(lambda: quadlaw.simulate(p, c, ref, duration=10.0), 7, time.thread_time)
 rate = 10000 * 1000 / med(lambda: quadlaw.simulate(p, c, ref, duration=1.0, n_vehicles=10000, save_every=0), 3)
 class Hover(quadlaw.PythonController):
     def reset(self, n_vehicles, params):
@@ -53,7 +60,9 @@ def stepped():
         sim.step()
 stepped()
 step_us = 1e6 * med(stepped, 5) / 2000
+step_cpu_us = 1e6 * med(stepped, 5, time.thread_time) / 2000
 print(json.dumps({"single_flight_ms": single, "n10000_vehicle_steps_per_s": rate, "python_step_us_per_period": step_us,
+                  "single_flight_cpu_ms": single_cpu, "python_step_cpu_us_per_period": step_cpu_us,
                   "file": quadlaw.__file__}))
 """
 
@@ -79,8 +88,9 @@ def main(argv: list[str] | None = None) -> int:
         b = Revision("b", args.rev_b, Path(tmp), sys.executable)
         a.warm()
         b.warm()
-        rows = {"single_flight_ms": ([], [], []), "n10000_vehicle_steps_per_s": ([], [], []),
-                "python_step_us_per_period": ([], [], [])}
+        rows = {name: ([], [], []) for name in (
+            "single_flight_ms", "n10000_vehicle_steps_per_s", "python_step_us_per_period",
+            "single_flight_cpu_ms", "python_step_cpu_us_per_period")}
         for k in range(args.pairs):
             first, second = (a, b) if k % 2 == 0 else (b, a)
             r1, r2 = run(first), run(second)
@@ -91,8 +101,10 @@ def main(argv: list[str] | None = None) -> int:
                 ratio.append(rb[name] / ra[name])
             print(f"pair {k + 1}/{args.pairs}: single {ra['single_flight_ms']:.1f} / {rb['single_flight_ms']:.1f} ms, "
                   f"N=10000 {ra['n10000_vehicle_steps_per_s'] / 1e6:.2f} / {rb['n10000_vehicle_steps_per_s'] / 1e6:.2f} M/s, "
-                  f"Python step {ra['python_step_us_per_period']:.1f} / {rb['python_step_us_per_period']:.1f} us",
-                  flush=True)
+                  f"Python step {ra['python_step_us_per_period']:.1f} / {rb['python_step_us_per_period']:.1f} us; "
+                  f"CPU: single {ra['single_flight_cpu_ms']:.2f} / {rb['single_flight_cpu_ms']:.2f} ms, "
+                  f"Python step {ra['python_step_cpu_us_per_period']:.1f} / {rb['python_step_cpu_us_per_period']:.1f} us "
+                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
         print(f"A = {args.rev_a} {a.commit[:10]}, B = {args.rev_b} {b.commit[:10]}, {args.pairs} pairs")
         for name, (va, vb, ratio) in rows.items():
             print(f"{name:28s} A {statistics.median(va):10.4g}  B {statistics.median(vb):10.4g}  "
