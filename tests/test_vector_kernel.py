@@ -235,11 +235,11 @@ def test_the_rk4_stage_stays_vectorized():
     if lanes < 4:
         pytest.skip("no 256-bit vector unit on this CPU")
     for name, least in (("rk4 stage (plant eq. (7))", 120), ("trig of the stage state (sincos x3)", 150),
-                        ("fl-pd: closed-loop jets, bounded", 250)):
+                        ("fl: closed-loop rates", 170), ("se3 control sample", 350)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
         # eq. (7) on 8 lanes is about 160 zmm instructions, 3 sincos about 190, the fl family's
-        # closed-loop jets about 310 (twice as many on ymm); a stage that falls back to scalar
-        # code shows hundreds of ...sd instead
+        # closed-loop rates about 215, se3's sample about 435 (twice as many on ymm); a stage
+        # that falls back to scalar code shows hundreds of ...sd instead
         assert wide >= least * (8 // lanes), (name, ops)
         assert ops["scalar"] <= wide // 20, (name, ops)

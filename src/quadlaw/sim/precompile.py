@@ -61,7 +61,7 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
         elif job[0] == "vector":
             call = vector_call(job[1])
             if call is not None:
-                C.ensure_compiled(VK._run_chunk, call.args, call.what)
+                VK.ensure_kernel(call.args, call.what)
         else:
             args, what = kernel_call(job[1])
             C.ensure_compiled(K._run_range, args, what)
@@ -115,14 +115,11 @@ def missing_vector_kernels(flights: Sequence[dict]) -> list[tuple[dict, str]]:
             call = vector_call(flight)
             if call is None:
                 continue
-            key = C.fingerprint(VK._run_chunk, call.args)
-            if key is not None and (key in seen or key in C._READY):
+            key = (C.fingerprint(VK._run_chunk, call.args), call.what)  # what names the stages
+            if key in seen:
                 continue
-            if key is not None:
-                seen.add(key)
-            if C.will_compile(VK._run_chunk, call.args) is None:
-                if key is not None:
-                    C._READY.add(key)
+            seen.add(key)
+            if not VK.missing(call.args):
                 continue
         except Exception:
             continue
@@ -170,8 +167,8 @@ def _cost(job: tuple) -> float:
     """Rough compile seconds of a job alone in a fresh process (see SHARED_S)."""
     if job[0] == "call":
         return CALL_S
-    if job[0] == "vector":  # what: "the vector simulation kernel (family)..."
-        return VECTOR_S.get(job[2].split("(", 1)[-1].split(")", 1)[0], max(VECTOR_S.values()))
+    if job[0] == "vector":  # what: "the vector simulation kernel (family: its stages)..."
+        return VECTOR_S.get(job[2].split("(", 1)[-1].split(":", 1)[0], max(VECTOR_S.values()))
     if job[0] == "step":
         code, variants = job[1]
         return (SE3_STEP_S if code == FAMILY_SE3 else STEP_S) + VARIANT_S * (len(variants) - 1)

@@ -20,23 +20,23 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 
 import numba
 import numpy as np
 
-from ..._compile import ensure_compiled
-from ..._jit import decorator, njit_borrow, njit_inline
+from ... import _compile, _jit
+from ..._jit import decorator, njit_borrow
 from ...control.families import cascade as C
 from ...control.families.fl import CODE as FL_CODE
 from ...control.families.se3 import CODE as SE3_CODE
 from ...control.families.small_angle import CODE as SMALL_CODE
-from ...control.laws import LAW_BACKSTEPPING, LAW_PD, LAW_SMC
 from ...control.layout import AUX_SIZE
 from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 from ..groups import KernelArgs
-from . import cascade, laws, se3, stages
+from . import pipeline, stages
 from .block import (
     F_ALIVE,
     F_AUX,
@@ -134,9 +134,9 @@ def _load_block(w, i0: int, n: int, run: tuple, outcome: tuple, model: tuple, di
 
 
 @njit_borrow
-def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, small_on) -> None:
-    """Write the flying vehicles' lanes back (state, wrench, aux, metrics; small_on not None:
-    the small-angle cascade's integrals); padding lanes and vehicles that were not flying at
+def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, integrals: bool) -> None:
+    """Write the flying vehicles' lanes back (state, wrench, aux, metrics; integrals: the
+    small-angle cascade's integrals too); padding lanes and vehicles that were not flying at
     the call's start are left alone."""
     x, ucmd, cstate, aux, metrics = run[0], run[3], run[4], run[5], run[7]
     for l in range(L):
@@ -153,7 +153,7 @@ def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, small_on) -> No
             aux[i, c] = w[(F_AUX + c) * L + l]
         for c in range(K.M_SIZE):
             metrics[i, c] = w[(F_MT + c) * L + l]
-        if small_on is not None:
+        if integrals:
             for c in range(3):
                 cstate[i, C.C_INT + c] = w[(F_CI + c) * L + l]
 
@@ -198,15 +198,15 @@ def _log_block(w, i0: int, n: int, j: int, logs: tuple) -> None:
 @njit_vector
 def _run_chunk(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, logs: tuple, se3_on, fl_on, small_on, dist, w: np.ndarray,
+    run: tuple, outcome: tuple, model: tuple, logs: tuple, control: tuple, integrals: bool, dist, w: np.ndarray,
     aux_keep: np.ndarray,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (i0 a multiple of LANES) from step k0 to k1, block by block
     in the block storage w (:func:`.block.new_block`); aux_keep (AUX_SIZE * LANES,) scratch.
-    Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); the family: se3_on
-    not None for se3, fl_on (position law, attitude law, derivative mode) for fl, small_on (the
-    same) for the small-angle family, the others None (then compiled out); dist: its
-    disturbance group with at least one term, or None."""
+    Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); control: the control
+    sample's block stages (:func:`.pipeline.control_pipeline`), integrals: whether the family
+    keeps integrals in the block (written back); dist: its disturbance group with at least one
+    term, or None."""
     n = run[0].shape[0]
     status, reason, t_div, cancel = outcome
     bounds = model[4]
@@ -234,7 +234,7 @@ def _run_chunk(
                 break
             if phase == 0:
                 _load_reference(w, b0, min(i1, n), ref, j)
-                if _control_block_aux(w, se3_on, fl_on, small_on, k == 0, dtc, aux_keep) > 0:
+                if _control_block_aux(w, control, k == 0, dtc, aux_keep) > 0:
                     # a non-finite wrench: the controller's fault (sim/_kernel.py's Reason.CONTROL),
                     # the lane stops before this step's metrics, log and integration
                     for l in range(L):
@@ -279,12 +279,12 @@ def _run_chunk(
             _final_block(w, span)
             if save_every > 0 and n_total % save_every == 0:
                 _log_block(w, b0, n, n_total // save_every, logs)
-        _store_block(w, b0, min(i1, n), run, outcome, small_on)
+        _store_block(w, b0, min(i1, n), run, outcome, integrals)
 
 
 @njit_borrow
-def _control_block_aux(w, se3_on, fl_on, small_on, first: bool, dtc: float, aux_keep: np.ndarray) -> int:
-    """The control sample on every lane: u_prev = u, the family's stage, a stopped lane's wrench
+def _control_block_aux(w, control: tuple, first: bool, dtc: float, aux_keep: np.ndarray) -> int:
+    """The control sample on every lane: u_prev = u, the family's stages, a stopped lane's wrench
     and diagnostics restored (it keeps its last ones); a flying lane whose wrench is not finite
     stops (why = REASON_CONTROL, alive = 0); then the running metrics of the lanes still flying.
     Returns the number of lanes stopped."""
@@ -293,13 +293,8 @@ def _control_block_aux(w, se3_on, fl_on, small_on, first: bool, dtc: float, aux_
             w[(F_UPREV + c) * L + l] = w[(F_U + c) * L + l]
         for c in range(AUX_SIZE):
             aux_keep[c * L + l] = w[(F_AUX + c) * L + l]
-    if se3_on is not None:
-        for l in range(L):
-            se3.control(w, l)
-    if fl_on is not None:
-        _cascade_block(w, fl_on[0], fl_on[1], fl_on[2])
-    if small_on is not None:
-        _small_angle_block(w, small_on[0], small_on[1])
+    for stage in control:
+        stage(w)
     for l in range(L):
         on = w[F_ALIVE * L + l] != 0.0
         for c in range(4):
@@ -314,116 +309,6 @@ def _control_block_aux(w, se3_on, fl_on, small_on, first: bool, dtc: float, aux_
     for l in range(L):
         stages.sample_metrics(w, l, first, w[(F_AUX + 3) * L + l], w[F_SAT * L + l], dtc)
     return stopped
-
-
-@njit_borrow
-def _cascade_block(w: np.ndarray, pos_law: int, att_law: int, mode: int) -> None:
-    """The fl family's control sample on every lane (:mod:`.cascade`'s pipeline), the outer
-    laws (codes pos_law, att_law) and the derivative mode chosen here, once for the block."""
-    fl_position_block(w, pos_law)
-    if mode == C.DERIV_CLOSED_LOOP or mode == C.DERIV_BOUNDED:
-        fl_closed_loop_block(w, pos_law, mode == C.DERIV_BOUNDED)
-    elif mode == C.DERIV_FLAT:
-        for l in range(L):
-            cascade.flat_rates(w, l)
-    else:
-        for l in range(L):
-            cascade.zero_rates(w, l)
-    fl_attitude_block(w, att_law)
-
-
-@njit_borrow
-def _small_angle_block(w: np.ndarray, pos_law: int, att_law: int) -> None:
-    """The small-angle family's control sample (the PID) on every lane, its derivative mode
-    zero: position law, integral action, limits, the linearized attitude map and its clamp,
-    the integrals' update, attitude law, tau = J u_eta."""
-    for l in range(L):
-        cascade.position_inputs(w, l)
-    _law_values_block(w, pos_law, 0)
-    for l in range(L):
-        cascade.small_thrust_attitude(w, l)
-    for l in range(lanes(w)):
-        cascade.zero_rates(w, l)
-    for l in range(L):
-        cascade.small_integrate(w, l)
-    for l in range(lanes(w)):
-        cascade.attitude_inputs(w, l)
-    _law_values_block(w, att_law, 3)
-    for l in range(lanes(w)):
-        cascade.small_torque(w, l)
-
-
-# Lane loops over L vectorize when their body is large; a small body LLVM unrolls eight times
-# instead, and the unrolled code stays scalar: such loops run over block.lanes(w), a count LLVM
-# cannot know (benchmarks/vector_asm.py shows which is which).
-
-
-@njit_inline
-def fl_position_block(w: np.ndarray, law: int) -> None:
-    """The position law (code ``law``), the limits and eq. (10) on every lane."""
-    for l in range(L):
-        cascade.position_inputs(w, l)
-    _law_values_block(w, law, 0)
-    for l in range(L):
-        cascade.thrust_attitude(w, l)
-
-
-@njit_inline
-def fl_closed_loop_block(w: np.ndarray, law: int, bounded: bool) -> None:
-    """The closed-loop derivatives of the commanded attitude (bounded: clipped) on every lane."""
-    for l in range(L):
-        cascade.closed_loop_inputs(w, l)
-    _law_jets_block(w, law)
-    for l in range(L):
-        cascade.closed_loop_rates(w, l)
-    if bounded:
-        for l in range(lanes(w)):
-            cascade.bound_rates(w, l)
-
-
-@njit_inline
-def fl_attitude_block(w: np.ndarray, law: int) -> None:
-    """The attitude law (code ``law``) and eq. (11) on every lane."""
-    for l in range(lanes(w)):
-        cascade.attitude_inputs(w, l)
-    _law_values_block(w, law, 3)
-    for l in range(L):
-        cascade.torque(w, l)
-
-
-@njit_inline
-def _law_values_block(w: np.ndarray, law: int, chan0: int) -> None:
-    """Outer law ``law``'s values on channels chan0 .. chan0 + 2 of every lane (le -> lu);
-    inlined, so that chan0 is a constant (the lanes' gains and outputs at known distances)."""
-    if law == LAW_PD:
-        for l in range(lanes(w)):
-            laws.pd_values(w, l, chan0)
-    elif law == LAW_BACKSTEPPING:
-        for l in range(L):
-            laws.backstepping_values(w, l, chan0)
-    elif law == LAW_SMC:
-        for l in range(L):
-            laws.smc_values(w, l, chan0)
-    else:
-        for l in range(L):
-            laws.smc_eq_values(w, l, chan0)
-
-
-@njit_inline
-def _law_jets_block(w: np.ndarray, law: int) -> None:
-    """Outer law ``law``'s jets on x y z of every lane (je -> ju)."""
-    if law == LAW_PD:
-        for l in range(L):
-            laws.pd_jets(w, l)
-    elif law == LAW_BACKSTEPPING:
-        for l in range(L):
-            laws.backstepping_jets(w, l)
-    elif law == LAW_SMC:
-        for l in range(L):
-            laws.smc_jets(w, l)
-    else:
-        for l in range(L):
-            laws.smc_eq_jets(w, l)
 
 
 def covers(
@@ -507,12 +392,36 @@ def _chunk_args(
     the specialization in words (the compile notice)."""
     if dist is not None and dist[0].shape[0] == 0:
         dist = None  # no terms (a group passed for the rotor plant's kernel)
-    se3_on = 1 if family == SE3_CODE else None
-    fl_on = cascade_codes(model[2]) if family == FL_CODE else None
-    small_on = cascade_codes(model[2])[:2] if family == SMALL_CODE else None
-    what = f"the vector simulation kernel ({FAMILY_STAGES[family]})" + (" with disturbances" if dist is not None else "")
-    return (a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, se3_on, fl_on, small_on,
+    control = pipeline.control_pipeline(FAMILY_STAGES[family], *(() if family == SE3_CODE else cascade_codes(model[2])))
+    what = f"the vector simulation kernel ({FAMILY_STAGES[family]}: {control.names})" + (
+        " with disturbances" if dist is not None else "")
+    return (a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, control, control.integrals,
             dist), what
+
+
+def missing(call: tuple) -> bool:
+    """Whether a call of :func:`_run_chunk` (its arguments: :func:`chunk_call`) would compile
+    the kernel or a stage."""
+    control = next(a for a in call if isinstance(a, pipeline.Pipeline))
+    return bool(control.missing()) or _compile.will_compile(_run_chunk, call) is not None
+
+
+def ensure_kernel(call: tuple, what: str) -> None:
+    """Compile (or load) :func:`_run_chunk` for a call (its arguments) and the control
+    pipeline's stages now, announced in one line if any compiles."""
+    control = next(a for a in call if isinstance(a, pipeline.Pipeline))
+    if not control.missing():
+        _compile.ensure_compiled(_run_chunk, call, what)
+        return
+    _compile.say(f"compiling {what} (once per machine; cached in {_compile._home(_jit.CACHE_DIR)})")
+    t0 = time.perf_counter()
+    _compile._HUSH.append(True)
+    try:
+        control.prepare()
+        _compile.ensure_compiled(_run_chunk, call, what)
+    finally:
+        _compile._HUSH.pop()
+    _compile.say(f"compiled in {time.perf_counter() - t0:.1f} s")
 
 
 _LOCAL = threading.local()
@@ -556,7 +465,7 @@ def run(
     store = _blocks(chunks)
     args, what = _chunk_args(a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, family, dist)
     # compiled (or loaded) here, announced, not by the first worker thread that calls it
-    ensure_compiled(_run_chunk, (0, n, *args, *store[0]), what)
+    ensure_kernel((0, n, *args, *store[0]), what)
     if serial:
         _run_chunk(0, n, *args, *store[0])
         return

@@ -12,8 +12,7 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
-from ...control.laws import LAW_BACKSTEPPING, LAW_PD, LAW_SMC, LAW_SMC_EQ
-from . import kernel, se3, stages
+from . import pipeline, stages
 from .block import F_TRIG_T, F_YT, LANES, lanes, new_block
 
 L = LANES
@@ -27,11 +26,6 @@ def _rk4_stage(w, wgt, nxt):
 def _store_trig(w):
     for l in range(L):
         stages.store_trig(w, l, F_YT, F_TRIG_T)
-
-
-def _se3_control(w):
-    for l in range(L):
-        se3.control(w, l)
 
 
 def _disturbance(w, t):
@@ -49,24 +43,6 @@ def _sample_metrics(w, first, dtc):
         stages.sample_metrics(w, l, first, 0.0, 0.0, dtc)
 
 
-def _fl_position(law: int) -> Callable:
-    def probe(w):  # law: a constant of the closure, as the kernel's dispatch makes it
-        kernel.fl_position_block(w, law)
-    return probe
-
-
-def _fl_closed_loop(law: int) -> Callable:
-    def probe(w):
-        kernel.fl_closed_loop_block(w, law, True)
-    return probe
-
-
-def _fl_attitude(law: int) -> Callable:
-    def probe(w):
-        kernel.fl_attitude_block(w, law)
-    return probe
-
-
 def _control_check(w):
     s = 0
     for l in range(lanes(w)):
@@ -77,21 +53,33 @@ def _control_check(w):
 PROBES: dict[str, tuple[Callable, tuple]] = {
     "rk4 stage (plant eq. (7))": (_rk4_stage, (0.1, 0.2)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
-    "se3 control sample": (_se3_control, ()),
-    "fl-pd: position law, limits, eq. (10)": (_fl_position(LAW_PD), ()),
-    "fl-pd: closed-loop jets, bounded": (_fl_closed_loop(LAW_PD), ()),
-    "fl-pd: attitude law, eq. (11)": (_fl_attitude(LAW_PD), ()),
-    "fl-backstepping: position law": (_fl_position(LAW_BACKSTEPPING), ()),
-    "fl-backstepping: closed-loop jets": (_fl_closed_loop(LAW_BACKSTEPPING), ()),
-    "fl-smc: position law": (_fl_position(LAW_SMC), ()),
-    "fl-smc: closed-loop jets": (_fl_closed_loop(LAW_SMC), ()),
-    "fl-smc-eq: attitude law": (_fl_attitude(LAW_SMC_EQ), ()),
-    "pid: the small-angle control sample": (kernel._small_angle_block.py_func, (LAW_PD, LAW_PD)),
+    "se3 control sample": (pipeline.se3_sample, ()),
+    "cascade: position inputs": (pipeline.position_inputs, ()),
+    "fl: limits, eq. (10)": (pipeline.thrust_attitude, ()),
+    "fl: closed-loop inputs": (pipeline.closed_loop_inputs, ()),
+    "fl: closed-loop rates": (pipeline.closed_loop_rates, ()),
+    "fl: bounded rates": (pipeline.bound_rates, ()),
+    "fl: flat rates": (pipeline.flat_rates, ()),
+    "cascade: attitude inputs": (pipeline.attitude_inputs, ()),
+    "fl: torque, eq. (11)": (pipeline.torque, ()),
+    "pd: position law": (pipeline.pd_position, ()),
+    "pd: jets": (pipeline.pd_jets, ()),
+    "backstepping: position law": (pipeline.backstepping_position, ()),
+    "backstepping: jets": (pipeline.backstepping_jets, ()),
+    "smc: position law": (pipeline.smc_position, ()),
+    "smc: jets": (pipeline.smc_jets, ()),
+    "smc-eq: attitude law": (pipeline.smc_eq_attitude, ()),
+    "smc-eq: jets": (pipeline.smc_eq_jets, ()),
+    "pid: limits, small-angle attitude map": (pipeline.small_thrust_attitude, ()),
+    "pid: integrals": (pipeline.small_integrate, ()),
+    "pid: torque": (pipeline.small_torque, ()),
     "control check (Reason.CONTROL)": (_control_check, ()),
     "disturbance (sin x + sin t)": (_disturbance, (0.5,)),
     "divergence monitor": (_divergence, (0.1, 1e-3, 1e4, 1e6)),
     "running metrics": (_sample_metrics, (False, 1e-3)),
 }
+"""Each probe by name: (a function of the block and extra arguments, the extra arguments); a
+control stage is :mod:`.pipeline`'s own function, compiled afresh."""
 
 
 def assembly(name: str) -> str:
