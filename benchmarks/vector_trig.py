@@ -1,4 +1,4 @@
-"""Accuracy and speed of quadlaw's vectorizable trig (``quadlaw.sim.vector.trig``) against libm.
+"""Accuracy and speed of quadlaw's vectorizable trig (``quadlaw._trig``) against libm.
 
 For each of sin, cos, asin and atan2: the largest distance in ulps from ``math.*`` (the scalar
 libm numba calls) over 10^7 random arguments (``quadlaw.sim.vector.ulp.arguments``: sin/cos
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from quadlaw.sim.vector import trig
+from quadlaw import _trig as trig
 from quadlaw.sim.vector.ulp import arguments, libm_into, ulp_distance
 
 KINDS = ("sin", "cos", "asin", "atan2")

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from quadlaw import _trig
 from quadlaw.plant import conventions as C
 from quadlaw.plant import kinematics as K
 from quadlaw.plant.model import euler_rate_matrix, rotation
@@ -39,8 +40,10 @@ def test_trig_rotation_and_body_rates_match_the_model(states):
     for s in states:
         phi, theta, psi = s[C.PHI], s[C.THETA], s[C.PSI]
         trig = K.euler_trig(s)
-        cs = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi))
-        assert trig == cs
+        (sf, cf), (st, ct), (sp, cp) = (_trig.sincos_call(a) for a in (phi, theta, psi))
+        assert trig == (cf, sf, ct, st, cp, sp)  # the vector kernel's lanes' bits (quadlaw._trig)
+        libm = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi))
+        np.testing.assert_allclose(trig, libm, rtol=0, atol=2.3e-16)  # within 1 ulp of libm (|.| <= 1)
         R = np.empty((3, 3))
         K.R_WB_into(s, R)
         np.testing.assert_array_equal(R, rotation(phi, theta, psi))  # eq. (1), the same bits

@@ -197,6 +197,37 @@ def test_a_vehicle_has_the_same_bits_alone_in_any_batch_at_any_threads_and_chunk
             assert _same(sub[name][-1], ref[name][i]), (name, i)
 
 
+@pytest.mark.parametrize("controller", ["fl-pd", "pid", "se3"])
+def test_a_vehicle_alone_has_its_bits_in_a_batch_across_the_routing_boundary(monkeypatch, controller):
+    """A vehicle alone (N = 1, 2: the scalar kernel) and the same vehicle in a batch of N >= 3
+    (the vector kernel), at 1 and 2 threads: the same state log to the bit. Both kernels do the
+    same operations: the scalar plant and controllers call the vector lanes' branch-free trig
+    (quadlaw._trig)."""
+    monkeypatch.setattr(K, "SERIAL_WORK", 0)  # chunks over threads even for these short flights
+    monkeypatch.setattr(K, "SERIAL_WORK_ONE", 0)
+    rng = np.random.default_rng(26)
+    x0 = np.zeros((100, 12))
+    x0[:, :3] = rng.uniform(-0.5, 0.5, (100, 3)) + (1.0, 0.0, 0.0)
+    x0[:, 3:6] = rng.uniform(-0.3, 0.3, (100, 3))
+    x0[:, 9:12] = rng.uniform(-1.0, 1.0, (100, 3))
+    params = quadlaw.preset("crazyflie")
+    runs = {}
+    for threads in (1, 2):
+        monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", threads)
+        monkeypatch.setattr(K, "_POOL", None)
+        try:
+            for n in (1, 2, 3, 8, 9, 100):
+                runs[threads, n] = quadlaw.simulate(params, controller, CIRCLE, duration=0.5, initial_state=x0[:n]).state
+        finally:
+            if K._POOL is not None:
+                K._POOL[1].shutdown(wait=True)
+    alone = runs[1, 1][0]
+    assert np.all(np.isfinite(alone)) and np.ptp(alone[:, 3]) > 0.1  # it flew, and rolled
+    for (threads, n), state in runs.items():
+        assert np.array_equal(state[0], alone), (threads, n)
+        assert np.array_equal(state[n - 1], runs[1, 100][n - 1]), (threads, n)  # the last one as in N = 100
+
+
 def test_stepping_in_chunks_gives_the_bits_of_one_call(monkeypatch):
     monkeypatch.setattr(VK, "ENABLED", True)
     params = quadlaw.preset("crazyflie")

@@ -1,4 +1,4 @@
-"""The vectorizable trig of quadlaw.sim.vector.trig against libm (math.*), in ulps."""
+"""The vectorizable trig of quadlaw._trig against libm (math.*), in ulps."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from quadlaw.sim.vector import trig
+from quadlaw import _trig as trig
 from quadlaw.sim.vector.ulp import max_ulps, ulp_distance
 
 

@@ -26,12 +26,11 @@ bit. From Python they take a (12,) float array.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .._jit import njit_inline
-from .conventions import PHI, PHID, PSI, PSID, THETA, THETAD, X, XD, Y, YD, Z, ZD
+from .._trig import sincos_call
+from .conventions import PHI, PHID, PSI, PSID, THETA, THETAD, XD, YD, ZD, X, Y, Z
 from .model import _body_rates_cs, _rotation_columns_cs, _rotation_cs_into, _thrust_axis_cs
 
 Vec3 = tuple[float, float, float]
@@ -66,7 +65,10 @@ def euler_rate(s: np.ndarray) -> Vec3:
 def euler_trig(s: np.ndarray) -> Trig:
     """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of the state's Euler angles."""
     phi, theta, psi = euler(s)
-    return math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
+    sf, cf = sincos_call(phi)
+    st, ct = sincos_call(theta)
+    sp, cp = sincos_call(psi)
+    return cf, sf, ct, st, cp, sp
 
 
 @njit_inline
@@ -110,7 +112,9 @@ def w_B(s: np.ndarray) -> Vec3:
     """(p, q, r) rad/s: the body rates w_WB_B = R_omega(phi, theta) eta_dot, eq. (3)."""
     phi, theta, _ = euler(s)
     phid, thetad, psid = euler_rate(s)
-    return _body_rates_cs(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), phid, thetad, psid)
+    sf, cf = sincos_call(phi)
+    st, ct = sincos_call(theta)
+    return _body_rates_cs(cf, sf, ct, st, phid, thetad, psid)
 
 
 @njit_inline

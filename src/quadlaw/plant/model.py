@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from .._jit import njit, njit_borrow, njit_inline
+from .._trig import sincos_call
 from ..errors import EulerSingularityError, ParameterError
 from .params import P_G, P_J, P_JINV, P_MASS, QuadParams
 
@@ -51,9 +52,10 @@ def _rotation_cs_into(cf: float, sf: float, ct: float, st: float, cp: float, sp:
 @njit_borrow
 def _rotation_into(phi: float, theta: float, psi: float, R_WB: np.ndarray) -> None:
     """Fill ``R_WB`` (3, 3) with the body-to-world rotation for Euler angles in rad."""
-    _rotation_cs_into(
-        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi), R_WB
-    )
+    sf, cf = sincos_call(phi)
+    st, ct = sincos_call(theta)
+    sp, cp = sincos_call(psi)
+    _rotation_cs_into(cf, sf, ct, st, cp, sp, R_WB)
 
 
 @njit_borrow
@@ -66,8 +68,8 @@ def _thrust_axis_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: f
 @njit_borrow
 def _euler_rate_matrix_into(phi: float, theta: float, R_omega: np.ndarray) -> None:
     """Fill ``R_omega`` (3, 3) with the matrix of eq. (3): w_B = R_omega eta_dot."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+    sf, cf = sincos_call(phi)
+    st, ct = sincos_call(theta)
     R_omega[0, 0], R_omega[0, 1], R_omega[0, 2] = ct, 0.0, -st * cf
     R_omega[1, 0], R_omega[1, 1], R_omega[1, 2] = 0.0, 1.0, sf
     R_omega[2, 0], R_omega[2, 1], R_omega[2, 2] = st, 0.0, cf * ct
@@ -82,7 +84,9 @@ def _body_rates_cs(cf: float, sf: float, ct: float, st: float, phid: float, thet
 @njit_borrow
 def _body_rates(phi: float, theta: float, phid: float, thetad: float, psid: float):
     """w_B = R_omega eta_dot, eq. (3); returns (p, q, r) in rad/s."""
-    return _body_rates_cs(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), phid, thetad, psid)
+    sf, cf = sincos_call(phi)
+    st, ct = sincos_call(theta)
+    return _body_rates_cs(cf, sf, ct, st, phid, thetad, psid)
 
 
 @njit_borrow
@@ -97,9 +101,9 @@ def _euler_rate_bias_cs(cf: float, sf: float, ct: float, st: float, phid: float,
 @njit_borrow
 def _euler_rate_bias(phi: float, theta: float, phid: float, thetad: float, psid: float):
     """The A term of eq. (4), (d/dt R_omega) eta_dot, in rad/s^2."""
-    return _euler_rate_bias_cs(
-        math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), phid, thetad, psid
-    )
+    sf, cf = sincos_call(phi)
+    st, ct = sincos_call(theta)
+    return _euler_rate_bias_cs(cf, sf, ct, st, phid, thetad, psid)
 
 
 @njit_borrow
@@ -118,8 +122,13 @@ def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, vx: floa
 @njit_borrow
 def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a state (12,): computed
-    once and shared where the same state is used more than once (plant, checks, controller)."""
-    return math.cos(s[3]), math.sin(s[3]), math.cos(s[4]), math.sin(s[4]), math.cos(s[5]), math.sin(s[5])
+    once and shared where the same state is used more than once (plant, checks, controller).
+    The branch-free sincos of :mod:`quadlaw._trig`: the vector kernel's lanes compute the same
+    bits."""
+    sf, cf = sincos_call(s[3])
+    st, ct = sincos_call(s[4])
+    sp, cp = sincos_call(s[5])
+    return cf, sf, ct, st, cp, sp
 
 
 @njit_inline
@@ -341,13 +350,13 @@ def hover_wrench(params: QuadParams) -> np.ndarray:
 
 
 __all__ = [
-    "rotation",
+    "SINGULARITY_COS_PHI",
+    "euler_rate_bias",
     "euler_rate_matrix",
     "euler_rate_matrix_inverse",
-    "euler_rate_bias",
-    "state_derivative",
-    "linearize_hover",
     "hover_state",
     "hover_wrench",
-    "SINGULARITY_COS_PHI",
+    "linearize_hover",
+    "rotation",
+    "state_derivative",
 ]

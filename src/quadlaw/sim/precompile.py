@@ -20,6 +20,7 @@ from ..control.families.se3 import CODE as FAMILY_SE3
 from . import _kernel as K
 from .stepping import KernelCall, Simulation
 from .vector import kernel as VK
+from .vector.pipeline import STAGES as VSTAGES
 
 __all__ = ["kernel_call", "missing_kernels", "missing_steps", "missing_vector_kernels", "precompile", "split_jobs",
            "vector_call"]
@@ -44,9 +45,10 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
     kernel (``("kernel", flight, what)``) or the struct-of-arrays kernel (``("vector", flight,
     what)``) without flying, or a family's steps (``("step",
     (code, variants), what)``, one after the other in one process: a family's variants share
-    most of their callees), or a call (``("call", "module:function", what)``: a function of no
+    most of their callees), or the struct-of-arrays kernel's control stages (``("stages",
+    names, what)``), or a call (``("call", "module:function", what)``: a function of no
     arguments that compiles or loads what it calls). Kernels and steps are independent: a
-    kernel takes its step as a pointer."""
+    kernel takes its step (and the vector kernel its stages) as a pointer."""
     import importlib
 
     t0 = time.perf_counter()
@@ -61,7 +63,10 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
         elif job[0] == "vector":
             call = vector_call(job[1])
             if call is not None:
-                VK.ensure_kernel(call.args, call.what)
+                VK.ensure_kernel(call.args, call.what, parallel=False)
+        elif job[0] == "stages":  # the vector kernel's control stages, by name (VK.ensure_kernel)
+            for name in job[1]:
+                VSTAGES[name].prepare()
         else:
             args, what = kernel_call(job[1])
             C.ensure_compiled(K._run_range, args, what)

@@ -14,8 +14,9 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow, njit_pointer
-from ...plant.kinematics import R_WB_columns, euler, euler_rate, position_W, velocity_W, w_B_trig
+from ..._trig import sincos_call
 from ...layout import Field, Layout
+from ...plant.kinematics import R_WB_columns, euler, euler_rate, position_W, velocity_W, w_B_trig
 from ...plant.params import P_G, P_J, P_MASS
 from ..laws import CHAN_SIZE, outer_law, outer_law_jet
 from . import fl, small_angle
@@ -212,7 +213,7 @@ def attitude_reference_derivatives(
 @njit_borrow
 def _clip(v: float, vmax: float) -> float:
     """v clipped to [-vmax, vmax]; a NaN stays NaN (the monitor reports it)."""
-    return vmax if v > vmax else (-vmax if v < -vmax else v)
+    return vmax if v > vmax else (max(v, -vmax))
 
 
 @njit_borrow
@@ -270,7 +271,8 @@ def _cascade(
     option groups, a branch on an argument that is None is pruned before typing, so each
     entry below compiles only its own family's maps (a quarter less compile than both).
     """
-    yaw = (math.cos(r[3, 0]), math.sin(r[3, 0]))  # shared by the map and its derivatives
+    sp, cp = sincos_call(r[3, 0])
+    yaw = (cp, sp)  # shared by the map and its derivatives
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(small, gains, pn, s, r, cstate, yaw)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
         small, gains, pn, s, r, T, phi_c, theta_c, cstate, trig, yaw

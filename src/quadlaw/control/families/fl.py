@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow
+from ..._trig import atan2_call, sincos_call
 from ...plant.kinematics import euler_rate, euler_trig, w_B_trig
 from ...plant.model import _euler_rate_bias_cs
 from .._jets import Jet, jadd, jatan2_rates, jcos_sin, jmul, jsqrt, jsub
@@ -31,7 +32,8 @@ def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: flo
     psi_c) e3 T_c / m - g e3 = u exactly. a_z = u_z + g <= 0 is clamped to a tiny positive value
     (the explicit limits keep it >= 0.1 g in the controllers); never NaN.
     """
-    return invert_thrust_attitude_cs(ux, uy, uz, math.cos(psi_c), math.sin(psi_c), m, g)
+    sp, cp = sincos_call(psi_c)
+    return invert_thrust_attitude_cs(ux, uy, uz, cp, sp, m, g)
 
 
 @njit_borrow
@@ -42,10 +44,10 @@ def invert_thrust_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: fl
         az = 1e-9 * g
     y = ux * sp - uy * cp
     a1 = ux * cp + uy * sp
-    phi = math.atan2(y, az)
+    phi = atan2_call(y, az)
     # theta's denominator a_z cos(phi) + y sin(phi) is sqrt(y^2 + a_z^2) (errata section 4)
     rho = math.sqrt(y * y + az * az)
-    theta = math.atan2(a1, rho)
+    theta = atan2_call(a1, rho)
     T = m * math.sqrt(a1 * a1 + rho * rho)
     return phi, theta, T
 

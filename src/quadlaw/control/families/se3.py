@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow, njit_pointer
-from ...plant.kinematics import R_WB_trig_into, euler_trig, position_W, velocity_W, w_B_trig
+from ..._trig import asin_call, atan2_call, sincos_call
 from ...layout import Field, Layout
+from ...plant.kinematics import R_WB_trig_into, euler_trig, position_W, velocity_W, w_B_trig
 from ...plant.params import P_G, P_J, P_MASS
 from .base import (
     AUX_FLAGS,
@@ -72,7 +73,7 @@ def _se3_step(
     fn = math.sqrt(fx * fx + fy * fy + fz * fz)
     b3x, b3y, b3z = fx / fn, fy / fn, fz / fn
     psi_d = r[3, 0]
-    c1x, c1y = math.cos(psi_d), math.sin(psi_d)
+    c1y, c1x = sincos_call(psi_d)
     # b2_d = b3_d x b1_c / |.|, b1_d = b2_d x b3_d
     b2x, b2y, b2z = -b3z * c1y, b3z * c1x, b3x * c1y - b3y * c1x
     n2 = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
@@ -120,8 +121,8 @@ def _se3_step(
     wrench[1] = J[0] * ax + J[1] * ay + J[2] * az + (wBy * hz - wBz * hy)
     wrench[2] = J[3] * ax + J[4] * ay + J[5] * az + (wBz * hx - wBx * hz)
     wrench[3] = J[6] * ax + J[7] * ay + J[8] * az + (wBx * hy - wBy * hx)
-    aux[AUX_PHI_C] = math.asin(min(1.0, max(-1.0, R_WD[2, 1])))
-    aux[AUX_THETA_C] = math.atan2(-R_WD[2, 0], R_WD[2, 2])
+    aux[AUX_PHI_C] = asin_call(min(1.0, max(-1.0, R_WD[2, 1])))
+    aux[AUX_THETA_C] = atan2_call(-R_WD[2, 0], R_WD[2, 2])
     aux[AUX_PSI_C] = psi_d
     aux[AUX_FLAGS] = flags
 

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ..._jit import njit_borrow
+from ..._trig import sin_call
 from ...layout import Field, Layout
 from .base import KINDS, Kind
 
@@ -28,7 +29,7 @@ CHANNEL, AMPLITUDE, FREQUENCY, PHASE, T_ON = (PARAMS.offset(n) for n in PARAMS.n
 def add_into(prm: np.ndarray, o: int, t: float, s: np.ndarray, p: np.ndarray, out: np.ndarray,
              ws: np.ndarray, R_WB: np.ndarray) -> None:
     if t >= prm[o + T_ON]:
-        out[int(prm[o + CHANNEL])] += prm[o + AMPLITUDE] * math.sin(
+        out[int(prm[o + CHANNEL])] += prm[o + AMPLITUDE] * sin_call(
             2.0 * math.pi * prm[o + FREQUENCY] * t + prm[o + PHASE]
         )
 

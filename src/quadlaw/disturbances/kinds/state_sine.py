@@ -3,13 +3,12 @@ the paper's figure 7 disturbance is ``z'' += sin(x)``."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..._jit import njit_borrow
-from ...plant.kinematics import coordinate
+from ..._trig import sin_call
 from ...layout import Field, Layout
+from ...plant.kinematics import coordinate
 from .base import KINDS, Kind
 
 CODE = 4
@@ -29,7 +28,7 @@ CHANNEL, INDEX, AMPLITUDE, WAVENUMBER, PHASE = (PARAMS.offset(n) for n in PARAMS
 @njit_borrow
 def add_into(prm: np.ndarray, o: int, t: float, s: np.ndarray, p: np.ndarray, out: np.ndarray,
              ws: np.ndarray, R_WB: np.ndarray) -> None:
-    out[int(prm[o + CHANNEL])] += prm[o + AMPLITUDE] * math.sin(
+    out[int(prm[o + CHANNEL])] += prm[o + AMPLITUDE] * sin_call(
         prm[o + WAVENUMBER] * coordinate(s, int(prm[o + INDEX])) + prm[o + PHASE]
     )
 

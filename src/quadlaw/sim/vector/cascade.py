@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import math
 
+from ..._blend import blend
 from ..._jit import njit_inline
+from ..._trig import atan2, sincos
 from ...control.families.base import (
     AUX_FLAGS,
     AUX_PHI_C,
@@ -39,11 +41,9 @@ from ...control.families.cascade import (
 )
 from ...control.families.limits import LIMIT_ANGLE
 from ...plant.params import P_G, P_J, P_MASS
-from .blend import blend
 from .block import F_AUX, F_CAS, F_CI, F_GAINS, F_JE, F_JU, F_LE, F_LU, F_PN, F_REF, F_TRIG, F_U, F_Y, LANES
 from .jets import jadd, jatan2_rates, jblend, jcos_sin, jdiv, jmul, jscale, jsqrt, jsub
 from .se3 import limit_acceleration
-from .trig import atan2, sincos
 
 L = LANES
 # the cas field: cos/sin of the commanded yaw, the commanded attitude and thrust, the limits'

@@ -7,9 +7,9 @@ call site, about an eighth less compile of the fl stages), and its two piecewise
 
 from __future__ import annotations
 
+from ..._blend import blend
 from ..._jit import njit_inline
 from ...control._jets import jadd, jatan2_rates, jcos_sin, jdiv, jmul, jscale, jsqrt, jsub
-from .blend import blend
 
 __all__ = ["jabs", "jadd", "jatan2_rates", "jblend", "jcos_sin", "jdiv", "jmul", "jsat", "jscale", "jsqrt", "jsub"]
 

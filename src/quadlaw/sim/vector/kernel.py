@@ -406,19 +406,36 @@ def missing(call: tuple) -> bool:
     return bool(control.missing()) or _compile.will_compile(_run_chunk, call) is not None
 
 
-def ensure_kernel(call: tuple, what: str) -> None:
+def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
     """Compile (or load) :func:`_run_chunk` for a call (its arguments) and the control
-    pipeline's stages now, announced in one line if any compiles."""
+    pipeline's stages now, announced in one line if any compiles. ``parallel``: when both
+    the kernel and stages are missing and a core is idle (``_compile.compile_workers``), the
+    stages compile in a worker process into the disk cache while the kernel compiles here
+    (as ``_compile.compile_first`` does a controller's step)."""
     control = next(a for a in call if isinstance(a, pipeline.Pipeline))
-    if not control.missing():
+    missing = control.missing()
+    if not missing:
         _compile.ensure_compiled(_run_chunk, call, what)
         return
     _compile.say(f"compiling {what} (once per machine; cached in {_compile._home(_jit.CACHE_DIR)})")
     t0 = time.perf_counter()
     _compile._HUSH.append(True)
     try:
-        control.prepare()
-        _compile.ensure_compiled(_run_chunk, call, what)
+        worker = None
+        if (parallel and _jit.CACHE and _compile.will_compile(_run_chunk, call) is not None
+                and _compile.compile_workers() >= 2):
+            try:
+                worker = _compile.Worker([("stages", tuple(s.name for s in missing), what)])
+            except Exception:  # noqa: BLE001 - no processes here: everything compiles here
+                worker = None
+        interrupted = True
+        try:
+            _compile.ensure_compiled(_run_chunk, call, what)
+            interrupted = False
+        finally:
+            if worker is not None:
+                worker.stop() if interrupted else worker.wait()  # Ctrl-C stops the worker too
+        control.prepare()  # loads what the worker cached (compiles it, if the worker failed)
     finally:
         _compile._HUSH.pop()
     _compile.say(f"compiled in {time.perf_counter() - t0:.1f} s")

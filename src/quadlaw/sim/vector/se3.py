@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import math
 
+from ..._blend import blend
 from ..._jit import njit_inline
+from ..._trig import asin, atan2, sincos
 from ...control.families.base import (
     AUX_FLAGS,
     AUX_PHI_C,
@@ -20,9 +22,7 @@ from ...control.families.base import (
 from ...control.families.limits import LIMIT_THRUST, LIMIT_TILT, LIMIT_VERTICAL
 from ...control.families.se3 import G_KR, G_KV, G_KW, G_KX
 from ...plant.params import P_G, P_J, P_MASS
-from .blend import blend
 from .block import F_AUX, F_GAINS, F_PN, F_REF, F_TRIG, F_U, F_Y, LANES
-from .trig import asin, atan2, sincos
 
 L = LANES
 

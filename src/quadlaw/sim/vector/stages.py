@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import math
 
+from ..._blend import blend
 from ..._jit import njit_inline
+from ..._trig import sin, sincos
 from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import P_G, P_J, P_JINV, P_MASS
 from .. import _kernel as K
-from .blend import blend
 from .block import (
     F_ALIVE,
     F_D,
@@ -32,7 +33,6 @@ from .block import (
     LANES,
     TERM_SIZE,
 )
-from .trig import sin, sincos
 
 L = LANES
 

@@ -44,7 +44,7 @@ def arguments(kind: str, n: int, rng: np.random.Generator) -> tuple[np.ndarray, 
     domain SINCOS_MAX (a third, the large ones); asin uniform on [-1, 1] with a tenth near +-1;
     atan2 normal times 10^U(-20, 20), both signs and a tenth with an exact zero or an equal
     magnitude."""
-    from .trig import SINCOS_MAX
+    from ..._trig import SINCOS_MAX
 
     if kind in ("sin", "cos"):
         k = n // 3
@@ -65,7 +65,7 @@ def arguments(kind: str, n: int, rng: np.random.Generator) -> tuple[np.ndarray, 
 
 def max_ulps(kind: str, n: int, seed: int = 0) -> int:
     """The largest ulp distance of :mod:`.trig`'s ``kind`` from libm over n random arguments."""
-    from . import trig
+    from ... import _trig as trig
 
     y, x = arguments(kind, n, np.random.default_rng(seed))
     ours, ref = np.empty(n), np.empty(n)

@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import math
 
-from ..._jit import njit, njit_inline
-from .blend import blend
+from ._blend import blend
+from ._jit import njit, njit_borrow, njit_inline
 
 SINCOS_MAX = 2.0**19 * (math.pi / 2.0)
 """Largest |x| (rad) for which :func:`sincos` is accurate; nan beyond."""
@@ -203,6 +203,36 @@ def atan2(y: float, x: float) -> float:
     neg_y = math.copysign(1.0, y) < 0.0
     zx = blend(neg_x, _PI - (z - _PI_LO), z)
     return blend(neg_y, -zx, zx)
+
+
+# ------------------------------------------------------------------ scalar code's forms
+# The scalar kernel's plant and controllers call these, so that a vehicle flown alone (scalar
+# kernel) and in a batch (the vector kernel's lanes) does the same operations to the bit;
+# compiled once (not copied into every call site as the inlined forms above are).
+
+
+@njit_borrow
+def sincos_call(x: float) -> tuple[float, float]:
+    """:func:`sincos` as a compiled function: (sin x, cos x)."""
+    return sincos(x)
+
+
+@njit_borrow
+def sin_call(x: float) -> float:
+    """:func:`sin` as a compiled function."""
+    return sincos(x)[0]
+
+
+@njit_borrow
+def asin_call(x: float) -> float:
+    """:func:`asin` as a compiled function."""
+    return asin(x)
+
+
+@njit_borrow
+def atan2_call(y: float, x: float) -> float:
+    """:func:`atan2` as a compiled function."""
+    return atan2(y, x)
 
 
 # ------------------------------------------------------------------ array forms (tests, benchmarks)
