@@ -64,9 +64,11 @@ def _close(a: dict, b: dict, pos_tol: float = 1e-9) -> None:
         np.testing.assert_allclose(x, y, rtol=1e-9, atol=pos_tol, equal_nan=True, err_msg=name)
 
 
-def _fl(name: str, mode: str | None = None):
-    """A built-in fl controller, with the attitude-derivative mode ``mode`` (None: its default)."""
-    return quadlaw.make_controller(name) if mode is None else quadlaw.make_controller(name, attitude_derivatives=mode)
+def _fl(name: str, mode: str | None = None, clamp: str | None = None, ablate: tuple[str, ...] = ()):
+    """A built-in cascade controller, with the attitude-derivative mode ``mode``, the angle clamp
+    ``clamp`` and the ablated terms ``ablate`` (None, (): its defaults)."""
+    kw = {k: v for k, v in (("attitude_derivatives", mode), ("angle_clamp", clamp), ("ablate", ablate)) if v}
+    return quadlaw.make_controller(name, **kw)
 
 
 @pytest.mark.parametrize("controller,preset,reference,disturbance,duration", [
@@ -86,6 +88,20 @@ def _fl(name: str, mode: str | None = None):
     # the small-angle family (the PID: integral action, the 30 deg clamp of each angle)
     ("pid", "paper", STEP, None, 4.0), ("pid", "crazyflie", CIRCLE, None, 5.0), ("pid", "paper", FIG7, StateSineDelta(), 10.0),
     ("pid-lqr", "crazyflie", STEP, None, 4.0),
+    # fl-smc's default derivative mode, the filter (its state in the block), for fl and the PID
+    ("fl-smc", "paper", STEP, None, 4.0), ("fl-smc", "crazyflie", CIRCLE, None, 5.0),
+    ("fl-smc", "paper", FIG7, StateSineDelta(), 10.0), (("pid", "filter"), "crazyflie", CIRCLE, None, 5.0),
+    # pid-ff (closed-loop feedforward, no angle clamp, the integrator within its band)
+    ("pid-ff", "paper", STEP, None, 4.0), ("pid-ff", "crazyflie", CIRCLE, None, 5.0),
+    ("pid-ff", "paper", FIG7, StateSineDelta(), 10.0),
+    # the PID's total-tilt clamp, with the feedforward modes whose rates it holds
+    (("pid", None, "tilt"), "paper", STEP, None, 4.0), (("pid", "closed-loop", "tilt"), "paper", STEP, None, 4.0),
+    (("pid", "bounded", "tilt"), "crazyflie", CIRCLE, None, 5.0), (("pid", "flat"), "crazyflie", CIRCLE, None, 5.0),
+    (("pid", None, "tilt"), "paper", FIG7, StateSineDelta(), 10.0),
+    # Remark 1's ablations of eq. (11)
+    (("fl-pd", None, None, ("A",)), "paper", STEP, None, 4.0),
+    (("fl-pd", None, None, ("R_w", "coriolis")), "crazyflie", CIRCLE, None, 5.0),
+    (("fl-pd", None, None, ("A", "R_w", "coriolis")), "paper", FIG7, StateSineDelta(), 10.0),
 ])
 def test_agrees_with_the_scalar_kernel(monkeypatch, controller, preset, reference, disturbance, duration):
     params = quadlaw.preset(preset)
@@ -249,16 +265,16 @@ def test_flights_it_does_not_cover_go_to_the_scalar_kernel(monkeypatch):
     monkeypatch.setattr(VK, "run", lambda *a, **k: calls.append(1))
     for controller, kw in (("se3", {"actuators": "rotors"}), ("se3", {"plant": "so3"}),
                            ("se3", {"disturbance": quadlaw.disturbances.ConstantDelta()}),
-                           ("se3", {"measurement": quadlaw.sim.Measurement(position_std=0.01)}),
-                           ("pid-ff", {}), ("fl-smc", {}),  # closed-loop small-angle; the filter mode
-                           (quadlaw.make_controller("pid", angle_clamp="tilt"), {}),  # the total-tilt clamp
-                           (quadlaw.make_controller("fl-pd", ablate="A"), {})):  # Remark 1's ablated map
+                           ("se3", {"measurement": quadlaw.sim.Measurement(position_std=0.01)})):
         result = quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES, **kw)
         assert not calls, (controller, kw)
         assert result.status[0] == "ok"
-    for controller in ("se3", "fl-pd", "pid"):
+    covered = ("se3", "fl-pd", "pid", "pid-ff", "fl-smc",  # closed-loop small-angle; the filter mode
+               quadlaw.make_controller("pid", angle_clamp="tilt"),  # the total-tilt clamp
+               quadlaw.make_controller("fl-pd", ablate="A"))  # Remark 1's ablated map
+    for controller in covered:
         quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES)
-    assert calls == [1, 1, 1]  # and the plain se3, fl-pd and pid flights are its
+    assert calls == [1] * len(covered)  # and the plain flights of these are its
 
 
 def test_the_rk4_stage_stays_vectorized():

@@ -128,7 +128,7 @@ def _position_chain(
             if abs(theta) > amax:
                 theta, flags = math.copysign(amax, theta), flags | LIMIT_ANGLE
         elif amax < 0.0:  # the same on the total tilt, |(phi, theta)| <= -amax, direction kept
-            n = math.hypot(phi, theta)
+            n = math.sqrt(phi * phi + theta * theta)  # the vector kernel's lanes' operations
             if n > -amax:
                 phi, theta, flags = phi * (-amax / n), theta * (-amax / n), flags | LIMIT_ANGLE
     else:
@@ -234,7 +234,7 @@ def _clamped_rates(small, gains: np.ndarray, phi_c: float, theta_c: float, rates
         return rates
     phid, phidd, thetad, thetadd = rates
     if amax < 0.0:  # a total-tilt clamp: a command held at it is treated as constant
-        if math.hypot(phi_c, theta_c) >= -amax * (1.0 - 1e-12):
+        if math.sqrt(phi_c * phi_c + theta_c * theta_c) >= -amax * (1.0 - 1e-12):
             return 0.0, 0.0, 0.0, 0.0
         return rates
     if abs(phi_c) >= amax:

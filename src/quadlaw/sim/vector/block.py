@@ -51,6 +51,8 @@ BLOCK = Layout(
         Field("flown", 1, "", "1.0 if the lane flew at the call's start: its rows are written back"),
         # the cascade families' control sample, stage to stage (sim/vector/cascade.py)
         Field("ci", 3, "m s", "the cascade's position-error integrals (its controller state)"),
+        Field("filt", 4, "rad, rad/s", "the filter mode's state: (phi, phi') and (theta, theta') of the filter"),
+        Field("fready", 1, "", "1.0 once the filter mode's state is set (its first sample)"),
         Field("le", 9, "", "outer-law inputs of three channels: e1, e2, s_d'' (channel by channel)"),
         Field("lu", 3, "", "outer-law outputs of the three channels"),
         Field("je", 27, "", "outer-law jet inputs of x y z: e1, e2, s_d'' jets (3 each, channel by channel)"),
@@ -60,7 +62,7 @@ BLOCK = Layout(
     ],
 )
 (F_Y, F_YT, F_YA, F_TRIG, F_TRIG_T, F_U, F_UPREV, F_OM, F_AUX, F_MT, F_REF, F_P, F_PN, F_GAINS, F_D, F_DP, F_ALIVE, F_WHY,
- F_SAT, F_FLOWN, F_CI, F_LE, F_LU, F_JE, F_JU, F_CAS, F_LANES) = (
+ F_SAT, F_FLOWN, F_CI, F_FILT, F_FREADY, F_LE, F_LU, F_JE, F_JU, F_CAS, F_LANES) = (
     BLOCK.offset(n) for n in BLOCK.names
 )
 BLOCK_SIZE = BLOCK.stop * LANES

@@ -31,17 +31,36 @@ from ...control.families.base import (
     G_VERT_MIN,
 )
 from ...control.families.cascade import (
+    G_ABLATE,
     G_ANGLE_MAX,
     G_DT,
     G_FF_ACCEL_MAX,
     G_FF_RATE_MAX,
+    G_FILTER_WN,
     G_I_BAND,
     G_I_MAX,
     G_KI,
 )
 from ...control.families.limits import LIMIT_ANGLE
 from ...plant.params import P_G, P_J, P_MASS
-from .block import F_AUX, F_CAS, F_CI, F_GAINS, F_JE, F_JU, F_LE, F_LU, F_PN, F_REF, F_TRIG, F_U, F_Y, LANES
+from .block import (
+    F_AUX,
+    F_CAS,
+    F_CI,
+    F_FILT,
+    F_FREADY,
+    F_GAINS,
+    F_JE,
+    F_JU,
+    F_LE,
+    F_LU,
+    F_PN,
+    F_REF,
+    F_TRIG,
+    F_U,
+    F_Y,
+    LANES,
+)
 from .jets import jadd, jatan2_rates, jblend, jcos_sin, jdiv, jmul, jscale, jsqrt, jsub
 from .se3 import limit_acceleration
 
@@ -195,18 +214,89 @@ def _set_rates(w, l: int, phid: float, phidd: float, thetad: float, thetadd: flo
 
 
 @njit_inline
-def closed_loop_rates(w, l: int) -> None:
-    """The closed-loop mode: the law's jets less the (held) integral action, through the
-    limits' jet and eq. (10)'s attitude map."""
-    g = w[(F_PN + P_G) * L + l]
+def _limited_jets(w, l: int, g: float):
+    """The law's jets less the (held) integral action, through the limits' jet: (ux, uy, uz)."""
     ux = (w[F_JU * L + l] - _g(w, l, G_KI) * w[F_CI * L + l], w[(F_JU + 1) * L + l], w[(F_JU + 2) * L + l])
     uy = (w[(F_JU + 3) * L + l] - _g(w, l, G_KI + 1) * w[(F_CI + 1) * L + l], w[(F_JU + 4) * L + l],
           w[(F_JU + 5) * L + l])
     uz = (w[(F_JU + 6) * L + l] - _g(w, l, G_KI + 2) * w[(F_CI + 2) * L + l], w[(F_JU + 7) * L + l],
           w[(F_JU + 8) * L + l])
-    ux, uy, uz = limit_acceleration_jet(ux, uy, uz, g, _g(w, l, G_VERT_MIN), _g(w, l, G_TILT_MAX), _g(w, l, G_ACCEL_MAX))
+    return limit_acceleration_jet(ux, uy, uz, g, _g(w, l, G_VERT_MIN), _g(w, l, G_TILT_MAX), _g(w, l, G_ACCEL_MAX))
+
+
+@njit_inline
+def closed_loop_rates(w, l: int) -> None:
+    """The closed-loop mode: the law's jets less the (held) integral action, through the
+    limits' jet and eq. (10)'s attitude map."""
+    g = w[(F_PN + P_G) * L + l]
+    ux, uy, uz = _limited_jets(w, l, g)
     phid, phidd, thetad, thetadd = _attitude_rates(w, l, ux, uy, uz, g)
     _set_rates(w, l, phid, phidd, thetad, thetadd)
+
+
+@njit_inline
+def _small_attitude_rates(w, l: int, ux, uy, g: float):
+    """``small_angle.attitude_rates``: (phid, phidd, thetad, thetadd) of the small-angle map
+    applied to an acceleration jet, the commanded yaw's jet from the reference."""
+    cp, sp = jcos_sin(_cas(w, l, CAS_CP), _cas(w, l, CAS_SP), (_r(w, l, 3, 0), _r(w, l, 3, 1), _r(w, l, 3, 2)))
+    y = jsub(jmul(ux, sp), jmul(uy, cp))
+    a1 = jadd(jmul(ux, cp), jmul(uy, sp))
+    return y[1] / g, y[2] / g, a1[1] / g, a1[2] / g
+
+
+@njit_inline
+def _set_clamped_rates(w, l: int, phid: float, phidd: float, thetad: float, thetadd: float) -> None:
+    """``cascade._clamped_rates`` for the small-angle family: the rates of a commanded angle
+    held at its clamp (angle_max > 0: each angle; < 0: the total tilt; 0: none) set to zero."""
+    amax = _g(w, l, G_ANGLE_MAX)
+    phi_c, theta_c = _cas(w, l, CAS_PHI), _cas(w, l, CAS_THETA)
+    tilt = (amax < 0.0) & (math.sqrt(phi_c * phi_c + theta_c * theta_c) >= -amax * (1.0 - 1e-12))
+    hold_phi = tilt | ((amax > 0.0) & (abs(phi_c) >= amax))
+    hold_theta = tilt | ((amax > 0.0) & (abs(theta_c) >= amax))
+    _set_rates(w, l, blend(hold_phi, 0.0, phid), blend(hold_phi, 0.0, phidd), blend(hold_theta, 0.0, thetad),
+               blend(hold_theta, 0.0, thetadd))
+
+
+@njit_inline
+def small_closed_loop_rates(w, l: int) -> None:
+    """The closed-loop mode of the small-angle family: the limited jets through its map, then
+    its clamp's hold."""
+    g = w[(F_PN + P_G) * L + l]
+    ux, uy, _ = _limited_jets(w, l, g)
+    phid, phidd, thetad, thetadd = _small_attitude_rates(w, l, ux, uy, g)
+    _set_clamped_rates(w, l, phid, phidd, thetad, thetadd)
+
+
+@njit_inline
+def small_flat_rates(w, l: int) -> None:
+    """The flat mode of the small-angle family: the reference's acceleration jet through its
+    map, then its clamp's hold."""
+    g = w[(F_PN + P_G) * L + l]
+    ux = (_r(w, l, 0, 2), _r(w, l, 0, 3), _r(w, l, 0, 4))
+    uy = (_r(w, l, 1, 2), _r(w, l, 1, 3), _r(w, l, 1, 4))
+    phid, phidd, thetad, thetadd = _small_attitude_rates(w, l, ux, uy, g)
+    _set_clamped_rates(w, l, phid, phidd, thetad, thetadd)
+
+
+@njit_inline
+def filter_rates(w, l: int) -> None:
+    """The filter mode (``cascade.attitude_reference_derivatives``): a critically damped
+    second-order filter of bandwidth filter_wn (rad/s) on phi_c and theta_c, one semi-implicit
+    Euler step of dt per sample (``cascade._filter_update``), set to (phi_c, 0), (theta_c, 0)
+    on its first sample; the rates are its velocity and acceleration."""
+    wn, dt = _g(w, l, G_FILTER_WN), _g(w, l, G_DT)
+    phi_c, theta_c = _cas(w, l, CAS_PHI), _cas(w, l, CAS_THETA)
+    ready = w[F_FREADY * L + l] != 0.0
+    q = F_FILT * L + l
+    p0, v0 = blend(ready, w[q], phi_c), blend(ready, w[q + L], 0.0)
+    p1, v1 = blend(ready, w[q + 2 * L], theta_c), blend(ready, w[q + 3 * L], 0.0)
+    v0 = v0 + dt * (wn * wn * (phi_c - p0) - 2.0 * wn * v0)
+    p0 = p0 + dt * v0
+    v1 = v1 + dt * (wn * wn * (theta_c - p1) - 2.0 * wn * v1)
+    p1 = p1 + dt * v1
+    w[q], w[q + L], w[q + 2 * L], w[q + 3 * L] = p0, v0, p1, v1
+    w[F_FREADY * L + l] = 1.0
+    _set_rates(w, l, v0, wn * wn * (phi_c - p0) - 2.0 * wn * v0, v1, wn * wn * (theta_c - p1) - 2.0 * wn * v1)
 
 
 @njit_inline
@@ -298,6 +388,44 @@ def torque(w, l: int) -> None:
     w[(F_AUX + AUX_FLAGS) * L + l] = _cas(w, l, CAS_FLAGS)
 
 
+@njit_inline
+def torque_ablated(w, l: int) -> None:
+    """eq. (11) with Remark 1's terms named by the bits of ablate removed (``fl.
+    invert_torque_ablated_cs``: 1 the A term, 2 R_omega, 4 the gyroscopic term), each a blend
+    of the same operations."""
+    bits = int(_g(w, l, G_ABLATE))
+    no_a, no_r, no_c = (bits & 1) != 0, (bits & 2) != 0, (bits & 4) != 0
+    cf, sf = w[F_TRIG * L + l], w[(F_TRIG + 1) * L + l]
+    ct, st = w[(F_TRIG + 2) * L + l], w[(F_TRIG + 3) * L + l]
+    phid, thetad, psid = w[(F_Y + 9) * L + l], w[(F_Y + 10) * L + l], w[(F_Y + 11) * L + l]
+    up, ut, us = w[F_LU * L + l], w[(F_LU + 1) * L + l], w[(F_LU + 2) * L + l]
+    wBx, wBy, wBz = ct * phid - st * cf * psid, thetad + sf * psid, st * phid + cf * ct * psid  # eq. (3)
+    a0 = blend(no_a, 0.0, sf * st * phid * psid - ct * cf * thetad * psid - st * thetad * phid)  # A, eq. (4)
+    a1 = blend(no_a, 0.0, cf * phid * psid)
+    a2 = blend(no_a, 0.0, -sf * ct * phid * psid - st * cf * thetad * psid + ct * thetad * phid)
+    v0 = blend(no_r, a0 + up, a0 + ct * up - st * cf * us)
+    v1 = blend(no_r, a1 + ut, a1 + ut + sf * us)
+    v2 = blend(no_r, a2 + us, a2 + st * up + cf * ct * us)
+    j = (F_PN + P_J) * L + l
+    J0, J1, J2 = w[j], w[j + L], w[j + 2 * L]
+    J3, J4, J5 = w[j + 3 * L], w[j + 4 * L], w[j + 5 * L]
+    J6, J7, J8 = w[j + 6 * L], w[j + 7 * L], w[j + 8 * L]
+    hx = J0 * wBx + J1 * wBy + J2 * wBz
+    hy = J3 * wBx + J4 * wBy + J5 * wBz
+    hz = J6 * wBx + J7 * wBy + J8 * wBz
+    cx = blend(no_c, 0.0, wBy * hz - wBz * hy)
+    cy = blend(no_c, 0.0, wBz * hx - wBx * hz)
+    cz = blend(no_c, 0.0, wBx * hy - wBy * hx)
+    w[F_U * L + l] = _cas(w, l, CAS_T)
+    w[(F_U + 1) * L + l] = cx + J0 * v0 + J1 * v1 + J2 * v2
+    w[(F_U + 2) * L + l] = cy + J3 * v0 + J4 * v1 + J5 * v2
+    w[(F_U + 3) * L + l] = cz + J6 * v0 + J7 * v1 + J8 * v2
+    w[(F_AUX + AUX_PHI_C) * L + l] = _cas(w, l, CAS_PHI)
+    w[(F_AUX + AUX_THETA_C) * L + l] = _cas(w, l, CAS_THETA)
+    w[(F_AUX + AUX_PSI_C) * L + l] = _r(w, l, 3, 0)
+    w[(F_AUX + AUX_FLAGS) * L + l] = _cas(w, l, CAS_FLAGS)
+
+
 # -- the small-angle family (the paper's PID): its attitude and torque maps, its integral action
 
 
@@ -306,7 +434,8 @@ def small_thrust_attitude(w, l: int) -> None:
     """The small-angle family's position chain after its law (``cascade._position_chain``
     with ``small``): integral action, the explicit limits, the linearized attitude map
     phi = (ux s - uy c) / g, theta = (ux c + uy s) / g, T = m (g + uz), and the clamp of each
-    commanded angle at angle_max (> 0; 0: none), its flag LIMIT_ANGLE."""
+    commanded angle at angle_max (> 0; < 0: the total tilt at -angle_max; 0: none), its flag
+    LIMIT_ANGLE."""
     m, g = w[(F_PN + P_MASS) * L + l], w[(F_PN + P_G) * L + l]
     ux = w[F_LU * L + l] - _g(w, l, G_KI) * w[F_CI * L + l]
     uy = w[(F_LU + 1) * L + l] - _g(w, l, G_KI + 1) * w[(F_CI + 1) * L + l]
@@ -317,9 +446,12 @@ def small_thrust_attitude(w, l: int) -> None:
     amax = _g(w, l, G_ANGLE_MAX)
     clip_phi = (amax > 0.0) & (abs(phi) > amax)
     clip_theta = (amax > 0.0) & (abs(theta) > amax)
+    n = math.sqrt(phi * phi + theta * theta)
+    clip_tilt = (amax < 0.0) & (n > -amax)  # the total tilt, its direction kept
+    phi, theta = blend(clip_tilt, phi * (-amax / n), phi), blend(clip_tilt, theta * (-amax / n), theta)
     phi = blend(clip_phi, math.copysign(amax, phi), phi)
     theta = blend(clip_theta, math.copysign(amax, theta), theta)
-    flags = blend(clip_phi | clip_theta, flags | LIMIT_ANGLE, flags)
+    flags = blend(clip_phi | clip_theta | clip_tilt, flags | LIMIT_ANGLE, flags)
     _set_cas(w, l, CAS_PHI, phi)
     _set_cas(w, l, CAS_THETA, theta)
     _set_cas(w, l, CAS_T, T)

@@ -43,7 +43,9 @@ from .block import (
     F_CI,
     F_D,
     F_DP,
+    F_FILT,
     F_FLOWN,
+    F_FREADY,
     F_GAINS,
     F_MT,
     F_OM,
@@ -78,9 +80,9 @@ FAMILY_STAGES = {SE3_CODE: "se3", FL_CODE: "fl", SMALL_CODE: "small-angle"}
 """Built-in families (code: name) whose control sample the vector kernel has as a stage."""
 VECTOR_KINDS = (sinusoid.CODE, state_sine.CODE)
 """Disturbance kinds the vector kernel evaluates (the paper's: sin t, sin x on a channel)."""
-CASCADE_MODES = {FL_CODE: (C.DERIV_ZERO, C.DERIV_FLAT, C.DERIV_CLOSED_LOOP, C.DERIV_BOUNDED), SMALL_CODE: (C.DERIV_ZERO,)}
-"""Attitude-derivative modes of the cascade families the vector kernel has: not the filter's,
-whose state it does not carry; the small-angle family (the PID) with its default, zero."""
+CASCADE_MODES = {code: (C.DERIV_ZERO, C.DERIV_FLAT, C.DERIV_CLOSED_LOOP, C.DERIV_FILTER, C.DERIV_BOUNDED)
+                 for code in (FL_CODE, SMALL_CODE)}
+"""Attitude-derivative modes of the cascade families the vector kernel has: all of them."""
 _STRUCTURE = (C.G_FAMILY, C.G_POS_LAW, C.G_ATT_LAW, C.G_DERIV, C.G_ABLATE)
 """Gains fields every vehicle of a vector cascade flight shares (the kernel chooses laws and
 mode once per call)."""
@@ -124,9 +126,12 @@ def _load_block(w, i0: int, n: int, run: tuple, outcome: tuple, model: tuple, di
                     w[(F_DP + j * TERM_SIZE + c) * L + l] = dprm[q, dofs[j] + c]
         for c in range(6):
             w[(F_D + c) * L + l] = 0.0
-        if cstate.shape[1] >= C.C_INT + 3:  # a cascade's integrals (se3's row is scratch: unread)
+        if cstate.shape[1] > C.C_INIT:  # a cascade's integrals and filter (se3's row is scratch: unread)
             for c in range(3):
                 w[(F_CI + c) * L + l] = cstate[i, C.C_INT + c]
+            for c in range(4):
+                w[(F_FILT + c) * L + l] = cstate[i, C.C_FILT + c]
+            w[F_FREADY * L + l] = cstate[i, C.C_INIT]
         w[F_ALIVE * L + l] = 1.0 if flying else 0.0
         w[F_WHY * L + l] = 0.0
         w[F_SAT * L + l] = float(sat_flags[i])
@@ -135,9 +140,9 @@ def _load_block(w, i0: int, n: int, run: tuple, outcome: tuple, model: tuple, di
 
 @njit_borrow
 def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, integrals: bool) -> None:
-    """Write the flying vehicles' lanes back (state, wrench, aux, metrics; integrals: the
-    small-angle cascade's integrals too); padding lanes and vehicles that were not flying at
-    the call's start are left alone."""
+    """Write the flying vehicles' lanes back (state, wrench, aux, metrics; integrals: a
+    cascade's integrals and filter state too); padding lanes and vehicles that were not flying
+    at the call's start are left alone."""
     x, ucmd, cstate, aux, metrics = run[0], run[3], run[4], run[5], run[7]
     for l in range(L):
         i = i0 + l
@@ -156,6 +161,9 @@ def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, integrals: bool
         if integrals:
             for c in range(3):
                 cstate[i, C.C_INT + c] = w[(F_CI + c) * L + l]
+            for c in range(4):
+                cstate[i, C.C_FILT + c] = w[(F_FILT + c) * L + l]
+            cstate[i, C.C_INIT] = w[F_FREADY * L + l]
 
 
 @njit_borrow
@@ -329,17 +337,17 @@ def covers(
         kinds = dist[0]
         if kinds.shape[0] > MAX_TERMS or any(int(c) not in VECTOR_KINDS for c in kinds):
             return False
-    if getattr(step_fn, "family", None) not in FAMILY_STAGES or getattr(step_fn, "variant", "") != "":
+    if getattr(step_fn, "family", None) not in FAMILY_STAGES or getattr(step_fn, "variant", "") not in ("", "ablated"):
         return False
     if step_fn.family != SE3_CODE and cascade_codes(gains) is None:
         return False
     return k_start.shape[0] > 0 and bool(np.all(k_start == k_start[0]))
 
 
-def cascade_codes(gains: np.ndarray) -> tuple[int, int, int] | None:
-    """(position law, attitude law, derivative mode) of a cascade flight's gains rows (N or 1,
-    G), if every row has the same ones, a mode of :data:`CASCADE_MODES`, no ablation and no
-    clamp of the small-angle family's total tilt (angle_max < 0); else None."""
+def cascade_codes(gains: np.ndarray) -> tuple[int, int, int, bool] | None:
+    """(position law, attitude law, derivative mode, ablated) of a cascade flight's gains rows
+    (N or 1, G), if every row has the same ones (and the same ablated terms) and a mode of
+    :data:`CASCADE_MODES`; else None."""
     g = np.asarray(gains)
     if g.ndim != 2 or g.shape[1] < C.GAINS.size:
         return None
@@ -347,11 +355,11 @@ def cascade_codes(gains: np.ndarray) -> tuple[int, int, int] | None:
     if g.shape[0] > 1 and not np.array_equal(g[:, list(_STRUCTURE)], np.broadcast_to(first, (g.shape[0], len(first)))):
         return None
     family = int(first[0])
-    if family not in CASCADE_MODES or first[4] != 0.0 or int(first[3]) not in CASCADE_MODES[family]:
+    if family not in CASCADE_MODES or int(first[3]) not in CASCADE_MODES[family]:
         return None
-    if np.any(g[:, C.G_ANGLE_MAX] < 0.0):
+    if first[4] != 0.0 and family != FL_CODE:
         return None
-    return int(first[1]), int(first[2]), int(first[3])
+    return int(first[1]), int(first[2]), int(first[3]), bool(first[4] != 0.0)
 
 
 def run_batch_if_covered(args: KernelArgs, work: int | None = None) -> bool:

@@ -40,8 +40,8 @@ L = LANES
 STAGE_SIGNATURE = types.void(types.float64[::1])
 """numba signature of a block stage: ``void(w)``, w one block's storage (:func:`.block.new_block`)."""
 STAGE_TYPE = types.FunctionType(STAGE_SIGNATURE)
-MAX_STAGES = 10
-"""Stages of the longest pipeline (fl, closed-loop bounded); shorter ones are padded with
+MAX_STAGES = 11
+"""Stages of the longest pipeline (small-angle, closed-loop bounded); shorter ones are padded with
 :func:`nothing`, so that every pipeline has one numba type and the kernel one specialization."""
 
 
@@ -86,8 +86,8 @@ class Pipeline(collections.namedtuple("Stages", [f"stage{i}" for i in range(MAX_
     """The MAX_STAGES block stages of a control sample, in order, padded with :func:`nothing`
     (a named tuple: numba types it as one homogeneous tuple of function pointers, which the
     kernel iterates); ``names`` what it is in words; ``integrals`` whether the family keeps the
-    position error's integrals in the block (the small-angle family: the kernel writes them
-    back)."""
+    position error's integrals and the filter's state in the block (the cascade families: the
+    kernel writes them back)."""
 
     names: str
     integrals: bool
@@ -166,6 +166,30 @@ def bound_rates(w):
     """The closed-loop derivatives clipped (the bounded mode) on every lane."""
     for l in range(lanes(w)):
         cascade.bound_rates(w, l)
+
+
+def small_closed_loop_rates(w):
+    """The small-angle family's closed-loop derivatives (its map and clamp) on every lane."""
+    for l in range(L):
+        cascade.small_closed_loop_rates(w, l)
+
+
+def small_flat_rates(w):
+    """The small-angle family's flat derivatives (its map and clamp) on every lane."""
+    for l in range(L):
+        cascade.small_flat_rates(w, l)
+
+
+def filter_rates(w):
+    """The filter mode's derivatives of the commanded attitude on every lane."""
+    for l in range(L):
+        cascade.filter_rates(w, l)
+
+
+def torque_ablated(w):
+    """Eq. (11) with Remark 1's ablated terms removed on every lane."""
+    for l in range(L):
+        cascade.torque_ablated(w, l)
 
 
 def flat_rates(w):
@@ -280,6 +304,7 @@ STAGES: dict[str, BlockStage] = {
     fn.__name__: _stage(fn) for fn in (
         nothing, position_inputs, thrust_attitude, small_thrust_attitude, small_integrate, closed_loop_inputs,
         closed_loop_rates, bound_rates, flat_rates, zero_rates, attitude_inputs, torque, small_torque, se3_sample,
+        small_closed_loop_rates, small_flat_rates, filter_rates, torque_ablated,
         pd_position, pd_attitude, backstepping_position, backstepping_attitude, smc_position, smc_attitude,
         smc_eq_position, smc_eq_attitude, pd_jets, backstepping_jets, smc_jets, smc_eq_jets,
     )
@@ -289,21 +314,30 @@ LAW_NAMES = {LAW_PD: "pd", LAW_BACKSTEPPING: "backstepping", LAW_SMC: "smc", LAW
 """The outer laws (codes) by the names of their stages."""
 
 
+def _rates(small: bool, pos: str, mode: int) -> list[str]:
+    """The stages of the commanded attitude's derivatives (mode) of a cascade family."""
+    if mode in (C.DERIV_CLOSED_LOOP, C.DERIV_BOUNDED):
+        rates = ["closed_loop_inputs", f"{pos}_jets", "small_closed_loop_rates" if small else "closed_loop_rates"]
+        return rates + (["bound_rates"] if mode == C.DERIV_BOUNDED else [])
+    if mode == C.DERIV_FLAT:
+        return ["small_flat_rates" if small else "flat_rates"]
+    if mode == C.DERIV_FILTER:
+        return ["filter_rates"]
+    return ["zero_rates"]
+
+
 @functools.cache
-def control_pipeline(family: str, pos_law: int = LAW_PD, att_law: int = LAW_PD, mode: int = C.DERIV_ZERO) -> Pipeline:
-    """The stages of a control sample: family "se3", "fl" (position law, attitude law,
-    derivative mode: codes) or "small-angle" (the laws; its mode is zero)."""
+def control_pipeline(
+    family: str, pos_law: int = LAW_PD, att_law: int = LAW_PD, mode: int = C.DERIV_ZERO, ablated: bool = False,
+) -> Pipeline:
+    """The stages of a control sample: family "se3", or a cascade family, "fl" or "small-angle"
+    (position law, attitude law, derivative mode: codes; ablated: the fl family's eq. (11)
+    with Remark 1's terms removed)."""
     if family == "se3":
         return _pipeline(["se3_sample"])
     pos, att = LAW_NAMES[pos_law], LAW_NAMES[att_law]
     if family == "small-angle":
-        return _pipeline(["position_inputs", f"{pos}_position", "small_thrust_attitude", "zero_rates",
+        return _pipeline(["position_inputs", f"{pos}_position", "small_thrust_attitude", *_rates(True, pos, mode),
                           "small_integrate", "attitude_inputs", f"{att}_attitude", "small_torque"], integrals=True)
-    if mode in (C.DERIV_CLOSED_LOOP, C.DERIV_BOUNDED):
-        rates = ["closed_loop_inputs", f"{pos}_jets", "closed_loop_rates"] + (["bound_rates"] if mode == C.DERIV_BOUNDED else [])
-    elif mode == C.DERIV_FLAT:
-        rates = ["flat_rates"]
-    else:
-        rates = ["zero_rates"]
-    return _pipeline(["position_inputs", f"{pos}_position", "thrust_attitude", *rates, "attitude_inputs",
-                      f"{att}_attitude", "torque"])
+    return _pipeline(["position_inputs", f"{pos}_position", "thrust_attitude", *_rates(False, pos, mode),
+                      "attitude_inputs", f"{att}_attitude", "torque_ablated" if ablated else "torque"], integrals=True)
