@@ -368,15 +368,15 @@ def test_precompile_compiles_the_vector_kernel_a_batch_flies(monkeypatch):
     ``vector`` job that compiles ``_run_chunk`` with the flight's arguments."""
     import quadlaw
     from quadlaw.sim.vector import kernel as VK
-    from quadlaw.sim.vector.pipeline import Pipeline
+    from quadlaw.sim.vector.pipeline import BlockStage
 
     n = VK.MIN_VEHICLES
     flight = dict(vehicle=quadlaw.preset("paper"), controller="fl-pd", reference="hover", duration=0.01,
                   save_every=0, n_vehicles=n)
     call = planner.vector_call(flight)
     assert call is not None and call.what.startswith("the vector simulation kernel (fl: position_inputs -> pd_position")
-    control = call.args[12]  # the control sample's stages: the fl family's, its laws' and its mode's
-    assert call.args[:2] == (0, n) and isinstance(control, Pipeline) and control.names in call.what
+    control = call.args[12]  # the control sample: the fl family's, with its laws and its mode
+    assert call.args[:2] == (0, n) and isinstance(control, BlockStage) and control.names in call.what
     assert planner.vector_call(dict(flight, n_vehicles=1)) is None
     assert planner.vector_call(dict(flight, actuators="rotors")) is None
     quadlaw.simulate(**flight)

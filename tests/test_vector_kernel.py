@@ -1,6 +1,7 @@
 """The struct-of-arrays kernel (quadlaw.sim.vector) against the scalar kernel, which stays the
-reference: agreement to 1e-9 m, the same statuses, reasons and times, the same result object;
-a vehicle's bits independent of its batch, threads and chunks; the RK4 stage vectorized."""
+reference: agreement to 1e-9 m and to the bit, the same statuses, reasons and times, the same
+result object; a vehicle's bits independent of its batch (across the routing boundary too),
+threads and chunks; the RK4 stage vectorized."""
 
 from __future__ import annotations
 
@@ -115,6 +116,8 @@ def test_agrees_with_the_scalar_kernel(monkeypatch, controller, preset, referenc
     assert np.max(np.abs(a["state"][..., :3] - b["state"][..., :3])) < 1e-9  # m, the whole log
     _close(a, b)
     assert scalar.summary() == vector.summary()
+    # both kernels do the same operations (the scalar plant and controllers call the lanes' trig)
+    assert [k for k in a if not _same(a[k], b[k])] == []
 
 
 def _tipped(n: int) -> np.ndarray:

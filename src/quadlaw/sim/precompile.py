@@ -20,7 +20,7 @@ from ..control.families.se3 import CODE as FAMILY_SE3
 from . import _kernel as K
 from .stepping import KernelCall, Simulation
 from .vector import kernel as VK
-from .vector.pipeline import STAGES as VSTAGES
+from .vector.pipeline import control_sample
 
 __all__ = ["kernel_call", "missing_kernels", "missing_steps", "missing_vector_kernels", "precompile", "split_jobs",
            "vector_call"]
@@ -45,10 +45,10 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
     kernel (``("kernel", flight, what)``) or the struct-of-arrays kernel (``("vector", flight,
     what)``) without flying, or a family's steps (``("step",
     (code, variants), what)``, one after the other in one process: a family's variants share
-    most of their callees), or the struct-of-arrays kernel's control stages (``("stages",
-    names, what)``), or a call (``("call", "module:function", what)``: a function of no
+    most of their callees), or the struct-of-arrays kernel's control sample (``("sample",
+    its key, what)``), or a call (``("call", "module:function", what)``: a function of no
     arguments that compiles or loads what it calls). Kernels and steps are independent: a
-    kernel takes its step (and the vector kernel its stages) as a pointer."""
+    kernel takes its step (and the vector kernel its sample) as a pointer."""
     import importlib
 
     t0 = time.perf_counter()
@@ -64,9 +64,8 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
             call = vector_call(job[1])
             if call is not None:
                 VK.ensure_kernel(call.args, call.what, parallel=False)
-        elif job[0] == "stages":  # the vector kernel's control stages, by name (VK.ensure_kernel)
-            for name in job[1]:
-                VSTAGES[name].prepare()
+        elif job[0] == "sample":  # the vector kernel's control sample (VK.ensure_kernel)
+            control_sample(*job[1]).prepare()
         else:
             args, what = kernel_call(job[1])
             C.ensure_compiled(K._run_range, args, what)
@@ -160,10 +159,11 @@ KERNEL_GROUP_S = {"disturbances or the rotor plant": 3.7}  # what a group of run
 OTHER_GROUP_S = 1.0  # any other group (floor, SO(3) plant, measurement)
 STEP_S = 2.9  # a cascade family's step
 SE3_STEP_S = 1.3  # the SE(3) family's step
-VECTOR_S = {"se3": 7.6, "fl": 22.4, "small-angle": 11.8}  # the struct-of-arrays kernel by family (CPU s of
-# a first flight of 8 vehicles, import included: benchmarks/vector_compile.py on an idle machine)
+VECTOR_S = {"se3": 6.6, "fl": 9.2, "small-angle": 6.9}  # the struct-of-arrays kernel and a family's control
+# stages (CPU s of a first flight of 8 vehicles, one process: fl-pd on a nearly idle machine, se3 and pid
+# scaled from it by their ratios in one loaded run; the kernel, shared by every family, about 5.6 s of it)
 VARIANT_S = 0.6  # each further variant of a family's step
-SHARED_S = {"kernel": 1.4, "step": 1.3}
+SHARED_S = {"kernel": 1.4, "step": 1.3, "vector": 5.6}
 WORKER_START_S = 0.4  # a compile worker's start: an interpreter, numba, quadlaw
 CALL_S = 0.6  # a call job (precompile's ``calls``)
 

@@ -206,13 +206,13 @@ def _log_block(w, i0: int, n: int, j: int, logs: tuple) -> None:
 @njit_vector
 def _run_chunk(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, logs: tuple, control: tuple, integrals: bool, dist, w: np.ndarray,
+    run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, w: np.ndarray,
     aux_keep: np.ndarray,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (i0 a multiple of LANES) from step k0 to k1, block by block
     in the block storage w (:func:`.block.new_block`); aux_keep (AUX_SIZE * LANES,) scratch.
-    Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); control: the control
-    sample's block stages (:func:`.pipeline.control_pipeline`), integrals: whether the family
+    Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); control: the compiled
+    control sample (:func:`.pipeline.control_sample`), integrals: whether the family
     keeps integrals in the block (written back); dist: its disturbance group with at least one
     term, or None."""
     n = run[0].shape[0]
@@ -291,8 +291,8 @@ def _run_chunk(
 
 
 @njit_borrow
-def _control_block_aux(w, control: tuple, first: bool, dtc: float, aux_keep: np.ndarray) -> int:
-    """The control sample on every lane: u_prev = u, the family's stages, a stopped lane's wrench
+def _control_block_aux(w, control, first: bool, dtc: float, aux_keep: np.ndarray) -> int:
+    """The control sample on every lane: u_prev = u, the family's sample, a stopped lane's wrench
     and diagnostics restored (it keeps its last ones); a flying lane whose wrench is not finite
     stops (why = REASON_CONTROL, alive = 0); then the running metrics of the lanes still flying.
     Returns the number of lanes stopped."""
@@ -301,8 +301,7 @@ def _control_block_aux(w, control: tuple, first: bool, dtc: float, aux_keep: np.
             w[(F_UPREV + c) * L + l] = w[(F_U + c) * L + l]
         for c in range(AUX_SIZE):
             aux_keep[c * L + l] = w[(F_AUX + c) * L + l]
-    for stage in control:
-        stage(w)
+    control(w)
     for l in range(L):
         on = w[F_ALIVE * L + l] != 0.0
         for c in range(4):
@@ -400,7 +399,7 @@ def _chunk_args(
     the specialization in words (the compile notice)."""
     if dist is not None and dist[0].shape[0] == 0:
         dist = None  # no terms (a group passed for the rotor plant's kernel)
-    control = pipeline.control_pipeline(FAMILY_STAGES[family], *(() if family == SE3_CODE else cascade_codes(model[2])))
+    control = pipeline.control_sample(FAMILY_STAGES[family], *(() if family == SE3_CODE else cascade_codes(model[2])))
     what = f"the vector simulation kernel ({FAMILY_STAGES[family]}: {control.names})" + (
         " with disturbances" if dist is not None else "")
     return (a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, control, control.integrals,
@@ -410,19 +409,18 @@ def _chunk_args(
 def missing(call: tuple) -> bool:
     """Whether a call of :func:`_run_chunk` (its arguments: :func:`chunk_call`) would compile
     the kernel or a stage."""
-    control = next(a for a in call if isinstance(a, pipeline.Pipeline))
-    return bool(control.missing()) or _compile.will_compile(_run_chunk, call) is not None
+    control = next(a for a in call if isinstance(a, pipeline.BlockStage))
+    return control.missing() or _compile.will_compile(_run_chunk, call) is not None
 
 
 def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
-    """Compile (or load) :func:`_run_chunk` for a call (its arguments) and the control
-    pipeline's stages now, announced in one line if any compiles. ``parallel``: when both
-    the kernel and stages are missing and a core is idle (``_compile.compile_workers``), the
-    stages compile in a worker process into the disk cache while the kernel compiles here
-    (as ``_compile.compile_first`` does a controller's step)."""
-    control = next(a for a in call if isinstance(a, pipeline.Pipeline))
-    missing = control.missing()
-    if not missing:
+    """Compile (or load) :func:`_run_chunk` for a call (its arguments) and its control sample
+    now, announced in one line if either compiles. ``parallel``: when both are missing and a
+    core is idle (``_compile.compile_workers``), the sample compiles in a worker process into
+    the disk cache while the kernel compiles here (as ``_compile.compile_first`` does a
+    controller's step)."""
+    control = next(a for a in call if isinstance(a, pipeline.BlockStage))
+    if not control.missing():
         _compile.ensure_compiled(_run_chunk, call, what)
         return
     _compile.say(f"compiling {what} (once per machine; cached in {_compile._home(_jit.CACHE_DIR)})")
@@ -433,7 +431,7 @@ def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
         if (parallel and _jit.CACHE and _compile.will_compile(_run_chunk, call) is not None
                 and _compile.compile_workers() >= 2):
             try:
-                worker = _compile.Worker([("stages", tuple(s.name for s in missing), what)])
+                worker = _compile.Worker([("sample", control.key, what)])
             except Exception:  # noqa: BLE001 - no processes here: everything compiles here
                 worker = None
         interrupted = True
