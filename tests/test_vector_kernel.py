@@ -280,6 +280,30 @@ def test_flights_it_does_not_cover_go_to_the_scalar_kernel(monkeypatch):
     assert calls == [1] * len(covered)  # and the plain flights of these are its
 
 
+def test_one_kernel_for_every_family_and_one_sample_per_flight():
+    """The kernel is one specialization for se3, fl and the PID (their samples are pointers of
+    one type), and a flight's sample holds its own laws' and mode's stages only."""
+    from quadlaw import _compile
+    from quadlaw.sim import precompile
+    from quadlaw.sim.vector import pipeline
+
+    sigs, samples, gains = set(), {}, {}
+    for controller in ("se3", "fl-pd", "pid", "fl-smc"):
+        call = precompile.vector_call({"vehicle": quadlaw.preset("crazyflie"), "controller": controller,
+                                       "reference": STEP, "duration": 0.01, "n_vehicles": VK.MIN_VEHICLES})
+        sigs.add(_compile._signature(VK._run_chunk, call.args))
+        samples[controller], gains[controller] = call.args[12], call.args[10].gains
+    assert len(sigs) == 1
+    assert samples["fl-pd"].names == ("position_inputs -> pd_position -> thrust_attitude -> closed_loop_inputs -> "
+                                      "pd_jets -> closed_loop_rates -> bound_rates -> attitude_inputs -> pd_attitude "
+                                      "-> torque")  # its default, bounded mode
+    assert samples["fl-smc"].names == ("position_inputs -> smc_position -> thrust_attitude -> filter_rates -> "
+                                       "attitude_inputs -> smc_attitude -> torque")
+    assert samples["se3"].names == "se3_sample" and not samples["se3"].integrals and samples["pid"].integrals
+    assert len({id(s.dispatcher) for s in samples.values()}) == 4  # a compiled function each
+    assert pipeline.control_sample("fl", *VK.cascade_codes(gains["fl-pd"])) is samples["fl-pd"]
+
+
 def test_the_rk4_stage_stays_vectorized():
     register, lanes = probes.vector_width()
     if lanes < 4:

@@ -12,6 +12,8 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
+from ...control.families.cascade import DERIV_BOUNDED
+from ...control.laws import LAW_PD
 from . import pipeline, stages
 from .block import F_TRIG_T, F_YT, LANES, lanes, new_block
 
@@ -73,6 +75,9 @@ PROBES: dict[str, tuple[Callable, tuple]] = {
     "pid: limits, small-angle attitude map": (pipeline.small_thrust_attitude.py_func, ()),
     "pid: integrals": (pipeline.small_integrate.py_func, ()),
     "pid: torque": (pipeline.small_torque.py_func, ()),
+    "fl-pd control sample (bounded mode)": (
+        pipeline.control_sample("fl", LAW_PD, LAW_PD, DERIV_BOUNDED).dispatcher.py_func, ()),
+    "pid control sample": (pipeline.control_sample("small-angle", LAW_PD, LAW_PD).dispatcher.py_func, ()),
     "control check (Reason.CONTROL)": (_control_check, ()),
     "disturbance (sin x + sin t)": (_disturbance, (0.5,)),
     "divergence monitor": (_divergence, (0.1, 1e-3, 1e4, 1e6)),
