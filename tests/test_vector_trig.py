@@ -65,3 +65,20 @@ def test_pythagoras_and_quadrants():
     assert np.max(np.abs(s * s + c * c - 1.0)) < 4e-16
     assert np.array_equal(np.sign(s), np.sign(np.sin(x)))
     assert np.array_equal(np.sign(c), np.sign(np.cos(x)))
+
+
+def test_the_scalar_form_has_the_lanes_bits():
+    """sincos_call (the scalar plant's and controllers', with its unreduced fast path) gives
+    the bits of the lanes' branch-free sincos, around the fast path's edge too."""
+    rng = np.random.default_rng(26)
+    edge = trig._NO_REDUCTION
+    x = np.concatenate([rng.uniform(-4.0, 4.0, 200_000), rng.uniform(-1e-300, 1e-300, 1000),
+                        np.nextafter(edge, 0.0) * np.array([1.0, -1.0]), [edge, -edge, 0.0, -0.0, 1e5, -7e5],
+                        rng.uniform(edge - 1e-9, edge + 1e-9, 1000), -rng.uniform(edge - 1e-9, edge + 1e-9, 1000),
+                        rng.uniform(np.pi / 4 - 1e-6, np.pi / 4 + 1e-6, 1000)])
+    s, c = np.empty_like(x), np.empty_like(x)
+    trig.sin_into(x, s)
+    trig.cos_into(x, c)
+    pairs = np.array([trig.sincos_call(v) for v in x])
+    assert np.array_equal(pairs[:, 0], s) and np.array_equal(pairs[:, 1], c)
+    assert np.array_equal(np.signbit(pairs), np.signbit(np.stack([s, c], axis=1)))  # zeros' signs too

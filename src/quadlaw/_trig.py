@@ -211,16 +211,32 @@ def atan2(y: float, x: float) -> float:
 # compiled once (not copied into every call site as the inlined forms above are).
 
 
-@njit_borrow
-def sincos_call(x: float) -> tuple[float, float]:
-    """:func:`sincos` as a compiled function: (sin x, cos x)."""
+_NO_REDUCTION = 0.785
+"""|x| (rad) below which :func:`_reduce_pio2` returns (x, +0.0, 0) exactly (x * 2/pi rounds to
+quadrant 0 and every refinement subtracts an exact zero): below pi/4 = 0.78539..., with margin."""
+
+
+@njit_inline
+def sincos_scalar(x: float) -> tuple[float, float]:
+    """:func:`sincos` for scalar code, to the bit: for |x| < 0.785 rad (attitude angles, mostly)
+    the polynomials of the reduction's exact result (x, +0.0) without the reduction; a branch
+    that splits lanes, so not for the vector lanes (``tests/test_vector_trig.py`` holds the
+    two equal)."""
+    if abs(x) < _NO_REDUCTION:
+        return _kernel_sin(x, 0.0), _kernel_cos(x, 0.0)
     return sincos(x)
 
 
 @njit_borrow
+def sincos_call(x: float) -> tuple[float, float]:
+    """:func:`sincos_scalar` as a compiled function: (sin x, cos x)."""
+    return sincos_scalar(x)
+
+
+@njit_borrow
 def sin_call(x: float) -> float:
-    """:func:`sin` as a compiled function."""
-    return sincos(x)[0]
+    """:func:`sin` as a compiled function (its scalar form)."""
+    return sincos_scalar(x)[0]
 
 
 @njit_borrow

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from .._jit import njit, njit_borrow, njit_inline
-from .._trig import sincos, sincos_call
+from .._trig import sincos_call, sincos_scalar
 from ..errors import EulerSingularityError, ParameterError
 from .params import P_G, P_J, P_JINV, P_MASS, QuadParams
 
@@ -123,12 +123,11 @@ def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, vx: floa
 def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a state (12,): computed
     once and shared where the same state is used more than once (plant, checks, controller).
-    The branch-free sincos of :mod:`quadlaw._trig`, inlined (this is the scalar kernel's
-    hottest trig: a call to ``sincos_call`` here cost a single flight about a tenth): the vector
-    kernel's lanes compute the same bits."""
-    sf, cf = sincos(s[3])
-    st, ct = sincos(s[4])
-    sp, cp = sincos(s[5])
+    The sincos of :mod:`quadlaw._trig` (its scalar form, inlined: this is the scalar kernel's
+    hottest trig): the vector kernel's lanes compute the same bits."""
+    sf, cf = sincos_scalar(s[3])
+    st, ct = sincos_scalar(s[4])
+    sp, cp = sincos_scalar(s[5])
     return cf, sf, ct, st, cp, sp
 
 
