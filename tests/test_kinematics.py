@@ -130,3 +130,17 @@ def test_the_compile_cache_follows_the_state_indices(tmp_path, monkeypatch):
     before = _jit._source_hash()
     (root / "conventions.py").write_text("X = 1\n")
     assert _jit._source_hash() != before
+
+
+def test_the_compile_cache_follows_the_blend_intrinsic(tmp_path, monkeypatch):
+    """Compiled code inlines quadlaw._blend's intrinsic (no ``njit`` in that file): editing it
+    must change the cache."""
+    from quadlaw import _jit
+
+    root = tmp_path / "quadlaw"
+    root.mkdir()
+    (root / "_blend.py").write_text("A = 0\n")
+    monkeypatch.setattr(_jit, "__file__", str(root / "_jit.py"))
+    before = _jit._source_hash()
+    (root / "_blend.py").write_text("A = 1\n")
+    assert _jit._source_hash() != before

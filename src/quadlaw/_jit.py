@@ -44,8 +44,10 @@ def _source_hash() -> str:
     for path in sorted(root.rglob("*.py")):
         text = path.read_bytes()
         # compiled code, or the declarations whose generated offsets and codes it inlines
-        # (plant/conventions.py: the state indices the kinematics accessors read)
-        if b"njit" in text or b"Layout(" in text or path.name in ("layout.py", "params.py", "conventions.py"):
+        # (plant/conventions.py: the state indices the kinematics accessors read; _blend.py: an
+        # intrinsic the compiled code inlines)
+        if b"njit" in text or b"Layout(" in text or path.name in ("layout.py", "params.py", "conventions.py",
+                                                                  "_blend.py"):
             h.update(str(path.relative_to(root)).encode())
             h.update(text)
     return h.hexdigest()[:16]
