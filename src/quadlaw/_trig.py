@@ -216,15 +216,22 @@ _NO_REDUCTION = 0.785
 quadrant 0 and every refinement subtracts an exact zero): below pi/4 = 0.78539..., with margin."""
 
 
+@njit_borrow
+def _sincos_reduced(x: float) -> tuple[float, float]:
+    """:func:`sincos`, compiled once: the rare path of :func:`sincos_scalar`."""
+    return sincos(x)
+
+
 @njit_inline
 def sincos_scalar(x: float) -> tuple[float, float]:
     """:func:`sincos` for scalar code, to the bit: for |x| < 0.785 rad (attitude angles, mostly)
-    the polynomials of the reduction's exact result (x, +0.0) without the reduction; a branch
-    that splits lanes, so not for the vector lanes (``tests/test_vector_trig.py`` holds the
-    two equal)."""
+    the polynomials of the reduction's exact result (x, +0.0) without the reduction, inlined;
+    beyond, a call (the reduction's code is compiled once, not copied into every call site).
+    A branch that splits lanes, so not for the vector lanes (``tests/test_vector_trig.py``
+    holds the two equal)."""
     if abs(x) < _NO_REDUCTION:
         return _kernel_sin(x, 0.0), _kernel_cos(x, 0.0)
-    return sincos(x)
+    return _sincos_reduced(x)
 
 
 @njit_borrow
