@@ -6,8 +6,9 @@ its kernel), each in a fresh process on an empty compile cache, alternating, med
 Wall time and CPU time (the process and its children) from ``import quadlaw`` to the result
 of a 10 ms flight of 8 vehicles (crazyflie, circle: one vehicle alone flies on the scalar
 kernel); ``QUADLAW_VECTOR=0`` flies it on the scalar kernel. On an idle core the scalar path compiles
-its step in a second process beside the kernel (``compile_first``); the vector kernel has no
-step to compile. The machine may be shared: compare the pair, not the times.
+its step in a second process beside the kernel (``compile_first``), and the vector path its
+control sample beside its kernel (``sim.vector.kernel.ensure_kernel``). The machine may be
+shared: compare the pair, not the times.
 """
 
 from __future__ import annotations
