@@ -216,7 +216,7 @@ def test_a_vehicle_has_the_same_bits_alone_in_any_batch_at_any_threads_and_chunk
             assert _same(sub[name][-1], ref[name][i]), (name, i)
 
 
-@pytest.mark.parametrize("controller", ["fl-pd", "pid", "se3"])
+@pytest.mark.parametrize("controller", ["fl-pd", "pid", "se3", "fl-smc"])  # fl-smc: the filter mode
 def test_a_vehicle_alone_has_its_bits_in_a_batch_across_the_routing_boundary(monkeypatch, controller):
     """A vehicle alone (N = 1, 2: the scalar kernel) and the same vehicle in a batch of N >= 3
     (the vector kernel), at 1 and 2 threads: the same state log to the bit. Both kernels do the
