@@ -1,6 +1,7 @@
 """The struct-of-arrays kernel (quadlaw.sim.vector) against the scalar kernel, which stays the
-reference: agreement to 1e-9 m, the same statuses, reasons and times, the same result object;
-a vehicle's bits independent of its batch, threads and chunks; the RK4 stage vectorized."""
+reference: agreement to 1e-9 m and to the bit, the same statuses, reasons and times, the same
+result object; a vehicle's bits independent of its batch (across the routing boundary too),
+threads and chunks; the RK4 stage vectorized."""
 
 from __future__ import annotations
 
@@ -64,9 +65,11 @@ def _close(a: dict, b: dict, pos_tol: float = 1e-9) -> None:
         np.testing.assert_allclose(x, y, rtol=1e-9, atol=pos_tol, equal_nan=True, err_msg=name)
 
 
-def _fl(name: str, mode: str | None = None):
-    """A built-in fl controller, with the attitude-derivative mode ``mode`` (None: its default)."""
-    return quadlaw.make_controller(name) if mode is None else quadlaw.make_controller(name, attitude_derivatives=mode)
+def _fl(name: str, mode: str | None = None, clamp: str | None = None, ablate: tuple[str, ...] = ()):
+    """A built-in cascade controller, with the attitude-derivative mode ``mode``, the angle clamp
+    ``clamp`` and the ablated terms ``ablate`` (None, (): its defaults)."""
+    kw = {k: v for k, v in (("attitude_derivatives", mode), ("angle_clamp", clamp), ("ablate", ablate)) if v}
+    return quadlaw.make_controller(name, **kw)
 
 
 @pytest.mark.parametrize("controller,preset,reference,disturbance,duration", [
@@ -86,6 +89,20 @@ def _fl(name: str, mode: str | None = None):
     # the small-angle family (the PID: integral action, the 30 deg clamp of each angle)
     ("pid", "paper", STEP, None, 4.0), ("pid", "crazyflie", CIRCLE, None, 5.0), ("pid", "paper", FIG7, StateSineDelta(), 10.0),
     ("pid-lqr", "crazyflie", STEP, None, 4.0),
+    # fl-smc's default derivative mode, the filter (its state in the block), for fl and the PID
+    ("fl-smc", "paper", STEP, None, 4.0), ("fl-smc", "crazyflie", CIRCLE, None, 5.0),
+    ("fl-smc", "paper", FIG7, StateSineDelta(), 10.0), (("pid", "filter"), "crazyflie", CIRCLE, None, 5.0),
+    # pid-ff (closed-loop feedforward, no angle clamp, the integrator within its band)
+    ("pid-ff", "paper", STEP, None, 4.0), ("pid-ff", "crazyflie", CIRCLE, None, 5.0),
+    ("pid-ff", "paper", FIG7, StateSineDelta(), 10.0),
+    # the PID's total-tilt clamp, with the feedforward modes whose rates it holds
+    (("pid", None, "tilt"), "paper", STEP, None, 4.0), (("pid", "closed-loop", "tilt"), "paper", STEP, None, 4.0),
+    (("pid", "bounded", "tilt"), "crazyflie", CIRCLE, None, 5.0), (("pid", "flat"), "crazyflie", CIRCLE, None, 5.0),
+    (("pid", None, "tilt"), "paper", FIG7, StateSineDelta(), 10.0),
+    # Remark 1's ablations of eq. (11)
+    (("fl-pd", None, None, ("A",)), "paper", STEP, None, 4.0),
+    (("fl-pd", None, None, ("R_w", "coriolis")), "crazyflie", CIRCLE, None, 5.0),
+    (("fl-pd", None, None, ("A", "R_w", "coriolis")), "paper", FIG7, StateSineDelta(), 10.0),
 ])
 def test_agrees_with_the_scalar_kernel(monkeypatch, controller, preset, reference, disturbance, duration):
     params = quadlaw.preset(preset)
@@ -99,6 +116,8 @@ def test_agrees_with_the_scalar_kernel(monkeypatch, controller, preset, referenc
     assert np.max(np.abs(a["state"][..., :3] - b["state"][..., :3])) < 1e-9  # m, the whole log
     _close(a, b)
     assert scalar.summary() == vector.summary()
+    # both kernels do the same operations (the scalar plant and controllers call the lanes' trig)
+    assert [k for k in a if not _same(a[k], b[k])] == []
 
 
 def _tipped(n: int) -> np.ndarray:
@@ -197,6 +216,37 @@ def test_a_vehicle_has_the_same_bits_alone_in_any_batch_at_any_threads_and_chunk
             assert _same(sub[name][-1], ref[name][i]), (name, i)
 
 
+@pytest.mark.parametrize("controller", ["fl-pd", "pid", "se3", "fl-smc"])  # fl-smc: the filter mode
+def test_a_vehicle_alone_has_its_bits_in_a_batch_across_the_routing_boundary(monkeypatch, controller):
+    """A vehicle alone (N = 1, 2: the scalar kernel) and the same vehicle in a batch of N >= 3
+    (the vector kernel), at 1 and 2 threads: the same state log to the bit. Both kernels do the
+    same operations: the scalar plant and controllers call the vector lanes' branch-free trig
+    (quadlaw._trig)."""
+    monkeypatch.setattr(K, "SERIAL_WORK", 0)  # chunks over threads even for these short flights
+    monkeypatch.setattr(K, "SERIAL_WORK_ONE", 0)
+    rng = np.random.default_rng(26)
+    x0 = np.zeros((100, 12))
+    x0[:, :3] = rng.uniform(-0.5, 0.5, (100, 3)) + (1.0, 0.0, 0.0)
+    x0[:, 3:6] = rng.uniform(-0.3, 0.3, (100, 3))
+    x0[:, 9:12] = rng.uniform(-1.0, 1.0, (100, 3))
+    params = quadlaw.preset("crazyflie")
+    runs = {}
+    for threads in (1, 2):
+        monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", threads)
+        monkeypatch.setattr(K, "_POOL", None)
+        try:
+            for n in (1, 2, 3, 8, 9, 100):
+                runs[threads, n] = quadlaw.simulate(params, controller, CIRCLE, duration=0.5, initial_state=x0[:n]).state
+        finally:
+            if K._POOL is not None:
+                K._POOL[1].shutdown(wait=True)
+    alone = runs[1, 1][0]
+    assert np.all(np.isfinite(alone)) and np.ptp(alone[:, 3]) > 0.1  # it flew, and rolled
+    for (threads, n), state in runs.items():
+        assert np.array_equal(state[0], alone), (threads, n)
+        assert np.array_equal(state[n - 1], runs[1, 100][n - 1]), (threads, n)  # the last one as in N = 100
+
+
 def test_stepping_in_chunks_gives_the_bits_of_one_call(monkeypatch):
     monkeypatch.setattr(VK, "ENABLED", True)
     params = quadlaw.preset("crazyflie")
@@ -218,16 +268,40 @@ def test_flights_it_does_not_cover_go_to_the_scalar_kernel(monkeypatch):
     monkeypatch.setattr(VK, "run", lambda *a, **k: calls.append(1))
     for controller, kw in (("se3", {"actuators": "rotors"}), ("se3", {"plant": "so3"}),
                            ("se3", {"disturbance": quadlaw.disturbances.ConstantDelta()}),
-                           ("se3", {"measurement": quadlaw.sim.Measurement(position_std=0.01)}),
-                           ("pid-ff", {}), ("fl-smc", {}),  # closed-loop small-angle; the filter mode
-                           (quadlaw.make_controller("pid", angle_clamp="tilt"), {}),  # the total-tilt clamp
-                           (quadlaw.make_controller("fl-pd", ablate="A"), {})):  # Remark 1's ablated map
+                           ("se3", {"measurement": quadlaw.sim.Measurement(position_std=0.01)})):
         result = quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES, **kw)
         assert not calls, (controller, kw)
         assert result.status[0] == "ok"
-    for controller in ("se3", "fl-pd", "pid"):
+    covered = ("se3", "fl-pd", "pid", "pid-ff", "fl-smc",  # closed-loop small-angle; the filter mode
+               quadlaw.make_controller("pid", angle_clamp="tilt"),  # the total-tilt clamp
+               quadlaw.make_controller("fl-pd", ablate="A"))  # Remark 1's ablated map
+    for controller in covered:
         quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES)
-    assert calls == [1, 1, 1]  # and the plain se3, fl-pd and pid flights are its
+    assert calls == [1] * len(covered)  # and the plain flights of these are its
+
+
+def test_one_kernel_for_every_family_and_one_sample_per_flight():
+    """The kernel is one specialization for se3, fl and the PID (their samples are pointers of
+    one type), and a flight's sample holds its own laws' and mode's stages only."""
+    from quadlaw import _compile
+    from quadlaw.sim import precompile
+    from quadlaw.sim.vector import pipeline
+
+    sigs, samples, gains = set(), {}, {}
+    for controller in ("se3", "fl-pd", "pid", "fl-smc"):
+        call = precompile.vector_call({"vehicle": quadlaw.preset("crazyflie"), "controller": controller,
+                                       "reference": STEP, "duration": 0.01, "n_vehicles": VK.MIN_VEHICLES})
+        sigs.add(_compile._signature(VK._run_chunk, call.args))
+        samples[controller], gains[controller] = call.args[12], call.args[10].gains
+    assert len(sigs) == 1
+    assert samples["fl-pd"].names == ("position_inputs -> pd_position -> thrust_attitude -> closed_loop_inputs -> "
+                                      "pd_jets -> closed_loop_rates -> bound_rates -> attitude_inputs -> pd_attitude "
+                                      "-> torque")  # its default, bounded mode
+    assert samples["fl-smc"].names == ("position_inputs -> smc_position -> thrust_attitude -> filter_rates -> "
+                                       "attitude_inputs -> smc_attitude -> torque")
+    assert samples["se3"].names == "se3_sample" and not samples["se3"].integrals and samples["pid"].integrals
+    assert len({id(s.dispatcher) for s in samples.values()}) == 4  # a compiled function each
+    assert pipeline.control_sample("fl", *VK.cascade_codes(gains["fl-pd"])) is samples["fl-pd"]
 
 
 def test_the_rk4_stage_stays_vectorized():
@@ -235,11 +309,11 @@ def test_the_rk4_stage_stays_vectorized():
     if lanes < 4:
         pytest.skip("no 256-bit vector unit on this CPU")
     for name, least in (("rk4 stage (plant eq. (7))", 120), ("trig of the stage state (sincos x3)", 150),
-                        ("fl-pd: closed-loop jets, bounded", 250)):
+                        ("fl: closed-loop rates", 170), ("se3 control sample", 350)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
         # eq. (7) on 8 lanes is about 160 zmm instructions, 3 sincos about 190, the fl family's
-        # closed-loop jets about 310 (twice as many on ymm); a stage that falls back to scalar
-        # code shows hundreds of ...sd instead
+        # closed-loop rates about 215, se3's sample about 435 (twice as many on ymm); a stage
+        # that falls back to scalar code shows hundreds of ...sd instead
         assert wide >= least * (8 // lanes), (name, ops)
         assert ops["scalar"] <= wide // 20, (name, ops)

@@ -20,30 +20,32 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 
 import numba
 import numpy as np
 
-from ..._compile import ensure_compiled
-from ..._jit import decorator, njit_borrow, njit_inline
+from ... import _compile, _jit
+from ..._jit import decorator, njit_borrow
 from ...control.families import cascade as C
 from ...control.families.fl import CODE as FL_CODE
 from ...control.families.se3 import CODE as SE3_CODE
 from ...control.families.small_angle import CODE as SMALL_CODE
-from ...control.laws import LAW_BACKSTEPPING, LAW_PD, LAW_SMC
 from ...control.layout import AUX_SIZE
 from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 from ..groups import KernelArgs
-from . import cascade, laws, se3, stages
+from . import pipeline, stages
 from .block import (
     F_ALIVE,
     F_AUX,
     F_CI,
     F_D,
     F_DP,
+    F_FILT,
     F_FLOWN,
+    F_FREADY,
     F_GAINS,
     F_MT,
     F_OM,
@@ -78,9 +80,9 @@ FAMILY_STAGES = {SE3_CODE: "se3", FL_CODE: "fl", SMALL_CODE: "small-angle"}
 """Built-in families (code: name) whose control sample the vector kernel has as a stage."""
 VECTOR_KINDS = (sinusoid.CODE, state_sine.CODE)
 """Disturbance kinds the vector kernel evaluates (the paper's: sin t, sin x on a channel)."""
-CASCADE_MODES = {FL_CODE: (C.DERIV_ZERO, C.DERIV_FLAT, C.DERIV_CLOSED_LOOP, C.DERIV_BOUNDED), SMALL_CODE: (C.DERIV_ZERO,)}
-"""Attitude-derivative modes of the cascade families the vector kernel has: not the filter's,
-whose state it does not carry; the small-angle family (the PID) with its default, zero."""
+CASCADE_MODES = {code: (C.DERIV_ZERO, C.DERIV_FLAT, C.DERIV_CLOSED_LOOP, C.DERIV_FILTER, C.DERIV_BOUNDED)
+                 for code in (FL_CODE, SMALL_CODE)}
+"""Attitude-derivative modes of the cascade families the vector kernel has: all of them."""
 _STRUCTURE = (C.G_FAMILY, C.G_POS_LAW, C.G_ATT_LAW, C.G_DERIV, C.G_ABLATE)
 """Gains fields every vehicle of a vector cascade flight shares (the kernel chooses laws and
 mode once per call)."""
@@ -124,9 +126,12 @@ def _load_block(w, i0: int, n: int, run: tuple, outcome: tuple, model: tuple, di
                     w[(F_DP + j * TERM_SIZE + c) * L + l] = dprm[q, dofs[j] + c]
         for c in range(6):
             w[(F_D + c) * L + l] = 0.0
-        if cstate.shape[1] >= C.C_INT + 3:  # a cascade's integrals (se3's row is scratch: unread)
+        if cstate.shape[1] > C.C_INIT:  # a cascade's integrals and filter (se3's row is scratch: unread)
             for c in range(3):
                 w[(F_CI + c) * L + l] = cstate[i, C.C_INT + c]
+            for c in range(4):
+                w[(F_FILT + c) * L + l] = cstate[i, C.C_FILT + c]
+            w[F_FREADY * L + l] = cstate[i, C.C_INIT]
         w[F_ALIVE * L + l] = 1.0 if flying else 0.0
         w[F_WHY * L + l] = 0.0
         w[F_SAT * L + l] = float(sat_flags[i])
@@ -134,10 +139,10 @@ def _load_block(w, i0: int, n: int, run: tuple, outcome: tuple, model: tuple, di
 
 
 @njit_borrow
-def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, small_on) -> None:
-    """Write the flying vehicles' lanes back (state, wrench, aux, metrics; small_on not None:
-    the small-angle cascade's integrals); padding lanes and vehicles that were not flying at
-    the call's start are left alone."""
+def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, integrals: bool) -> None:
+    """Write the flying vehicles' lanes back (state, wrench, aux, metrics; integrals: a
+    cascade's integrals and filter state too); padding lanes and vehicles that were not flying
+    at the call's start are left alone."""
     x, ucmd, cstate, aux, metrics = run[0], run[3], run[4], run[5], run[7]
     for l in range(L):
         i = i0 + l
@@ -153,9 +158,12 @@ def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, small_on) -> No
             aux[i, c] = w[(F_AUX + c) * L + l]
         for c in range(K.M_SIZE):
             metrics[i, c] = w[(F_MT + c) * L + l]
-        if small_on is not None:
+        if integrals:
             for c in range(3):
                 cstate[i, C.C_INT + c] = w[(F_CI + c) * L + l]
+            for c in range(4):
+                cstate[i, C.C_FILT + c] = w[(F_FILT + c) * L + l]
+            cstate[i, C.C_INIT] = w[F_FREADY * L + l]
 
 
 @njit_borrow
@@ -198,15 +206,15 @@ def _log_block(w, i0: int, n: int, j: int, logs: tuple) -> None:
 @njit_vector
 def _run_chunk(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, logs: tuple, se3_on, fl_on, small_on, dist, w: np.ndarray,
+    run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, w: np.ndarray,
     aux_keep: np.ndarray,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (i0 a multiple of LANES) from step k0 to k1, block by block
     in the block storage w (:func:`.block.new_block`); aux_keep (AUX_SIZE * LANES,) scratch.
-    Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); the family: se3_on
-    not None for se3, fl_on (position law, attitude law, derivative mode) for fl, small_on (the
-    same) for the small-angle family, the others None (then compiled out); dist: its
-    disturbance group with at least one term, or None."""
+    Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); control: the compiled
+    control sample (:func:`.pipeline.control_sample`), integrals: whether the family
+    keeps integrals in the block (written back); dist: its disturbance group with at least one
+    term, or None."""
     n = run[0].shape[0]
     status, reason, t_div, cancel = outcome
     bounds = model[4]
@@ -234,7 +242,7 @@ def _run_chunk(
                 break
             if phase == 0:
                 _load_reference(w, b0, min(i1, n), ref, j)
-                if _control_block_aux(w, se3_on, fl_on, small_on, k == 0, dtc, aux_keep) > 0:
+                if _control_block_aux(w, control, k == 0, dtc, aux_keep) > 0:
                     # a non-finite wrench: the controller's fault (sim/_kernel.py's Reason.CONTROL),
                     # the lane stops before this step's metrics, log and integration
                     for l in range(L):
@@ -279,12 +287,12 @@ def _run_chunk(
             _final_block(w, span)
             if save_every > 0 and n_total % save_every == 0:
                 _log_block(w, b0, n, n_total // save_every, logs)
-        _store_block(w, b0, min(i1, n), run, outcome, small_on)
+        _store_block(w, b0, min(i1, n), run, outcome, integrals)
 
 
 @njit_borrow
-def _control_block_aux(w, se3_on, fl_on, small_on, first: bool, dtc: float, aux_keep: np.ndarray) -> int:
-    """The control sample on every lane: u_prev = u, the family's stage, a stopped lane's wrench
+def _control_block_aux(w, control, first: bool, dtc: float, aux_keep: np.ndarray) -> int:
+    """The control sample on every lane: u_prev = u, the family's sample, a stopped lane's wrench
     and diagnostics restored (it keeps its last ones); a flying lane whose wrench is not finite
     stops (why = REASON_CONTROL, alive = 0); then the running metrics of the lanes still flying.
     Returns the number of lanes stopped."""
@@ -293,13 +301,7 @@ def _control_block_aux(w, se3_on, fl_on, small_on, first: bool, dtc: float, aux_
             w[(F_UPREV + c) * L + l] = w[(F_U + c) * L + l]
         for c in range(AUX_SIZE):
             aux_keep[c * L + l] = w[(F_AUX + c) * L + l]
-    if se3_on is not None:
-        for l in range(L):
-            se3.control(w, l)
-    if fl_on is not None:
-        _cascade_block(w, fl_on[0], fl_on[1], fl_on[2])
-    if small_on is not None:
-        _small_angle_block(w, small_on[0], small_on[1])
+    control(w)
     for l in range(L):
         on = w[F_ALIVE * L + l] != 0.0
         for c in range(4):
@@ -314,116 +316,6 @@ def _control_block_aux(w, se3_on, fl_on, small_on, first: bool, dtc: float, aux_
     for l in range(L):
         stages.sample_metrics(w, l, first, w[(F_AUX + 3) * L + l], w[F_SAT * L + l], dtc)
     return stopped
-
-
-@njit_borrow
-def _cascade_block(w: np.ndarray, pos_law: int, att_law: int, mode: int) -> None:
-    """The fl family's control sample on every lane (:mod:`.cascade`'s pipeline), the outer
-    laws (codes pos_law, att_law) and the derivative mode chosen here, once for the block."""
-    fl_position_block(w, pos_law)
-    if mode == C.DERIV_CLOSED_LOOP or mode == C.DERIV_BOUNDED:
-        fl_closed_loop_block(w, pos_law, mode == C.DERIV_BOUNDED)
-    elif mode == C.DERIV_FLAT:
-        for l in range(L):
-            cascade.flat_rates(w, l)
-    else:
-        for l in range(L):
-            cascade.zero_rates(w, l)
-    fl_attitude_block(w, att_law)
-
-
-@njit_borrow
-def _small_angle_block(w: np.ndarray, pos_law: int, att_law: int) -> None:
-    """The small-angle family's control sample (the PID) on every lane, its derivative mode
-    zero: position law, integral action, limits, the linearized attitude map and its clamp,
-    the integrals' update, attitude law, tau = J u_eta."""
-    for l in range(L):
-        cascade.position_inputs(w, l)
-    _law_values_block(w, pos_law, 0)
-    for l in range(L):
-        cascade.small_thrust_attitude(w, l)
-    for l in range(lanes(w)):
-        cascade.zero_rates(w, l)
-    for l in range(L):
-        cascade.small_integrate(w, l)
-    for l in range(lanes(w)):
-        cascade.attitude_inputs(w, l)
-    _law_values_block(w, att_law, 3)
-    for l in range(lanes(w)):
-        cascade.small_torque(w, l)
-
-
-# Lane loops over L vectorize when their body is large; a small body LLVM unrolls eight times
-# instead, and the unrolled code stays scalar: such loops run over block.lanes(w), a count LLVM
-# cannot know (benchmarks/vector_asm.py shows which is which).
-
-
-@njit_inline
-def fl_position_block(w: np.ndarray, law: int) -> None:
-    """The position law (code ``law``), the limits and eq. (10) on every lane."""
-    for l in range(L):
-        cascade.position_inputs(w, l)
-    _law_values_block(w, law, 0)
-    for l in range(L):
-        cascade.thrust_attitude(w, l)
-
-
-@njit_inline
-def fl_closed_loop_block(w: np.ndarray, law: int, bounded: bool) -> None:
-    """The closed-loop derivatives of the commanded attitude (bounded: clipped) on every lane."""
-    for l in range(L):
-        cascade.closed_loop_inputs(w, l)
-    _law_jets_block(w, law)
-    for l in range(L):
-        cascade.closed_loop_rates(w, l)
-    if bounded:
-        for l in range(lanes(w)):
-            cascade.bound_rates(w, l)
-
-
-@njit_inline
-def fl_attitude_block(w: np.ndarray, law: int) -> None:
-    """The attitude law (code ``law``) and eq. (11) on every lane."""
-    for l in range(lanes(w)):
-        cascade.attitude_inputs(w, l)
-    _law_values_block(w, law, 3)
-    for l in range(L):
-        cascade.torque(w, l)
-
-
-@njit_inline
-def _law_values_block(w: np.ndarray, law: int, chan0: int) -> None:
-    """Outer law ``law``'s values on channels chan0 .. chan0 + 2 of every lane (le -> lu);
-    inlined, so that chan0 is a constant (the lanes' gains and outputs at known distances)."""
-    if law == LAW_PD:
-        for l in range(lanes(w)):
-            laws.pd_values(w, l, chan0)
-    elif law == LAW_BACKSTEPPING:
-        for l in range(L):
-            laws.backstepping_values(w, l, chan0)
-    elif law == LAW_SMC:
-        for l in range(L):
-            laws.smc_values(w, l, chan0)
-    else:
-        for l in range(L):
-            laws.smc_eq_values(w, l, chan0)
-
-
-@njit_inline
-def _law_jets_block(w: np.ndarray, law: int) -> None:
-    """Outer law ``law``'s jets on x y z of every lane (je -> ju)."""
-    if law == LAW_PD:
-        for l in range(L):
-            laws.pd_jets(w, l)
-    elif law == LAW_BACKSTEPPING:
-        for l in range(L):
-            laws.backstepping_jets(w, l)
-    elif law == LAW_SMC:
-        for l in range(L):
-            laws.smc_jets(w, l)
-    else:
-        for l in range(L):
-            laws.smc_eq_jets(w, l)
 
 
 def covers(
@@ -444,17 +336,17 @@ def covers(
         kinds = dist[0]
         if kinds.shape[0] > MAX_TERMS or any(int(c) not in VECTOR_KINDS for c in kinds):
             return False
-    if getattr(step_fn, "family", None) not in FAMILY_STAGES or getattr(step_fn, "variant", "") != "":
+    if getattr(step_fn, "family", None) not in FAMILY_STAGES or getattr(step_fn, "variant", "") not in ("", "ablated"):
         return False
     if step_fn.family != SE3_CODE and cascade_codes(gains) is None:
         return False
     return k_start.shape[0] > 0 and bool(np.all(k_start == k_start[0]))
 
 
-def cascade_codes(gains: np.ndarray) -> tuple[int, int, int] | None:
-    """(position law, attitude law, derivative mode) of a cascade flight's gains rows (N or 1,
-    G), if every row has the same ones, a mode of :data:`CASCADE_MODES`, no ablation and no
-    clamp of the small-angle family's total tilt (angle_max < 0); else None."""
+def cascade_codes(gains: np.ndarray) -> tuple[int, int, int, bool] | None:
+    """(position law, attitude law, derivative mode, ablated) of a cascade flight's gains rows
+    (N or 1, G), if every row has the same ones (and the same ablated terms) and a mode of
+    :data:`CASCADE_MODES`; else None."""
     g = np.asarray(gains)
     if g.ndim != 2 or g.shape[1] < C.GAINS.size:
         return None
@@ -462,11 +354,11 @@ def cascade_codes(gains: np.ndarray) -> tuple[int, int, int] | None:
     if g.shape[0] > 1 and not np.array_equal(g[:, list(_STRUCTURE)], np.broadcast_to(first, (g.shape[0], len(first)))):
         return None
     family = int(first[0])
-    if family not in CASCADE_MODES or first[4] != 0.0 or int(first[3]) not in CASCADE_MODES[family]:
+    if family not in CASCADE_MODES or int(first[3]) not in CASCADE_MODES[family]:
         return None
-    if np.any(g[:, C.G_ANGLE_MAX] < 0.0):
+    if first[4] != 0.0 and family != FL_CODE:
         return None
-    return int(first[1]), int(first[2]), int(first[3])
+    return int(first[1]), int(first[2]), int(first[3]), bool(first[4] != 0.0)
 
 
 def run_batch_if_covered(args: KernelArgs, work: int | None = None) -> bool:
@@ -507,12 +399,52 @@ def _chunk_args(
     the specialization in words (the compile notice)."""
     if dist is not None and dist[0].shape[0] == 0:
         dist = None  # no terms (a group passed for the rotor plant's kernel)
-    se3_on = 1 if family == SE3_CODE else None
-    fl_on = cascade_codes(model[2]) if family == FL_CODE else None
-    small_on = cascade_codes(model[2])[:2] if family == SMALL_CODE else None
-    what = f"the vector simulation kernel ({FAMILY_STAGES[family]})" + (" with disturbances" if dist is not None else "")
-    return (a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, se3_on, fl_on, small_on,
+    control = pipeline.control_sample(FAMILY_STAGES[family], *(() if family == SE3_CODE else cascade_codes(model[2])))
+    what = f"the vector simulation kernel ({FAMILY_STAGES[family]}: {control.names})" + (
+        " with disturbances" if dist is not None else "")
+    return (a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, control, control.integrals,
             dist), what
+
+
+def missing(call: tuple) -> bool:
+    """Whether a call of :func:`_run_chunk` (its arguments: :func:`chunk_call`) would compile
+    the kernel or a stage."""
+    control = next(a for a in call if isinstance(a, pipeline.BlockStage))
+    return control.missing() or _compile.will_compile(_run_chunk, call) is not None
+
+
+def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
+    """Compile (or load) :func:`_run_chunk` for a call (its arguments) and its control sample
+    now, announced in one line if either compiles. ``parallel``: when both are missing and a
+    core is idle (``_compile.compile_workers``), the sample compiles in a worker process into
+    the disk cache while the kernel compiles here (as ``_compile.compile_first`` does a
+    controller's step)."""
+    control = next(a for a in call if isinstance(a, pipeline.BlockStage))
+    if not control.missing():
+        _compile.ensure_compiled(_run_chunk, call, what)
+        return
+    _compile.say(f"compiling {what} (once per machine; cached in {_compile._home(_jit.CACHE_DIR)})")
+    t0 = time.perf_counter()
+    _compile._HUSH.append(True)
+    try:
+        worker = None
+        if (parallel and _jit.CACHE and _compile.will_compile(_run_chunk, call) is not None
+                and _compile.compile_workers() >= 2):
+            try:
+                worker = _compile.Worker([("sample", control.key, what)])
+            except Exception:  # noqa: BLE001 - no processes here: everything compiles here
+                worker = None
+        interrupted = True
+        try:
+            _compile.ensure_compiled(_run_chunk, call, what)
+            interrupted = False
+        finally:
+            if worker is not None:
+                worker.stop() if interrupted else worker.wait()  # Ctrl-C stops the worker too
+        control.prepare()  # loads what the worker cached (compiles it, if the worker failed)
+    finally:
+        _compile._HUSH.pop()
+    _compile.say(f"compiled in {time.perf_counter() - t0:.1f} s")
 
 
 _LOCAL = threading.local()
@@ -556,7 +488,7 @@ def run(
     store = _blocks(chunks)
     args, what = _chunk_args(a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, family, dist)
     # compiled (or loaded) here, announced, not by the first worker thread that calls it
-    ensure_compiled(_run_chunk, (0, n, *args, *store[0]), what)
+    ensure_kernel((0, n, *args, *store[0]), what)
     if serial:
         _run_chunk(0, n, *args, *store[0])
         return

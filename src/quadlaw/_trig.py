@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import math
 
-from ..._jit import njit, njit_inline
-from .blend import blend
+from ._blend import blend
+from ._jit import njit, njit_borrow, njit_inline
 
 SINCOS_MAX = 2.0**19 * (math.pi / 2.0)
 """Largest |x| (rad) for which :func:`sincos` is accurate; nan beyond."""
@@ -203,6 +203,59 @@ def atan2(y: float, x: float) -> float:
     neg_y = math.copysign(1.0, y) < 0.0
     zx = blend(neg_x, _PI - (z - _PI_LO), z)
     return blend(neg_y, -zx, zx)
+
+
+# ------------------------------------------------------------------ scalar code's forms
+# The scalar kernel's plant and controllers call these, so that a vehicle flown alone (scalar
+# kernel) and in a batch (the vector kernel's lanes) does the same operations to the bit;
+# compiled once (not copied into every call site as the inlined forms above are).
+
+
+_NO_REDUCTION = 0.785
+"""|x| (rad) below which :func:`_reduce_pio2` returns (x, +0.0, 0) exactly (x * 2/pi rounds to
+quadrant 0 and every refinement subtracts an exact zero): below pi/4 = 0.78539..., with margin."""
+
+
+@njit_borrow
+def _sincos_reduced(x: float) -> tuple[float, float]:
+    """:func:`sincos`, compiled once: the rare path of :func:`sincos_scalar`."""
+    return sincos(x)
+
+
+@njit_inline
+def sincos_scalar(x: float) -> tuple[float, float]:
+    """:func:`sincos` for scalar code, to the bit: for |x| < 0.785 rad (attitude angles, mostly)
+    the polynomials of the reduction's exact result (x, +0.0) without the reduction, inlined;
+    beyond, a call (the reduction's code is compiled once, not copied into every call site).
+    A branch that splits lanes, so not for the vector lanes (``tests/test_vector_trig.py``
+    holds the two equal)."""
+    if abs(x) < _NO_REDUCTION:
+        return _kernel_sin(x, 0.0), _kernel_cos(x, 0.0)
+    return _sincos_reduced(x)
+
+
+@njit_borrow
+def sincos_call(x: float) -> tuple[float, float]:
+    """:func:`sincos_scalar` as a compiled function: (sin x, cos x)."""
+    return sincos_scalar(x)
+
+
+@njit_borrow
+def sin_call(x: float) -> float:
+    """:func:`sin` as a compiled function (its scalar form)."""
+    return sincos_scalar(x)[0]
+
+
+@njit_borrow
+def asin_call(x: float) -> float:
+    """:func:`asin` as a compiled function."""
+    return asin(x)
+
+
+@njit_borrow
+def atan2_call(y: float, x: float) -> float:
+    """:func:`atan2` as a compiled function."""
+    return atan2(y, x)
 
 
 # ------------------------------------------------------------------ array forms (tests, benchmarks)
