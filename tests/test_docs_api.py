@@ -60,3 +60,13 @@ def test_no_raw_sphinx_role_is_left(package):
                 walk(m)
 
     walk(package)
+
+
+def test_names_sharing_a_line_get_a_row_each_with_their_own_default(package):
+    # 'duration, dt, control_rate : ...' and 'check, jit : ...' in rmse_gradient's docstring
+    fn = package["gradient.rmse_gradient"]
+    section = next(s for s in fn.docstring.parse(griffe.Parser.numpy) if s.kind.value == "parameters")
+    rows = {item.name: item for item in section.value}
+    assert [item.name for item in section.value] == [p.name for p in fn.parameters]
+    for name, default in (("duration", "10.0"), ("dt", "0.001"), ("check", "True"), ("jit", "False")):
+        assert str(rows[name].default) == default, name

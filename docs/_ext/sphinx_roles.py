@@ -162,6 +162,7 @@ def _arguments(text: str, params: set[str] = frozenset()) -> str:
         if items:
             out += ["", title, "-" * len(title)]
             for names, *desc in items:
-                out.append(names)
-                out += [f"    {d}" for d in desc]
+                for name in names.split(", "):  # a row each: the numpy parser gives a shared
+                    out.append(name)           # entry the first name's default
+                    out += [f"    {d}" for d in desc]
     return "\n".join(out)

@@ -602,7 +602,8 @@ def flight_gradient(
     """Running metrics of every vehicle of ``flight`` and the exact gradient of their weighted sum.
 
     flight : a :class:`~quadlaw.sim.flight.Flight` (or the arguments of one, as a dict) of a
-        cascade controller with PD laws (fl-pd, pid, pid-ff; see the module for what is covered);
+        built-in cascade (fl-pd, fl-backstepping, fl-smc, fl-smc-eq, pid, pid-ff, pid-lqr) or
+        se3, with ideal actuators on the Euler plant (see the module for what is covered);
     objective : a metric name of :data:`METRICS`, several (weight 1 each) or {name: weight};
         every one named is returned in ``metrics``;
     fields : controller fields to differentiate (default: :data:`GAIN_FIELDS`; any number
@@ -854,9 +855,11 @@ def rmse_gradient(
 
     vehicle : one QuadParams or N (a batch; one gradient per vehicle);
     controller : an ``fl-pd`` (FeedbackLinearizationPD; default: its defaults), any derivative
-        mode; reference : a Reference (default: a 1 m step in x);
+        mode;
+    reference : a Reference (default: a 1 m step in x);
     duration, dt, control_rate : as :func:`quadlaw.simulate` (duration a whole number of control
-        periods); initial_state : (12,) or (N, 12) (default: at rest at the reference's start);
+        periods);
+    initial_state : (12,) or (N, 12) (default: at rest at the reference's start);
     nominal : the controller's vehicle, held fixed (default: each plant itself, differentiated
         with it: with ideal actuators eqs. (10)-(11) then cancel mass and inertia, and their
         derivatives vanish unless a limit is active);
