@@ -54,14 +54,21 @@ def _decode(trace: dict) -> np.ndarray:
     return trace_values(trace["y"])
 
 
-def test_every_html_signal_trace_spans_its_full_series(paper):
-    """The page's traces of a chattering flight reach each signal's full minimum and maximum."""
+@pytest.fixture(scope="module")
+def smc_page_traces(paper):
+    """A chattering flight (fl-smc, 2 m step, 4 s), the page's traces of it at 400 points and
+    the full series they draw, in the same order."""
     from quadlaw.report.html import _signal_figure, _signals
 
     r = quadlaw.simulate(paper, "fl-smc", quadlaw.references.Step(end=(2.0, 0.0, 0.0)), duration=4.0)
     fig = _signal_figure([{"result": r, "vehicle": 0, "label": "smc", "color": "#000", "dash": "solid"}], 400)
     full = [y for key in ("position", "error", "attitude", "thrust", "torque") for y in _signals(r, 0).get(key, [])]
-    traces = [t for t in fig["data"] if t["name"] == "smc"]
+    return r, [t for t in fig["data"] if t["name"] == "smc"], full
+
+
+def test_every_html_signal_trace_spans_its_full_series(smc_page_traces):
+    """The page's traces of a chattering flight reach each signal's full minimum and maximum."""
+    _, traces, full = smc_page_traces
     assert len(traces) == len(full)
     for tr, y in zip(traces, full):
         from quadlaw.report.html import trace_values
@@ -192,16 +199,12 @@ def test_a_path_keeps_every_coordinate_within_its_own_bound():
         bounded_indices(t[::-1], path, 1e-3)
 
 
-def test_each_html_trace_is_within_its_stated_bound_of_the_full_series(paper):
+def test_each_html_trace_is_within_its_stated_bound_of_the_full_series(smc_page_traces):
     """The page's own data: decode each trace (float32 times and values) and hold it to the
     bound it states (meta.tolerance, also in its hover text), plus float32's rounding."""
-    from quadlaw.report.html import QUANTUM, _signal_figure, trace_values
-    from quadlaw.report.html import _signals as page_signals
+    from quadlaw.report.html import QUANTUM, trace_values
 
-    r = quadlaw.simulate(paper, "fl-smc", quadlaw.references.Step(end=(2.0, 0.0, 0.0)), duration=4.0)
-    fig = _signal_figure([{"result": r, "vehicle": 0, "label": "smc", "color": "#000", "dash": "solid"}], 400)
-    full = [y for key in ("position", "error", "attitude", "thrust", "torque") for y in page_signals(r, 0).get(key, [])]
-    traces = [tr for tr in fig["data"] if tr["name"] == "smc"]
+    r, traces, full = smc_page_traces
     assert len(traces) == len(full)
     for tr, y in zip(traces, full):
         got = _decode(tr)

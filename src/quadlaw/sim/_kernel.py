@@ -664,6 +664,13 @@ def _threads() -> int:
     return max(1, int(numba.config.NUMBA_NUM_THREADS))
 
 
+def runs_in_caller(work: int, n: int) -> bool:
+    """Whether a call of ``work`` vehicle-steps over ``n`` vehicles runs in the calling thread
+    (no hand-off to the pool): below SERIAL_WORK, or below SERIAL_WORK_ONE when only one
+    thread would work (both kernels' rule)."""
+    return work < SERIAL_WORK or (work < SERIAL_WORK_ONE and min(_threads(), n) == 1)
+
+
 def pool(workers: int) -> ThreadPoolExecutor:
     """The worker threads of both kernels, at least ``workers`` of them. A pool inherited
     through fork has no threads in the child: a new one is made there."""
@@ -768,7 +775,7 @@ def run_batch(
                       step_fn, floor, plant, measurement, dist_fn, udist, events)
     if work is None:
         work = n * (k1 - k0)
-    serial = work < SERIAL_WORK or (workers == 1 and work < SERIAL_WORK_ONE)  # no hand-off
+    serial = runs_in_caller(work, n)
     scratch = _serial_scratch(run, model, dist) if serial else make_scratch(run, model, dist)
     if entry is None:
         entry = _entry(args, scratch, n)
@@ -841,7 +848,7 @@ def run_prepared(call: PreparedCall, k0: int, k1: int, work: int) -> None:
     built; through run_batch otherwise (its threads)."""
     args = call.args
     n = args.run.x.shape[0]
-    if work < SERIAL_WORK or (work < SERIAL_WORK_ONE and min(_threads(), n) == 1):
+    if runs_in_caller(work, n):
         call.entry(0, n, k0, k1, *args[2:], call.scratch)
     else:
         run_batch(k0, k1, *args[2:], work=work, entry=call.entry)

@@ -32,10 +32,11 @@ from ...control.families.fl import CODE as FL_CODE
 from ...control.families.se3 import CODE as SE3_CODE
 from ...control.families.small_angle import CODE as SMALL_CODE
 from ...control.layout import AUX_SIZE
+from ...disturbances.base import DisturbanceTerms
 from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
-from ..groups import KernelArgs
+from ..groups import KernelArgs, Logs, ModelRows, Outcome, RunArrays
 from . import pipeline, stages
 from .block import (
     F_ALIVE,
@@ -466,22 +467,22 @@ def _blocks(count: int) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def run(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run_group: tuple, outcome: tuple, model: tuple, logs: tuple, family: int, dist: tuple | None = None,
-    work: int | None = None,
+    run_group: RunArrays, outcome: Outcome, model: ModelRows, logs: Logs, family: int,
+    dist: DisturbanceTerms | None = None, work: int | None = None,
 ) -> None:
     """``sim/_kernel.py``'s ``run_batch`` for a flight :func:`covers` accepts (same arguments
     and effects): the
     blocks split into contiguous chunks over the worker threads as the scalar kernel splits
     vehicles (``CHUNKS_PER_THREAD`` per thread, taken in turn), serial below its thresholds."""
-    n = run_group[0].shape[0]
-    ks = int(run_group[8][0])
+    n = run_group.x.shape[0]
+    ks = int(run_group.k_start[0])
     a, b = k0 - ks, min(k1 - ks, n_total)  # the vehicles' own clock
     if a >= b:  # nothing to fly (as the scalar kernel's empty loop)
         return
     workers = min(K._threads(), n)
     if work is None:
         work = n * max(b - a, 0)
-    serial = work < K.SERIAL_WORK or (workers == 1 and work < K.SERIAL_WORK_ONE)
+    serial = K.runs_in_caller(work, n)
     n_blocks = (n + L - 1) // L
     chunks = 1 if serial else min(n_blocks, workers * K.CHUNKS_PER_THREAD)
     edges = [min(n, L * (n_blocks * c // chunks)) for c in range(chunks + 1)]
@@ -493,7 +494,7 @@ def run(
         _run_chunk(0, n, *args, *store[0])
         return
     # the scalar kernel's pool (one set of worker threads) and its cancellation
-    K.run_in_pool([(_run_chunk, edges[c], edges[c + 1], *args, *store[c]) for c in range(chunks)], workers, outcome[3])
+    K.run_in_pool([(_run_chunk, edges[c], edges[c + 1], *args, *store[c]) for c in range(chunks)], workers, outcome.cancel)
 
 
 @njit_borrow
