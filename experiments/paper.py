@@ -114,6 +114,7 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
                    f"({'quick' if quick else 'full'})")
         with shown.phase("experiments", unit="flights") as ph:
             rows, prepared = R.run_experiments(experiments, data_dir, progress=ph)
+        write_text_atomic(data_dir / "README.md", R.data_readme())
         notes = [f"Experiment {p.exp.name} skipped: {p.skipped}." for p in prepared if p.skipped]
         for n in notes:
             shown.note(n, "yellow")
@@ -211,7 +212,8 @@ def run(out_dir: Path, quick: bool = False, console=None, progress: Display | No
                                      title="Reproduction of the paper's simulation results", notes=notes,
                                      links={"REPORT.md: claims, the rule of each verdict, the numbers": "REPORT.md",
                                             "metrics.csv": "metrics.csv",
-                                            "data/: every flight every 10 ms (quadlaw.SimResult.load)": "data/"})
+                                            "data/: every flight, what the figures read every 10 ms, "
+                                            "the rest every 100 ms (data/README.md)": "data/"})
             ph.advance(detail=page.name)
     if quick:
         say("--quick cannot judge these verdicts (run the full `quadlaw paper`):", "yellow")

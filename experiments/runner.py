@@ -46,7 +46,7 @@ from quadlaw.studies import roc
 from quadlaw.errors import UnknownNameError
 from quadlaw.plant.params import QuadParams
 from quadlaw.registry import CONTROLLERS, DISTURBANCES
-from quadlaw.sim import SimResult
+from quadlaw.sim import Decimation, SimResult
 
 from . import definitions as D
 
@@ -116,6 +116,78 @@ LYAPUNOV_FILES = frozenset({(D.FIG7_MAIN, "ideal"), (D.FIG8_MAIN, "ideal")})  # 
 def exact_columns(experiment: str, actuators: str) -> dict[str, tuple[int, ...]]:
     """The columns of a saved series that the figures and REPORT.md read bit for bit."""
     return LYAPUNOV_COLUMNS if (experiment, actuators) in LYAPUNOV_FILES else EXACT_COLUMNS
+
+
+# What else is read of a saved series at the log's rate (10 ms, as float32): the attitude (the
+# metrics' max tilt, the page's attitude panels), the commanded roll and pitch (max commanded
+# tilt), the applied wrench (the page's thrust and torque panels; under ideal actuators it is the
+# commanded one, stored once) and, in a diverged run, the commanded wrench (its peaks are read
+# from the log). Every other column no figure, metric or number reads is stored every
+# COARSE_EVERY-th logged sample (100 ms): the velocities and rates, the yaw command, the rotor
+# speeds, the reference's derivatives and yaw. A choice of this project, not the paper's.
+FULL_RATE_COLUMNS = {"state": (3, 4, 5), "attitude_cmd": (0, 1), "wrench_applied": (0, 1, 2, 3)}
+COARSE_EVERY = 10
+_WIDTHS = {"state": 12, "wrench_cmd": 4, "wrench_applied": 4, "rotor_speed": 4, "attitude_cmd": 3, "reference": 20,
+           "quaternion": 4, "body_rate": 3}  # columns of each series, trailing axes flattened
+
+
+def read_columns(experiment: str, actuators: str, diverged: bool) -> dict[str, tuple[int, ...]]:
+    """Every column of a saved series that a figure, a metric, REPORT.md or the page reads."""
+    read = {k: set(v) for k, v in FULL_RATE_COLUMNS.items()}
+    for name, cols in exact_columns(experiment, actuators).items():
+        read.setdefault(name, set()).update(cols)
+    if actuators == "ideal" or diverged:
+        read["wrench_cmd"] = set(range(4))
+    return {k: tuple(sorted(v)) for k, v in read.items()}
+
+
+def decimation(experiment: str, actuators: str, diverged: bool) -> Decimation:
+    """The columns of a saved series stored every COARSE_EVERY-th logged sample: all but
+    :func:`read_columns`."""
+    read = read_columns(experiment, actuators, diverged)
+    return Decimation(COARSE_EVERY, {name: tuple(c for c in range(width) if c not in read.get(name, ()))
+                                     for name, width in _WIDTHS.items()})
+
+
+_COLUMN_TEXT = {  # a series' flattened column -> its name in data/README.md
+    "state": ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "phi'", "theta'", "psi'"),
+    "wrench_cmd": ("T", "tau_phi", "tau_theta", "tau_psi"), "wrench_applied": ("T", "tau_phi", "tau_theta", "tau_psi"),
+    "rotor_speed": ("omega1", "omega2", "omega3", "omega4"), "attitude_cmd": ("phi_c", "theta_c", "psi_c"),
+    "reference": tuple(f"{o}{chr(39) * d}" for o in ("x", "y", "z", "psi") for d in range(5)),
+    "quaternion": ("qw", "qx", "qy", "qz"), "body_rate": ("p", "q", "r"),
+}
+
+
+def data_readme() -> str:
+    """data/README.md: what the saved series hold and at which period, from the rules above."""
+    log = D.DT * D.SAVE_EVERY
+    coarse = log * COARSE_EVERY
+
+    def cols(table: dict[str, tuple[int, ...]]) -> str:
+        return "; ".join(f"`{k}` {', '.join(_COLUMN_TEXT[k][c] for c in v)}" for k, v in table.items() if v)
+
+    full = read_columns("", "rotors", False)
+    return "\n".join([
+        "# data/",
+        "",
+        "One file per flight: `<experiment>/<controller>__<actuators>.npz`, read with",
+        "`quadlaw.SimResult.load(path)` (format `quadlaw.SimResult/5`). Each file's `meta_json`",
+        "holds `sample_period`: every series' period per column, in seconds.",
+        "",
+        f"- Every {log * 1e3:g} ms, bit for bit (float64): {cols(EXACT_COLUMNS)}; also {cols({k: tuple(set(v) - set(EXACT_COLUMNS[k])) for k, v in LYAPUNOV_COLUMNS.items()})}",
+        f"  in the files V(t) is drawn from ({', '.join(f'{e}/*__{a}' for e, a in sorted(LYAPUNOV_FILES))}).",
+        f"- Every {log * 1e3:g} ms as float32: {cols(FULL_RATE_COLUMNS)}; `wrench_cmd` under ideal",
+        "  actuators (it is the applied wrench, stored once) and in a run that diverged.",
+        f"- Every {coarse * 1e3:g} ms (every {COARSE_EVERY}th logged sample and the last one) as float32:",
+        "  every other column (the velocities and rates, the yaw command, the rotor speeds, the commanded",
+        "  wrench under the rotor model, the reference's derivatives and its yaw). No figure, metric or",
+        "  number of REPORT.md reads them; `SimResult.load` gives them at every logged time, on the",
+        "  straight line between two stored samples, and `result.decimation` names them.",
+        "",
+        "The metrics (metrics.csv) come from the flights themselves, not from these files: the",
+        "running metrics at every 1 ms control sample, the windowed ones from the 10 ms log.",
+        "",
+    ])
 
 
 def series_path(data_dir: Path, experiment: str, controller: str, actuators: str) -> Path:
@@ -431,7 +503,8 @@ def run_experiments(
                 single = take(res, i, m.exp.name)
                 if save and D.MODE_SEP not in ctrl_name:  # the mode variants are sensitivity rows, not lines
                     single.save(series_path(data_dir, m.exp.name, ctrl_name, act), float32=True,
-                                exact=exact_columns(m.exp.name, act), packed=True)
+                                exact=exact_columns(m.exp.name, act), packed=True,
+                                decimate=decimation(m.exp.name, act, bool(single.diverged[0])))
                 rows.append(
                     metrics_row(
                         m.exp,

@@ -5,6 +5,8 @@ CSV unless asked), the page links the full-rate file."""
 from __future__ import annotations
 
 import itertools
+import json
+import math
 
 import numpy as np
 import pytest
@@ -225,34 +227,101 @@ def test_each_html_trace_is_within_its_stated_bound_of_the_full_series(smc_page_
             assert _worst(r.t, y, idx) <= tol * (1 + 1e-12) + 1e-15
 
 
-# -- quadlaw paper's data/: what the figures and the V(t) numbers read is kept bit for bit -----------
-def test_the_figures_and_lyapunov_lines_from_compact_files_equal_those_from_full_ones(tmp_path, monkeypatch):
-    """The same experiments saved compact (as quadlaw paper saves data/) and at full float64:
-    every figure line and every V(t) series rebuilt from the files is bit-identical, so the
-    columns the figures and REPORT.md read are all among runner.EXACT_COLUMNS."""
+# -- quadlaw paper's data/: what the figures and the numbers read is kept at its precision ----------
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return (math.isnan(a) and math.isnan(b)) or a == b
+    return a == b
+
+
+def test_what_the_figures_metrics_and_page_read_of_data_is_what_an_undecimated_run_gives(tmp_path, monkeypatch):
+    """The same experiments (ideal and rotor actuators, one run diverged) saved three ways: as
+    quadlaw paper saves data/ (two rates), as it did before (format 4: float32, one rate) and
+    at full float64. Every figure line and V(t) series from the two-rate files equals the
+    float64 one bit for bit; every metrics row computed from a two-rate file, every signal of
+    the page and of its 3-D view, equals the one-rate file's. A figure, metric or page panel
+    that read a decimated column would differ: the decimated columns do differ between the
+    two (checked), and equal the one-rate values only at their stored samples."""
     from quadlaw_experiments import definitions as D
     from quadlaw_experiments import figures as F
     from quadlaw_experiments import lyapunov as LY
     from quadlaw_experiments import runner as R
 
-    picked = [e for e in D.paper_experiments(True) if e.name in ("fig4_step_x_0.5m", D.FIG7_MAIN, "fig6_circle_large", "mismatch_step")]
-    assert len(picked) == 4  # the plot kinds axis, z, xy and error
-    R.run_experiments(picked, tmp_path / "compact", actuators=("ideal",))
+    from quadlaw.report.html import _signals
+    from quadlaw.sim.result_file import coarse_indices
+
+    names = ("fig4_step_x_0.5m", "fig5_step_x_5m", D.FIG7_MAIN, "fig6_circle_large", "mismatch_step")
+    picked = [e for e in D.paper_experiments(True) if e.name in names]
+    assert len(picked) == 5  # the plot kinds axis, z, xy and error; pid-ff diverges on the 5 m step
+    rows, _ = R.run_experiments(picked, tmp_path / "paper")
+    assert any(r["diverged"] for r in rows)
     plain_save = quadlaw.SimResult.save
+    monkeypatch.setattr(quadlaw.SimResult, "save", lambda self, path, decimate=None, **kw: plain_save(self, path, **kw))
+    R.run_experiments(picked, tmp_path / "one_rate")
     monkeypatch.setattr(quadlaw.SimResult, "save", lambda self, path, **_: plain_save(self, path))
-    R.run_experiments(picked, tmp_path / "full", actuators=("ideal",))
+    R.run_experiments(picked, tmp_path / "full")
     for e in picked:
-        a, b = F.figure_lines(e.name, tmp_path / "compact"), F.figure_lines(e.name, tmp_path / "full")
+        a, b = F.figure_lines(e.name, tmp_path / "paper"), F.figure_lines(e.name, tmp_path / "full")
         assert list(a) == list(b) and len(a) > 2
         for label in a:
             assert all(np.array_equal(u, v, equal_nan=True) for u, v in zip(a[label], b[label])), (e.name, label)
+        assert F.divergence_times(e.name, tmp_path / "paper") == F.divergence_times(e.name, tmp_path / "full")
     for law in LY.CASES[0][1]:
-        a, b = (LY.lyapunov_series(tmp_path / d, D.FIG7_MAIN, law) for d in ("compact", "full"))
+        a, b = (LY.lyapunov_series(tmp_path / d, D.FIG7_MAIN, law) for d in ("paper", "full"))
         assert np.array_equal(a.t, b.t) and np.array_equal(a.V, b.V), law
         assert len(a.curves) == len(b.curves) and all(
             np.array_equal(u.values, v.values) and u.line == v.line for u, v in zip(a.curves, b.curves)), law
-    sizes = [sum(f.stat().st_size for f in (tmp_path / d).rglob("*.npz")) for d in ("compact", "full")]
-    assert sizes[0] < 0.7 * sizes[1]
+    by_name = {e.name: e for e in picked}
+    files = sorted((tmp_path / "paper").rglob("*.npz"))
+    seen = {"rotors": 0, "diverged": 0, "differs": 0}
+    for f in files:
+        rel = f.relative_to(tmp_path / "paper")
+        two, one = quadlaw.SimResult.load(f), quadlaw.SimResult.load(tmp_path / "one_rate" / rel)
+        exp, (ctrl, act) = by_name[rel.parent.name], f.stem.split("__")
+        rule = R.decimation(exp.name, act, bool(one.diverged[0])).columns
+        assert two.decimation.columns == {k: c for k, c in rule.items() if getattr(one, k) is not None}
+        row2, row1 = (R.metrics_row(exp, ctrl, act, r, 0, r) for r in (two, one))
+        assert row2.keys() == row1.keys() and all(_same(row2[k], row1[k]) for k in row1), (rel, row2, row1)
+        s2, s1 = _signals(two, 0), _signals(one, 0)
+        assert all(np.array_equal(u, v, equal_nan=True) for k in s1 for u, v in zip(s2[k], s1[k])), rel
+        idx = coarse_indices(one.t.size, R.COARSE_EVERY)
+        for name, cols in two.decimation.columns.items():
+            got, want = (np.asarray(getattr(r, name)).reshape(*getattr(r, name).shape[:2], -1) for r in (two, one))
+            if name == "reference":
+                got, want = got.reshape(got.shape[0], -1)[None], want.reshape(want.shape[0], -1)[None]
+            for c in range(got.shape[-1]):
+                if c in cols:
+                    assert np.array_equal(got[:, idx, c], want[:, idx, c], equal_nan=True), (rel, name, c)
+                    seen["differs"] += not np.array_equal(got[..., c], want[..., c], equal_nan=True)
+                else:
+                    assert np.array_equal(got[..., c], want[..., c], equal_nan=True), (rel, name, c)
+        seen["rotors"] += act == "rotors"
+        seen["diverged"] += bool(one.diverged[0])
+        meta = json.loads(np.load(f)["meta_json"].tobytes())
+        assert meta["sample_period"]["state"] == [0.01] * 6 + [0.1] * 6 if (exp.name, act) not in R.LYAPUNOV_FILES \
+            else meta["sample_period"]["state"][8] == 0.01
+    assert seen["rotors"] and seen["diverged"] and seen["differs"] > len(files)
+    sizes = [sum(f.stat().st_size for f in (tmp_path / d).rglob("*.npz")) for d in ("paper", "one_rate", "full")]
+    assert sizes[0] < 0.8 * sizes[1] < 0.7 * 0.8 * sizes[2]
+
+
+def test_the_columns_read_at_the_full_rate_are_those_the_report_reads():
+    """runner.read_columns: the figures' and V(t)'s exact columns, the attitude and commanded
+    roll and pitch (max tilt), the applied wrench (the page); the commanded wrench where it is
+    the applied one (ideal actuators) or a diverged run's peaks are read from it."""
+    from quadlaw_experiments import definitions as D
+    from quadlaw_experiments import runner as R
+
+    ideal = R.read_columns("fig4_step_x_0.5m", "ideal", False)
+    assert ideal == {"state": (0, 1, 2, 3, 4, 5), "reference": (0, 5, 10), "attitude_cmd": (0, 1),
+                     "wrench_applied": (0, 1, 2, 3), "wrench_cmd": (0, 1, 2, 3)}
+    rotors = R.read_columns("fig4_step_x_0.5m", "rotors", False)
+    assert "wrench_cmd" not in rotors and R.read_columns("fig4_step_x_0.5m", "rotors", True)["wrench_cmd"] == (0, 1, 2, 3)
+    lyap = R.read_columns(D.FIG7_MAIN, "ideal", False)
+    assert lyap["state"] == (0, 1, 2, 3, 4, 5, 8) and lyap["reference"] == (0, 5, 10, 11)
+    dec = R.decimation("fig4_step_x_0.5m", "rotors", False)
+    assert dec.every == 10 and dec.columns["state"] == (6, 7, 8, 9, 10, 11) and dec.columns["wrench_cmd"] == (0, 1, 2, 3)
+    assert dec.columns["rotor_speed"] == (0, 1, 2, 3) and dec.columns["attitude_cmd"] == (2,)
 
 
 def test_the_exact_columns_of_data_are_those_the_figures_and_lyapunov_read():

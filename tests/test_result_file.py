@@ -58,8 +58,8 @@ BAD = [
      "must be a JSON object"),
     ("meta_json of floats", lambda p, g, a: _write_npz(p, _edit(a, meta_json=np.zeros(4))), "meta_json must be a 1-D uint8"),
     ("unknown format tag", lambda p, g, a: _write_npz(p, _with_meta(a, format="otherlib/1")),
-     "format must be one of quadlaw.SimResult/1, quadlaw.SimResult/2, quadlaw.SimResult/3, quadlaw.SimResult/4, got 'otherlib/1'"),
-    ("newer format", lambda p, g, a: _write_npz(p, _with_meta(a, format="quadlaw.SimResult/5")),
+     "format must be one of quadlaw.SimResult/1, quadlaw.SimResult/2, quadlaw.SimResult/3, quadlaw.SimResult/4, quadlaw.SimResult/5, got 'otherlib/1'"),
+    ("newer format", lambda p, g, a: _write_npz(p, _with_meta(a, format="quadlaw.SimResult/6")),
      "written by a newer quadlaw"),
     ("no format tag", lambda p, g, a: _write_npz(p, _with_meta(a, format=None)), "format must be one of"),
     ("meta without status", lambda p, g, a: _write_npz(p, _edit(a, meta_json=np.frombuffer(
@@ -298,3 +298,85 @@ def test_an_empty_or_one_sample_result_saves_compact_and_packed(tmp_path):
             assert back.state.shape == r.state.shape and back.reference.shape == r.reference.shape
             assert np.array_equal(back.state[..., [0, 1, 2, 8]], r.state[..., [0, 1, 2, 8]])
             assert np.array_equal(back.t, r.t)
+
+
+# -- format 5: two rates ----------------------------------------------------------------------------
+COARSE = quadlaw.sim.Decimation(4, {"state": (6, 7, 9), "reference": (1, 2, 19), "wrench_cmd": (3,), "rotor_speed": (0, 2)})
+
+
+def test_a_two_rate_file_keeps_its_coarse_samples_and_draws_straight_lines_between(flown, tmp_path):
+    """Format 5: the coarse columns read back as format 4 gives them at every 4th sample and the
+    last, on the straight line between those elsewhere; every other column as format 4; the
+    periods per column in the file; saving what was read keeps the two rates."""
+    one = SimResult.load(flown.save(tmp_path / "one.npz", float32=True, exact=EXACT, packed=True))
+    path = flown.save(tmp_path / "two.npz", float32=True, exact=EXACT, packed=True, decimate=COARSE)
+    two = SimResult.load(path)
+    if flown.rotor_speed is not None:  # (ideal: a coarse wrench_cmd is no longer stored once with wrench_applied)
+        assert path.stat().st_size < (tmp_path / "one.npz").stat().st_size
+    cols = {k: c for k, c in COARSE.columns.items() if getattr(flown, k) is not None}
+    assert two.decimation == quadlaw.sim.Decimation(4, cols) and one.decimation is None
+    n_t = flown.t.size
+    idx = np.r_[np.arange(0, n_t, 4), [n_t - 1] if (n_t - 1) % 4 else []].astype(int)
+    for name in ("state", "reference", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd"):
+        a, b = getattr(one, name), getattr(two, name)
+        if a is None:
+            assert b is None
+            continue
+        k = a.ndim - (2 if name == "reference" else 1)
+        a, b = a.reshape(*a.shape[:k], -1), b.reshape(*b.shape[:k], -1)
+        for c in range(a.shape[-1]):
+            if c not in cols.get(name, ()):
+                assert np.array_equal(a[..., c], b[..., c]), (name, c)
+                continue
+            assert np.array_equal(a[..., idx, c], b[..., idx, c]), (name, c)
+            for j in range(n_t):  # between two stored samples: on their line, by sample number
+                lo = idx[idx <= j].max()
+                hi = idx[idx >= j].min()
+                w = 0.0 if hi == lo else (j - lo) / (hi - lo)
+                line = a[..., lo, c] + w * (a[..., hi, c] - a[..., lo, c])
+                assert np.allclose(b[..., j, c], line, rtol=1e-12, atol=1e-12), (name, c, j)
+    meta = json.loads(np.load(path)["meta_json"].tobytes())
+    dt = float(flown.t[1] - flown.t[0])
+    assert meta["format"] == "quadlaw.SimResult/5" and meta["coarse_every"] == 4
+    assert meta["sample_period"]["state"] == [round(dt * (4 if c in (6, 7, 9) else 1), 12) for c in range(12)]
+    assert two.to_pandas().attrs["sample_period"]["xd"] == round(4 * dt, 12)
+    again = SimResult.load(two.save(tmp_path / "again.npz"))  # not saved as if every sample were measured
+    assert again.decimation == two.decimation
+    assert np.array_equal(again.state, two.state) and np.array_equal(again.reference, two.reference)
+
+
+def test_two_rate_arguments_and_damaged_two_rate_files_are_named(flown, tmp_path):
+    with pytest.raises(quadlaw.ParameterError, match="Decimation.every must be an int >= 2"):
+        quadlaw.sim.Decimation(1, {"state": (6,)})
+    with pytest.raises(quadlaw.ParameterError, match="Decimation.columns keys must be time series"):
+        quadlaw.sim.Decimation(10, {"t": (0,)})
+    with pytest.raises(quadlaw.ParameterError, match="decimate needs packed=True"):
+        flown.save(tmp_path / "x.npz", float32=True, decimate=COARSE)
+    with pytest.raises(quadlaw.ParameterError, match=r"decimate.columns\['state'\] and exact\['state'\] both name columns \[8\]"):
+        flown.save(tmp_path / "x.npz", float32=True, exact=EXACT, packed=True,
+                   decimate=quadlaw.sim.Decimation(4, {"state": (8,)}))
+    with pytest.raises(quadlaw.ParameterError, match=r"decimate.columns\['state'\] must be column indices in 0..11"):
+        flown.save(tmp_path / "x.npz", float32=True, packed=True, decimate=quadlaw.sim.Decimation(4, {"state": (12,)}))
+    path = flown.save(tmp_path / "p.npz", float32=True, exact=EXACT, packed=True, decimate=COARSE)
+    with np.load(path) as z:
+        arrays = dict(z)
+    meta = _meta(arrays)
+    bad = tmp_path / "bad.npz"
+    cases = [
+        (_with_meta(arrays, coarse_every=1), "coarse_every an int >= 2"),
+        (_with_meta(arrays, coarse={**meta["coarse"], "state": [6, 7, 9, 10]}), "coarse_state .* does not match state"),
+        (_with_meta(arrays, coarse={**meta["coarse"], "body_rate": [0]}), "coarse names 'body_rate'"),
+        (_with_meta(arrays, coarse_every=5), "coarse_state .* does not match state"),
+    ]
+    for edited, message in cases:
+        np.savez(bad, **edited)
+        with pytest.raises(ResultFileError, match="bad.npz: .*" + message):
+            SimResult.load(bad)
+
+
+def test_concat_and_select_keep_the_two_rates(flown, tmp_path):
+    two = SimResult.load(flown.save(tmp_path / "two.npz", float32=True, packed=True, decimate=COARSE))
+    assert two.select(1).decimation == two.decimation
+    assert SimResult.concat([two.select(0), two.select(1)]).decimation == two.decimation
+    with pytest.raises(quadlaw.ParameterError, match=r"results\[1\] was read with other decimated columns"):
+        SimResult.concat([two.select(0), flown.select(1)])

@@ -4,7 +4,9 @@ from .events import Event
 from .flight import Flight
 from .options import DivergenceBounds, Floor, Measurement
 from .result import Reason, SimResult, Status
+from .result_file import Decimation
 from .simulate import simulate
 from .stepping import Simulation
 
-__all__ = ["simulate", "Simulation", "Flight", "SimResult", "Status", "Reason", "DivergenceBounds", "Floor", "Measurement", "Event"]
+__all__ = ["simulate", "Simulation", "Flight", "SimResult", "Status", "Reason", "DivergenceBounds", "Floor", "Measurement", "Event",
+           "Decimation"]

@@ -32,7 +32,8 @@ import numpy as np
 from .. import units
 from ..plant.conventions import STATE_NAMES, WRENCH_NAMES
 from ..errors import DivergedError, ParameterError, ResultFileError
-from .result_file import COMPACT_FORMAT, FORMAT, PACKED_FORMAT, SERIES, compact, pack, read_result_file
+from .result_file import (COMPACT_FORMAT, FORMAT, PACKED_FORMAT, SERIES, TWO_RATE_FORMAT, Decimation, compact, pack,
+                          read_result_file)
 
 
 class Status(enum.StrEnum):
@@ -233,7 +234,9 @@ class SimResult:
     ``seed_entropy``, one int, or a tuple of N ints after concatenating results of different
     root seeds (replay one vehicle alone with ``seed=[result.seed_sequence(i)]``);
     event_times : (N, E) s, when each of the flight's ``events`` fired (NaN: did not), or None
-    without events.
+    without events; decimation : the columns read from a file that stored them at a coarser
+    rate (:class:`quadlaw.sim.result_file.Decimation`; between their stored samples they are
+    interpolated), or None.
     """
 
     t: np.ndarray
@@ -256,6 +259,7 @@ class SimResult:
     quaternion: np.ndarray | None = None
     body_rate: np.ndarray | None = None
     event_times: np.ndarray | None = None
+    decimation: Decimation | None = None
 
     def __post_init__(self) -> None:
         n = self.n_vehicles
@@ -494,7 +498,7 @@ class SimResult:
         return SimResult(
             t=self.t, reference=ref, status=self.status[ix], message=[self.message[i] for i in ix],
             metrics={k: v[ix] for k, v in self.metrics.items()}, config=config,
-            seed_entropy=ent, spawn_keys=keys_rows, **arrays,
+            seed_entropy=ent, spawn_keys=keys_rows, decimation=self.decimation, **arrays,
         )
 
     @classmethod
@@ -529,6 +533,9 @@ class SimResult:
             ev_r, ev_0 = r.event_times, first.event_times
             if (ev_r is None) != (ev_0 is None) or (ev_r is not None and ev_r.shape[1] != ev_0.shape[1]):
                 raise ParameterError(f"results[{j}] has other events than results[0]; concat needs the same events")
+            if r.decimation != first.decimation:
+                raise ParameterError(f"results[{j}] was read with other decimated columns than results[0] "
+                                     f"({r.decimation} against {first.decimation}); concat needs the same")
             if set(r.metrics) != set(first.metrics):
                 diff = sorted(set(r.metrics) ^ set(first.metrics))
                 raise ParameterError(f"results[{j}] has different metrics than results[0]: {', '.join(diff)}")
@@ -591,7 +598,8 @@ class SimResult:
         return cls(
             t=first.t, reference=ref, status=status, message=[m for r in parts for m in r.message],
             metrics={k: np.concatenate([r.metrics[k] for r in parts]) for k in first.metrics},
-            config=config, seed_entropy=ent or first.seed_entropy, spawn_keys=spawn, **arrays,
+            config=config, seed_entropy=ent or first.seed_entropy, spawn_keys=spawn,
+            decimation=first.decimation, **arrays,
         )
 
     # -- tables -------------------------------------------------------------------------------
@@ -628,7 +636,44 @@ class SimResult:
             cols[f"{name}_ref"] = ref[:, :, a, 0].ravel()
         df = pd.DataFrame(cols)
         df.attrs["units"] = units.known(df.columns)  # column -> unit (quadlaw.units)
+        if self.decimation is not None:  # column -> the period (s) it was stored at
+            df.attrs["sample_period"] = {c: p for c, p in self._column_periods().items() if c in df.columns}
         return df
+
+    _COLUMN_NAMES = {  # a series' flattened column -> its to_pandas column
+        "state": STATE_NAMES, "wrench_cmd": tuple(f"{n}_cmd" for n in WRENCH_NAMES),
+        "wrench_applied": tuple(f"{n}_applied" for n in WRENCH_NAMES),
+        "rotor_speed": ("omega1", "omega2", "omega3", "omega4"), "attitude_cmd": ("phi_c", "theta_c", "psi_c"),
+        "quaternion": ("qw", "qx", "qy", "qz"), "body_rate": ("p_body", "q_body", "r_body"),
+        "reference": {0: "x_ref", 5: "y_ref", 10: "z_ref", 15: "psi_ref"},
+    }
+
+    def sample_periods(self) -> dict[str, list[float]]:
+        """Each logged series' period per column (trailing axes flattened), s: t's step, or
+        ``decimation.every`` times it for the columns read from a coarser file. Needs evenly
+        spaced t (at least two samples)."""
+        if self.t.size < 2 or not np.allclose(np.diff(self.t), self.t[1] - self.t[0], rtol=1e-9, atol=0.0):
+            raise ParameterError(f"sample_periods needs evenly spaced t with at least two samples, got {self.t.size} samples")
+        step = float(self.t[1] - self.t[0])
+        coarse = self.decimation.columns if self.decimation is not None else {}
+        out = {}
+        for name in SERIES:
+            arr = getattr(self, name)
+            if arr is None:
+                continue
+            width = int(np.prod(arr.shape[arr.ndim - (2 if name == "reference" else 1):]))
+            slow = set(coarse.get(name, ()))
+            out[name] = [round(step * (self.decimation.every if c in slow else 1), 12) for c in range(width)]
+        return out
+
+    def _column_periods(self) -> dict[str, float]:
+        periods = self.sample_periods()
+        out = {}
+        for name, names in self._COLUMN_NAMES.items():
+            for c, col in (names.items() if isinstance(names, dict) else enumerate(names)):
+                if name in periods and c < len(periods[name]):
+                    out[col] = periods[name][c]
+        return out
 
     def metrics_frame(self):
         """One row per vehicle: status, reason, divergence time, running metrics, the firing time
@@ -660,7 +705,8 @@ class SimResult:
     )
 
     def save(self, path: str | os.PathLike, *, float32: bool = False,
-             exact: Mapping[str, Sequence[int]] | None = None, packed: bool = False) -> Path:
+             exact: Mapping[str, Sequence[int]] | None = None, packed: bool = False,
+             decimate: Decimation | None = None) -> Path:
         """Write an ``.npz`` (NumPy's open zip-of-arrays format, metadata as JSON inside).
 
         Format ``quadlaw.SimResult/2``: the arrays of :attr:`_ARRAYS` (``reason`` as int64
@@ -679,6 +725,11 @@ class SimResult:
         packed : with ``float32`` or ``exact``, store each time series by byte planes, the
             differenced in time (format 4): about half the bytes of format 3 for smooth signals,
             every value read back as in format 3, but ``np.load`` alone sees the planes.
+        decimate : with ``packed``, the columns stored only every ``decimate.every``-th logged
+            sample and at the last (format 5, :class:`quadlaw.sim.result_file.Decimation`);
+            reading interpolates between their stored samples, and ``meta_json["sample_period"]``
+            gives each column's period. Default: the result's own ``decimation`` (a result read
+            from such a file is saved at the rates it was read at, never as if it were finer).
         """
         for flag, value in (("float32", float32), ("packed", packed)):
             if not isinstance(value, bool):
@@ -698,15 +749,20 @@ class SimResult:
                                                        and 0 <= c < width for c in cols):
                 raise ParameterError(f"exact[{name!r}] must be column indices in 0..{width - 1}, got {cols!r}")
             exact[name] = tuple(int(c) for c in cols)
+        decimate = self._check_decimate(self.decimation if decimate is None else decimate, exact, packed)
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
         arrays = {k: getattr(self, k) for k in self._ARRAYS if getattr(self, k) is not None}
         extra: dict[str, Any] = {}
-        if float32 or exact:
-            arrays, extra = compact(arrays, float32, exact, for_packing=packed)
+        if decimate is not None:  # format 5 is packed (a result read at two rates is saved so too)
+            packed = True
+        if float32 or exact or decimate is not None:
+            arrays, extra = compact(arrays, float32, exact, for_packing=packed, decimate=decimate)
             if packed:
                 extra["packed"] = pack(arrays)
+            if decimate is not None:
+                extra["sample_period"] = dataclasses.replace(self, decimation=decimate).sample_periods()
         for k, v in self.metrics.items():
             arrays[f"metric_{k}"] = v
         ent = self.seed_entropy
@@ -715,7 +771,8 @@ class SimResult:
             "message": self.message,
             "config": self.config,
             "seed_entropy": str(ent) if isinstance(ent, int) else [str(e) for e in ent],
-            "format": PACKED_FORMAT if packed else COMPACT_FORMAT if extra else FORMAT,
+            "format": (TWO_RATE_FORMAT if decimate is not None else PACKED_FORMAT if packed
+                       else COMPACT_FORMAT if extra else FORMAT),
             **extra,
         }
         arrays["meta_json"] = np.frombuffer(json.dumps(meta, default=str).encode(), dtype=np.uint8)
@@ -725,10 +782,39 @@ class SimResult:
             np.savez_compressed(tmp, **arrays)
         return path
 
+    def _check_decimate(self, decimate: Decimation | None, exact: Mapping[str, Sequence[int]],
+                        packed: bool) -> Decimation | None:
+        """``decimate`` checked against this result's series, None if it names none of them."""
+        if decimate is None:
+            return None
+        if not isinstance(decimate, Decimation):
+            raise ParameterError(f"decimate must be a quadlaw.sim.result_file.Decimation, got {type(decimate).__name__}")
+        cols = {k: c for k, c in decimate.columns.items() if getattr(self, k) is not None}
+        if not cols:
+            return None
+        if self.decimation is None and not packed:
+            raise ParameterError("decimate needs packed=True and float32=True (it is format 5, format 4 at two rates)")
+        if self.t.size < 2:  # nothing to thin
+            return None
+        if not np.allclose(np.diff(self.t), self.t[1] - self.t[0], rtol=1e-9, atol=0.0):
+            raise ParameterError("decimate needs evenly spaced logged times t")
+        for name, c in cols.items():
+            arr = getattr(self, name)
+            width = int(np.prod(arr.shape[arr.ndim - (2 if name == "reference" else 1):]))
+            if max(c) >= width:
+                raise ParameterError(f"decimate.columns[{name!r}] must be column indices in 0..{width - 1}, got {c!r}")
+            both = sorted(set(c) & set(exact.get(name, ())))
+            if both:
+                raise ParameterError(f"decimate.columns[{name!r}] and exact[{name!r}] both name columns {both}: "
+                                     "a column is stored bit for bit or at the coarse rate, not both")
+        return Decimation(decimate.every, cols)
+
     @classmethod
     def load(cls, path: str | os.PathLike) -> SimResult:
-        """Read a file written by :meth:`save` (format 2, its compact form 3 or packed form 4, or
-        format 1 of earlier versions).
+        """Read a file written by :meth:`save` (format 2, its compact form 3, packed form 4 or
+        form 5 at two rates, or format 1 of earlier versions). Format 5's coarse columns read
+        back at every logged time, interpolated between their stored samples; the result's
+        ``decimation`` names them.
 
         Format-1 files have no reason codes: they are read from the messages (NONE for ok
         vehicles, the code whose text the message gives for diverged ones, UNKNOWN if none).
@@ -749,6 +835,8 @@ class SimResult:
                 spawn_keys=get["spawn_keys"] if get["spawn_keys"] is not None else np.zeros((0, 1), np.int64),
                 reason=get["reason"], quaternion=get["quaternion"], body_rate=get["body_rate"],
                 event_times=get["event_times"],
+                decimation=(Decimation(meta["coarse_every"], meta["coarse"])
+                            if meta["format"] == TWO_RATE_FORMAT and meta.get("coarse") else None),
             )
         except ParameterError as exc:  # a status or reason the result itself refuses
             raise ResultFileError(f"{os.fspath(path)}: not a readable quadlaw result ({exc})") from None

@@ -36,16 +36,27 @@ Smooth signals then give planes of nearly constant bytes, which deflate packs to
 of format 3's bytes (``benchmarks/result_files.py``). ``meta_json["packed"]`` holds,
 per packed array, its dtype, shape, time axis and order; reading undoes both steps bit for
 bit, then reads the file as format 3. ``np.load`` alone sees the planes.
+
+Format 5 is format 4 at two rates (``SimResult.save(..., decimate=Decimation(every, columns))``):
+the columns named in ``meta_json["coarse"]`` (array -> indices, as ``exact``) are stored only
+every ``meta_json["coarse_every"]``-th logged sample and at the last one
+(:func:`coarse_indices`), as ``coarse_<array>`` (the columns in that order, float32 or float64
+as the series, packed), their places in the series as zeros. ``meta_json["sample_period"]``
+gives every series' period per column (s). Reading puts the stored samples back where they
+were taken and fills the samples between two of them on the straight line between them (by
+sample number), so a coarse column reads back at every logged time, as in format 4 at its
+stored samples and interpolated between them; ``SimResult.decimation`` says which columns.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
 import zipfile
 import zlib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -55,7 +66,9 @@ from ..errors import ResultFileError
 FORMAT = "quadlaw.SimResult/2"
 COMPACT_FORMAT = "quadlaw.SimResult/3"
 PACKED_FORMAT = "quadlaw.SimResult/4"
-FORMATS = ("quadlaw.SimResult/1", FORMAT, COMPACT_FORMAT, PACKED_FORMAT)
+TWO_RATE_FORMAT = "quadlaw.SimResult/5"
+FORMATS = ("quadlaw.SimResult/1", FORMAT, COMPACT_FORMAT, PACKED_FORMAT, TWO_RATE_FORMAT)
+_PACKED = (PACKED_FORMAT, TWO_RATE_FORMAT)
 SERIES = ("state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd", "reference", "quaternion",
           "body_rate")  # the float arrays with a time axis, which format 3 may store as float32
 _SHAREABLE = {"wrench_applied": "wrench_cmd"}  # stored once when equal
@@ -97,6 +110,63 @@ def _shape_rule(shape: tuple[Any, ...], n: int, t: int, value: np.ndarray | None
 Arrays = dict[str, np.ndarray | None]
 
 
+@dataclasses.dataclass(frozen=True)
+class Decimation:
+    """The columns of a result's series that its file stores every ``every``-th logged sample
+    (format 5; the last sample is stored too).
+
+    every : int >= 2, the stride along the logged samples (10 with a 10 ms log: every 100 ms).
+    columns : array name -> column indices into its trailing axes, flattened (the reference's
+        (4, 5) as output * 5 + derivative, as ``exact``)."""
+
+    every: int
+    columns: dict[str, tuple[int, ...]]
+
+    def __post_init__(self) -> None:
+        from ..errors import ParameterError
+
+        if isinstance(self.every, bool) or not isinstance(self.every, (int, np.integer)) or self.every < 2:
+            raise ParameterError(f"Decimation.every must be an int >= 2 (logged samples per stored one), got {self.every!r}")
+        if not isinstance(self.columns, Mapping):
+            raise ParameterError(f"Decimation.columns must map series names to column indices, got {type(self.columns).__name__}")
+        cols: dict[str, tuple[int, ...]] = {}
+        for name, c in self.columns.items():
+            if name not in SERIES:
+                raise ParameterError(f"Decimation.columns keys must be time series ({', '.join(SERIES)}), got {name!r}")
+            if isinstance(c, (str, bytes)) or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool)
+                                                     and k >= 0 for k in c):
+                raise ParameterError(f"Decimation.columns[{name!r}] must be column indices >= 0, got {c!r}")
+            if len(set(c)) != len(c):
+                raise ParameterError(f"Decimation.columns[{name!r}] names a column twice: {c!r}")
+            if c:
+                cols[name] = tuple(sorted(int(k) for k in c))
+        object.__setattr__(self, "every", int(self.every))
+        object.__setattr__(self, "columns", cols)
+
+
+def coarse_indices(n_t: int, every: int) -> np.ndarray:
+    """The logged samples a coarse column stores: 0, every, 2 every, ... and the last (n_t - 1)."""
+    idx = np.arange(0, n_t, every)
+    if n_t and idx[-1] != n_t - 1:
+        idx = np.append(idx, n_t - 1)
+    return idx
+
+
+def upsample(coarse: np.ndarray, idx: np.ndarray, n_t: int) -> np.ndarray:
+    """(..., n_t, k) from the samples ``coarse`` (..., len(idx), k) taken at ``idx``: the stored
+    values where they were taken, the straight line between two of them (by sample number) elsewhere."""
+    if idx.size < 2:
+        return np.repeat(coarse, n_t, axis=-2) if idx.size else coarse[..., :0, :]
+    j = np.arange(n_t)
+    k = np.clip(np.searchsorted(idx, j, side="right") - 1, 0, idx.size - 2)
+    w = ((j - idx[k]) / (idx[k + 1] - idx[k]))[:, None]
+    a, b = coarse[..., k, :], coarse[..., k + 1, :]
+    with np.errstate(invalid="ignore", over="ignore"):
+        out = a + w * (b - a)
+    out[..., idx, :] = coarse  # bit for bit where stored (also for inf or NaN neighbours)
+    return out
+
+
 def _read_arrays(path: str, names: Sequence[str]) -> tuple[dict[str, Any], Arrays, dict[str, np.ndarray]]:
     try:
         if os.path.getsize(path) == 0:
@@ -112,7 +182,7 @@ def _read_arrays(path: str, names: Sequence[str]) -> tuple[dict[str, Any], Array
                                   "not written by SimResult.save")
             raw_meta = z["meta_json"]
             arrays = {k: (z[k] if k in files else None) for k in names}
-            arrays.update({k: z[k] for k in sorted(files) if k.startswith("exact_")})
+            arrays.update({k: z[k] for k in sorted(files) if k.startswith(("exact_", "coarse_"))})
             metrics = {k[len("metric_"):]: z[k] for k in sorted(files) if k.startswith("metric_")}
     except ResultFileError:
         raise
@@ -190,14 +260,17 @@ def _check_arrays(path: str, meta: dict[str, Any], arrays: Arrays, metrics: dict
 
 
 def compact(arrays: Arrays, float32: bool, exact: dict[str, tuple[int, ...]],
-            for_packing: bool = False) -> tuple[dict[str, np.ndarray], dict]:
+            for_packing: bool = False, decimate: Decimation | None = None) -> tuple[dict[str, np.ndarray], dict]:
     """The arrays of format 3 and the meta_json entries that undo them (see the module doc).
 
     for_packing : the exact columns as values (never residuals) and their float32 copies
-        zeros (format 4: a differenced value packs smaller than a residual beside its copy)."""
+        zeros (format 4: a differenced value packs smaller than a residual beside its copy).
+    decimate : the columns stored at the coarse rate (format 5, with ``for_packing``)."""
     out = {k: v for k, v in arrays.items() if v is not None}
+    coarse = {k: c for k, c in (decimate.columns if decimate else {}).items() if k in out}
     same = {k: src for k, src in _SHAREABLE.items()
-            if k in out and src in out and np.array_equal(out[k], out[src], equal_nan=True)}
+            if k in out and src in out and k not in coarse and src not in coarse
+            and np.array_equal(out[k], out[src], equal_nan=True)}
     for k in same:
         del out[k]
     kept: dict[str, list[int]] = {}
@@ -225,7 +298,15 @@ def compact(arrays: Arrays, float32: bool, exact: dict[str, tuple[int, ...]],
                     residual.append(name)
         out[f"exact_{name}"] = cut
     out.update(low)
-    for name in [*SERIES, *(f"exact_{n}" for n in kept)]:  # time-contiguous: each channel packs better
+    if coarse:
+        idx = coarse_indices(out["t"].shape[0], decimate.every)
+        for name, cols in coarse.items():
+            v = out[name] if name in low else out[name].copy()
+            flat = v.reshape(_flat_shape(name, v.shape))
+            out[f"coarse_{name}"] = np.ascontiguousarray(flat[..., list(cols)][..., idx, :])
+            flat[..., list(cols)] = 0.0  # reading puts the samples back over these zeros
+            out[name] = flat.reshape(v.shape)
+    for name in [*SERIES, *(f"exact_{n}" for n in kept), *(f"coarse_{n}" for n in coarse)]:  # time-contiguous: each channel packs better
         if name in out:
             out[name] = np.asfortranarray(out[name])
     rule: dict[str, Any] = {}
@@ -235,7 +316,10 @@ def compact(arrays: Arrays, float32: bool, exact: dict[str, tuple[int, ...]],
         if np.array_equal(_even(start, step, t.size), t):
             rule = {"start": start, "step": step, "n": int(t.size)}
             del out["t"]
-    return out, {"float32": bool(float32), "exact": kept, "exact_residual": residual, "same_as": same, "t_rule": rule}
+    extra = {"float32": bool(float32), "exact": kept, "exact_residual": residual, "same_as": same, "t_rule": rule}
+    if coarse:
+        extra.update(coarse={k: list(c) for k, c in coarse.items()}, coarse_every=decimate.every)
+    return out, extra
 
 
 def _flat_shape(name: str, shape: tuple[int, ...]) -> tuple[int, ...]:
@@ -256,7 +340,7 @@ def _expand(path: str, meta: dict[str, Any], arrays: Arrays) -> None:
     residual = meta.get("exact_residual", [])
     if not isinstance(exact, dict) or not isinstance(same, dict) or not isinstance(residual, list):
         raise _fail(path, "meta_json exact and same_as must be objects, exact_residual a list")
-    for name in [*SERIES, *(k for k in arrays if k.startswith("exact_"))]:  # float64, C order again
+    for name in [*SERIES, *(k for k in arrays if k.startswith(("exact_", "coarse_")))]:  # float64, C order again
         v = arrays.get(name)
         if v is not None and v.dtype.kind == "f":
             arrays[name] = np.ascontiguousarray(v, dtype=np.float64)
@@ -272,11 +356,26 @@ def _expand(path: str, meta: dict[str, Any], arrays: Arrays) -> None:
             cut = flat[..., cols] + cut
         flat[..., cols] = cut  # a view of arrays[name]
     rule = meta.get("t_rule") or {}
+    coarse = meta.get("coarse", {}) if meta["format"] == TWO_RATE_FORMAT else {}
+    every = meta.get("coarse_every")
+    if not isinstance(coarse, dict) or (coarse and (isinstance(every, bool) or not isinstance(every, int) or every < 2)):
+        raise _fail(path, f"meta_json coarse must be an object and coarse_every an int >= 2, got {every!r:.40}")
     if rule:
         if (not isinstance(rule, dict) or set(rule) != {"start", "step", "n"} or not isinstance(rule["n"], int)
                 or rule["n"] < 0 or not all(isinstance(rule[k], (int, float)) for k in ("start", "step"))):
             raise _fail(path, f"meta_json t_rule must be {{start, step, n}}, got {rule!r:.80}")
         arrays["t"] = _even(float(rule["start"]), float(rule["step"]), rule["n"])
+    for name, cols in coarse.items():
+        v, cut = arrays.get(name), arrays.pop(f"coarse_{name}", None)
+        if name not in SERIES or v is None or cut is None or arrays.get("t") is None:
+            raise _fail(path, f"meta_json coarse names {name!r}, which the file does not hold with coarse_{name}")
+        flat = v.reshape(_flat_shape(name, v.shape))
+        idx = coarse_indices(flat.shape[-2], every)
+        if (not isinstance(cols, list) or cut.shape != flat.shape[:-2] + (idx.size, len(cols))
+                or not all(isinstance(c, int) and 0 <= c < flat.shape[-1] for c in cols)):
+            raise _fail(path, f"coarse_{name} {cut.shape} does not match {name} {v.shape}, columns {cols!r:.60} "
+                              f"and every {every}th sample")
+        flat[..., cols] = upsample(cut, idx, flat.shape[-2])  # a view of arrays[name]
     for name, src in same.items():
         if _SHAREABLE.get(name) != src or arrays.get(src) is None:
             raise _fail(path, f"meta_json same_as {name!r}: {src!r} is not an array of the file that it may share")
@@ -288,14 +387,14 @@ def read_result_file(path: str | os.PathLike, names: Sequence[str]) -> tuple[dic
     where = os.fspath(path)
     meta, arrays, metrics = _read_arrays(where, names)
     _check_meta(where, meta)
-    if meta["format"] == PACKED_FORMAT:
+    if meta["format"] in _PACKED:
         _unpack(where, meta, arrays)
-    if meta["format"] in (COMPACT_FORMAT, PACKED_FORMAT):
+    if meta["format"] in (COMPACT_FORMAT, *_PACKED):
         try:
             _expand(where, meta, arrays)
         except (ValueError, TypeError) as exc:  # an array whose shape the meta does not fit
             raise _fail(where, f"inconsistent compact arrays ({exc})") from None
-    for k in [k for k in arrays if k.startswith("exact_")]:
+    for k in [k for k in arrays if k.startswith(("exact_", "coarse_"))]:
         del arrays[k]  # (a format-2 file holds none)
     _check_arrays(where, meta, arrays, metrics)
     return meta, arrays, metrics
@@ -310,7 +409,8 @@ MAX_ORDER = 8
 
 
 def _time_axis(name: str, ndim: int) -> int:
-    """The T axis of a series (``reference`` ends in (4, 5)) or of an ``exact_`` array (ends in k)."""
+    """The T axis of a series (``reference`` ends in (4, 5)) or of an ``exact_`` or ``coarse_``
+    array (ends in k)."""
     return ndim - 3 if name == "reference" else ndim - 2
 
 
@@ -320,7 +420,7 @@ def pack(arrays: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
     info: dict[str, dict[str, Any]] = {}
     for name in list(arrays):
         v = arrays[name]
-        base = name.removeprefix("exact_")
+        base = name.removeprefix("exact_").removeprefix("coarse_")
         if base not in SERIES or v.dtype.itemsize not in _UINT or v.dtype.kind != "f" or v.ndim < 2:
             continue
         axis = _time_axis(name, v.ndim)
