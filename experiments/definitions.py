@@ -21,6 +21,14 @@ from quadlaw import references as refs
 
 from .rules import RULES
 
+# What the text of the paper this project holds (/work/shared/paper at the time of writing) says
+# of itself: its title and keywords. It names no authors, affiliation, venue or year and has no
+# reference list; the newest work it cites (author-year, in the text) is Joukhadar et al. (2019).
+PAPER_TITLE = "Control System Analysis and Design of Quadcopter in the Presence of Unmodelled Dynamics and Disturbances"
+PAPER_KEYWORDS = ("Nonlinear Control", "Feedback Linearization", "Quadcopter", "Unmodelled Dynamics and Disturbances")
+PAPER_NEWEST_CITATION = "Joukhadar et al. (2019)"
+PAPER_NOT_IN_TEXT = "authors, affiliation, venue or year"
+
 PRESET = "paper"
 DT = 1e-3  # s, RK4 step
 CONTROL_RATE = 1000.0  # Hz

@@ -597,6 +597,15 @@ def _setup_section(out_dir: Path, controllers: Sequence[str], prepared, quick: b
     ]
 
 
+def paper_reference() -> str:
+    """The paper's reference as far as its text gives one (REPORT.md, README.md and
+    CITATION.cff say the same)."""
+    return (f"The paper: *{D.PAPER_TITLE}*; keywords: {'; '.join(D.PAPER_KEYWORDS)}. Its text, as this "
+            f"project holds it, names no {D.PAPER_NOT_IN_TEXT} and has no reference list (it cites author-year in "
+            f"the text; the newest work it cites is {D.PAPER_NEWEST_CITATION}), so none is given here rather "
+            "than guessed. To cite quadlaw: CITATION.cff.")
+
+
 def build_report(
     out_dir: Path,
     table: pd.DataFrame,
@@ -628,6 +637,8 @@ def build_report(
             "Files: `metrics.csv` (one row per experiment, controller and actuator model), `data/<experiment>/` "
             "(the saved series each figure is drawn from), the figures as PNG and as gzipped SVG (`.svgz`)."
         ),
+        "",
+        paper_reference(),
         "",
     ]
     if notes:

@@ -646,3 +646,10 @@ def test_every_table_of_runs_has_peak_thrust_and_torque(quick_run):
         part = part[:part.index("\n### ")]
         assert "peak thrust (N)" in part and "peak torque (N m)" in part, n
     assert headers
+
+
+def test_report_gives_the_papers_reference_as_far_as_its_text_does(quick_run):
+    from quadlaw_experiments import report as REP
+
+    out, _ = quick_run
+    assert REP.paper_reference() in (out / "REPORT.md").read_text()

@@ -340,6 +340,12 @@ def test_a_two_rate_file_keeps_its_coarse_samples_and_draws_straight_lines_betwe
     assert meta["format"] == "quadlaw.SimResult/5" and meta["coarse_every"] == 4
     assert meta["sample_period"]["state"] == [round(dt * (4 if c in (6, 7, 9) else 1), 12) for c in range(12)]
     assert two.to_pandas().attrs["sample_period"]["xd"] == round(4 * dt, 12)
+    assert two.metrics.keys() == flown.metrics.keys()  # the float64 ones from one table, the rest as before
+    assert all(np.array_equal(two.metrics[k], v, equal_nan=True) and two.metrics[k].dtype == v.dtype
+               for k, v in flown.metrics.items())
+    with np.load(path) as z:
+        assert "metrics_table" in z.files and not any(k.startswith("metric_")
+                                                     and z[k].dtype == np.float64 for k in z.files)
     again = SimResult.load(two.save(tmp_path / "again.npz"))  # not saved as if every sample were measured
     assert again.decimation == two.decimation
     assert np.array_equal(again.state, two.state) and np.array_equal(again.reference, two.reference)
@@ -367,6 +373,8 @@ def test_two_rate_arguments_and_damaged_two_rate_files_are_named(flown, tmp_path
         (_with_meta(arrays, coarse={**meta["coarse"], "state": [6, 7, 9, 10]}), "coarse_state .* does not match state"),
         (_with_meta(arrays, coarse={**meta["coarse"], "body_rate": [0]}), "coarse names 'body_rate'"),
         (_with_meta(arrays, coarse_every=5), "coarse_state .* does not match state"),
+        (_edit(arrays, metrics_table=arrays["metrics_table"][1:]), "metrics_table .* does not match meta_json metrics_table"),
+        (_edit(arrays, metric_rmse=np.zeros(2)), "metrics_table and metric_<name> arrays both hold rmse"),
     ]
     for edited, message in cases:
         np.savez(bad, **edited)

@@ -32,8 +32,8 @@ import numpy as np
 from .. import units
 from ..plant.conventions import STATE_NAMES, WRENCH_NAMES
 from ..errors import DivergedError, ParameterError, ResultFileError
-from .result_file import (COMPACT_FORMAT, FORMAT, PACKED_FORMAT, SERIES, TWO_RATE_FORMAT, Decimation, compact, pack,
-                          read_result_file)
+from .result_file import (COMPACT_FORMAT, FORMAT, METRIC_TABLE, PACKED_FORMAT, SERIES, TWO_RATE_FORMAT, Decimation,
+                          compact, metric_table, pack, read_result_file)
 
 
 class Status(enum.StrEnum):
@@ -763,8 +763,13 @@ class SimResult:
                 extra["packed"] = pack(arrays)
             if decimate is not None:
                 extra["sample_period"] = dataclasses.replace(self, decimation=decimate).sample_periods()
+        table, in_table = metric_table(self.metrics) if decimate is not None else (None, [])
+        if table is not None:
+            arrays[METRIC_TABLE] = table
+            extra["metrics_table"] = in_table
         for k, v in self.metrics.items():
-            arrays[f"metric_{k}"] = v
+            if k not in in_table:
+                arrays[f"metric_{k}"] = v
         ent = self.seed_entropy
         meta = {
             "status": [str(s) for s in self.status],

@@ -46,6 +46,8 @@ gives every series' period per column (s). Reading puts the stored samples back 
 were taken and fills the samples between two of them on the straight line between them (by
 sample number), so a coarse column reads back at every logged time, as in format 4 at its
 stored samples and interpolated between them; ``SimResult.decimation`` says which columns.
+Its float64 metrics are one array ``metrics_table`` (M, N), row k the metric named
+``meta_json["metrics_table"][k]`` (one zip entry instead of M: each costs about 200 bytes).
 """
 
 from __future__ import annotations
@@ -69,6 +71,7 @@ PACKED_FORMAT = "quadlaw.SimResult/4"
 TWO_RATE_FORMAT = "quadlaw.SimResult/5"
 FORMATS = ("quadlaw.SimResult/1", FORMAT, COMPACT_FORMAT, PACKED_FORMAT, TWO_RATE_FORMAT)
 _PACKED = (PACKED_FORMAT, TWO_RATE_FORMAT)
+METRIC_TABLE = "metrics_table"  # format 5: the float64 metrics, one row each, named by meta_json["metrics_table"]
 SERIES = ("state", "wrench_cmd", "wrench_applied", "rotor_speed", "attitude_cmd", "reference", "quaternion",
           "body_rate")  # the float arrays with a time axis, which format 3 may store as float32
 _SHAREABLE = {"wrench_applied": "wrench_cmd"}  # stored once when equal
@@ -184,6 +187,8 @@ def _read_arrays(path: str, names: Sequence[str]) -> tuple[dict[str, Any], Array
             arrays = {k: (z[k] if k in files else None) for k in names}
             arrays.update({k: z[k] for k in sorted(files) if k.startswith(("exact_", "coarse_"))})
             metrics = {k[len("metric_"):]: z[k] for k in sorted(files) if k.startswith("metric_")}
+            if METRIC_TABLE in files:  # (format 5: the float64 metrics in one array, split below)
+                arrays[METRIC_TABLE] = z[METRIC_TABLE]
     except ResultFileError:
         raise
     except (FileNotFoundError, IsADirectoryError, PermissionError):
@@ -382,6 +387,25 @@ def _expand(path: str, meta: dict[str, Any], arrays: Arrays) -> None:
         arrays[name] = arrays[src].copy()
 
 
+def metric_table(metrics: dict[str, np.ndarray]) -> tuple[np.ndarray | None, list[str]]:
+    """(the (M, N) table of the float64 metrics, their names) for format 5; (None, []) if none."""
+    names = [k for k, v in metrics.items() if np.asarray(v).dtype == np.float64 and np.ndim(v) == 1]
+    if not names:
+        return None, []
+    return np.stack([np.asarray(metrics[k]) for k in names]), names
+
+
+def _split_metric_table(path: str, meta: dict[str, Any], table: np.ndarray, metrics: dict[str, np.ndarray]) -> None:
+    names = meta.get("metrics_table")
+    if (not isinstance(names, list) or not all(isinstance(n, str) for n in names) or table.dtype != np.float64
+            or table.ndim != 2 or table.shape[0] != len(names)):
+        raise _fail(path, f"metrics_table {table.dtype} {table.shape} does not match meta_json metrics_table {names!r:.60}")
+    clash = sorted(set(names) & set(metrics))
+    if clash:
+        raise _fail(path, f"metrics_table and metric_<name> arrays both hold {', '.join(clash)}")
+    metrics.update({n: table[k] for k, n in enumerate(names)})
+
+
 def read_result_file(path: str | os.PathLike, names: Sequence[str]) -> tuple[dict[str, Any], Arrays, dict[str, np.ndarray]]:
     """(meta, arrays by name (None if absent), metrics) of a checked result file."""
     where = os.fspath(path)
@@ -394,6 +418,9 @@ def read_result_file(path: str | os.PathLike, names: Sequence[str]) -> tuple[dic
             _expand(where, meta, arrays)
         except (ValueError, TypeError) as exc:  # an array whose shape the meta does not fit
             raise _fail(where, f"inconsistent compact arrays ({exc})") from None
+    table = arrays.pop(METRIC_TABLE, None)
+    if meta["format"] == TWO_RATE_FORMAT and table is not None:
+        _split_metric_table(where, meta, table, metrics)
     for k in [k for k in arrays if k.startswith(("exact_", "coarse_"))]:
         del arrays[k]  # (a format-2 file holds none)
     _check_arrays(where, meta, arrays, metrics)
