@@ -28,6 +28,19 @@ def test_an_ablation_gets_its_own_colour_and_dash(flown):
     assert [f["dash"] for f in fl] == ["solid", "dashdot"]
 
 
+def test_every_variant_the_paper_draws_has_a_colour_of_its_own_on_the_page(flown):
+    """quadlaw paper labels its variants by their own names (configured as the registered
+    controller); each needs an entry in CONTROLLER_COLORS, or the page draws it in its base's
+    colour and line (pid-tilt was pid's red, solid)."""
+    from quadlaw_experiments import definitions as D
+
+    drawn = [v for v in D.VARIANTS if D.MODE_SEP not in v]  # the mode variants are rows, not lines
+    assert "pid-tilt" in drawn and all(v in CONTROLLER_COLORS for v in drawn), [v for v in drawn if v not in CONTROLLER_COLORS]
+    full, _ = flown
+    fl = _flights({"pid (ideal)": full, "pid-tilt (ideal)": full})
+    assert fl[0]["color"] != fl[1]["color"] and fl[1]["dash"] == "dashdot"
+
+
 def test_groups_keep_their_order_the_first_open_and_links_shown(flown, tmp_path):
     full, ablated = flown
     groups = {"fig4_step": {"fl-pd": full}, "fig5_step": {"fl-pd": full}, "ablation_circle": {"fl-pd-noA": ablated}}

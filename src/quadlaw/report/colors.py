@@ -31,6 +31,7 @@ CONTROLLER_COLORS: dict[str, str] = {
     "pid-ff-zero": "#bcbd22",  # olive
     "pid-noclamp": "#c51b7d",  # dark magenta (a dark red read as fl-smc-eq's brown)
     "pid-band": "#e7969c",  # light red
+    "pid-tilt": "#5254a3",  # indigo (the colour its figures drew it in before it had an entry)
     "fl-backstepping-c1": "#98df8a",  # light green
     "fl-pd-noA": "#393b79",  # dark blue
     "fl-pd-noRw": "#6baed6",  # light blue
