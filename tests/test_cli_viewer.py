@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import re
 from pathlib import Path
 
 import pytest
@@ -31,6 +32,13 @@ def test_every_command_and_option_has_help():
     paper = subs["paper"].format_help()
     # the run's cost is measured, not promised: printed at the end, a measured run in the README
     assert "time, peak memory" in " ".join(paper.split()) and "--quick" in paper
+    # and states the measured full run, as the README does
+    from quadlaw.cli.paper import MEASURED_RUN
+
+    assert MEASURED_RUN in " ".join(paper.split())
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    for number in re.findall(r"\d+ min \d+ s|\d+\.\d+ GB|\d+\.\d+ MB", MEASURED_RUN):
+        assert number in readme, number
 
 
 def test_log_lines_have_no_source_tag_and_no_wrap():

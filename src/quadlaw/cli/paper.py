@@ -14,14 +14,20 @@ from ..progress import Display
 from ._common import EXIT_OK, EXIT_USAGE, OUT_EXCHANGED, _error, _prepare_out
 
 
+# A full run as measured in a fresh clone (README.md says the same; tests/test_cli_viewer.py
+# holds the two together).
+MEASURED_RUN = ("Measured on a shared 2-core machine at load 5: 11 min 34 s and 1.10 GB peak memory "
+                "with an empty compile cache, 4 min 6 s and 0.82 GB warm; 39.0 MB written.")
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``paper`` to the subcommands ``sub``."""
     p = sub.add_parser("paper", help="reproduce the paper's figures 4-8 (minutes; --quick under a minute)",
                        description="Reproduce the paper's figures 4-8 from scratch: fly every experiment, run "
                                    "the step-size sweep, and write metrics.csv, the figures (PNG, gzipped SVG), REPORT.md "
                                    "(claims, verdicts, numbers) and report.html (interactive) into --out, then "
-                                   "print the run's time, peak memory and bytes written (the README states a "
-                                   "measured full run). Needs the quadlaw_experiments package.")
+                                   "print the run's time, peak memory and bytes written. " + MEASURED_RUN
+                                   + " Needs the quadlaw_experiments package.")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
     p.add_argument("--quick", action="store_true", help="fewer controllers, shorter runs, a coarser sweep")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
