@@ -605,7 +605,9 @@ class SimResult:
     # -- tables -------------------------------------------------------------------------------
     def to_pandas(self):
         """Long table: one row per (vehicle, logged time) with states, wrenches and reference;
-        ``frame.attrs["units"]`` maps each column to its unit (angles in rad, rates in rad/s)."""
+        ``frame.attrs["units"]`` maps each column to its unit (angles in rad, rates in rad/s);
+        for a result read at two rates (``decimation``), ``frame.attrs["sample_period"]`` maps
+        each column to the period it was stored at (s)."""
         import pandas as pd
 
         if self.state is None:
