@@ -635,7 +635,8 @@ def build_report(
         "",
         (
             "Files: `metrics.csv` (one row per experiment, controller and actuator model), `data/<experiment>/` "
-            "(the saved series each figure is drawn from), the figures as PNG and as gzipped SVG (`.svgz`)."
+            "(the saved series each figure is drawn from; `data/README.md` says which columns are stored every 10 ms "
+            "and which every 100 ms), the figures as PNG and as gzipped SVG (`.svgz`)."
         ),
         "",
         paper_reference(),

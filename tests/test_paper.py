@@ -653,3 +653,18 @@ def test_report_gives_the_papers_reference_as_far_as_its_text_does(quick_run):
 
     out, _ = quick_run
     assert REP.paper_reference() in (out / "REPORT.md").read_text()
+
+
+def test_data_readme_lists_the_periods_the_files_hold(quick_run):
+    """data/README.md is written from the same rules the files are saved by, and each file's
+    meta_json gives its columns' periods: 10 ms for what the report reads, 100 ms for the rest."""
+    import json
+
+    out, _ = quick_run
+    text = (out / "data" / "README.md").read_text()
+    assert "Every 10 ms, bit for bit" in text and "Every 100 ms" in text and "`data/README.md`" in (out / "REPORT.md").read_text()
+    f = out / "data" / "fig4_step_x_0.5m" / "fl-pd__rotors.npz"
+    meta = json.loads(np.load(f)["meta_json"].tobytes())
+    read = runner.read_columns("fig4_step_x_0.5m", "rotors", False)
+    for name, periods in meta["sample_period"].items():
+        assert periods == [0.01 if c in read.get(name, ()) else 0.1 for c in range(len(periods))], name
