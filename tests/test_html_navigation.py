@@ -41,6 +41,16 @@ def test_every_variant_the_paper_draws_has_a_colour_of_its_own_on_the_page(flown
     assert fl[0]["color"] != fl[1]["color"] and fl[1]["dash"] == "dashdot"
 
 
+def test_the_3d_trails_keep_each_flights_dash(flown):
+    """In the 3-D view a variant's trail is dash-dot and the rest solid, as in the signal panels."""
+    from quadlaw.report.html import _flight_figure
+
+    full, ablated = flown
+    fig = _flight_figure(_flights({"fl-pd (ideal)": full, "fl-pd-noA (ideal)": ablated}), 400, 10)
+    trails = {t["name"]: t["line"]["dash"] for t in fig["data"] if t["name"].endswith(" trail")}
+    assert trails == {"fl-pd (ideal) trail": "solid", "fl-pd-noA (ideal) trail": "dashdot"}
+
+
 def test_groups_keep_their_order_the_first_open_and_links_shown(flown, tmp_path):
     full, ablated = flown
     groups = {"fig4_step": {"fl-pd": full}, "fig5_step": {"fl-pd": full}, "ablation_circle": {"fl-pd-noA": ablated}}

@@ -380,7 +380,7 @@ def _flight_figure(flights: list[dict[str, Any]], points: int, n_frames: int) ->
         idx = trail(g.t, g.position)
         data.append({**line3d, **_trail_xyz(g.position[idx], extent), "name": f"{f['label']} trail",
                      "legendgroup": f["label"], "showlegend": False, "opacity": 0.45,
-                     "line": {"color": f["color"], "width": 3}})
+                     "line": {"color": f["color"], "width": 3, "dash": f["dash"]}})  # rotors dotted, variants dash-dot
     t_end = max(float(g.t[-1]) for _, g in fl)
     times = np.linspace(0.0, t_end, max(2, n_frames))
 
