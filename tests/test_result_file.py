@@ -298,6 +298,8 @@ def test_an_empty_or_one_sample_result_saves_compact_and_packed(tmp_path):
             assert back.state.shape == r.state.shape and back.reference.shape == r.reference.shape
             assert np.array_equal(back.state[..., [0, 1, 2, 8]], r.state[..., [0, 1, 2, 8]])
             assert np.array_equal(back.t, r.t)
+        two = SimResult.load(r.save(tmp_path / f"{steps}two.npz", float32=True, packed=True, decimate=COARSE))
+        assert two.decimation is None and two.state.shape == r.state.shape  # nothing to thin: one rate
 
 
 # -- format 5: two rates ----------------------------------------------------------------------------
