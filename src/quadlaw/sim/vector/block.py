@@ -36,6 +36,7 @@ BLOCK = Layout(
         Field("trig_t", 6, "", "cos/sin of phi, theta, psi of the RK4 stage state yt"),
         Field("u", 4, "N, N m", "commanded wrench [T, tau_B], held between control samples"),
         Field("u_prev", 4, "N, N m", "the wrench of the previous control sample"),
+        Field("aux_prev", AUX_SIZE, "", "the diagnostics of the previous control sample"),
         Field("om", 4, "rad/s", "rotor speeds (constant under ideal actuators)"),
         Field("aux", AUX_SIZE, "", "the controller's diagnostics"),
         Field("mt", K.M_SIZE, "", "running metrics (sim/_kernel.py M_*)"),
@@ -61,7 +62,7 @@ BLOCK = Layout(
         Field("lanes", 1, "", "LANES in every lane (:func:`lanes`)"),
     ],
 )
-(F_Y, F_YT, F_YA, F_TRIG, F_TRIG_T, F_U, F_UPREV, F_OM, F_AUX, F_MT, F_REF, F_P, F_PN, F_GAINS, F_D, F_DP, F_ALIVE, F_WHY,
+(F_Y, F_YT, F_YA, F_TRIG, F_TRIG_T, F_U, F_UPREV, F_AUXPREV, F_OM, F_AUX, F_MT, F_REF, F_P, F_PN, F_GAINS, F_D, F_DP, F_ALIVE, F_WHY,
  F_SAT, F_FLOWN, F_CI, F_FILT, F_FREADY, F_LE, F_LU, F_JE, F_JU, F_CAS, F_LANES) = (
     BLOCK.offset(n) for n in BLOCK.names
 )

@@ -55,16 +55,12 @@ from .block import (
     F_REF,
     F_SAT,
     F_TRIG,
-    F_TRIG_T,
     F_U,
-    F_UPREV,
     F_WHY,
     F_Y,
-    F_YT,
     LANES,
     MAX_TERMS,
     TERM_SIZE,
-    lanes,
     new_block,
 )
 
@@ -208,10 +204,9 @@ def _log_block(w, i0: int, n: int, j: int, logs: tuple) -> None:
 def _run_chunk(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, w: np.ndarray,
-    aux_keep: np.ndarray,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (i0 a multiple of LANES) from step k0 to k1, block by block
-    in the block storage w (:func:`.block.new_block`); aux_keep (AUX_SIZE * LANES,) scratch.
+    in the block storage w (:func:`.block.new_block`).
     Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); control: the compiled
     control sample (:func:`.pipeline.control_sample`), integrals: whether the family
     keeps integrals in the block (written back); dist: its disturbance group with at least one
@@ -243,7 +238,7 @@ def _run_chunk(
                 break
             if phase == 0:
                 _load_reference(w, b0, min(i1, n), ref, j)
-                if _control_block_aux(w, control, k == 0, dtc, aux_keep) > 0:
+                if _control_block(w, control, k == 0, dtc) > 0:
                     # a non-finite wrench: the controller's fault (sim/_kernel.py's Reason.CONTROL),
                     # the lane stops before this step's metrics, log and integration
                     for l in range(L):
@@ -259,8 +254,7 @@ def _run_chunk(
                         break
             if save_every > 0 and k % save_every == 0:
                 _log_block(w, b0, n, k // save_every, logs)
-            _rk4_block(w, k * dt, h2, h6, dt, dist)
-            _trig_block(w)
+            _step_block(w, k * dt, h2, h6, dt, dist)
             _monitor_block(w, tilt, cos_phi, speed2, distance2)
             phase += 1
             if phase == ctrl_every:
@@ -292,30 +286,17 @@ def _run_chunk(
 
 
 @njit_borrow
-def _control_block_aux(w, control, first: bool, dtc: float, aux_keep: np.ndarray) -> int:
-    """The control sample on every lane: u_prev = u, the family's sample, a stopped lane's wrench
-    and diagnostics restored (it keeps its last ones); a flying lane whose wrench is not finite
-    stops (why = REASON_CONTROL, alive = 0); then the running metrics of the lanes still flying.
-    Returns the number of lanes stopped."""
+def _control_block(w, control, first: bool, dtc: float) -> int:
+    """The control sample on every lane (:func:`.stages.control_prepare`, the family's sample,
+    :func:`.stages.control_finish`): a stopped lane keeps its last wrench and diagnostics, a
+    flying lane whose wrench is not finite stops (why = REASON_CONTROL, alive = 0), then the
+    running metrics of the lanes still flying. Returns the number of lanes stopped."""
     for l in range(L):
-        for c in range(4):
-            w[(F_UPREV + c) * L + l] = w[(F_U + c) * L + l]
-        for c in range(AUX_SIZE):
-            aux_keep[c * L + l] = w[(F_AUX + c) * L + l]
+        stages.control_prepare(w, l)
     control(w)
-    for l in range(L):
-        on = w[F_ALIVE * L + l] != 0.0
-        for c in range(4):
-            q = (F_U + c) * L + l
-            w[q] = w[q] if on else w[(F_UPREV + c) * L + l]
-        for c in range(AUX_SIZE):
-            q = (F_AUX + c) * L + l
-            w[q] = w[q] if on else aux_keep[c * L + l]
     stopped = 0
-    for l in range(lanes(w)):
-        stopped += stages.control_check(w, l)
     for l in range(L):
-        stages.sample_metrics(w, l, first, w[(F_AUX + 3) * L + l], w[F_SAT * L + l], dtc)
+        stopped += stages.control_finish(w, l, first, dtc)
     return stopped
 
 
@@ -451,13 +432,13 @@ def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
 _LOCAL = threading.local()
 
 
-def new_store() -> tuple[np.ndarray, np.ndarray]:
-    """One chunk's block storage and aux scratch."""
-    return new_block(), np.empty(AUX_SIZE * L)
+def new_store() -> tuple[np.ndarray]:
+    """One chunk's block storage (the arguments of :func:`_run_chunk` after its disturbance)."""
+    return (new_block(),)
 
 
-def _blocks(count: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Block storage and aux scratch for count concurrent chunks (the calling thread's first
+def _blocks(count: int) -> list[tuple[np.ndarray]]:
+    """Block storage for count concurrent chunks (the calling thread's first
     one kept between calls)."""
     keep = getattr(_LOCAL, "blocks", None)
     if keep is None:
@@ -505,29 +486,19 @@ def _trig_block(w: np.ndarray) -> None:
 
 
 @njit_borrow
-def _rk4_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist) -> None:
-    """One classical RK4 step from t to t + dt (s) on every lane, the wrench held (h2 = dt / 2,
-    h6 = dt / 6), the disturbance group's terms (their parameters in the dp field) evaluated at
-    each stage (dist None: no disturbance, compiled out); a stopped lane keeps its state."""
-    for l in range(L):
-        stages.rk4_begin(w, l)
-    for st in range(4):
-        ts = t if st == 0 else (t + dt if st == 3 else t + h2)
-        wgt = h6 if st == 0 or st == 3 else 2.0 * h6
-        nxt = h2 if st < 2 else dt
-        if st == 0:
-            for l in range(L):
-                stages.copy_trig(w, l)
-        else:
-            for l in range(L):
-                stages.store_trig(w, l, F_YT, F_TRIG_T)
-        if dist is not None:
-            kinds = dist[0]
-            _disturbance_block(w, ts, kinds[0], kinds[1] if kinds.shape[0] > 1 else -1)
+def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist) -> None:
+    """One classical RK4 step from t to t + dt (s) on every lane and the trig of the new state
+    (:func:`.stages.rk4_step`; h2 = dt / 2, h6 = dt / 6), the disturbance group's terms (their
+    parameters in the dp field) evaluated at each stage (dist None: no disturbance, compiled
+    out); a stopped lane keeps its state."""
+    if dist is None:
         for l in range(L):
-            stages.rk4_stage(w, l, wgt, nxt)
+            stages.rk4_step(w, l, t, h2, h6, dt, False, -1, -1)
+        return
+    kinds = dist[0]
+    kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
     for l in range(L):
-        stages.rk4_end(w, l)
+        stages.rk4_step(w, l, t, h2, h6, dt, True, kind0, kind1)
 
 
 @njit_borrow

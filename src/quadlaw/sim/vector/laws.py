@@ -56,12 +56,21 @@ def _put_jet(w, l: int, c: int, u) -> None:
 
 
 @njit_inline
+def _pd_value(w, l: int, c: int, chan: int) -> None:
+    """``pd.value`` on the c-th channel of a value call (law channel ``chan``)."""
+    e1, e2, sdd = _inputs(w, l, c)
+    kp, kv = _gain(w, l, chan, pd.KP), _gain(w, l, chan, pd.KV)
+    w[(F_LU + c) * L + l] = sdd - kp * e1 - kv * e2
+
+
+@njit_inline
 def pd_values(w, l: int, chan0: int) -> None:
-    """``pd.value``: u = s_d'' - kp e1 - kv e2 (eqs. (13)-(15))."""
-    for c in range(3):
-        e1, e2, sdd = _inputs(w, l, c)
-        kp, kv = _gain(w, l, chan0 + c, pd.KP), _gain(w, l, chan0 + c, pd.KV)
-        w[(F_LU + c) * L + l] = sdd - kp * e1 - kv * e2
+    """``pd.value``: u = s_d'' - kp e1 - kv e2 (eqs. (13)-(15)). The channels written out, not
+    a loop: a loop over them would be the innermost loop, and LLVM vectorizes only that one
+    (the lane loop around it then stays scalar)."""
+    _pd_value(w, l, 0, chan0)
+    _pd_value(w, l, 1, chan0 + 1)
+    _pd_value(w, l, 2, chan0 + 2)
 
 
 @njit_inline

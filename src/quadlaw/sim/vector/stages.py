@@ -11,17 +11,21 @@ import math
 from ..._blend import blend
 from ..._jit import njit_inline
 from ..._trig import sin, sincos
+from ...control.layout import AUX_SIZE
 from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import P_G, P_J, P_JINV, P_MASS
 from .. import _kernel as K
 from .block import (
     F_ALIVE,
+    F_AUX,
+    F_AUXPREV,
     F_D,
     F_DP,
     F_MT,
     F_OM,
     F_P,
     F_REF,
+    F_SAT,
     F_TRIG,
     F_TRIG_T,
     F_U,
@@ -148,6 +152,34 @@ def rk4_end(w, l: int) -> None:
 
 
 @njit_inline
+def rk4_step(w, l: int, t: float, h2: float, h6: float, dt: float, disturbed: bool, kind0: int, kind1: int) -> None:
+    """One classical RK4 step of lane l from t to t + dt (s), the wrench held (h2 = dt / 2,
+    h6 = dt / 6; disturbed: the disturbance terms of codes kind0, kind1 evaluated at each
+    stage), then the trig of the new state: :func:`rk4_begin`, four :func:`rk4_stage` with the
+    trig of each stage state, :func:`rk4_end`, :func:`store_trig`. One lane function, so that
+    one lane loop holds the whole step and its stage states stay in registers between stages."""
+    rk4_begin(w, l)
+    copy_trig(w, l)
+    if disturbed:
+        disturbance(w, l, t, kind0, kind1)
+    rk4_stage(w, l, h6, h2)
+    store_trig(w, l, F_YT, F_TRIG_T)
+    if disturbed:
+        disturbance(w, l, t + h2, kind0, kind1)
+    rk4_stage(w, l, 2.0 * h6, h2)
+    store_trig(w, l, F_YT, F_TRIG_T)
+    if disturbed:
+        disturbance(w, l, t + h2, kind0, kind1)
+    rk4_stage(w, l, 2.0 * h6, dt)
+    store_trig(w, l, F_YT, F_TRIG_T)
+    if disturbed:
+        disturbance(w, l, t + dt, kind0, kind1)
+    rk4_stage(w, l, h6, dt)
+    rk4_end(w, l)
+    store_trig(w, l, F_Y, F_TRIG)
+
+
+@njit_inline
 def divergence(w, l: int, tilt: float, cos_phi: float, speed2: float, distance2: float) -> None:
     """why = the divergence reason of y (sim/_kernel.py ``_divergence_reason``, its order of
     tests) from the trig field; 0 for a lane that does not fly. speed2, distance2: the squared
@@ -167,6 +199,33 @@ def divergence(w, l: int, tilt: float, cos_phi: float, speed2: float, distance2:
     why = blend(abs(cphi) < cos_phi, float(K.REASON_SINGULAR), why)
     why = blend(not finite, float(K.REASON_NONFINITE), why)
     w[F_WHY * L + l] = blend(w[F_ALIVE * L + l] != 0.0, why, 0.0)
+
+
+@njit_inline
+def control_prepare(w, l: int) -> None:
+    """u_prev = u, aux_prev = aux: what a stopped lane keeps through the control sample."""
+    for c in range(4):
+        w[(F_UPREV + c) * L + l] = w[(F_U + c) * L + l]
+    for c in range(AUX_SIZE):
+        w[(F_AUXPREV + c) * L + l] = w[(F_AUX + c) * L + l]
+
+
+@njit_inline
+def control_finish(w, l: int, first: bool, dtc: float) -> int:
+    """After the control sample: a lane not flying keeps its last wrench and diagnostics, a
+    flying lane whose wrench is not finite stops (:func:`control_check`), then the running
+    metrics of a lane still flying (:func:`sample_metrics`; ``first``: the flight's first
+    sample, dtc the control period in s). Returns 1 for a lane stopped here, else 0."""
+    on = w[F_ALIVE * L + l] != 0.0
+    for c in range(4):
+        q = (F_U + c) * L + l
+        w[q] = blend(on, w[q], w[(F_UPREV + c) * L + l])
+    for c in range(AUX_SIZE):
+        q = (F_AUX + c) * L + l
+        w[q] = blend(on, w[q], w[(F_AUXPREV + c) * L + l])
+    stopped = control_check(w, l)
+    sample_metrics(w, l, first, w[(F_AUX + 3) * L + l], w[F_SAT * L + l], dtc)
+    return stopped
 
 
 @njit_inline
