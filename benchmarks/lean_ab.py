@@ -21,7 +21,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ab import Revision  # noqa: E402
+from ab import Revision
 
 CHILD = r"""
 import json, sys
@@ -36,6 +36,7 @@ print(json.dumps(out))
 def run(rev: Revision, rounds: int) -> dict:
     """``bench.lean_ratios(rounds)`` of the revision's own tree, in a fresh process."""
     out = subprocess.run([rev.python, "-c", CHILD.format(rounds=rounds)], env=rev.env, capture_output=True, text=True,
+                         check=False,
                          cwd=rev.tree)
     if out.returncode != 0:
         raise SystemExit(f"{rev.label}: {out.stderr[-2000:]}")

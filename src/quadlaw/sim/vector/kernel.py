@@ -61,6 +61,7 @@ from .block import (
     LANES,
     MAX_TERMS,
     TERM_SIZE,
+    lanes,
     new_block,
 )
 
@@ -167,10 +168,11 @@ def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, integrals: bool
 def _load_reference(w, i0: int, n: int, ref: np.ndarray, j: int) -> None:
     """The ref field of every lane: its vehicle's reference sample j (4, 5)."""
     if ref.shape[0] == 1:  # one reference for the batch: each entry broadcast to the lanes
+        n_lanes = lanes(w)  # not L: eight stores of a known count stay scalar, lanes(w) of them vectorize
         for a in range(4):
             for b in range(5):
                 v = ref[0, j, a, b]
-                for l in range(L):
+                for l in range(n_lanes):
                     w[(F_REF + 5 * a + b) * L + l] = v
         return
     for l in range(L):
@@ -254,14 +256,10 @@ def _run_chunk(
                         break
             if save_every > 0 and k % save_every == 0:
                 _log_block(w, b0, n, k // save_every, logs)
-            _step_block(w, k * dt, h2, h6, dt, dist)
-            _monitor_block(w, tilt, cos_phi, speed2, distance2)
+            stopped = _step_block(w, k * dt, h2, h6, dt, dist, tilt, cos_phi, speed2, distance2)
             phase += 1
             if phase == ctrl_every:
                 phase, j = 0, j + 1
-            stopped = 0
-            for l in range(L):
-                stopped += 1 if w[F_WHY * L + l] != 0.0 else 0
             if stopped > 0:  # rare: record the stopped lanes, which fly no further
                 for l in range(L):
                     if w[F_WHY * L + l] != 0.0:
@@ -486,27 +484,26 @@ def _trig_block(w: np.ndarray) -> None:
 
 
 @njit_borrow
-def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist) -> None:
-    """One classical RK4 step from t to t + dt (s) on every lane and the trig of the new state
-    (:func:`.stages.rk4_step`; h2 = dt / 2, h6 = dt / 6), the disturbance group's terms (their
-    parameters in the dp field) evaluated at each stage (dist None: no disturbance, compiled
-    out); a stopped lane keeps its state."""
+def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, tilt: float, cos_phi: float,
+                speed2: float, distance2: float) -> int:
+    """One classical RK4 step from t to t + dt (s) on every lane, the trig of the new state and
+    its divergence reason (:func:`.stages.rk4_step`, :func:`.stages.divergence`; h2 = dt / 2,
+    h6 = dt / 6; bounds as sim/_kernel.py B_*, speed and distance squared), the disturbance
+    group's terms (their parameters in the dp field) evaluated at each stage (dist None: no
+    disturbance, compiled out); a stopped lane keeps its state. Returns the number of lanes
+    that stop."""
+    stopped = 0
     if dist is None:
         for l in range(L):
             stages.rk4_step(w, l, t, h2, h6, dt, False, -1, -1)
-        return
+            stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+        return stopped
     kinds = dist[0]
     kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
     for l in range(L):
         stages.rk4_step(w, l, t, h2, h6, dt, True, kind0, kind1)
-
-
-@njit_borrow
-def _monitor_block(w: np.ndarray, tilt: float, cos_phi: float, speed2: float, distance2: float) -> None:
-    """The divergence reason of every lane (bounds as sim/_kernel.py B_*, speed and distance
-    squared)."""
-    for l in range(L):
-        stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+        stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+    return stopped
 
 
 @njit_borrow

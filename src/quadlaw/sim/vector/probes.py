@@ -22,7 +22,19 @@ L = LANES
 
 def _rk4_stage(w, wgt, nxt):
     for l in range(L):
-        stages.rk4_stage(w, l, wgt, nxt)
+        stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l))
+
+
+def _rk4_step(w, t, h2, h6, dt):
+    for l in range(L):
+        stages.rk4_step(w, l, t, h2, h6, dt, False, -1, -1)
+
+
+def _control_finish(w, first, dtc):
+    s = 0
+    for l in range(L):
+        s += stages.control_finish(w, l, first, dtc)
+    return s
 
 
 def _store_trig(w):
@@ -54,6 +66,7 @@ def _control_check(w):
 
 PROBES: dict[str, tuple[Callable, tuple]] = {
     "rk4 stage (plant eq. (7))": (_rk4_stage, (0.1, 0.2)),
+    "rk4 step (4 stages, their trig: the kernel's)": (_rk4_step, (0.0, 5e-4, 1e-3 / 6.0, 1e-3)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
     "se3 control sample": (pipeline.se3_sample.py_func, ()),
     "cascade: position inputs": (pipeline.position_inputs.py_func, ()),
@@ -82,6 +95,7 @@ PROBES: dict[str, tuple[Callable, tuple]] = {
     "disturbance (sin x + sin t)": (_disturbance, (0.5,)),
     "divergence monitor": (_divergence, (0.1, 1e-3, 1e4, 1e6)),
     "running metrics": (_sample_metrics, (False, 1e-3)),
+    "after the sample (keep, check, metrics)": (_control_finish, (False, 1e-3)),
 }
 """Each probe by name: (a function of the block and extra arguments, the extra arguments); a
 control stage is :mod:`.pipeline`'s own (its Python function, compiled afresh)."""

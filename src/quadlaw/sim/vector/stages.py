@@ -80,18 +80,18 @@ def rk4_begin(w, l: int) -> None:
 
 
 @njit_inline
-def rk4_stage(w, l: int, wgt: float, nxt: float) -> None:
+def rk4_stage(w, l: int, wgt: float, nxt: float, t_over_m: float) -> None:
     """One RK4 stage of the Euler plant at yt (its trig in trig_t) under the held wrench u and
     the channel accelerations d: k = f(yt) (eq. (7) corrected with eqs. (16)-(17),
     :func:`quadlaw.plant.model._derivative_trig_into` term for term),
-    ya += wgt k, yt = y + nxt k."""
+    ya += wgt k, yt = y + nxt k. t_over_m: T / m (m/s^2, :func:`thrust_accel`), the same at
+    every stage of a step (the wrench is held), so a step divides once."""
     cf, sf, ct, st = w[F_TRIG_T * L + l], w[(F_TRIG_T + 1) * L + l], w[(F_TRIG_T + 2) * L + l], w[(F_TRIG_T + 3) * L + l]
     cp, sp = w[(F_TRIG_T + 4) * L + l], w[(F_TRIG_T + 5) * L + l]
     s9, s10, s11 = w[(F_YT + 9) * L + l], w[(F_YT + 10) * L + l], w[(F_YT + 11) * L + l]
     b3x = cp * st + ct * sf * sp  # b3 = R_WB e3, eq. (1) corrected
     b3y = sp * st - cp * ct * sf
     b3z = cf * ct
-    t_over_m = w[F_U * L + l] / w[(F_P + P_MASS) * L + l]
     k0, k1, k2 = w[(F_YT + 6) * L + l], w[(F_YT + 7) * L + l], w[(F_YT + 8) * L + l]
     k3, k4, k5 = s9, s10, s11
     k6 = b3x * t_over_m + w[F_D * L + l]
@@ -136,6 +136,12 @@ def rk4_stage(w, l: int, wgt: float, nxt: float) -> None:
 
 
 @njit_inline
+def thrust_accel(w, l: int) -> float:
+    """T / m of the held wrench u and the plant's mass (m/s^2)."""
+    return w[F_U * L + l] / w[(F_P + P_MASS) * L + l]
+
+
+@njit_inline
 def _accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float) -> None:
     """ya[c] += wgt k, yt[c] = y[c] + nxt k (the scalar kernel's order of operations)."""
     w[(F_YA + c) * L + l] += wgt * k
@@ -160,30 +166,31 @@ def rk4_step(w, l: int, t: float, h2: float, h6: float, dt: float, disturbed: bo
     one lane loop holds the whole step and its stage states stay in registers between stages."""
     rk4_begin(w, l)
     copy_trig(w, l)
+    t_over_m = thrust_accel(w, l)
     if disturbed:
         disturbance(w, l, t, kind0, kind1)
-    rk4_stage(w, l, h6, h2)
+    rk4_stage(w, l, h6, h2, t_over_m)
     store_trig(w, l, F_YT, F_TRIG_T)
     if disturbed:
         disturbance(w, l, t + h2, kind0, kind1)
-    rk4_stage(w, l, 2.0 * h6, h2)
+    rk4_stage(w, l, 2.0 * h6, h2, t_over_m)
     store_trig(w, l, F_YT, F_TRIG_T)
     if disturbed:
         disturbance(w, l, t + h2, kind0, kind1)
-    rk4_stage(w, l, 2.0 * h6, dt)
+    rk4_stage(w, l, 2.0 * h6, dt, t_over_m)
     store_trig(w, l, F_YT, F_TRIG_T)
     if disturbed:
         disturbance(w, l, t + dt, kind0, kind1)
-    rk4_stage(w, l, h6, dt)
+    rk4_stage(w, l, h6, dt, t_over_m)
     rk4_end(w, l)
     store_trig(w, l, F_Y, F_TRIG)
 
 
 @njit_inline
-def divergence(w, l: int, tilt: float, cos_phi: float, speed2: float, distance2: float) -> None:
+def divergence(w, l: int, tilt: float, cos_phi: float, speed2: float, distance2: float) -> int:
     """why = the divergence reason of y (sim/_kernel.py ``_divergence_reason``, its order of
     tests) from the trig field; 0 for a lane that does not fly. speed2, distance2: the squared
-    bounds (m^2/s^2, m^2)."""
+    bounds (m^2/s^2, m^2). Returns 1 if the lane stops here, else 0."""
     finite = True
     for c in range(12):
         finite = finite & math.isfinite(w[(F_Y + c) * L + l])
@@ -198,7 +205,9 @@ def divergence(w, l: int, tilt: float, cos_phi: float, speed2: float, distance2:
     why = blend(cphi * ctheta < tilt, float(K.REASON_TILT), why)
     why = blend(abs(cphi) < cos_phi, float(K.REASON_SINGULAR), why)
     why = blend(not finite, float(K.REASON_NONFINITE), why)
-    w[F_WHY * L + l] = blend(w[F_ALIVE * L + l] != 0.0, why, 0.0)
+    why = blend(w[F_ALIVE * L + l] != 0.0, why, 0.0)
+    w[F_WHY * L + l] = why
+    return blend(why != 0.0, 1, 0)
 
 
 @njit_inline
