@@ -309,7 +309,7 @@ def test_the_rk4_stage_stays_vectorized():
     if lanes < 4:
         pytest.skip("no 256-bit vector unit on this CPU")
     for name, least in (("rk4 stage (plant eq. (7))", 120), ("trig of the stage state (sincos x3)", 150),
-                        ("rk4 step (4 stages, their trig: the kernel's)", 1100),
+                        ("rk4 step (kernel: 4 stages + trig)", 1100),
                         ("fl: closed-loop rates", 170), ("se3 control sample", 350),
                         ("after the sample (keep, check, metrics)", 40)):
         ops = probes.count_ops(probes.assembly(name))

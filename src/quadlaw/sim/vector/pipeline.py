@@ -2,15 +2,18 @@
 derivative mode and ablated terms (:func:`control_sample`), called by the kernel through a
 function pointer (:class:`BlockStage`), chosen once per flight in Python.
 
-The sample is a pipeline of block stages, each a loop over a block's lanes (:mod:`.block`)
-around one lane function of :mod:`.cascade`, :mod:`.laws` or :mod:`.se3`, inlined so that LLVM
-vectorizes it; the stages pass their results through the block's fields (``le``, ``lu``,
-``je``, ``ju``, ``cas``). The sample's codes are constants of its function, so numba prunes
-every other law's and mode's stages before it inlines anything: a flight compiles only its
-own, and the kernel (``kernel._run_chunk``) is one compiled function for every family. The
-stages are inlined into one function rather than called one by one through pointers: the
-calls and the stores between stages then cost about a fifth of fl-pd's throughput at
-N = 10 000 (docs/simulator.md).
+The sample is a pipeline of stages, each a lane function of :mod:`.cascade`, :mod:`.laws` or
+:mod:`.se3`, called in order in one loop over a block's lanes (:mod:`.block`) that LLVM
+vectorizes; the stages pass their results through the block's fields (``le``, ``lu``, ``je``,
+``ju``, ``cas``), which within one loop body are forwarded in registers (one loop per stage
+stored and reloaded them: 8 % of fl-pd's sample, 14 % of pid's, measured). The sample's codes
+are constants of its function, so numba prunes every other law's and mode's stages before it
+inlines anything: a flight compiles only its own, and the kernel (``kernel._run_chunk``) is one
+compiled function for every family. The stages are inlined into one function rather than
+called one by one through pointers: the calls and the stores between stages then cost about a
+fifth of fl-pd's throughput at N = 10 000 (docs/simulator.md). Each stage also has its own
+lane loop here (``position_inputs`` ...), which :mod:`.probes` compiles alone to read its
+machine code.
 
     fl:          position_inputs -> values (x y z) -> thrust_attitude
                  -> rates (closed_loop_inputs -> jets -> closed_loop_rates [-> bound_rates]
@@ -320,69 +323,73 @@ def _names(family: str, pos_law: int, att_law: int, mode: int, ablated: bool) ->
             "torque_ablated" if ablated else "torque"]
 
 
-def _sample_function(se3: bool, small: bool, pos: int, att: int, mode: int, ablated: bool) -> Any:
-    """The control sample's Python function: its arguments are constants of the closure (ints
-    and bools, which the disk cache's key hashes), so numba prunes the branches of every other
-    family, law and mode before it inlines the stages (module globals, not closure cells)."""
+def _lane_sample_function(is_se3: bool, small: bool, pos: int, att: int, mode: int, ablated: bool) -> Any:
+    """The control sample's Python function: one loop over the block's lanes whose body calls
+    the stages' lane functions in :func:`_names`' order (the stages' results pass from one to
+    the next in registers, not through the block's fields), its arguments constants of the
+    closure (ints and bools, which the disk cache's key hashes), so numba prunes the branches
+    of every other family, law and mode before it inlines the lane functions (module globals,
+    not closure cells)."""
     def sample(w):
-        if se3:
-            se3_sample(w)
-            return
-        position_inputs(w)
-        if pos == LAW_PD:
-            pd_position(w)
-        elif pos == LAW_BACKSTEPPING:
-            backstepping_position(w)
-        elif pos == LAW_SMC:
-            smc_position(w)
-        else:
-            smc_eq_position(w)
-        if small:
-            small_thrust_attitude(w)
-        else:
-            thrust_attitude(w)
-        if mode == DERIV_CLOSED_LOOP or mode == DERIV_BOUNDED:
-            closed_loop_inputs(w)
+        for l in range(L):
+            if is_se3:
+                se3.control(w, l)
+                continue
+            cascade.position_inputs(w, l)
             if pos == LAW_PD:
-                pd_jets(w)
+                laws.pd_values(w, l, 0)
             elif pos == LAW_BACKSTEPPING:
-                backstepping_jets(w)
+                laws.backstepping_values(w, l, 0)
             elif pos == LAW_SMC:
-                smc_jets(w)
+                laws.smc_values(w, l, 0)
             else:
-                smc_eq_jets(w)
+                laws.smc_eq_values(w, l, 0)
             if small:
-                small_closed_loop_rates(w)
+                cascade.small_thrust_attitude(w, l)
             else:
-                closed_loop_rates(w)
-            if mode == DERIV_BOUNDED:
-                bound_rates(w)
-        elif mode == DERIV_FLAT:
+                cascade.thrust_attitude(w, l)
+            if mode == DERIV_CLOSED_LOOP or mode == DERIV_BOUNDED:
+                cascade.closed_loop_inputs(w, l)
+                if pos == LAW_PD:
+                    laws.pd_jets(w, l)
+                elif pos == LAW_BACKSTEPPING:
+                    laws.backstepping_jets(w, l)
+                elif pos == LAW_SMC:
+                    laws.smc_jets(w, l)
+                else:
+                    laws.smc_eq_jets(w, l)
+                if small:
+                    cascade.small_closed_loop_rates(w, l)
+                else:
+                    cascade.closed_loop_rates(w, l)
+                if mode == DERIV_BOUNDED:
+                    cascade.bound_rates(w, l)
+            elif mode == DERIV_FLAT:
+                if small:
+                    cascade.small_flat_rates(w, l)
+                else:
+                    cascade.flat_rates(w, l)
+            elif mode == DERIV_FILTER:
+                cascade.filter_rates(w, l)
+            else:
+                cascade.zero_rates(w, l)
             if small:
-                small_flat_rates(w)
+                cascade.small_integrate(w, l)
+            cascade.attitude_inputs(w, l)
+            if att == LAW_PD:
+                laws.pd_values(w, l, 3)
+            elif att == LAW_BACKSTEPPING:
+                laws.backstepping_values(w, l, 3)
+            elif att == LAW_SMC:
+                laws.smc_values(w, l, 3)
             else:
-                flat_rates(w)
-        elif mode == DERIV_FILTER:
-            filter_rates(w)
-        else:
-            zero_rates(w)
-        if small:
-            small_integrate(w)
-        attitude_inputs(w)
-        if att == LAW_PD:
-            pd_attitude(w)
-        elif att == LAW_BACKSTEPPING:
-            backstepping_attitude(w)
-        elif att == LAW_SMC:
-            smc_attitude(w)
-        else:
-            smc_eq_attitude(w)
-        if small:
-            small_torque(w)
-        elif ablated:
-            torque_ablated(w)
-        else:
-            torque(w)
+                laws.smc_eq_values(w, l, 3)
+            if small:
+                cascade.small_torque(w, l)
+            elif ablated:
+                cascade.torque_ablated(w, l)
+            else:
+                cascade.torque(w, l)
 
     return sample
 
@@ -397,7 +404,7 @@ def control_sample(
     if family == "se3":
         pos_law, att_law, mode, ablated = LAW_PD, LAW_PD, DERIV_ZERO, False
     names = _names(family, pos_law, att_law, mode, ablated)
-    fn = _sample_function(family == "se3", family == "small-angle", pos_law, att_law, mode, ablated)
+    fn = _lane_sample_function(family == "se3", family == "small-angle", pos_law, att_law, mode, ablated)
     # its own name: one disk-cache index per sample, and its name in compile profiles
     fn.__qualname__ = fn.__name__ = "control_sample__" + "_".join(
         [family.replace("-", "_")] + ([] if family == "se3" else names[1:2] + [names[-2], f"mode{mode}"])

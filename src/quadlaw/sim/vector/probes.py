@@ -66,7 +66,7 @@ def _control_check(w):
 
 PROBES: dict[str, tuple[Callable, tuple]] = {
     "rk4 stage (plant eq. (7))": (_rk4_stage, (0.1, 0.2)),
-    "rk4 step (4 stages, their trig: the kernel's)": (_rk4_step, (0.0, 5e-4, 1e-3 / 6.0, 1e-3)),
+    "rk4 step (kernel: 4 stages + trig)": (_rk4_step, (0.0, 5e-4, 1e-3 / 6.0, 1e-3)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
     "se3 control sample": (pipeline.se3_sample.py_func, ()),
     "cascade: position inputs": (pipeline.position_inputs.py_func, ()),
