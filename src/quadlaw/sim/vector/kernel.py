@@ -55,9 +55,11 @@ from .block import (
     F_REF,
     F_SAT,
     F_TRIG,
+    F_TRIG_T,
     F_U,
     F_WHY,
     F_Y,
+    F_YT,
     LANES,
     MAX_TERMS,
     TERM_SIZE,
@@ -487,21 +489,35 @@ def _trig_block(w: np.ndarray) -> None:
 def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, tilt: float, cos_phi: float,
                 speed2: float, distance2: float) -> int:
     """One classical RK4 step from t to t + dt (s) on every lane, the trig of the new state and
-    its divergence reason (:func:`.stages.rk4_step`, :func:`.stages.divergence`; h2 = dt / 2,
-    h6 = dt / 6; bounds as sim/_kernel.py B_*, speed and distance squared), the disturbance
-    group's terms (their parameters in the dp field) evaluated at each stage (dist None: no
-    disturbance, compiled out); a stopped lane keeps its state. Returns the number of lanes
-    that stop."""
-    stopped = 0
-    if dist is None:
-        for l in range(L):
-            stages.rk4_step(w, l, t, h2, h6, dt, False, -1, -1)
-            stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
-        return stopped
-    kinds = dist[0]
-    kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
+    its divergence reason (bounds as sim/_kernel.py B_*, speed and distance squared), the wrench
+    held (h2 = dt / 2, h6 = dt / 6), the disturbance group's terms (their parameters in the dp
+    field) evaluated at each stage (dist None: no disturbance, compiled out); a stopped lane
+    keeps its state. Returns the number of lanes that stop. Three lane loops, each stage's trig
+    in the loop of its stage: one loop for the whole step is a few ns a vehicle faster, but it
+    compiles in about three times the time (docs/simulator.md)."""
+    kind0, kind1 = -1, -1
+    if dist is not None:
+        kinds = dist[0]
+        kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
     for l in range(L):
-        stages.rk4_step(w, l, t, h2, h6, dt, True, kind0, kind1)
+        stages.rk4_begin(w, l)
+        stages.copy_trig(w, l)
+        if dist is not None:
+            stages.disturbance(w, l, t, kind0, kind1)
+        stages.rk4_stage(w, l, h6, h2, stages.thrust_accel(w, l))
+    for st in range(1, 4):
+        ts = t + h2 if st < 3 else t + dt
+        wgt = 2.0 * h6 if st < 3 else h6
+        nxt = h2 if st == 1 else dt
+        for l in range(L):
+            stages.store_trig(w, l, F_YT, F_TRIG_T)
+            if dist is not None:
+                stages.disturbance(w, l, ts, kind0, kind1)
+            stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l))
+    stopped = 0
+    for l in range(L):
+        stages.rk4_end(w, l)
+        stages.store_trig(w, l, F_Y, F_TRIG)
         stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
     return stopped
 

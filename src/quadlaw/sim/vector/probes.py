@@ -14,7 +14,7 @@ import numpy as np
 
 from ...control.families.cascade import DERIV_BOUNDED
 from ...control.laws import LAW_PD
-from . import pipeline, stages
+from . import kernel, pipeline, stages
 from .block import F_TRIG_T, F_YT, LANES, lanes, new_block
 
 L = LANES
@@ -23,11 +23,6 @@ L = LANES
 def _rk4_stage(w, wgt, nxt):
     for l in range(L):
         stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l))
-
-
-def _rk4_step(w, t, h2, h6, dt):
-    for l in range(L):
-        stages.rk4_step(w, l, t, h2, h6, dt, False, -1, -1)
 
 
 def _control_finish(w, first, dtc):
@@ -66,7 +61,8 @@ def _control_check(w):
 
 PROBES: dict[str, tuple[Callable, tuple]] = {
     "rk4 stage (plant eq. (7))": (_rk4_stage, (0.1, 0.2)),
-    "rk4 step (kernel: 4 stages + trig)": (_rk4_step, (0.0, 5e-4, 1e-3 / 6.0, 1e-3)),
+    "rk4 step (kernel: 4 stages + trig)": (kernel._step_block.py_func, (0.0, 5e-4, 1e-3 / 6.0, 1e-3, None, -1.0, 0.0,
+                                                                        1e30, 1e30)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
     "se3 control sample": (pipeline.se3_sample.py_func, ()),
     "cascade: position inputs": (pipeline.position_inputs.py_func, ()),

@@ -84,8 +84,7 @@ def rk4_stage(w, l: int, wgt: float, nxt: float, t_over_m: float) -> None:
     """One RK4 stage of the Euler plant at yt (its trig in trig_t) under the held wrench u and
     the channel accelerations d: k = f(yt) (eq. (7) corrected with eqs. (16)-(17),
     :func:`quadlaw.plant.model._derivative_trig_into` term for term),
-    ya += wgt k, yt = y + nxt k. t_over_m: T / m (m/s^2, :func:`thrust_accel`), the same at
-    every stage of a step (the wrench is held), so a step divides once."""
+    ya += wgt k, yt = y + nxt k. t_over_m: T / m (m/s^2, :func:`thrust_accel`)."""
     cf, sf, ct, st = w[F_TRIG_T * L + l], w[(F_TRIG_T + 1) * L + l], w[(F_TRIG_T + 2) * L + l], w[(F_TRIG_T + 3) * L + l]
     cp, sp = w[(F_TRIG_T + 4) * L + l], w[(F_TRIG_T + 5) * L + l]
     s9, s10, s11 = w[(F_YT + 9) * L + l], w[(F_YT + 10) * L + l], w[(F_YT + 11) * L + l]
@@ -155,35 +154,6 @@ def rk4_end(w, l: int) -> None:
     for c in range(12):
         v = w[(F_YA + c) * L + l]
         w[(F_Y + c) * L + l] = blend(alive, v, w[(F_Y + c) * L + l])
-
-
-@njit_inline
-def rk4_step(w, l: int, t: float, h2: float, h6: float, dt: float, disturbed: bool, kind0: int, kind1: int) -> None:
-    """One classical RK4 step of lane l from t to t + dt (s), the wrench held (h2 = dt / 2,
-    h6 = dt / 6; disturbed: the disturbance terms of codes kind0, kind1 evaluated at each
-    stage), then the trig of the new state: :func:`rk4_begin`, four :func:`rk4_stage` with the
-    trig of each stage state, :func:`rk4_end`, :func:`store_trig`. One lane function, so that
-    one lane loop holds the whole step and its stage states stay in registers between stages."""
-    rk4_begin(w, l)
-    copy_trig(w, l)
-    t_over_m = thrust_accel(w, l)
-    if disturbed:
-        disturbance(w, l, t, kind0, kind1)
-    rk4_stage(w, l, h6, h2, t_over_m)
-    store_trig(w, l, F_YT, F_TRIG_T)
-    if disturbed:
-        disturbance(w, l, t + h2, kind0, kind1)
-    rk4_stage(w, l, 2.0 * h6, h2, t_over_m)
-    store_trig(w, l, F_YT, F_TRIG_T)
-    if disturbed:
-        disturbance(w, l, t + h2, kind0, kind1)
-    rk4_stage(w, l, 2.0 * h6, dt, t_over_m)
-    store_trig(w, l, F_YT, F_TRIG_T)
-    if disturbed:
-        disturbance(w, l, t + dt, kind0, kind1)
-    rk4_stage(w, l, h6, dt, t_over_m)
-    rk4_end(w, l)
-    store_trig(w, l, F_Y, F_TRIG)
 
 
 @njit_inline
