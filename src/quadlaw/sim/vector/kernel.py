@@ -493,8 +493,8 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
     held (h2 = dt / 2, h6 = dt / 6), the disturbance group's terms (their parameters in the dp
     field) evaluated at each stage (dist None: no disturbance, compiled out); a stopped lane
     keeps its state. Returns the number of lanes that stop. Three lane loops, each stage's trig
-    in the loop of its stage: one loop for the whole step is a few ns a vehicle faster, but it
-    compiles in about three times the time (docs/simulator.md)."""
+    in the loop of its stage: one loop for the whole step runs faster but compiles far longer
+    (numba copies each inlined stage's IR: four of eq. (7) and four of the trig; docs/simulator.md)."""
     kind0, kind1 = -1, -1
     if dist is not None:
         kinds = dist[0]
@@ -527,10 +527,3 @@ def _final_block(w: np.ndarray, span: float) -> None:
     """Close every flying lane's error integral with the final state (span s)."""
     for l in range(L):
         stages.final_metrics(w, l, span)
-
-
-@njit_borrow
-def _disturbance_block(w: np.ndarray, t: float, kind0: int, kind1: int) -> None:
-    """The d field of every lane: the disturbance at time t (s) and the stage state yt."""
-    for l in range(L):
-        stages.disturbance(w, l, t, kind0, kind1)
