@@ -73,9 +73,10 @@ ENABLED = os.environ.get("QUADLAW_VECTOR", "1") != "0"
 the tests switch it to fly the scalar reference)."""
 MIN_VEHICLES = 3
 """Fewest vehicles a call must fly for this kernel to take it (fewer: the scalar kernel). A
-block costs about 2.1 scalar fl-pd vehicle-steps and 1.7 scalar se3 ones, whatever its lanes
-fly: from 3 vehicles on the vector kernel is faster for both (``benchmarks/vector_crossover.py``,
-docs/simulator.md)."""
+block costs what 8 vehicles cost, whatever its lanes fly: from 3 vehicles on the vector kernel
+is faster for both fl-pd and se3 (``benchmarks/vector_crossover.py``, docs/simulator.md; with
+today's block step fl-pd is already 1.08x at 2 vehicles and 0.96x at 1, se3 1.1x at both: one
+quiet run, the rule not re-derived)."""
 FAMILY_STAGES = {SE3_CODE: "se3", FL_CODE: "fl", SMALL_CODE: "small-angle"}
 """Built-in families (code: name) whose control sample the vector kernel has as a stage."""
 VECTOR_KINDS = (sinusoid.CODE, state_sine.CODE)
