@@ -120,15 +120,23 @@ def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, vx: floa
 
 
 @njit_borrow
+def _euler_sincos(phi: float, theta: float, psi: float) -> tuple[float, float, float, float, float, float]:
+    """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of Euler angles in rad, by the
+    scalar form of :mod:`quadlaw._trig`'s sincos (the vector kernel's lanes compute the same
+    bits). Called with three floats: the scalar kernel's loop runs slower when the trig
+    comes through a call that takes the state array (docs/simulator.md, "Trig")."""
+    sf, cf = sincos_scalar(phi)
+    st, ct = sincos_scalar(theta)
+    sp, cp = sincos_scalar(psi)
+    return cf, sf, ct, st, cp, sp
+
+
+@njit_inline
 def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a state (12,): computed
-    once and shared where the same state is used more than once (plant, checks, controller).
-    The sincos of :mod:`quadlaw._trig` (its scalar form, inlined: this is the scalar kernel's
-    hottest trig): the vector kernel's lanes compute the same bits."""
-    sf, cf = sincos_scalar(s[3])
-    st, ct = sincos_scalar(s[4])
-    sp, cp = sincos_scalar(s[5])
-    return cf, sf, ct, st, cp, sp
+    once and shared where the same state is used more than once (plant, checks, controller);
+    inlined, so that the call is :func:`_euler_sincos`'s, with three floats."""
+    return _euler_sincos(s[3], s[4], s[5])
 
 
 @njit_inline
