@@ -82,3 +82,27 @@ def test_the_scalar_form_has_the_lanes_bits():
     pairs = np.array([trig.sincos_call(v) for v in x])
     assert np.array_equal(pairs[:, 0], s) and np.array_equal(pairs[:, 1], c)
     assert np.array_equal(np.signbit(pairs), np.signbit(np.stack([s, c], axis=1)))  # zeros' signs too
+
+
+def test_the_scalar_atan2_has_the_lanes_bits():
+    """atan2_call (the scalar controllers', which computes only the range |y / x| falls in)
+    gives the bits of the lanes' atan2, which computes all five ranges and blends: on both
+    sides of every range's edge, in every quadrant, at signed zeros and at extremes."""
+    rng = np.random.default_rng(23)
+    edges = np.array([0.4375, 0.6875, 1.1875, 2.4375])
+    near = np.concatenate([edges, np.nextafter(edges, 0.0), np.nextafter(edges, 10.0),
+                           (edges[:, None] * (1.0 + rng.uniform(-1e-12, 1e-12, (4, 200)))).ravel()])
+    ratio = np.concatenate([near, rng.uniform(0.0, 4.0, 100_000), 10.0 ** rng.uniform(-300, 300, 2000), [0.0, 1.0]])
+    x = rng.uniform(0.1, 20.0, ratio.size)
+    y = ratio * x
+    signs = rng.integers(0, 4, ratio.size)
+    y = np.where(signs & 1, -y, y)
+    x = np.where(signs & 2, -x, x)
+    ys = np.concatenate([y, [0.0, -0.0, 0.0, -0.0, 1.0, -1.0, 1e300, 1e-300, 5e-324, -2.0, 3.0]])
+    xs = np.concatenate([x, [0.0, 0.0, -0.0, -0.0, 0.0, -0.0, 1e-300, -1e300, 1.0, -2.0, 3.0]])
+    lanes = np.empty_like(xs)
+    trig.atan2_into(ys, xs, lanes)
+    scalar = np.array([trig.atan2_call(a, b) for a, b in zip(ys, xs)])
+    assert np.array_equal(scalar, lanes) and np.array_equal(np.signbit(scalar), np.signbit(lanes))
+    assert all(np.sum((np.abs(ratio) >= lo) & (np.abs(ratio) < hi)) > 100
+               for lo, hi in zip([0.0, *edges], [*edges, np.inf]))  # every range is exercised

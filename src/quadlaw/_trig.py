@@ -180,12 +180,17 @@ def atan(x: float) -> float:
     den = blend(r0, 1.0, blend(r1, 2.0 + a, blend(r2, a + 1.0, blend(r3, 1.0 + 1.5 * a, a))))
     hi = blend(r0, 0.0, blend(r1, _ATANHI_0, blend(r2, _ATANHI_1, blend(r3, _ATANHI_2, _ATANHI_3))))
     lo = blend(r0, 0.0, blend(r1, _ATANLO_0, blend(r2, _ATANLO_1, blend(r3, _ATANLO_2, _ATANLO_3))))
-    u = num / den
+    return _atan_reduced(num / den, hi, lo, x)
+
+
+@njit_inline
+def _atan_reduced(u: float, hi: float, lo: float, x: float) -> float:
+    """s_atan.c's polynomial: atan(|x|) = hi + atan(u) (lo: hi's tail), signed as x."""
     z = u * u
     w = z * z
     s1 = z * (_AT0 + w * (_AT2 + w * (_AT4 + w * (_AT6 + w * (_AT8 + w * _AT10)))))
     s2 = w * (_AT1 + w * (_AT3 + w * (_AT5 + w * (_AT7 + w * _AT9))))
-    # r0: hi = lo = 0 and this is u - u (s1 + s2), exactly
+    # the first range: hi = lo = 0 and this is u - u (s1 + s2), exactly
     v = hi - ((u * (s1 + s2) - lo) - u)
     return blend(x < 0.0, -v, v)
 
@@ -197,7 +202,12 @@ _PI_LO = 1.2246467991473531772e-16
 @njit_inline
 def atan2(y: float, x: float) -> float:
     """atan2(y, x) (rad) for finite y, x, signed zeros as math.atan2 (e_atan2.c's quadrants)."""
-    z = atan(abs(y / x))
+    return _atan2_quadrants(atan(abs(y / x)), y, x)
+
+
+@njit_inline
+def _atan2_quadrants(z: float, y: float, x: float) -> float:
+    """atan2(y, x) from z = atan(|y / x|): e_atan2.c's quadrants and signed zeros."""
     z = blend(y == 0.0, 0.0, z)  # 0 / 0: the quadrant alone decides
     neg_x = math.copysign(1.0, x) < 0.0
     neg_y = math.copysign(1.0, y) < 0.0
@@ -252,10 +262,31 @@ def asin_call(x: float) -> float:
     return asin(x)
 
 
+@njit_inline
+def _atan_scalar(x: float) -> float:
+    """:func:`atan` for scalar code, to the bit: the same operations on the one range that
+    |x| falls in, where :func:`atan` computes all five and blends; below 7/16 no division
+    (``a / 1.0`` is ``a``). A branch that splits lanes, so not for the vector lanes
+    (``tests/test_vector_trig.py`` holds the two equal)."""
+    a = abs(x)
+    if a < 0.4375:
+        u, hi, lo = a, 0.0, 0.0
+    elif a < 0.6875:
+        u, hi, lo = (2.0 * a - 1.0) / (2.0 + a), _ATANHI_0, _ATANLO_0
+    elif a < 1.1875:
+        u, hi, lo = (a - 1.0) / (a + 1.0), _ATANHI_1, _ATANLO_1
+    elif a < 2.4375:
+        u, hi, lo = (a - 1.5) / (1.0 + 1.5 * a), _ATANHI_2, _ATANLO_2
+    else:  # and nan, as atan's blends choose
+        u, hi, lo = -1.0 / a, _ATANHI_3, _ATANLO_3
+    return _atan_reduced(u, hi, lo, x)
+
+
 @njit_borrow
 def atan2_call(y: float, x: float) -> float:
-    """:func:`atan2` as a compiled function."""
-    return atan2(y, x)
+    """:func:`atan2` as a compiled function, for scalar code: its quadrants on
+    :func:`_atan_scalar` (the bits of :func:`atan2`)."""
+    return _atan2_quadrants(_atan_scalar(abs(y / x)), y, x)
 
 
 # ------------------------------------------------------------------ array forms (tests, benchmarks)
