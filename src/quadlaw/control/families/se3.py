@@ -60,6 +60,16 @@ def _se3_step(
     reference jerk (D: the desired body frame). Gains are per unit mass/inertia.
     ws: (WS_SIZE,) and wm: (WM_SIZE, 3, 3) scratch.
     """
+    _se3_step_trig(gains, pn, s, r, wrench, aux, ws, wm, euler_trig(s))
+
+
+@njit_borrow
+def _se3_step_trig(
+    gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, wrench: np.ndarray,
+    aux: np.ndarray, ws: np.ndarray, wm: np.ndarray, trig: tuple[float, float, float, float, float, float],
+):
+    """:func:`_se3_step` with the state's :func:`quadlaw.plant.kinematics.euler_trig` given
+    (the loop's, which it computed for the plant: the same bits)."""
     m, g = pn[P_MASS], pn[P_G]
     J = pn[P_J : P_J + 9]
     u0 = ws[0:3]
@@ -84,8 +94,7 @@ def _se3_step(
     R_WD[0, 1], R_WD[1, 1], R_WD[2, 1] = b2x, b2y, b2z
     R_WD[0, 2], R_WD[1, 2], R_WD[2, 2] = b3x, b3y, b3z
     R_WB = wm[1]
-    trig = euler_trig(s)  # one set of cos/sin for R_WB and the body rates
-    R_WB_trig_into(trig, R_WB)
+    R_WB_trig_into(trig, R_WB)  # trig: one set of cos/sin for R_WB and the body rates
     R_BD = wm[2]  # R_WB^T R_WD
     for i in range(3):
         for j in range(3):
@@ -144,11 +153,12 @@ def step(
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
 ) -> None:
     """:func:`_se3_step` as the loop calls a step (:data:`quadlaw.control.step.LOOP_SIGNATURE`,
-    through its function pointer; it computes its own trig); its scratch lives in the
+    through its function pointer; trig (6,) is the loop's of ``s``); its scratch lives in the
     vehicle's controller-state row (which the step overwrites every sample)."""
     ws = cstate[C_WS : C_WS + WS_SIZE]
     wm = cstate[C_WM : C_WM + 9 * WM_SIZE].reshape((WM_SIZE, 3, 3))
-    _se3_step(gains, pn, s, r, wrench, aux, ws, wm)
+    tr = (trig[0], trig[1], trig[2], trig[3], trig[4], trig[5])
+    _se3_step_trig(gains, pn, s, r, wrench, aux, ws, wm, tr)
 
 
 SE3 = FAMILIES.register(
