@@ -9,8 +9,10 @@ each tree gets its own compile cache (``<tree>/.cache-ab``, warmed first). Each 
 process per tree, in an order that rotates from round to round; a process times the flight
 ``--flights`` times (after a warm-up flight) and reports the median wall time and the median
 CPU time of its thread (``time.thread_time``: a process waiting for a core is not charged for
-the wait). Printed: each tree's median over the rounds and its ratio to TREE_A, the median of
-the per-round ratios. The machine may be shared: read the ratios.
+the wait), and its fastest flight's CPU time. Printed: each tree's median over the rounds and
+its ratio to TREE_A, the median of the per-round ratios, and the fastest round against
+TREE_A's fastest (on a loaded machine the fastest flight is the least disturbed). The machine
+may be shared: read the ratios.
 """
 
 from __future__ import annotations
@@ -31,12 +33,13 @@ p, ref = quadlaw.preset("paper"), Step(end=(1.0, 0.0, 0.0))
 c = quadlaw.make_controller(sys.argv[2])
 quadlaw.simulate(p, c, ref, duration=0.1)
 k = int(sys.argv[1])
-def med(clock):
+def times(clock):
     ts = []
     for _ in range(k):
-        t0 = clock(); quadlaw.simulate(p, c, ref, duration=10.0); ts.append(clock() - t0)
-    return statistics.median(ts)
-print(json.dumps({"wall_ms": 1e3 * med(time.perf_counter), "cpu_ms": 1e3 * med(time.thread_time),
+        t0 = clock(); quadlaw.simulate(p, c, ref, duration=10.0); ts.append(1e3 * (clock() - t0))
+    return ts
+wall, cpu = times(time.perf_counter), times(time.thread_time)
+print(json.dumps({"wall_ms": statistics.median(wall), "cpu_ms": statistics.median(cpu), "min_cpu_ms": min(cpu),
                   "file": quadlaw.__file__}))
 """
 
@@ -78,13 +81,14 @@ def main(argv: list[str] | None = None) -> int:
             f"{t.name} {got[t][-1]['cpu_ms']:.2f}" for t in trees) + f" ms CPU (load {os.getloadavg()[0]:.1f})",
             flush=True)
     a = trees[0]
-    for key in ("wall_ms", "cpu_ms"):
-        print(key)
+    for key in ("wall_ms", "cpu_ms", "min_cpu_ms"):
+        print(f"{key} (a process's median; min_cpu_ms: its fastest flight)")
         for t in trees:
             vals = [g[key] for g in got[t]]
             ratios = [g[key] / ga[key] for g, ga in zip(got[t], got[a])]
             print(f"  {t.name:24s} {statistics.median(vals):7.3f} ms   per round / {a.name}: median "
-                  f"{statistics.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f})")
+                  f"{statistics.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f}); "
+                  f"fastest round {min(vals):7.3f} ms, {min(vals) / min(g[key] for g in got[a]):.3f}x")
     return 0
 
 

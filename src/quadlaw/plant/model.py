@@ -131,11 +131,11 @@ def _euler_sincos(phi: float, theta: float, psi: float) -> tuple[float, float, f
     return cf, sf, ct, st, cp, sp
 
 
-@njit_inline
+@njit_borrow
 def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a state (12,): computed
     once and shared where the same state is used more than once (plant, checks, controller);
-    inlined, so that the call is :func:`_euler_sincos`'s, with three floats."""
+    one call of :func:`_euler_sincos` (LLVM inlines this wrapper into the kernel)."""
     return _euler_sincos(s[3], s[4], s[5])
 
 
