@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         for t in order:
             got[t].append(run(t, args.flights, args.controller))
         print(f"round {r + 1}/{args.rounds}: " + ", ".join(
-            f"{t.name} {got[t][-1]['cpu_ms']:.2f}" for t in trees) + f" ms CPU (load {os.getloadavg()[0]:.1f})",
+            f"{t.name} {got[t][-1]['cpu_ms']:.2f} (fastest {got[t][-1]['min_cpu_ms']:.2f})" for t in trees)
+            + f" ms CPU (load {os.getloadavg()[0]:.1f})",
             flush=True)
     a = trees[0]
     for key in ("wall_ms", "cpu_ms", "min_cpu_ms"):

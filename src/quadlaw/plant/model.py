@@ -123,8 +123,9 @@ def _inverse_euler_rates_cs(cf: float, sf: float, ct: float, st: float, vx: floa
 def _euler_sincos(phi: float, theta: float, psi: float) -> tuple[float, float, float, float, float, float]:
     """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of Euler angles in rad, by the
     scalar form of :mod:`quadlaw._trig`'s sincos (the vector kernel's lanes compute the same
-    bits). Called with three floats: the scalar kernel's loop runs slower when the trig
-    comes through a call that takes the state array (docs/simulator.md, "Trig")."""
+    bits). A compiled function the scalar kernel calls: its loop runs measurably slower with
+    these polynomials in :func:`_euler_trig`, which takes the state array
+    (docs/architecture.md, measured costs)."""
     sf, cf = sincos_scalar(phi)
     st, ct = sincos_scalar(theta)
     sp, cp = sincos_scalar(psi)
@@ -135,7 +136,9 @@ def _euler_sincos(phi: float, theta: float, psi: float) -> tuple[float, float, f
 def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """(cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a state (12,): computed
     once and shared where the same state is used more than once (plant, checks, controller);
-    one call of :func:`_euler_sincos` (LLVM inlines this wrapper into the kernel)."""
+    one call of :func:`_euler_sincos`. ``njit_borrow``, not ``njit_inline``: LLVM inlines this
+    wrapper; numba's inlining gives the kernel's loop the same instructions in another stack
+    frame, and that loop measured slower (docs/architecture.md, measured costs)."""
     return _euler_sincos(s[3], s[4], s[5])
 
 
