@@ -106,3 +106,18 @@ def test_the_scalar_atan2_has_the_lanes_bits():
     assert np.array_equal(scalar, lanes) and np.array_equal(np.signbit(scalar), np.signbit(lanes))
     assert all(np.sum((np.abs(ratio) >= lo) & (np.abs(ratio) < hi)) > 100
                for lo, hi in zip([0.0, *edges], [*edges, np.inf]))  # every range is exercised
+
+
+def test_the_scalar_asin_has_the_lanes_bits():
+    """asin_call (se3's, which below |x| = 0.5 computes only that range) gives the bits of
+    the lanes' asin on both sides of each range's edge, at signed zeros and outside [-1, 1]."""
+    rng = np.random.default_rng(24)
+    edges = np.array([0.5, 0.975, 1.0])
+    near = np.concatenate([edges, np.nextafter(edges, 0.0), np.nextafter(edges, 2.0),
+                           (edges[:2, None] * (1.0 + rng.uniform(-1e-12, 1e-12, (2, 200)))).ravel()])
+    x = np.concatenate([rng.uniform(-1.0, 1.0, 100_000), near, -near, [0.0, -0.0, 1e-300, -5e-324, 1.5, np.nan]])
+    lanes = np.empty_like(x)
+    trig.asin_into(x, lanes)
+    scalar = np.array([trig.asin_call(v) for v in x])
+    same = (scalar == lanes) | (np.isnan(scalar) & np.isnan(lanes))
+    assert np.all(same) and np.array_equal(np.signbit(scalar), np.signbit(lanes))
