@@ -109,8 +109,8 @@ def test_the_scalar_atan2_has_the_lanes_bits():
 
 
 def test_the_scalar_asin_has_the_lanes_bits():
-    """asin_call (se3's, which below |x| = 0.5 computes only that range) gives the bits of
-    the lanes' asin on both sides of each range's edge, at signed zeros and outside [-1, 1]."""
+    """asin_call (se3's) gives the bits of the lanes' asin on both sides of each range's edge,
+    at signed zeros and outside [-1, 1] (a scalar form that skips ranges must keep them)."""
     rng = np.random.default_rng(24)
     edges = np.array([0.5, 0.975, 1.0])
     near = np.concatenate([edges, np.nextafter(edges, 0.0), np.nextafter(edges, 2.0),

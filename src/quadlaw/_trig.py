@@ -258,11 +258,7 @@ def sin_call(x: float) -> float:
 
 @njit_borrow
 def asin_call(x: float) -> float:
-    """:func:`asin` as a compiled function, for scalar code: below |x| = 0.5 only the range's
-    own operations (one rational, where :func:`asin` also computes the other ranges' square
-    root and two divisions and blends), the bits of :func:`asin` by construction."""
-    if abs(x) < 0.5:
-        return x + x * _asin_rational(x * x)
+    """:func:`asin` as a compiled function."""
     return asin(x)
 
 
