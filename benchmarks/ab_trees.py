@@ -48,8 +48,8 @@ def run(tree: Path, flights: int, controller: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree / "src"), QUADLAW_CACHE_DIR=str(tree / ".cache-ab"),
                QUADLAW_QUIET="1")
     env.pop("NUMBA_DISABLE_JIT", None)
-    out = subprocess.run([sys.executable, "-c", CHILD, str(flights), controller], env=env, capture_output=True, text=True,
-                         cwd=tree)
+    out = subprocess.run([sys.executable, "-c", CHILD, str(flights), controller], env=env, capture_output=True,
+                         text=True, cwd=tree, check=False)
     if out.returncode != 0:
         raise SystemExit(f"{tree}: {out.stderr[-2000:]}")
     got = json.loads(out.stdout.strip().splitlines()[-1])
