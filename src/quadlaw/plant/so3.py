@@ -15,6 +15,13 @@ rates held), so both plants see the same disturbance.
 Controllers keep the paper's Euler model as their nominal model: they read the 12-state Euler
 view of ``z`` (:func:`_euler_view_into`: Z-X-Y angles extracted from R_WB, yaw kept continuous,
 Euler rates from eq. 3 inverted), which is singular only in what it reports, not in the motion.
+
+The derivative itself needs no trig: R_WB comes from the quaternion, and the Euler-channel
+terms' body acceleration ``R_omega delta_eta`` is an input of :func:`_so3_derivative_w_into`
+(the loop computes it only when something can disturb those channels). The Euler view is the
+one place with trig, through :mod:`quadlaw._trig`'s branch-free forms, written once
+(:func:`euler_view`) for the scalar kernel and the vector kernel's lanes alike, so that both
+compute the same bits.
 """
 
 from __future__ import annotations
@@ -23,11 +30,13 @@ import math
 
 import numpy as np
 
-from .._jit import njit, njit_borrow
+from .._blend import blend
+from .._jit import njit, njit_borrow, njit_inline
+from .._trig import asin, atan2, sincos, sincos_call
 from ..errors import ParameterError
 from .conventions import PHI, PHID, PSI, PSID, THETA, THETAD, X, XD
 from .kinematics import euler, position_W, velocity_W, w_B
-from .model import _body_rates_cs, _inverse_euler_rates_cs
+from .model import _body_rates_cs
 from .params import P_G, P_J, P_JINV, P_MASS
 
 Z_SIZE = 13
@@ -71,23 +80,54 @@ def _rotation_q(qw: float, qx: float, qy: float, qz: float):
     )
 
 
+@njit_inline
+def euler_view(qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float, psi_prev: float):
+    """The Euler part of the view of an attitude: (phi, theta, psi (rad), phid, thetad, psid
+    (rad/s), cos phi, sin phi, cos theta, sin theta) of q_WB and w_B (rad/s). Z-X-Y angles from
+    R_WB: phi = asin R21 in [-90, 90] deg, theta = atan2(-R20, R22), psi = atan2(-R01, R11)
+    unwrapped to stay within pi of psi_prev; Euler rates R_omega^-1 w_B (eq. 3 inverted,
+    errata section 2; they grow without bound near phi = +-90 deg). Branch-free (blends and
+    :mod:`quadlaw._trig`), so it vectorizes; inlined into both kernels."""
+    r01 = 2.0 * (qx * qy - qw * qz)  # the entries of _rotation_q that the angles read
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    r20 = 2.0 * (qx * qz - qw * qy)
+    r21 = 2.0 * (qy * qz + qw * qx)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    r21 = blend(r21 > 1.0, 1.0, blend(r21 < -1.0, -1.0, r21))  # rounding past +-1 (nan stays nan)
+    phi = asin(r21)
+    theta = atan2(-r20, r22)
+    psi = atan2(-r01, r11)
+    psi = psi_prev + (psi - psi_prev) - 2.0 * math.pi * np.floor((psi - psi_prev + math.pi) / (2.0 * math.pi))
+    sf, cf = sincos(phi)
+    st, ct = sincos(theta)
+    icf = 1.0 / cf  # R_omega^-1 w_B (model._inverse_euler_rates_cs, term for term)
+    tf = sf * icf
+    phid = ct * wx + st * wz
+    thetad = st * tf * wx + wy - ct * tf * wz
+    psid = (-st * wx + ct * wz) * icf
+    return phi, theta, psi, phid, thetad, psid, cf, sf, ct, st
+
+
 @njit_borrow
 def _euler_view_into(z: np.ndarray, y: np.ndarray, psi_prev: float) -> None:
-    """The 12-state Euler view y of z: Z-X-Y angles from R_WB (phi = asin R21 in [-90, 90] deg,
-    theta = atan2(-R20, R22), psi = atan2(-R01, R11) unwrapped to stay within pi of psi_prev),
-    Euler rates R_omega^-1 w_B (eq. 3; they grow without bound near phi = +-90 deg)."""
-    r0, r1, r2 = _rotation_q(z[3], z[4], z[5], z[6])
-    phi = math.asin(min(1.0, max(-1.0, r2[1])))
-    theta = math.atan2(-r2[0], r2[2])
-    psi = math.atan2(-r0[1], r1[1])
-    psi = psi_prev + (psi - psi_prev) - 2.0 * math.pi * math.floor((psi - psi_prev + math.pi) / (2.0 * math.pi))
+    """The 12-state Euler view y of z (:func:`euler_view`; positions and velocities copied)."""
+    phi, theta, psi, phid, thetad, psid, _, _, _, _ = euler_view(
+        z[3], z[4], z[5], z[6], z[10], z[11], z[12], psi_prev)
     for c in range(3):  # the Euler view's slots, by the conventions' indices
         y[X + c] = z[Z_POSITION + c]
         y[XD + c] = z[Z_VELOCITY + c]
     y[PHI], y[THETA], y[PSI] = phi, theta, psi
-    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
-    e0, e1, e2 = _inverse_euler_rates_cs(cf, sf, ct, st, z[10], z[11], z[12])
-    y[PHID], y[THETAD], y[PSID] = e0, e1, e2
+    y[PHID], y[THETAD], y[PSID] = phid, thetad, psid
+
+
+@njit_borrow
+def _euler_channels_B(y: np.ndarray, delta: np.ndarray):
+    """R_omega(phi, theta) delta_eta (rad/s^2, body): the body angular acceleration of the
+    Euler-channel disturbances delta[3:6] at the Euler view y (eq. 3 differentiated with the
+    rates held)."""
+    sf, cf = sincos_call(y[PHI])
+    st, ct = sincos_call(y[THETA])
+    return _body_rates_cs(cf, sf, ct, st, delta[3], delta[4], delta[5])
 
 
 @njit_borrow
@@ -96,6 +136,17 @@ def _so3_derivative_into(
 ) -> None:
     """dz/dt (13,) for the wrench [T (N), tau_B (N m)], plant parameters p and the channel
     accelerations delta (6,); y is the Euler view of z (for delta_eta's R_omega)."""
+    _so3_derivative_w_into(z, wrench, p, delta, _euler_channels_B(y, delta), out)
+
+
+@njit_borrow
+def _so3_derivative_w_into(
+    z: np.ndarray, wrench: np.ndarray, p: np.ndarray, delta: np.ndarray, w_eta: tuple, out: np.ndarray
+) -> None:
+    """dz/dt (13,) as :func:`_so3_derivative_into`, the Euler-channel terms given as their body
+    angular acceleration w_eta = R_omega delta_eta (3 rad/s^2; :func:`_euler_channels_B`, or
+    zeros when nothing disturbs those channels): no trig. The vector kernel's lane stage
+    (``sim/vector/so3_plant.py``) is this, term for term."""
     qw, qx, qy, qz = z[3], z[4], z[5], z[6]
     wx, wy, wz = z[10], z[11], z[12]
     t_over_m = wrench[0] / p[P_MASS]
@@ -119,13 +170,9 @@ def _so3_derivative_into(
     ry = wrench[2] - (wz * hx - wx * hz)
     rz = wrench[3] - (wx * hy - wy * hx)
     k = P_JINV
-    # R_omega delta_eta (eq. 3): the body angular acceleration of the Euler-channel terms
-    phi, theta, _ = euler(y)
-    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
-    dx, dy, dz = _body_rates_cs(cf, sf, ct, st, delta[3], delta[4], delta[5])
-    out[10] = p[k] * rx + p[k + 1] * ry + p[k + 2] * rz + dx
-    out[11] = p[k + 3] * rx + p[k + 4] * ry + p[k + 5] * rz + dy
-    out[12] = p[k + 6] * rx + p[k + 7] * ry + p[k + 8] * rz + dz
+    out[10] = p[k] * rx + p[k + 1] * ry + p[k + 2] * rz + w_eta[0]
+    out[11] = p[k + 3] * rx + p[k + 4] * ry + p[k + 5] * rz + w_eta[1]
+    out[12] = p[k + 6] * rx + p[k + 7] * ry + p[k + 8] * rz + w_eta[2]
 
 
 @njit_borrow

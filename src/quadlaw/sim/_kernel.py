@@ -42,7 +42,8 @@ from ..plant.kinematics import coordinate, euler, euler_rate, position_W, veloci
 from ..plant.model import _derivative_trig_into, _euler_trig
 from ..plant.params import P_WMAX, P_WMIN, PACKED_SIZE
 from ..plant.so3 import (
-    Z_BODY_RATE, Z_QUATERNION, Z_SIZE, _euler_view_into, _normalize_quaternion, _so3_derivative_into,
+    Z_BODY_RATE, Z_QUATERNION, Z_SIZE, _euler_channels_B, _euler_view_into, _normalize_quaternion,
+    _so3_derivative_w_into,
 )
 from .groups import KernelArgs, Rotors, Scratch
 
@@ -367,6 +368,9 @@ def _run_range(
      sm, u_prev, r, dp, dws, Rs, M, Minv, aws, zs, zs_t, zs_a, k_zs, tg, uf, uw) = scratch
     dtc = dt * ctrl_every
     h2, h6 = 0.5 * dt, dt / 6.0  # RK4's half step and weight
+    # on SO(3), the RK4 stages' Euler view is read only by what can disturb the vehicle (terms,
+    # floor, a user's disturbance); without them the stages step zs alone, with no trig
+    so3_view = dist is not None or floor is not None or dist_fn is not None
     first = True  # whether the scratch rows of shared parameters still need loading
     for i in range(i0, i1):
         if cancel[0] != 0:
@@ -505,7 +509,7 @@ def _run_range(
             z_before, vz_before = position_W(y)[2], velocity_W(y)[2]  # for the floor's touchdown check
             # classical RK4 with the wrench (or the rotor command) held over the step; one call
             # site of the (inlined) plant derivative, stage by stage. On SO(3) the stages step zs
-            # and the disturbances read each stage's Euler view yt.
+            # and the disturbances read each stage's Euler view yt (so3_view).
             for c in range(12):
                 yt[c] = y[c]
                 ya[c] = y[c]
@@ -521,7 +525,8 @@ def _run_range(
                 ts = t if st == 0 else (t + dt if st == 3 else t + h2)
                 if st > 0:
                     if plant is not None:
-                        _euler_view_into(zs_t, yt, euler(y)[2])
+                        if so3_view:
+                            _euler_view_into(zs_t, yt, euler(y)[2])
                     else:
                         trig = _euler_trig(yt)
                 if dist is not None:
@@ -552,7 +557,8 @@ def _run_range(
                 wgt = h6 if st == 0 or st == 3 else 2.0 * h6
                 nxt = h2 if st < 2 else dt
                 if plant is not None:
-                    _so3_derivative_into(zs_t, yt, u_cmd if rotors is None else u_rot, p, d6, k_zs)
+                    w_eta = _euler_channels_B(yt, d6) if so3_view else (0.0, 0.0, 0.0)
+                    _so3_derivative_w_into(zs_t, u_cmd if rotors is None else u_rot, p, d6, w_eta, k_zs)
                     for c in range(13):
                         zs_a[c] += wgt * k_zs[c]
                         zs_t[c] = zs[c] + nxt * k_zs[c]

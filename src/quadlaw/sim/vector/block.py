@@ -59,10 +59,14 @@ BLOCK = Layout(
         Field("ju", 9, "", "outer-law jet outputs of x y z (3 each)"),
         Field("cas", 10, "", "cascade: cos/sin psi_c, phi_c, theta_c, T_c, flags, phi_c' phi_c'' theta_c' theta_c''"),
         Field("lanes", 1, "", "LANES in every lane (:func:`lanes`)"),
+        # the SO(3) plant (sim/vector/so3_plant.py), last: the other fields keep their offsets
+        Field("z", 13, "", "SO(3) state [p (m), q_WB, v (m/s), w_B (rad/s)]; y is its Euler view"),
+        Field("zt", 13, "", "SO(3) RK4 stage state"),
+        Field("za", 13, "", "SO(3) RK4 accumulated next state"),
     ],
 )
 (F_Y, F_YT, F_YA, F_TRIG, F_TRIG_T, F_U, F_UPREV, F_OM, F_AUX, F_MT, F_REF, F_P, F_PN, F_GAINS, F_D, F_DP, F_ALIVE, F_WHY,
- F_SAT, F_FLOWN, F_CI, F_FILT, F_FREADY, F_LE, F_LU, F_JE, F_JU, F_CAS, F_LANES) = (
+ F_SAT, F_FLOWN, F_CI, F_FILT, F_FREADY, F_LE, F_LU, F_JE, F_JU, F_CAS, F_LANES, F_Z, F_ZT, F_ZA) = (
     BLOCK.offset(n) for n in BLOCK.names
 )
 BLOCK_SIZE = BLOCK.stop * LANES

@@ -4,7 +4,8 @@ instructions; ``tests/test_vector_kernel.py`` fails when the RK4 stage's width d
 
 It covers the plain flight of a built-in family it implements (:data:`FAMILY_STAGES`: se3, and
 the fl family's whole law with the derivative modes zero, flat, closed-loop and bounded, every
-vehicle with the same outer laws and mode): the Euler plant, ideal actuators, no disturbance
+vehicle with the same outer laws and mode): the Euler plant or the SO(3) plant
+(:mod:`.so3_plant`), ideal actuators, no disturbance
 but the paper's (:data:`VECTOR_KINDS`), no floor, exact state measurement, the controller's
 compiled step as the only source, every vehicle on the same clock, and at least
 :data:`MIN_VEHICLES` vehicles (one vehicle alone is faster on the scalar kernel: a block
@@ -37,7 +38,7 @@ from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 from ..groups import KernelArgs, Logs, ModelRows, Outcome, RunArrays
-from . import pipeline, stages
+from . import pipeline, so3_plant, stages
 from .block import (
     F_ALIVE,
     F_AUX,
@@ -207,7 +208,7 @@ def _log_block(w, i0: int, n: int, j: int, logs: tuple) -> None:
 @njit_vector
 def _run_chunk(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, w: np.ndarray,
+    run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, plant, w: np.ndarray,
     aux_keep: np.ndarray,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (i0 a multiple of LANES) from step k0 to k1, block by block
@@ -215,7 +216,7 @@ def _run_chunk(
     Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); control: the compiled
     control sample (:func:`.pipeline.control_sample`), integrals: whether the family
     keeps integrals in the block (written back); dist: its disturbance group with at least one
-    term, or None."""
+    term, or None; plant: the SO(3) plant's group (``run_batch``'s), or None (the Euler plant)."""
     n = run[0].shape[0]
     status, reason, t_div, cancel = outcome
     bounds = model[4]
@@ -229,6 +230,8 @@ def _run_chunk(
         if cancel[0] != 0:
             return
         _load_block(w, b0, min(i1, n), run, outcome, model, dist)
+        if plant is not None:
+            so3_plant.load_block(w, b0, min(i1, n), plant[0])
         n_alive = 0
         for l in range(L):
             n_alive += 1 if w[F_ALIVE * L + l] != 0.0 else 0
@@ -259,8 +262,13 @@ def _run_chunk(
                         break
             if save_every > 0 and k % save_every == 0:
                 _log_block(w, b0, n, k // save_every, logs)
-            _rk4_block(w, k * dt, h2, h6, dt, dist)
-            _trig_block(w)
+                if plant is not None:
+                    so3_plant.log_block(w, b0, k // save_every, plant)
+            if plant is not None:  # its step ends with y, the Euler view, and its trig
+                so3_plant.rk4_block(w, k * dt, h2, h6, dt, dist)
+            else:
+                _rk4_block(w, k * dt, h2, h6, dt, dist)
+                _trig_block(w)
             _monitor_block(w, tilt, cos_phi, speed2, distance2)
             phase += 1
             if phase == ctrl_every:
@@ -288,7 +296,11 @@ def _run_chunk(
             _final_block(w, span)
             if save_every > 0 and n_total % save_every == 0:
                 _log_block(w, b0, n, n_total // save_every, logs)
+                if plant is not None:
+                    so3_plant.log_block(w, b0, n_total // save_every, plant)
         _store_block(w, b0, min(i1, n), run, outcome, integrals)
+        if plant is not None:
+            so3_plant.store_block(w, b0, min(i1, n), plant[0])
 
 
 @njit_borrow
@@ -329,7 +341,7 @@ def covers(
         return False
     if k_start.shape[0] < MIN_VEHICLES:
         return False
-    if floor is not None or plant is not None or measurement is not None:
+    if floor is not None or measurement is not None:
         return False
     if rotors is not None and rotors[0] != K.MODE_IDEAL:
         return False
@@ -369,7 +381,7 @@ def run_batch_if_covered(args: KernelArgs, work: int | None = None) -> bool:
     if not accepts(args):
         return False
     run(args.k0, args.k1, args.n_total, args.dt, args.ctrl_every, args.save_every, args.run, args.outcome,
-        args.model, args.logs, args.step_fn.family, args.dist, work)
+        args.model, args.logs, args.step_fn.family, args.dist, work, args.plant)
     return True
 
 
@@ -388,13 +400,14 @@ def chunk_call(args: KernelArgs) -> tuple[tuple, str] | None:
     if not accepts(args):
         return None
     call, what = _chunk_args(args.k0, args.k1, args.n_total, args.dt, args.ctrl_every, args.save_every, args.run,
-                             args.outcome, args.model, args.logs, args.step_fn.family, args.dist)
+                             args.outcome, args.model, args.logs, args.step_fn.family, args.dist, args.plant)
     return (0, args.run.x.shape[0], *call, *new_store()), what
 
 
 def _chunk_args(
     a: int, b: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run_group: tuple, outcome: tuple, model: tuple, logs: tuple, family: int, dist: tuple | None,
+    plant: tuple | None = None,
 ) -> tuple[tuple, str]:
     """:func:`_run_chunk`'s arguments after the vehicle range and before the block storage, and
     the specialization in words (the compile notice)."""
@@ -402,9 +415,9 @@ def _chunk_args(
         dist = None  # no terms (a group passed for the rotor plant's kernel)
     control = pipeline.control_sample(FAMILY_STAGES[family], *(() if family == SE3_CODE else cascade_codes(model[2])))
     what = f"the vector simulation kernel ({FAMILY_STAGES[family]}: {control.names})" + (
-        " with disturbances" if dist is not None else "")
+        " with disturbances" if dist is not None else "") + (" on SO(3)" if plant is not None else "")
     return (a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, control, control.integrals,
-            dist), what
+            dist, plant), what
 
 
 def missing(call: tuple) -> bool:
@@ -468,7 +481,7 @@ def _blocks(count: int) -> list[tuple[np.ndarray, np.ndarray]]:
 def run(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run_group: RunArrays, outcome: Outcome, model: ModelRows, logs: Logs, family: int,
-    dist: DisturbanceTerms | None = None, work: int | None = None,
+    dist: DisturbanceTerms | None = None, work: int | None = None, plant: tuple | None = None,
 ) -> None:
     """``sim/_kernel.py``'s ``run_batch`` for a flight :func:`covers` accepts (same arguments
     and effects): the
@@ -487,7 +500,8 @@ def run(
     chunks = 1 if serial else min(n_blocks, workers * K.CHUNKS_PER_THREAD)
     edges = [min(n, L * (n_blocks * c // chunks)) for c in range(chunks + 1)]
     store = _blocks(chunks)
-    args, what = _chunk_args(a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, family, dist)
+    args, what = _chunk_args(a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, family, dist,
+                             plant)
     # compiled (or loaded) here, announced, not by the first worker thread that calls it
     ensure_kernel((0, n, *args, *store[0]), what)
     if serial:
