@@ -266,7 +266,7 @@ def test_flights_it_does_not_cover_go_to_the_scalar_kernel(monkeypatch):
     monkeypatch.setattr(VK, "ENABLED", True)
     calls = []
     monkeypatch.setattr(VK, "run", lambda *a, **k: calls.append(1))
-    for controller, kw in (("se3", {"actuators": "rotors"}), ("se3", {"plant": "so3"}),
+    for controller, kw in (("se3", {"actuators": "rotors"}), ("se3", {"plant": "so3", "floor": True}),
                            ("se3", {"disturbance": quadlaw.disturbances.ConstantDelta()}),
                            ("se3", {"measurement": quadlaw.sim.Measurement(position_std=0.01)})):
         result = quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES, **kw)
@@ -278,6 +278,9 @@ def test_flights_it_does_not_cover_go_to_the_scalar_kernel(monkeypatch):
     for controller in covered:
         quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES)
     assert calls == [1] * len(covered)  # and the plain flights of these are its
+    for controller in ("se3", "fl-pd", "pid"):  # on the SO(3) plant too (tests/test_vector_so3.py)
+        quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES, plant="so3")
+    assert calls == [1] * (len(covered) + 3)
 
 
 def test_one_kernel_for_every_family_and_one_sample_per_flight():

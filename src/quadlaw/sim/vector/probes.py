@@ -14,7 +14,7 @@ import numpy as np
 
 from ...control.families.cascade import DERIV_BOUNDED
 from ...control.laws import LAW_PD
-from . import pipeline, stages
+from . import pipeline, so3_plant, stages
 from .block import F_TRIG_T, F_YT, LANES, lanes, new_block
 
 L = LANES
@@ -45,6 +45,21 @@ def _sample_metrics(w, first, dtc):
         stages.sample_metrics(w, l, first, 0.0, 0.0, dtc)
 
 
+def _so3_stage(w, wgt, nxt):
+    for l in range(L):
+        so3_plant.stage(w, l, wgt, nxt, 0.0, 0.0, 0.0)
+
+
+def _so3_end(w):
+    for l in range(L):
+        so3_plant.end(w, l)
+
+
+def _so3_stage_view(w):
+    for l in range(L):
+        so3_plant.stage_view(w, l)
+
+
 def _control_check(w):
     s = 0
     for l in range(lanes(w)):
@@ -55,6 +70,9 @@ def _control_check(w):
 PROBES: dict[str, tuple[Callable, tuple]] = {
     "rk4 stage (plant eq. (7))": (_rk4_stage, (0.1, 0.2)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
+    "so3: rk4 stage": (_so3_stage, (0.1, 0.2)),
+    "so3: end of step (normalise, Euler view)": (_so3_end, ()),
+    "so3: the stage's Euler view": (_so3_stage_view, ()),
     "se3 control sample": (pipeline.se3_sample.py_func, ()),
     "cascade: position inputs": (pipeline.position_inputs.py_func, ()),
     "fl: limits, eq. (10)": (pipeline.thrust_attitude.py_func, ()),
