@@ -208,15 +208,17 @@ def _log_block(w, i0: int, n: int, j: int, logs: tuple) -> None:
 @njit_vector
 def _run_chunk(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, plant, w: np.ndarray,
-    aux_keep: np.ndarray,
+    run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, plant, euler,
+    w: np.ndarray, aux_keep: np.ndarray,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (i0 a multiple of LANES) from step k0 to k1, block by block
     in the block storage w (:func:`.block.new_block`); aux_keep (AUX_SIZE * LANES,) scratch.
     Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); control: the compiled
     control sample (:func:`.pipeline.control_sample`), integrals: whether the family
     keeps integrals in the block (written back); dist: its disturbance group with at least one
-    term, or None; plant: the SO(3) plant's group (``run_batch``'s), or None (the Euler plant)."""
+    term, or None; plant: the SO(3) plant's group (``run_batch``'s), or None; euler: True on the
+    Euler plant, None on SO(3) (numba prunes a branch before typing only on an argument that is
+    None, so the SO(3) kernel compiles no Euler RK4)."""
     n = run[0].shape[0]
     status, reason, t_div, cancel = outcome
     bounds = model[4]
@@ -266,7 +268,7 @@ def _run_chunk(
                     so3_plant.log_block(w, b0, k // save_every, plant)
             if plant is not None:  # its step ends with y, the Euler view, and its trig
                 so3_plant.rk4_block(w, k * dt, h2, h6, dt, dist)
-            else:
+            if euler is not None:  # None on SO(3): numba prunes the Euler plant's code
                 _rk4_block(w, k * dt, h2, h6, dt, dist)
                 _trig_block(w)
             _monitor_block(w, tilt, cos_phi, speed2, distance2)
@@ -417,7 +419,7 @@ def _chunk_args(
     what = f"the vector simulation kernel ({FAMILY_STAGES[family]}: {control.names})" + (
         " with disturbances" if dist is not None else "") + (" on SO(3)" if plant is not None else "")
     return (a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, control, control.integrals,
-            dist, plant), what
+            dist, plant, True if plant is None else None), what
 
 
 def missing(call: tuple) -> bool:
