@@ -5,6 +5,7 @@ flies on the scalar kernel (``sim/_kernel.py``), the reference it is tested agai
 * :mod:`.block`: the block's fields, declared once (one flat array, lane innermost);
 * :mod:`.stages`: plant (RK4 stage of eq. (7)), trig of the state, disturbance, monitor,
   metrics, one lane at a time, inlined into loops over the lanes;
+* :mod:`.so3_plant`: the SO(3) plant's RK4 stages, renormalisation and Euler view;
 * :mod:`.se3`: the se3 family's control sample;
 * :mod:`.kernel`: the block loop, the threads, the dispatch test;
 * :mod:`.trig`: branch-free sin, cos, asin, atan2 that vectorize; :mod:`.blend`: one select;
