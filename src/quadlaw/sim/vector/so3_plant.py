@@ -127,7 +127,7 @@ def _accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float) -> None:
 
 
 @njit_inline
-def _keep(w, l: int, q: int, v: float, on: bool) -> None:
+def _keep(w, q: int, v: float, on: bool) -> None:
     """w[q] = v where on (a lane that flies), else unchanged."""
     w[q] = blend(on, v, w[q])
 
@@ -147,29 +147,29 @@ def end(w, l: int) -> None:
     sp, cp = sincos(psi)
     for c in range(3):
         pc, vc = w[(F_ZA + c) * L + l], w[(F_ZA + 7 + c) * L + l]
-        _keep(w, l, (F_Z + c) * L + l, pc, on)
-        _keep(w, l, (F_Z + 7 + c) * L + l, vc, on)
-        _keep(w, l, (F_Y + c) * L + l, pc, on)
-        _keep(w, l, (F_Y + 6 + c) * L + l, vc, on)
-    _keep(w, l, (F_Z + 3) * L + l, qw, on)
-    _keep(w, l, (F_Z + 4) * L + l, qx, on)
-    _keep(w, l, (F_Z + 5) * L + l, qy, on)
-    _keep(w, l, (F_Z + 6) * L + l, qz, on)
-    _keep(w, l, (F_Z + 10) * L + l, wx, on)
-    _keep(w, l, (F_Z + 11) * L + l, wy, on)
-    _keep(w, l, (F_Z + 12) * L + l, wz, on)
-    _keep(w, l, (F_Y + 3) * L + l, phi, on)
-    _keep(w, l, (F_Y + 4) * L + l, theta, on)
-    _keep(w, l, (F_Y + 5) * L + l, psi, on)
-    _keep(w, l, (F_Y + 9) * L + l, phid, on)
-    _keep(w, l, (F_Y + 10) * L + l, thetad, on)
-    _keep(w, l, (F_Y + 11) * L + l, psid, on)
-    _keep(w, l, F_TRIG * L + l, cf, on)
-    _keep(w, l, (F_TRIG + 1) * L + l, sf, on)
-    _keep(w, l, (F_TRIG + 2) * L + l, ct, on)
-    _keep(w, l, (F_TRIG + 3) * L + l, st, on)
-    _keep(w, l, (F_TRIG + 4) * L + l, cp, on)
-    _keep(w, l, (F_TRIG + 5) * L + l, sp, on)
+        _keep(w, (F_Z + c) * L + l, pc, on)
+        _keep(w, (F_Z + 7 + c) * L + l, vc, on)
+        _keep(w, (F_Y + c) * L + l, pc, on)
+        _keep(w, (F_Y + 6 + c) * L + l, vc, on)
+    _keep(w, (F_Z + 3) * L + l, qw, on)
+    _keep(w, (F_Z + 4) * L + l, qx, on)
+    _keep(w, (F_Z + 5) * L + l, qy, on)
+    _keep(w, (F_Z + 6) * L + l, qz, on)
+    _keep(w, (F_Z + 10) * L + l, wx, on)
+    _keep(w, (F_Z + 11) * L + l, wy, on)
+    _keep(w, (F_Z + 12) * L + l, wz, on)
+    _keep(w, (F_Y + 3) * L + l, phi, on)
+    _keep(w, (F_Y + 4) * L + l, theta, on)
+    _keep(w, (F_Y + 5) * L + l, psi, on)
+    _keep(w, (F_Y + 9) * L + l, phid, on)
+    _keep(w, (F_Y + 10) * L + l, thetad, on)
+    _keep(w, (F_Y + 11) * L + l, psid, on)
+    _keep(w, F_TRIG * L + l, cf, on)
+    _keep(w, (F_TRIG + 1) * L + l, sf, on)
+    _keep(w, (F_TRIG + 2) * L + l, ct, on)
+    _keep(w, (F_TRIG + 3) * L + l, st, on)
+    _keep(w, (F_TRIG + 4) * L + l, cp, on)
+    _keep(w, (F_TRIG + 5) * L + l, sp, on)
 
 
 # ------------------------------------------------------------------ block functions (the kernel's calls)
