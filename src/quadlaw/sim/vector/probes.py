@@ -14,7 +14,7 @@ import numpy as np
 
 from ...control.families.cascade import DERIV_BOUNDED
 from ...control.laws import LAW_PD
-from . import kernel, pipeline, stages
+from . import kernel, pipeline, so3_plant, stages
 from .block import F_TRIG_T, F_YT, LANES, lanes, new_block
 
 L = LANES
@@ -52,6 +52,21 @@ def _sample_metrics(w, first, dtc):
         stages.sample_metrics(w, l, first, 0.0, 0.0, dtc)
 
 
+def _so3_stage(w, wgt, nxt):
+    for l in range(L):
+        so3_plant.stage(w, l, wgt, nxt, 0.0, 0.0, 0.0)
+
+
+def _so3_end(w):
+    for l in range(L):
+        so3_plant.end(w, l)
+
+
+def _so3_stage_view(w):
+    for l in range(L):
+        so3_plant.stage_view(w, l)
+
+
 def _control_check(w):
     s = 0
     for l in range(lanes(w)):
@@ -64,6 +79,9 @@ PROBES: dict[str, tuple[Callable, tuple]] = {
     "rk4 step (kernel: 4 stages + trig)": (kernel._step_block.py_func, (0.0, 5e-4, 1e-3 / 6.0, 1e-3, None, -1.0, 0.0,
                                                                         1e30, 1e30)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
+    "so3: rk4 stage": (_so3_stage, (0.1, 0.2)),
+    "so3: end of step (normalise, Euler view)": (_so3_end, ()),
+    "so3: the stage's Euler view": (_so3_stage_view, ()),
     "se3 control sample": (pipeline.se3_sample.py_func, ()),
     "cascade: position inputs": (pipeline.position_inputs.py_func, ()),
     "fl: limits, eq. (10)": (pipeline.thrust_attitude.py_func, ()),
