@@ -201,6 +201,57 @@ def test_one_compile_and_one_notice_per_step_function(monkeypatch):
     assert quadlaw.UserController(fresh_step, np.zeros(2)).function is c.function
 
 
+def _unboxed_at_once(function, threads: int = 4) -> set[int]:
+    """The addresses ``threads`` threads get by unboxing ``function`` at the same moment, as the
+    loop's worker threads do when a flight's kernel is already compiled for its type."""
+    import threading
+
+    start, got = threading.Barrier(threads), []
+
+    def unbox():
+        start.wait()
+        got.append(function.__wrapper_address__())
+
+    workers = [threading.Thread(target=unbox) for _ in range(threads)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    return set(got)
+
+
+def test_threads_unboxing_one_new_function_compile_and_announce_it_once(monkeypatch):
+    heard: list[str] = []
+    monkeypatch.setattr(quadlaw._compile, "LISTENERS", [heard.append])
+    lay = quadlaw.Layout("push", [quadlaw.Field("f", 1, "N")])
+
+    @numba.njit(nogil=True)
+    def racing_push(t, state, wrench, rotor_speed, vehicle, params, dstate, out):
+        out[0] = params[0]
+
+    @numba.njit
+    def racing_step(t, state, reference, params, gains, cstate, wrench, aux):
+        wrench[0] = params[quadlaw.kernels.P_MASS] * params[quadlaw.kernels.P_G]
+
+    for function, name in [(quadlaw.UserDisturbance(racing_push, lay, dict(f=0.1)).function, "racing_push"),
+                           (quadlaw.UserController(racing_step, np.zeros(1)).function, "racing_step")]:
+        assert len(_unboxed_at_once(function)) == 1
+        assert [ln for ln in heard if name in ln and ln.startswith("compiling")] == [
+            f"compiling {function.what} (once per process)"], heard
+
+
+def test_a_plain_notice_is_one_write(capsys, monkeypatch):
+    """Two threads' notices never run together on one line: each line is one write."""
+    monkeypatch.setattr(quadlaw._compile, "LISTENERS", [])
+    monkeypatch.setattr(quadlaw._compile.LOG, "hasHandlers", lambda: False)
+    writes: list[str] = []
+    import sys
+
+    monkeypatch.setattr(sys.stderr, "write", writes.append)
+    quadlaw._compile.say("compiled in 0.2 s")
+    assert writes == ["quadlaw: compiled in 0.2 s\n"]
+
+
 def test_command_only_simulation_flies_the_commands():
     """controller=None: a constant thrust 1.1 m g from rest lifts z by 0.05 g t^2 (RK4 is exact
     on this quadratic), and the result names no controller's gains."""

@@ -35,6 +35,7 @@ import contextlib
 import logging
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -46,6 +47,9 @@ _HUSH: list[bool] = []  # non-empty while precompile speaks for the kernels it c
 _READY: set[tuple[int, bytes]] = set()  # (id of a dispatcher, fingerprint of its arguments) known compiled
 # while a progress display is open (quadlaw.progress.Display), the last one shows the lines
 LISTENERS: list[Callable[[str], None]] = []
+FUNCTION_LOCK = threading.RLock()
+"""Held while a user's or a family's function pointer is compiled or looked up: the loop's
+threads unbox one function at once, and it compiles, and is announced, once."""
 
 
 def say(msg: str) -> None:
@@ -58,7 +62,8 @@ def say(msg: str) -> None:
     elif LOG.hasHandlers():
         LOG.info(msg)
     else:
-        print(f"quadlaw: {msg}", file=sys.stderr, flush=True)
+        sys.stderr.write(f"quadlaw: {msg}\n")  # one write: lines of two threads never run together
+        sys.stderr.flush()
 
 
 def _home(path: str | None) -> str:

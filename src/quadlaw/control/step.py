@@ -74,19 +74,25 @@ class StepFunction:
     def prepare(self) -> None:
         """Compile (or load from the disk cache) the step now, announced if it compiles."""
         if self._address is None and hasattr(self.dispatcher, "compile"):
-            from .._compile import ensure_signature
+            from .._compile import FUNCTION_LOCK, ensure_signature
 
-            ensure_signature(self.dispatcher, LOOP_SIGNATURE.args, self.what, cached=self.cached)
+            with FUNCTION_LOCK:  # threads unboxing the step at once: one compile, one notice
+                if self._address is None:
+                    ensure_signature(self.dispatcher, LOOP_SIGNATURE.args, self.what, cached=self.cached)
 
     def __wrapper_address__(self) -> int:  # numba's wrapper-address protocol
         if self._address is None:
-            # as prepare() does: by the argument types, the disk cache's key for what a
-            # worker process compiled (a signature with its return type is another key, which
-            # the cache would not find)
-            self.prepare()
-            self.dispatcher.compile(LOOP_SIGNATURE.args)  # a no-op, or the error prepare() swallows
-            cres = self.dispatcher.get_compile_result(LOOP_SIGNATURE)
-            self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
+            from .._compile import FUNCTION_LOCK
+
+            with FUNCTION_LOCK:
+                if self._address is None:
+                    # as prepare() does: by the argument types, the disk cache's key for what a
+                    # worker process compiled (a signature with its return type is another key,
+                    # which the cache would not find)
+                    self.prepare()
+                    self.dispatcher.compile(LOOP_SIGNATURE.args)  # a no-op, or the error prepare() swallows
+                    cres = self.dispatcher.get_compile_result(LOOP_SIGNATURE)
+                    self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
         return self._address
 
     def __call__(self, *args: Any) -> None:  # the loop run as Python (NUMBA_DISABLE_JIT=1)

@@ -93,25 +93,29 @@ class DisturbanceFunction:
         self._address: int | None = None
 
     def prepare(self) -> None:
-        """Compile the function now (announced); a compile error is one line naming it."""
+        """Compile the function now (announced) and take its address; a compile error is one
+        line naming it. Once per function, whichever thread asks first (the others wait)."""
         if self._address is not None or not hasattr(self.dispatcher, "compile"):
             return
-        from .._compile import ensure_signature
+        from .._compile import FUNCTION_LOCK, ensure_signature
 
-        ensure_signature(self.dispatcher, DISTURBANCE_SIGNATURE.args, self.what, cached=False)
-        try:
-            self.dispatcher.compile(DISTURBANCE_SIGNATURE.args)
-        except Exception as e:  # noqa: BLE001 - numba's TypingError, LoweringError, ...
-            raise ParameterError(
-                f"{self.what} does not compile as ({', '.join(DISTURBANCE_ARGUMENTS)}): "
-                f"void(float64, float64[::1] x 7): {typing_line(e)}"
-            ) from None
+        with FUNCTION_LOCK:
+            if self._address is not None:
+                return
+            ensure_signature(self.dispatcher, DISTURBANCE_SIGNATURE.args, self.what, cached=False)
+            try:
+                self.dispatcher.compile(DISTURBANCE_SIGNATURE.args)
+            except Exception as e:  # noqa: BLE001 - numba's TypingError, LoweringError, ...
+                raise ParameterError(
+                    f"{self.what} does not compile as ({', '.join(DISTURBANCE_ARGUMENTS)}): "
+                    f"void(float64, float64[::1] x 7): {typing_line(e)}"
+                ) from None
+            cres = self.dispatcher.get_compile_result(DISTURBANCE_SIGNATURE)
+            self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
 
     def __wrapper_address__(self) -> int:  # numba's wrapper-address protocol
         if self._address is None:
             self.prepare()
-            cres = self.dispatcher.get_compile_result(DISTURBANCE_SIGNATURE)
-            self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
         return self._address
 
     def __call__(self, *args: Any) -> None:  # the loop run as Python (NUMBA_DISABLE_JIT=1)
