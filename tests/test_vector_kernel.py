@@ -266,7 +266,7 @@ def test_flights_it_does_not_cover_go_to_the_scalar_kernel(monkeypatch):
     monkeypatch.setattr(VK, "ENABLED", True)
     calls = []
     monkeypatch.setattr(VK, "run", lambda *a, **k: calls.append(1))
-    for controller, kw in (("se3", {"actuators": "rotors"}), ("se3", {"plant": "so3"}),
+    for controller, kw in (("se3", {"actuators": "rotors"}), ("se3", {"plant": "so3", "floor": True}),
                            ("se3", {"disturbance": quadlaw.disturbances.ConstantDelta()}),
                            ("se3", {"measurement": quadlaw.sim.Measurement(position_std=0.01)})):
         result = quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES, **kw)
@@ -278,6 +278,9 @@ def test_flights_it_does_not_cover_go_to_the_scalar_kernel(monkeypatch):
     for controller in covered:
         quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES)
     assert calls == [1] * len(covered)  # and the plain flights of these are its
+    for controller in ("se3", "fl-pd", "pid"):  # on the SO(3) plant too (tests/test_vector_so3.py)
+        quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES, plant="so3")
+    assert calls == [1] * (len(covered) + 3)
 
 
 def test_one_kernel_for_every_family_and_one_sample_per_flight():
@@ -309,11 +312,19 @@ def test_the_rk4_stage_stays_vectorized():
     if lanes < 4:
         pytest.skip("no 256-bit vector unit on this CPU")
     for name, least in (("rk4 stage (plant eq. (7))", 120), ("trig of the stage state (sincos x3)", 150),
-                        ("fl: closed-loop rates", 170), ("se3 control sample", 350)):
+                        ("rk4 step (kernel: 4 stages + trig)", 600),
+                        ("fl: closed-loop rates", 170), ("se3 control sample", 350),
+                        ("after the sample (keep, check, metrics)", 40)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
-        # eq. (7) on 8 lanes is about 160 zmm instructions, 3 sincos about 190, the fl family's
+        # eq. (7) on 8 lanes is about 160 zmm instructions, 3 sincos about 190, the kernel's
+        # whole step (its three lane loops: four stages, four trig) about 730, the fl family's
         # closed-loop rates about 215, se3's sample about 435 (twice as many on ymm); a stage
         # that falls back to scalar code shows hundreds of ...sd instead
         assert wide >= least * (8 // lanes), (name, ops)
         assert ops["scalar"] <= wide // 20, (name, ops)
+    # the PD law's loop runs over block.lanes(w) (a small body over a known 8 lanes is unrolled
+    # and stays scalar): 12 packed instructions for its three channels, and a scalar remainder
+    # loop that never runs
+    ops = probes.count_ops(probes.assembly("pd: position law"))
+    assert ops[register] >= 12 * (8 // lanes), ops

@@ -4,7 +4,8 @@ instructions; ``tests/test_vector_kernel.py`` fails when the RK4 stage's width d
 
 It covers the plain flight of a built-in family it implements (:data:`FAMILY_STAGES`: se3, and
 the fl family's whole law with the derivative modes zero, flat, closed-loop and bounded, every
-vehicle with the same outer laws and mode): the Euler plant, ideal actuators, no disturbance
+vehicle with the same outer laws and mode): the Euler plant or the SO(3) plant
+(:mod:`.so3_plant`), ideal actuators, no disturbance
 but the paper's (:data:`VECTOR_KINDS`), no floor, exact state measurement, the controller's
 compiled step as the only source, every vehicle on the same clock, and at least
 :data:`MIN_VEHICLES` vehicles (one vehicle alone is faster on the scalar kernel: a block
@@ -37,7 +38,7 @@ from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 from ..groups import KernelArgs, Logs, ModelRows, Outcome, RunArrays
-from . import pipeline, stages
+from . import pipeline, so3_plant, stages
 from .block import (
     F_ALIVE,
     F_AUX,
@@ -57,7 +58,6 @@ from .block import (
     F_TRIG,
     F_TRIG_T,
     F_U,
-    F_UPREV,
     F_WHY,
     F_Y,
     F_YT,
@@ -74,9 +74,10 @@ ENABLED = os.environ.get("QUADLAW_VECTOR", "1") != "0"
 the tests switch it to fly the scalar reference)."""
 MIN_VEHICLES = 3
 """Fewest vehicles a call must fly for this kernel to take it (fewer: the scalar kernel). A
-block costs about 2.1 scalar fl-pd vehicle-steps and 1.7 scalar se3 ones, whatever its lanes
-fly: from 3 vehicles on the vector kernel is faster for both (``benchmarks/vector_crossover.py``,
-docs/simulator.md)."""
+block costs what 8 vehicles cost, whatever its lanes fly: from 3 vehicles on the vector kernel
+is faster for both fl-pd and se3 (``benchmarks/vector_crossover.py``, docs/simulator.md; with
+today's block step fl-pd is already 1.08x at 2 vehicles and 0.96x at 1, se3 1.1x at both: one
+quiet run, the rule not re-derived)."""
 FAMILY_STAGES = {SE3_CODE: "se3", FL_CODE: "fl", SMALL_CODE: "small-angle"}
 """Built-in families (code: name) whose control sample the vector kernel has as a stage."""
 VECTOR_KINDS = (sinusoid.CODE, state_sine.CODE)
@@ -171,10 +172,11 @@ def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, integrals: bool
 def _load_reference(w, i0: int, n: int, ref: np.ndarray, j: int) -> None:
     """The ref field of every lane: its vehicle's reference sample j (4, 5)."""
     if ref.shape[0] == 1:  # one reference for the batch: each entry broadcast to the lanes
+        n_lanes = lanes(w)  # not L: eight stores of a known count stay scalar, lanes(w) of them vectorize
         for a in range(4):
             for b in range(5):
                 v = ref[0, j, a, b]
-                for l in range(L):
+                for l in range(n_lanes):
                     w[(F_REF + 5 * a + b) * L + l] = v
         return
     for l in range(L):
@@ -207,15 +209,17 @@ def _log_block(w, i0: int, n: int, j: int, logs: tuple) -> None:
 @njit_vector
 def _run_chunk(
     i0: int, i1: int, k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
-    run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, w: np.ndarray,
-    aux_keep: np.ndarray,
+    run: tuple, outcome: tuple, model: tuple, logs: tuple, control, integrals: bool, dist, plant, euler,
+    w: np.ndarray,
 ) -> None:
     """Advance vehicles i0 .. i1 - 1 (i0 a multiple of LANES) from step k0 to k1, block by block
-    in the block storage w (:func:`.block.new_block`); aux_keep (AUX_SIZE * LANES,) scratch.
+    in the block storage w (:func:`.block.new_block`).
     Arguments as ``sim/_kernel.py``'s ``run_batch`` (the plain groups only); control: the compiled
     control sample (:func:`.pipeline.control_sample`), integrals: whether the family
     keeps integrals in the block (written back); dist: its disturbance group with at least one
-    term, or None."""
+    term, or None; plant: the SO(3) plant's group (``run_batch``'s), or None; euler: True on the
+    Euler plant, None on SO(3) (numba prunes a branch before typing only on an argument that is
+    None, so the SO(3) kernel compiles no Euler RK4)."""
     n = run[0].shape[0]
     status, reason, t_div, cancel = outcome
     bounds = model[4]
@@ -229,6 +233,8 @@ def _run_chunk(
         if cancel[0] != 0:
             return
         _load_block(w, b0, min(i1, n), run, outcome, model, dist)
+        if plant is not None:
+            so3_plant.load_block(w, b0, min(i1, n), plant[0])
         n_alive = 0
         for l in range(L):
             n_alive += 1 if w[F_ALIVE * L + l] != 0.0 else 0
@@ -243,7 +249,7 @@ def _run_chunk(
                 break
             if phase == 0:
                 _load_reference(w, b0, min(i1, n), ref, j)
-                if _control_block_aux(w, control, k == 0, dtc, aux_keep) > 0:
+                if _control_block(w, control, k == 0, dtc) > 0:
                     # a non-finite wrench: the controller's fault (sim/_kernel.py's Reason.CONTROL),
                     # the lane stops before this step's metrics, log and integration
                     for l in range(L):
@@ -259,15 +265,17 @@ def _run_chunk(
                         break
             if save_every > 0 and k % save_every == 0:
                 _log_block(w, b0, n, k // save_every, logs)
-            _rk4_block(w, k * dt, h2, h6, dt, dist)
-            _trig_block(w)
-            _monitor_block(w, tilt, cos_phi, speed2, distance2)
+                if plant is not None:
+                    so3_plant.log_block(w, b0, k // save_every, plant)
+            stopped = 0
+            if plant is not None:  # its step ends with y, the Euler view, and its trig
+                so3_plant.rk4_block(w, k * dt, h2, h6, dt, dist)
+                stopped = _monitor_block(w, tilt, cos_phi, speed2, distance2)
+            if euler is not None:  # None on SO(3): numba prunes the Euler plant's code
+                stopped = _step_block(w, k * dt, h2, h6, dt, dist, tilt, cos_phi, speed2, distance2)
             phase += 1
             if phase == ctrl_every:
                 phase, j = 0, j + 1
-            stopped = 0
-            for l in range(L):
-                stopped += 1 if w[F_WHY * L + l] != 0.0 else 0
             if stopped > 0:  # rare: record the stopped lanes, which fly no further
                 for l in range(L):
                     if w[F_WHY * L + l] != 0.0:
@@ -288,34 +296,25 @@ def _run_chunk(
             _final_block(w, span)
             if save_every > 0 and n_total % save_every == 0:
                 _log_block(w, b0, n, n_total // save_every, logs)
+                if plant is not None:
+                    so3_plant.log_block(w, b0, n_total // save_every, plant)
         _store_block(w, b0, min(i1, n), run, outcome, integrals)
+        if plant is not None:
+            so3_plant.store_block(w, b0, min(i1, n), plant[0])
 
 
 @njit_borrow
-def _control_block_aux(w, control, first: bool, dtc: float, aux_keep: np.ndarray) -> int:
-    """The control sample on every lane: u_prev = u, the family's sample, a stopped lane's wrench
-    and diagnostics restored (it keeps its last ones); a flying lane whose wrench is not finite
-    stops (why = REASON_CONTROL, alive = 0); then the running metrics of the lanes still flying.
-    Returns the number of lanes stopped."""
+def _control_block(w, control, first: bool, dtc: float) -> int:
+    """The control sample on every lane (:func:`.stages.control_prepare`, the family's sample,
+    :func:`.stages.control_finish`): a stopped lane keeps its last wrench and diagnostics, a
+    flying lane whose wrench is not finite stops (why = REASON_CONTROL, alive = 0), then the
+    running metrics of the lanes still flying. Returns the number of lanes stopped."""
     for l in range(L):
-        for c in range(4):
-            w[(F_UPREV + c) * L + l] = w[(F_U + c) * L + l]
-        for c in range(AUX_SIZE):
-            aux_keep[c * L + l] = w[(F_AUX + c) * L + l]
+        stages.control_prepare(w, l)
     control(w)
-    for l in range(L):
-        on = w[F_ALIVE * L + l] != 0.0
-        for c in range(4):
-            q = (F_U + c) * L + l
-            w[q] = w[q] if on else w[(F_UPREV + c) * L + l]
-        for c in range(AUX_SIZE):
-            q = (F_AUX + c) * L + l
-            w[q] = w[q] if on else aux_keep[c * L + l]
     stopped = 0
-    for l in range(lanes(w)):
-        stopped += stages.control_check(w, l)
     for l in range(L):
-        stages.sample_metrics(w, l, first, w[(F_AUX + 3) * L + l], w[F_SAT * L + l], dtc)
+        stopped += stages.control_finish(w, l, first, dtc)
     return stopped
 
 
@@ -329,7 +328,7 @@ def covers(
         return False
     if k_start.shape[0] < MIN_VEHICLES:
         return False
-    if floor is not None or plant is not None or measurement is not None:
+    if floor is not None or measurement is not None:
         return False
     if rotors is not None and rotors[0] != K.MODE_IDEAL:
         return False
@@ -369,7 +368,7 @@ def run_batch_if_covered(args: KernelArgs, work: int | None = None) -> bool:
     if not accepts(args):
         return False
     run(args.k0, args.k1, args.n_total, args.dt, args.ctrl_every, args.save_every, args.run, args.outcome,
-        args.model, args.logs, args.step_fn.family, args.dist, work)
+        args.model, args.logs, args.step_fn.family, args.dist, work, args.plant)
     return True
 
 
@@ -388,13 +387,14 @@ def chunk_call(args: KernelArgs) -> tuple[tuple, str] | None:
     if not accepts(args):
         return None
     call, what = _chunk_args(args.k0, args.k1, args.n_total, args.dt, args.ctrl_every, args.save_every, args.run,
-                             args.outcome, args.model, args.logs, args.step_fn.family, args.dist)
+                             args.outcome, args.model, args.logs, args.step_fn.family, args.dist, args.plant)
     return (0, args.run.x.shape[0], *call, *new_store()), what
 
 
 def _chunk_args(
     a: int, b: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run_group: tuple, outcome: tuple, model: tuple, logs: tuple, family: int, dist: tuple | None,
+    plant: tuple | None = None,
 ) -> tuple[tuple, str]:
     """:func:`_run_chunk`'s arguments after the vehicle range and before the block storage, and
     the specialization in words (the compile notice)."""
@@ -402,9 +402,9 @@ def _chunk_args(
         dist = None  # no terms (a group passed for the rotor plant's kernel)
     control = pipeline.control_sample(FAMILY_STAGES[family], *(() if family == SE3_CODE else cascade_codes(model[2])))
     what = f"the vector simulation kernel ({FAMILY_STAGES[family]}: {control.names})" + (
-        " with disturbances" if dist is not None else "")
+        " with disturbances" if dist is not None else "") + (" on SO(3)" if plant is not None else "")
     return (a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, control, control.integrals,
-            dist), what
+            dist, plant, True if plant is None else None), what
 
 
 def missing(call: tuple) -> bool:
@@ -451,13 +451,13 @@ def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
 _LOCAL = threading.local()
 
 
-def new_store() -> tuple[np.ndarray, np.ndarray]:
-    """One chunk's block storage and aux scratch."""
-    return new_block(), np.empty(AUX_SIZE * L)
+def new_store() -> tuple[np.ndarray]:
+    """One chunk's block storage (the arguments of :func:`_run_chunk` after its disturbance)."""
+    return (new_block(),)
 
 
-def _blocks(count: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Block storage and aux scratch for count concurrent chunks (the calling thread's first
+def _blocks(count: int) -> list[tuple[np.ndarray]]:
+    """Block storage for count concurrent chunks (the calling thread's first
     one kept between calls)."""
     keep = getattr(_LOCAL, "blocks", None)
     if keep is None:
@@ -468,7 +468,7 @@ def _blocks(count: int) -> list[tuple[np.ndarray, np.ndarray]]:
 def run(
     k0: int, k1: int, n_total: int, dt: float, ctrl_every: int, save_every: int,
     run_group: RunArrays, outcome: Outcome, model: ModelRows, logs: Logs, family: int,
-    dist: DisturbanceTerms | None = None, work: int | None = None,
+    dist: DisturbanceTerms | None = None, work: int | None = None, plant: tuple | None = None,
 ) -> None:
     """``sim/_kernel.py``'s ``run_batch`` for a flight :func:`covers` accepts (same arguments
     and effects): the
@@ -487,7 +487,8 @@ def run(
     chunks = 1 if serial else min(n_blocks, workers * K.CHUNKS_PER_THREAD)
     edges = [min(n, L * (n_blocks * c // chunks)) for c in range(chunks + 1)]
     store = _blocks(chunks)
-    args, what = _chunk_args(a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, family, dist)
+    args, what = _chunk_args(a, b, n_total, dt, ctrl_every, save_every, run_group, outcome, model, logs, family, dist,
+                             plant)
     # compiled (or loaded) here, announced, not by the first worker thread that calls it
     ensure_kernel((0, n, *args, *store[0]), what)
     if serial:
@@ -505,37 +506,51 @@ def _trig_block(w: np.ndarray) -> None:
 
 
 @njit_borrow
-def _rk4_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist) -> None:
-    """One classical RK4 step from t to t + dt (s) on every lane, the wrench held (h2 = dt / 2,
-    h6 = dt / 6), the disturbance group's terms (their parameters in the dp field) evaluated at
-    each stage (dist None: no disturbance, compiled out); a stopped lane keeps its state."""
+def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, tilt: float, cos_phi: float,
+                speed2: float, distance2: float) -> int:
+    """One classical RK4 step from t to t + dt (s) on every lane, the trig of the new state and
+    its divergence reason (bounds as sim/_kernel.py B_*, speed and distance squared), the wrench
+    held (h2 = dt / 2, h6 = dt / 6), the disturbance group's terms (their parameters in the dp
+    field) evaluated at each stage (dist None: no disturbance, compiled out); a stopped lane
+    keeps its state. Returns the number of lanes that stop. Three lane loops, each stage's trig
+    in the loop of its stage: one loop for the whole step runs faster but compiles far longer
+    (numba copies each inlined stage's IR: four of eq. (7) and four of the trig; docs/simulator.md)."""
+    kind0, kind1 = -1, -1
+    if dist is not None:
+        kinds = dist[0]
+        kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
     for l in range(L):
         stages.rk4_begin(w, l)
-    for st in range(4):
-        ts = t if st == 0 else (t + dt if st == 3 else t + h2)
-        wgt = h6 if st == 0 or st == 3 else 2.0 * h6
-        nxt = h2 if st < 2 else dt
-        if st == 0:
-            for l in range(L):
-                stages.copy_trig(w, l)
-        else:
-            for l in range(L):
-                stages.store_trig(w, l, F_YT, F_TRIG_T)
+        stages.copy_trig(w, l)
         if dist is not None:
-            kinds = dist[0]
-            _disturbance_block(w, ts, kinds[0], kinds[1] if kinds.shape[0] > 1 else -1)
+            stages.disturbance(w, l, t, kind0, kind1)
+        stages.rk4_stage(w, l, h6, h2, stages.thrust_accel(w, l))
+    for st in range(1, 4):
+        ts = t + h2 if st < 3 else t + dt
+        wgt = 2.0 * h6 if st < 3 else h6
+        nxt = h2 if st == 1 else dt
         for l in range(L):
-            stages.rk4_stage(w, l, wgt, nxt)
+            stages.store_trig(w, l, F_YT, F_TRIG_T)
+            if dist is not None:
+                stages.disturbance(w, l, ts, kind0, kind1)
+            stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l))
+    stopped = 0
     for l in range(L):
         stages.rk4_end(w, l)
+        stages.store_trig(w, l, F_Y, F_TRIG)
+        stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+    return stopped
 
 
 @njit_borrow
-def _monitor_block(w: np.ndarray, tilt: float, cos_phi: float, speed2: float, distance2: float) -> None:
+def _monitor_block(w: np.ndarray, tilt: float, cos_phi: float, speed2: float, distance2: float) -> int:
     """The divergence reason of every lane (bounds as sim/_kernel.py B_*, speed and distance
-    squared)."""
+    squared; the SO(3) plant's step: the Euler plant's is in :func:`_step_block`); returns the
+    number of lanes that stop."""
+    stopped = 0
     for l in range(L):
-        stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+        stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+    return stopped
 
 
 @njit_borrow
@@ -543,10 +558,3 @@ def _final_block(w: np.ndarray, span: float) -> None:
     """Close every flying lane's error integral with the final state (span s)."""
     for l in range(L):
         stages.final_metrics(w, l, span)
-
-
-@njit_borrow
-def _disturbance_block(w: np.ndarray, t: float, kind0: int, kind1: int) -> None:
-    """The d field of every lane: the disturbance at time t (s) and the stage state yt."""
-    for l in range(L):
-        stages.disturbance(w, l, t, kind0, kind1)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ...control.families.cascade import DERIV_BOUNDED
 from ...control.laws import LAW_PD
-from . import pipeline, stages
+from . import kernel, pipeline, so3_plant, stages
 from .block import F_TRIG_T, F_YT, LANES, lanes, new_block
 
 L = LANES
@@ -22,7 +22,14 @@ L = LANES
 
 def _rk4_stage(w, wgt, nxt):
     for l in range(L):
-        stages.rk4_stage(w, l, wgt, nxt)
+        stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l))
+
+
+def _control_finish(w, first, dtc):
+    s = 0
+    for l in range(L):
+        s += stages.control_finish(w, l, first, dtc)
+    return s
 
 
 def _store_trig(w):
@@ -45,6 +52,21 @@ def _sample_metrics(w, first, dtc):
         stages.sample_metrics(w, l, first, 0.0, 0.0, dtc)
 
 
+def _so3_stage(w, wgt, nxt):
+    for l in range(L):
+        so3_plant.stage(w, l, wgt, nxt, 0.0, 0.0, 0.0)
+
+
+def _so3_end(w):
+    for l in range(L):
+        so3_plant.end(w, l)
+
+
+def _so3_stage_view(w):
+    for l in range(L):
+        so3_plant.stage_view(w, l)
+
+
 def _control_check(w):
     s = 0
     for l in range(lanes(w)):
@@ -54,7 +76,12 @@ def _control_check(w):
 
 PROBES: dict[str, tuple[Callable, tuple]] = {
     "rk4 stage (plant eq. (7))": (_rk4_stage, (0.1, 0.2)),
+    "rk4 step (kernel: 4 stages + trig)": (kernel._step_block.py_func, (0.0, 5e-4, 1e-3 / 6.0, 1e-3, None, -1.0, 0.0,
+                                                                        1e30, 1e30)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
+    "so3: rk4 stage": (_so3_stage, (0.1, 0.2)),
+    "so3: end of step (normalise, Euler view)": (_so3_end, ()),
+    "so3: the stage's Euler view": (_so3_stage_view, ()),
     "se3 control sample": (pipeline.se3_sample.py_func, ()),
     "cascade: position inputs": (pipeline.position_inputs.py_func, ()),
     "fl: limits, eq. (10)": (pipeline.thrust_attitude.py_func, ()),
@@ -82,6 +109,7 @@ PROBES: dict[str, tuple[Callable, tuple]] = {
     "disturbance (sin x + sin t)": (_disturbance, (0.5,)),
     "divergence monitor": (_divergence, (0.1, 1e-3, 1e4, 1e6)),
     "running metrics": (_sample_metrics, (False, 1e-3)),
+    "after the sample (keep, check, metrics)": (_control_finish, (False, 1e-3)),
 }
 """Each probe by name: (a function of the block and extra arguments, the extra arguments); a
 control stage is :mod:`.pipeline`'s own (its Python function, compiled afresh)."""
