@@ -7,30 +7,17 @@ Euler view vectorized."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numba
 import numpy as np
 import pytest
+from test_vector_kernel import CIRCLE, FIG7, STEP, _arrays  # the Euler plant's flights, compared alike
 
 import quadlaw
 from quadlaw.disturbances import SinusoidDelta, StateSineDelta
 from quadlaw.plant.so3 import euler_state
-from quadlaw.references import Circle, Sinusoid, Step
 from quadlaw.sim import _kernel as K
 from quadlaw.sim.vector import kernel as VK
 from quadlaw.sim.vector import probes
-
-CIRCLE = Circle(radius=1.0, frequency=0.2)
-STEP = Step(end=(1.0, 0.0, 0.0))
-FIG7 = Sinusoid(amplitude=(2.0, 0.0, 0.0), frequency=(0.1, 0.1, 0.1))  # with z'' += sin(x): fig. 7
-
-
-def _arrays(result) -> dict[str, np.ndarray]:
-    out = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)
-           if isinstance(getattr(result, f.name), np.ndarray)}
-    out.update({f"metric_{k}": np.asarray(v) for k, v in result.metrics.items()})
-    return out
 
 
 def _fly(monkeypatch, vector: bool, *args, **kwargs):
