@@ -268,9 +268,8 @@ def _run_chunk(
                 if plant is not None:
                     so3_plant.log_block(w, b0, k // save_every, plant)
             stopped = 0
-            if plant is not None:  # its step ends with y, the Euler view, and its trig
-                so3_plant.rk4_block(w, k * dt, h2, h6, dt, dist)
-                stopped = _monitor_block(w, tilt, cos_phi, speed2, distance2)
+            if plant is not None:  # its step ends with y, the Euler view, its trig and the monitor
+                stopped = so3_plant.step_block(w, k * dt, h2, h6, dt, dist, tilt, cos_phi, speed2, distance2)
             if euler is not None:  # None on SO(3): numba prunes the Euler plant's code
                 stopped = _step_block(w, k * dt, h2, h6, dt, dist, tilt, cos_phi, speed2, distance2)
             phase += 1
@@ -538,17 +537,6 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
     for l in range(L):
         stages.rk4_end(w, l)
         stages.store_trig(w, l, F_Y, F_TRIG)
-        stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
-    return stopped
-
-
-@njit_borrow
-def _monitor_block(w: np.ndarray, tilt: float, cos_phi: float, speed2: float, distance2: float) -> int:
-    """The divergence reason of every lane (bounds as sim/_kernel.py B_*, speed and distance
-    squared; the SO(3) plant's step: the Euler plant's is in :func:`_step_block`); returns the
-    number of lanes that stop."""
-    stopped = 0
-    for l in range(L):
         stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
     return stopped
 

@@ -21,27 +21,17 @@ from ..._trig import sincos
 from ...plant.params import P_G, P_J, P_JINV, P_MASS
 from ...plant.so3 import Z_SIZE, euler_view
 from . import stages
-from .block import F_ALIVE, F_D, F_FLOWN, F_P, F_TRIG, F_TRIG_T, F_U, F_Y, F_YT, F_Z, F_ZA, F_ZT, LANES
+from .block import F_ALIVE, F_D, F_FLOWN, F_P, F_TM, F_TRIG, F_TRIG_T, F_U, F_Y, F_YT, F_Z, F_ZA, F_ZT, LANES
 
 L = LANES
 
 
 @njit_inline
-def begin(w, l: int) -> None:
-    """zt = za = z: the first stage evaluates at z, the sum starts from it."""
-    for c in range(Z_SIZE):
-        v = w[(F_Z + c) * L + l]
-        w[(F_ZT + c) * L + l] = v
-        w[(F_ZA + c) * L + l] = v
-
-
-@njit_inline
 def view_of_y(w, l: int) -> None:
-    """yt = y and trig_t = trig: the first stage's Euler view is the state's own."""
+    """yt = y: the state the disturbance terms read at the first stage (whose trig is the
+    trig field's)."""
     for c in range(12):
         w[(F_YT + c) * L + l] = w[(F_Y + c) * L + l]
-    for c in range(6):
-        w[(F_TRIG_T + c) * L + l] = w[(F_TRIG + c) * L + l]
 
 
 @njit_inline
@@ -67,23 +57,27 @@ def stage_view(w, l: int) -> None:
 
 
 @njit_inline
-def channels(w, l: int):
-    """R_omega(phi, theta) d_eta (rad/s^2, body) from trig_t and the d field's Euler channels
-    (``plant.so3._euler_channels_B``, ``model._body_rates_cs`` term for term)."""
-    cf, sf, ct, st = w[F_TRIG_T * L + l], w[(F_TRIG_T + 1) * L + l], w[(F_TRIG_T + 2) * L + l], w[(F_TRIG_T + 3) * L + l]
+def channels(w, l: int, f_trig: int, ts: float, kind0: int, kind1: int):
+    """d = the disturbance terms' channel accelerations at time ts (s) and the stage state yt
+    (:func:`.stages.disturbance`); returns R_omega(phi, theta) d_eta (rad/s^2, body) from the
+    stage's cos/sin of phi and theta at field f_trig (trig at the first stage, trig_t later)
+    and d's Euler channels (``plant.so3._euler_channels_B``, ``model._body_rates_cs`` term for
+    term)."""
+    stages.disturbance(w, l, ts, kind0, kind1)
+    cf, sf, ct, st = w[f_trig * L + l], w[(f_trig + 1) * L + l], w[(f_trig + 2) * L + l], w[(f_trig + 3) * L + l]
     phid, thetad, psid = w[(F_D + 3) * L + l], w[(F_D + 4) * L + l], w[(F_D + 5) * L + l]
     return ct * phid - st * cf * psid, thetad + sf * psid, st * phid + cf * ct * psid
 
 
 @njit_inline
-def stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) -> None:
-    """One RK4 stage of the SO(3) plant at zt under the held wrench u, the channel
-    accelerations d and the Euler channels' body acceleration (ex, ey, ez): k = dz/dt
-    (``plant.so3._so3_derivative_w_into`` term for term), za += wgt k, zt = z + nxt k."""
-    qw, qx, qy, qz = w[(F_ZT + 3) * L + l], w[(F_ZT + 4) * L + l], w[(F_ZT + 5) * L + l], w[(F_ZT + 6) * L + l]
-    wx, wy, wz = w[(F_ZT + 10) * L + l], w[(F_ZT + 11) * L + l], w[(F_ZT + 12) * L + l]
-    t_over_m = w[F_U * L + l] / w[(F_P + P_MASS) * L + l]
-    k0, k1, k2 = w[(F_ZT + 7) * L + l], w[(F_ZT + 8) * L + l], w[(F_ZT + 9) * L + l]
+def derivative(w, l: int, f: int, t_over_m: float, ex: float, ey: float, ez: float):
+    """k = dz/dt (13 floats) of the SO(3) state at field f (z at the first stage, zt later)
+    under the held wrench u (t_over_m: T / m, m/s^2), the channel accelerations d and the Euler
+    channels' body acceleration (ex, ey, ez) (``plant.so3._so3_derivative_w_into`` term for
+    term)."""
+    qw, qx, qy, qz = w[(f + 3) * L + l], w[(f + 4) * L + l], w[(f + 5) * L + l], w[(f + 6) * L + l]
+    wx, wy, wz = w[(f + 10) * L + l], w[(f + 11) * L + l], w[(f + 12) * L + l]
+    k0, k1, k2 = w[(f + 7) * L + l], w[(f + 8) * L + l], w[(f + 9) * L + l]
     k3 = 0.5 * (-qx * wx - qy * wy - qz * wz)  # q' = 1/2 q (x) (0, w)
     k4 = 0.5 * (qw * wx + qy * wz - qz * wy)
     k5 = 0.5 * (qw * wy + qz * wx - qx * wz)
@@ -104,6 +98,44 @@ def stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) ->
     k10 = w[q * L + l] * rx + w[(q + 1) * L + l] * ry + w[(q + 2) * L + l] * rz + ex
     k11 = w[(q + 3) * L + l] * rx + w[(q + 4) * L + l] * ry + w[(q + 5) * L + l] * rz + ey
     k12 = w[(q + 6) * L + l] * rx + w[(q + 7) * L + l] * ry + w[(q + 8) * L + l] * rz + ez
+    return k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12
+
+
+@njit_inline
+def first_stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) -> None:
+    """The first RK4 stage, at z: k = dz/dt (:func:`derivative`), za = z + wgt k and
+    zt = z + nxt k (the scalar kernel's za = z, za += wgt k: the same numbers); T / m of the
+    held wrench into the tm field, which the later stages read."""
+    t_over_m = w[F_U * L + l] / w[(F_P + P_MASS) * L + l]
+    w[F_TM * L + l] = t_over_m
+    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, F_Z, t_over_m, ex, ey, ez)
+    _start(w, l, 0, k0, wgt, nxt)  # one call an entry: k's entries stay in registers
+    _start(w, l, 1, k1, wgt, nxt)
+    _start(w, l, 2, k2, wgt, nxt)
+    _start(w, l, 3, k3, wgt, nxt)
+    _start(w, l, 4, k4, wgt, nxt)
+    _start(w, l, 5, k5, wgt, nxt)
+    _start(w, l, 6, k6, wgt, nxt)
+    _start(w, l, 7, k7, wgt, nxt)
+    _start(w, l, 8, k8, wgt, nxt)
+    _start(w, l, 9, k9, wgt, nxt)
+    _start(w, l, 10, k10, wgt, nxt)
+    _start(w, l, 11, k11, wgt, nxt)
+    _start(w, l, 12, k12, wgt, nxt)
+
+
+@njit_inline
+def _start(w, l: int, c: int, k: float, wgt: float, nxt: float) -> None:
+    """za[c] = z[c] + wgt k, zt[c] = z[c] + nxt k."""
+    v = w[(F_Z + c) * L + l]
+    w[(F_ZA + c) * L + l] = v + wgt * k
+    w[(F_ZT + c) * L + l] = v + nxt * k
+
+
+@njit_inline
+def stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) -> None:
+    """A middle RK4 stage, at zt: k = dz/dt (:func:`derivative`), za += wgt k, zt = z + nxt k."""
+    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, F_ZT, w[F_TM * L + l], ex, ey, ez)
     _accumulate(w, l, 0, k0, wgt, nxt)
     _accumulate(w, l, 1, k1, wgt, nxt)
     _accumulate(w, l, 2, k2, wgt, nxt)
@@ -121,9 +153,8 @@ def stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) ->
 
 @njit_inline
 def _accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float) -> None:
-    """za[c] += wgt k, zt[c] = z[c] + nxt k (the scalar kernel's order of operations)."""
-    w[(F_ZA + c) * L + l] += wgt * k
-    w[(F_ZT + c) * L + l] = w[(F_Z + c) * L + l] + nxt * k
+    """za[c] += wgt k, zt[c] = z[c] + nxt k (:func:`.stages.accumulate` on the SO(3) fields)."""
+    stages.accumulate(w, l, c, k, wgt, nxt, F_Z, F_ZA, F_ZT)
 
 
 @njit_inline
@@ -133,20 +164,23 @@ def _keep(w, q: int, v: float, on: bool) -> None:
 
 
 @njit_inline
-def end(w, l: int) -> None:
-    """On a lane that flies: z = za with its quaternion renormalised
-    (``plant.so3._normalize_quaternion``), y = its Euler view (yaw continued from y's) and the
-    trig field = cos/sin of y's angles (phi's and theta's from the view: the same numbers).
-    A stopped or padding lane keeps z, y and trig."""
+def last_stage(w, l: int, wgt: float, ex: float, ey: float, ez: float) -> None:
+    """The last RK4 stage, at zt, and the end of the step on a lane that flies: z = za + wgt k
+    with its quaternion renormalised (``plant.so3._normalize_quaternion``), y = its Euler view
+    (yaw continued from y's) and the trig field = cos/sin of y's angles (phi's and theta's
+    from the view: the same numbers). A stopped or padding lane keeps z, y and trig."""
+    k = derivative(w, l, F_ZT, w[F_TM * L + l], ex, ey, ez)
     on = w[F_ALIVE * L + l] != 0.0
-    qw, qx, qy, qz = w[(F_ZA + 3) * L + l], w[(F_ZA + 4) * L + l], w[(F_ZA + 5) * L + l], w[(F_ZA + 6) * L + l]
+    qw, qx = w[(F_ZA + 3) * L + l] + wgt * k[3], w[(F_ZA + 4) * L + l] + wgt * k[4]
+    qy, qz = w[(F_ZA + 5) * L + l] + wgt * k[5], w[(F_ZA + 6) * L + l] + wgt * k[6]
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
     qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
-    wx, wy, wz = w[(F_ZA + 10) * L + l], w[(F_ZA + 11) * L + l], w[(F_ZA + 12) * L + l]
+    wx, wy = w[(F_ZA + 10) * L + l] + wgt * k[10], w[(F_ZA + 11) * L + l] + wgt * k[11]
+    wz = w[(F_ZA + 12) * L + l] + wgt * k[12]
     phi, theta, psi, phid, thetad, psid, cf, sf, ct, st = euler_view(qw, qx, qy, qz, wx, wy, wz, w[(F_Y + 5) * L + l])
     sp, cp = sincos(psi)
     for c in range(3):
-        pc, vc = w[(F_ZA + c) * L + l], w[(F_ZA + 7 + c) * L + l]
+        pc, vc = w[(F_ZA + c) * L + l] + wgt * k[c], w[(F_ZA + 7 + c) * L + l] + wgt * k[7 + c]
         _keep(w, (F_Z + c) * L + l, pc, on)
         _keep(w, (F_Z + 7 + c) * L + l, vc, on)
         _keep(w, (F_Y + c) * L + l, pc, on)
@@ -174,37 +208,43 @@ def end(w, l: int) -> None:
 
 # ------------------------------------------------------------------ block functions (the kernel's calls)
 @njit_borrow
-def rk4_block(w, t: float, h2: float, h6: float, dt: float, dist) -> None:
+def step_block(w, t: float, h2: float, h6: float, dt: float, dist, tilt: float, cos_phi: float, speed2: float,
+               distance2: float) -> int:
     """One classical RK4 step of the SO(3) plant from t to t + dt (s) on every lane, the wrench
-    held (h2 = dt / 2, h6 = dt / 6), then y and the trig field of the new state (the Euler
-    kernel's ``_trig_block`` is not needed after it). dist: the disturbance group with at least
-    one term (evaluated at each stage on the stage's Euler view), or None (compiled out, and
-    with it every stage's view)."""
-    for l in range(L):
-        begin(w, l)
+    held (h2 = dt / 2, h6 = dt / 6), then y, the trig field of the new state and its divergence
+    reason (bounds as sim/_kernel.py B_*, speed and distance squared); a stopped lane keeps its
+    state. dist: the disturbance group with at least one term (evaluated at each stage on the
+    stage's Euler view), or None (compiled out, and with it every stage's view). Returns the
+    number of lanes that stop. Three lane loops, as the Euler plant's ``kernel._step_block``:
+    the first stage (at z: no copy of z into zt and za), the two middle stages, the last stage
+    with the renormalisation, the Euler view and the monitor (z's final sum is not stored)."""
+    kind0, kind1 = -1, -1
     if dist is not None:
-        for l in range(L):
-            view_of_y(w, l)
-    for st in range(4):
-        ts = t if st == 0 else (t + dt if st == 3 else t + h2)
-        wgt = h6 if st == 0 or st == 3 else 2.0 * h6
-        nxt = h2 if st < 2 else dt
-        if dist is not None:
-            if st > 0:
-                for l in range(L):
-                    stage_view(w, l)
-            kinds = dist[0]
-            kind1 = kinds[1] if kinds.shape[0] > 1 else -1
-            for l in range(L):
-                stages.disturbance(w, l, ts, kinds[0], kind1)
-            for l in range(L):
-                ex, ey, ez = channels(w, l)
-                stage(w, l, wgt, nxt, ex, ey, ez)
-        else:
-            for l in range(L):
-                stage(w, l, wgt, nxt, 0.0, 0.0, 0.0)
+        kinds = dist[0]
+        kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
     for l in range(L):
-        end(w, l)
+        ex, ey, ez = 0.0, 0.0, 0.0
+        if dist is not None:
+            view_of_y(w, l)
+            ex, ey, ez = channels(w, l, F_TRIG, t, kind0, kind1)
+        first_stage(w, l, h6, h2, ex, ey, ez)
+    for st in range(1, 3):
+        nxt = h2 if st == 1 else dt
+        for l in range(L):
+            ex, ey, ez = 0.0, 0.0, 0.0
+            if dist is not None:
+                stage_view(w, l)
+                ex, ey, ez = channels(w, l, F_TRIG_T, t + h2, kind0, kind1)
+            stage(w, l, 2.0 * h6, nxt, ex, ey, ez)
+    stopped = 0
+    for l in range(L):
+        ex, ey, ez = 0.0, 0.0, 0.0
+        if dist is not None:
+            stage_view(w, l)
+            ex, ey, ez = channels(w, l, F_TRIG_T, t + dt, kind0, kind1)
+        last_stage(w, l, h6, ex, ey, ez)
+        stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+    return stopped
 
 
 @njit_borrow

@@ -142,9 +142,17 @@ def thrust_accel(w, l: int) -> float:
 
 @njit_inline
 def _accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float) -> None:
-    """ya[c] += wgt k, yt[c] = y[c] + nxt k (the scalar kernel's order of operations)."""
-    w[(F_YA + c) * L + l] += wgt * k
-    w[(F_YT + c) * L + l] = w[(F_Y + c) * L + l] + nxt * k
+    """ya[c] += wgt k, yt[c] = y[c] + nxt k (:func:`accumulate` on the Euler plant's fields)."""
+    accumulate(w, l, c, k, wgt, nxt, F_Y, F_YA, F_YT)
+
+
+@njit_inline
+def accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float, f_state: int, f_sum: int, f_stage: int) -> None:
+    """An RK4 stage's k into entry c of the sum and the next stage's state: sum[c] += wgt k,
+    stage[c] = state[c] + nxt k (the scalar kernel's order of operations), the fields of the
+    Euler plant (y, ya, yt) or of the SO(3) plant (z, za, zt)."""
+    w[(f_sum + c) * L + l] += wgt * k
+    w[(f_stage + c) * L + l] = w[(f_state + c) * L + l] + nxt * k
 
 
 @njit_inline
