@@ -163,13 +163,12 @@ def test_the_so3_stages_stay_vectorized():
     register, lanes = probes.vector_width()
     if lanes < 4:
         pytest.skip("no 256-bit vector unit on this CPU")
-    # a stage about 143 zmm instructions on 8 lanes, the last stage with the end of the step
-    # (renormalisation, the Euler view: asin, 2 atan2, 3 sincos, the blends of a stopped lane)
-    # about 515, a stage's view about 320, the whole step as the kernel calls it about 830;
-    # scalar code would show hundreds of ...sd instead
-    for name, least in (("so3: rk4 stage", 110), ("so3: first rk4 stage", 110),
-                        ("so3: last rk4 stage, end of step (normalise, Euler view)", 400),
-                        ("so3: the stage's Euler view", 240), ("so3: rk4 step (kernel: 4 stages, end, monitor)", 650)):
+    # the stage about 143 zmm instructions on 8 lanes, the end of the step (renormalisation,
+    # the Euler view: asin, 2 atan2, 3 sincos, the blends of a stopped lane) about 400, a
+    # stage's view about 320, the whole step as the kernel calls it (T/m, the stage loop, the
+    # end and the monitor) about 570; scalar code would show hundreds of ...sd instead
+    for name, least in (("so3: rk4 stage", 110), ("so3: end of step (normalise, Euler view)", 300),
+                        ("so3: the stage's Euler view", 240), ("so3: rk4 step (kernel: T/m, 4 stages, end, monitor)", 460)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
         assert wide >= least * (8 // lanes), (name, ops)

@@ -57,14 +57,9 @@ def _so3_stage(w, wgt, nxt):
         so3_plant.stage(w, l, wgt, nxt, 0.0, 0.0, 0.0)
 
 
-def _so3_first_stage(w, wgt, nxt):
+def _so3_end(w):
     for l in range(L):
-        so3_plant.first_stage(w, l, wgt, nxt, 0.0, 0.0, 0.0)
-
-
-def _so3_end(w, wgt):
-    for l in range(L):
-        so3_plant.last_stage(w, l, wgt, 0.0, 0.0, 0.0)
+        so3_plant.end(w, l)
 
 
 def _so3_stage_view(w):
@@ -85,9 +80,8 @@ PROBES: dict[str, tuple[Callable, tuple]] = {
                                                                         1e30, 1e30)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
     "so3: rk4 stage": (_so3_stage, (0.1, 0.2)),
-    "so3: first rk4 stage": (_so3_first_stage, (0.1, 0.2)),
-    "so3: last rk4 stage, end of step (normalise, Euler view)": (_so3_end, (0.1,)),
-    "so3: rk4 step (kernel: 4 stages, end, monitor)": (so3_plant.step_block.py_func, (
+    "so3: end of step (normalise, Euler view)": (_so3_end, ()),
+    "so3: rk4 step (kernel: T/m, 4 stages, end, monitor)": (so3_plant.step_block.py_func, (
         0.0, 5e-4, 1e-3 / 6.0, 1e-3, None, -1.0, 0.0, 1e30, 1e30)),
     "so3: the stage's Euler view": (_so3_stage_view, ()),
     "se3 control sample": (pipeline.se3_sample.py_func, ()),

@@ -21,17 +21,34 @@ from ..._trig import sincos
 from ...plant.params import P_G, P_J, P_JINV, P_MASS
 from ...plant.so3 import Z_SIZE, euler_view
 from . import stages
-from .block import F_ALIVE, F_D, F_FLOWN, F_P, F_TM, F_TRIG, F_TRIG_T, F_U, F_Y, F_YT, F_Z, F_ZA, F_ZT, LANES
+from .block import (
+    F_ALIVE,
+    F_D,
+    F_FLOWN,
+    F_P,
+    F_TM,
+    F_TRIG,
+    F_TRIG_T,
+    F_U,
+    F_Y,
+    F_YT,
+    F_Z,
+    F_ZA,
+    F_ZT,
+    LANES,
+    lanes,
+)
 
 L = LANES
 
 
 @njit_inline
 def view_of_y(w, l: int) -> None:
-    """yt = y: the state the disturbance terms read at the first stage (whose trig is the
-    trig field's)."""
+    """yt = y and trig_t = trig: the first stage's Euler view is the state's own."""
     for c in range(12):
         w[(F_YT + c) * L + l] = w[(F_Y + c) * L + l]
+    for c in range(6):
+        w[(F_TRIG_T + c) * L + l] = w[(F_TRIG + c) * L + l]
 
 
 @njit_inline
@@ -57,21 +74,20 @@ def stage_view(w, l: int) -> None:
 
 
 @njit_inline
-def channels(w, l: int, f_trig: int, ts: float, kind0: int, kind1: int):
+def channels(w, l: int, ts: float, kind0: int, kind1: int):
     """d = the disturbance terms' channel accelerations at time ts (s) and the stage state yt
-    (:func:`.stages.disturbance`); returns R_omega(phi, theta) d_eta (rad/s^2, body) from the
-    stage's cos/sin of phi and theta at field f_trig (trig at the first stage, trig_t later)
-    and d's Euler channels (``plant.so3._euler_channels_B``, ``model._body_rates_cs`` term for
-    term)."""
+    (:func:`.stages.disturbance`); returns R_omega(phi, theta) d_eta (rad/s^2, body) from
+    trig_t and d's Euler channels (``plant.so3._euler_channels_B``, ``model._body_rates_cs``
+    term for term)."""
     stages.disturbance(w, l, ts, kind0, kind1)
-    cf, sf, ct, st = w[f_trig * L + l], w[(f_trig + 1) * L + l], w[(f_trig + 2) * L + l], w[(f_trig + 3) * L + l]
+    cf, sf, ct, st = w[F_TRIG_T * L + l], w[(F_TRIG_T + 1) * L + l], w[(F_TRIG_T + 2) * L + l], w[(F_TRIG_T + 3) * L + l]
     phid, thetad, psid = w[(F_D + 3) * L + l], w[(F_D + 4) * L + l], w[(F_D + 5) * L + l]
     return ct * phid - st * cf * psid, thetad + sf * psid, st * phid + cf * ct * psid
 
 
 @njit_inline
 def derivative(w, l: int, f: int, t_over_m: float, ex: float, ey: float, ez: float):
-    """k = dz/dt (13 floats) of the SO(3) state at field f (z at the first stage, zt later)
+    """k = dz/dt (13 floats) of the SO(3) state at field f (the stage state zt)
     under the held wrench u (t_over_m: T / m, m/s^2), the channel accelerations d and the Euler
     channels' body acceleration (ex, ey, ez) (``plant.so3._so3_derivative_w_into`` term for
     term)."""
@@ -102,59 +118,42 @@ def derivative(w, l: int, f: int, t_over_m: float, ex: float, ey: float, ez: flo
 
 
 @njit_inline
-def first_stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) -> None:
-    """The first RK4 stage, at z: k = dz/dt (:func:`derivative`), za = z + wgt k and
-    zt = z + nxt k (the scalar kernel's za = z, za += wgt k: the same numbers); T / m of the
-    held wrench into the tm field, which the later stages read."""
-    t_over_m = w[F_U * L + l] / w[(F_P + P_MASS) * L + l]
-    w[F_TM * L + l] = t_over_m
-    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, F_Z, t_over_m, ex, ey, ez)
-    _start(w, l, 0, k0, wgt, nxt)  # one call an entry: k's entries stay in registers
-    _start(w, l, 1, k1, wgt, nxt)
-    _start(w, l, 2, k2, wgt, nxt)
-    _start(w, l, 3, k3, wgt, nxt)
-    _start(w, l, 4, k4, wgt, nxt)
-    _start(w, l, 5, k5, wgt, nxt)
-    _start(w, l, 6, k6, wgt, nxt)
-    _start(w, l, 7, k7, wgt, nxt)
-    _start(w, l, 8, k8, wgt, nxt)
-    _start(w, l, 9, k9, wgt, nxt)
-    _start(w, l, 10, k10, wgt, nxt)
-    _start(w, l, 11, k11, wgt, nxt)
-    _start(w, l, 12, k12, wgt, nxt)
-
-
-@njit_inline
-def _start(w, l: int, c: int, k: float, wgt: float, nxt: float) -> None:
-    """za[c] = z[c] + wgt k, zt[c] = z[c] + nxt k."""
-    v = w[(F_Z + c) * L + l]
-    w[(F_ZA + c) * L + l] = v + wgt * k
-    w[(F_ZT + c) * L + l] = v + nxt * k
-
-
-@njit_inline
 def stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) -> None:
-    """A middle RK4 stage, at zt: k = dz/dt (:func:`derivative`), za += wgt k, zt = z + nxt k."""
+    """One RK4 stage, at zt: k = dz/dt (:func:`derivative`, T / m from the
+    tm field), za += wgt k, zt = z + nxt k (at the first stage zt = za = z, which the previous
+    step's end and :func:`load_block` leave)."""
     k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, F_ZT, w[F_TM * L + l], ex, ey, ez)
-    _accumulate(w, l, 0, k0, wgt, nxt)
-    _accumulate(w, l, 1, k1, wgt, nxt)
-    _accumulate(w, l, 2, k2, wgt, nxt)
-    _accumulate(w, l, 3, k3, wgt, nxt)
-    _accumulate(w, l, 4, k4, wgt, nxt)
-    _accumulate(w, l, 5, k5, wgt, nxt)
-    _accumulate(w, l, 6, k6, wgt, nxt)
-    _accumulate(w, l, 7, k7, wgt, nxt)
-    _accumulate(w, l, 8, k8, wgt, nxt)
-    _accumulate(w, l, 9, k9, wgt, nxt)
-    _accumulate(w, l, 10, k10, wgt, nxt)
-    _accumulate(w, l, 11, k11, wgt, nxt)
-    _accumulate(w, l, 12, k12, wgt, nxt)
+    stages.accumulate(w, l, 0, k0, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 1, k1, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 2, k2, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 3, k3, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 4, k4, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 5, k5, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 6, k6, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 7, k7, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 8, k8, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 9, k9, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 10, k10, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 11, k11, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate(w, l, 12, k12, wgt, nxt, F_Z, F_ZA, F_ZT)
 
 
 @njit_inline
-def _accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float) -> None:
-    """za[c] += wgt k, zt[c] = z[c] + nxt k (:func:`.stages.accumulate` on the SO(3) fields)."""
-    stages.accumulate(w, l, c, k, wgt, nxt, F_Z, F_ZA, F_ZT)
+def thrust_accel(w, l: int) -> None:
+    """The tm field = T / m of the held wrench u and the plant's mass (m/s^2): the same for
+    the four stages of a step."""
+    w[F_TM * L + l] = w[F_U * L + l] / w[(F_P + P_MASS) * L + l]
+
+
+@njit_inline
+def _settle(w, l: int, c: int, v: float, on: bool) -> None:
+    """z[c] = v where on (a lane that flies), else unchanged; zt[c] = za[c] = z[c]: the next
+    step's first stage evaluates at z, its sum starts from z."""
+    q = (F_Z + c) * L + l
+    x = blend(on, v, w[q])
+    w[q] = x
+    w[(F_ZT + c) * L + l] = x
+    w[(F_ZA + c) * L + l] = x
 
 
 @njit_inline
@@ -164,34 +163,31 @@ def _keep(w, q: int, v: float, on: bool) -> None:
 
 
 @njit_inline
-def last_stage(w, l: int, wgt: float, ex: float, ey: float, ez: float) -> None:
-    """The last RK4 stage, at zt, and the end of the step on a lane that flies: z = za + wgt k
-    with its quaternion renormalised (``plant.so3._normalize_quaternion``), y = its Euler view
-    (yaw continued from y's) and the trig field = cos/sin of y's angles (phi's and theta's
-    from the view: the same numbers). A stopped or padding lane keeps z, y and trig."""
-    k = derivative(w, l, F_ZT, w[F_TM * L + l], ex, ey, ez)
+def end(w, l: int) -> None:
+    """On a lane that flies: z = za with its quaternion renormalised
+    (``plant.so3._normalize_quaternion``), y = its Euler view (yaw continued from y's) and the
+    trig field = cos/sin of y's angles (phi's and theta's from the view: the same numbers);
+    zt = za = z for the next step. A stopped or padding lane keeps z, y and trig."""
     on = w[F_ALIVE * L + l] != 0.0
-    qw, qx = w[(F_ZA + 3) * L + l] + wgt * k[3], w[(F_ZA + 4) * L + l] + wgt * k[4]
-    qy, qz = w[(F_ZA + 5) * L + l] + wgt * k[5], w[(F_ZA + 6) * L + l] + wgt * k[6]
+    qw, qx, qy, qz = w[(F_ZA + 3) * L + l], w[(F_ZA + 4) * L + l], w[(F_ZA + 5) * L + l], w[(F_ZA + 6) * L + l]
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
     qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
-    wx, wy = w[(F_ZA + 10) * L + l] + wgt * k[10], w[(F_ZA + 11) * L + l] + wgt * k[11]
-    wz = w[(F_ZA + 12) * L + l] + wgt * k[12]
+    wx, wy, wz = w[(F_ZA + 10) * L + l], w[(F_ZA + 11) * L + l], w[(F_ZA + 12) * L + l]
     phi, theta, psi, phid, thetad, psid, cf, sf, ct, st = euler_view(qw, qx, qy, qz, wx, wy, wz, w[(F_Y + 5) * L + l])
     sp, cp = sincos(psi)
     for c in range(3):
-        pc, vc = w[(F_ZA + c) * L + l] + wgt * k[c], w[(F_ZA + 7 + c) * L + l] + wgt * k[7 + c]
-        _keep(w, (F_Z + c) * L + l, pc, on)
-        _keep(w, (F_Z + 7 + c) * L + l, vc, on)
+        pc, vc = w[(F_ZA + c) * L + l], w[(F_ZA + 7 + c) * L + l]
+        _settle(w, l, c, pc, on)
+        _settle(w, l, 7 + c, vc, on)
         _keep(w, (F_Y + c) * L + l, pc, on)
         _keep(w, (F_Y + 6 + c) * L + l, vc, on)
-    _keep(w, (F_Z + 3) * L + l, qw, on)
-    _keep(w, (F_Z + 4) * L + l, qx, on)
-    _keep(w, (F_Z + 5) * L + l, qy, on)
-    _keep(w, (F_Z + 6) * L + l, qz, on)
-    _keep(w, (F_Z + 10) * L + l, wx, on)
-    _keep(w, (F_Z + 11) * L + l, wy, on)
-    _keep(w, (F_Z + 12) * L + l, wz, on)
+    _settle(w, l, 3, qw, on)
+    _settle(w, l, 4, qx, on)
+    _settle(w, l, 5, qy, on)
+    _settle(w, l, 6, qz, on)
+    _settle(w, l, 10, wx, on)
+    _settle(w, l, 11, wy, on)
+    _settle(w, l, 12, wz, on)
     _keep(w, (F_Y + 3) * L + l, phi, on)
     _keep(w, (F_Y + 4) * L + l, theta, on)
     _keep(w, (F_Y + 5) * L + l, psi, on)
@@ -216,45 +212,52 @@ def step_block(w, t: float, h2: float, h6: float, dt: float, dist, tilt: float, 
     state. dist: the disturbance group with at least one term (evaluated at each stage on the
     stage's Euler view), or None (compiled out, and with it every stage's view). Returns the
     number of lanes that stop. Three lane loops, as the Euler plant's ``kernel._step_block``:
-    the first stage (at z: no copy of z into zt and za), the two middle stages, the last stage
-    with the renormalisation, the Euler view and the monitor (z's final sum is not stored)."""
+    T / m, the four stages in a loop over them (no copy of z: the previous step's end left
+    zt = za = z), the end of the step with the monitor. One copy of the stage: with the last
+    stage in the end's loop (its sum kept in registers) the step runs faster but compiles
+    longer (numba copies each inlined function's IR; docs/simulator.md has the numbers).
+    The last stage's zt is computed and not read."""
     kind0, kind1 = -1, -1
     if dist is not None:
         kinds = dist[0]
         kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
-    for l in range(L):
-        ex, ey, ez = 0.0, 0.0, 0.0
+    for l in range(lanes(w)):  # not L: eight divisions of a known count stay scalar
+        thrust_accel(w, l)
+    for st in range(4):
+        ts = t if st == 0 else (t + dt if st == 3 else t + h2)
+        wgt = h6 if st == 0 or st == 3 else 2.0 * h6
+        nxt = h2 if st < 2 else dt
         if dist is not None:
-            view_of_y(w, l)
-            ex, ey, ez = channels(w, l, F_TRIG, t, kind0, kind1)
-        first_stage(w, l, h6, h2, ex, ey, ez)
-    for st in range(1, 3):
-        nxt = h2 if st == 1 else dt
+            if st == 0:
+                for l in range(L):
+                    view_of_y(w, l)
+            else:
+                for l in range(L):
+                    stage_view(w, l)
         for l in range(L):
             ex, ey, ez = 0.0, 0.0, 0.0
             if dist is not None:
-                stage_view(w, l)
-                ex, ey, ez = channels(w, l, F_TRIG_T, t + h2, kind0, kind1)
-            stage(w, l, 2.0 * h6, nxt, ex, ey, ez)
+                ex, ey, ez = channels(w, l, ts, kind0, kind1)
+            stage(w, l, wgt, nxt, ex, ey, ez)
     stopped = 0
     for l in range(L):
-        ex, ey, ez = 0.0, 0.0, 0.0
-        if dist is not None:
-            stage_view(w, l)
-            ex, ey, ez = channels(w, l, F_TRIG_T, t + dt, kind0, kind1)
-        last_stage(w, l, h6, ex, ey, ez)
+        end(w, l)
         stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
     return stopped
 
 
 @njit_borrow
 def load_block(w, i0: int, n: int, zs) -> None:
-    """The z field of lanes 0 .. LANES - 1 from the SO(3) states zs (N, 13) of vehicles i0 ..;
-    a padding lane copies vehicle i0's (as ``kernel._load_block``)."""
+    """The z field of lanes 0 .. LANES - 1 from the SO(3) states zs (N, 13) of vehicles i0 ..,
+    and zt = za = z (:func:`step_block`'s first stage); a padding lane copies vehicle i0's (as
+    ``kernel._load_block``)."""
     for l in range(L):
         i = i0 + l if i0 + l < n else i0
         for c in range(Z_SIZE):
-            w[(F_Z + c) * L + l] = zs[i, c]
+            v = zs[i, c]
+            w[(F_Z + c) * L + l] = v
+            w[(F_ZT + c) * L + l] = v
+            w[(F_ZA + c) * L + l] = v
 
 
 @njit_borrow
