@@ -29,22 +29,14 @@ from quadlaw.sim.vector.block import F_ALIVE, F_P, F_U, F_Y, F_Z, F_ZA, F_ZT, LA
 
 L = LANES
 DT = 1e-3
-_SO3, _EULER = so3_plant.step_block, VK._step_block
 
 
 @numba.njit(error_model="numpy")
-def _fly_so3(w, steps):
+def _fly(step, w, steps):
+    """steps block steps of step (either plant's) from t = 0; returns the lanes stopped."""
     stopped = 0
     for k in range(steps):
-        stopped += _SO3(w, k * DT, 0.5 * DT, DT / 6.0, DT, None, -1.0, 0.0, 1e30, 1e30)
-    return stopped
-
-
-@numba.njit(error_model="numpy")
-def _fly_euler(w, steps):
-    stopped = 0
-    for k in range(steps):
-        stopped += _EULER(w, k * DT, 0.5 * DT, DT / 6.0, DT, None, -1.0, 0.0, 1e30, 1e30)
+        stopped += step(w, k * DT, 0.5 * DT, DT / 6.0, DT, None, -1.0, 0.0, 1e30, 1e30)
     return stopped
 
 
@@ -74,15 +66,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=200_000)
     args = ap.parse_args(argv)
     w0 = block()
-    cases = {"SO(3) plant": _fly_so3, "Euler plant": _fly_euler}
-    for fly in cases.values():  # compile (or load) before timing
-        fly(w0.copy(), 10)
+    cases = {"SO(3) plant": so3_plant.step_block, "Euler plant": VK._step_block}
+    for step in cases.values():  # compile (or load) before timing
+        _fly(step, w0.copy(), 10)
     ns: dict[str, list[float]] = {label: [] for label in cases}
     for _ in range(args.rounds):
-        for label, fly in cases.items():
+        for label, step in cases.items():
             w = w0.copy()
             t0 = time.process_time()
-            if fly(w, args.steps) != 0:
+            if _fly(step, w, args.steps) != 0:
                 raise SystemExit(f"{label}: a lane stopped; the benchmark's block is not a hovering one")
             ns[label].append((time.process_time() - t0) / (args.steps * L) * 1e9)
     med = {label: statistics.median(v) for label, v in ns.items()}

@@ -123,6 +123,7 @@ def stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) ->
     tm field), za += wgt k, zt = z + nxt k (at the first stage zt = za = z, which the previous
     step's end and :func:`load_block` leave)."""
     k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, F_ZT, w[F_TM * L + l], ex, ey, ez)
+    # one call an entry: a loop over k's entries indexes the tuple at run time, and stays scalar
     stages.accumulate(w, l, 0, k0, wgt, nxt, F_Z, F_ZA, F_ZT)
     stages.accumulate(w, l, 1, k1, wgt, nxt, F_Z, F_ZA, F_ZT)
     stages.accumulate(w, l, 2, k2, wgt, nxt, F_Z, F_ZA, F_ZT)
