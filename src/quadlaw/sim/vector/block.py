@@ -64,7 +64,7 @@ BLOCK = Layout(
         Field("z", 13, "", "SO(3) state [p (m), q_WB, v (m/s), w_B (rad/s)]; y is its Euler view"),
         Field("zt", 13, "", "SO(3) RK4 stage state"),
         Field("za", 13, "", "SO(3) RK4 accumulated next state"),
-        Field("tm", 1, "m/s^2", "T / m of the held wrench, for the SO(3) RK4 stages after the first"),
+        Field("tm", 1, "m/s^2", "T / m of the held wrench, for the SO(3) plant's RK4 stages"),
     ],
 )
 (F_Y, F_YT, F_YA, F_TRIG, F_TRIG_T, F_U, F_UPREV, F_AUXPREV, F_OM, F_AUX, F_MT, F_REF, F_P, F_PN, F_GAINS, F_D, F_DP,

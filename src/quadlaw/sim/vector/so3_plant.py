@@ -86,14 +86,13 @@ def channels(w, l: int, ts: float, kind0: int, kind1: int):
 
 
 @njit_inline
-def derivative(w, l: int, f: int, t_over_m: float, ex: float, ey: float, ez: float):
-    """k = dz/dt (13 floats) of the SO(3) state at field f (the stage state zt)
-    under the held wrench u (t_over_m: T / m, m/s^2), the channel accelerations d and the Euler
-    channels' body acceleration (ex, ey, ez) (``plant.so3._so3_derivative_w_into`` term for
-    term)."""
-    qw, qx, qy, qz = w[(f + 3) * L + l], w[(f + 4) * L + l], w[(f + 5) * L + l], w[(f + 6) * L + l]
-    wx, wy, wz = w[(f + 10) * L + l], w[(f + 11) * L + l], w[(f + 12) * L + l]
-    k0, k1, k2 = w[(f + 7) * L + l], w[(f + 8) * L + l], w[(f + 9) * L + l]
+def derivative(w, l: int, t_over_m: float, ex: float, ey: float, ez: float):
+    """k = dz/dt (13 floats) of the stage state zt under the held wrench u (t_over_m: T / m,
+    m/s^2), the channel accelerations d and the Euler channels' body acceleration (ex, ey, ez)
+    (``plant.so3._so3_derivative_w_into`` term for term)."""
+    qw, qx, qy, qz = w[(F_ZT + 3) * L + l], w[(F_ZT + 4) * L + l], w[(F_ZT + 5) * L + l], w[(F_ZT + 6) * L + l]
+    wx, wy, wz = w[(F_ZT + 10) * L + l], w[(F_ZT + 11) * L + l], w[(F_ZT + 12) * L + l]
+    k0, k1, k2 = w[(F_ZT + 7) * L + l], w[(F_ZT + 8) * L + l], w[(F_ZT + 9) * L + l]
     k3 = 0.5 * (-qx * wx - qy * wy - qz * wz)  # q' = 1/2 q (x) (0, w)
     k4 = 0.5 * (qw * wx + qy * wz - qz * wy)
     k5 = 0.5 * (qw * wy + qz * wx - qx * wz)
@@ -119,10 +118,10 @@ def derivative(w, l: int, f: int, t_over_m: float, ex: float, ey: float, ez: flo
 
 @njit_inline
 def stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) -> None:
-    """One RK4 stage, at zt: k = dz/dt (:func:`derivative`, T / m from the
-    tm field), za += wgt k, zt = z + nxt k (at the first stage zt = za = z, which the previous
-    step's end and :func:`load_block` leave)."""
-    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, F_ZT, w[F_TM * L + l], ex, ey, ez)
+    """One RK4 stage, at zt: k = dz/dt (:func:`derivative`, T / m from the tm field),
+    za += wgt k, zt = z + nxt k (at the first stage zt = za = z, which the previous step's end
+    and :func:`load_block` leave)."""
+    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, w[F_TM * L + l], ex, ey, ez)
     # one call an entry: a loop over k's entries indexes the tuple at run time, and stays scalar
     stages.accumulate(w, l, 0, k0, wgt, nxt, F_Z, F_ZA, F_ZT)
     stages.accumulate(w, l, 1, k1, wgt, nxt, F_Z, F_ZA, F_ZT)
