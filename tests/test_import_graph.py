@@ -168,7 +168,8 @@ def test_a_lazy_heavy_module_is_no_arrow_only_inside_a_function(tmp_path):
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundation", ("quadlaw.errors", "quadlaw.registry", "quadlaw.layout", "quadlaw._jit", "quadlaw._files",
                     "quadlaw._compile", "quadlaw.progress", "quadlaw._aliases", "quadlaw._version",
-                    "quadlaw._disk_cache", "quadlaw.system_memory", "quadlaw._trig", "quadlaw._blend")),
+                    "quadlaw._disk_cache", "quadlaw.system_memory", "quadlaw._trig", "quadlaw._blend",
+                    "quadlaw._buffers")),
     ("plant", ("quadlaw.plant", "quadlaw.units")),
     ("parts", ("quadlaw.references", "quadlaw.disturbances")),
     ("control", ("quadlaw.control", "quadlaw.kernels", "quadlaw.symbolic")),

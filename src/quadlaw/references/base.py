@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.polynomial import polynomial as P
 
+from .. import _buffers
 from ..errors import ParameterError, check_finite, check_number
 from ..plant.conventions import POSITION, PSI, REFERENCE_ORDER, STATE_SIZE
 
@@ -132,6 +133,7 @@ def _rest_state(position: Sequence[float], yaw: float) -> np.ndarray:
 
 
 def _zeros(n: int) -> np.ndarray:
-    return np.zeros((n, 4, REFERENCE_ORDER))
+    """(n, 4, 5) zeros; a long one from the pool, whose pages stay mapped (``quadlaw._buffers``)."""
+    return _buffers.zeros((n, 4, REFERENCE_ORDER))
 
 

@@ -91,17 +91,27 @@ class Step(Reference):
         return self.yaw if self.yaw_end is None else self.yaw_end
 
     def _evaluate(self, t: np.ndarray) -> np.ndarray:
-        if self.rise_time > 0.0:
-            s = smoothstep9((t - self.t_step) / self.rise_time)  # (5, n)
-            s = s * self.rise_time ** -np.arange(REFERENCE_ORDER)[:, None]
-        else:
-            s = np.zeros((REFERENCE_ORDER, t.size))
-            s[0] = t >= self.t_step
         out = _zeros(t.size)
         dp = np.subtract(self.end, self.start)
-        out[:, :3, :] = dp[None, :, None] * s.T[:, None, :]
+        if self.rise_time == 0.0:
+            # the smooth path's products with s = (t >= t_step, 0, 0, 0, 0), column by column:
+            # the same bits (dp * 0.0 keeps the sign of dp), no (n, 5) shape of s
+            jump = (t >= self.t_step).astype(float)
+            for a in range(3):
+                np.multiply(dp[a], jump, out=out[:, a, 0])
+                out[:, a, 0] += self.start[a]
+                out[:, a, 1:] = dp[a] * 0.0
+            dyaw = self.final_yaw - self.yaw
+            np.multiply(dyaw, jump, out=out[:, 3, 0])
+            out[:, 3, 0] += self.yaw
+            out[:, 3, 1:3] = dyaw * 0.0
+            return out
+        s = smoothstep9((t - self.t_step) / self.rise_time)  # (5, n)
+        s = s * self.rise_time ** -np.arange(REFERENCE_ORDER)[:, None]
+        # products written in place: no temporary of the table's size
+        np.multiply(dp[None, :, None], s.T[:, None, :], out=out[:, :3, :])
         out[:, :3, 0] += self.start
-        out[:, 3, :3] = (self.final_yaw - self.yaw) * s[:3].T
+        np.multiply(self.final_yaw - self.yaw, s[:3].T, out=out[:, 3, :3])
         out[:, 3, 0] += self.yaw
         return out
 

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _buffers
 from .. import references as refs
 from ..control.controllers import CommandOnly, CompiledController, Controller, PythonController
 from ..control.user import UserController
@@ -310,8 +311,9 @@ def check_reference_table(table: np.ndarray, times: np.ndarray, plan: Plan) -> N
             f"reference {ref.describe()}: its {what} of {('x', 'y', 'z', 'psi')[a]} is not finite at "
             f"t = {times[j]:g} s (its parameters overflow float64)"
         )
-    far = np.abs(table[:, :, :3, 0]) > refs.MAX_POSITION
-    if np.any(far):
+    positions = table[:, :, :3, 0]
+    if positions.max() > refs.MAX_POSITION or positions.min() < -refs.MAX_POSITION:  # no temporary if within
+        far = np.abs(positions) > refs.MAX_POSITION
         v, j, a = (int(q[0]) for q in np.nonzero(far))
         ref = plan.references[v if len(plan.references) > 1 else 0]
         raise ParameterError(
@@ -325,7 +327,12 @@ def reference_table(plan: Plan) -> tuple[np.ndarray, np.ndarray]:
     the end (closes the error integral); refused unless finite and within MAX_POSITION."""
     tc = np.append(np.arange(plan.n_samples) * plan.control_period, plan.n_steps * plan.dt)
     with np.errstate(all="ignore"):  # an overflow is refused by name
-        table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
+        if len(plan.references) == 1:
+            one = plan.references[0].evaluate(tc)
+            # no stacked copy of an evaluation nothing else holds (the result owns the table)
+            table = one[None] if _buffers.POOL.sole(one) and one.flags.c_contiguous else np.stack([one])
+        else:
+            table = np.ascontiguousarray(np.stack([r.evaluate(tc) for r in plan.references]))
     check_reference_table(table, tc, plan)
     return tc, table
 

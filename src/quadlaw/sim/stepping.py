@@ -28,6 +28,7 @@ from ..plant.params import QuadParams
 from ..plant.so3 import so3_state
 from . import _kernel as K
 from .assemble import Snapshot, build_result, status_array
+from .._buffers import nan_arrays
 from .events import pack_events
 from .flight import Flight
 from .groups import (
@@ -239,17 +240,15 @@ class Simulation:
         self._measurement = (Measurement(self._delay, self._meas_buf, self._noise, counters)
                              if self._delay or noisy else None)
         rows, n_save = (n if plan.n_save else 0), plan.n_save
-        self._logs = Logs(
-            state=np.full((rows, n_save, 12), np.nan), u_cmd=np.full((rows, n_save, 4), np.nan),
-            u_applied=np.full((rows, n_save, 4), np.nan), rotor_speed=np.full((rows, n_save, 4), np.nan),
-            aux=np.full((rows, n_save, AUX_SIZE), np.nan),
-        )
+        # one pooled buffer for every log: its pages stay mapped from flight to flight (_buffers.py)
+        widths = (12, 4, 4, 4, AUX_SIZE) + ((4, 3) if plan.plant == "so3" else ())
+        log_x, log_ucmd, log_uapp, log_w, log_aux, *log_so3 = nan_arrays([(rows, n_save, w) for w in widths])
+        self._logs = Logs(state=log_x, u_cmd=log_ucmd, u_applied=log_uapp, rotor_speed=log_w, aux=log_aux)
         self._counters = counters
         self._plant = None
         if plan.plant == "so3":
             self._plant = So3Group(
-                state=np.ascontiguousarray(so3_state(self._x)),
-                log_q=np.full((rows, n_save, 4), np.nan), log_w=np.full((rows, n_save, 3), np.nan),
+                state=np.ascontiguousarray(so3_state(self._x)), log_q=log_so3[0], log_w=log_so3[1],
             )
         self._k = 0
         # per SOURCE_*: None after one call, then its PreparedCall, or False (_kernel_repeated)
