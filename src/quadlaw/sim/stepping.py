@@ -16,6 +16,7 @@ from typing import Any, NamedTuple, TypeVar
 import numpy as np
 
 from .. import references as refs
+from .._buffers import nan_arrays
 from .._compile import kernel_variant
 from ..control.controllers import CompiledController, Controller, PythonController
 from ..control.families import FAMILIES
@@ -28,7 +29,6 @@ from ..plant.params import QuadParams
 from ..plant.so3 import so3_state
 from . import _kernel as K
 from .assemble import Snapshot, build_result, status_array
-from .._buffers import nan_arrays
 from .events import pack_events
 from .flight import Flight
 from .groups import (
