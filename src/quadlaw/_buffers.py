@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["MAX_POOLED_BYTES", "MIN_POOLED_BYTES", "POOL", "BufferPool", "nan_arrays", "zeros"]
+__all__ = ["MAX_POOLED_BYTES", "MIN_POOLED_BYTES", "POOL", "BufferPool", "empty", "nan_arrays", "zeros"]
 
 MIN_POOLED_BYTES = 1 << 17
 """Buffers smaller than this (128 KiB, glibc's default threshold for mapping an allocation
@@ -149,3 +149,8 @@ def zeros(shape: tuple[int, ...], pool: BufferPool = POOL) -> np.ndarray:
     buf = pool.take(math.prod(shape))
     buf.fill(0.0)
     return buf.reshape(shape)
+
+
+def empty(shape: tuple[int, ...], pool: BufferPool = POOL) -> np.ndarray:
+    """A C-contiguous float64 array of ``shape`` from a buffer of ``pool``, its contents undefined."""
+    return pool.take(math.prod(shape)).reshape(shape)

@@ -7,6 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .. import _buffers
 from ..errors import ParameterError, check_finite, check_nonnegative
 from ..plant.conventions import REFERENCE_ORDER
 from .base import MIN_RISE_TIME, Reference, Vec3, _fmt, _rest_state, _set, _vec3, _zeros, smoothstep9
@@ -91,21 +92,21 @@ class Step(Reference):
         return self.yaw if self.yaw_end is None else self.yaw_end
 
     def _evaluate(self, t: np.ndarray) -> np.ndarray:
-        out = _zeros(t.size)
         dp = np.subtract(self.end, self.start)
         if self.rise_time == 0.0:
-            # the smooth path's products with s = (t >= t_step, 0, 0, 0, 0), column by column:
-            # the same bits (dp * 0.0 keeps the sign of dp), no (n, 5) shape of s
-            jump = (t >= self.t_step).astype(float)
-            for a in range(3):
-                np.multiply(dp[a], jump, out=out[:, a, 0])
-                out[:, a, 0] += self.start[a]
-                out[:, a, 1:] = dp[a] * 0.0
+            # the smooth path's products with s = (t >= t_step, 0, 0, 0, 0), as two rows (before
+            # and after the jump), each sample's row taken: the same bits (dp * 0.0 keeps dp's sign)
             dyaw = self.final_yaw - self.yaw
-            np.multiply(dyaw, jump, out=out[:, 3, 0])
-            out[:, 3, 0] += self.yaw
-            out[:, 3, 1:3] = dyaw * 0.0
+            rows = np.zeros((2, 4, REFERENCE_ORDER))
+            for k, s0 in enumerate((0.0, 1.0)):
+                rows[k, :3, 0] = dp * s0 + self.start
+                rows[k, :3, 1:] = (dp * 0.0)[:, None]
+                rows[k, 3, 0] = dyaw * s0 + self.yaw
+                rows[k, 3, 1:3] = dyaw * 0.0
+            out = _buffers.empty((t.size, 4, REFERENCE_ORDER))  # every row written here
+            np.take(rows, (t >= self.t_step).astype(np.intp), axis=0, out=out)
             return out
+        out = _zeros(t.size)
         s = smoothstep9((t - self.t_step) / self.rise_time)  # (5, n)
         s = s * self.rise_time ** -np.arange(REFERENCE_ORDER)[:, None]
         # products written in place: no temporary of the table's size
