@@ -128,3 +128,39 @@ def test_the_sharp_step_gives_the_bits_of_the_smooth_steps_products():
         got = ref.evaluate(t)
         assert got.tobytes() == expected.tobytes()
         assert np.signbit(got[:, :3, 1:]).any() == bool((dp < 0).any())  # -0.0 kept where dp < 0
+
+
+def _harmonic_as_products(theta: np.ndarray, omega: float, fn: str) -> np.ndarray:
+    k = np.arange(5)
+    shifted = theta[:, None] + k * (np.pi / 2.0)
+    return (np.sin(shifted) if fn == "sin" else np.cos(shifted)) * omega**k
+
+
+def test_the_periodic_references_give_the_bits_of_their_products_with_temporaries():
+    from quadlaw.references import Circle, FigureEight, Sinusoid
+
+    t = np.append(np.arange(3001) * 1e-3, 3.0)
+    c = Circle(radius=2.5, frequency=0.7, center=(1.0, -2.0, 3.0), phase=0.3, yaw=0.1)
+    w = c.omega
+    theta = w * t + c.phase
+    expected = np.zeros((t.size, 4, 5))
+    expected[:, 0, :] = c.radius * _harmonic_as_products(theta, w, "cos")
+    expected[:, 1, :] = c.radius * _harmonic_as_products(theta, w, "sin")
+    expected[:, :3, 0] += c.center
+    expected[:, 3, 0] = c.yaw
+    assert c.evaluate(t).tobytes() == expected.tobytes()
+    f = FigureEight()
+    w = 2 * np.pi * f.frequency
+    expected = np.zeros((t.size, 4, 5))
+    expected[:, 0, :] = f.amplitude_x * _harmonic_as_products(w * t, w, "sin")
+    expected[:, 1, :] = f.amplitude_y * _harmonic_as_products(2.0 * w * t, 2.0 * w, "sin")
+    expected[:, :3, 0] += f.center
+    expected[:, 3, 0] = f.yaw
+    assert f.evaluate(t).tobytes() == expected.tobytes()
+    s = Sinusoid(amplitude=(1.0, -0.5, 0.25), frequency=(0.2, 0.3, 0.5), phase=(0.0, 1.0, -2.0))
+    expected = np.zeros((t.size, 4, 5))
+    for i in range(3):
+        w = 2 * np.pi * s.frequency[i]
+        expected[:, i, :] = s.amplitude[i] * _harmonic_as_products(w * t + s.phase[i], w, "sin")
+        expected[:, i, 0] += s.offset[i]
+    assert s.evaluate(t).tobytes() == expected.tobytes()

@@ -76,9 +76,10 @@ def _fmt(v: Sequence[float]) -> str:
 def _harmonic(theta: np.ndarray, omega: float, fn: str) -> np.ndarray:
     """``d^k/dt^k`` of ``sin``/``cos(theta(t))`` with ``theta' = omega``, k = 0..4, shape (n, 5)."""
     k = np.arange(REFERENCE_ORDER)
-    shifted = theta[:, None] + k * (math.pi / 2.0)
-    base = np.sin(shifted) if fn == "sin" else np.cos(shifted)
-    return base * omega**k
+    out = _buffers.empty((theta.shape[0], REFERENCE_ORDER))  # in place from here: no temporaries
+    np.add(theta[:, None], k * (math.pi / 2.0), out=out)
+    (np.sin if fn == "sin" else np.cos)(out, out=out)
+    return np.multiply(out, omega**k, out=out)
 
 
 class Reference(abc.ABC):

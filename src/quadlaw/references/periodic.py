@@ -36,7 +36,7 @@ class Sinusoid(Reference):
         out = _zeros(t.size)
         for i in range(3):
             w = _TWO_PI * self.frequency[i]
-            out[:, i, :] = self.amplitude[i] * _harmonic(w * t + self.phase[i], w, "sin")
+            np.multiply(self.amplitude[i], _harmonic(w * t + self.phase[i], w, "sin"), out=out[:, i, :])
             out[:, i, 0] += self.offset[i]
         out[:, 3, 0] = self.yaw
         return out
@@ -86,8 +86,8 @@ class Circle(Reference):
         w = self.omega
         theta = w * t + self.phase
         out = _zeros(t.size)
-        out[:, 0, :] = self.radius * _harmonic(theta, w, "cos")
-        out[:, 1, :] = self.radius * _harmonic(theta, w, "sin")
+        np.multiply(self.radius, _harmonic(theta, w, "cos"), out=out[:, 0, :])
+        np.multiply(self.radius, _harmonic(theta, w, "sin"), out=out[:, 1, :])
         out[:, :3, 0] += self.center
         out[:, 3, 0] = self.yaw
         return out
@@ -146,8 +146,8 @@ class FigureEight(Reference):
     def _evaluate(self, t: np.ndarray) -> np.ndarray:
         w = _TWO_PI * self.frequency
         out = _zeros(t.size)
-        out[:, 0, :] = self.amplitude_x * _harmonic(w * t, w, "sin")
-        out[:, 1, :] = self.amplitude_y * _harmonic(2.0 * w * t, 2.0 * w, "sin")
+        np.multiply(self.amplitude_x, _harmonic(w * t, w, "sin"), out=out[:, 0, :])
+        np.multiply(self.amplitude_y, _harmonic(2.0 * w * t, 2.0 * w, "sin"), out=out[:, 1, :])
         out[:, :3, 0] += self.center
         out[:, 3, 0] = self.yaw
         return out
