@@ -14,8 +14,11 @@ core is not charged for the wait) and its minor page faults counted
 * ``result``: ``Simulation.result()``, ``sim/assemble.py`` and ``SimResult``;
 * ``simulate``: the whole ``quadlaw.simulate(...)`` call, timed on its own flights.
 
-Printed per phase: the minimum and the median over ``--flights`` flights (after warm-up
-flights), and the median of minor page faults a flight. ``--profile`` adds cProfile's top
+Printed per phase: the minimum and the median over ``--flights`` flights, and the median of
+minor page faults a flight. What ran before in the process decides whether the flight's large
+arrays come from pages already mapped (glibc raises its mapping threshold when a large array
+is freed): ``--warmup short`` (the default) flies one 0.1 s flight first, as ``bench.py`` and
+``ab_trees.py`` do, ``--warmup full`` three 10 s flights. ``--profile`` adds cProfile's top
 entries of the Python phases (the kernel's compiled time shows as one call). The machine may
 be shared: print ``os.getloadavg()`` beside the numbers, and compare revisions with
 ``ab_gate.py`` or ``ab_trees.py`` (alternating processes), not across runs of this script.
@@ -61,11 +64,11 @@ def one_flight(params, controller, reference, duration: float) -> tuple[dict[str
     return ns, flt, result
 
 
-def measure(controller_name: str, flights: int, duration: float = 10.0) -> dict:
+def measure(controller_name: str, flights: int, warmup: str = "short", duration: float = 10.0) -> dict:
     params, reference = quadlaw.preset("paper"), Step(end=(1.0, 0.0, 0.0))
     controller = quadlaw.make_controller(controller_name)
-    for _ in range(3):  # compile or load, and warm the allocator
-        quadlaw.simulate(params, controller, reference, duration=duration)
+    for _ in range(1 if warmup == "short" else 3):  # compile or load (and, full, warm the allocator)
+        quadlaw.simulate(params, controller, reference, duration=0.1 if warmup == "short" else duration)
     ns = {p: [] for p in PHASES}
     flt = {p: [] for p in PHASES}
     total, total_flt = [], []
@@ -109,15 +112,17 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--flights", type=int, default=200)
     ap.add_argument("--controller", default="fl-pd", help="a built-in controller's name")
+    ap.add_argument("--warmup", choices=("short", "full"), default="short",
+                    help="before timing: one 0.1 s flight (short) or three 10 s flights (full)")
     ap.add_argument("--profile", action="store_true", help="cProfile's top entries of 50 flights too")
     ap.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     args = ap.parse_args(argv)
     if args.flights < 1:
         raise SystemExit("--flights must be >= 1")
     load0 = os.getloadavg()[0]
-    got = measure(args.controller, args.flights)
+    got = measure(args.controller, args.flights, args.warmup)
     load1 = os.getloadavg()[0]
-    print(f"{args.controller}, paper preset, 1 m step, 10 s, full log; {args.flights} flights; "
+    print(f"{args.controller}, paper preset, 1 m step, 10 s, full log; {args.flights} flights, {args.warmup} warm-up; "
           f"CPU time of the thread; load {load0:.1f} -> {load1:.1f} (shared machine)")
     print(f"{'phase':16s} {'min ms':>8s} {'median ms':>10s} {'minor faults':>13s}")
     for name, row in got.items():
@@ -125,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.profile:
         profile(args.controller)
     if args.json:
-        print(json.dumps({"phases": got, "load": [load0, load1], "file": quadlaw.__file__}))
+        print(json.dumps({"phases": got, "warmup": args.warmup, "load": [load0, load1], "file": quadlaw.__file__}))
     return 0
 
 
