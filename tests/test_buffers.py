@@ -164,3 +164,24 @@ def test_the_periodic_references_give_the_bits_of_their_products_with_temporarie
         expected[:, i, :] = s.amplitude[i] * _harmonic_as_products(w * t + s.phase[i], w, "sin")
         expected[:, i, 0] += s.offset[i]
     assert s.evaluate(t).tobytes() == expected.tobytes()
+
+
+def test_flights_in_threads_never_share_memory():
+    from concurrent.futures import ThreadPoolExecutor
+
+    p, c, ref = quadlaw.preset("paper"), quadlaw.make_controller("fl-pd"), Step(end=(1.0, 0.0, 0.0))
+    expected = _bits(quadlaw.simulate(p, c, ref, duration=1.5))
+
+    def fly(_: int) -> list[quadlaw.SimResult]:
+        kept = []
+        for k in range(6):
+            r = quadlaw.simulate(p, c, ref, duration=1.5)
+            if k % 2:  # every other result dropped: its buffers go back to the pool meanwhile
+                kept.append(r)
+        return kept
+
+    with ThreadPoolExecutor(2) as ex:
+        results = [r for batch in ex.map(fly, range(2)) for r in batch]
+    assert all(_bits(r) == expected for r in results)
+    for r1, r2 in itertools.combinations(results, 2):
+        assert not any(np.shares_memory(a, b) for a in _arrays(r1) for b in _arrays(r2))
