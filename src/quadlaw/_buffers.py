@@ -3,7 +3,8 @@
 A 10 s flight with the full log writes some 2 MB of log and reference arrays. Fresh from the
 allocator, their pages are mapped and faulted in anew each flight (a minor page fault per
 4 KiB page; whether glibc hands back memory it already mapped depends on what ran before
-in the process), which costs as much as a fifth of the flight (docs/simulator.md). The pool
+in the process), which cost about a quarter of the flight on this project's machine
+(docs/simulator.md, Speed). The pool
 keeps such buffers after their flight and hands one out again only when no array that views
 it is alive: a result owns its arrays, and two live results never share memory.
 
@@ -31,7 +32,6 @@ on its own) are not pooled."""
 MAX_POOLED_BYTES = 32 << 20
 """Bytes the pool holds at most (32 MiB), its buffers in use included; a request beyond it
 is served by the allocator and not kept."""
-
 
 
 def _refs(buffers: list[np.ndarray], i: int) -> int:
@@ -89,9 +89,10 @@ class BufferPool:
     def _counts(self, a: np.ndarray) -> tuple[int, int] | None:
         """The reference counts of ``a`` and of its base if that is one of the pool's buffers."""
         base = a.base
-        if not isinstance(base, np.ndarray) or not any(b is base for b in self._buffers):
-            return None
-        return sys.getrefcount(a), sys.getrefcount(base)
+        with self._lock:
+            if not isinstance(base, np.ndarray) or not any(b is base for b in self._buffers):
+                return None
+            return sys.getrefcount(a), sys.getrefcount(base)
 
     def sole(self, a: np.ndarray) -> bool:
         """Whether ``a`` views a buffer of the pool, no other array views that buffer, and only
