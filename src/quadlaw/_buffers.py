@@ -1,10 +1,10 @@
 """Large float64 buffers reused from flight to flight once nothing refers to them.
 
-A 10 s flight with the full log writes some 2 MB of log and reference arrays. Fresh from the
+A 10 s flight with the full log writes some 4 MB of log and reference arrays. Fresh from the
 allocator, their pages are mapped and faulted in anew each flight (a minor page fault per
 4 KiB page; whether glibc hands back memory it already mapped depends on what ran before
-in the process), which cost about a quarter of the flight on this project's machine
-(docs/simulator.md, Speed). The pool
+in the process), a large share of a short flight's time (measured in docs/simulator.md,
+Speed). The pool
 keeps such buffers after their flight and hands one out again only when no array that views
 it is alive: a result owns its arrays, and two live results never share memory.
 
