@@ -4,9 +4,9 @@ A 10 s flight with the full log writes some 4 MB of log and reference arrays. Fr
 allocator, their pages are mapped and faulted in anew each flight (a minor page fault per
 4 KiB page; whether glibc hands back memory it already mapped depends on what ran before
 in the process), a large share of a short flight's time (measured in docs/simulator.md,
-Speed). The pool
-keeps such buffers after their flight and hands one out again only when no array that views
-it is alive: a result owns its arrays, and two live results never share memory.
+Speed). The pool keeps such buffers after their flight and hands one out again only when no
+array that views it is alive: a result owns its arrays, and two live results never share
+memory.
 
 Whether a buffer is free is read from its reference count: every numpy view of a buffer
 (and every memoryview or array built on such a view) holds a reference to it, so a count of
