@@ -185,3 +185,14 @@ def test_flights_in_threads_never_share_memory():
     assert all(_bits(r) == expected for r in results)
     for r1, r2 in itertools.combinations(results, 2):
         assert not any(np.shares_memory(a, b) for a in _arrays(r1) for b in _arrays(r2))
+
+
+def test_held_bytes_counts_the_buffers():
+    pool = BufferPool(max_bytes=10 * 8 * SIZE)
+    kept = [pool.take(SIZE * (1 + k % 3)) for k in range(8)]
+    assert pool.held_bytes() == sum(b.nbytes for b in pool._buffers) <= pool.max_bytes
+    del kept
+    pool.take(5 * SIZE)  # evicts
+    assert pool.held_bytes() == sum(b.nbytes for b in pool._buffers) <= pool.max_bytes
+    pool.clear()
+    assert pool.held_bytes() == 0

@@ -51,6 +51,7 @@ class BufferPool:
         self.max_bytes = int(max_bytes)
         self.min_bytes = int(min_bytes)
         self._buffers: list[np.ndarray] = []  # least recently taken first
+        self._held = 0  # bytes of self._buffers
         self._lock = threading.Lock()
 
     def take(self, size: int) -> np.ndarray:
@@ -71,8 +72,9 @@ class BufferPool:
             if nbytes > self.max_bytes:
                 return buf
             self._evict(self.max_bytes - nbytes)
-            if self.held_bytes() + nbytes <= self.max_bytes:
+            if self._held + nbytes <= self.max_bytes:
                 self._buffers.append(buf)
+                self._held += nbytes
                 return buf[:]
             return buf
 
@@ -80,8 +82,9 @@ class BufferPool:
         """Drop free buffers, least recently taken first, until the pool holds ``budget`` bytes
         or only buffers in use."""
         i = 0
-        while self.held_bytes() > budget and i < len(self._buffers):
+        while self._held > budget and i < len(self._buffers):
             if _refs(self._buffers, i) == _FREE_REFS:
+                self._held -= self._buffers[i].nbytes
                 del self._buffers[i]
             else:
                 i += 1
@@ -101,7 +104,7 @@ class BufferPool:
 
     def held_bytes(self) -> int:
         """Bytes of the buffers the pool holds (free or in use)."""
-        return sum(b.nbytes for b in self._buffers)
+        return self._held
 
     def free_count(self) -> int:
         """How many of the pool's buffers no array views."""
@@ -112,6 +115,7 @@ class BufferPool:
         """Forget every buffer (arrays that view one keep it alive)."""
         with self._lock:
             self._buffers.clear()
+            self._held = 0
 
 
 def _through_sole(pool: BufferPool, a: np.ndarray) -> tuple[int, int] | None:
