@@ -1,7 +1,7 @@
 """Where a single 10 s flight's time goes, phase by phase: the flight of ``ab_gate.py`` and
 ``bench.py``'s single-flight row (fl-pd, the paper preset, the 1 m step, full log).
 
-    python benchmarks/single_flight.py [--flights 200] [--controller fl-pd] [--profile]
+    python benchmarks/single_flight.py [--flights 200] [--controller fl-pd] [--warmup short|full] [--parts] [--profile]
 
 Each flight is ``quadlaw.simulate``'s own sequence run by hand, every phase timed in CPU time
 of the calling thread (``time.thread_time_ns``: on a shared machine a process waiting for a
@@ -19,7 +19,8 @@ minor page faults a flight. What ran before in the process decides whether the f
 arrays come from pages already mapped (glibc raises its mapping threshold when a large array
 is freed): ``--warmup short`` (the default) flies one 0.1 s flight first, as ``bench.py`` and
 ``ab_trees.py`` do, ``--warmup full`` three 10 s flights. ``--profile`` adds cProfile's top
-entries of the Python phases (the kernel's compiled time shows as one call). The machine may
+entries of the Python phases (the kernel's compiled time shows as one call); ``--parts`` times
+each Python part alone, called again and again (hot caches, no faults). The machine may
 be shared: print ``os.getloadavg()`` beside the numbers, and compare revisions with
 ``ab_gate.py`` or ``ab_trees.py`` (alternating processes), not across runs of this script.
 """
@@ -93,6 +94,46 @@ def measure(controller_name: str, flights: int, warmup: str = "short", duration:
     return out
 
 
+def parts(controller_name: str, calls: int = 100) -> dict[str, float]:
+    """Each Python part of the flight called alone, again and again (hot caches, no faults):
+    the minimum CPU time of ``calls`` calls, ms."""
+    import numpy as np
+
+    from quadlaw.sim import _kernel as K
+    from quadlaw.sim import plan as P
+
+    params, reference = quadlaw.preset("paper"), Step(end=(1.0, 0.0, 0.0))
+    controller = quadlaw.make_controller(controller_name)
+    for _ in range(3):
+        quadlaw.simulate(params, controller, reference, duration=10.0)
+    flight = Flight(params, controller, reference, duration=10.0)
+    plan = flight.plan
+    times = np.append(np.arange(plan.n_samples) * plan.control_period, plan.n_steps * plan.dt)
+    table = P.reference_table(plan)[1]
+    sim = Simulation(flight)
+    sim.run()
+    idle = Simulation(flight)
+    args = idle._kernel_args(0, 0, K.SOURCE_CONTROLLER)  # no steps: the Python entry alone
+
+    def best(fn) -> float:
+        out = []
+        for _ in range(calls):
+            t0 = time.thread_time_ns()
+            fn()
+            out.append(time.thread_time_ns() - t0)
+        return min(out) / 1e6
+
+    return {
+        "Flight(...)": best(lambda: Flight(params, controller, reference, duration=10.0)),
+        "reference evaluate": best(lambda: reference.evaluate(times)),
+        "reference table check": best(lambda: P.check_reference_table(table, times, plan)),
+        "Simulation packing": best(sim._pack_model),
+        "Simulation reset()": best(idle.reset),
+        "kernel entry, no steps": best(lambda: K.run_batch(*args, work=10_000)),
+        "result()": best(sim.result),
+    }
+
+
 def profile(controller_name: str, flights: int = 50) -> None:
     import cProfile
     import pstats
@@ -115,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warmup", choices=("short", "full"), default="short",
                     help="before timing: one 0.1 s flight (short) or three 10 s flights (full)")
     ap.add_argument("--profile", action="store_true", help="cProfile's top entries of 50 flights too")
+    ap.add_argument("--parts", action="store_true", help="each Python part alone, hot, too (minima of 100 calls)")
     ap.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     args = ap.parse_args(argv)
     if args.flights < 1:
@@ -127,10 +169,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'phase':16s} {'min ms':>8s} {'median ms':>10s} {'minor faults':>13s}")
     for name, row in got.items():
         print(f"{name:16s} {row['min_ms']:8.3f} {row['median_ms']:10.3f} {row['median_faults']:13.0f}")
+    hot = parts(args.controller) if args.parts else None
+    if hot is not None:
+        print("each Python part alone, hot (minimum of 100 calls, ms):")
+        for name, ms in hot.items():
+            print(f"  {name:24s} {ms:8.3f}")
     if args.profile:
         profile(args.controller)
     if args.json:
-        print(json.dumps({"phases": got, "warmup": args.warmup, "load": [load0, load1], "file": quadlaw.__file__}))
+        print(json.dumps({"phases": got, "parts": hot, "warmup": args.warmup, "load": [load0, load1],
+                          "file": quadlaw.__file__}))
     return 0
 
 
