@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.polynomial import polynomial as P
 
+from .. import _buffers
 from ..errors import ParameterError, check_finite, check_number
 from ..plant.conventions import POSITION, PSI, REFERENCE_ORDER, STATE_SIZE
 
@@ -75,9 +76,10 @@ def _fmt(v: Sequence[float]) -> str:
 def _harmonic(theta: np.ndarray, omega: float, fn: str) -> np.ndarray:
     """``d^k/dt^k`` of ``sin``/``cos(theta(t))`` with ``theta' = omega``, k = 0..4, shape (n, 5)."""
     k = np.arange(REFERENCE_ORDER)
-    shifted = theta[:, None] + k * (math.pi / 2.0)
-    base = np.sin(shifted) if fn == "sin" else np.cos(shifted)
-    return base * omega**k
+    out = _buffers.empty((theta.shape[0], REFERENCE_ORDER))  # in place from here: no temporaries
+    np.add(theta[:, None], k * (math.pi / 2.0), out=out)
+    (np.sin if fn == "sin" else np.cos)(out, out=out)
+    return np.multiply(out, omega**k, out=out)
 
 
 class Reference(abc.ABC):
@@ -132,6 +134,7 @@ def _rest_state(position: Sequence[float], yaw: float) -> np.ndarray:
 
 
 def _zeros(n: int) -> np.ndarray:
-    return np.zeros((n, 4, REFERENCE_ORDER))
+    """(n, 4, 5) zeros; a long one from the pool, whose pages stay mapped (``quadlaw._buffers``)."""
+    return _buffers.zeros((n, 4, REFERENCE_ORDER))
 
 
