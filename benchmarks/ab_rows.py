@@ -1,0 +1,187 @@
+"""bench.py's context rows that ``ab.py`` reads as lost (events, user disturbances, the
+Python path) across several source trees, alternated process by process, in absolute rates
+and CPU time as well as ratios.
+
+    python benchmarks/ab_rows.py TREE_A TREE_B [TREE_C ...] [--rows events,disturbance,python]
+        [--rounds 6] [--repeats 3] [--n 10000]
+
+A tree is a directory with ``src/quadlaw`` (``git archive REV | tar -x -C DIR``); each gets
+its own compile cache (``<tree>/.cache-ab``, warmed by a first process). Every tree flies the
+same cases, written here once with the public API (``events.py``'s and
+``user_disturbance.py``'s flights, ``bench.python_overhead_us``'s do-nothing controller), so
+only the library differs. A round runs one process per tree, in an order that rotates; each
+process times every case ``--repeats`` times, the cases interleaved, and reports per case
+the median wall rate and the median CPU rate (work over ``time.process_time``, all threads:
+a process waiting for a core is not charged for the wait). It also reports which kernel flew
+each batch case (the vector kernel or the scalar one), so a ratio of two cases says whether
+it compares two kernels. Printed: per case and tree the median over rounds of both rates, its
+ratio to TREE_A, the median and range of the per-round ratios, and the load. The machine may
+be shared: read the CPU columns and the per-round ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+CHILD = r"""
+import json, statistics, sys, time
+import numba, numpy as np
+import quadlaw
+from quadlaw.references import Step
+from quadlaw.disturbances import BodyTorque, ExternalForce
+
+rows, n, repeats = sys.argv[1].split(","), int(sys.argv[2]), int(sys.argv[3])
+p = quadlaw.preset("paper")
+DT = 1e-3
+used = {}
+
+try:
+    from quadlaw.sim import vector as _vector
+    from quadlaw.sim.vector import kernel as _vk
+    _orig = _vk.run_batch_if_covered
+    def _spy(args, work=None):
+        got = _orig(args, work=work)
+        used[_current[0]] = "vector" if got else "scalar"
+        return got
+    _vk.run_batch_if_covered = _spy
+    _vector.run_batch_if_covered = _spy
+except ImportError:
+    pass
+_current = [None]
+
+cases = {}
+if "events" in rows:
+    ref = Step(end=(0.5, 0.0, 0.5))
+    ev = {"events: rotor plant, no event": None,
+          "events: a rotor at 80 % from 0.5 s": [quadlaw.Event(at=0.5, rotor=(0, 0.8))],
+          "events:   and a payload drop when z > 0.4": [quadlaw.Event(at=0.5, rotor=(0, 0.8)),
+                                                   quadlaw.Event(when="z > 0.4", scale={"mass": 0.8})]}
+    for label, e in ev.items():
+        cases[label] = (lambda dur, e=e: quadlaw.simulate(p, "pid", ref, duration=dur, n_vehicles=n, save_every=0,
+                                                          actuators="rotors", events=e), n * 1000)
+if "disturbance" in rows:
+    FT = quadlaw.Layout("force and torque", [quadlaw.Field("t_on", 1, "s"), quadlaw.Field("force", 3, "N"),
+                                             quadlaw.Field("torque", 3, "N m")])
+
+    @numba.njit(nogil=True)
+    def constant_force(t, state, wrench, rotor_speed, vehicle, params, dstate, out):
+        if t >= params[0]:
+            out[0], out[1], out[2] = params[1], params[2], params[3]
+            out[3], out[4], out[5] = params[4], params[5], params[6]
+
+    sys.path.insert(0, sys.argv[4])
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("bench_ground_effect", sys.argv[4] + "/ground_effect.py")
+    mod = importlib.util.module_from_spec(spec); sys.modules[spec.name] = mod; spec.loader.exec_module(mod)
+    force, torque = (0.2, -0.1, 0.3), (0.001, 0.0, -0.002)
+    ds = {"disturbance: built-in world-force + body-torque": [ExternalForce(force=force), BodyTorque(torque=torque)],
+          "disturbance: UserDisturbance, the same": [
+              quadlaw.UserDisturbance(constant_force, FT, dict(t_on=0.0, force=force, torque=torque))],
+          "disturbance: UserDisturbance, ground effect": [mod.make_ground_effect(0.1)]}
+    ref2 = Step(end=(1.0, 0.0, 0.5))
+    for label, d in ds.items():
+        cases[label] = (lambda dur, d=d: quadlaw.simulate(p, "fl-pd", ref2, d, duration=dur, n_vehicles=n,
+                                                          save_every=0), n * 1000)
+if "python" in rows:
+    class Hover(quadlaw.PythonController):
+        def compute(self, t, state, reference):
+            return np.broadcast_to([p.hover_thrust, 0.0, 0.0, 0.0], (state.shape[0], 4))
+    for m in (1, 100):
+        # rate: control periods per second (bench.py prints its inverse, us/period)
+        cases[f"python path: do-nothing, N = {m} (periods/s)"] = (
+            lambda dur, m=m: quadlaw.simulate(p, Hover(), "hover", duration=dur, n_vehicles=m, save_every=0), 1000)
+
+for label, (fly, _) in cases.items():
+    _current[0] = label
+    fly(0.01)  # warm: compiles or loads
+wall = {k: [] for k in cases}
+cpu = {k: [] for k in cases}
+for _ in range(repeats):
+    for label, (fly, work) in cases.items():
+        _current[0] = label
+        w0, c0 = time.perf_counter(), time.process_time()
+        fly(1.0)
+        c1, w1 = time.process_time(), time.perf_counter()
+        wall[label].append(work / (w1 - w0)); cpu[label].append(work / (c1 - c0))
+print(json.dumps({"wall": {k: statistics.median(v) for k, v in wall.items()},
+                  "cpu": {k: statistics.median(v) for k, v in cpu.items()},
+                  "kernel": used, "file": quadlaw.__file__, "threads": numba.config.NUMBA_NUM_THREADS}))
+"""
+
+
+def run(tree: Path, rows: str, n: int, repeats: int, examples: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree / "src"), QUADLAW_CACHE_DIR=str(tree / ".cache-ab"),
+               QUADLAW_QUIET="1")
+    env.pop("NUMBA_DISABLE_JIT", None)
+    out = subprocess.run([sys.executable, "-c", CHILD, rows, str(n), str(repeats), str(examples)], env=env,
+                         capture_output=True, text=True, cwd=tree, check=False)
+    if out.returncode != 0:
+        raise SystemExit(f"{tree}: {out.stderr[-2000:]}")
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    if not Path(got["file"]).resolve().is_relative_to(tree.resolve()):
+        raise SystemExit(f"{tree} imported quadlaw from {got['file']}")
+    return got
+
+
+def _first(rates: dict[str, float], case: str) -> str:
+    """The first case of ``case``'s group (the label's words before the colon): its base."""
+    group = case.split(":")[0]
+    return next(k for k in rates if k.split(":")[0] == group)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("trees", nargs="+", type=Path)
+    ap.add_argument("--rows", default="events,disturbance,python", help="comma-separated: events, disturbance, python")
+    ap.add_argument("--rounds", type=int, default=6)
+    ap.add_argument("--repeats", type=int, default=3, help="timed flights per case per process")
+    ap.add_argument("--n", type=int, default=10_000, help="vehicles of the events and disturbance flights")
+    args = ap.parse_args(argv)
+    trees = [t.resolve() for t in args.trees]
+    if len(trees) < 2:
+        raise SystemExit("trees: give at least two")
+    if args.rounds < 1 or args.repeats < 1 or args.n < 1:
+        raise SystemExit("--rounds, --repeats and --n: each at least 1")
+    unknown = set(args.rows.split(",")) - {"events", "disturbance", "python"}
+    if unknown:
+        raise SystemExit(f"--rows: {sorted(unknown)} not among events, disturbance, python")
+    examples = Path(__file__).resolve().parents[1] / "examples" / "extending"
+    for t in trees:
+        if not (t / "src" / "quadlaw").is_dir():
+            raise SystemExit(f"trees: {t} has no src/quadlaw")
+        got = run(t, args.rows, args.n, 1, examples)  # warms its compile cache
+        print(f"{t.name}: threads {got['threads']}, kernels " + ", ".join(f"{k}: {v}" for k, v in got["kernel"].items()),
+              flush=True)
+    res: dict[Path, list[dict]] = {t: [] for t in trees}
+    loads = []
+    for r in range(args.rounds):
+        order = trees[r % len(trees):] + trees[:r % len(trees)]
+        for t in order:
+            loads.append(os.getloadavg()[0])
+            res[t].append(run(t, args.rows, args.n, args.repeats, examples))
+        print(f"round {r + 1}/{args.rounds} done (load {os.getloadavg()[0]:.1f})", flush=True)
+    a = trees[0]
+    print(f"{args.rounds} rounds, {args.repeats} flights per case per process; load {min(loads):.1f}-{max(loads):.1f}")
+    for key in ("wall", "cpu"):
+        print(f"{key}: rate (M vehicle-steps/s; python rows: periods/s), median over rounds; / {a.name}: "
+              "ratio of medians, then per-round ratios median [min, max]")
+        for case in res[a][0][key]:
+            print(f"  {case}")
+            for t in trees:
+                vals = [g[key][case] for g in res[t]]
+                ratios = [g[key][case] / ga[key][case] for g, ga in zip(res[t], res[a])]
+                scale = 1.0 if case.startswith("python") else 1e-6
+                print(f"    {t.name:20s} {statistics.median(vals) * scale:10.3f}  x{statistics.median(vals) / statistics.median([g[key][case] for g in res[a]]):.3f}"
+                      f"  per round {statistics.median(ratios):.3f} [{min(ratios):.3f}, {max(ratios):.3f}]"
+                      f"  of its group's first case x{statistics.median([g[key][case] / g[key][_first(g[key], case)] for g in res[t]]):.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
