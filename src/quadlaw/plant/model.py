@@ -138,7 +138,18 @@ def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float
     once and shared where the same state is used more than once (plant, checks, controller);
     one call of :func:`_euler_sincos`. ``njit_borrow``, not ``njit_inline``: LLVM inlines this
     wrapper; numba's inlining gives the kernel's loop the same instructions in another stack
-    frame, and that loop measured slower (docs/architecture.md, measured costs)."""
+    frame, and the single flight's loop measured slower so (docs/architecture.md, measured
+    costs); other specializations take :func:`_euler_trig_inlined`."""
+    return _euler_sincos(s[3], s[4], s[5])
+
+
+@njit_inline
+def _euler_trig_inlined(s: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """:func:`_euler_trig` inlined by numba: the same call of :func:`_euler_sincos`, the same
+    bits, in another arrangement of the kernel's loop. The scalar kernel takes this form where
+    it measured faster (flights without a compiled controller step, with events or with a user
+    disturbance) and :func:`_euler_trig` in the others (the single flight): a measured choice,
+    not the paper's (docs/simulator.md, "bench.py's context rows against 158ff47")."""
     return _euler_sincos(s[3], s[4], s[5])
 
 

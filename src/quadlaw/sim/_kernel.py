@@ -39,7 +39,7 @@ from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..disturbances.user import add_wrench_into
 from ..plant.kinematics import coordinate, euler, euler_rate, position_W, velocity_W
-from ..plant.model import _derivative_trig_into, _euler_trig
+from ..plant.model import _derivative_trig_into, _euler_trig, _euler_trig_inlined
 from ..plant.params import P_WMAX, P_WMIN, PACKED_SIZE
 from ..plant.so3 import (
     Z_BODY_RATE, Z_QUATERNION, Z_SIZE, _euler_channels_B, _euler_view_into, _normalize_quaternion,
@@ -421,7 +421,13 @@ def _run_range(
         if events is not None:  # what fired in earlier calls, again, in the order it fired
             ev_trig, ev_set, ev_rotor, ev_t = events
             ev_pending = _replay_events(i, ev_set, ev_rotor, ev_t, p, M, rotors is not None)
-        trig = _euler_trig(y)  # of y, kept up to date: the plant, the check and the controller share it
+        # of y, kept up to date: the plant, the check and the controller share it. Which of
+        # the two forms (the same bits) a specialization compiles is decided by argument types
+        # (numba prunes the other branch): the faster arrangement for each (_euler_trig_inlined)
+        if step_fn is None or events is not None or dist_fn is not None:
+            trig = _euler_trig_inlined(y)
+        else:
+            trig = _euler_trig(y)
         phase, j = k0 % ctrl_every, k0 // ctrl_every  # steps since control sample j (no division per step)
         k_end = k1  # where this call stops: k1, the step of divergence, or a pause for a command
         for k in range(k0, k1):
@@ -528,7 +534,10 @@ def _run_range(
                         if so3_view:
                             _euler_view_into(zs_t, yt, euler(y)[2])
                     else:
-                        trig = _euler_trig(yt)
+                        if step_fn is None or events is not None or dist_fn is not None:
+                            trig = _euler_trig_inlined(yt)
+                        else:
+                            trig = _euler_trig(yt)
                 if dist is not None:
                     if terms:  # else d6 stays zero, as the scratch has it
                         disturbance_into(kinds, offsets, dp, ts, yt, p, d6, dws, Rs)
@@ -585,7 +594,10 @@ def _run_range(
             if lagged:
                 for c in range(4):
                     om[c] = om_a[c]
-            trig = _euler_trig(y)
+            if step_fn is None or events is not None or dist_fn is not None:
+                trig = _euler_trig_inlined(y)
+            else:
+                trig = _euler_trig(y)
             why = _divergence_reason(y, om, bounds, trig[0], trig[2])
             phase += 1
             if phase == ctrl_every:
