@@ -211,3 +211,23 @@ def test_bad_shapes_are_refused(paper):
 def test_non_finite_angles_are_refused():
     with pytest.raises(quadlaw.ParameterError, match="angle must be finite"):
         rotation(np.nan, 0.0, 0.0)
+
+
+def test_euler_trig_forms_agree_to_the_bit():
+    """The scalar kernel's two forms of the state's trig (chosen per specialization) are one
+    computation: the same bits on attitudes inside and beyond the unreduced range, and on
+    arguments far outside what the plant sees (where both agree, even on a NaN)."""
+    from quadlaw.plant.model import _euler_trig, _euler_trig_inlined
+
+    rng = np.random.default_rng(7)
+    states = np.zeros((400, 12))
+    states[:, 3:6] = rng.uniform(-0.7, 0.7, (400, 3))
+    states[100:200, 3:6] = rng.uniform(-40.0, 40.0, (100, 3))
+    states[200:, 3:6] = rng.uniform(-1e6, 1e6, (200, 3)) * rng.choice([1e-9, 1.0], (200, 3))
+    for k, s in enumerate(states):
+        a, b = np.array(_euler_trig(s)), np.array(_euler_trig_inlined(s))
+        assert a.tobytes() == b.tobytes(), s[3:6]
+        if k >= 200:
+            continue
+        expect = np.array([np.cos(s[3]), np.sin(s[3]), np.cos(s[4]), np.sin(s[4]), np.cos(s[5]), np.sin(s[5])])
+        np.testing.assert_allclose(a, expect, rtol=0, atol=1e-15)
