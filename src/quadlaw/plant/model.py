@@ -138,8 +138,8 @@ def _euler_trig(s: np.ndarray) -> tuple[float, float, float, float, float, float
     once and shared where the same state is used more than once (plant, checks, controller);
     one call of :func:`_euler_sincos`. ``njit_borrow``, not ``njit_inline``: LLVM inlines this
     wrapper; numba's inlining gives the kernel's loop the same instructions in another stack
-    frame, and the single flight's loop measured slower so (docs/architecture.md, measured
-    costs); other specializations take :func:`_euler_trig_inlined`."""
+    frame, in which the single flight's loop measured slower (docs/architecture.md, measured
+    costs); the kernel's other specializations take :func:`_euler_trig_inlined`."""
     return _euler_sincos(s[3], s[4], s[5])
 
 
