@@ -38,7 +38,7 @@ from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 from ..groups import KernelArgs, Logs, ModelRows, Outcome, RunArrays
-from . import pipeline, so3_plant, stages
+from . import pipeline, schedule, so3_plant, stages
 from .block import (
     F_ALIVE,
     F_AUX,
@@ -55,6 +55,7 @@ from .block import (
     F_PN,
     F_REF,
     F_SAT,
+    F_TM,
     F_TRIG,
     F_TRIG_T,
     F_U,
@@ -172,12 +173,13 @@ def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, integrals: bool
 def _load_reference(w, i0: int, n: int, ref: np.ndarray, j: int) -> None:
     """The ref field of every lane: its vehicle's reference sample j (4, 5)."""
     if ref.shape[0] == 1:  # one reference for the batch: each entry broadcast to the lanes
-        n_lanes = lanes(w)  # not L: eight stores of a known count stay scalar, lanes(w) of them vectorize
-        for a in range(4):
-            for b in range(5):
-                v = ref[0, j, a, b]
-                for l in range(n_lanes):
-                    w[(F_REF + 5 * a + b) * L + l] = v
+        rr = ref[0, j]
+        # one lane loop of lanes(w), not L, iterations (eight stores of a known count stay
+        # scalar), the 20 entries inside it: one vector loop, not 20
+        for l in range(lanes(w)):
+            for a in range(4):
+                for b in range(5):
+                    w[(F_REF + 5 * a + b) * L + l] = rr[a, b]
         return
     for l in range(L):
         i = i0 + l if i0 + l < n else i0
@@ -471,9 +473,10 @@ def run(
     dist: DisturbanceTerms | None = None, work: int | None = None, plant: tuple | None = None,
 ) -> None:
     """``sim/_kernel.py``'s ``run_batch`` for a flight :func:`covers` accepts (same arguments
-    and effects): the
-    blocks split into contiguous chunks over the worker threads as the scalar kernel splits
-    vehicles (``CHUNKS_PER_THREAD`` per thread, taken in turn), serial below its thresholds."""
+    and effects): the blocks split into contiguous chunks over the worker threads as the scalar
+    kernel splits vehicles (``CHUNKS_PER_THREAD`` per thread, taken in turn), serial below its
+    thresholds; fewer blocks than that, and not a multiple of the threads: equal shares, one
+    block split in time between two threads (:func:`_run_wrapped`)."""
     n = run_group.x.shape[0]
     ks = int(run_group.k_start[0])
     a, b = k0 - ks, min(k1 - ks, n_total)  # the vehicles' own clock
@@ -494,8 +497,34 @@ def run(
     if serial:
         _run_chunk(0, n, *args, *store[0])
         return
+    if workers <= n_blocks < workers * K.CHUNKS_PER_THREAD and n_blocks % workers:
+        _run_wrapped(n, n_blocks, workers, args, store, outcome.cancel)
+        return
     # the scalar kernel's pool (one set of worker threads) and its cancellation
     K.run_in_pool([(_run_chunk, edges[c], edges[c + 1], *args, *store[c]) for c in range(chunks)], workers, outcome.cancel)
+
+
+def _run_wrapped(n: int, n_blocks: int, workers: int, args: tuple, store: list, cancel: np.ndarray) -> None:
+    """Fly the call's blocks on ``workers`` threads with equal shares of block-steps, a block
+    split in time where whole blocks do not share evenly (:func:`.schedule.wrap_around`);
+    store: at least ``workers`` chunks' block storage."""
+    k0, k1, ctrl_every = args[0], args[1], args[4]
+    lists = schedule.wrap_around(n_blocks, k0, k1, workers, ctrl_every)
+    flat = [p for pieces in lists for p in pieces]
+
+    def fly(p: schedule.Piece, w: np.ndarray) -> None:
+        _run_chunk(L * p.b0, min(n, L * p.b1), p.a, p.b, *args[2:], w)
+
+    handoff = schedule.Handoff(flat, fly)
+    starts = [0]
+    for pieces in lists:
+        starts.append(starts[-1] + len(pieces))
+
+    def fly_list(t: int) -> None:
+        for i in range(starts[t], starts[t + 1]):
+            handoff.fly(i, store[t][0])
+
+    K.run_in_pool([(fly_list, t) for t in range(workers)], workers, cancel)
 
 
 @njit_borrow
@@ -514,7 +543,9 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
     field) evaluated at each stage (dist None: no disturbance, compiled out); a stopped lane
     keeps its state. Returns the number of lanes that stop. Three lane loops, each stage's trig
     in the loop of its stage: one loop for the whole step runs faster but compiles far longer
-    (numba copies each inlined stage's IR: four of eq. (7) and four of the trig; docs/simulator.md)."""
+    (numba copies each inlined stage's IR: four of eq. (7) and four of the trig; docs/simulator.md).
+    T / m is divided once a step (the tm field), not at each stage: the same quotient, three
+    divisions fewer."""
     kind0, kind1 = -1, -1
     if dist is not None:
         kinds = dist[0]
@@ -524,7 +555,9 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
         stages.copy_trig(w, l)
         if dist is not None:
             stages.disturbance(w, l, t, kind0, kind1)
-        stages.rk4_stage(w, l, h6, h2, stages.thrust_accel(w, l))
+        t_over_m = stages.thrust_accel(w, l)
+        w[F_TM * L + l] = t_over_m
+        stages.rk4_stage(w, l, h6, h2, t_over_m)
     for st in range(1, 4):
         ts = t + h2 if st < 3 else t + dt
         wgt = 2.0 * h6 if st < 3 else h6
@@ -533,7 +566,7 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
             stages.store_trig(w, l, F_YT, F_TRIG_T)
             if dist is not None:
                 stages.disturbance(w, l, ts, kind0, kind1)
-            stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l))
+            stages.rk4_stage(w, l, wgt, nxt, w[F_TM * L + l])
     stopped = 0
     for l in range(L):
         stages.rk4_end(w, l)
