@@ -251,7 +251,7 @@ def _run_chunk(
                 break
             if phase == 0:
                 _load_reference(w, b0, min(i1, n), ref, j)
-                if _control_block(w, control, k == 0, dtc) > 0:
+                if _control_block(w, control, k == 0, dtc, n_alive < L) > 0:
                     # a non-finite wrench: the controller's fault (sim/_kernel.py's Reason.CONTROL),
                     # the lane stops before this step's metrics, log and integration
                     for l in range(L):
@@ -306,17 +306,26 @@ def _run_chunk(
 
 
 @njit_borrow
-def _control_block(w, control, first: bool, dtc: float) -> int:
+def _control_block(w, control, first: bool, dtc: float, keep: bool) -> int:
     """The control sample on every lane (:func:`.stages.control_prepare`, the family's sample,
-    :func:`.stages.control_finish`): a stopped lane keeps its last wrench and diagnostics, a
-    flying lane whose wrench is not finite stops (why = REASON_CONTROL, alive = 0), then the
-    running metrics of the lanes still flying. Returns the number of lanes stopped."""
-    for l in range(L):
-        stages.control_prepare(w, l)
-    control(w)
+    :func:`.stages.control_finish`): a stopped lane keeps its last wrench and diagnostics
+    (``keep``: the block has a lane not flying; without, the lane loops skip the keeping,
+    which would change nothing), a flying lane whose wrench is not finite stops (why =
+    REASON_CONTROL, alive = 0), then the running metrics of the lanes still flying. Returns
+    the number of lanes stopped."""
     stopped = 0
-    for l in range(L):
-        stopped += stages.control_finish(w, l, first, dtc)
+    if keep:
+        for l in range(L):
+            stages.control_prepare(w, l, True)
+        control(w)
+        for l in range(L):
+            stopped += stages.control_finish(w, l, first, dtc, True)
+    else:
+        for l in range(L):
+            stages.control_prepare(w, l, False)
+        control(w)
+        for l in range(L):
+            stopped += stages.control_finish(w, l, first, dtc, False)
     return stopped
 
 

@@ -28,7 +28,7 @@ def _rk4_stage(w, wgt, nxt):
 def _control_finish(w, first, dtc):
     s = 0
     for l in range(L):
-        s += stages.control_finish(w, l, first, dtc)
+        s += stages.control_finish(w, l, first, dtc, True)
     return s
 
 

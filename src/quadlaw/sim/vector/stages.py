@@ -181,27 +181,32 @@ def divergence(w, l: int, tilt: float, cos_phi: float, speed2: float, distance2:
 
 
 @njit_inline
-def control_prepare(w, l: int) -> None:
-    """u_prev = u, aux_prev = aux: what a stopped lane keeps through the control sample."""
+def control_prepare(w, l: int, keep: bool) -> None:
+    """u_prev = u (the metrics' wrench change), and with ``keep`` (a block with a lane not
+    flying; a constant at each call) aux_prev = aux: what a stopped lane keeps through the
+    control sample."""
     for c in range(4):
         w[(F_UPREV + c) * L + l] = w[(F_U + c) * L + l]
-    for c in range(AUX_SIZE):
-        w[(F_AUXPREV + c) * L + l] = w[(F_AUX + c) * L + l]
+    if keep:
+        for c in range(AUX_SIZE):
+            w[(F_AUXPREV + c) * L + l] = w[(F_AUX + c) * L + l]
 
 
 @njit_inline
-def control_finish(w, l: int, first: bool, dtc: float) -> int:
-    """After the control sample: a lane not flying keeps its last wrench and diagnostics, a
-    flying lane whose wrench is not finite stops (:func:`control_check`), then the running
-    metrics of a lane still flying (:func:`sample_metrics`; ``first``: the flight's first
-    sample, dtc the control period in s). Returns 1 for a lane stopped here, else 0."""
-    on = w[F_ALIVE * L + l] != 0.0
-    for c in range(4):
-        q = (F_U + c) * L + l
-        w[q] = blend(on, w[q], w[(F_UPREV + c) * L + l])
-    for c in range(AUX_SIZE):
-        q = (F_AUX + c) * L + l
-        w[q] = blend(on, w[q], w[(F_AUXPREV + c) * L + l])
+def control_finish(w, l: int, first: bool, dtc: float, keep: bool) -> int:
+    """After the control sample: with ``keep`` (as :func:`control_prepare`'s; without it every
+    lane flies and the blends would keep nothing) a lane not flying keeps its last wrench and
+    diagnostics; a flying lane whose wrench is not finite stops (:func:`control_check`), then
+    the running metrics of a lane still flying (:func:`sample_metrics`; ``first``: the flight's
+    first sample, dtc the control period in s). Returns 1 for a lane stopped here, else 0."""
+    if keep:
+        on = w[F_ALIVE * L + l] != 0.0
+        for c in range(4):
+            q = (F_U + c) * L + l
+            w[q] = blend(on, w[q], w[(F_UPREV + c) * L + l])
+        for c in range(AUX_SIZE):
+            q = (F_AUX + c) * L + l
+            w[q] = blend(on, w[q], w[(F_AUXPREV + c) * L + l])
     stopped = control_check(w, l)
     sample_metrics(w, l, first, w[(F_AUX + 3) * L + l], w[F_SAT * L + l], dtc)
     return stopped
