@@ -8,6 +8,7 @@ flies on the scalar kernel (``sim/_kernel.py``), the reference it is tested agai
 * :mod:`.so3_plant`: the SO(3) plant's RK4 stages, renormalisation and Euler view;
 * :mod:`.se3`: the se3 family's control sample;
 * :mod:`.kernel`: the block loop, the threads, the dispatch test;
+* :mod:`.schedule`: few blocks shared evenly between threads, a block split in time;
 * :mod:`.trig`: branch-free sin, cos, asin, atan2 that vectorize; :mod:`.blend`: one select;
 * :mod:`.probes`: each stage compiled alone, for reading its machine code.
 """
