@@ -216,6 +216,22 @@ def test_a_vehicle_has_the_same_bits_alone_in_any_batch_at_any_threads_and_chunk
             assert _same(sub[name][-1], ref[name][i]), (name, i)
 
 
+def test_a_block_whose_lanes_all_fly_has_the_bits_of_a_block_with_a_padding_lane(monkeypatch):
+    """The control sample skips the keeping of stopped lanes on a block whose lanes all fly
+    (kernel._control_block): every array, the metrics included, as in a block that keeps."""
+    x0 = np.zeros((16, 12))
+    x0[:, 0] = 1.0
+    x0[:, 2] = np.linspace(0.0, 0.3, 16)
+    x0[:, 3] = np.linspace(-0.2, 0.2, 16)
+    full = _arrays(_flock(monkeypatch, x0, serial=True, controller="fl-pd"))  # two blocks of 8 flying lanes
+    padded = _arrays(_flock(monkeypatch, x0[:15], serial=True, controller="fl-pd"))  # the second one padded
+    assert np.all(full["status"] == "ok") and np.ptp(full["final_state"][:, 3]) > 0
+    assert np.all(full["metric_chattering_T"] > 0)  # the wrench's change, from u_prev, counted
+    for name in full:
+        if full[name].ndim and full[name].shape[0] == 16:
+            assert _same(full[name][:15], padded[name]), name
+
+
 @pytest.mark.parametrize("controller", ["fl-pd", "pid", "se3", "fl-smc"])  # fl-smc: the filter mode
 def test_a_vehicle_alone_has_its_bits_in_a_batch_across_the_routing_boundary(monkeypatch, controller):
     """A vehicle alone (N = 1, 2: the scalar kernel) and the same vehicle in a batch of N >= 3
