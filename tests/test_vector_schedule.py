@@ -1,5 +1,5 @@
-"""The vector kernel's wrap-around schedule (sim/vector/schedule.py): equal shares of
-block-steps, every block-step flown once and in time order, and a flight split that way gets
+"""The vector kernel's slices in time (sim/vector/schedule.py): every block-step flown once and
+in time order, equal shares for threads taking them in turn, and a flight sliced that way gets
 the bits of one call."""
 
 from __future__ import annotations
@@ -15,39 +15,38 @@ import quadlaw
 from quadlaw.references import Circle
 from quadlaw.sim import _kernel as K
 from quadlaw.sim.vector import kernel as VK
-from quadlaw.sim.vector.schedule import Handoff, Piece, wrap_around
+from quadlaw.sim.vector.schedule import Handoff, Piece, slice_count, time_slices
 
 
 @pytest.mark.parametrize("n_blocks, workers, a, b, every", [
     (13, 2, 0, 10_000, 1), (3, 2, 0, 101, 1), (5, 4, 7, 1007, 1), (13, 3, 0, 999, 7), (2, 2, 3, 50, 5),
-    (1, 3, 0, 30, 1), (7, 2, 11, 23, 4),
+    (7, 2, 11, 23, 4), (9, 4, 0, 1000, 1),
 ])
 def test_each_block_step_is_flown_once_in_time_order_in_equal_shares(n_blocks, workers, a, b, every):
-    lists = wrap_around(n_blocks, a, b, workers, every)
-    flat = [p for pieces in lists for p in pieces]
+    slices = slice_count(n_blocks, workers)
+    assert (n_blocks * slices) % workers == 0 and slices >= 2
+    pieces = time_slices(n_blocks, a, b, slices, every)
     flown = np.zeros((n_blocks, b - a), dtype=int)
-    for p in flat:
-        assert p.b0 < p.b1 and a <= p.a < p.b <= b
-        flown[p.b0:p.b1, p.a - a:p.b - a] += 1
-        if p.a > a:  # continues a block: after the piece that ends where it starts
-            before = flat[p.after]
-            assert (before.b0, before.b1, before.b) == (p.b0, p.b1, p.a)
-        if p.b1 > p.b0 + 1 or p.a == a:
-            assert p.after == -1 or p.a > a
+    for i, p in enumerate(pieces):
+        assert p.b1 == p.b0 + 1 and a <= p.a < p.b <= b
+        flown[p.b0, p.a - a:p.b - a] += 1
+        if p.a > a:  # continues a block: after the slice that ends where it starts, listed before it
+            assert p.after < i and (pieces[p.after].b0, pieces[p.after].b) == (p.b0, p.a)
+            assert p.a % every == 0  # a cut at a control sample of the vehicles' clock
+        else:
+            assert p.after == -1
     assert np.all(flown == 1)
-    shares = [sum((p.b1 - p.b0) * (p.b - p.a) for p in pieces) for pieces in lists]
-    assert max(shares) - min(shares) <= 2 * every  # equal but for the cuts on sample boundaries
-    for p in flat:  # cuts on the control samples of the vehicles' clock
-        assert p.a == a or p.a % every == 0
-    if n_blocks >= workers:  # a worker reaches a piece that continues a block only after its start
-        for t, pieces in enumerate(lists):
-            clock = 0
-            for p in pieces:
-                if p.after >= 0:
-                    owner = next(u for u, q in enumerate(lists) if flat[p.after] in q)
-                    done = sum((q.b1 - q.b0) * (q.b - q.a) for q in lists[owner][:lists[owner].index(flat[p.after]) + 1])
-                    assert done <= clock, (t, p)
-                clock += (p.b1 - p.b0) * (p.b - p.a)
+    # threads of equal speed taking the pieces in turn: none waits, and the shares are equal
+    # but for the cuts on sample boundaries
+    free, end = [0] * workers, [0] * len(pieces)
+    for i, p in enumerate(pieces):
+        t = min(range(workers), key=lambda u: free[u])
+        start = free[t]
+        if p.after >= 0:
+            assert end[p.after] <= start, (i, p)
+        end[i] = free[t] = start + (p.b - p.a)
+    if len(pieces) == n_blocks * slices:
+        assert max(free) - min(free) <= 2 * every * slices
 
 
 def test_a_thread_flies_a_piece_no_thread_started_itself():
@@ -93,8 +92,8 @@ def test_a_flight_split_in_time_between_threads_has_the_bits_of_one_call(monkeyp
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 2)
     monkeypatch.setattr(K, "_POOL", None)
     wrapped = []
-    real = VK._run_wrapped
-    monkeypatch.setattr(VK, "_run_wrapped", lambda *args: (wrapped.append(args[1:3]), real(*args))[1])
+    real = VK._run_sliced
+    monkeypatch.setattr(VK, "_run_sliced", lambda *args: (wrapped.append(args[1:3]), real(*args))[1])
     try:
         split = fly()
     finally:

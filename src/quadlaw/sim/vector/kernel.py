@@ -484,8 +484,8 @@ def run(
     """``sim/_kernel.py``'s ``run_batch`` for a flight :func:`covers` accepts (same arguments
     and effects): the blocks split into contiguous chunks over the worker threads as the scalar
     kernel splits vehicles (``CHUNKS_PER_THREAD`` per thread, taken in turn), serial below its
-    thresholds; fewer blocks than that, and not a multiple of the threads: equal shares, one
-    block split in time between two threads (:func:`_run_wrapped`)."""
+    thresholds; fewer blocks than that, and not a multiple of the threads: every block cut
+    into slices in time, which the threads take in turn (:func:`_run_sliced`)."""
     n = run_group.x.shape[0]
     ks = int(run_group.k_start[0])
     a, b = k0 - ks, min(k1 - ks, n_total)  # the vehicles' own clock
@@ -507,33 +507,33 @@ def run(
         _run_chunk(0, n, *args, *store[0])
         return
     if workers <= n_blocks < workers * K.CHUNKS_PER_THREAD and n_blocks % workers:
-        _run_wrapped(n, n_blocks, workers, args, store, outcome.cancel)
+        _run_sliced(n, n_blocks, workers, args, store, outcome.cancel)
         return
     # the scalar kernel's pool (one set of worker threads) and its cancellation
     K.run_in_pool([(_run_chunk, edges[c], edges[c + 1], *args, *store[c]) for c in range(chunks)], workers, outcome.cancel)
 
 
-def _run_wrapped(n: int, n_blocks: int, workers: int, args: tuple, store: list, cancel: np.ndarray) -> None:
-    """Fly the call's blocks on ``workers`` threads with equal shares of block-steps, a block
-    split in time where whole blocks do not share evenly (:func:`.schedule.wrap_around`);
-    store: at least ``workers`` chunks' block storage."""
+def _run_sliced(n: int, n_blocks: int, workers: int, args: tuple, store: list, cancel: np.ndarray) -> None:
+    """Fly the call's blocks on ``workers`` threads as slices in time
+    (:func:`.schedule.time_slices`), taken by the pool's threads in turn; store: the calling
+    thread's block storage (the first), the others made for each pool thread that flies."""
     k0, k1, ctrl_every = args[0], args[1], args[4]
-    lists = schedule.wrap_around(n_blocks, k0, k1, workers, ctrl_every)
-    flat = [p for pieces in lists for p in pieces]
+    pieces = schedule.time_slices(n_blocks, k0, k1, schedule.slice_count(n_blocks, workers), ctrl_every)
+    spare = list(store)
+    mine: dict[int, np.ndarray] = {}
 
     def fly(p: schedule.Piece, w: np.ndarray) -> None:
         _run_chunk(L * p.b0, min(n, L * p.b1), p.a, p.b, *args[2:], w)
 
-    handoff = schedule.Handoff(flat, fly)
-    starts = [0]
-    for pieces in lists:
-        starts.append(starts[-1] + len(pieces))
+    handoff = schedule.Handoff(pieces, fly)
 
-    def fly_list(t: int) -> None:
-        for i in range(starts[t], starts[t + 1]):
-            handoff.fly(i, store[t][0])
+    def task(i: int) -> None:
+        w = mine.get(threading.get_ident())
+        if w is None:  # this thread's block storage for the call
+            w = mine[threading.get_ident()] = spare.pop()[0] if spare else new_block()
+        handoff.fly(i, w)
 
-    K.run_in_pool([(fly_list, t) for t in range(workers)], workers, cancel)
+    K.run_in_pool([(task, i) for i in range(len(pieces))], workers, cancel)
 
 
 @njit_borrow

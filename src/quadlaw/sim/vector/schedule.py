@@ -1,14 +1,15 @@
 """How a call's blocks are shared between the worker threads when there are few of them: with
 fewer blocks than ``workers * CHUNKS_PER_THREAD`` each chunk is one block, and whole blocks
 cannot be shared evenly unless the workers divide their count (13 blocks, N = 100, on 2 threads:
-7 against 6, the call lasting 7 blocks' time instead of 6.5). :func:`wrap_around` splits a block
-in time instead (McNaughton's wrap-around rule for preemptive scheduling): each thread flies the
-same number of block-steps, a block cut between two threads flies its first steps at the start
-of one thread's list and its last steps at the end of the other's, and a piece that continues a
-block waits for (or flies itself) the piece before it (:class:`Handoff`). A block flown in two
-calls gets the bits of one call: ``run_batch`` called step range by step range (the stepping
-API) is the same flight, the state, the held wrench, the diagnostics, the metrics and the
-integrals written back and read again.
+7 against 6, the call lasting 7 blocks' time instead of 6.5). :func:`time_slices` cuts each
+block in time instead, into as few slices as make the count of tasks a multiple of the
+workers, and lists them slice by slice (every block's first slice, then every block's second
+...): the pool's threads take them in turn, so a thread that runs slower (a loaded machine)
+takes fewer, and a slice that continues a block waits for (or flies itself) the slice before
+it (:class:`Handoff`), which was listed a round earlier. A block flown in slices gets the bits
+of one call: ``run_batch`` called step range by step range (the stepping API) is the same
+flight, the state, the held wrench, the diagnostics, the metrics and the integrals written
+back and read again.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from typing import NamedTuple
 
 class Piece(NamedTuple):
     """Blocks ``b0 .. b1 - 1`` flown from step ``a`` to ``b`` (the vehicles' clock); ``after``:
-    the index (in the schedule's flat order) of the piece that flies the steps before ``a`` of the
-    same block, or -1."""
+    the index (in the schedule's order) of the piece that flies the steps before ``a`` of the
+    same blocks, or -1."""
 
     b0: int
     b1: int
@@ -30,49 +31,37 @@ class Piece(NamedTuple):
     after: int
 
 
-def wrap_around(n_blocks: int, a: int, b: int, workers: int, ctrl_every: int) -> list[list[Piece]]:
-    """Each worker's pieces, in the order it flies them: ``n_blocks`` blocks from step ``a`` to
-    ``b``, the block-steps laid out block after block and cut into ``workers`` nearly equal
-    shares (a cut on a multiple of ``ctrl_every`` steps: a control sample's boundary). A
-    worker's list: the first steps of the block it shares with the next worker, its whole
-    blocks, then the last steps of the block it shares with the previous worker. The piece
-    that continues a block thus comes last in its list and the one it continues first in the
-    other's: with shares of at least one block (``n_blocks >= workers``) it does not wait."""
-    span = b - a
-    if workers < 1 or n_blocks < 1 or span < 1:
-        raise ValueError(f"wrap_around needs n_blocks, workers >= 1 and b > a, got {n_blocks}, {workers}, {a}..{b}")
-    total = n_blocks * span
-    cuts = [0] * (workers + 1)
-    for t in range(1, workers):
-        blk, off = divmod(total * t // workers, span)
-        off = max(off - (a + off) % ctrl_every, 0)  # a cut at a control sample (the vehicles' clock)
-        cuts[t] = max(cuts[t - 1], blk * span + off)
-    cuts[workers] = total
-    lists: list[list[Piece]] = []
-    for t in range(workers):
-        early, whole, late = [], [], []
-        c = cuts[t]
-        while c < cuts[t + 1]:  # the share, block by block
-            blk, off = divmod(c, span)
-            end = min(cuts[t + 1], (blk + 1) * span) - blk * span
-            if off == 0 and end == span:
-                if whole and whole[-1].b1 == blk:
-                    whole[-1] = whole[-1]._replace(b1=blk + 1)
-                else:
-                    whole.append(Piece(blk, blk + 1, a, b, -1))
-            else:
-                (early if off == 0 else late).append(Piece(blk, blk + 1, a + off, a + end, -1))
-            c = blk * span + end
-        lists.append(early + whole + late)
-    flat = [p for pieces in lists for p in pieces]
-    ends = {(p.b0, p.b): i for i, p in enumerate(flat) if p.b1 == p.b0 + 1}
-    return [[p._replace(after=ends[p.b0, p.a]) if p.a > a else p for p in pieces] for pieces in lists]
+def slice_count(n_blocks: int, workers: int) -> int:
+    """The fewest slices a block (at least 2) that make ``n_blocks * slices`` a multiple of
+    ``workers``."""
+    return next(p for p in range(2, workers + 2) if (n_blocks * p) % workers == 0)
+
+
+def time_slices(n_blocks: int, a: int, b: int, slices: int, ctrl_every: int) -> list[Piece]:
+    """Blocks ``0 .. n_blocks - 1`` from step ``a`` to ``b`` cut into ``slices`` nearly equal
+    step ranges (cuts on multiples of ``ctrl_every`` of the vehicles' clock: a control sample's
+    boundary; a range that would be empty is dropped), listed range by range, each slice's
+    ``after`` the index of the same block's slice before it."""
+    if n_blocks < 1 or slices < 1 or b <= a:
+        raise ValueError(f"time_slices needs n_blocks, slices >= 1 and b > a, got {n_blocks}, {slices}, {a}..{b}")
+    cuts = [a]
+    for r in range(1, slices):
+        k = a + (b - a) * r // slices
+        k -= k % ctrl_every
+        if k > cuts[-1]:
+            cuts.append(k)
+    cuts.append(b)
+    out: list[Piece] = []
+    for r in range(len(cuts) - 1):
+        for blk in range(n_blocks):
+            out.append(Piece(blk, blk + 1, cuts[r], cuts[r + 1], len(out) - n_blocks if r else -1))
+    return out
 
 
 class Handoff:
     """The pieces' order between threads: :meth:`fly` flies a piece once, after the piece it
     continues; a thread whose piece waits for one no thread has started flies that one itself
-    (no deadlock when the pool has fewer free threads than the schedule has lists)."""
+    (no deadlock, whatever the pool's threads and the order they take the pieces in)."""
 
     def __init__(self, pieces: list[Piece], fly: Callable[..., None]) -> None:
         self._pieces = pieces
