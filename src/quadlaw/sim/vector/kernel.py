@@ -79,6 +79,12 @@ block costs what 8 vehicles cost, whatever its lanes fly: from 3 vehicles on the
 is faster for both fl-pd and se3 (``benchmarks/vector_crossover.py``, docs/simulator.md; with
 today's block step fl-pd is already 1.08x at 2 vehicles and 0.96x at 1, se3 1.1x at both: one
 quiet run, the rule not re-derived)."""
+SLICE_FEW_BLOCKS = True
+"""Whether a call with fewer blocks than ``CHUNKS_PER_THREAD`` a thread, in a count the threads
+do not divide, cuts its blocks into slices in time (:func:`_run_sliced`; False: one chunk a
+block). Not a choice of the paper: on two free cores it shares 13 blocks (N = 100) as 6.5 and
+6.5 instead of 7 and 6; on the loaded machine where it was written the gain did not show
+(docs/simulator.md)."""
 FAMILY_STAGES = {SE3_CODE: "se3", FL_CODE: "fl", SMALL_CODE: "small-angle"}
 """Built-in families (code: name) whose control sample the vector kernel has as a stage."""
 VECTOR_KINDS = (sinusoid.CODE, state_sine.CODE)
@@ -506,7 +512,7 @@ def run(
     if serial:
         _run_chunk(0, n, *args, *store[0])
         return
-    if workers <= n_blocks < workers * K.CHUNKS_PER_THREAD and n_blocks % workers:
+    if SLICE_FEW_BLOCKS and workers <= n_blocks < workers * K.CHUNKS_PER_THREAD and n_blocks % workers:
         _run_sliced(n, n_blocks, workers, args, store, outcome.cancel)
         return
     # the scalar kernel's pool (one set of worker threads) and its cancellation
