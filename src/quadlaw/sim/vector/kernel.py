@@ -38,7 +38,7 @@ from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 from ..groups import KernelArgs, Logs, ModelRows, Outcome, RunArrays
-from . import pipeline, so3_plant, stages
+from . import pipeline, schedule, so3_plant, stages
 from .block import (
     F_ALIVE,
     F_AUX,
@@ -55,6 +55,7 @@ from .block import (
     F_PN,
     F_REF,
     F_SAT,
+    F_TM,
     F_TRIG,
     F_TRIG_T,
     F_U,
@@ -78,6 +79,12 @@ block costs what 8 vehicles cost, whatever its lanes fly: from 3 vehicles on the
 is faster for both fl-pd and se3 (``benchmarks/vector_crossover.py``, docs/simulator.md; with
 today's block step fl-pd is already 1.08x at 2 vehicles and 0.96x at 1, se3 1.1x at both: one
 quiet run, the rule not re-derived)."""
+SLICE_FEW_BLOCKS = True
+"""Whether a call with fewer blocks than ``CHUNKS_PER_THREAD`` a thread, in a count the threads
+do not divide, cuts its blocks into slices in time (:func:`_run_sliced`; False: one chunk a
+block). Not a choice of the paper: on two free cores it shares 13 blocks (N = 100) as 6.5 and
+6.5 instead of 7 and 6; on the loaded machine where it was written the gain did not show
+(docs/simulator.md)."""
 FAMILY_STAGES = {SE3_CODE: "se3", FL_CODE: "fl", SMALL_CODE: "small-angle"}
 """Built-in families (code: name) whose control sample the vector kernel has as a stage."""
 VECTOR_KINDS = (sinusoid.CODE, state_sine.CODE)
@@ -172,12 +179,13 @@ def _store_block(w, i0: int, n: int, run: tuple, outcome: tuple, integrals: bool
 def _load_reference(w, i0: int, n: int, ref: np.ndarray, j: int) -> None:
     """The ref field of every lane: its vehicle's reference sample j (4, 5)."""
     if ref.shape[0] == 1:  # one reference for the batch: each entry broadcast to the lanes
-        n_lanes = lanes(w)  # not L: eight stores of a known count stay scalar, lanes(w) of them vectorize
-        for a in range(4):
-            for b in range(5):
-                v = ref[0, j, a, b]
-                for l in range(n_lanes):
-                    w[(F_REF + 5 * a + b) * L + l] = v
+        rr = ref[0, j]
+        # one lane loop of lanes(w), not L, iterations (eight stores of a known count stay
+        # scalar), the 20 entries inside it: one vector loop, not 20
+        for l in range(lanes(w)):
+            for a in range(4):
+                for b in range(5):
+                    w[(F_REF + 5 * a + b) * L + l] = rr[a, b]
         return
     for l in range(L):
         i = i0 + l if i0 + l < n else i0
@@ -249,7 +257,7 @@ def _run_chunk(
                 break
             if phase == 0:
                 _load_reference(w, b0, min(i1, n), ref, j)
-                if _control_block(w, control, k == 0, dtc) > 0:
+                if _control_block(w, control, k == 0, dtc, n_alive < L) > 0:
                     # a non-finite wrench: the controller's fault (sim/_kernel.py's Reason.CONTROL),
                     # the lane stops before this step's metrics, log and integration
                     for l in range(L):
@@ -303,17 +311,26 @@ def _run_chunk(
 
 
 @njit_borrow
-def _control_block(w, control, first: bool, dtc: float) -> int:
+def _control_block(w, control, first: bool, dtc: float, keep: bool) -> int:
     """The control sample on every lane (:func:`.stages.control_prepare`, the family's sample,
-    :func:`.stages.control_finish`): a stopped lane keeps its last wrench and diagnostics, a
-    flying lane whose wrench is not finite stops (why = REASON_CONTROL, alive = 0), then the
-    running metrics of the lanes still flying. Returns the number of lanes stopped."""
-    for l in range(L):
-        stages.control_prepare(w, l)
-    control(w)
+    :func:`.stages.control_finish`): a stopped lane keeps its last wrench and diagnostics
+    (``keep``: the block has a lane not flying; without, the lane loops skip the keeping,
+    which would change nothing), a flying lane whose wrench is not finite stops (why =
+    REASON_CONTROL, alive = 0), then the running metrics of the lanes still flying. Returns
+    the number of lanes stopped."""
     stopped = 0
-    for l in range(L):
-        stopped += stages.control_finish(w, l, first, dtc)
+    if keep:
+        for l in range(L):
+            stages.control_prepare(w, l, True)
+        control(w)
+        for l in range(L):
+            stopped += stages.control_finish(w, l, first, dtc, True)
+    else:
+        for l in range(L):
+            stages.control_prepare(w, l, False)
+        control(w)
+        for l in range(L):
+            stopped += stages.control_finish(w, l, first, dtc, False)
     return stopped
 
 
@@ -470,9 +487,10 @@ def run(
     dist: DisturbanceTerms | None = None, work: int | None = None, plant: tuple | None = None,
 ) -> None:
     """``sim/_kernel.py``'s ``run_batch`` for a flight :func:`covers` accepts (same arguments
-    and effects): the
-    blocks split into contiguous chunks over the worker threads as the scalar kernel splits
-    vehicles (``CHUNKS_PER_THREAD`` per thread, taken in turn), serial below its thresholds."""
+    and effects): the blocks split into contiguous chunks over the worker threads as the scalar
+    kernel splits vehicles (``CHUNKS_PER_THREAD`` per thread, taken in turn), serial below its
+    thresholds; fewer blocks than that, and not a multiple of the threads: every block cut
+    into slices in time, which the threads take in turn (:func:`_run_sliced`)."""
     n = run_group.x.shape[0]
     ks = int(run_group.k_start[0])
     a, b = k0 - ks, min(k1 - ks, n_total)  # the vehicles' own clock
@@ -493,8 +511,34 @@ def run(
     if serial:
         _run_chunk(0, n, *args, *store[0])
         return
+    if SLICE_FEW_BLOCKS and workers <= n_blocks < workers * K.CHUNKS_PER_THREAD and n_blocks % workers:
+        _run_sliced(n, n_blocks, workers, args, store, outcome.cancel)
+        return
     # the scalar kernel's pool (one set of worker threads) and its cancellation
     K.run_in_pool([(_run_chunk, edges[c], edges[c + 1], *args, *store[c]) for c in range(chunks)], workers, outcome.cancel)
+
+
+def _run_sliced(n: int, n_blocks: int, workers: int, args: tuple, store: list, cancel: np.ndarray) -> None:
+    """Fly the call's blocks on ``workers`` threads as slices in time
+    (:func:`.schedule.time_slices`), taken by the pool's threads in turn; store: the calling
+    thread's block storage (the first), the others made for each pool thread that flies."""
+    k0, k1, ctrl_every = args[0], args[1], args[4]
+    pieces = schedule.time_slices(n_blocks, k0, k1, schedule.slice_count(n_blocks, workers), ctrl_every)
+    spare = list(store)
+    mine: dict[int, np.ndarray] = {}
+
+    def fly(p: schedule.Piece, w: np.ndarray) -> None:
+        _run_chunk(L * p.b0, min(n, L * p.b1), p.a, p.b, *args[2:], w)
+
+    handoff = schedule.Handoff(pieces, fly)
+
+    def task(i: int) -> None:
+        w = mine.get(threading.get_ident())
+        if w is None:  # this thread's block storage for the call
+            w = mine[threading.get_ident()] = spare.pop()[0] if spare else new_block()
+        handoff.fly(i, w)
+
+    K.run_in_pool([(task, i) for i in range(len(pieces))], workers, cancel)
 
 
 @njit_borrow
@@ -513,7 +557,9 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
     field) evaluated at each stage (dist None: no disturbance, compiled out); a stopped lane
     keeps its state. Returns the number of lanes that stop. Three lane loops, each stage's trig
     in the loop of its stage: one loop for the whole step runs faster but compiles far longer
-    (numba copies each inlined stage's IR: four of eq. (7) and four of the trig; docs/simulator.md)."""
+    (numba copies each inlined stage's IR: four of eq. (7) and four of the trig; docs/simulator.md).
+    T / m is divided once a step (the tm field), not at each stage: the same quotient, three
+    divisions fewer."""
     kind0, kind1 = -1, -1
     if dist is not None:
         kinds = dist[0]
@@ -523,7 +569,9 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
         stages.copy_trig(w, l)
         if dist is not None:
             stages.disturbance(w, l, t, kind0, kind1)
-        stages.rk4_stage(w, l, h6, h2, stages.thrust_accel(w, l))
+        t_over_m = stages.thrust_accel(w, l)
+        w[F_TM * L + l] = t_over_m
+        stages.rk4_stage(w, l, h6, h2, t_over_m)
     for st in range(1, 4):
         ts = t + h2 if st < 3 else t + dt
         wgt = 2.0 * h6 if st < 3 else h6
@@ -532,7 +580,7 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
             stages.store_trig(w, l, F_YT, F_TRIG_T)
             if dist is not None:
                 stages.disturbance(w, l, ts, kind0, kind1)
-            stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l))
+            stages.rk4_stage(w, l, wgt, nxt, w[F_TM * L + l])
     stopped = 0
     for l in range(L):
         stages.rk4_end(w, l)
