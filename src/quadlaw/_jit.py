@@ -341,6 +341,118 @@ def faster_option_values() -> bool:
     return same
 
 
+_UNTYPED_IR: dict[tuple, Any] = {}
+
+
+def _flag_values(flags: Any) -> tuple:
+    return tuple(sorted((k, repr(v)) for k, v in flags.values().items()))
+
+
+def cached_inline_ir() -> bool:
+    """Put a cache in front of numba's ``InlineWorker.run_untyped_passes``; returns whether it
+    is in place.
+
+    numba inlines an ``inline="always"`` function (:data:`njit_inline`) by running the whole
+    untyped pipeline on its bytecode at every call site, and again for every inlined function
+    inside it: the same IR, rebuilt once per site and per level of nesting. The pipeline's
+    input is the function, the contexts, the caller's locals and flags, and the call site
+    never enters it (the arguments it types with are a placeholder). The cache keys on all
+    of these and hands out the IR numba built for the first site; ``inline_ir`` copies the IR
+    it is given before it changes anything, so each site still gets its own."""
+    try:
+        from numba.core import inline_closurecall
+    except ImportError:
+        return False
+    worker = getattr(inline_closurecall, "InlineWorker", None)
+    original = getattr(worker, "run_untyped_passes", None)
+    if original is None:
+        return False
+    if getattr(original, "_quadlaw_cached", False):
+        return True
+
+    def run_untyped_passes(self: Any, func: Any, enable_ssa: bool = False) -> Any:
+        self.flags.enable_ssa = enable_ssa  # as numba's pipeline sets it on the caller's flags
+        try:
+            key = (func, enable_ssa, id(self.typingctx), id(self.targetctx), type(self.pipeline),
+                   tuple(sorted((k, repr(v)) for k, v in (self.locals or {}).items())), _flag_values(self.flags))
+            hash(key)
+        except Exception:  # noqa: BLE001 - something numba cannot key: build it as numba does
+            return original(self, func, enable_ssa)
+        found = _UNTYPED_IR.get(key)
+        if found is None:
+            found = _UNTYPED_IR[key] = original(self, func, enable_ssa)
+        return found
+
+    run_untyped_passes._quadlaw_cached = True  # type: ignore[attr-defined]
+    worker.run_untyped_passes = run_untyped_passes
+    return True
+
+
+def plain_error_markup() -> bool:
+    """Put a plain string concatenation in the place of numba's ``HighlightColorScheme._markup``
+    if it gives the same text; returns whether it did.
+
+    numba formats the message of every overload it tries and rejects while typing (tens of
+    thousands on a first flight), and with colorama installed each piece of a message is
+    marked up inside colorama's ``init()``/``deinit()``, which wraps and unwraps the process's
+    standard streams each time. The text is the style codes, the message and the reset code
+    whatever the streams are, so the stand-in builds it without touching them."""
+    try:
+        from numba.core import errors
+    except ImportError:
+        return False
+    scheme = getattr(errors, "HighlightColorScheme", None)
+    style = getattr(errors, "Style", None)
+    original = getattr(scheme, "_markup", None)
+    if original is None or style is None:
+        return False  # colorama absent: numba's messages are plain already
+    if getattr(original, "_quadlaw_plain", False):
+        return True
+    reset = style.RESET_ALL
+
+    def _markup(self: Any, msg: str, color: str | None = None, style: str | None = style.BRIGHT) -> str:
+        return f"{color or ''}{style or ''}{msg}{reset}"
+
+    _markup._quadlaw_plain = True  # type: ignore[attr-defined]
+    probe = scheme(errors.themes["dark_bg"])
+    try:
+        same = all(_markup(probe, "a [b] \u00e9", *c) == original(probe, "a [b] \u00e9", *c)
+                   for c in ((), (probe._errmsg,), (None, None), (probe._code, "")))
+    except Exception:  # noqa: BLE001 - another signature: leave it as it is
+        return False
+    if same:
+        scheme._markup = _markup
+    return same
+
+
+def shared_source_locations() -> bool:
+    """Let ``copy.deepcopy`` share numba's source locations (``numba.core.ir.Loc``) instead of
+    copying them; returns whether it does.
+
+    numba copies a function's IR block by block at each site it inlines it (twice), and every
+    statement holds a location. A location is its file, line and column, which nothing
+    changes after it is made, and a cache of its file's lines (filled when an error message
+    quotes the source, as typing does for each overload it rejects), which the copy walks line
+    by line. Sharing one leaves every copy's values as they were."""
+    try:
+        from numba.core import ir
+    except ImportError:
+        return False
+    loc = getattr(ir, "Loc", None)
+    if loc is None:
+        return False
+    current = loc.__dict__.get("__deepcopy__")
+    if current is not None:
+        return getattr(current, "_quadlaw_shared", False)
+
+    def __deepcopy__(self: Any, memo: dict) -> Any:
+        return self
+
+    __deepcopy__._quadlaw_shared = True  # type: ignore[attr-defined]
+    loc.__deepcopy__ = __deepcopy__
+    return True
+
+
 def _blas_known() -> None:
     """Stands in for numba's BLAS probe while its registries load (see :func:`load_registries`):
     scipy is a dependency of quadlaw, so the answer is known without importing scipy.linalg."""
@@ -367,6 +479,9 @@ def load_registries() -> None:
     if numba.config.DISABLE_JIT:
         return
     faster_option_values()
+    cached_inline_ir()
+    plain_error_markup()
+    shared_source_locations()
     if "numba.np.arraymath" in sys.modules:
         return
     try:
