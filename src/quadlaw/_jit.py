@@ -358,7 +358,9 @@ def cached_inline_ir() -> bool:
     input is the function, the contexts, the caller's locals and flags, and the call site
     never enters it (the arguments it types with are a placeholder). The cache keys on all
     of these and hands out the IR numba built for the first site; ``inline_ir`` copies the IR
-    it is given before it changes anything, so each site still gets its own."""
+    it is given before it changes anything, so each site still gets its own. As in numba's
+    disk cache, the module globals an inlined function reads are taken once (here, once per
+    process: a global rebound later is not seen by a later compile)."""
     try:
         from numba.core import inline_closurecall
     except ImportError:
@@ -373,8 +375,10 @@ def cached_inline_ir() -> bool:
     def run_untyped_passes(self: Any, func: Any, enable_ssa: bool = False) -> Any:
         self.flags.enable_ssa = enable_ssa  # as numba's pipeline sets it on the caller's flags
         try:
-            key = (func, enable_ssa, id(self.typingctx), id(self.targetctx), type(self.pipeline),
-                   tuple(sorted((k, repr(v)) for k, v in (self.locals or {}).items())), _flag_values(self.flags))
+            # the target context is a per-compile copy of one context, its options from the flags
+            key = (func, enable_ssa, id(self.typingctx), type(self.targetctx), id(self.targetctx.codegen()),
+                   type(self.pipeline), tuple(sorted((k, repr(v)) for k, v in (self.locals or {}).items())),
+                   _flag_values(self.flags))
             hash(key)
         except Exception:  # noqa: BLE001 - something numba cannot key: build it as numba does
             return original(self, func, enable_ssa)
@@ -384,6 +388,7 @@ def cached_inline_ir() -> bool:
         return found
 
     run_untyped_passes._quadlaw_cached = True  # type: ignore[attr-defined]
+    run_untyped_passes.__wrapped__ = original  # type: ignore[attr-defined]
     worker.run_untyped_passes = run_untyped_passes
     return True
 
@@ -414,6 +419,7 @@ def plain_error_markup() -> bool:
         return f"{color or ''}{style or ''}{msg}{reset}"
 
     _markup._quadlaw_plain = True  # type: ignore[attr-defined]
+    _markup.__wrapped__ = original  # type: ignore[attr-defined]
     probe = scheme(errors.themes["dark_bg"])
     try:
         same = all(_markup(probe, "a [b] \u00e9", *c) == original(probe, "a [b] \u00e9", *c)
@@ -453,6 +459,40 @@ def shared_source_locations() -> bool:
     return True
 
 
+def scalar_operators_skip_ufuncs() -> bool:
+    """Let numba's NumPy template for a binary operator refuse scalar operands before it
+    resolves a ufunc loop for them; returns whether it does.
+
+    numba types ``a + b`` on two floats by trying its NumPy operator template first, which
+    matches the operands against the ufunc's loops and only then returns None because no
+    operand is an array (``NumpyRulesArrayOperator.generic``): every scalar operation of a
+    first flight pays a ufunc resolution. Its unary and in-place siblings refuse non-array
+    operands first; this does the same for the binary one, so the answer (None, then the
+    scalar templates) is the one numba reaches anyway."""
+    try:
+        from numba.core import types as nbtypes
+        from numba.core.typing import npydecl
+    except ImportError:
+        return False
+    template = getattr(npydecl, "NumpyRulesArrayOperator", None)
+    original = template.__dict__.get("generic") if template is not None else None
+    if original is None:
+        return False
+    if getattr(original, "_quadlaw_scalars", False):
+        return True
+    array = nbtypes.ArrayCompatible
+
+    def generic(self: Any, args: tuple, kws: dict) -> Any:
+        if not any(isinstance(a, array) for a in args):
+            return None  # what the template returns for operands none of which is an array
+        return original(self, args, kws)
+
+    generic._quadlaw_scalars = True  # type: ignore[attr-defined]
+    generic.__wrapped__ = original  # type: ignore[attr-defined]
+    template.generic = generic
+    return True
+
+
 def _blas_known() -> None:
     """Stands in for numba's BLAS probe while its registries load (see :func:`load_registries`):
     scipy is a dependency of quadlaw, so the answer is known without importing scipy.linalg."""
@@ -482,6 +522,7 @@ def load_registries() -> None:
     cached_inline_ir()
     plain_error_markup()
     shared_source_locations()
+    scalar_operators_skip_ufuncs()
     if "numba.np.arraymath" in sys.modules:
         return
     try:

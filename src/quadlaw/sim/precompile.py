@@ -15,6 +15,7 @@ import time
 from collections.abc import Sequence
 
 from .. import _compile as C
+from .. import _jit
 from ..control.families import FAMILIES
 from ..control.families.se3 import CODE as FAMILY_SE3
 from . import _kernel as K
@@ -52,6 +53,7 @@ def _compile_jobs(jobs: Sequence[tuple]) -> float:
     import importlib
 
     t0 = time.perf_counter()
+    _jit.load_registries()  # numba's registries and the compile's stand-ins (a "sample" job compiles directly)
     for job in jobs:
         if job[0] == "call":
             module, name = job[1].split(":")
