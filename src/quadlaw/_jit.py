@@ -493,6 +493,52 @@ def scalar_operators_skip_ufuncs() -> bool:
     return True
 
 
+_CALL_TYPES: dict[tuple, tuple[Any, Any]] = {}
+
+
+def memoized_call_types() -> bool:
+    """Remember what numba's function types resolve a call to; returns whether they do.
+
+    numba types each ``a + b``, ``w[i]`` or ``math.sqrt(x)`` of a function by trying the
+    operation's templates in turn (``BaseFunction.get_call_type``), formatting a message for
+    each one that does not match, at every site: a first flight resolves the same few
+    operations on the same argument types some ten thousand times. The first resolution of
+    (function type, argument types, keyword types, target) is kept, signature and
+    implementation key, and a later one returns it after recording the key as numba's own
+    loop does; a resolution that fails is not kept (it raises, as before)."""
+    try:
+        from numba.core.target_extension import get_local_target
+        from numba.core.types import functions
+    except ImportError:
+        return False
+    base = getattr(functions, "BaseFunction", None)
+    original = base.__dict__.get("get_call_type") if base is not None else None
+    if original is None:
+        return False
+    if getattr(original, "_quadlaw_memo", False):
+        return True
+
+    def get_call_type(self: Any, context: Any, args: tuple, kws: dict) -> Any:
+        try:
+            key = (self, context, get_local_target(context), tuple(args), tuple(sorted(kws.items())))
+            found = _CALL_TYPES.get(key)
+        except Exception:  # noqa: BLE001 - an argument numba cannot hash: resolve it as numba does
+            return original(self, context, args, kws)
+        if found is not None:
+            sig, impl = found
+            self._impl_keys[sig.args] = impl
+            return sig
+        sig = original(self, context, args, kws)
+        if sig is not None:
+            _CALL_TYPES[key] = (sig, self._impl_keys[sig.args])
+        return sig
+
+    get_call_type._quadlaw_memo = True  # type: ignore[attr-defined]
+    get_call_type.__wrapped__ = original  # type: ignore[attr-defined]
+    base.get_call_type = get_call_type
+    return True
+
+
 def _blas_known() -> None:
     """Stands in for numba's BLAS probe while its registries load (see :func:`load_registries`):
     scipy is a dependency of quadlaw, so the answer is known without importing scipy.linalg."""
@@ -523,6 +569,7 @@ def load_registries() -> None:
     plain_error_markup()
     shared_source_locations()
     scalar_operators_skip_ufuncs()
+    memoized_call_types()
     if "numba.np.arraymath" in sys.modules:
         return
     try:
