@@ -17,7 +17,7 @@ from quadlaw import _jit
 pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="numba's compiler is off")
 
 STAND_INS = (_jit.cached_inline_ir, _jit.plain_error_markup, _jit.shared_source_locations,
-             _jit.scalar_operators_skip_ufuncs)
+             _jit.scalar_operators_skip_ufuncs, _jit.memoized_call_types)
 
 
 @pytest.mark.parametrize("install", STAND_INS, ids=lambda f: f.__name__)
@@ -36,6 +36,9 @@ def test_load_registries_installs_them():
     assert getattr(errors.HighlightColorScheme._markup, "_quadlaw_plain", False)
     assert getattr(ir.Loc.__deepcopy__, "_quadlaw_shared", False)
     assert getattr(npydecl.NumpyRulesArrayOperator.generic, "_quadlaw_scalars", False)
+    from numba.core.types import functions
+
+    assert getattr(functions.BaseFunction.get_call_type, "_quadlaw_memo", False)
 
 
 @numba.njit(inline="always")
@@ -120,3 +123,31 @@ def test_scalars_and_arrays_still_compute():
     a = np.arange(3.0)
     s, arr, flag = mixed(1.5, a)
     assert s == 4.0 and flag and np.array_equal(arr, a * 1.5 + a)
+
+
+def test_a_remembered_call_type_is_numbas_resolution_and_records_its_key():
+    import math
+
+    assert _jit.memoized_call_types()
+    from numba.core import types
+    from numba.core.registry import cpu_target
+    from numba.core.types import functions
+
+    ctx = cpu_target.typing_context
+    ctx.refresh()
+    resolve = functions.BaseFunction.get_call_type
+    arr = types.float64[::1]
+    calls = [(operator.add, (types.float64, types.float64)), (operator.add, (types.int64, types.float64)),
+             (operator.mul, (types.IntegerLiteral(3), types.int64)), (operator.getitem, (arr, types.intp)),
+             (operator.lt, (types.float64, types.float64)), (math.sqrt, (types.float64,)), (abs, (types.int32,)),
+             (min, (types.float64, types.float64))]
+    for fn, args in calls:
+        fnty = ctx.resolve_value_type(fn)
+        first = resolve(fnty, ctx, args, {})
+        fnty._impl_keys.clear()
+        again = resolve(fnty, ctx, args, {})  # from the memo: the key recorded again
+        assert again == first and again.args in fnty._impl_keys
+        assert again == resolve.__wrapped__(fnty, ctx, args, {}), (fn, args)
+        assert any(k[0] is fnty and k[3] == args for k in _jit._CALL_TYPES)
+    with pytest.raises(numba.core.errors.TypingError):
+        resolve(ctx.resolve_value_type(math.sqrt), ctx, (arr, arr), {})  # a failure is raised, not kept
