@@ -17,7 +17,7 @@ from quadlaw import _jit
 pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="numba's compiler is off")
 
 STAND_INS = (_jit.cached_inline_ir, _jit.plain_error_markup, _jit.shared_source_locations,
-             _jit.scalar_operators_skip_ufuncs, _jit.memoized_call_types)
+             _jit.scalar_operators_skip_ufuncs, _jit.memoized_call_types, _jit.collector_paused_while_compiling)
 
 
 @pytest.mark.parametrize("install", STAND_INS, ids=lambda f: f.__name__)
@@ -151,3 +151,42 @@ def test_a_remembered_call_type_is_numbas_resolution_and_records_its_key():
         assert any(k[0] is fnty and k[3] == args for k in _jit._CALL_TYPES)
     with pytest.raises(numba.core.errors.TypingError):
         resolve(ctx.resolve_value_type(math.sqrt), ctx, (arr, arr), {})  # a failure is raised, not kept
+
+
+def _collector_during_a_compile() -> list[bool]:
+    """gc.isenabled() inside a fresh function's compile (seen by a listener registered after
+    quadlaw's) and after it."""
+    import gc
+
+    from numba.core import event
+
+    seen = []
+
+    class Probe(event.Listener):
+        def on_start(self, ev):
+            seen.append(gc.isenabled())
+
+        def on_end(self, ev):
+            pass
+
+    probe = Probe()
+    event.register("numba:compile", probe)
+    try:
+        fn = numba.njit(lambda x: x + 1.0)
+        assert fn(1.0) == 2.0
+    finally:
+        event.unregister("numba:compile", probe)
+    return seen + [gc.isenabled()]
+
+
+def test_the_collector_pauses_while_numba_compiles_and_resumes():
+    import gc
+
+    assert _jit.collector_paused_while_compiling()
+    assert gc.isenabled()
+    assert _collector_during_a_compile() == [False, True]
+    gc.disable()  # the program's own choice stays
+    try:
+        assert _collector_during_a_compile() == [False, False]
+    finally:
+        gc.enable()

@@ -539,6 +539,49 @@ def memoized_call_types() -> bool:
     return True
 
 
+_COLLECTOR_PAUSE: list[Any] = []  # the listener, once registered
+
+
+def collector_paused_while_compiling() -> bool:
+    """Pause Python's cyclic garbage collector while numba compiles (from the outermost
+    compile's start to its end, numba's ``numba:compile`` event, which a load from the disk
+    cache does not raise); returns whether it is arranged.
+
+    A compile builds and drops millions of small objects (IR, types, copies of inlined
+    functions), so the collector runs over and over, and its full collections walk every
+    object of the process: about a fifth of a first flight's compile (docs/simulator.md). The
+    cycles a compile leaves are collected as usual after it, so a compile's peak memory grows
+    by its garbage (about 60 MB for a first vector batch). A collector the program has turned
+    off stays off."""
+    if _COLLECTOR_PAUSE:
+        return True
+    try:
+        from numba.core import event
+    except ImportError:
+        return False
+    import gc
+
+    class Pause(event.Listener):
+        depth = 0
+        resume = False
+
+        def on_start(self, ev: Any) -> None:
+            if self.depth == 0:
+                self.resume = gc.isenabled()
+                gc.disable()
+            self.depth += 1
+
+        def on_end(self, ev: Any) -> None:
+            self.depth -= 1
+            if self.depth == 0 and self.resume:
+                gc.enable()
+
+    listener = Pause()
+    event.register("numba:compile", listener)
+    _COLLECTOR_PAUSE.append(listener)
+    return True
+
+
 def _blas_known() -> None:
     """Stands in for numba's BLAS probe while its registries load (see :func:`load_registries`):
     scipy is a dependency of quadlaw, so the answer is known without importing scipy.linalg."""
@@ -570,6 +613,7 @@ def load_registries() -> None:
     shared_source_locations()
     scalar_operators_skip_ufuncs()
     memoized_call_types()
+    collector_paused_while_compiling()
     if "numba.np.arraymath" in sys.modules:
         return
     try:
