@@ -161,11 +161,14 @@ def report(flight: str, r: dict, top: int, show_passes: bool) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("flights", nargs="*", default=list(FLIGHTS), choices=list(FLIGHTS))
+    ap.add_argument("flights", nargs="*", help=f"any of {', '.join(FLIGHTS)} (default: all)")
     ap.add_argument("--top", type=int, default=15)
     ap.add_argument("--passes", action="store_true")
     args = ap.parse_args()
-    for flight in args.flights:
+    unknown = [f for f in args.flights if f not in FLIGHTS]
+    if unknown:
+        ap.error(f"unknown flight {unknown[0]!r}: choose from {', '.join(FLIGHTS)}")
+    for flight in args.flights or list(FLIGHTS):
         report(flight, profile(flight), args.top, args.passes)
 
 
