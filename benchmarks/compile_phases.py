@@ -1,7 +1,8 @@
-"""Where a first flight's compile goes, per compiled function and per phase: numba's typing,
-its lowering to LLVM IR, LLVM's function passes, LLVM's module passes (-O3 with the loop
-vectorizer, on the function and every callee linked into it) and the machine code (MCJIT),
-each in a fresh process on an empty compile cache, every compile in that one process
+"""Where a first flight's compile goes, per compiled function and per phase: numba's untyped
+passes, its IR inlining of ``inline="always"`` functions, typing, lowering to LLVM IR, LLVM's
+function passes, LLVM's module passes (-O3 with the loop vectorizer, on the function and
+every callee linked into it) and the machine code (MCJIT), in CPU seconds, each flight in a
+fresh process on an empty compile cache, every compile in that one process
 (``QUADLAW_COMPILE_WORKERS=1``).
 
     python benchmarks/compile_phases.py [FLIGHT ...] [--top N] [--passes]
