@@ -341,6 +341,247 @@ def faster_option_values() -> bool:
     return same
 
 
+_UNTYPED_IR: dict[tuple, Any] = {}
+
+
+def _flag_values(flags: Any) -> tuple:
+    return tuple(sorted((k, repr(v)) for k, v in flags.values().items()))
+
+
+def cached_inline_ir() -> bool:
+    """Put a cache in front of numba's ``InlineWorker.run_untyped_passes``; returns whether it
+    is in place.
+
+    numba inlines an ``inline="always"`` function (:data:`njit_inline`) by running the whole
+    untyped pipeline on its bytecode at every call site, and again for every inlined function
+    inside it: the same IR, rebuilt once per site and per level of nesting. The pipeline's
+    input is the function, the contexts, the caller's locals and flags, and the call site
+    never enters it (the arguments it types with are a placeholder). The cache keys on all
+    of these and hands out the IR numba built for the first site; ``inline_ir`` copies the IR
+    it is given before it changes anything, so each site still gets its own. As in numba's
+    disk cache, the module globals an inlined function reads are taken once (here, once per
+    process: a global rebound later is not seen by a later compile)."""
+    try:
+        from numba.core import inline_closurecall
+    except ImportError:
+        return False
+    worker = getattr(inline_closurecall, "InlineWorker", None)
+    original = getattr(worker, "run_untyped_passes", None)
+    if original is None:
+        return False
+    if getattr(original, "_quadlaw_cached", False):
+        return True
+
+    def run_untyped_passes(self: Any, func: Any, enable_ssa: bool = False) -> Any:
+        self.flags.enable_ssa = enable_ssa  # as numba's pipeline sets it on the caller's flags
+        try:
+            # the target context is a per-compile copy of one context, its options from the flags
+            key = (func, enable_ssa, id(self.typingctx), type(self.targetctx), id(self.targetctx.codegen()),
+                   type(self.pipeline), tuple(sorted((k, repr(v)) for k, v in (self.locals or {}).items())),
+                   _flag_values(self.flags))
+            hash(key)
+        except Exception:  # noqa: BLE001 - something numba cannot key: build it as numba does
+            return original(self, func, enable_ssa)
+        found = _UNTYPED_IR.get(key)
+        if found is None:
+            found = _UNTYPED_IR[key] = original(self, func, enable_ssa)
+        return found
+
+    run_untyped_passes._quadlaw_cached = True  # type: ignore[attr-defined]
+    run_untyped_passes.__wrapped__ = original  # type: ignore[attr-defined]
+    worker.run_untyped_passes = run_untyped_passes
+    return True
+
+
+def plain_error_markup() -> bool:
+    """Put a plain string concatenation in the place of numba's ``HighlightColorScheme._markup``
+    if it gives the same text; returns whether it did.
+
+    numba formats the message of every overload it tries and rejects while typing (tens of
+    thousands on a first flight), and with colorama installed each piece of a message is
+    marked up inside colorama's ``init()``/``deinit()``, which wraps and unwraps the process's
+    standard streams each time. The text is the style codes, the message and the reset code
+    whatever the streams are, so the stand-in builds it without touching them."""
+    try:
+        from numba.core import errors
+    except ImportError:
+        return False
+    scheme = getattr(errors, "HighlightColorScheme", None)
+    style = getattr(errors, "Style", None)
+    original = getattr(scheme, "_markup", None)
+    if original is None or style is None:
+        return False  # colorama absent: numba's messages are plain already
+    if getattr(original, "_quadlaw_plain", False):
+        return True
+    reset = style.RESET_ALL
+
+    def _markup(self: Any, msg: str, color: str | None = None, style: str | None = style.BRIGHT) -> str:
+        return f"{color or ''}{style or ''}{msg}{reset}"
+
+    _markup._quadlaw_plain = True  # type: ignore[attr-defined]
+    _markup.__wrapped__ = original  # type: ignore[attr-defined]
+    probe = scheme(errors.themes["dark_bg"])
+    try:
+        same = all(_markup(probe, "a [b] \u00e9", *c) == original(probe, "a [b] \u00e9", *c)
+                   for c in ((), (probe._errmsg,), (None, None), (probe._code, "")))
+    except Exception:  # noqa: BLE001 - another signature: leave it as it is
+        return False
+    if same:
+        scheme._markup = _markup
+    return same
+
+
+def shared_source_locations() -> bool:
+    """Let ``copy.deepcopy`` share numba's source locations (``numba.core.ir.Loc``) instead of
+    copying them; returns whether it does.
+
+    numba copies a function's IR block by block at each site it inlines it (twice), and every
+    statement holds a location. A location is its file, line and column, which nothing
+    changes after it is made, and a cache of its file's lines (filled when an error message
+    quotes the source, as typing does for each overload it rejects), which the copy walks line
+    by line. Sharing one leaves every copy's values as they were."""
+    try:
+        from numba.core import ir
+    except ImportError:
+        return False
+    loc = getattr(ir, "Loc", None)
+    if loc is None:
+        return False
+    current = loc.__dict__.get("__deepcopy__")
+    if current is not None:
+        return getattr(current, "_quadlaw_shared", False)
+
+    def __deepcopy__(self: Any, memo: dict) -> Any:
+        return self
+
+    __deepcopy__._quadlaw_shared = True  # type: ignore[attr-defined]
+    loc.__deepcopy__ = __deepcopy__
+    return True
+
+
+def scalar_operators_skip_ufuncs() -> bool:
+    """Let numba's NumPy template for a binary operator refuse scalar operands before it
+    resolves a ufunc loop for them; returns whether it does.
+
+    numba types ``a + b`` on two floats by trying its NumPy operator template first, which
+    matches the operands against the ufunc's loops and only then returns None because no
+    operand is an array (``NumpyRulesArrayOperator.generic``): every scalar operation of a
+    first flight pays a ufunc resolution. Its unary and in-place siblings refuse non-array
+    operands first; this does the same for the binary one, so the answer (None, then the
+    scalar templates) is the one numba reaches anyway."""
+    try:
+        from numba.core import types as nbtypes
+        from numba.core.typing import npydecl
+    except ImportError:
+        return False
+    template = getattr(npydecl, "NumpyRulesArrayOperator", None)
+    original = template.__dict__.get("generic") if template is not None else None
+    if original is None:
+        return False
+    if getattr(original, "_quadlaw_scalars", False):
+        return True
+    array = nbtypes.ArrayCompatible
+
+    def generic(self: Any, args: tuple, kws: dict) -> Any:
+        if not any(isinstance(a, array) for a in args):
+            return None  # what the template returns for operands none of which is an array
+        return original(self, args, kws)
+
+    generic._quadlaw_scalars = True  # type: ignore[attr-defined]
+    generic.__wrapped__ = original  # type: ignore[attr-defined]
+    template.generic = generic
+    return True
+
+
+_CALL_TYPES: dict[tuple, tuple[Any, Any]] = {}
+
+
+def memoized_call_types() -> bool:
+    """Remember what numba's function types resolve a call to; returns whether they do.
+
+    numba types each ``a + b``, ``w[i]`` or ``math.sqrt(x)`` of a function by trying the
+    operation's templates in turn (``BaseFunction.get_call_type``), formatting a message for
+    each one that does not match, at every site: a first flight resolves the same few
+    operations on the same argument types some ten thousand times. The first resolution of
+    (function type, argument types, keyword types, target) is kept, signature and
+    implementation key, and a later one returns it after recording the key as numba's own
+    loop does; a resolution that fails is not kept (it raises, as before)."""
+    try:
+        from numba.core.target_extension import get_local_target
+        from numba.core.types import functions
+    except ImportError:
+        return False
+    base = getattr(functions, "BaseFunction", None)
+    original = base.__dict__.get("get_call_type") if base is not None else None
+    if original is None:
+        return False
+    if getattr(original, "_quadlaw_memo", False):
+        return True
+
+    def get_call_type(self: Any, context: Any, args: tuple, kws: dict) -> Any:
+        try:
+            key = (self, context, get_local_target(context), tuple(args), tuple(sorted(kws.items())))
+            found = _CALL_TYPES.get(key)
+        except Exception:  # noqa: BLE001 - an argument numba cannot hash: resolve it as numba does
+            return original(self, context, args, kws)
+        if found is not None:
+            sig, impl = found
+            self._impl_keys[sig.args] = impl
+            return sig
+        sig = original(self, context, args, kws)
+        if sig is not None:
+            _CALL_TYPES[key] = (sig, self._impl_keys[sig.args])
+        return sig
+
+    get_call_type._quadlaw_memo = True  # type: ignore[attr-defined]
+    get_call_type.__wrapped__ = original  # type: ignore[attr-defined]
+    base.get_call_type = get_call_type
+    return True
+
+
+_COLLECTOR_PAUSE: list[Any] = []  # the listener, once registered
+
+
+def collector_paused_while_compiling() -> bool:
+    """Pause Python's cyclic garbage collector while numba compiles (from the outermost
+    compile's start to its end, numba's ``numba:compile`` event, which a load from the disk
+    cache does not raise); returns whether it is arranged.
+
+    A compile builds and drops millions of small objects (IR, types, copies of inlined
+    functions), so the collector runs over and over, and its full collections walk every
+    object of the process: about a fifth of a first flight's compile (docs/simulator.md). The
+    cycles a compile leaves are collected as usual after it, so a compile's peak memory grows
+    by its garbage (about 60 MB for a first vector batch). A collector the program has turned
+    off stays off."""
+    if _COLLECTOR_PAUSE:
+        return True
+    try:
+        from numba.core import event
+    except ImportError:
+        return False
+    import gc
+
+    class Pause(event.Listener):
+        depth = 0
+        resume = False
+
+        def on_start(self, ev: Any) -> None:
+            if self.depth == 0:
+                self.resume = gc.isenabled()
+                gc.disable()
+            self.depth += 1
+
+        def on_end(self, ev: Any) -> None:
+            self.depth -= 1
+            if self.depth == 0 and self.resume:
+                gc.enable()
+
+    listener = Pause()
+    event.register("numba:compile", listener)
+    _COLLECTOR_PAUSE.append(listener)
+    return True
+
+
 def _blas_known() -> None:
     """Stands in for numba's BLAS probe while its registries load (see :func:`load_registries`):
     scipy is a dependency of quadlaw, so the answer is known without importing scipy.linalg."""
@@ -367,6 +608,12 @@ def load_registries() -> None:
     if numba.config.DISABLE_JIT:
         return
     faster_option_values()
+    cached_inline_ir()
+    plain_error_markup()
+    shared_source_locations()
+    scalar_operators_skip_ufuncs()
+    memoized_call_types()
+    collector_paused_while_compiling()
     if "numba.np.arraymath" in sys.modules:
         return
     try:
