@@ -7,6 +7,9 @@ from __future__ import annotations
 
 import copy
 import operator
+import os
+import subprocess
+import sys
 
 import numba
 import numpy as np
@@ -27,6 +30,31 @@ def test_each_stand_in_is_installed_once(install):
     _jit.load_registries()
 
 
+def test_stand_ins_only_on_a_tested_numba_and_not_when_switched_off():
+    major, minor = _jit.STAND_INS_TESTED[0]
+    tested = f"{major}.{minor}.1"
+    assert _jit.stand_ins_wanted(tested, {}) is True
+    assert _jit.stand_ins_wanted(tested, {"QUADLAW_NUMBA_STAND_INS": "0"}) is False
+    assert _jit.stand_ins_wanted(tested, {"QUADLAW_NUMBA_STAND_INS": "1"}) is True
+    assert _jit.stand_ins_wanted("0.99.0", {}) is False  # an untested compiler is left as shipped
+    assert _jit.stand_ins_wanted("1.0.0rc1", {}) is False
+    assert _jit.stand_ins_wanted("dev", {}) is False
+
+
+def test_switched_off_numba_compiles_as_shipped():
+    code = ("import quadlaw, quadlaw._jit as j; j.load_registries();"
+            "from numba.core import inline_closurecall as ic, ir;"
+            "print(getattr(ic.InlineWorker.run_untyped_passes, '_quadlaw_cached', False),"
+            " getattr(ir.Loc.__dict__.get('__deepcopy__'), '_quadlaw_shared', False))")
+    env = dict(os.environ, QUADLAW_NUMBA_STAND_INS="0")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+    env["QUADLAW_NUMBA_STAND_INS"] = "1"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == [str(_jit.stand_ins_wanted(environ={}))] * 2  # on where tested
+
+
+@pytest.mark.skipif(not _jit.stand_ins_wanted(), reason="numba release untested or stand-ins switched off")
 def test_load_registries_installs_them():
     _jit.load_registries()
     from numba.core import errors, inline_closurecall, ir

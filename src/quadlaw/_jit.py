@@ -341,6 +341,27 @@ def faster_option_values() -> bool:
     return same
 
 
+STAND_INS_TESTED = ((0, 68),)
+"""numba releases (major, minor) whose compiler the stand-ins below were checked against
+(``tests/test_compile_stand_ins.py``, the same machine code by ``benchmarks/compiled_diff.py``);
+on another release numba compiles as it ships."""
+
+
+def stand_ins_wanted(version: str | None = None, environ: dict | None = None) -> bool:
+    """Whether :func:`load_registries` installs the compiler's stand-ins: numba's release is one
+    of :data:`STAND_INS_TESTED` and ``QUADLAW_NUMBA_STAND_INS`` is not ``0`` (the switch to
+    compile as numba ships, e.g. to tell a numba fault from one of the stand-ins)."""
+    environ = os.environ if environ is None else environ
+    if environ.get("QUADLAW_NUMBA_STAND_INS", "1").strip() == "0":
+        return False
+    parts = (numba.__version__ if version is None else version).split(".")
+    try:
+        release = (int(parts[0]), int(parts[1]))
+    except (IndexError, ValueError):
+        return False
+    return release in STAND_INS_TESTED
+
+
 _UNTYPED_IR: dict[tuple, Any] = {}
 
 
@@ -608,12 +629,13 @@ def load_registries() -> None:
     if numba.config.DISABLE_JIT:
         return
     faster_option_values()
-    cached_inline_ir()
-    plain_error_markup()
-    shared_source_locations()
-    scalar_operators_skip_ufuncs()
-    memoized_call_types()
-    collector_paused_while_compiling()
+    if stand_ins_wanted():
+        cached_inline_ir()
+        plain_error_markup()
+        shared_source_locations()
+        scalar_operators_skip_ufuncs()
+        memoized_call_types()
+        collector_paused_while_compiling()
     if "numba.np.arraymath" in sys.modules:
         return
     try:
