@@ -19,14 +19,19 @@ from quadlaw import _jit
 
 pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="numba's compiler is off")
 
+COLOURED = hasattr(__import__("numba.core.errors", fromlist=["errors"]), "HighlightColorScheme")
+"""Whether numba marks its messages up (it does with colorama installed; without, they are plain
+and :func:`quadlaw._jit.plain_error_markup` has nothing to stand in for)."""
+
 STAND_INS = (_jit.cached_inline_ir, _jit.plain_error_markup, _jit.shared_source_locations,
              _jit.scalar_operators_skip_ufuncs, _jit.memoized_call_types, _jit.collector_paused_while_compiling)
 
 
 @pytest.mark.parametrize("install", STAND_INS, ids=lambda f: f.__name__)
 def test_each_stand_in_is_installed_once(install):
-    assert install() is True
-    assert install() is True  # idempotent: not wrapped twice
+    expected = COLOURED or install is not _jit.plain_error_markup
+    assert install() is expected
+    assert install() is expected  # idempotent: not wrapped twice
     _jit.load_registries()
 
 
@@ -61,7 +66,7 @@ def test_load_registries_installs_them():
     from numba.core.typing import npydecl
 
     assert getattr(inline_closurecall.InlineWorker.run_untyped_passes, "_quadlaw_cached", False)
-    assert getattr(errors.HighlightColorScheme._markup, "_quadlaw_plain", False)
+    assert not COLOURED or getattr(errors.HighlightColorScheme._markup, "_quadlaw_plain", False)
     assert getattr(ir.Loc.__deepcopy__, "_quadlaw_shared", False)
     assert getattr(npydecl.NumpyRulesArrayOperator.generic, "_quadlaw_scalars", False)
     from numba.core.types import functions
@@ -96,6 +101,7 @@ def test_an_inlined_function_is_prepared_once_and_each_site_keeps_its_own_variab
     assert len(prepared) == 1  # four sites in two callers, one untyped pipeline
 
 
+@pytest.mark.skipif(not COLOURED, reason="numba's messages are plain without colorama")
 def test_the_markup_is_numbas_text():
     assert _jit.plain_error_markup()
     from numba.core import errors
