@@ -140,7 +140,7 @@ def test_the_binary_operator_template_types_as_numba_does(op):
 
     ctx = cpu_target.typing_context
     ctx.refresh()
-    template = type("Probe", (npydecl.NumpyRulesArrayOperator,), dict(key=op))(ctx)
+    template = type("Probe", (npydecl.NumpyRulesArrayOperator,), {"key": op})(ctx)
     generic = npydecl.NumpyRulesArrayOperator.generic
     arr = types.float64[::1]
     for args in ((types.float64, types.float64), (types.int64, types.float64), (types.boolean, types.int64),
