@@ -10,7 +10,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 import pytest
-from test_vector_kernel import CIRCLE, FIG7, STEP, _arrays  # the Euler plant's flights, compared alike
+from test_vector_kernel import CIRCLE, FIG7, STEP, _arrays, _same  # the Euler plant's flights, compared alike
+from test_vector_kernel import _fly as _fly_euler
 
 import quadlaw
 from quadlaw.disturbances import SinusoidDelta, StateSineDelta
@@ -23,24 +24,7 @@ from quadlaw.sim.vector import probes
 def _fly(monkeypatch, vector: bool, *args, **kwargs):
     """simulate(*args, plant="so3", **kwargs) on the vector kernel (vector) or the scalar one,
     checking which flew it."""
-    monkeypatch.setattr(VK, "ENABLED", vector)
-    calls = []
-    real = VK.run
-
-    def spy(*a, **k):
-        calls.append(a[6][0].shape[0])
-        return real(*a, **k)
-
-    monkeypatch.setattr(VK, "run", spy)
-    result = quadlaw.simulate(*args, plant="so3", **kwargs)
-    assert bool(calls) == vector
-    return result
-
-
-def _same(x: np.ndarray, y: np.ndarray) -> bool:
-    if x.dtype.kind == "f":
-        return np.array_equal(x, y, equal_nan=True)
-    return np.array_equal(x, y)
+    return _fly_euler(monkeypatch, vector, *args, plant="so3", **kwargs)
 
 
 def _x0(n: int, seed: int = 26) -> np.ndarray:
