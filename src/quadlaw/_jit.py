@@ -362,6 +362,22 @@ def stand_ins_wanted(version: str | None = None, environ: dict | None = None) ->
     return release in STAND_INS_TESTED
 
 
+def _stand_in(owner: Any, name: str, marker: str, make: Any) -> bool:
+    """Put ``make(original)`` in the place of ``owner.name`` (a function of the class itself),
+    marked with ``marker`` and its ``__wrapped__`` the original; returns whether a stand-in is
+    in place (False: numba has no such function, and is left as it ships). Idempotent."""
+    original = owner.__dict__.get(name) if owner is not None else None
+    if original is None:
+        return False
+    if getattr(original, marker, False):
+        return True
+    replacement = make(original)
+    setattr(replacement, marker, True)
+    replacement.__wrapped__ = original
+    setattr(owner, name, replacement)
+    return True
+
+
 _UNTYPED_IR: dict[tuple, Any] = {}
 
 
@@ -387,11 +403,11 @@ def cached_inline_ir() -> bool:
     except ImportError:
         return False
     worker = getattr(inline_closurecall, "InlineWorker", None)
-    original = getattr(worker, "run_untyped_passes", None)
-    if original is None:
-        return False
-    if getattr(original, "_quadlaw_cached", False):
-        return True
+    return _stand_in(worker, "run_untyped_passes", "_quadlaw_cached", _cached_untyped_passes)
+
+
+def _cached_untyped_passes(original: Any) -> Any:
+    """``InlineWorker.run_untyped_passes`` behind the cache of :func:`cached_inline_ir`."""
 
     def run_untyped_passes(self: Any, func: Any, enable_ssa: bool = False) -> Any:
         self.flags.enable_ssa = enable_ssa  # as numba's pipeline sets it on the caller's flags
@@ -408,10 +424,7 @@ def cached_inline_ir() -> bool:
             found = _UNTYPED_IR[key] = original(self, func, enable_ssa)
         return found
 
-    run_untyped_passes._quadlaw_cached = True  # type: ignore[attr-defined]
-    run_untyped_passes.__wrapped__ = original  # type: ignore[attr-defined]
-    worker.run_untyped_passes = run_untyped_passes
-    return True
+    return run_untyped_passes
 
 
 def plain_error_markup() -> bool:
@@ -495,23 +508,17 @@ def scalar_operators_skip_ufuncs() -> bool:
         from numba.core.typing import npydecl
     except ImportError:
         return False
-    template = getattr(npydecl, "NumpyRulesArrayOperator", None)
-    original = template.__dict__.get("generic") if template is not None else None
-    if original is None:
-        return False
-    if getattr(original, "_quadlaw_scalars", False):
-        return True
     array = nbtypes.ArrayCompatible
 
-    def generic(self: Any, args: tuple, kws: dict) -> Any:
-        if not any(isinstance(a, array) for a in args):
-            return None  # what the template returns for operands none of which is an array
-        return original(self, args, kws)
+    def make(original: Any) -> Any:
+        def generic(self: Any, args: tuple, kws: dict) -> Any:
+            if not any(isinstance(a, array) for a in args):
+                return None  # what the template returns for operands none of which is an array
+            return original(self, args, kws)
 
-    generic._quadlaw_scalars = True  # type: ignore[attr-defined]
-    generic.__wrapped__ = original  # type: ignore[attr-defined]
-    template.generic = generic
-    return True
+        return generic
+
+    return _stand_in(getattr(npydecl, "NumpyRulesArrayOperator", None), "generic", "_quadlaw_scalars", make)
 
 
 _CALL_TYPES: dict[tuple, tuple[Any, Any]] = {}
@@ -532,12 +539,12 @@ def memoized_call_types() -> bool:
         from numba.core.types import functions
     except ImportError:
         return False
-    base = getattr(functions, "BaseFunction", None)
-    original = base.__dict__.get("get_call_type") if base is not None else None
-    if original is None:
-        return False
-    if getattr(original, "_quadlaw_memo", False):
-        return True
+    return _stand_in(getattr(functions, "BaseFunction", None), "get_call_type", "_quadlaw_memo",
+                     lambda original: _memoized_get_call_type(original, get_local_target))
+
+
+def _memoized_get_call_type(original: Any, get_local_target: Any) -> Any:
+    """``BaseFunction.get_call_type`` behind the memo of :func:`memoized_call_types`."""
 
     def get_call_type(self: Any, context: Any, args: tuple, kws: dict) -> Any:
         try:
@@ -554,10 +561,7 @@ def memoized_call_types() -> bool:
             _CALL_TYPES[key] = (sig, self._impl_keys[sig.args])
         return sig
 
-    get_call_type._quadlaw_memo = True  # type: ignore[attr-defined]
-    get_call_type.__wrapped__ = original  # type: ignore[attr-defined]
-    base.get_call_type = get_call_type
-    return True
+    return get_call_type
 
 
 _COLLECTOR_PAUSE: list[Any] = []  # the listener, once registered
