@@ -151,9 +151,9 @@ def nan_arrays(shapes: Sequence[tuple[int, ...]], pool: BufferPool = POOL) -> li
 
 def zeros(shape: tuple[int, ...], pool: BufferPool = POOL) -> np.ndarray:
     """A C-contiguous float64 array of zeros of ``shape`` from a buffer of ``pool``."""
-    buf = pool.take(math.prod(shape))
-    buf.fill(0.0)
-    return buf.reshape(shape)
+    out = empty(shape, pool)
+    out.fill(0.0)
+    return out
 
 
 def empty(shape: tuple[int, ...], pool: BufferPool = POOL) -> np.ndarray:
