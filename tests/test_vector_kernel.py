@@ -178,7 +178,7 @@ def test_a_lone_vehicle_flies_on_the_scalar_kernel(monkeypatch):
 
 
 def _flock(monkeypatch, x0, threads: int = 2, chunks: int = K.CHUNKS_PER_THREAD, serial: bool = False,
-           controller: str = "se3", **kw):
+           controller: str = "se3", reference=CIRCLE, **kw):
     monkeypatch.setattr(VK, "ENABLED", True)
     monkeypatch.setattr(VK, "MIN_VEHICLES", 1)
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", threads)
@@ -187,7 +187,7 @@ def _flock(monkeypatch, x0, threads: int = 2, chunks: int = K.CHUNKS_PER_THREAD,
     monkeypatch.setattr(K, "SERIAL_WORK", 10**12 if serial else 0)
     monkeypatch.setattr(K, "SERIAL_WORK_ONE", 10**12 if serial else 0)
     try:
-        return quadlaw.simulate(quadlaw.preset("crazyflie"), controller, CIRCLE, duration=0.6,
+        return quadlaw.simulate(quadlaw.preset("crazyflie"), controller, reference, duration=0.6,
                                 initial_state=x0, save_every=3, **kw)
     finally:
         if K._POOL is not None:
@@ -344,3 +344,25 @@ def test_the_rk4_stage_stays_vectorized():
     # loop that never runs
     ops = probes.count_ops(probes.assembly("pd: position law"))
     assert ops[register] >= 12 * (8 // lanes), ops
+
+
+@pytest.mark.parametrize("controller", ["fl-pd", "se3", "fl-smc"])  # fl-smc: the filter mode
+def test_a_block_in_the_first_ranges_has_the_bits_of_a_blended_block(monkeypatch, controller):
+    """A block whose lanes all command angles in atan's (se3: and asin's) first range takes
+    one loop of that range (pipeline.fl_angles, se3_attitude); a block with one lane beyond it
+    the blended forms. A gentle vehicle alone (its padding lanes copies of it: the first
+    ranges) and beside a vehicle that commands a large tilt (the blended forms at those
+    samples): the same bits."""
+    x0 = np.zeros((8, 12))
+    x0[:, 0] = np.linspace(-0.02, 0.02, 8)  # m, near the hover point
+    x0[:, 3] = np.linspace(-0.05, 0.05, 8)  # rad
+    x0[3, 0], x0[5, 1] = 3.0, -3.0  # 3 m off it: a large commanded tilt
+    batch = _arrays(_flock(monkeypatch, x0, serial=True, controller=controller, reference="hover"))
+    edge = np.arctan(0.4375)  # rad: atan's first range
+    tilt = np.max(np.abs(batch["attitude_cmd"][:, :, :2]), axis=(1, 2))
+    gentle = [0, 1, 2, 4, 6, 7]
+    assert np.all(tilt[[3, 5]] > edge) and np.all(tilt[gentle] < 0.5 * edge)
+    for i in (*gentle[:2], 3):
+        alone = _arrays(_flock(monkeypatch, x0[i : i + 1], serial=True, controller=controller, reference="hover"))
+        for name in ("state", "wrench_cmd", "attitude_cmd", "metric_rmse"):
+            assert _same(alone[name][0], batch[name][i]), (name, i)

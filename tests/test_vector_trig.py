@@ -121,3 +121,39 @@ def test_the_scalar_asin_has_the_lanes_bits():
     scalar = np.array([trig.asin_call(v) for v in x])
     same = (scalar == lanes) | (np.isnan(scalar) & np.isnan(lanes))
     assert np.all(same) and np.array_equal(np.signbit(scalar), np.signbit(lanes))
+
+
+def test_the_first_range_forms_have_the_blended_bits():
+    """atan2_small_of and asin_small (a block whose lanes all lie in the first range computes
+    only that range) give the bits of the blended atan2 and asin wherever the block's test
+    (|y / x| < ATAN_SMALL, |x| < ASIN_SMALL) admits them: every quadrant, up to the edge from
+    below, signed zeros, tiny and subnormal quotients; nan and the edge itself fail the test."""
+    rng = np.random.default_rng(25)
+    edge = trig.ATAN_SMALL
+    ratio = np.concatenate([rng.uniform(0.0, edge, 100_000), np.nextafter(edge, 0.0) * (1.0 - rng.uniform(0, 1e-12, 200)),
+                            [np.nextafter(edge, 0.0), 0.0, 5e-324], 10.0 ** rng.uniform(-300, -1, 2000)])
+    x = rng.uniform(0.1, 20.0, ratio.size)
+    y = ratio * x
+    signs = rng.integers(0, 4, ratio.size)
+    y = np.where(signs & 1, -y, y)
+    x = np.where(signs & 2, -x, x)
+    ys = np.concatenate([y, [0.0, -0.0, 0.0, -0.0, 1e-300, -1e-300]])
+    xs = np.concatenate([x, [1.0, 1.0, -1.0, -1.0, 1.0, -1e10]])
+    admitted = np.abs(ys / xs) < trig.ATAN_SMALL
+    assert np.all(admitted)
+    blended, small = np.empty_like(xs), np.empty_like(xs)
+    trig.atan2_into(ys, xs, blended)
+    trig.atan2_small_into(ys, xs, small)
+    assert np.array_equal(blended, small) and np.array_equal(np.signbit(blended), np.signbit(small))
+    # the block's test refuses what the first range does not cover
+    assert not np.any(np.abs(np.array([edge, np.nan, 1.0, np.inf])) < trig.ATAN_SMALL)
+
+    e = trig.ASIN_SMALL
+    x = np.concatenate([rng.uniform(-e, e, 100_000), [np.nextafter(e, 0.0), -np.nextafter(e, 0.0), 0.0, -0.0, 1e-300,
+                                                      -5e-324], 10.0 ** rng.uniform(-300, -1, 2000)])
+    assert np.all(np.abs(x) < trig.ASIN_SMALL)
+    blended, small = np.empty_like(x), np.empty_like(x)
+    trig.asin_into(x, blended)
+    trig.asin_small_into(x, small)
+    assert np.array_equal(blended, small) and np.array_equal(np.signbit(blended), np.signbit(small))
+    assert not np.any(np.abs(np.array([e, np.nan, -e])) < trig.ASIN_SMALL)

@@ -289,6 +289,37 @@ def atan2_call(y: float, x: float) -> float:
     return _atan2_quadrants(_atan_scalar(abs(y / x)), y, x)
 
 
+# ------------------------------------------------------------------ per-block common ranges (vector lanes)
+# A lane loop that vectorizes computes every range of atan and asin and blends. When every lane
+# of a block lies in the first range, one loop computes that range alone: the same operations
+# on the same numbers as the blended form there, so the same bits. The caller tests the block
+# (a branch per block, not per lane) and picks the loop.
+
+ATAN_SMALL = 0.4375
+"""|y / x| below which :func:`atan2_of` equals :func:`atan2_small_of` (s_atan.c's first range)."""
+ASIN_SMALL = 0.5
+"""|x| below which :func:`asin` equals :func:`asin_small` (e_asin.c's first range)."""
+
+
+@njit_inline
+def atan2_of(q: float, y: float, x: float) -> float:
+    """:func:`atan2` (y, x) given its quotient q = y / x (computed once by the caller)."""
+    return _atan2_quadrants(atan(abs(q)), y, x)
+
+
+@njit_inline
+def atan2_small_of(q: float, y: float, x: float) -> float:
+    """:func:`atan2_of` for |q| < ATAN_SMALL only (no division: atan's ``a / 1.0`` is ``a``)."""
+    a = abs(q)
+    return _atan2_quadrants(_atan_reduced(a, 0.0, 0.0, a), y, x)
+
+
+@njit_inline
+def asin_small(x: float) -> float:
+    """:func:`asin` for |x| < ASIN_SMALL only: x + x R(x^2)."""
+    return x + x * _asin_rational(x * x)
+
+
 # ------------------------------------------------------------------ array forms (tests, benchmarks)
 @njit
 def sin_into(x, out) -> None:
@@ -309,6 +340,20 @@ def asin_into(x, out) -> None:
     """out[i] = asin(x[i])."""
     for i in range(x.shape[0]):
         out[i] = asin(x[i])
+
+
+@njit
+def atan2_small_into(y, x, out) -> None:
+    """out[i] = atan2_small_of(y[i] / x[i], y[i], x[i]) (tests: its bits against atan2)."""
+    for i in range(x.shape[0]):
+        out[i] = atan2_small_of(y[i] / x[i], y[i], x[i])
+
+
+@njit
+def asin_small_into(x, out) -> None:
+    """out[i] = asin_small(x[i])."""
+    for i in range(x.shape[0]):
+        out[i] = asin_small(x[i])
 
 
 @njit

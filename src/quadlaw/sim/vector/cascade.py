@@ -20,7 +20,7 @@ import math
 
 from ..._blend import blend
 from ..._jit import njit_inline
-from ..._trig import atan2, sincos
+from ..._trig import ATAN_SMALL, atan2_of, atan2_small_of, sincos
 from ...control.families.base import (
     AUX_FLAGS,
     AUX_PHI_C,
@@ -44,6 +44,7 @@ from ...control.families.cascade import (
 from ...control.families.limits import LIMIT_ANGLE
 from ...plant.params import P_G, P_J, P_MASS
 from .block import (
+    F_AT,
     F_AUX,
     F_CAS,
     F_CI,
@@ -106,32 +107,55 @@ def position_inputs(w, l: int) -> None:
 
 @njit_inline
 def invert_thrust_attitude(ux: float, uy: float, uz: float, cp: float, sp: float, m: float, g: float):
-    """``fl.invert_thrust_attitude_cs``, eq. (10) corrected (E6-E8): (phi_c, theta_c, T_c)."""
+    """``fl.invert_thrust_attitude_cs``, eq. (10) corrected (E6-E8), but for its two atan2:
+    (y, az, a1, rho, T_c) with phi_c = atan2(y, az) and theta_c = atan2(a1, rho)."""
     az = uz + g
     az = blend(not az > 1e-9 * g, 1e-9 * g, az)
     y = ux * sp - uy * cp
     a1 = ux * cp + uy * sp
-    phi = atan2(y, az)
     rho = math.sqrt(y * y + az * az)
-    theta = atan2(a1, rho)
     T = m * math.sqrt(a1 * a1 + rho * rho)
-    return phi, theta, T
+    return y, az, a1, rho, T
 
 
 @njit_inline
-def thrust_attitude(w, l: int) -> None:
+def thrust_attitude(w, l: int) -> int:
     """The position law's output less the integral action, the explicit limits, eq. (10):
-    phi_c, theta_c, T_c and the limits' flags into the cas field."""
+    T_c and the limits' flags into the cas field, phi_c's and theta_c's atan2 arguments
+    (quotient, y, x) into the at field, from which :func:`attitude_angles` or
+    :func:`attitude_angles_small` makes the angles. Returns 1 if both quotients lie in atan's
+    first range, else 0."""
     m, g = w[(F_PN + P_MASS) * L + l], w[(F_PN + P_G) * L + l]
     ux = w[F_LU * L + l] - _g(w, l, G_KI) * w[F_CI * L + l]
     uy = w[(F_LU + 1) * L + l] - _g(w, l, G_KI + 1) * w[(F_CI + 1) * L + l]
     uz = w[(F_LU + 2) * L + l] - _g(w, l, G_KI + 2) * w[(F_CI + 2) * L + l]
     ux, uy, uz, flags = limit_acceleration(ux, uy, uz, g, _g(w, l, G_VERT_MIN), _g(w, l, G_TILT_MAX), _g(w, l, G_ACCEL_MAX))
-    phi, theta, T = invert_thrust_attitude(ux, uy, uz, _cas(w, l, CAS_CP), _cas(w, l, CAS_SP), m, g)
-    _set_cas(w, l, CAS_PHI, phi)
-    _set_cas(w, l, CAS_THETA, theta)
+    y, az, a1, rho, T = invert_thrust_attitude(ux, uy, uz, _cas(w, l, CAS_CP), _cas(w, l, CAS_SP), m, g)
+    q_phi, q_theta = y / az, a1 / rho
+    q = F_AT * L + l
+    w[q], w[q + L], w[q + 2 * L] = q_phi, y, az
+    w[q + 3 * L], w[q + 4 * L], w[q + 5 * L] = q_theta, a1, rho
     _set_cas(w, l, CAS_T, T)
     _set_cas(w, l, CAS_FLAGS, float(flags))
+    return 1 if (abs(q_phi) < ATAN_SMALL) & (abs(q_theta) < ATAN_SMALL) else 0
+
+
+@njit_inline
+def attitude_angles(w, l: int) -> None:
+    """phi_c and theta_c (eq. (10)) from the at field into the cas field, atan's every range
+    blended."""
+    q = F_AT * L + l
+    _set_cas(w, l, CAS_PHI, atan2_of(w[q], w[q + L], w[q + 2 * L]))
+    _set_cas(w, l, CAS_THETA, atan2_of(w[q + 3 * L], w[q + 4 * L], w[q + 5 * L]))
+
+
+@njit_inline
+def attitude_angles_small(w, l: int) -> None:
+    """:func:`attitude_angles` when every lane of the block is in atan's first range (the same
+    bits, without the other ranges' work)."""
+    q = F_AT * L + l
+    _set_cas(w, l, CAS_PHI, atan2_small_of(w[q], w[q + L], w[q + 2 * L]))
+    _set_cas(w, l, CAS_THETA, atan2_small_of(w[q + 3 * L], w[q + 4 * L], w[q + 5 * L]))
 
 
 @njit_inline

@@ -102,10 +102,25 @@ def position_inputs(w):
 
 
 @njit_inline
+def fl_angles(w, in_range: int) -> None:
+    """The fl family's commanded roll and pitch (eq. (10)'s atan2) on every lane: one loop of
+    atan's first range when every lane is in it (in_range == LANES), else the blended form (a
+    branch per block, not per lane)."""
+    if in_range == L:
+        for l in range(L):
+            cascade.attitude_angles_small(w, l)
+    else:
+        for l in range(L):
+            cascade.attitude_angles(w, l)
+
+
+@njit_inline
 def thrust_attitude(w):
     """The fl family's limits and eq. (10) on every lane."""
+    in_range = 0
     for l in range(L):
-        cascade.thrust_attitude(w, l)
+        in_range += cascade.thrust_attitude(w, l)
+    fl_angles(w, in_range)
 
 
 @njit_inline
@@ -207,10 +222,24 @@ def small_torque(w):
 
 
 @njit_inline
+def se3_attitude(w, in_range: int) -> None:
+    """The se3 sample's commanded roll and pitch on every lane: one loop of the first ranges
+    when every lane is in them (in_range == LANES), else the blended forms (a branch per block)."""
+    if in_range == L:
+        for l in range(L):
+            se3.attitude_small(w, l)
+    else:
+        for l in range(L):
+            se3.attitude_blended(w, l)
+
+
+@njit_inline
 def se3_sample(w):
     """The se3 family's control sample on every lane."""
+    in_range = 0
     for l in range(L):
-        se3.control(w, l)
+        in_range += se3.control(w, l)
+    se3_attitude(w, in_range)
 
 
 @njit_inline
@@ -326,14 +355,18 @@ def _names(family: str, pos_law: int, att_law: int, mode: int, ablated: bool) ->
 def _lane_sample_function(is_se3: bool, small: bool, pos: int, att: int, mode: int, ablated: bool) -> Any:
     """The control sample's Python function: one loop over the block's lanes whose body calls
     the stages' lane functions in :func:`_names`' order (the stages' results pass from one to
-    the next in registers, not through the block's fields), its arguments constants of the
+    the next in registers, not through the block's fields); for fl and se3 the commanded roll
+    and pitch after it, by a branch per block (:func:`fl_angles`, :func:`se3_attitude`), and
+    fl's attitude stages (and the filter mode's rates, which filter those angles) in a second
+    loop; its arguments constants of the
     closure (ints and bools, which the disk cache's key hashes), so numba prunes the branches
     of every other family, law and mode before it inlines the lane functions (module globals,
     not closure cells)."""
     def sample(w):
+        in_range = 0  # lanes whose atan2 (se3: and asin) arguments lie in the first ranges
         for l in range(L):
             if is_se3:
-                se3.control(w, l)
+                in_range += se3.control(w, l)
                 continue
             cascade.position_inputs(w, l)
             if pos == LAW_PD:
@@ -347,7 +380,7 @@ def _lane_sample_function(is_se3: bool, small: bool, pos: int, att: int, mode: i
             if small:
                 cascade.small_thrust_attitude(w, l)
             else:
-                cascade.thrust_attitude(w, l)
+                in_range += cascade.thrust_attitude(w, l)
             if mode == DERIV_CLOSED_LOOP or mode == DERIV_BOUNDED:
                 cascade.closed_loop_inputs(w, l)
                 if pos == LAW_PD:
@@ -370,26 +403,42 @@ def _lane_sample_function(is_se3: bool, small: bool, pos: int, att: int, mode: i
                 else:
                     cascade.flat_rates(w, l)
             elif mode == DERIV_FILTER:
-                cascade.filter_rates(w, l)
+                if small:  # fl: in the second loop, after the angles it filters
+                    cascade.filter_rates(w, l)
             else:
                 cascade.zero_rates(w, l)
             if small:
                 cascade.small_integrate(w, l)
-            cascade.attitude_inputs(w, l)
-            if att == LAW_PD:
-                laws.pd_values(w, l, 3)
-            elif att == LAW_BACKSTEPPING:
-                laws.backstepping_values(w, l, 3)
-            elif att == LAW_SMC:
-                laws.smc_values(w, l, 3)
-            else:
-                laws.smc_eq_values(w, l, 3)
-            if small:
+                cascade.attitude_inputs(w, l)
+                if att == LAW_PD:
+                    laws.pd_values(w, l, 3)
+                elif att == LAW_BACKSTEPPING:
+                    laws.backstepping_values(w, l, 3)
+                elif att == LAW_SMC:
+                    laws.smc_values(w, l, 3)
+                else:
+                    laws.smc_eq_values(w, l, 3)
                 cascade.small_torque(w, l)
-            elif ablated:
-                cascade.torque_ablated(w, l)
-            else:
-                cascade.torque(w, l)
+        if is_se3:
+            se3_attitude(w, in_range)
+        elif not small:  # fl: the angles, then the attitude stages
+            fl_angles(w, in_range)
+            for l in range(L):
+                if mode == DERIV_FILTER:
+                    cascade.filter_rates(w, l)
+                cascade.attitude_inputs(w, l)
+                if att == LAW_PD:
+                    laws.pd_values(w, l, 3)
+                elif att == LAW_BACKSTEPPING:
+                    laws.backstepping_values(w, l, 3)
+                elif att == LAW_SMC:
+                    laws.smc_values(w, l, 3)
+                else:
+                    laws.smc_eq_values(w, l, 3)
+                if ablated:
+                    cascade.torque_ablated(w, l)
+                else:
+                    cascade.torque(w, l)
 
     return sample
 

@@ -9,7 +9,7 @@ import math
 
 from ..._blend import blend
 from ..._jit import njit_inline
-from ..._trig import asin, atan2, sincos
+from ..._trig import ASIN_SMALL, ATAN_SMALL, asin, asin_small, atan2_of, atan2_small_of, sincos
 from ...control.families.base import (
     AUX_FLAGS,
     AUX_PHI_C,
@@ -22,7 +22,7 @@ from ...control.families.base import (
 from ...control.families.limits import LIMIT_THRUST, LIMIT_TILT, LIMIT_VERTICAL
 from ...control.families.se3 import G_KR, G_KV, G_KW, G_KX
 from ...plant.params import P_G, P_J, P_MASS
-from .block import F_AUX, F_GAINS, F_PN, F_REF, F_TRIG, F_U, F_Y, LANES
+from .block import F_AT, F_AUX, F_GAINS, F_PN, F_REF, F_TRIG, F_U, F_Y, LANES
 
 L = LANES
 
@@ -53,9 +53,12 @@ def limit_acceleration(ux: float, uy: float, uz: float, g: float, vert_min: floa
 
 
 @njit_inline
-def control(w, l: int) -> None:
+def control(w, l: int) -> int:
     """One control sample of the geometric controller on lane l: u (the wrench) and aux from
-    y, its trig field, the reference sample, pn and the gains (docstring of ``_se3_step``)."""
+    y, its trig field, the reference sample, pn and the gains (docstring of ``_se3_step``),
+    but for the commanded roll and pitch: their asin and atan2 arguments go to the at field
+    for :func:`attitude_small` or :func:`attitude_blended`. Returns 1 if both arguments lie
+    in those functions' first ranges (the block then takes :func:`attitude_small`), else 0."""
     gq = F_GAINS * L + l
     m, g = w[(F_PN + P_MASS) * L + l], w[(F_PN + P_G) * L + l]
     r0 = (F_REF + 0) * L + l  # reference (4, 5): channel a, derivative b at (F_REF + 5 a + b)
@@ -121,7 +124,27 @@ def control(w, l: int) -> None:
     w[(F_U + 1) * L + l] = J0 * ax + J1 * ay + J2 * az + (wBy * hz - wBz * hy)
     w[(F_U + 2) * L + l] = J3 * ax + J4 * ay + J5 * az + (wBz * hx - wBx * hz)
     w[(F_U + 3) * L + l] = J6 * ax + J7 * ay + J8 * az + (wBx * hy - wBy * hx)
-    w[(F_AUX + AUX_PHI_C) * L + l] = asin(min(1.0, max(-1.0, b2z)))
-    w[(F_AUX + AUX_THETA_C) * L + l] = atan2(-b1z, b3z)
     w[(F_AUX + AUX_PSI_C) * L + l] = psi_d
     w[(F_AUX + AUX_FLAGS) * L + l] = float(flags)
+    s = min(1.0, max(-1.0, b2z))
+    q = -b1z / b3z
+    w[F_AT * L + l], w[(F_AT + 1) * L + l] = s, q
+    w[(F_AT + 2) * L + l], w[(F_AT + 3) * L + l] = -b1z, b3z
+    return 1 if (abs(s) < ASIN_SMALL) & (abs(q) < ATAN_SMALL) else 0
+
+
+@njit_inline
+def attitude_blended(w, l: int) -> None:
+    """The commanded roll and pitch from the at field: phi_c = asin(b2_d,z clipped to [-1, 1]),
+    theta_c = atan2(-b1_d,z, b3_d,z), every range blended."""
+    w[(F_AUX + AUX_PHI_C) * L + l] = asin(w[F_AT * L + l])
+    w[(F_AUX + AUX_THETA_C) * L + l] = atan2_of(w[(F_AT + 1) * L + l], w[(F_AT + 2) * L + l], w[(F_AT + 3) * L + l])
+
+
+@njit_inline
+def attitude_small(w, l: int) -> None:
+    """:func:`attitude_blended` when every lane of the block is in the first ranges (the same
+    bits, without the other ranges' work)."""
+    w[(F_AUX + AUX_PHI_C) * L + l] = asin_small(w[F_AT * L + l])
+    w[(F_AUX + AUX_THETA_C) * L + l] = atan2_small_of(w[(F_AT + 1) * L + l], w[(F_AT + 2) * L + l],
+                                                      w[(F_AT + 3) * L + l])
