@@ -28,7 +28,7 @@ import quadlaw
 from quadlaw import _jit
 from quadlaw._jit import njit_inline, njit_pointer
 from quadlaw.references import Circle
-from quadlaw.sim.vector import cascade, kernel, pipeline, se3
+from quadlaw.sim.vector import kernel, pipeline
 from quadlaw.sim.vector.block import LANES
 
 CIRCLE = Circle(radius=1.0, frequency=0.2)
@@ -40,16 +40,17 @@ def _calls(control, w, n):
         control(w)
 
 
+_FL_ANGLES, _SE3_ATTITUDE = pipeline.fl_angles, pipeline.se3_attitude
+
+
 @njit_inline
 def _fl_blended(w, in_range):
-    for l in range(LANES):
-        cascade.attitude_angles(w, l)
+    _FL_ANGLES(w, 0)  # as a block with a slot beyond the first range
 
 
 @njit_inline
 def _se3_blended(w, in_range):
-    for l in range(LANES):
-        se3.attitude_blended(w, l)
+    _SE3_ATTITUDE(w, 0)
 
 
 def _flight_stage(controller: str, n: int = 8, **kw):

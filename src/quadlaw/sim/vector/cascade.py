@@ -123,8 +123,8 @@ def thrust_attitude(w, l: int) -> int:
     """The position law's output less the integral action, the explicit limits, eq. (10):
     T_c and the limits' flags into the cas field, phi_c's and theta_c's atan2 arguments
     (quotient, y, x) into the at field, from which :func:`attitude_angles` or
-    :func:`attitude_angles_small` makes the angles. Returns 1 if both quotients lie in atan's
-    first range, else 0."""
+    :func:`attitude_angles_small` makes the angles. Returns how many of the two quotients lie
+    in atan's first range."""
     m, g = w[(F_PN + P_MASS) * L + l], w[(F_PN + P_G) * L + l]
     ux = w[F_LU * L + l] - _g(w, l, G_KI) * w[F_CI * L + l]
     uy = w[(F_LU + 1) * L + l] - _g(w, l, G_KI + 1) * w[(F_CI + 1) * L + l]
@@ -132,30 +132,32 @@ def thrust_attitude(w, l: int) -> int:
     ux, uy, uz, flags = limit_acceleration(ux, uy, uz, g, _g(w, l, G_VERT_MIN), _g(w, l, G_TILT_MAX), _g(w, l, G_ACCEL_MAX))
     y, az, a1, rho, T = invert_thrust_attitude(ux, uy, uz, _cas(w, l, CAS_CP), _cas(w, l, CAS_SP), m, g)
     q_phi, q_theta = y / az, a1 / rho
+    # phi_c's (q, y, x) then theta_c's, each in the lanes after the other's: the angles are
+    # made as 2 * LANES slots in one loop (one copy of atan2's code, not two)
     q = F_AT * L + l
-    w[q], w[q + L], w[q + 2 * L] = q_phi, y, az
-    w[q + 3 * L], w[q + 4 * L], w[q + 5 * L] = q_theta, a1, rho
+    w[q], w[q + L] = q_phi, q_theta
+    w[q + 2 * L], w[q + 3 * L] = y, a1
+    w[q + 4 * L], w[q + 5 * L] = az, rho
     _set_cas(w, l, CAS_T, T)
     _set_cas(w, l, CAS_FLAGS, float(flags))
-    return 1 if (abs(q_phi) < ATAN_SMALL) & (abs(q_theta) < ATAN_SMALL) else 0
+    return (1 if abs(q_phi) < ATAN_SMALL else 0) + (1 if abs(q_theta) < ATAN_SMALL else 0)
 
 
 @njit_inline
-def attitude_angles(w, l: int) -> None:
-    """phi_c and theta_c (eq. (10)) from the at field into the cas field, atan's every range
-    blended."""
-    q = F_AT * L + l
-    _set_cas(w, l, CAS_PHI, atan2_of(w[q], w[q + L], w[q + 2 * L]))
-    _set_cas(w, l, CAS_THETA, atan2_of(w[q + 3 * L], w[q + 4 * L], w[q + 5 * L]))
+def attitude_angles(w, i: int) -> None:
+    """Slot i of 2 * LANES of the commanded roll and pitch (eq. (10)): lane i's phi_c for
+    i < LANES, lane i - LANES's theta_c beyond (cas's phi_c and theta_c entries, and the at
+    field's arguments, are consecutive), atan's every range blended."""
+    q = F_AT * L + i
+    w[(F_CAS + CAS_PHI) * L + i] = atan2_of(w[q], w[q + 2 * L], w[q + 4 * L])
 
 
 @njit_inline
-def attitude_angles_small(w, l: int) -> None:
-    """:func:`attitude_angles` when every lane of the block is in atan's first range (the same
+def attitude_angles_small(w, i: int) -> None:
+    """:func:`attitude_angles` when every slot of the block is in atan's first range (the same
     bits, without the other ranges' work)."""
-    q = F_AT * L + l
-    _set_cas(w, l, CAS_PHI, atan2_small_of(w[q], w[q + L], w[q + 2 * L]))
-    _set_cas(w, l, CAS_THETA, atan2_small_of(w[q + 3 * L], w[q + 4 * L], w[q + 5 * L]))
+    q = F_AT * L + i
+    w[(F_CAS + CAS_PHI) * L + i] = atan2_small_of(w[q], w[q + 2 * L], w[q + 4 * L])
 
 
 @njit_inline

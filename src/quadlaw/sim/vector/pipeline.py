@@ -103,15 +103,15 @@ def position_inputs(w):
 
 @njit_inline
 def fl_angles(w, in_range: int) -> None:
-    """The fl family's commanded roll and pitch (eq. (10)'s atan2) on every lane: one loop of
-    atan's first range when every lane is in it (in_range == LANES), else the blended form (a
-    branch per block, not per lane)."""
-    if in_range == L:
-        for l in range(L):
-            cascade.attitude_angles_small(w, l)
+    """The fl family's commanded roll and pitch (eq. (10)'s atan2) on every lane, as 2 * LANES
+    slots (one loop, one copy of each form's code): atan's first range alone when every slot is
+    in it (in_range == 2 * LANES), else the blended form (a branch per block, not per lane)."""
+    if in_range == 2 * L:
+        for i in range(2 * L):
+            cascade.attitude_angles_small(w, i)
     else:
-        for l in range(L):
-            cascade.attitude_angles(w, l)
+        for i in range(2 * L):
+            cascade.attitude_angles(w, i)
 
 
 @njit_inline
@@ -363,7 +363,7 @@ def _lane_sample_function(is_se3: bool, small: bool, pos: int, att: int, mode: i
     of every other family, law and mode before it inlines the lane functions (module globals,
     not closure cells)."""
     def sample(w):
-        in_range = 0  # lanes whose atan2 (se3: and asin) arguments lie in the first ranges
+        in_range = 0  # se3: lanes, fl: slots (two a lane), whose arguments lie in the first ranges
         for l in range(L):
             if is_se3:
                 in_range += se3.control(w, l)
