@@ -17,12 +17,13 @@ machine code.
 
     fl:          position_inputs -> values (x y z) -> thrust_attitude
                  -> rates (closed_loop_inputs -> jets -> closed_loop_rates [-> bound_rates]
-                    | flat_rates | filter_rates | zero_rates)
-                 -> attitude_inputs -> values (phi theta psi) -> torque | torque_ablated
+                    | flat_rates | zero_rates);
+                 then the angles (fl_angles, a branch per block); then a second lane loop:
+                 [filter_rates ->] attitude_inputs -> values (phi theta psi) -> torque | torque_ablated
     small-angle: position_inputs -> values (x y z) -> small_thrust_attitude -> rates (its own
                  closed-loop and flat, with its clamps' hold) -> small_integrate -> attitude_inputs
                  -> values (phi theta psi) -> small_torque
-    se3:         se3_sample
+    se3:         se3_sample (se3.control on every lane, then se3_attitude, a branch per block)
 """
 
 from __future__ import annotations
