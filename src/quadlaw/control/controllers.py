@@ -10,6 +10,7 @@ Defaults come from :mod:`quadlaw.control.gains`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -467,6 +468,23 @@ class SmallAnglePIDFeedforward(SmallAnglePID):
     name: ClassVar[str] = "pid-ff"
 
 
+@functools.lru_cache(maxsize=256)
+def _lqr_block(block: tuple[float, float, float, float], b: tuple[float, float],
+               weights: tuple[float, float, float]) -> tuple[float, float]:
+    """(kp, kv) in acceleration units of the LQR (python-control) on a 2-state block.
+
+    block : the block's A, row-major; b : its input column (``b[1]``, s'' = b[1] * input);
+    weights : (Q_00, Q_11, R) of the Bryson cost. Remembered: every ``spec``, jet and gains
+    table asks again for the same few blocks, and each Riccati solve costs milliseconds (more
+    on a loaded machine, where BLAS's threads wait for a core); the answer is the same bits.
+    """
+    import control
+
+    K, _, _ = control.lqr(np.array(block).reshape(2, 2), np.array(b).reshape(2, 1),
+                          np.diag(weights[:2]), np.array([[weights[2]]]))
+    return float(K[0, 0]) * b[1], float(K[0, 1]) * b[1]
+
+
 @dataclasses.dataclass(frozen=True)
 class LQRTunedPID(SmallAnglePID):
     """The small-angle cascade with PD gains from LQR (python-control) on blocks of
@@ -501,8 +519,6 @@ class LQRTunedPID(SmallAnglePID):
         with the acceleration limits converted to the block's input (theta_max = u_max / g,
         tau_max = Jyy alpha_max); the gains are then rescaled to u = s''.
         """
-        import control
-
         from ..plant.model import linearize_hover
 
         A, B = linearize_hover(params)
@@ -513,8 +529,8 @@ class LQRTunedPID(SmallAnglePID):
             e, v, u = self.attitude_error_max, self.rate_error_max, self.angular_acceleration_max
             idx, b = [4, 10], B[[4, 10], 2:3]  # input: tau_theta (N m)
         gain = float(b[1, 0])  # s'' = gain * input
-        K, _, _ = control.lqr(A[np.ix_(idx, idx)], b, np.diag([1 / e**2, 1 / v**2]), np.array([[(gain / u) ** 2]]))
-        return float(K[0, 0]) * gain, float(K[0, 1]) * gain
+        block = tuple(float(a) for a in A[np.ix_(idx, idx)].ravel())
+        return _lqr_block(block, (float(b[0, 0]), gain), (1 / e**2, 1 / v**2, (gain / u) ** 2))
 
     def _channel_params(self, params: QuadParams, group: str, omega: float) -> dict[str, float]:
         kp, kv = self._lqr(group, params)
