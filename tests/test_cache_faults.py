@@ -61,9 +61,11 @@ def _warnings(p: subprocess.CompletedProcess) -> list[str]:
     return [line for line in p.stderr.splitlines() if line.strip()]
 
 
-@pytest.fixture
-def warm(tmp_path):
-    """A cache that holds the probe's one entry, and the bits the first process computed."""
+@pytest.fixture(scope="module")
+def warmed(tmp_path_factory):
+    """One directory whose cache holds the probe's one entry, as two fresh processes left it
+    (the first compiles and writes it, the second loads it), the entry's bytes and the bits."""
+    tmp_path = tmp_path_factory.mktemp("warm")
     (tmp_path / "probe_module.py").write_text(MODULE)
     cache = tmp_path / "cache"
     first = _run(tmp_path, cache)
@@ -71,6 +73,20 @@ def warm(tmp_path):
     bits, hits = first.stdout.split()
     assert hits == "0"
     assert _run(tmp_path, cache).stdout.split() == [bits, "1"]  # the next process loads it
+    entry = {p: p.read_bytes() for p in cache.rglob("*") if p.is_file()}
+    return tmp_path, cache, entry, bits
+
+
+@pytest.fixture
+def warm(warmed):
+    """The warmed cache put back byte for byte (a test before may have damaged and healed it:
+    numba's index keys on the probe's path, so the directory itself is reused), its index and
+    data files, and the bits the first process computed."""
+    tmp_path, cache, entry, bits = warmed
+    for p in [p for p in cache.rglob("*") if p.is_file()]:
+        p.unlink()
+    for p, content in entry.items():
+        p.write_bytes(content)
     (index,) = cache.rglob("probe_module.wave-*.nbi")
     (data,) = cache.rglob("probe_module.wave-*.nbc")
     return tmp_path, cache, index, data, bits
