@@ -77,8 +77,11 @@ def test_an_impossible_run_count_is_refused_before_dir_exists(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_an_unreachable_scheduler_leaves_no_dir_and_a_valid_study_then_runs(tmp_path, capsys, reference):
+def test_an_unreachable_scheduler_leaves_no_dir_and_a_valid_study_then_runs(tmp_path, capsys, reference, monkeypatch):
     pytest.importorskip("distributed")
+    from quadlaw.studies import executors
+
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT", "1s")  # the refusal's path, not its wait
     out = tmp_path / "o"
     code = cli.main(["montecarlo", str(_study(tmp_path)), "--out", str(out), "--executor", "dask://127.0.0.1:9"])
     err = capsys.readouterr().err.strip().splitlines()

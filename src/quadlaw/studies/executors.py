@@ -60,6 +60,7 @@ class SerialExecutor(cf.Executor):
 
 
 PARENT_POLL_S = 0.5  # how often a worker checks that its study's process is still there
+CONNECT_TIMEOUT = "10s"  # how long a dask:// executor waits for its scheduler before giving up
 
 
 def _watch_parent(parent: int) -> None:
@@ -181,7 +182,7 @@ class Pool:
             self._client = Client(self._cluster)
         else:
             try:
-                self._client = Client(self.address, timeout="10s")
+                self._client = Client(self.address, timeout=CONNECT_TIMEOUT)
             except OSError as exc:
                 raise ParameterError(f"executor {self.spec}: cannot reach the Dask scheduler ({exc})") from None
         return self._client.get_executor()
