@@ -467,6 +467,34 @@ def test_pid_lqr_reports_its_poles(paper):
     assert "position LQR poles" in table and "attitude LQR poles" in table
 
 
+def test_pid_lqr_gains_are_each_vehicles_own_riccati_solution(paper, asymmetric):
+    """The remembered Riccati solve gives each vehicle and each weighting its own bits: those
+    of python-control on that vehicle's linearize_hover block, whatever was asked before."""
+    import control
+
+    from quadlaw.plant.model import linearize_hover
+
+    vehicles = (paper, asymmetric, quadlaw.preset("crazyflie"))
+    ctrls = (CONTROLLERS.create("pid-lqr"), CONTROLLERS.create("pid-lqr", position_error_max=0.5, rate_error_max=0.8))
+    for _ in range(2):  # the second pass reads what the first remembered
+        for params in vehicles:
+            A, B = linearize_hover(params)
+            for ctrl in ctrls:
+                blocks = {
+                    "position": ([0, 6], A[[0, 6], 4:5], ctrl.position_error_max, ctrl.velocity_error_max,
+                                 ctrl.acceleration_max),
+                    "attitude": ([4, 10], B[[4, 10], 2:3], ctrl.attitude_error_max, ctrl.rate_error_max,
+                                 ctrl.angular_acceleration_max),
+                }
+                for group, (idx, b, e, v, u) in blocks.items():
+                    gain = float(b[1, 0])
+                    K, _, _ = control.lqr(A[np.ix_(idx, idx)], b, np.diag([1 / e**2, 1 / v**2]),
+                                          np.array([[(gain / u) ** 2]]))
+                    assert ctrl._lqr(group, params) == (float(K[0, 0]) * gain, float(K[0, 1]) * gain), (group, params.name)
+    # the vehicles' attitude gains differ in their last bits: a mixed-up answer would be seen
+    assert len({ctrls[0]._lqr("attitude", p) for p in vehicles}) == 3
+
+
 def test_default_gains_follow_the_rule(paper):
     from quadlaw.control.gains import backstepping_constants, default_bandwidths
 
