@@ -111,9 +111,9 @@ def test_a_damaged_entry_is_removed_and_compiled_again_with_one_line(warm, damag
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs Linux's /dev/full")
-def test_a_full_disk_turns_the_disk_cache_off_with_one_line(tmp_path):
+def test_a_full_disk_turns_the_disk_cache_off_with_one_line(tmp_path, warmed):
     (tmp_path / "probe_module.py").write_text(MODULE)
-    reference = _run(tmp_path, tmp_path / "other").stdout.split()[0]
+    reference = warmed[3]  # the bits a process with a working cache computed
     full = _run(tmp_path, tmp_path / "cache", FULL_DISK)
     lines = _warnings(full)
     assert len(lines) == 1 and "No space left on device" in lines[0] and "not cached on disk" in lines[0], full.stderr
