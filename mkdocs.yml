@@ -54,4 +54,5 @@ nav:
   - Studies: studies.md
   - Model-based design: model_based.md
   - Gymnasium: gym.md
+  - Testing: testing.md
   - API reference: api.md
