@@ -1,9 +1,16 @@
-"""bench.py's context rows that ``ab.py`` reads as lost (events, user disturbances, the
-Python path) across several source trees, alternated process by process, in absolute rates
-and CPU time as well as ratios.
+"""bench.py's rows that ``ab.py`` reads as lost (events, user disturbances, the Python path,
+the half-diverging batch, fl-pd against the lean kernel, the warm start) across several
+source trees, alternated process by process, in absolute rates and CPU time as well as ratios.
 
-    python benchmarks/ab_rows.py TREE_A TREE_B [TREE_C ...] [--rows events,disturbance,python]
-        [--rounds 6] [--repeats 3] [--n 10000]
+    python benchmarks/ab_rows.py TREE_A TREE_B [TREE_C ...]
+        [--rows events,disturbance,python,diverging,lean,start] [--rounds 6] [--repeats 3] [--n 10000]
+
+Rows: ``events``, ``disturbance`` and ``python`` as below; ``diverging``: bench.py's
+half-diverging batch (N vehicles, the first half tipped over at once, the default chunks);
+``lean``: bench.py's lean-ratio circle at N vehicles, the lean kernel (this script's
+``lean_kernel.py``, the same code for every tree) and fl-pd, so "of its group's first case" is
+fl-pd/lean; ``start``: bench.py's warm start (a fresh process importing quadlaw and flying
+0.01 s, the compile cache warm), its CPU time the child process's (user + system).
 
 A tree is a directory with ``src/quadlaw`` (``git archive REV | tar -x -C DIR``); each gets
 its own compile cache (``<tree>/.cache-ab``, warmed by a first process). Every tree flies the
@@ -97,6 +104,40 @@ if "python" in rows:
         cases[f"python path: do-nothing, N = {m} (periods/s)"] = (
             lambda dur, m=m: quadlaw.simulate(p, Hover(), "hover", duration=dur, n_vehicles=m, save_every=0), 1000)
 
+if "diverging" in rows:
+    # bench.half_diverging_s with the default chunking: the first half tips over at once
+    x0 = np.zeros((n, 12))
+    x0[: n // 2, 3], x0[: n // 2, 9] = np.radians(84.0), 20.0
+    ref1 = Step(end=(1.0, 0.0, 0.0))
+    cases["diverging: half at once, default chunks"] = (
+        lambda dur: quadlaw.simulate(p, "fl-pd", ref1, duration=dur, initial_state=x0, save_every=0), n * 1000)
+if "lean" in rows:
+    # bench.lean_ratios's N-vehicle circle: the lean kernel (this script's copy) and fl-pd
+    sys.path.insert(0, sys.argv[5])
+    import lean_kernel
+    cf = quadlaw.preset("crazyflie")
+    circle = quadlaw.references.Circle(radius=1.0, frequency=0.2)
+    cases["lean: lean scalar kernel, circle"] = (lambda dur: lean_kernel.rate(cf, n, dur), n * 1000)
+    cases["lean: fl-pd, circle"] = (
+        lambda dur: quadlaw.simulate(cf, "fl-pd", circle, duration=dur, n_vehicles=n, save_every=0), n * 1000)
+if "start" in rows:
+    # bench.cold_start_s's warm start: a fresh process, import and a 0.01 s flight, the
+    # compile cache warm; its CPU time is the child's (resource.RUSAGE_CHILDREN)
+    import resource, subprocess
+    START = ("import quadlaw; quadlaw.simulate(quadlaw.preset('paper'), 'fl-pd', 'hover', duration=0.01, "
+             "save_every=0)")
+
+    def _start(dur):
+        if dur < 0.1:
+            subprocess.run([sys.executable, "-c", START], check=True)
+            return
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        subprocess.run([sys.executable, "-c", START], check=True)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        _child_cpu[0] = (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+    cases["start: warm start (starts/s)"] = (_start, 1)
+_child_cpu = [None]
+
 for label, (fly, _) in cases.items():
     _current[0] = label
     fly(0.01)  # warm: compiles or loads
@@ -106,8 +147,11 @@ for _ in range(repeats):
     for label, (fly, work) in cases.items():
         _current[0] = label
         w0, c0 = time.perf_counter(), time.process_time()
+        _child_cpu[0] = None
         fly(1.0)
         c1, w1 = time.process_time(), time.perf_counter()
+        if _child_cpu[0] is not None:  # the work ran in a child process
+            c0, c1 = 0.0, _child_cpu[0]
         wall[label].append(work / (w1 - w0)); cpu[label].append(work / (c1 - c0))
 print(json.dumps({"wall": {k: statistics.median(v) for k, v in wall.items()},
                   "cpu": {k: statistics.median(v) for k, v in cpu.items()},
@@ -115,11 +159,16 @@ print(json.dumps({"wall": {k: statistics.median(v) for k, v in wall.items()},
 """
 
 
+ROWS = ("events", "disturbance", "python", "diverging", "lean", "start")
+
+
 def run(tree: Path, rows: str, n: int, repeats: int, examples: Path) -> dict:
+    """One process of ``tree`` flying the cases of ``rows``: its JSON (rates, kernels, file)."""
     env = dict(os.environ, PYTHONPATH=str(tree / "src"), QUADLAW_CACHE_DIR=str(tree / ".cache-ab"),
                QUADLAW_QUIET="1")
     env.pop("NUMBA_DISABLE_JIT", None)
-    out = subprocess.run([sys.executable, "-c", CHILD, rows, str(n), str(repeats), str(examples)], env=env,
+    out = subprocess.run([sys.executable, "-c", CHILD, rows, str(n), str(repeats), str(examples),
+                          str(Path(__file__).resolve().parent)], env=env,
                          capture_output=True, text=True, cwd=tree, check=False)
     if out.returncode != 0:
         raise SystemExit(f"{tree}: {out.stderr[-2000:]}")
@@ -138,7 +187,7 @@ def _first(rates: dict[str, float], case: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("trees", nargs="+", type=Path)
-    ap.add_argument("--rows", default="events,disturbance,python", help="comma-separated: events, disturbance, python")
+    ap.add_argument("--rows", default="events,disturbance,python", help="comma-separated, of: " + ", ".join(ROWS))
     ap.add_argument("--rounds", type=int, default=6)
     ap.add_argument("--repeats", type=int, default=3, help="timed flights per case per process")
     ap.add_argument("--n", type=int, default=10_000, help="vehicles of the events and disturbance flights")
@@ -148,9 +197,9 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit("trees: give at least two")
     if args.rounds < 1 or args.repeats < 1 or args.n < 1:
         raise SystemExit("--rounds, --repeats and --n: each at least 1")
-    unknown = set(args.rows.split(",")) - {"events", "disturbance", "python"}
+    unknown = set(args.rows.split(",")) - set(ROWS)
     if unknown:
-        raise SystemExit(f"--rows: {sorted(unknown)} not among events, disturbance, python")
+        raise SystemExit(f"--rows: {sorted(unknown)} not among {', '.join(ROWS)}")
     examples = Path(__file__).resolve().parents[1] / "examples" / "extending"
     for t in trees:
         if not (t / "src" / "quadlaw").is_dir():
@@ -176,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
             for t in trees:
                 vals = [g[key][case] for g in res[t]]
                 ratios = [g[key][case] / ga[key][case] for g, ga in zip(res[t], res[a])]
-                scale = 1.0 if case.startswith("python") else 1e-6
+                scale = 1.0 if case.startswith(("python", "start")) else 1e-6
                 print(f"    {t.name:20s} {statistics.median(vals) * scale:10.3f}  x{statistics.median(vals) / statistics.median([g[key][case] for g in res[a]]):.3f}"
                       f"  per round {statistics.median(ratios):.3f} [{min(ratios):.3f}, {max(ratios):.3f}]"
                       f"  of its group's first case x{statistics.median([g[key][case] / g[key][_first(g[key], case)] for g in res[t]]):.3f}")
