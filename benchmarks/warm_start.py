@@ -1,5 +1,6 @@
 """Warm start of two revisions: a fresh process importing quadlaw and flying 0.01 s of fl-pd
-(the compile cache warm), alternating A and B, medians; then the same after ``compileall`` of
+(the compile cache warm), alternating A and B (the order turning each pair), medians of the
+wall time and of the child's CPU time, and the per-pair ratios; then the same after ``compileall`` of
 both trees, to tell source compilation (no ``.pyc`` files, e.g. under
 ``PYTHONDONTWRITEBYTECODE=1`` or from a ``git archive`` export) from the rest.
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -29,11 +31,16 @@ def export(rev: str, root: Path) -> Path:
     return tree / "src"
 
 
-def flight(src: Path, cache: Path) -> float:
+def flight(src: Path, cache: Path) -> tuple[float, float]:
+    """(wall s, CPU s) of one fresh process's import and flight; its CPU time is the child's
+    user + system time (``resource.RUSAGE_CHILDREN``): a wait for a core is not charged."""
     env = dict(os.environ, PYTHONPATH=str(src), QUADLAW_CACHE_DIR=str(cache))
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", FLIGHT], env=env, check=True, capture_output=True)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
 
 
 def main() -> None:
@@ -52,12 +59,18 @@ def main() -> None:
             if phase != "no bytecode":
                 for src in trees.values():
                     subprocess.run([sys.executable, "-m", "compileall", "-q", str(src)], check=True)
-            times: dict[str, list[float]] = {k: [] for k in trees}
-            for _ in range(args.runs):
-                for k in trees:
+            times: dict[str, list[tuple[float, float]]] = {k: [] for k in trees}
+            loads = []
+            for r in range(args.runs):
+                for k in (("A", "B") if r % 2 == 0 else ("B", "A")):
+                    loads.append(os.getloadavg()[0])
                     times[k].append(flight(trees[k], caches[k]))
-            a, b = (statistics.median(times[k]) for k in ("A", "B"))
-            print(f"{phase:22s} A {a:.3f} s  B {b:.3f} s  B/A {b / a:.3f}  (medians of {args.runs})")
+            for col, name in ((0, "wall"), (1, "CPU")):
+                a, b = (statistics.median(t[col] for t in times[k]) for k in ("A", "B"))
+                pairs = sorted(tb[col] / ta[col] for ta, tb in zip(times["A"], times["B"]))
+                print(f"{phase:22s} {name:4s} A {a:.3f} s  B {b:.3f} s  B/A {b / a:.3f}  (medians of {args.runs}; "
+                      f"per pair {statistics.median(pairs):.3f} [{pairs[0]:.3f}, {pairs[-1]:.3f}])")
+            print(f"{'':22s} load {min(loads):.1f}-{max(loads):.1f}")
 
 
 if __name__ == "__main__":
