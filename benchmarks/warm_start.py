@@ -53,8 +53,8 @@ def main() -> None:
         root = Path(tmp)
         trees = {"A": export(args.rev_a, root), "B": export(args.rev_b, root)}
         caches = {k: root / f"cache-{k}" for k in trees}
-        for k in trees:
-            flight(trees[k], caches[k])  # fill the compile cache
+        for k, src in trees.items():
+            flight(src, caches[k])  # fill the compile cache
         for phase in ("no bytecode", "bytecode (compileall)"):
             if phase != "no bytecode":
                 for src in trees.values():
