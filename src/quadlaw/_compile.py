@@ -189,12 +189,15 @@ def kernel_variant(
     return "the simulation kernel for " + head + (" with " + " and ".join(parts) if parts else "")
 
 
-# What a compile worker runs: ``python -c WORKER``, the jobs and this process's sys.path pickled
-# on its standard input (as multiprocessing's spawn passes sys.path).
+# What a compile worker runs: ``python -c WORKER``, the jobs, this process's sys.path and whether
+# to report each finished job pickled on its standard input (as multiprocessing's spawn passes
+# sys.path).
 WORKER = (
-    "import pickle, sys; path, jobs = pickle.load(sys.stdin.buffer); sys.path[:] = path; "
-    "from quadlaw.sim.precompile import _compile_jobs; _compile_jobs(jobs)"
+    "import pickle, sys; path, jobs, report = pickle.load(sys.stdin.buffer); sys.path[:] = path; "
+    "from quadlaw.sim.precompile import _compile_jobs; _compile_jobs(jobs, report)"
 )
+JOB_DONE = "quadlaw: compile job done"
+"""The line a reporting worker writes on its standard output after each job."""
 
 
 class Worker:
@@ -204,15 +207,17 @@ class Worker:
     run twice on its first flight (its output printed twice, its flights flown twice, and
     this process waiting for the copy to end)."""
 
-    def __init__(self, jobs: Sequence[tuple]) -> None:
+    def __init__(self, jobs: Sequence[tuple], report: bool = False) -> None:
         import pickle
         import subprocess
 
         if getattr(sys, "frozen", False) or not sys.executable:  # no interpreter to start
             raise OSError("no Python interpreter to start a compile worker with")
-        payload = pickle.dumps((list(sys.path), list(jobs)))
+        payload = pickle.dumps((list(sys.path), list(jobs), report))
+        self.done = 0  # jobs it has reported finished (report=True: :meth:`wait_for`)
         self.proc = subprocess.Popen(
-            [sys.executable, "-c", WORKER], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+            [sys.executable, "-c", WORKER], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE if report else subprocess.DEVNULL,
             stderr=subprocess.DEVNULL, env=dict(os.environ, QUADLAW_QUIET="1"),
         )
         try:
@@ -222,10 +227,24 @@ class Worker:
             self.stop()
             raise
 
+    def wait_for(self, count: int) -> bool:
+        """Wait until a reporting worker (``report=True``) has finished its first ``count`` jobs;
+        whether it did (False: it ended before, or it does not report)."""
+        out = self.proc.stdout
+        while self.done < count:
+            line = out.readline() if out is not None else b""
+            if not line:
+                return False
+            if line.decode(errors="replace").strip() == JOB_DONE:
+                self.done += 1
+        return True
+
     def wait(self) -> bool:
         """Wait for the worker to end (stopping it if the wait is interrupted); whether it
         compiled everything."""
         try:
+            if self.proc.stdout is not None:
+                self.proc.stdout.read()  # to its end: a reporting worker never blocks on a full pipe
             return self.proc.wait() == 0
         finally:
             self.stop()
@@ -234,6 +253,8 @@ class Worker:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
+        if self.proc.stdout is not None:
+            self.proc.stdout.close()
 
 
 def compile_first(step: Any, dispatcher: Any, args: Sequence[Any], what: str) -> bool:

@@ -11,6 +11,7 @@ what is missing between this process and fresh compile workers
 from __future__ import annotations
 
 import contextlib
+import importlib
 import time
 from collections.abc import Sequence
 
@@ -41,39 +42,51 @@ def vector_call(flight: dict) -> KernelCall | None:
     return Simulation(**options).vector_call()
 
 
-def _compile_jobs(jobs: Sequence[tuple]) -> float:
+def _compile_jobs(jobs: Sequence[tuple], report: bool = False) -> float:
     """In a worker process (or this one): compile each job into the shared disk cache, a
     kernel (``("kernel", flight, what)``) or the struct-of-arrays kernel (``("vector", flight,
     what)``) without flying, or a family's steps (``("step",
     (code, variants), what)``, one after the other in one process: a family's variants share
     most of their callees), or the struct-of-arrays kernel's control sample (``("sample",
-    its key, what)``), or a call (``("call", "module:function", what)``: a function of no
-    arguments that compiles or loads what it calls). Kernels and steps are independent: a
-    kernel takes its step (and the vector kernel its sample) as a pointer."""
-    import importlib
-
+    its key, what)``), or compiled functions for given argument types (``("signatures",
+    ((module, name, argument types), ...), what)``: the vector kernel's blocks,
+    :func:`quadlaw.sim.vector.kernel.block_calls`), or a call (``("call", "module:function",
+    what)``: a function of no arguments that compiles or loads what it calls). Kernels and
+    steps are independent: a kernel takes its step (and the vector kernel its sample) as a
+    pointer. ``report``: write :data:`quadlaw._compile.JOB_DONE` on standard output after each
+    job (what :meth:`quadlaw._compile.Worker.wait_for` reads)."""
     t0 = time.perf_counter()
     _jit.load_registries()  # numba's registries and the compile's stand-ins (a "sample" job compiles directly)
     for job in jobs:
-        if job[0] == "call":
-            module, name = job[1].split(":")
-            getattr(importlib.import_module(module), name)()
-        elif job[0] == "step":
-            code, variants = job[1]
-            for variant in variants:
-                FAMILIES.by_code(code).step_function(variant=variant).prepare()
-        elif job[0] == "vector":
-            call = vector_call(job[1])
-            if call is not None:
-                VK.ensure_kernel(call.args, call.what, parallel=False)
-        elif job[0] == "sample":  # the vector kernel's control sample (VK.ensure_kernel)
-            control_sample(*job[1]).prepare()
-        else:
-            args, what = kernel_call(job[1])
-            C.ensure_compiled(K._run_range, args, what)
-            if args.rotors is not None:  # a kernel that serves the rotor plant: its Python-side
-                K.rotor_group(K.MODE_ROTORS, args.model.plant[:1])  # mixer and inverse compile too
+        _compile_job(job)
+        if report:
+            print(C.JOB_DONE, flush=True)
     return time.perf_counter() - t0
+
+
+def _compile_job(job: tuple) -> None:
+    """One job of :func:`_compile_jobs`."""
+    if job[0] == "signatures":
+        for module, name, sig in job[1]:
+            getattr(importlib.import_module(module), name).compile(sig)
+    elif job[0] == "call":
+        module, name = job[1].split(":")
+        getattr(importlib.import_module(module), name)()
+    elif job[0] == "step":
+        code, variants = job[1]
+        for variant in variants:
+            FAMILIES.by_code(code).step_function(variant=variant).prepare()
+    elif job[0] == "vector":
+        call = vector_call(job[1])
+        if call is not None:
+            VK.ensure_kernel(call.args, call.what, parallel=False)
+    elif job[0] == "sample":  # the vector kernel's control sample (VK.ensure_kernel)
+        control_sample(*job[1]).prepare()
+    else:
+        args, what = kernel_call(job[1])
+        C.ensure_compiled(K._run_range, args, what)
+        if args.rotors is not None:  # a kernel that serves the rotor plant: its Python-side
+            K.rotor_group(K.MODE_ROTORS, args.model.plant[:1])  # mixer and inverse compile too
 
 
 def _captures(flights: Sequence[dict]) -> list[tuple[dict, tuple, str]]:

@@ -20,8 +20,10 @@ copies a real vehicle's rows and is never written back.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -430,12 +432,95 @@ def missing(call: tuple) -> bool:
     return control.missing() or _compile.will_compile(_run_chunk, call) is not None
 
 
+class BlockCall(NamedTuple):
+    """A compiled function that :func:`_run_chunk` calls (its module and name) and the argument
+    types it calls it with."""
+
+    module: str
+    name: str
+    signature: tuple
+
+    @property
+    def dispatcher(self) -> Any:
+        return getattr(sys.modules[self.module], self.name)
+
+
+def block_calls(call: tuple) -> list[BlockCall]:
+    """The block functions a call of :func:`_run_chunk` (its arguments) compiles, each with the
+    argument types ``_run_chunk``'s code passes it (the types of its own arguments, the
+    integers of its loops, the floats of its clock): what a worker process compiles into the
+    disk cache beside this one (:func:`ensure_kernel`). The SO(3) plant's blocks on SO(3), the
+    Euler plant's step on the Euler plant (``euler``). ``tests/test_vector_kernel.py`` checks
+    these against the signatures numba compiles."""
+    from numba.core import types as nbt
+
+    sig = _compile._signature(_run_chunk, call)
+    i, f, b = nbt.int64, nbt.float64, nbt.boolean
+    w, run_t, outcome_t, model_t, logs_t, control_t, integrals_t, dist_t, plant_t, euler_t = (
+        sig[-1], *sig[8:17])
+    here, so3 = __name__, so3_plant.__name__
+    out = [
+        BlockCall(here, "_load_block", (w, i, i, run_t, outcome_t, model_t, dist_t)),
+        BlockCall(here, "_trig_block", (w,)),
+        BlockCall(here, "_load_reference", (w, i, i, model_t.types[3], i)),
+        BlockCall(here, "_control_block", (w, control_t, b, f, b)),
+        BlockCall(here, "_log_block", (w, i, i, i, logs_t)),
+        BlockCall(here, "_final_block", (w, f)),
+        BlockCall(here, "_store_block", (w, i, i, run_t, outcome_t, integrals_t)),
+    ]
+    stepped = (w, f, f, f, f, dist_t, f, f, f, f)
+    if not isinstance(euler_t, nbt.NoneType):
+        out.append(BlockCall(here, "_step_block", stepped))
+    if not isinstance(plant_t, nbt.NoneType):
+        zs = plant_t.types[0]
+        out += [BlockCall(so3, "load_block", (w, i, i, zs)), BlockCall(so3, "log_block", (w, i, i, plant_t)),
+                BlockCall(so3, "step_block", stepped), BlockCall(so3, "store_block", (w, i, i, zs))]
+    return out
+
+
+# Rough compile seconds of the kernel's parts, each compiled alone (the "own" column of
+# ``python benchmarks/compile_phases.py fl-pd so3 se3``: a first batch in one process; the
+# readings are in docs/simulator.md, "Compile"). Only their ratios decide the split of
+# ensure_kernel; a wrong guess costs time, never a result.
+BLOCK_S = {"_step_block": 2.24, "_control_block": 1.32, "_trig_block": 0.47, "_load_block": 0.45,
+           "_load_reference": 0.27, "_store_block": 0.20, "_final_block": 0.16, "_log_block": 0.13,
+           "step_block": 2.0, "load_block": 0.3, "store_block": 0.15, "log_block": 0.1}
+CHUNK_S = 1.57
+"""_run_chunk's own compile: its LLVM passes over every block linked into it, after the blocks."""
+SAMPLE_S = {"fl": 3.2, "small-angle": 1.2, "se3": 0.9}
+"""A family's control sample (fl: the fl-pd sample with its jets)."""
+WORKER_START_S = 1.0
+"""A compile worker's start (an interpreter, numba, quadlaw, numba's registries)."""
+
+
+def split_blocks(blocks: list[BlockCall], sample_s: float) -> tuple[list[BlockCall], list[BlockCall]]:
+    """(the blocks this process compiles, the blocks a worker compiles before the sample) that
+    end soonest by the costs above: this process compiles its blocks, waits for the worker's,
+    then compiles _run_chunk (which loads the worker's from the disk cache); the worker starts
+    WORKER_START_S later and compiles the sample after its blocks. Every subset is tried
+    (a dozen blocks at most)."""
+    costs = [BLOCK_S.get(bc.name, 0.5) for bc in blocks]
+    best, best_end = 0, float("inf")
+    for mask in range(1 << len(blocks)):
+        theirs = sum(c for k, c in enumerate(costs) if mask >> k & 1)
+        mine = sum(costs) - theirs
+        ready = WORKER_START_S + theirs
+        end = max(max(mine, ready if mask else 0.0) + CHUNK_S, ready + sample_s)
+        if end < best_end - 1e-9:
+            best, best_end = mask, end
+    return ([bc for k, bc in enumerate(blocks) if not best >> k & 1],
+            [bc for k, bc in enumerate(blocks) if best >> k & 1])
+
+
 def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
     """Compile (or load) :func:`_run_chunk` for a call (its arguments) and its control sample
     now, announced in one line if either compiles. ``parallel``: when both are missing and a
-    core is idle (``_compile.compile_workers``), the sample compiles in a worker process into
-    the disk cache while the kernel compiles here (as ``_compile.compile_first`` does a
-    controller's step)."""
+    core is idle (``_compile.compile_workers``), a worker process compiles some of the
+    kernel's blocks (:func:`split_blocks`) and then the sample into the disk cache while this
+    process compiles the other blocks; once the worker's blocks are there, this process
+    compiles :func:`_run_chunk`, which loads them (numba links a cached function's code into
+    its callers as it links one compiled in the process: the same machine code,
+    ``benchmarks/compiled_diff.py``)."""
     control = next(a for a in call if isinstance(a, pipeline.BlockStage))
     if not control.missing():
         _compile.ensure_compiled(_run_chunk, call, what)
@@ -444,15 +529,22 @@ def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
     t0 = time.perf_counter()
     _compile._HUSH.append(True)
     try:
-        worker = None
+        worker, mine, theirs = None, [], []
         if (parallel and _jit.CACHE and _compile.will_compile(_run_chunk, call) is not None
                 and _compile.compile_workers() >= 2):
             try:
-                worker = _compile.Worker([("sample", control.key, what)])
+                mine, theirs = split_blocks(block_calls(call), SAMPLE_S.get(control.key[0], max(SAMPLE_S.values())))
+                jobs = [("signatures", tuple(theirs), what)] if theirs else []
+                worker = _compile.Worker(jobs + [("sample", control.key, what)], report=True)
             except Exception:  # noqa: BLE001 - no processes here: everything compiles here
-                worker = None
+                worker, mine, theirs = None, [], []
         interrupted = True
         try:
+            if theirs:
+                _jit.load_registries()
+                for bc in mine:  # then the worker's, from the disk cache (or compiled here if it failed)
+                    bc.dispatcher.compile(bc.signature)
+                worker.wait_for(1)
             _compile.ensure_compiled(_run_chunk, call, what)
             interrupted = False
         finally:
