@@ -478,17 +478,20 @@ def block_calls(call: tuple) -> list[BlockCall]:
     return out
 
 
-# Rough compile seconds of the kernel's parts, each compiled alone (the "own" column of
-# ``python benchmarks/compile_phases.py fl-pd so3 se3``: a first batch in one process; the
-# readings are in docs/simulator.md, "Compile"). Only their ratios decide the split of
-# ensure_kernel; a wrong guess costs time, never a result.
+# Rough compile seconds of the kernel's parts (the "own" column of ``python
+# benchmarks/compile_phases.py fl-pd se3 so3``: a first batch, every compile in one process; the
+# se3 and SO(3) runs scaled to the fl-pd run by _control_block, the same function in all three;
+# docs/simulator.md, "Compile"). Not the paper's: only their ratios decide the split of
+# ensure_kernel, and a wrong guess costs time, never a result. SO(3)'s blocks are so3_plant's.
 BLOCK_S = {"_step_block": 2.24, "_control_block": 1.32, "_trig_block": 0.47, "_load_block": 0.45,
            "_load_reference": 0.27, "_store_block": 0.20, "_final_block": 0.16, "_log_block": 0.13,
-           "step_block": 2.0, "load_block": 0.3, "store_block": 0.15, "log_block": 0.1}
+           "step_block": 2.27, "load_block": 0.08, "store_block": 0.10, "log_block": 0.12}
 CHUNK_S = 1.57
-"""_run_chunk's own compile: its LLVM passes over every block linked into it, after the blocks."""
+"""_run_chunk's own compile: its LLVM passes over every block linked into it, after the blocks
+(1.73 on SO(3))."""
 SAMPLE_S = {"fl": 3.2, "small-angle": 1.2, "se3": 0.9}
-"""A family's control sample (fl: the fl-pd sample with its jets)."""
+"""A family's control sample (fl: fl-pd's with its jets, the heaviest law; small-angle: pid's,
+scaled from fl's by their ratio in precompile's older VECTOR_S, not measured again)."""
 WORKER_START_S = 1.0
 """A compile worker's start (an interpreter, numba, quadlaw, numba's registries)."""
 
