@@ -7,7 +7,10 @@ callees save.
 
 A sequence is jobs joined by ``+``: ``grouped`` (the kernel with disturbances or rotors, and
 ``rotor_group``'s mixer), ``plain`` (the plain kernel), ``fl`` (both variants),
-``small-angle``, ``se3``. Default: the seven sequences of the closing note's table.
+``small-angle``, ``se3``, or the struct-of-arrays kernel of a batch of 8 with its control
+sample (``vector-fl``: fl-pd, ``vector-small-angle``: pid, ``vector-se3``; crazyflie on the 1 m
+circle, one process: ``VECTOR_S``). Default: the seven sequences of the closing note's table
+and the three vector kernels alone.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import sys
 import tempfile
 
 DEFAULT = ("grouped+plain", "plain+grouped", "small-angle+fl+se3", "fl+small-angle+se3",
-           "grouped+small-angle+se3", "plain+fl", "se3")
+           "grouped+small-angle+se3", "plain+fl", "se3", "vector-fl", "vector-small-angle", "vector-se3")
 
 CHILD = r"""
 import os, sys, time
@@ -36,6 +39,10 @@ jobs = {
     "small-angle": ("step", (FAMILIES.by_name("small-angle").code, ("",)), "small-angle"),
     "se3": ("step", (FAMILIES.by_name("se3").code, ("",)), "se3"),
 }
+batch = dict(vehicle=quadlaw.preset("crazyflie"), reference=quadlaw.references.Circle(radius=1.0), duration=0.01,
+             n_vehicles=8)
+for family, controller in (("fl", "fl-pd"), ("small-angle", "pid"), ("se3", "se3")):
+    jobs["vector-" + family] = ("vector", dict(batch, controller=controller), f"the vector simulation kernel ({family}: ...)")
 out = []
 for name in sys.argv[1].split("+"):
     t0 = time.perf_counter()
