@@ -1,6 +1,6 @@
 """The compile seconds behind ``quadlaw.sim.precompile._cost`` and ``SHARED_S``: each sequence of
 ``quadlaw paper``'s compile jobs compiled one after another in a fresh process on an empty
-cache (``quadlaw.sim.precompile._compile_jobs``), so that a job after one of its kind shows what the shared
+cache (CPU seconds of each) (``quadlaw.sim.precompile._compile_jobs``), so that a job after one of its kind shows what the shared
 callees save.
 
     python benchmarks/compile_costs.py [SEQUENCE ...]
@@ -45,9 +45,9 @@ for family, controller in (("fl", "fl-pd"), ("small-angle", "pid"), ("se3", "se3
     jobs["vector-" + family] = ("vector", dict(batch, controller=controller), f"the vector simulation kernel ({family}: ...)")
 out = []
 for name in sys.argv[1].split("+"):
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: the machine may be shared (a worker of its own has a core)
     C._compile_jobs([jobs[name]])
-    out.append(f"{name} {time.perf_counter() - t0:.2f} s")
+    out.append(f"{name} {time.process_time() - t0:.2f} s")
 print(", ".join(out))
 """
 
