@@ -172,11 +172,13 @@ def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = No
 KERNEL_S = 3.8  # the plain simulation kernel
 KERNEL_GROUP_S = {"disturbances or the rotor plant": 3.7}  # what a group of run_batch adds
 OTHER_GROUP_S = 1.0  # any other group (floor, SO(3) plant, measurement)
+# VECTOR_S is of one run in CPU time after the compiler's stand-ins (the plain kernel 3.65 s in
+# it, near KERNEL_S; scaled by 3.8 / 3.65); the others are older readings (docs/simulator.md).
 STEP_S = 2.9  # a cascade family's step
 SE3_STEP_S = 1.3  # the SE(3) family's step
-VECTOR_S = {"se3": 6.6, "fl": 9.2, "small-angle": 6.9}  # the struct-of-arrays kernel and a family's control
-# stages (CPU s of a first flight of 8 vehicles, one process: fl-pd on a nearly idle machine, se3 and pid
-# scaled from it by their ratios in one loaded run; the kernel, shared by every family, about 5.6 s of it)
+VECTOR_S = {"se3": 6.4, "fl": 7.9, "small-angle": 6.9}  # the struct-of-arrays kernel and a family's control
+# sample, a first flight of 8 vehicles in one process (fl-pd, se3, pid; the kernel, shared by every
+# family, most of it)
 VARIANT_S = 0.6  # each further variant of a family's step
 SHARED_S = {"kernel": 1.4, "step": 1.3, "vector": 5.6}
 WORKER_START_S = 0.4  # a compile worker's start: an interpreter, numba, quadlaw
