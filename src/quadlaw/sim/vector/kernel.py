@@ -492,8 +492,9 @@ CHUNK_S = 1.57
 SAMPLE_S = {"fl": 3.2, "small-angle": 1.2, "se3": 0.9}
 """A family's control sample (fl: fl-pd's with its jets, the heaviest law; small-angle: pid's,
 scaled from fl's by their ratio in precompile's older VECTOR_S, not measured again)."""
-WORKER_START_S = 1.0
-"""A compile worker's start (an interpreter, numba, quadlaw, numba's registries)."""
+WORKER_START_S = 1.4
+"""A compile worker's start (an interpreter, numba, quadlaw, numba's registries): the "import and
+Python" phase of the same compile_phases.py run (a flight's process imports what a worker does)."""
 
 
 def split_blocks(blocks: list[BlockCall], sample_s: float) -> tuple[list[BlockCall], list[BlockCall]]:
