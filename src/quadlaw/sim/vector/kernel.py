@@ -492,9 +492,15 @@ CHUNK_S = 1.57
 SAMPLE_S = {"fl": 3.2, "small-angle": 1.2, "se3": 0.9}
 """A family's control sample (fl: fl-pd's with its jets, the heaviest law; small-angle: pid's,
 scaled from fl's by their ratio in precompile's older VECTOR_S, not measured again)."""
-WORKER_START_S = 1.4
-"""A compile worker's start (an interpreter, numba, quadlaw, numba's registries): the "import and
-Python" phase of the same compile_phases.py run (a flight's process imports what a worker does)."""
+WORKER_START_S = 1.0
+"""A compile worker's start (an interpreter, numba, quadlaw, numba's registries), in the units of
+BLOCK_S. The same run's import-and-Python phase read 1.4 s, but with 1.4 the split gives fl-pd's
+worker the small blocks (_trig_block, _load_reference, _final_block, _store_block), which
+measured no faster than no split (docs/simulator.md): a block's own cost in one process is not
+what leaving saves, as the process's caches of inlined IR and call types (the compiler's
+stand-ins, numba's own) hand the shared part to the next function that inlines the same
+stages (_trig_block's store_trig to _step_block). With 1.0 fl-pd's worker gets
+_control_block, which shares no stage with the others: 0.78x."""
 
 
 def split_blocks(blocks: list[BlockCall], sample_s: float) -> tuple[list[BlockCall], list[BlockCall]]:
