@@ -500,7 +500,7 @@ measured no faster than no split (docs/simulator.md): a block's own cost in one 
 what leaving saves, as the process's caches of inlined IR and call types (the compiler's
 stand-ins, numba's own) hand the shared part to the next function that inlines the same
 stages (_trig_block's store_trig to _step_block). With 1.0 fl-pd's worker gets
-_control_block, which shares no stage with the others: 0.78x."""
+_control_block, whose stages no other block inlines: its critical path 0.90x."""
 
 
 def split_blocks(blocks: list[BlockCall], sample_s: float) -> tuple[list[BlockCall], list[BlockCall]]:
