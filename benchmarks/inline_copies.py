@@ -21,7 +21,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from compile_phases import FLIGHTS  # noqa: E402
+from compile_phases import FLIGHTS
 
 CHILD = r"""
 import json
@@ -65,7 +65,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="quadlaw-inline-") as cache:
         env = dict(os.environ, QUADLAW_CACHE_DIR=cache, QUADLAW_COMPILE_WORKERS="1", QUADLAW_QUIET="1")
         out = subprocess.run([sys.executable, "-c", CHILD.replace("FLIGHT", FLIGHTS[args.flight])], env=env,
-                             capture_output=True, text=True)
+                             capture_output=True, text=True, check=False)
     if out.returncode != 0:
         sys.stderr.write(out.stderr[-3000:])
         raise SystemExit(f"{args.flight}: failed")

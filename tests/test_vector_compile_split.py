@@ -18,7 +18,7 @@ from quadlaw.sim.vector import kernel as VK
 
 JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
-FLIGHT = dict(controller="se3", duration=0.01, n_vehicles=8, plant="so3")
+FLIGHT = {"controller": "se3", "duration": 0.01, "n_vehicles": 8, "plant": "so3"}
 
 CHILD = r"""
 import json
@@ -77,7 +77,7 @@ def test_a_worker_compiles_some_blocks_and_this_process_loads_them(tmp_path):
     src = Path(_jit.CACHE_DIR)
     shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith(missing)])
     env = dict(os.environ, QUADLAW_CACHE_DIR=str(tmp_path), QUADLAW_COMPILE_WORKERS="2", QUADLAW_QUIET="1")
-    out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr[-3000:]
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert {"_step_block"} & set(got["blocks"]) == set()  # SO(3): numba prunes the Euler step

@@ -450,8 +450,8 @@ def block_calls(call: tuple) -> list[BlockCall]:
     argument types ``_run_chunk``'s code passes it (the types of its own arguments, the
     integers of its loops, the floats of its clock): what a worker process compiles into the
     disk cache beside this one (:func:`ensure_kernel`). The SO(3) plant's blocks on SO(3), the
-    Euler plant's step on the Euler plant (``euler``). ``tests/test_vector_kernel.py`` checks
-    these against the signatures numba compiles."""
+    Euler plant's step on the Euler plant (``euler``). ``tests/test_vector_compile_split.py``
+    checks these against the signatures numba compiles."""
     from numba.core import types as nbt
 
     sig = _compile._signature(_run_chunk, call)
@@ -494,13 +494,12 @@ SAMPLE_S = {"fl": 3.2, "small-angle": 1.2, "se3": 0.9}
 scaled from fl's by their ratio in precompile's older VECTOR_S, not measured again)."""
 WORKER_START_S = 1.0
 """A compile worker's start (an interpreter, numba, quadlaw, numba's registries), in the units of
-BLOCK_S. The same run's import-and-Python phase read 1.4 s, but with 1.4 the split gives fl-pd's
-worker the small blocks (_trig_block, _load_reference, _final_block, _store_block), which
-measured no faster than no split (docs/simulator.md): a block's own cost in one process is not
-what leaving saves, as the process's caches of inlined IR and call types (the compiler's
-stand-ins, numba's own) hand the shared part to the next function that inlines the same
-stages (_trig_block's store_trig to _step_block). With 1.0 fl-pd's worker gets
-_control_block, whose stages no other block inlines: its critical path 0.90x."""
+BLOCK_S: of the two values tried, the one whose split measured faster (not the import's own reading;
+docs/simulator.md, "Compile"). A block's own cost in one process overstates what moving it
+saves when it inlines stages another block inlines too: the process's caches of inlined IR and
+call types (the compiler's stand-ins, numba's own) then serve the next one (_trig_block's
+store_trig serves _step_block). fl-pd's worker gets _control_block, whose stages no other block
+inlines."""
 
 
 def split_blocks(blocks: list[BlockCall], sample_s: float) -> tuple[list[BlockCall], list[BlockCall]]:
