@@ -11,6 +11,7 @@ what is missing between this process and fresh compile workers
 from __future__ import annotations
 
 import contextlib
+import importlib
 import time
 from collections.abc import Sequence
 
@@ -41,39 +42,51 @@ def vector_call(flight: dict) -> KernelCall | None:
     return Simulation(**options).vector_call()
 
 
-def _compile_jobs(jobs: Sequence[tuple]) -> float:
+def _compile_jobs(jobs: Sequence[tuple], report: bool = False) -> float:
     """In a worker process (or this one): compile each job into the shared disk cache, a
     kernel (``("kernel", flight, what)``) or the struct-of-arrays kernel (``("vector", flight,
     what)``) without flying, or a family's steps (``("step",
     (code, variants), what)``, one after the other in one process: a family's variants share
     most of their callees), or the struct-of-arrays kernel's control sample (``("sample",
-    its key, what)``), or a call (``("call", "module:function", what)``: a function of no
-    arguments that compiles or loads what it calls). Kernels and steps are independent: a
-    kernel takes its step (and the vector kernel its sample) as a pointer."""
-    import importlib
-
+    its key, what)``), or compiled functions for given argument types (``("signatures",
+    ((module, name, argument types), ...), what)``: the vector kernel's blocks,
+    :func:`quadlaw.sim.vector.kernel.block_calls`), or a call (``("call", "module:function",
+    what)``: a function of no arguments that compiles or loads what it calls). Kernels and
+    steps are independent: a kernel takes its step (and the vector kernel its sample) as a
+    pointer. ``report``: write :data:`quadlaw._compile.JOB_DONE` on standard output after each
+    job (what :meth:`quadlaw._compile.Worker.wait_for` reads)."""
     t0 = time.perf_counter()
     _jit.load_registries()  # numba's registries and the compile's stand-ins (a "sample" job compiles directly)
     for job in jobs:
-        if job[0] == "call":
-            module, name = job[1].split(":")
-            getattr(importlib.import_module(module), name)()
-        elif job[0] == "step":
-            code, variants = job[1]
-            for variant in variants:
-                FAMILIES.by_code(code).step_function(variant=variant).prepare()
-        elif job[0] == "vector":
-            call = vector_call(job[1])
-            if call is not None:
-                VK.ensure_kernel(call.args, call.what, parallel=False)
-        elif job[0] == "sample":  # the vector kernel's control sample (VK.ensure_kernel)
-            control_sample(*job[1]).prepare()
-        else:
-            args, what = kernel_call(job[1])
-            C.ensure_compiled(K._run_range, args, what)
-            if args.rotors is not None:  # a kernel that serves the rotor plant: its Python-side
-                K.rotor_group(K.MODE_ROTORS, args.model.plant[:1])  # mixer and inverse compile too
+        _compile_job(job)
+        if report:
+            print(C.JOB_DONE, flush=True)
     return time.perf_counter() - t0
+
+
+def _compile_job(job: tuple) -> None:
+    """One job of :func:`_compile_jobs`."""
+    if job[0] == "signatures":
+        for module, name, sig in job[1]:
+            getattr(importlib.import_module(module), name).compile(sig)
+    elif job[0] == "call":
+        module, name = job[1].split(":")
+        getattr(importlib.import_module(module), name)()
+    elif job[0] == "step":
+        code, variants = job[1]
+        for variant in variants:
+            FAMILIES.by_code(code).step_function(variant=variant).prepare()
+    elif job[0] == "vector":
+        call = vector_call(job[1])
+        if call is not None:
+            VK.ensure_kernel(call.args, call.what, parallel=False)
+    elif job[0] == "sample":  # the vector kernel's control sample (VK.ensure_kernel)
+        control_sample(*job[1]).prepare()
+    else:
+        args, what = kernel_call(job[1])
+        C.ensure_compiled(K._run_range, args, what)
+        if args.rotors is not None:  # a kernel that serves the rotor plant: its Python-side
+            K.rotor_group(K.MODE_ROTORS, args.model.plant[:1])  # mixer and inverse compile too
 
 
 def _captures(flights: Sequence[dict]) -> list[tuple[dict, tuple, str]]:
@@ -159,11 +172,13 @@ def missing_steps(flights: Sequence[dict], captures: Sequence[tuple] | None = No
 KERNEL_S = 3.8  # the plain simulation kernel
 KERNEL_GROUP_S = {"disturbances or the rotor plant": 3.7}  # what a group of run_batch adds
 OTHER_GROUP_S = 1.0  # any other group (floor, SO(3) plant, measurement)
+# VECTOR_S is of one run in CPU time after the compiler's stand-ins (the plain kernel 3.65 s in
+# it, near KERNEL_S; scaled by 3.8 / 3.65); the others are older readings (docs/simulator.md).
 STEP_S = 2.9  # a cascade family's step
 SE3_STEP_S = 1.3  # the SE(3) family's step
-VECTOR_S = {"se3": 6.6, "fl": 9.2, "small-angle": 6.9}  # the struct-of-arrays kernel and a family's control
-# stages (CPU s of a first flight of 8 vehicles, one process: fl-pd on a nearly idle machine, se3 and pid
-# scaled from it by their ratios in one loaded run; the kernel, shared by every family, about 5.6 s of it)
+VECTOR_S = {"se3": 6.4, "fl": 7.9, "small-angle": 6.9}  # the struct-of-arrays kernel and a family's control
+# sample, a first flight of 8 vehicles in one process (fl-pd, se3, pid; the kernel, shared by every
+# family, most of it)
 VARIANT_S = 0.6  # each further variant of a family's step
 SHARED_S = {"kernel": 1.4, "step": 1.3, "vector": 5.6}
 WORKER_START_S = 0.4  # a compile worker's start: an interpreter, numba, quadlaw
