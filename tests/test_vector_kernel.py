@@ -328,13 +328,17 @@ def test_the_rk4_stage_stays_vectorized():
     if lanes < 4:
         pytest.skip("no 256-bit vector unit on this CPU")
     for name, least in (("rk4 stage (plant eq. (7))", 120), ("trig of the stage state (sincos x3)", 150),
-                        ("rk4 step (kernel: 4 stages + trig)", 600),
+                        ("trig of the stage state, reduction-free (x3)", 95),
+                        ("the stage trig (test, then either loop)", 250),
+                        ("rk4 step (kernel: 4 stages + trig)", 800),
                         ("fl: closed-loop rates", 170), ("se3 control sample", 350),
                         ("after the sample (keep, check, metrics)", 40)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
-        # eq. (7) on 8 lanes is about 160 zmm instructions, 3 sincos about 190, the kernel's
-        # whole step (its three lane loops: four stages, four trig) about 730, the fl family's
+        # eq. (7) on 8 lanes is about 160 zmm instructions, 3 sincos about 190 (117 without the
+        # reduction), the stage trig with the block's test and both loops about 320, the
+        # kernel's whole step (its stages' lane loops and both trig functions, which LLVM
+        # inlines) about 980, the fl family's
         # closed-loop rates about 215, se3's sample about 435 (twice as many on ymm); a stage
         # that falls back to scalar code shows hundreds of ...sd instead
         assert wide >= least * (8 // lanes), (name, ops)

@@ -121,3 +121,72 @@ def test_the_scalar_asin_has_the_lanes_bits():
     scalar = np.array([trig.asin_call(v) for v in x])
     same = (scalar == lanes) | (np.isnan(scalar) & np.isnan(lanes))
     assert np.all(same) and np.array_equal(np.signbit(scalar), np.signbit(lanes))
+
+
+def _block_trig(angles: np.ndarray) -> np.ndarray:
+    """The vector kernel's trig of a block whose lanes have the given (8, 3) Euler angles: the
+    trig field (y's, :func:`_trig_block`) and trig_t (yt's, :func:`_stage_trig_block`), as
+    (2, 8, 6) [cos phi, sin phi, cos theta, sin theta, cos psi, sin psi] per lane."""
+    from quadlaw.sim.vector import kernel as VK
+    from quadlaw.sim.vector.block import F_TRIG, F_TRIG_T, F_Y, F_YT, LANES, new_block
+
+    w = new_block()
+    for l in range(LANES):
+        for c in range(3):
+            w[(F_Y + 3 + c) * LANES + l] = angles[l, c]
+            w[(F_YT + 3 + c) * LANES + l] = angles[l, c]
+    VK._trig_block(w)
+    VK._stage_trig_block(w)
+    return np.stack([w[f * LANES:(f + 6) * LANES].reshape(6, LANES).T for f in (F_TRIG, F_TRIG_T)])
+
+
+def test_the_block_trig_has_the_lanes_bits():
+    """The kernel's block trig (reduction-free when every angle of the block is below 0.785
+    rad, the full sincos else) gives each lane the bits of the full sincos and of the scalar
+    kernel's sincos_call: a block all below, one lane above the rest below, the boundary and
+    just under pi/4, signed zeros, tiny angles, nan and inf."""
+    rng = np.random.default_rng(2626)
+    edge = trig._NO_REDUCTION
+    below = [np.nextafter(edge, 0.0), -np.nextafter(edge, 0.0), -0.0, 0.0, 1e-300, -5e-324, 0.3, -0.7]
+    blocks = [rng.uniform(-edge, edge, (8, 3)) for _ in range(200)]
+    blocks.append(np.array(below * 3).reshape(3, 8).T)
+    for odd in (2.0, -3.5, edge, -edge, np.pi / 4, np.nextafter(np.pi / 4, 0.0), 1e5, np.nan, np.inf, -np.inf):
+        for c in range(3):
+            a = rng.uniform(-0.5, 0.5, (8, 3))
+            a[5, c] = odd
+            blocks.append(a)
+    for a in blocks:
+        got = _block_trig(a)
+        s, co = np.empty(24), np.empty(24)
+        trig.sin_into(a.ravel(), s)
+        trig.cos_into(a.ravel(), co)
+        want = np.stack([co, s], axis=1).reshape(8, 6)  # per lane: cos, sin of each angle in turn
+        scalar = np.array([trig.sincos_call(v)[::-1] for v in a.ravel()]).reshape(8, 6)
+        for g in got:
+            assert np.array_equal(g, want, equal_nan=True), a
+            assert np.array_equal(np.signbit(g), np.signbit(want)), a
+            assert np.array_equal(g, scalar, equal_nan=True), a
+    assert np.isnan(_block_trig(blocks[-1])[0, 5, 4:]).all()  # -inf's sincos is nan, the rest flies on
+
+
+def test_the_reduction_free_sincos_is_the_full_one_below_the_threshold():
+    """sincos_small on 10^5 arguments below 0.785 rad (and the edges) has sincos's bits."""
+    import numba
+
+    @numba.njit(error_model="numpy")
+    def small_into(x, s, c):
+        for i in range(x.shape[0]):
+            s[i], c[i] = trig.sincos_small(x[i])
+
+    rng = np.random.default_rng(26)
+    edge = trig._NO_REDUCTION
+    x = np.concatenate([rng.uniform(-edge, edge, 100_000), rng.uniform(-1e-8, 1e-8, 1000),
+                        [np.nextafter(edge, 0.0), -np.nextafter(edge, 0.0), 0.0, -0.0, 5e-324, -5e-324]])
+    assert np.all([trig.below_reduction(v) for v in x[-6:]]) and not trig.below_reduction(edge)
+    assert not trig.below_reduction(np.nan) and not trig.below_reduction(np.inf)
+    s, c, s0, c0 = (np.empty_like(x) for _ in range(4))
+    small_into(x, s, c)
+    trig.sin_into(x, s0)
+    trig.cos_into(x, c0)
+    assert np.array_equal(s, s0) and np.array_equal(c, c0)
+    assert np.array_equal(np.signbit(s), np.signbit(s0))

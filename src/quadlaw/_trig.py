@@ -289,6 +289,28 @@ def atan2_call(y: float, x: float) -> float:
     return _atan2_quadrants(_atan_scalar(abs(y / x)), y, x)
 
 
+# ------------------------------------------------------------------ block forms (the vector lanes)
+# A per-lane branch splits a block of lanes, a per-block one does not: the vector kernel tests
+# once whether every angle of a block is below _NO_REDUCTION (:func:`below_reduction`) and then
+# runs one lane loop of :func:`sincos_small` or one of :func:`sincos`, the same bits either way.
+
+
+@njit_inline
+def below_reduction(x: float) -> bool:
+    """Whether :func:`sincos` of x (rad) is :func:`sincos_small`'s, to the bit: |x| < 0.785
+    (False for nan and inf, whose sincos is nan)."""
+    return abs(x) < _NO_REDUCTION
+
+
+@njit_inline
+def sincos_small(x: float) -> tuple[float, float]:
+    """:func:`sincos` for |x| < 0.785 rad (:func:`below_reduction`), to the bit: the
+    polynomials of the reduction's exact result (x, +0.0), with neither the reduction, nor the
+    quadrant's blends, nor the nan of the domain (a caller that cannot prove the range gets
+    wrong values beyond pi/4, not nan)."""
+    return _kernel_sin(x, 0.0), _kernel_cos(x, 0.0)
+
+
 # ------------------------------------------------------------------ array forms (tests, benchmarks)
 @njit
 def sin_into(x, out) -> None:

@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from ... import _compile, _jit
-from ..._jit import decorator, njit_borrow
+from ..._jit import decorator, njit_borrow, njit_inline
 from ...control.families import cascade as C
 from ...control.families.fl import CODE as FL_CODE
 from ...control.families.se3 import CODE as SE3_CODE
@@ -541,11 +541,33 @@ def _run_sliced(n: int, n_blocks: int, workers: int, args: tuple, store: list, c
     K.run_in_pool([(task, i) for i in range(len(pieces))], workers, cancel)
 
 
+@njit_inline
+def _trig_field(w: np.ndarray, f: int, out: int) -> None:
+    """Field ``out`` = the trig of the state at field ``f`` (:func:`.stages.store_trig`) on every
+    lane: one test of the whole block, then one lane loop, reduction-free when every angle of
+    the block allows it (:func:`.stages.small_angles`; the same bits), the full sincos else. A
+    branch on the block, not on a lane: the lanes stay in step."""
+    small = 0
+    for l in range(lanes(w)):  # a count LLVM cannot know: this small body vectorizes
+        small += stages.small_angles(w, l, f)
+    if small == L:
+        for l in range(L):
+            stages.store_trig_small(w, l, f, out)
+    else:
+        for l in range(L):
+            stages.store_trig(w, l, f, out)
+
+
 @njit_borrow
 def _trig_block(w: np.ndarray) -> None:
     """The trig field of every lane from its state y."""
-    for l in range(L):
-        stages.store_trig(w, l, F_Y, F_TRIG)
+    _trig_field(w, F_Y, F_TRIG)
+
+
+@njit_borrow
+def _stage_trig_block(w: np.ndarray) -> None:
+    """The trig_t field of every lane from its RK4 stage state yt."""
+    _trig_field(w, F_YT, F_TRIG_T)
 
 
 @njit_borrow
@@ -555,9 +577,10 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
     its divergence reason (bounds as sim/_kernel.py B_*, speed and distance squared), the wrench
     held (h2 = dt / 2, h6 = dt / 6), the disturbance group's terms (their parameters in the dp
     field) evaluated at each stage (dist None: no disturbance, compiled out); a stopped lane
-    keeps its state. Returns the number of lanes that stop. Three lane loops, each stage's trig
-    in the loop of its stage: one loop for the whole step runs faster but compiles far longer
-    (numba copies each inlined stage's IR: four of eq. (7) and four of the trig; docs/simulator.md).
+    keeps its state. Returns the number of lanes that stop. A lane loop for each stage, each
+    later stage's trig a compiled function of its own before it (:func:`_stage_trig_block`:
+    the whole block reduction-free when its angles allow; numba copies each inlined stage's
+    IR, so the trig is compiled once, not once a call site; docs/simulator.md).
     T / m is divided once a step (the tm field), not at each stage: the same quotient, three
     divisions fewer."""
     kind0, kind1 = -1, -1
@@ -576,15 +599,16 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
         ts = t + h2 if st < 3 else t + dt
         wgt = 2.0 * h6 if st < 3 else h6
         nxt = h2 if st == 1 else dt
+        _stage_trig_block(w)
         for l in range(L):
-            stages.store_trig(w, l, F_YT, F_TRIG_T)
             if dist is not None:
                 stages.disturbance(w, l, ts, kind0, kind1)
             stages.rk4_stage(w, l, wgt, nxt, w[F_TM * L + l])
-    stopped = 0
     for l in range(L):
         stages.rk4_end(w, l)
-        stages.store_trig(w, l, F_Y, F_TRIG)
+    _trig_block(w)
+    stopped = 0
+    for l in range(L):
         stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
     return stopped
 

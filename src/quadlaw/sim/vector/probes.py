@@ -37,6 +37,18 @@ def _store_trig(w):
         stages.store_trig(w, l, F_YT, F_TRIG_T)
 
 
+def _store_trig_small(w):
+    for l in range(L):
+        stages.store_trig_small(w, l, F_YT, F_TRIG_T)
+
+
+def _small_angles(w):
+    small = 0
+    for l in range(lanes(w)):
+        small += stages.small_angles(w, l, F_YT)
+    return small
+
+
 def _disturbance(w, t):
     for l in range(L):
         stages.disturbance(w, l, t, 4, 3)
@@ -79,6 +91,9 @@ PROBES: dict[str, tuple[Callable, tuple]] = {
     "rk4 step (kernel: 4 stages + trig)": (kernel._step_block.py_func, (0.0, 5e-4, 1e-3 / 6.0, 1e-3, None, -1.0, 0.0,
                                                                         1e30, 1e30)),
     "trig of the stage state (sincos x3)": (_store_trig, ()),
+    "trig of the stage state, reduction-free (x3)": (_store_trig_small, ()),
+    "the block's test for the reduction-free trig": (_small_angles, ()),
+    "the stage trig (test, then either loop)": (kernel._stage_trig_block.py_func, ()),
     "so3: rk4 stage": (_so3_stage, (0.1, 0.2)),
     "so3: end of step (normalise, Euler view)": (_so3_end, ()),
     "so3: rk4 step (kernel: T/m, 4 stages, end, monitor)": (so3_plant.step_block.py_func, (

@@ -10,7 +10,7 @@ import math
 
 from ..._blend import blend
 from ..._jit import njit_inline
-from ..._trig import sin, sincos
+from ..._trig import below_reduction, sin, sincos, sincos_small
 from ...control.layout import AUX_SIZE
 from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import P_G, P_J, P_JINV, P_MASS
@@ -55,6 +55,29 @@ def store_trig(w, l: int, f: int, out: int) -> None:
     """Field ``out`` (6) = cos/sin of the Euler angles of the state at field ``f``: trig of y
     (the monitor, the controller and the first RK4 stage read it) or trig_t of yt."""
     cf, sf, ct, st, cp, sp = euler_trig(w, f, l)
+    w[out * L + l] = cf
+    w[(out + 1) * L + l] = sf
+    w[(out + 2) * L + l] = ct
+    w[(out + 3) * L + l] = st
+    w[(out + 4) * L + l] = cp
+    w[(out + 5) * L + l] = sp
+
+
+@njit_inline
+def small_angles(w, l: int, f: int) -> int:
+    """1 if every Euler angle of the state at field f has the reduction-free sincos
+    (:func:`quadlaw._trig.below_reduction`: |angle| < 0.785 rad, not nan), else 0."""
+    return blend(below_reduction(w[(f + 3) * L + l]) & below_reduction(w[(f + 4) * L + l])
+                 & below_reduction(w[(f + 5) * L + l]), 1, 0)
+
+
+@njit_inline
+def store_trig_small(w, l: int, f: int, out: int) -> None:
+    """:func:`store_trig` when every angle is below the reduction (:func:`small_angles`): the
+    same bits by :func:`quadlaw._trig.sincos_small`."""
+    sf, cf = sincos_small(w[(f + 3) * L + l])
+    st, ct = sincos_small(w[(f + 4) * L + l])
+    sp, cp = sincos_small(w[(f + 5) * L + l])
     w[out * L + l] = cf
     w[(out + 1) * L + l] = sf
     w[(out + 2) * L + l] = ct
