@@ -61,6 +61,7 @@ from .block import (
     F_U,
     F_WHY,
     F_Y,
+    F_YA,
     F_YT,
     LANES,
     MAX_TERMS,
@@ -587,14 +588,13 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
     if dist is not None:
         kinds = dist[0]
         kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
-    for l in range(L):
-        stages.rk4_begin(w, l)
-        stages.copy_trig(w, l)
+    for l in range(L):  # the first stage at y, its trig the trig field's
         if dist is not None:
+            stages.stage_at_y(w, l)
             stages.disturbance(w, l, t, kind0, kind1)
         t_over_m = stages.thrust_accel(w, l)
         w[F_TM * L + l] = t_over_m
-        stages.rk4_stage(w, l, h6, h2, t_over_m)
+        stages.rk4_stage(w, l, h6, h2, t_over_m, F_Y, F_TRIG, F_Y)
     for st in range(1, 4):
         ts = t + h2 if st < 3 else t + dt
         wgt = 2.0 * h6 if st < 3 else h6
@@ -603,7 +603,7 @@ def _step_block(w: np.ndarray, t: float, h2: float, h6: float, dt: float, dist, 
         for l in range(L):
             if dist is not None:
                 stages.disturbance(w, l, ts, kind0, kind1)
-            stages.rk4_stage(w, l, wgt, nxt, w[F_TM * L + l])
+            stages.rk4_stage(w, l, wgt, nxt, w[F_TM * L + l], F_YT, F_TRIG_T, F_YA)
     for l in range(L):
         stages.rk4_end(w, l)
     _trig_block(w)

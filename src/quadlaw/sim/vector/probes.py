@@ -15,14 +15,14 @@ import numpy as np
 from ...control.families.cascade import DERIV_BOUNDED
 from ...control.laws import LAW_PD
 from . import kernel, pipeline, so3_plant, stages
-from .block import F_TRIG_T, F_YT, LANES, lanes, new_block
+from .block import F_TRIG_T, F_YA, F_YT, LANES, lanes, new_block
 
 L = LANES
 
 
 def _rk4_stage(w, wgt, nxt):
     for l in range(L):
-        stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l))
+        stages.rk4_stage(w, l, wgt, nxt, stages.thrust_accel(w, l), F_YT, F_TRIG_T, F_YA)
 
 
 def _control_finish(w, first, dtc):

@@ -27,7 +27,6 @@ from .block import (
     F_REF,
     F_SAT,
     F_TRIG,
-    F_TRIG_T,
     F_U,
     F_UPREV,
     F_WHY,
@@ -87,34 +86,28 @@ def store_trig_small(w, l: int, f: int, out: int) -> None:
 
 
 @njit_inline
-def copy_trig(w, l: int) -> None:
-    """trig_t = trig: the first RK4 stage evaluates at y, whose trig is known."""
-    for c in range(6):
-        w[(F_TRIG_T + c) * L + l] = w[(F_TRIG + c) * L + l]
-
-
-@njit_inline
-def rk4_begin(w, l: int) -> None:
-    """yt = ya = y: the first stage evaluates at y, the sum starts from it."""
+def stage_at_y(w, l: int) -> None:
+    """yt = y: the first stage's state, for what reads yt there (the disturbance terms)."""
     for c in range(12):
-        v = w[(F_Y + c) * L + l]
-        w[(F_YT + c) * L + l] = v
-        w[(F_YA + c) * L + l] = v
+        w[(F_YT + c) * L + l] = w[(F_Y + c) * L + l]
 
 
 @njit_inline
-def rk4_stage(w, l: int, wgt: float, nxt: float, t_over_m: float) -> None:
-    """One RK4 stage of the Euler plant at yt (its trig in trig_t) under the held wrench u and
-    the channel accelerations d: k = f(yt) (eq. (7) corrected with eqs. (16)-(17),
-    :func:`quadlaw.plant.model._derivative_trig_into` term for term),
-    ya += wgt k, yt = y + nxt k. t_over_m: T / m (m/s^2, :func:`thrust_accel`)."""
-    cf, sf, ct, st = w[F_TRIG_T * L + l], w[(F_TRIG_T + 1) * L + l], w[(F_TRIG_T + 2) * L + l], w[(F_TRIG_T + 3) * L + l]
-    cp, sp = w[(F_TRIG_T + 4) * L + l], w[(F_TRIG_T + 5) * L + l]
-    s9, s10, s11 = w[(F_YT + 9) * L + l], w[(F_YT + 10) * L + l], w[(F_YT + 11) * L + l]
+def rk4_stage(w, l: int, wgt: float, nxt: float, t_over_m: float, f_at: int, f_trig: int, f_from: int) -> None:
+    """One RK4 stage of the Euler plant at the state in field f_at (its trig in f_trig) under
+    the held wrench u and the channel accelerations d: k = f(state) (eq. (7) corrected with
+    eqs. (16)-(17), :func:`quadlaw.plant.model._derivative_trig_into` term for term),
+    ya = from + wgt k (from: the field f_from, ya itself after the first stage), yt = y + nxt k.
+    The first stage is at y (f_at = F_Y, f_trig = F_TRIG, f_from = F_Y: no copy of y into yt
+    and ya, the same sums), a later one at yt (F_YT, F_TRIG_T, F_YA). t_over_m: T / m (m/s^2,
+    :func:`thrust_accel`)."""
+    cf, sf, ct, st = w[f_trig * L + l], w[(f_trig + 1) * L + l], w[(f_trig + 2) * L + l], w[(f_trig + 3) * L + l]
+    cp, sp = w[(f_trig + 4) * L + l], w[(f_trig + 5) * L + l]
+    s9, s10, s11 = w[(f_at + 9) * L + l], w[(f_at + 10) * L + l], w[(f_at + 11) * L + l]
     b3x = cp * st + ct * sf * sp  # b3 = R_WB e3, eq. (1) corrected
     b3y = sp * st - cp * ct * sf
     b3z = cf * ct
-    k0, k1, k2 = w[(F_YT + 6) * L + l], w[(F_YT + 7) * L + l], w[(F_YT + 8) * L + l]
+    k0, k1, k2 = w[(f_at + 6) * L + l], w[(f_at + 7) * L + l], w[(f_at + 8) * L + l]
     k3, k4, k5 = s9, s10, s11
     k6 = b3x * t_over_m + w[F_D * L + l]
     k7 = b3y * t_over_m + w[(F_D + 1) * L + l]
@@ -143,18 +136,18 @@ def rk4_stage(w, l: int, wgt: float, nxt: float, t_over_m: float) -> None:
     k9 = (ct * vx + st * vz) + w[(F_D + 3) * L + l]
     k10 = (st * tf * vx + vy - ct * tf * vz) + w[(F_D + 4) * L + l]
     k11 = ((-st * vx + ct * vz) * icf) + w[(F_D + 5) * L + l]
-    _accumulate(w, l, 0, k0, wgt, nxt)
-    _accumulate(w, l, 1, k1, wgt, nxt)
-    _accumulate(w, l, 2, k2, wgt, nxt)
-    _accumulate(w, l, 3, k3, wgt, nxt)
-    _accumulate(w, l, 4, k4, wgt, nxt)
-    _accumulate(w, l, 5, k5, wgt, nxt)
-    _accumulate(w, l, 6, k6, wgt, nxt)
-    _accumulate(w, l, 7, k7, wgt, nxt)
-    _accumulate(w, l, 8, k8, wgt, nxt)
-    _accumulate(w, l, 9, k9, wgt, nxt)
-    _accumulate(w, l, 10, k10, wgt, nxt)
-    _accumulate(w, l, 11, k11, wgt, nxt)
+    _accumulate(w, l, 0, k0, wgt, nxt, f_from)
+    _accumulate(w, l, 1, k1, wgt, nxt, f_from)
+    _accumulate(w, l, 2, k2, wgt, nxt, f_from)
+    _accumulate(w, l, 3, k3, wgt, nxt, f_from)
+    _accumulate(w, l, 4, k4, wgt, nxt, f_from)
+    _accumulate(w, l, 5, k5, wgt, nxt, f_from)
+    _accumulate(w, l, 6, k6, wgt, nxt, f_from)
+    _accumulate(w, l, 7, k7, wgt, nxt, f_from)
+    _accumulate(w, l, 8, k8, wgt, nxt, f_from)
+    _accumulate(w, l, 9, k9, wgt, nxt, f_from)
+    _accumulate(w, l, 10, k10, wgt, nxt, f_from)
+    _accumulate(w, l, 11, k11, wgt, nxt, f_from)
 
 
 @njit_inline
@@ -164,9 +157,10 @@ def thrust_accel(w, l: int) -> float:
 
 
 @njit_inline
-def _accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float) -> None:
-    """ya[c] += wgt k, yt[c] = y[c] + nxt k (:func:`accumulate` on the Euler plant's fields)."""
-    accumulate(w, l, c, k, wgt, nxt, F_Y, F_YA, F_YT)
+def _accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float, f_from: int) -> None:
+    """ya[c] = from[c] + wgt k, yt[c] = y[c] + nxt k (:func:`accumulate_from` on the Euler
+    plant's fields)."""
+    accumulate_from(w, l, c, k, wgt, nxt, F_Y, F_YA, F_YT, f_from)
 
 
 @njit_inline
@@ -174,7 +168,16 @@ def accumulate(w, l: int, c: int, k: float, wgt: float, nxt: float, f_state: int
     """An RK4 stage's k into entry c of the sum and the next stage's state: sum[c] += wgt k,
     stage[c] = state[c] + nxt k (the scalar kernel's order of operations), the fields of the
     Euler plant (y, ya, yt) or of the SO(3) plant (z, za, zt)."""
-    w[(f_sum + c) * L + l] += wgt * k
+    accumulate_from(w, l, c, k, wgt, nxt, f_state, f_sum, f_stage, f_sum)
+
+
+@njit_inline
+def accumulate_from(w, l: int, c: int, k: float, wgt: float, nxt: float, f_state: int, f_sum: int, f_stage: int,
+                    f_from: int) -> None:
+    """:func:`accumulate` with the sum's previous value read from field f_from: sum[c] =
+    from[c] + wgt k (the first stage's from is the state itself: the bits of sum = state, then
+    sum += wgt k)."""
+    w[(f_sum + c) * L + l] = w[(f_from + c) * L + l] + wgt * k
     w[(f_stage + c) * L + l] = w[(f_state + c) * L + l] + nxt * k
 
 
