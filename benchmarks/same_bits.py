@@ -1,9 +1,9 @@
 """Whether two git revisions fly the vector kernel's batches to the same bits: each revision's
 tree, in a process of its own, flies the same batches (fl-pd, fl-smc, se3 and pid on both
-plants, with and without the paper's disturbances, 37 vehicles on the crazyflie circle: blocks
-with every angle small, blocks with one lane's yaw or roll beyond 0.785 rad, lanes that tip
-over and stop mid-block, a lane past the speed bound) and saves every result array; then the
-arrays are compared byte for byte (nan where nan).
+plants, with and without the paper's disturbances, 37 vehicles on the crazyflie circle: a
+block whose angles start small and pass 0.785 rad in flight, blocks with one lane's yaw or
+roll beyond 0.785 rad, lanes that tip over and stop mid-block) and saves every
+result array; then the arrays are compared byte for byte (nan where nan).
 
     python benchmarks/same_bits.py REV_A REV_B
 
@@ -36,11 +36,11 @@ x0[:, 0] = 1.0
 x0[:, 2] = np.linspace(0.0, 0.3, n)
 rng = np.random.default_rng(26)
 x0[:, 3:6] = rng.uniform(-0.2, 0.2, (n, 3))
-x0[8:16, 5] += np.linspace(-0.3, 0.3, 8)       # a block of small angles throughout
-x0[19, 5] = 1.2                                 # one lane's yaw beyond the reduction
-x0[27, 3] = 0.9                                 # one lane's roll beyond it
-x0[::9, 3], x0[::9, 9] = np.radians(84.0), 20.0  # these tip over and stop mid-block
-x0[4, 6] = 50.0 - 1e-7                          # past the speed bound at its first climb
+x0[8:16, 5] += np.linspace(-0.3, 0.3, 8)       # block 1: small angles throughout
+x0[12, 8] = 50.0 - 1e-7                         # in it, a climb whose attitude passes 0.785 rad later
+x0[19, 5] = 1.2                                 # block 2: one lane's yaw beyond the reduction
+x0[27, 3] = 0.9                                 # block 3: one lane's roll beyond it
+x0[[0, 36], 3], x0[[0, 36], 9] = np.radians(84.0), 20.0  # blocks 0 and 4: one tips over, stops mid-block
 out = {}
 circle = Circle(radius=1.0, frequency=0.2)
 for plant in ("euler", "so3"):
