@@ -8,8 +8,9 @@ steps over ``--rounds`` alternating rounds and reports the medians.
 
 ``--angles large`` gives each lane a yaw beyond 0.785 rad (the whole block then takes the
 full sincos with its reduction). Printed per plant: each revision's median ns of CPU time per
-vehicle-step over the pairs and B/A per pair (median, min, max), with the load average. On a
-shared machine only the ratios of one run mean anything.
+vehicle-step over the pairs, B/A per pair (median, min, max) and each revision's fastest round
+(the least disturbed on a loaded machine), with the load average. On a shared machine only the
+ratios of one run mean anything.
 """
 
 from __future__ import annotations
@@ -54,12 +55,14 @@ for _ in range(rounds):
         if S._fly(step, w, steps) != 0:
             raise SystemExit(k + ": a lane stopped")
         ns[k].append((time.process_time() - t0) / (steps * LANES) * 1e9)
-print(json.dumps({"ns": {k: statistics.median(v) for k, v in ns.items()}, "file": quadlaw.__file__}))
+print(json.dumps({"ns": {k: statistics.median(v) for k, v in ns.items()}, "min": {k: min(v) for k, v in ns.items()},
+                  "file": quadlaw.__file__}))
 """
 
 
-def run(rev: Revision, rounds: int, steps: int, angles: str) -> dict[str, float]:
-    """One process of the revision's tree: ns of CPU a vehicle-step per plant (medians)."""
+def run(rev: Revision, rounds: int, steps: int, angles: str) -> dict[str, dict[str, float]]:
+    """One process of the revision's tree: ns of CPU a vehicle-step per plant, the median
+    ("ns") and the fastest ("min") of its rounds."""
     out = subprocess.run([rev.python, "-c", CHILD, str(rounds), str(steps), angles], env=rev.env,
                          capture_output=True, text=True, check=False, cwd=rev.tree)
     if out.returncode != 0:
@@ -67,7 +70,7 @@ def run(rev: Revision, rounds: int, steps: int, angles: str) -> dict[str, float]
     got = json.loads(out.stdout.strip().splitlines()[-1])
     if not Path(got["file"]).resolve().is_relative_to(rev.tree.resolve()):
         raise SystemExit(f"{rev.label} imported quadlaw from {got['file']}")
-    return got["ns"]
+    return {"ns": got["ns"], "min": got["min"]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         b = Revision("b", args.rev_b, Path(tmp), sys.executable)
         a.warm()
         b.warm()
-        got: dict[str, list[dict[str, float]]] = {"a": [], "b": []}
+        got: dict[str, list[dict[str, dict[str, float]]]] = {"a": [], "b": []}
         loads = []
         for k in range(args.pairs):
             for rev in ((a, b) if k % 2 == 0 else (b, a)):
@@ -96,11 +99,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"A = {args.rev_a} {a.commit[:10]}, B = {args.rev_b} {b.commit[:10]}; {args.angles} angles, "
               f"{args.pairs} pairs x {args.rounds} rounds of {args.steps} steps, 1 thread, CPU time; "
               f"load average {min(loads):.1f}-{max(loads):.1f} (shared machine)")
-        for plant in got["a"][0]:
-            va, vb = [g[plant] for g in got["a"]], [g[plant] for g in got["b"]]
+        for plant in got["a"][0]["ns"]:
+            va, vb = [g["ns"][plant] for g in got["a"]], [g["ns"][plant] for g in got["b"]]
             ratio = [y / x for x, y in zip(va, vb)]
+            fa, fb = min(g["min"][plant] for g in got["a"]), min(g["min"][plant] for g in got["b"])
             print(f"  {plant:12s} A {statistics.median(va):6.2f}  B {statistics.median(vb):6.2f} ns a vehicle-step;"
-                  f"  B/A per pair: median {statistics.median(ratio):.3f} (min {min(ratio):.3f}, max {max(ratio):.3f})")
+                  f"  B/A per pair: median {statistics.median(ratio):.3f} (min {min(ratio):.3f}, max {max(ratio):.3f});"
+                  f"  fastest round A {fa:.2f}  B {fb:.2f} ({fb / fa:.3f})")
     return 0
 
 
