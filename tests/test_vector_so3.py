@@ -148,14 +148,11 @@ def test_the_so3_stages_stay_vectorized():
     if lanes < 4:
         pytest.skip("no 256-bit vector unit on this CPU")
     # the stage about 143 zmm instructions on 8 lanes, the end of the step (renormalisation,
-    # the Euler view: asin, 2 atan2, the sincos of phi and theta, the blends of a stopped
-    # lane) about 340, psi's trig (the block's test, the reduction-free and the full loop)
-    # about 107, a stage's view about 320, the whole step as the kernel calls it (T/m, the
-    # stage loop, the end and the monitor, psi's trig) about 620; scalar code would show
-    # hundreds of ...sd instead
-    for name, least in (("so3: rk4 stage", 110), ("so3: end of step (normalise, Euler view)", 270),
-                        ("so3: psi's trig (test, then either loop)", 85),
-                        ("so3: the stage's Euler view", 240), ("so3: rk4 step (kernel: T/m, 4 stages, end, monitor)", 500)):
+    # the Euler view: asin, 2 atan2, 3 sincos, the blends of a stopped lane) about 400, a
+    # stage's view about 320, the whole step as the kernel calls it (T/m, the stage loop, the
+    # end and the monitor) about 570; scalar code would show hundreds of ...sd instead
+    for name, least in (("so3: rk4 stage", 110), ("so3: end of step (normalise, Euler view)", 300),
+                        ("so3: the stage's Euler view", 240), ("so3: rk4 step (kernel: T/m, 4 stages, end, monitor)", 460)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
         assert wide >= least * (8 // lanes), (name, ops)

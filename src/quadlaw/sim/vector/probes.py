@@ -74,10 +74,6 @@ def _so3_end(w):
         so3_plant.end(w, l)
 
 
-def _so3_psi_trig(w):
-    so3_plant.psi_trig_block(w)
-
-
 def _so3_stage_view(w):
     for l in range(L):
         so3_plant.stage_view(w, l)
@@ -100,7 +96,6 @@ PROBES: dict[str, tuple[Callable, tuple]] = {
     "the stage trig (test, then either loop)": (kernel._stage_trig_block.py_func, ()),
     "so3: rk4 stage": (_so3_stage, (0.1, 0.2)),
     "so3: end of step (normalise, Euler view)": (_so3_end, ()),
-    "so3: psi's trig (test, then either loop)": (_so3_psi_trig, ()),
     "so3: rk4 step (kernel: T/m, 4 stages, end, monitor)": (so3_plant.step_block.py_func, (
         0.0, 5e-4, 1e-3 / 6.0, 1e-3, None, -1.0, 0.0, 1e30, 1e30)),
     "so3: the stage's Euler view": (_so3_stage_view, ()),

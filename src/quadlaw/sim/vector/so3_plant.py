@@ -17,7 +17,7 @@ import math
 
 from ..._blend import blend
 from ..._jit import njit_borrow, njit_inline
-from ..._trig import below_reduction, sincos, sincos_small
+from ..._trig import sincos
 from ...plant.params import P_G, P_J, P_JINV, P_MASS
 from ...plant.so3 import Z_SIZE, euler_view
 from . import stages
@@ -166,15 +166,15 @@ def _keep(w, q: int, v: float, on: bool) -> None:
 def end(w, l: int) -> None:
     """On a lane that flies: z = za with its quaternion renormalised
     (``plant.so3._normalize_quaternion``), y = its Euler view (yaw continued from y's) and the
-    trig field's cos/sin of phi and theta (the view's: the same numbers; psi's is
-    :func:`psi_trig`'s, after this loop); zt = za = z for the next step. A stopped or padding
-    lane keeps z, y and trig."""
+    trig field = cos/sin of y's angles (phi's and theta's from the view: the same numbers);
+    zt = za = z for the next step. A stopped or padding lane keeps z, y and trig."""
     on = w[F_ALIVE * L + l] != 0.0
     qw, qx, qy, qz = w[(F_ZA + 3) * L + l], w[(F_ZA + 4) * L + l], w[(F_ZA + 5) * L + l], w[(F_ZA + 6) * L + l]
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
     qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
     wx, wy, wz = w[(F_ZA + 10) * L + l], w[(F_ZA + 11) * L + l], w[(F_ZA + 12) * L + l]
     phi, theta, psi, phid, thetad, psid, cf, sf, ct, st = euler_view(qw, qx, qy, qz, wx, wy, wz, w[(F_Y + 5) * L + l])
+    sp, cp = sincos(psi)
     for c in range(3):
         pc, vc = w[(F_ZA + c) * L + l], w[(F_ZA + 7 + c) * L + l]
         _settle(w, l, c, pc, on)
@@ -198,41 +198,8 @@ def end(w, l: int) -> None:
     _keep(w, (F_TRIG + 1) * L + l, sf, on)
     _keep(w, (F_TRIG + 2) * L + l, ct, on)
     _keep(w, (F_TRIG + 3) * L + l, st, on)
-
-
-@njit_inline
-def psi_trig(w, l: int) -> None:
-    """The trig field's cos/sin of y's psi (after :func:`end`) on a lane that flies."""
-    on = w[F_ALIVE * L + l] != 0.0
-    sp, cp = sincos(w[(F_Y + 5) * L + l])
     _keep(w, (F_TRIG + 4) * L + l, cp, on)
     _keep(w, (F_TRIG + 5) * L + l, sp, on)
-
-
-@njit_inline
-def psi_trig_small(w, l: int) -> None:
-    """:func:`psi_trig` when every lane's psi is below the reduction: the same bits by
-    :func:`quadlaw._trig.sincos_small`."""
-    on = w[F_ALIVE * L + l] != 0.0
-    sp, cp = sincos_small(w[(F_Y + 5) * L + l])
-    _keep(w, (F_TRIG + 4) * L + l, cp, on)
-    _keep(w, (F_TRIG + 5) * L + l, sp, on)
-
-
-@njit_inline
-def psi_trig_block(w) -> None:
-    """:func:`psi_trig` on every lane: one test of the block's psi, then one lane loop,
-    reduction-free when every lane allows it (the same bits), the full sincos else (as the
-    Euler plant's ``kernel._trig_field``)."""
-    small = 0
-    for l in range(lanes(w)):  # a count LLVM cannot know: this small body vectorizes
-        small += blend(below_reduction(w[(F_Y + 5) * L + l]), 1, 0)
-    if small == L:
-        for l in range(L):
-            psi_trig_small(w, l)
-    else:
-        for l in range(L):
-            psi_trig(w, l)
 
 
 # ------------------------------------------------------------------ block functions (the kernel's calls)
@@ -244,10 +211,9 @@ def step_block(w, t: float, h2: float, h6: float, dt: float, dist, tilt: float, 
     reason (bounds as sim/_kernel.py B_*, speed and distance squared); a stopped lane keeps its
     state. dist: the disturbance group with at least one term (evaluated at each stage on the
     stage's Euler view), or None (compiled out, and with it every stage's view). Returns the
-    number of lanes that stop. The lane loops of T / m, the four stages in a loop over them
-    (no copy of z: the previous step's end left zt = za = z), the end of the step with the
-    monitor, then psi's trig (:func:`psi_trig_block`: reduction-free when the block allows).
-    One copy of the stage: with the last
+    number of lanes that stop. Three lane loops, as the Euler plant's ``kernel._step_block``:
+    T / m, the four stages in a loop over them (no copy of z: the previous step's end left
+    zt = za = z), the end of the step with the monitor. One copy of the stage: with the last
     stage in the end's loop (its sum kept in registers) the step runs faster but compiles
     longer (numba copies each inlined function's IR; docs/simulator.md has the numbers).
     The last stage's zt is computed and not read."""
@@ -276,8 +242,7 @@ def step_block(w, t: float, h2: float, h6: float, dt: float, dist, tilt: float, 
     stopped = 0
     for l in range(L):
         end(w, l)
-        stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)  # it reads no psi
-    psi_trig_block(w)
+        stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
     return stopped
 
 
