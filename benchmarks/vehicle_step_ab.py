@@ -6,7 +6,7 @@ vehicle-step, with no lean kernel in between (whose own drift moves ``lean_ab.py
     python benchmarks/vehicle_step_ab.py REV_A REV_B [--pairs 4] [--flights 3]
 
 Printed per controller: each revision's median over the pairs (each process: the median of
-its flights' CPU time, ``time.thread_time``) and B/A per pair, with the load average.
+its flights' CPU time, ``time.process_time``: the pool's thread flies, not the caller's) and B/A per pair, with the load average.
 """
 
 from __future__ import annotations
@@ -33,9 +33,9 @@ for name in ("fl-pd", "se3"):
     quadlaw.simulate(p, name, ref, duration=0.01, n_vehicles=n, save_every=0)
     ts = []
     for _ in range(k):
-        t0 = time.thread_time()
+        t0 = time.process_time()
         quadlaw.simulate(p, name, ref, duration=1.0, n_vehicles=n, save_every=0)
-        ts.append((time.thread_time() - t0) / (n * 1000) * 1e9)
+        ts.append((time.process_time() - t0) / (n * 1000) * 1e9)
     out[name] = statistics.median(ts)
 print(json.dumps({"ns": out, "file": quadlaw.__file__}))
 """
