@@ -6,7 +6,8 @@ vehicle-step, with no lean kernel in between (whose own drift moves ``lean_ab.py
     python benchmarks/vehicle_step_ab.py REV_A REV_B [--pairs 4] [--flights 3]
 
 Printed per controller: each revision's median over the pairs (each process: the median of
-its flights' CPU time, ``time.process_time``: the pool's thread flies, not the caller's) and B/A per pair, with the load average.
+its flights' CPU time, ``time.process_time``: the pool's thread flies, not the caller's) and
+B/A per pair, with the load average.
 """
 
 from __future__ import annotations
