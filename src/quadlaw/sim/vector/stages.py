@@ -54,12 +54,7 @@ def store_trig(w, l: int, f: int, out: int) -> None:
     """Field ``out`` (6) = cos/sin of the Euler angles of the state at field ``f``: trig of y
     (the monitor, the controller and the first RK4 stage read it) or trig_t of yt."""
     cf, sf, ct, st, cp, sp = euler_trig(w, f, l)
-    w[out * L + l] = cf
-    w[(out + 1) * L + l] = sf
-    w[(out + 2) * L + l] = ct
-    w[(out + 3) * L + l] = st
-    w[(out + 4) * L + l] = cp
-    w[(out + 5) * L + l] = sp
+    _put_trig(w, l, out, cf, sf, ct, st, cp, sp)
 
 
 @njit_inline
@@ -77,6 +72,12 @@ def store_trig_small(w, l: int, f: int, out: int) -> None:
     sf, cf = sincos_small(w[(f + 3) * L + l])
     st, ct = sincos_small(w[(f + 4) * L + l])
     sp, cp = sincos_small(w[(f + 5) * L + l])
+    _put_trig(w, l, out, cf, sf, ct, st, cp, sp)
+
+
+@njit_inline
+def _put_trig(w, l: int, out: int, cf: float, sf: float, ct: float, st: float, cp: float, sp: float) -> None:
+    """Field ``out`` (6) = [cos phi, sin phi, cos theta, sin theta, cos psi, sin psi] of lane l."""
     w[out * L + l] = cf
     w[(out + 1) * L + l] = sf
     w[(out + 2) * L + l] = ct
