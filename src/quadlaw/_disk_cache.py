@@ -9,15 +9,33 @@ the same, so the results are bit-identical.
 
 A save that fails for want of space or permission (``OSError``) turns the disk cache off
 for the rest of the process, with one warning line: compiled code then lives in memory only.
+
+Processes that share a cache directory (a study's workers, a compile worker, parallel test
+runners) may compile specializations of one function at the same time. numba numbers a
+function's data files by its index's length, so two processes that read the same index
+could write two signatures' code to one file, and an index could then name another
+signature's code: a call would run machine code compiled for other argument types. Here a
+data file's name follows from its key alone (a hash), a save holds an exclusive lock on the
+function's lock file while it reads and rewrites the index (POSIX ``flock``; without it only
+an entry can be lost, and compiles again), the data is written before the index names it,
+and a load whose code is not of the signature asked for counts as damage.
 """
 
 from __future__ import annotations
 
+import contextlib
 import glob
+import hashlib
 import os
 import pickle
 import sys
+from collections.abc import Iterator
 from typing import Any
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: saves are not locked (a lost index entry compiles again)
+    fcntl = None
 
 from numba.core.caching import FunctionCache, IndexDataCacheFile, NullCache
 
@@ -72,6 +90,41 @@ class CheckedCacheFile(IndexDataCacheFile):
             self.heal(self._data_path(name), exc)
             return None
 
+    def save(self, key: Any, data: Any) -> None:
+        """Write data under key: the data file first (named by the key's hash), then the
+        index naming it, the index read and rewritten under the function's lock."""
+        if not _SAVING[0]:
+            return
+        with self._locked():
+            overloads = self._load_index()
+            data_name = overloads.get(key) or self._data_name_of(key, overloads)
+            self._save_data(data_name, data)
+            if overloads.get(key) != data_name:
+                overloads[key] = data_name
+                self._save_index(overloads)
+
+    def _data_name_of(self, key: Any, overloads: dict) -> str:
+        """A data file name that follows from key alone (so two processes saving different
+        keys never share one), unless another key of this index already holds it."""
+        number = int.from_bytes(hashlib.sha256(repr(key).encode()).digest()[:6], "big")
+        taken = set(overloads.values())
+        while self._data_name(number) in taken:
+            number += 1
+        return self._data_name(number)
+
+    @contextlib.contextmanager
+    def _locked(self) -> Iterator[None]:
+        """An exclusive lock on ``<function>.nbi.lock`` (POSIX), for one save."""
+        if fcntl is None:
+            yield
+            return
+        fd = os.open(self._index_path + ".lock", os.O_RDWR | os.O_CREAT, 0o600)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            yield
+        finally:
+            os.close(fd)  # closing releases the lock
+
     def _save_index(self, overloads: dict) -> None:
         if _SAVING[0]:
             super()._save_index(overloads)
@@ -92,10 +145,15 @@ class CheckedFunctionCache(FunctionCache):
 
     def load_overload(self, sig: Any, target_context: Any) -> Any:
         try:
-            return super().load_overload(sig, target_context)
+            cres = super().load_overload(sig, target_context)
         except DAMAGE as exc:  # data that unpickles but does not rebuild into code
             self._cache_file.heal(self._cache_file._index_path, exc)
             return None
+        if cres is not None and not _same_arguments(cres, sig):
+            self._cache_file.heal(self._cache_file._index_path,
+                                  ValueError(f"code of {cres.signature} filed under {sig}"))
+            return None
+        return cres
 
     def save_overload(self, sig: Any, data: Any) -> None:
         if not _SAVING[0]:
@@ -106,6 +164,14 @@ class CheckedFunctionCache(FunctionCache):
             _SAVING[0] = False
             _warn(f"cannot write the compile cache {self._cache_path} ({exc.strerror or exc}); "
                   "compiled code is not cached on disk for the rest of this process")
+
+
+def _same_arguments(cres: Any, sig: Any) -> bool:
+    """Whether a loaded compile result is of the argument types asked for."""
+    from numba.core import sigutils
+
+    args, _ = sigutils.normalize_signature(sig)
+    return tuple(cres.signature.args) == tuple(args)
 
 
 def function_cache(py_func: Any, cache_dir: str | None) -> Any:
