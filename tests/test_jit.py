@@ -6,6 +6,7 @@ calls none of them (each such call would compile its twin as well)."""
 from __future__ import annotations
 
 import ast
+import functools
 import os
 import subprocess
 import sys
@@ -41,10 +42,16 @@ def _sources() -> list[Path]:
     return files
 
 
+@functools.cache
+def _tree(path: Path) -> ast.Module:
+    """A source file's syntax tree, parsed once (the checks below only read it)."""
+    return ast.parse(path.read_text())
+
+
 def _wrapperless() -> set[str]:
     names = set()
     for path in sorted((ROOT / "src" / "quadlaw").rglob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in ast.walk(_tree(path)):
             if isinstance(node, ast.FunctionDef) and any(n in NO_WRAPPER for n in _decorator_names(node)):
                 names.add(node.name)
     return names
@@ -64,7 +71,7 @@ def _imported_plain(path: Path, tree: ast.Module) -> set[str]:
         source = stem.with_suffix(".py") if stem.with_suffix(".py").is_file() else stem / "__init__.py"
         if not source.is_file():
             continue
-        defs = {n.name for n in ast.parse(source.read_text()).body
+        defs = {n.name for n in _tree(source).body
                 if isinstance(n, ast.FunctionDef) and not _compiled(n)}
         out |= {a.asname or a.name for a in node.names if a.name in defs}
     return out
@@ -100,7 +107,7 @@ def test_the_package_calls_no_wrapperless_function_from_python():
     names = _wrapperless()
     offenders = []
     for path in sorted((ROOT / "src" / "quadlaw").rglob("*.py")):
-        tree = ast.parse(path.read_text())
+        tree = _tree(path)
         # a plain function of the module's own by the same name is what its calls call
         plain = {n.name for n in tree.body if isinstance(n, ast.FunctionDef) and not _compiled(n)}
         plain |= _imported_plain(path, tree)
