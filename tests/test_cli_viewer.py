@@ -72,7 +72,8 @@ def test_animate_a_run_to_gif(run_dir, tmp_path, capsys):
 
     gif = tmp_path / "flight.gif"
     assert cli.main(["animate", str(run_dir), "--out", str(gif), "--fps", "6"]) == 0
-    assert f"wrote {gif}" in capsys.readouterr().out
+    out = " ".join(capsys.readouterr().out.split())  # a long path is wrapped onto its own line at 80 columns
+    assert f"wrote {gif}" in out
     with Image.open(gif) as im:
         assert im.n_frames == 4 and im.size[0] > 300  # 0.5 s at 6 fps: frames at 0, 1/6, 2/6, 3/6 s
     assert sorted(p.name for p in tmp_path.iterdir()) == ["flight.gif"]  # no temporary left
