@@ -7,6 +7,19 @@ import pytest
 
 import quadlaw
 
+# The files that take longest (docs/testing.md), handed out first: pytest-xdist gives a file
+# to the next free process in collection order (`--no-loadscope-reorder` in pyproject), so a
+# long file started last would keep one process busy while the others have finished.
+SLOW_FIRST = ("test_interrupt.py", "test_paper.py", "test_studies_faults.py", "test_cache_faults.py",
+              "test_jit.py", "test_docs_examples.py", "test_vector_kernel.py", "test_controllers.py",
+              "test_feedforward.py", "test_studies.py", "test_extending.py")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The SLOW_FIRST files first, the rest in their order (within a file, the file's order)."""
+    rank = {name: k for k, name in enumerate(SLOW_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
 
 @pytest.fixture(scope="session")
 def paper() -> quadlaw.QuadParams:
