@@ -18,7 +18,7 @@ from quadlaw.sim.vector import kernel as VK
 
 JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
-FLIGHT = {"controller": "se3", "duration": 0.01, "n_vehicles": 8, "plant": "so3"}
+FLIGHT = {"controller": "se3", "duration": 0.01, "n_vehicles": 8}
 
 CHILD = r"""
 import json
@@ -37,19 +37,23 @@ class Compiles(event.Listener):
         pass
 
 seen = {}
-real = VK.block_calls
+real = VK.split_blocks
+FORCED = THEIRS
 
-def spy(call):
-    out = real(call)
-    seen["blocks"] = out
-    seen["split"] = VK.split_blocks(out, VK.SAMPLE_S["se3"])
-    return out
+def spy(blocks, sample_s):
+    seen["blocks"] = blocks
+    if FORCED:  # the worker's share named by the test (the blocks _step_block calls among them)
+        mask = sum(1 << k for k, bc in enumerate(blocks) if bc.name in FORCED)
+        seen["split"] = VK.plan_split(blocks, mask, sample_s)
+    else:
+        seen["split"] = real(blocks, sample_s)
+    return seen["split"]
 
-VK.block_calls = spy
+VK.split_blocks = spy
 event.register("numba:compile", Compiles())
 quadlaw.simulate(quadlaw.preset("crazyflie"), "se3", quadlaw.references.Circle(radius=1.0), StateSineDelta(),
-                 duration=0.01, n_vehicles=8, plant="so3")
-mine, theirs = seen["split"]
+                 duration=0.01, n_vehicles=8, plant=PLANT)
+mine, theirs = seen["split"].mine, seen["split"].theirs
 print(json.dumps({
     "blocks": [bc.name for bc in seen["blocks"]],
     "theirs": [bc.name for bc in theirs],
@@ -62,26 +66,34 @@ print(json.dumps({
 
 
 @pytest.mark.skipif(JIT_OFF, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
-def test_a_worker_compiles_some_blocks_and_this_process_loads_them(tmp_path):
+@pytest.mark.parametrize(("plant", "theirs"), [("so3", ()), ("euler", ("_trig_block", "_stage_trig_block", "_log_block"))])
+def test_a_worker_compiles_some_blocks_and_this_process_loads_them(tmp_path, plant, theirs):
     """An empty cache for the kernel, its blocks and the sample (the rest copied from this
     session's cache), a second process forced: every block the kernel calls is one that
     block_calls predicts, with the very argument types numba compiles it for (no second
-    signature compiled here); the worker's blocks are loaded here, not compiled."""
+    signature compiled here); the worker's blocks are loaded here, not compiled, also when
+    this process's _step_block calls them (the split the costs choose on SO(3); on the Euler
+    plant one that gives the worker both trig blocks)."""
     import quadlaw
     from quadlaw import _jit
     from quadlaw.disturbances import StateSineDelta
 
     quadlaw.simulate(quadlaw.preset("crazyflie"), reference=quadlaw.references.Circle(radius=1.0),
-                     disturbance=StateSineDelta(), **FLIGHT)
+                     disturbance=StateSineDelta(), plant=plant, **FLIGHT)
     missing = ("kernel._", "so3_plant.", "pipeline.control_sample__se3")
     src = Path(_jit.CACHE_DIR)
     shutil.copytree(src, tmp_path / src.name, ignore=lambda d, names: [n for n in names if n.startswith(missing)])
     env = dict(os.environ, QUADLAW_CACHE_DIR=str(tmp_path), QUADLAW_COMPILE_WORKERS="2", QUADLAW_QUIET="1")
-    out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=False)
+    child = CHILD.replace("THEIRS", repr(theirs)).replace("PLANT", repr(plant))
+    out = subprocess.run([sys.executable, "-c", child], env=env, capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr[-3000:]
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert {"_step_block"} & set(got["blocks"]) == set()  # SO(3): numba prunes the Euler step
-    assert {"step_block", "load_block", "store_block", "log_block", "_control_block"} <= set(got["blocks"])
+    if plant == "so3":
+        assert {"_step_block", "_stage_trig_block"} & set(got["blocks"]) == set()  # numba prunes the Euler step
+        assert {"step_block", "load_block", "store_block", "log_block", "_control_block"} <= set(got["blocks"])
+    else:
+        assert {"_step_block", "_stage_trig_block", "_trig_block"} <= set(got["blocks"])
+        assert set(got["theirs"]) == set(theirs)
     assert got["theirs"], "the split gave the worker nothing"
     assert all(got["signatures"].values()), got["signatures"]
     assert not set(got["theirs"]) & set(got["compiled_here"]), got
@@ -90,7 +102,10 @@ def test_a_worker_compiles_some_blocks_and_this_process_loads_them(tmp_path):
 
 
 def test_the_split_ends_soonest_by_its_costs():
-    blocks = [VK.BlockCall("m", name, ()) for name in VK.BLOCK_S if name.startswith("_")]
+    """Blocks that call no other block and share nothing: the end is the old closed form,
+    max(this process's blocks, the worker's) + _run_chunk against the worker's blocks + the
+    sample, and the split is no later than giving the worker nothing or any one block."""
+    blocks = [VK.BlockCall("m", name, ()) for name in VK.BLOCK_S if name.startswith("_") and name not in VK.SHARED_S]
     total = sum(VK.BLOCK_S[bc.name] for bc in blocks)
 
     def end(theirs: list) -> float:
@@ -99,11 +114,35 @@ def test_the_split_ends_soonest_by_its_costs():
         return max(max(total - t, ready if theirs else 0.0) + VK.CHUNK_S, ready + sample)
 
     for sample in (0.0, 0.9, 3.2, 50.0):
-        mine, theirs = VK.split_blocks(blocks, sample)
-        assert sorted(mine + theirs, key=blocks.index) == blocks
-        assert end(theirs) <= min(end([]), *(end([bc]) for bc in blocks)) + 1e-9
-    assert VK.split_blocks(blocks, 50.0)[1] == []  # a sample longer than the kernel: the worker has enough
-    assert VK.split_blocks([], 1.0) == ([], [])
+        split = VK.split_blocks(blocks, sample)
+        assert sorted(split.mine + split.theirs, key=blocks.index) == blocks
+        assert split.end == pytest.approx(end(split.theirs))
+        assert end(split.theirs) <= min(end([]), *(end([bc]) for bc in blocks)) + 1e-9
+    assert VK.split_blocks(blocks, 50.0).theirs == []  # a sample longer than the kernel: the worker has enough
+    assert VK.split_blocks([], 1.0)[:2] == ([], [])
+
+
+def test_a_block_waits_for_the_worker_block_it_calls(monkeypatch):
+    """A block of this process that calls a worker's block starts once the worker has it (the
+    worker compiles the blocks this process needs first, this process its others before the
+    waiting one), and a block that shares a process with the one whose stages it inlines
+    costs less."""
+    monkeypatch.setattr(VK, "BLOCK_S", {"a": 1.0, "b": 2.0, "c": 0.5, "d": 0.25})
+    monkeypatch.setattr(VK, "SHARED_S", {"d": ("a", 0.2)})
+    monkeypatch.setattr(VK, "WORKER_START_S", 1.0)
+    monkeypatch.setattr(VK, "CHUNK_S", 0.75)
+    a, b, c, d = (VK.BlockCall("m", "a", ()), VK.BlockCall("m", "b", (), ("a",)), VK.BlockCall("m", "c", ()),
+                  VK.BlockCall("m", "d", ()))
+    blocks = [d, a, b, c]  # as block_calls lists them: a block after the blocks it needs
+    split = VK.plan_split(blocks, 0b0011, 0.0)  # the worker: d and a, a (which b needs) first
+    assert [bc.name for bc in split.theirs] == ["a", "d"]
+    assert [bc.name for bc in split.mine] == ["c", "b"]
+    # worker: a ready at 1 + 1 = 2, then d at 2 + 0.25 - 0.2 = 2.05; here: c 0.5, b from 2 to 4, chunk 4.75
+    assert split.end == pytest.approx(4.75)
+    split = VK.plan_split(blocks, 0b0001, 0.0)  # d alone in the worker: no share; a, b, c here
+    assert split.end == pytest.approx(max(1.0 + 0.25, 1.0 + 2.0 + 0.5) + 0.75)
+    assert VK.plan_split(blocks, 0b0000, 0.0).end == pytest.approx(0.25 + 1.0 + 2.0 + 0.5 + 0.75)
+    assert VK.plan_split([a, d, b, c], 0b0000, 0.0).end == pytest.approx(1.0 + 0.05 + 2.0 + 0.5 + 0.75)
 
 
 @pytest.mark.skipif(JIT_OFF, reason="a compile worker runs compiled jobs")

@@ -434,12 +434,14 @@ def missing(call: tuple) -> bool:
 
 
 class BlockCall(NamedTuple):
-    """A compiled function that :func:`_run_chunk` calls (its module and name) and the argument
-    types it calls it with."""
+    """A compiled function that :func:`_run_chunk` calls (its module and name), the argument
+    types it is called with, and the blocks of this list it calls itself (``needs``: numba
+    compiles, or loads from the disk cache, a callee when it types the call)."""
 
     module: str
     name: str
     signature: tuple
+    needs: tuple[str, ...] = ()
 
     @property
     def dispatcher(self) -> Any:
@@ -448,11 +450,12 @@ class BlockCall(NamedTuple):
 
 def block_calls(call: tuple) -> list[BlockCall]:
     """The block functions a call of :func:`_run_chunk` (its arguments) compiles, each with the
-    argument types ``_run_chunk``'s code passes it (the types of its own arguments, the
+    argument types its caller's code passes it (the types of its own arguments, the
     integers of its loops, the floats of its clock): what a worker process compiles into the
     disk cache beside this one (:func:`ensure_kernel`). The SO(3) plant's blocks on SO(3), the
-    Euler plant's step on the Euler plant (``euler``). ``tests/test_vector_compile_split.py``
-    checks these against the signatures numba compiles."""
+    Euler plant's step and its stage trig on the Euler plant (``euler``). A block is listed
+    after the blocks it needs. ``tests/test_vector_compile_split.py`` checks these against the
+    signatures numba compiles."""
     from numba.core import types as nbt
 
     sig = _compile._signature(_run_chunk, call)
@@ -471,7 +474,8 @@ def block_calls(call: tuple) -> list[BlockCall]:
     ]
     stepped = (w, f, f, f, f, dist_t, f, f, f, f)
     if not isinstance(euler_t, nbt.NoneType):
-        out.append(BlockCall(here, "_step_block", stepped))
+        out += [BlockCall(here, "_stage_trig_block", (w,)),
+                BlockCall(here, "_step_block", stepped, ("_trig_block", "_stage_trig_block"))]
     if not isinstance(plant_t, nbt.NoneType):
         zs = plant_t.types[0]
         out += [BlockCall(so3, "load_block", (w, i, i, zs)), BlockCall(so3, "log_block", (w, i, i, plant_t)),
@@ -479,58 +483,102 @@ def block_calls(call: tuple) -> list[BlockCall]:
     return out
 
 
-# Rough compile seconds of the kernel's parts (the "own" column of ``python
-# benchmarks/compile_phases.py fl-pd se3 so3``: a first batch, every compile in one process; the
-# se3 and SO(3) runs scaled to the fl-pd run by _control_block, the same function in all three;
-# docs/simulator.md, "Compile"). Not the paper's: only their ratios decide the split of
+# Rough compile CPU seconds of the kernel's parts (the "own" column of ``python
+# benchmarks/compile_phases.py fl-pd se3 so3``: a first batch, every compile in one process;
+# the se3 and SO(3) runs scaled to the fl-pd run by _control_block, the same function in all
+# three; docs/simulator.md, "Compile"). Not the paper's: only their ratios decide the split of
 # ensure_kernel, and a wrong guess costs time, never a result. SO(3)'s blocks are so3_plant's.
-BLOCK_S = {"_step_block": 2.24, "_control_block": 1.32, "_trig_block": 0.47, "_load_block": 0.45,
-           "_load_reference": 0.27, "_store_block": 0.20, "_final_block": 0.16, "_log_block": 0.13,
-           "step_block": 2.27, "load_block": 0.08, "store_block": 0.10, "log_block": 0.12}
-CHUNK_S = 1.57
+BLOCK_S = {"_step_block": 1.61, "_control_block": 1.30, "_trig_block": 0.92, "_stage_trig_block": 0.92,
+           "_load_block": 0.40, "_load_reference": 0.24, "_store_block": 0.18, "_final_block": 0.14,
+           "_log_block": 0.12, "step_block": 2.30, "load_block": 0.10, "store_block": 0.13, "log_block": 0.12}
+SHARED_S = {"_stage_trig_block": ("_trig_block", 0.26)}
+"""A block that inlines the same stages as another costs less when that other compiled first
+in the same process (the process's caches of inlined IR and call types: the compiler's
+stand-ins, numba's own): (the other, the seconds saved). Both trig blocks inline
+``_trig_field``."""
+CHUNK_S = 1.44
 """_run_chunk's own compile: its LLVM passes over every block linked into it, after the blocks
-(1.73 on SO(3))."""
-SAMPLE_S = {"fl": 3.2, "small-angle": 1.2, "se3": 0.9}
+(1.33 on SO(3))."""
+SAMPLE_S = {"fl": 3.0, "small-angle": 1.2, "se3": 1.1}
 """A family's control sample (fl: fl-pd's with its jets, the heaviest law; small-angle: pid's,
 scaled from fl's by their ratio in precompile's older VECTOR_S, not measured again)."""
-WORKER_START_S = 1.0
-"""A compile worker's start (an interpreter, numba, quadlaw, numba's registries), in the units of
-BLOCK_S: of the two values tried, the one whose split measured faster (not the import's own reading;
-docs/simulator.md, "Compile"). A block's own cost in one process overstates what moving it
-saves when it inlines stages another block inlines too: the process's caches of inlined IR and
-call types (the compiler's stand-ins, numba's own) then serve the next one (_trig_block's
-store_trig serves _step_block). fl-pd's worker gets _control_block, whose stages no other block
-inlines."""
+WORKER_START_S = 1.2
+"""A compile worker's start (an interpreter, numba, quadlaw, numba's registries: its CPU
+seconds before its first compile), less what this process spends after it starts the worker
+and before it compiles, in the units of BLOCK_S (``benchmarks/split_timeline.py``)."""
 
 
-def split_blocks(blocks: list[BlockCall], sample_s: float) -> tuple[list[BlockCall], list[BlockCall]]:
-    """(the blocks this process compiles, the blocks a worker compiles before the sample) that
-    end soonest by the costs above: this process compiles its blocks, waits for the worker's,
-    then compiles _run_chunk (which loads the worker's from the disk cache); the worker starts
-    WORKER_START_S later and compiles the sample after its blocks. Every subset is tried
-    (a dozen blocks at most)."""
-    costs = [BLOCK_S.get(bc.name, 0.5) for bc in blocks]
-    best, best_end = 0, float("inf")
-    for mask in range(1 << len(blocks)):
-        theirs = sum(c for k, c in enumerate(costs) if mask >> k & 1)
-        mine = sum(costs) - theirs
-        ready = WORKER_START_S + theirs
-        end = max(max(mine, ready if mask else 0.0) + CHUNK_S, ready + sample_s)
-        if end < best_end - 1e-9:
-            best, best_end = mask, end
-    return ([bc for k, bc in enumerate(blocks) if not best >> k & 1],
-            [bc for k, bc in enumerate(blocks) if best >> k & 1])
+class Split(NamedTuple):
+    """Who compiles which blocks (:func:`split_blocks`): this process's in the order it compiles
+    them, the worker's in the order it compiles them (each one a job it reports), and the
+    critical path the costs predict (s)."""
+
+    mine: list[BlockCall]
+    theirs: list[BlockCall]
+    end: float
+
+
+def _cost(bc: BlockCall, before: set[str]) -> float:
+    """BLOCK_S of a block compiled after the blocks named ``before`` in the same process."""
+    cost = BLOCK_S.get(bc.name, 0.5)
+    other, saved = SHARED_S.get(bc.name, ("", 0.0))
+    return cost - saved if other in before else cost
+
+
+def plan_split(blocks: list[BlockCall], theirs_mask: int, sample_s: float) -> Split:
+    """The timeline of one split (``theirs_mask``: bit k gives the worker blocks[k]) by the
+    costs above: the worker starts WORKER_START_S late, compiles its blocks (those this
+    process's blocks need first; a block of this process's that one of them calls, it compiles
+    too, as numba does when it types the call) and then the sample; this process compiles its
+    blocks (a block that needs a worker's block after the worker has reported it, those
+    last), waits for the worker's blocks, then compiles _run_chunk."""
+    theirs = [bc for k, bc in enumerate(blocks) if theirs_mask >> k & 1]
+    mine = [bc for k, bc in enumerate(blocks) if not theirs_mask >> k & 1]
+    theirs_names = {bc.name for bc in theirs}
+    needed = {n for bc in mine for n in bc.needs} & theirs_names
+    theirs.sort(key=lambda bc: bc.name not in needed)  # stable: the list's order otherwise
+    mine.sort(key=lambda bc: bool(set(bc.needs) & theirs_names))
+    by_name = {bc.name: bc for bc in blocks}
+    ready: dict[str, float] = {}
+    t, done = WORKER_START_S, set()
+    for bc in theirs:
+        for n in bc.needs:  # a block of this process's that a worker's block calls: compiled there too
+            if n not in done and n in by_name:
+                t += _cost(by_name[n], done)
+                done.add(n)
+        t += _cost(bc, done)
+        done.add(bc.name)
+        ready[bc.name] = t
+    worker_blocks = t
+    t, done = 0.0, set()
+    for bc in mine:
+        t = max([t] + [ready[n] for n in bc.needs if n in ready]) + _cost(bc, done)
+        done.add(bc.name)
+    end = max(max(t, worker_blocks if theirs else 0.0) + CHUNK_S, worker_blocks + sample_s)
+    return Split(mine, theirs, end)
+
+
+def split_blocks(blocks: list[BlockCall], sample_s: float) -> Split:
+    """The split of the blocks between this process and a worker that ends soonest by the
+    costs above (:func:`plan_split`). Every subset is tried (a dozen blocks at most)."""
+    best = plan_split(blocks, 0, sample_s)
+    for mask in range(1, 1 << len(blocks)):
+        split = plan_split(blocks, mask, sample_s)
+        if split.end < best.end - 1e-9:
+            best = split
+    return best
 
 
 def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
     """Compile (or load) :func:`_run_chunk` for a call (its arguments) and its control sample
     now, announced in one line if either compiles. ``parallel``: when both are missing and a
     core is idle (``_compile.compile_workers``), a worker process compiles some of the
-    kernel's blocks (:func:`split_blocks`) and then the sample into the disk cache while this
-    process compiles the other blocks; once the worker's blocks are there, this process
-    compiles :func:`_run_chunk`, which loads them (numba links a cached function's code into
-    its callers as it links one compiled in the process: the same machine code,
-    ``benchmarks/compiled_diff.py``)."""
+    kernel's blocks (:func:`split_blocks`), one job each, and then the sample into the disk
+    cache while this process compiles the other blocks (one that calls a worker's block once
+    the worker has reported it: numba then loads it from the disk cache instead of compiling
+    it again); once the worker's blocks are there, this process compiles :func:`_run_chunk`,
+    which loads them (numba links a cached function's code into its callers as it links one
+    compiled in the process: the same machine code, ``benchmarks/compiled_diff.py``)."""
     control = next(a for a in call if isinstance(a, pipeline.BlockStage))
     if not control.missing():
         _compile.ensure_compiled(_run_chunk, call, what)
@@ -539,22 +587,24 @@ def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
     t0 = time.perf_counter()
     _compile._HUSH.append(True)
     try:
-        worker, mine, theirs = None, [], []
+        worker, split = None, Split([], [], 0.0)
         if (parallel and _jit.CACHE and _compile.will_compile(_run_chunk, call) is not None
                 and _compile.compile_workers() >= 2):
             try:
-                mine, theirs = split_blocks(block_calls(call), SAMPLE_S.get(control.key[0], max(SAMPLE_S.values())))
-                jobs = [("signatures", tuple(theirs), what)] if theirs else []
+                split = split_blocks(block_calls(call), SAMPLE_S.get(control.key[0], max(SAMPLE_S.values())))
+                jobs = [("signatures", (bc[:3],), what) for bc in split.theirs]
                 worker = _compile.Worker(jobs + [("sample", control.key, what)], report=True)
             except Exception:  # noqa: BLE001 - no processes here: everything compiles here
-                worker, mine, theirs = None, [], []
+                worker, split = None, Split([], [], 0.0)
         interrupted = True
         try:
-            if theirs:
+            if split.theirs:
                 _jit.load_registries()
-                for bc in mine:  # then the worker's, from the disk cache (or compiled here if it failed)
+                index = {bc.name: k + 1 for k, bc in enumerate(split.theirs)}
+                for bc in split.mine:  # then the worker's, from the disk cache (or compiled here if it failed)
+                    worker.wait_for(max([0] + [index[n] for n in bc.needs if n in index]))
                     bc.dispatcher.compile(bc.signature)
-                worker.wait_for(1)
+                worker.wait_for(len(split.theirs))
             _compile.ensure_compiled(_run_chunk, call, what)
             interrupted = False
         finally:
