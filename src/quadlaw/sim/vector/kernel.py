@@ -465,7 +465,8 @@ def block_calls(call: tuple) -> list[BlockCall]:
     here, so3 = __name__, so3_plant.__name__
     out = [
         BlockCall(here, "_load_block", (w, i, i, run_t, outcome_t, model_t, dist_t)),
-        BlockCall(here, "_trig_block", (w,)),
+        BlockCall(here, "_trig_field", (w, i, i)),
+        BlockCall(here, "_trig_block", (w,), ("_trig_field",)),
         BlockCall(here, "_load_reference", (w, i, i, model_t.types[3], i)),
         BlockCall(here, "_control_block", (w, control_t, b, f, b)),
         BlockCall(here, "_log_block", (w, i, i, i, logs_t)),
@@ -474,7 +475,7 @@ def block_calls(call: tuple) -> list[BlockCall]:
     ]
     stepped = (w, f, f, f, f, dist_t, f, f, f, f)
     if not isinstance(euler_t, nbt.NoneType):
-        out += [BlockCall(here, "_stage_trig_block", (w,)),
+        out += [BlockCall(here, "_stage_trig_block", (w,), ("_trig_field",)),
                 BlockCall(here, "_step_block", stepped, ("_trig_block", "_stage_trig_block"))]
     if not isinstance(plant_t, nbt.NoneType):
         zs = plant_t.types[0]
@@ -693,12 +694,14 @@ def _run_sliced(n: int, n_blocks: int, workers: int, args: tuple, store: list, c
     K.run_in_pool([(task, i) for i in range(len(pieces))], workers, cancel)
 
 
-@njit_inline
+@njit_borrow
 def _trig_field(w: np.ndarray, f: int, out: int) -> None:
     """Field ``out`` = the trig of the state at field ``f`` (:func:`.stages.store_trig`) on every
     lane: one test of the whole block, then one lane loop, reduction-free when every angle of
     the block allows it (:func:`.stages.small_angles`; the same bits), the full sincos else. A
-    branch on the block, not on a lane: the lanes stay in step."""
+    branch on the block, not on a lane: the lanes stay in step. A compiled function of its
+    own, which both trig blocks call: numba types and lowers its stages once, not once a block
+    (numba copies an inlined function's IR into each caller)."""
     small = 0
     for l in range(lanes(w)):  # a count LLVM cannot know: this small body vectorizes
         small += stages.small_angles(w, l, f)
