@@ -100,6 +100,12 @@ _STRUCTURE = (C.G_FAMILY, C.G_POS_LAW, C.G_ATT_LAW, C.G_DERIV, C.G_ABLATE)
 mode once per call)."""
 
 njit_vector = decorator(_nrt=False, no_cfunc_wrapper=True)
+njit_linked = decorator(_nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True, forceinline=True)
+"""A building block (as ``njit_borrow``) compiled once by numba and inlined by LLVM into each
+caller (``forceinline``: LLVM's alwaysinline), where the caller's constant arguments fold: numba
+copies an ``inline="always"`` function's IR into each caller and types and lowers every copy
+again; LLVM inlines the one optimized body. Only for a call outside a lane loop: a lane loop
+around a call LLVM inlines late does not vectorize (docs/simulator.md)."""
 
 
 @njit_borrow
@@ -316,24 +322,24 @@ def _run_chunk(
 @njit_borrow
 def _control_block(w, control, first: bool, dtc: float, keep: bool) -> int:
     """The control sample on every lane (:func:`.stages.control_prepare`, the family's sample,
-    :func:`.stages.control_finish`): a stopped lane keeps its last wrench and diagnostics
-    (``keep``: the block has a lane not flying; without, the lane loops skip the keeping,
-    which would change nothing), a flying lane whose wrench is not finite stops (why =
+    :func:`.stages.control_finish` as two lane loops): a stopped lane keeps its last wrench and
+    diagnostics (``keep``: the block has a lane not flying; without, the lane loops skip the
+    keeping, which would change nothing), a flying lane whose wrench is not finite stops (why =
     REASON_CONTROL, alive = 0), then the running metrics of the lanes still flying. Returns
     the number of lanes stopped."""
-    stopped = 0
     if keep:
         for l in range(L):
             stages.control_prepare(w, l, True)
         control(w)
-        for l in range(L):
-            stopped += stages.control_finish(w, l, first, dtc, True)
+        for l in range(lanes(w)):  # a count LLVM cannot know: this small body vectorizes
+            stages.keep_stopped(w, l)
     else:
         for l in range(L):
             stages.control_prepare(w, l, False)
         control(w)
-        for l in range(L):
-            stopped += stages.control_finish(w, l, first, dtc, False)
+    stopped = 0
+    for l in range(L):  # one copy of the check and the metrics for both branches
+        stopped += stages.finish_flying(w, l, first, dtc)
     return stopped
 
 
@@ -694,14 +700,13 @@ def _run_sliced(n: int, n_blocks: int, workers: int, args: tuple, store: list, c
     K.run_in_pool([(task, i) for i in range(len(pieces))], workers, cancel)
 
 
-@njit_borrow
+@njit_linked
 def _trig_field(w: np.ndarray, f: int, out: int) -> None:
     """Field ``out`` = the trig of the state at field ``f`` (:func:`.stages.store_trig`) on every
     lane: one test of the whole block, then one lane loop, reduction-free when every angle of
     the block allows it (:func:`.stages.small_angles`; the same bits), the full sincos else. A
-    branch on the block, not on a lane: the lanes stay in step. A compiled function of its
-    own, which both trig blocks call: numba types and lowers its stages once, not once a block
-    (numba copies an inlined function's IR into each caller)."""
+    branch on the block, not on a lane: the lanes stay in step. Compiled once (``njit_linked``)
+    and inlined by LLVM into both trig blocks, each with its fields as constants."""
     small = 0
     for l in range(lanes(w)):  # a count LLVM cannot know: this small body vectorizes
         small += stages.small_angles(w, l, f)

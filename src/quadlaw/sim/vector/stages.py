@@ -231,17 +231,31 @@ def control_prepare(w, l: int, keep: bool) -> None:
 def control_finish(w, l: int, first: bool, dtc: float, keep: bool) -> int:
     """After the control sample: with ``keep`` (as :func:`control_prepare`'s; without it every
     lane flies and the blends would keep nothing) a lane not flying keeps its last wrench and
-    diagnostics; a flying lane whose wrench is not finite stops (:func:`control_check`), then
-    the running metrics of a lane still flying (:func:`sample_metrics`; ``first``: the flight's
-    first sample, dtc the control period in s). Returns 1 for a lane stopped here, else 0."""
+    diagnostics (:func:`keep_stopped`), then :func:`finish_flying`. Returns 1 for a lane
+    stopped here, else 0."""
     if keep:
-        on = w[F_ALIVE * L + l] != 0.0
-        for c in range(4):
-            q = (F_U + c) * L + l
-            w[q] = blend(on, w[q], w[(F_UPREV + c) * L + l])
-        for c in range(AUX_SIZE):
-            q = (F_AUX + c) * L + l
-            w[q] = blend(on, w[q], w[(F_AUXPREV + c) * L + l])
+        keep_stopped(w, l)
+    return finish_flying(w, l, first, dtc)
+
+
+@njit_inline
+def keep_stopped(w, l: int) -> None:
+    """A lane not flying keeps its last wrench u and diagnostics aux (u_prev, aux_prev: what
+    :func:`control_prepare` saved with ``keep``)."""
+    on = w[F_ALIVE * L + l] != 0.0
+    for c in range(4):
+        q = (F_U + c) * L + l
+        w[q] = blend(on, w[q], w[(F_UPREV + c) * L + l])
+    for c in range(AUX_SIZE):
+        q = (F_AUX + c) * L + l
+        w[q] = blend(on, w[q], w[(F_AUXPREV + c) * L + l])
+
+
+@njit_inline
+def finish_flying(w, l: int, first: bool, dtc: float) -> int:
+    """A flying lane whose wrench is not finite stops (:func:`control_check`), then the running
+    metrics of a lane still flying (:func:`sample_metrics`; ``first``: the flight's first
+    sample, dtc the control period in s). Returns 1 for a lane stopped here, else 0."""
     stopped = control_check(w, l)
     sample_metrics(w, l, first, w[(F_AUX + 3) * L + l], w[F_SAT * L + l], dtc)
     return stopped
