@@ -105,7 +105,7 @@ def test_the_split_ends_soonest_by_its_costs():
     """Blocks that call no other block and share nothing: the end is the old closed form,
     max(this process's blocks, the worker's) + _run_chunk against the worker's blocks + the
     sample, and the split is no later than giving the worker nothing or any one block."""
-    blocks = [VK.BlockCall("m", name, ()) for name in VK.BLOCK_S if name.startswith("_") and name not in VK.SHARED_S]
+    blocks = [VK.BlockCall("m", name, ()) for name in VK.BLOCK_S if name.startswith("_")]
     total = sum(VK.BLOCK_S[bc.name] for bc in blocks)
 
     def end(theirs: list) -> float:
@@ -123,26 +123,28 @@ def test_the_split_ends_soonest_by_its_costs():
 
 
 def test_a_block_waits_for_the_worker_block_it_calls(monkeypatch):
-    """A block of this process that calls a worker's block starts once the worker has it (the
-    worker compiles the blocks this process needs first, this process its others before the
-    waiting one), and a block that shares a process with the one whose stages it inlines
-    costs less."""
-    monkeypatch.setattr(VK, "BLOCK_S", {"a": 1.0, "b": 2.0, "c": 0.5, "d": 0.25})
-    monkeypatch.setattr(VK, "SHARED_S", {"d": ("a", 0.2)})
+    """A block of this process that calls a worker's block, directly or through another of its
+    blocks, starts once the worker has it (the worker compiles the blocks this process calls
+    first, this process its others before the waiting ones); a worker's block that calls one
+    of this process's compiles that one in the worker too."""
+    monkeypatch.setattr(VK, "BLOCK_S", {"a": 1.0, "b": 2.0, "c": 0.5, "d": 0.25, "e": 0.125})
     monkeypatch.setattr(VK, "WORKER_START_S", 1.0)
     monkeypatch.setattr(VK, "CHUNK_S", 0.75)
-    a, b, c, d = (VK.BlockCall("m", "a", ()), VK.BlockCall("m", "b", (), ("a",)), VK.BlockCall("m", "c", ()),
-                  VK.BlockCall("m", "d", ()))
-    blocks = [d, a, b, c]  # as block_calls lists them: a block after the blocks it needs
-    split = VK.plan_split(blocks, 0b0011, 0.0)  # the worker: d and a, a (which b needs) first
+    a, b, c, d, e = (VK.BlockCall("m", "a", ()), VK.BlockCall("m", "b", (), ("e",)), VK.BlockCall("m", "c", ()),
+                     VK.BlockCall("m", "d", ()), VK.BlockCall("m", "e", (), ("a",)))
+    blocks = [d, a, e, b, c]  # as block_calls lists them: a block after the blocks it calls
+    assert VK.calls_of(blocks) == {"a": set(), "b": {"a", "e"}, "c": set(), "d": set(), "e": {"a"}}
+    split = VK.plan_split(blocks, 0b00011, 0.0)  # the worker: d and a, a (which e and b call) first
     assert [bc.name for bc in split.theirs] == ["a", "d"]
-    assert [bc.name for bc in split.mine] == ["c", "b"]
-    # worker: a ready at 1 + 1 = 2, then d at 2 + 0.25 - 0.2 = 2.05; here: c 0.5, b from 2 to 4, chunk 4.75
-    assert split.end == pytest.approx(4.75)
-    split = VK.plan_split(blocks, 0b0001, 0.0)  # d alone in the worker: no share; a, b, c here
-    assert split.end == pytest.approx(max(1.0 + 0.25, 1.0 + 2.0 + 0.5) + 0.75)
-    assert VK.plan_split(blocks, 0b0000, 0.0).end == pytest.approx(0.25 + 1.0 + 2.0 + 0.5 + 0.75)
-    assert VK.plan_split([a, d, b, c], 0b0000, 0.0).end == pytest.approx(1.0 + 0.05 + 2.0 + 0.5 + 0.75)
+    assert [bc.name for bc in split.mine] == ["c", "e", "b"]
+    # worker: a ready at 1 + 1 = 2, d at 2.25; here: c 0.5, then e from 2 to 2.125, b to 4.125; chunk 4.875
+    assert split.end == pytest.approx(4.875)
+    split = VK.plan_split(blocks, 0b00001, 0.0)  # d alone in the worker; a, e, b, c here
+    assert split.end == pytest.approx(max(1.0 + 0.25, 1.0 + 0.125 + 2.0 + 0.5) + 0.75)
+    assert VK.plan_split(blocks, 0b00000, 0.0).end == pytest.approx(0.25 + 1.0 + 0.125 + 2.0 + 0.5 + 0.75)
+    split = VK.plan_split(blocks, 0b01000, 0.0)  # b in the worker: it compiles a and e there too
+    assert [bc.name for bc in split.theirs] == ["b"]
+    assert split.end == pytest.approx(max(0.25 + 1.0 + 0.125 + 0.5, 1.0 + 1.0 + 0.125 + 2.0) + 0.75)
 
 
 @pytest.mark.skipif(JIT_OFF, reason="a compile worker runs compiled jobs")

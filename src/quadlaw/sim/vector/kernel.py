@@ -492,21 +492,17 @@ def block_calls(call: tuple) -> list[BlockCall]:
 
 # Rough compile CPU seconds of the kernel's parts (the "own" column of ``python
 # benchmarks/compile_phases.py fl-pd se3 so3``: a first batch, every compile in one process;
-# the se3 and SO(3) runs scaled to the fl-pd run by _control_block, the same function in all
+# the se3 and SO(3) runs scaled to the fl-pd run by _load_block, the same function in all
 # three; docs/simulator.md, "Compile"). Not the paper's: only their ratios decide the split of
 # ensure_kernel, and a wrong guess costs time, never a result. SO(3)'s blocks are so3_plant's.
-BLOCK_S = {"_step_block": 1.61, "_control_block": 1.30, "_trig_block": 0.92, "_stage_trig_block": 0.92,
-           "_load_block": 0.40, "_load_reference": 0.24, "_store_block": 0.18, "_final_block": 0.14,
-           "_log_block": 0.12, "step_block": 2.30, "load_block": 0.10, "store_block": 0.13, "log_block": 0.12}
-SHARED_S = {"_stage_trig_block": ("_trig_block", 0.26)}
-"""A block that inlines the same stages as another costs less when that other compiled first
-in the same process (the process's caches of inlined IR and call types: the compiler's
-stand-ins, numba's own): (the other, the seconds saved). Both trig blocks inline
-``_trig_field``."""
+BLOCK_S = {"_step_block": 1.58, "_trig_field": 1.27, "_control_block": 0.86, "_load_block": 0.48,
+           "_load_reference": 0.21, "_store_block": 0.20, "_final_block": 0.19, "_log_block": 0.17,
+           "_trig_block": 0.07, "_stage_trig_block": 0.08,
+           "step_block": 2.30, "load_block": 0.10, "store_block": 0.13, "log_block": 0.12}
 CHUNK_S = 1.44
 """_run_chunk's own compile: its LLVM passes over every block linked into it, after the blocks
 (1.33 on SO(3))."""
-SAMPLE_S = {"fl": 3.0, "small-angle": 1.2, "se3": 1.1}
+SAMPLE_S = {"fl": 2.6, "small-angle": 1.0, "se3": 1.2}
 """A family's control sample (fl: fl-pd's with its jets, the heaviest law; small-angle: pid's,
 scaled from fl's by their ratio in precompile's older VECTOR_S, not measured again)."""
 WORKER_START_S = 1.2
@@ -525,42 +521,51 @@ class Split(NamedTuple):
     end: float
 
 
-def _cost(bc: BlockCall, before: set[str]) -> float:
-    """BLOCK_S of a block compiled after the blocks named ``before`` in the same process."""
-    cost = BLOCK_S.get(bc.name, 0.5)
-    other, saved = SHARED_S.get(bc.name, ("", 0.0))
-    return cost - saved if other in before else cost
+def calls_of(blocks: list[BlockCall]) -> dict[str, set[str]]:
+    """Each block's name: the blocks of the list it calls, directly or through another."""
+    direct = {bc.name: set(bc.needs) for bc in blocks}
+    out: dict[str, set[str]] = {}
+
+    def walk(name: str) -> set[str]:
+        if name not in out:
+            out[name] = set()
+            for n in direct.get(name, ()):
+                out[name] |= {n} | walk(n)
+        return out[name]
+
+    for bc in blocks:
+        walk(bc.name)
+    return out
 
 
 def plan_split(blocks: list[BlockCall], theirs_mask: int, sample_s: float) -> Split:
     """The timeline of one split (``theirs_mask``: bit k gives the worker blocks[k]) by the
     costs above: the worker starts WORKER_START_S late, compiles its blocks (those this
-    process's blocks need first; a block of this process's that one of them calls, it compiles
+    process's blocks call first; a block of this process's that one of them calls, it compiles
     too, as numba does when it types the call) and then the sample; this process compiles its
-    blocks (a block that needs a worker's block after the worker has reported it, those
-    last), waits for the worker's blocks, then compiles _run_chunk."""
+    blocks (a block that calls a worker's block, directly or through another, after the
+    worker has reported it: those last), waits for the worker's blocks, then compiles
+    _run_chunk."""
+    calls = calls_of(blocks)
     theirs = [bc for k, bc in enumerate(blocks) if theirs_mask >> k & 1]
     mine = [bc for k, bc in enumerate(blocks) if not theirs_mask >> k & 1]
     theirs_names = {bc.name for bc in theirs}
-    needed = {n for bc in mine for n in bc.needs} & theirs_names
+    needed = {n for bc in mine for n in calls[bc.name]} & theirs_names
     theirs.sort(key=lambda bc: bc.name not in needed)  # stable: the list's order otherwise
-    mine.sort(key=lambda bc: bool(set(bc.needs) & theirs_names))
-    by_name = {bc.name: bc for bc in blocks}
+    mine.sort(key=lambda bc: bool(calls[bc.name] & theirs_names))
     ready: dict[str, float] = {}
     t, done = WORKER_START_S, set()
     for bc in theirs:
-        for n in bc.needs:  # a block of this process's that a worker's block calls: compiled there too
-            if n not in done and n in by_name:
-                t += _cost(by_name[n], done)
-                done.add(n)
-        t += _cost(bc, done)
+        for n in sorted(calls[bc.name] - done - theirs_names):  # this process's, compiled there too
+            t += BLOCK_S.get(n, 0.5)
+            done.add(n)
+        t += BLOCK_S.get(bc.name, 0.5)
         done.add(bc.name)
         ready[bc.name] = t
     worker_blocks = t
-    t, done = 0.0, set()
+    t = 0.0
     for bc in mine:
-        t = max([t] + [ready[n] for n in bc.needs if n in ready]) + _cost(bc, done)
-        done.add(bc.name)
+        t = max([t] + [ready[n] for n in calls[bc.name] if n in ready]) + BLOCK_S.get(bc.name, 0.5)
     end = max(max(t, worker_blocks if theirs else 0.0) + CHUNK_S, worker_blocks + sample_s)
     return Split(mine, theirs, end)
 
@@ -608,8 +613,9 @@ def ensure_kernel(call: tuple, what: str, parallel: bool = True) -> None:
             if split.theirs:
                 _jit.load_registries()
                 index = {bc.name: k + 1 for k, bc in enumerate(split.theirs)}
+                calls = calls_of(split.mine + split.theirs)
                 for bc in split.mine:  # then the worker's, from the disk cache (or compiled here if it failed)
-                    worker.wait_for(max([0] + [index[n] for n in bc.needs if n in index]))
+                    worker.wait_for(max([0] + [index[n] for n in calls[bc.name] if n in index]))
                     bc.dispatcher.compile(bc.signature)
                 worker.wait_for(len(split.theirs))
             _compile.ensure_compiled(_run_chunk, call, what)
