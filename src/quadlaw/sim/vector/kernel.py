@@ -100,12 +100,6 @@ _STRUCTURE = (C.G_FAMILY, C.G_POS_LAW, C.G_ATT_LAW, C.G_DERIV, C.G_ABLATE)
 mode once per call)."""
 
 njit_vector = decorator(_nrt=False, no_cfunc_wrapper=True)
-njit_linked = decorator(_nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True, forceinline=True)
-"""A building block (as ``njit_borrow``) compiled once by numba and inlined by LLVM into each
-caller (``forceinline``: LLVM's alwaysinline), where the caller's constant arguments fold: numba
-copies an ``inline="always"`` function's IR into each caller and types and lowers every copy
-again; LLVM inlines the one optimized body. Only for a call outside a lane loop: a lane loop
-around a call LLVM inlines late does not vectorize (docs/simulator.md)."""
 
 
 @njit_borrow
@@ -471,8 +465,7 @@ def block_calls(call: tuple) -> list[BlockCall]:
     here, so3 = __name__, so3_plant.__name__
     out = [
         BlockCall(here, "_load_block", (w, i, i, run_t, outcome_t, model_t, dist_t)),
-        BlockCall(here, "_trig_field", (w, i, i)),
-        BlockCall(here, "_trig_block", (w,), ("_trig_field",)),
+        BlockCall(here, "_trig_block", (w,)),
         BlockCall(here, "_load_reference", (w, i, i, model_t.types[3], i)),
         BlockCall(here, "_control_block", (w, control_t, b, f, b)),
         BlockCall(here, "_log_block", (w, i, i, i, logs_t)),
@@ -481,7 +474,7 @@ def block_calls(call: tuple) -> list[BlockCall]:
     ]
     stepped = (w, f, f, f, f, dist_t, f, f, f, f)
     if not isinstance(euler_t, nbt.NoneType):
-        out += [BlockCall(here, "_stage_trig_block", (w,), ("_trig_field",)),
+        out += [BlockCall(here, "_stage_trig_block", (w,)),
                 BlockCall(here, "_step_block", stepped, ("_trig_block", "_stage_trig_block"))]
     if not isinstance(plant_t, nbt.NoneType):
         zs = plant_t.types[0]
@@ -495,9 +488,9 @@ def block_calls(call: tuple) -> list[BlockCall]:
 # the se3 and SO(3) runs scaled to the fl-pd run by _load_block, the same function in all
 # three; docs/simulator.md, "Compile"). Not the paper's: only their ratios decide the split of
 # ensure_kernel, and a wrong guess costs time, never a result. SO(3)'s blocks are so3_plant's.
-BLOCK_S = {"_step_block": 1.58, "_trig_field": 1.27, "_control_block": 0.86, "_load_block": 0.48,
-           "_load_reference": 0.21, "_store_block": 0.20, "_final_block": 0.19, "_log_block": 0.17,
-           "_trig_block": 0.07, "_stage_trig_block": 0.08,
+BLOCK_S = {"_step_block": 1.58, "_control_block": 0.86, "_trig_block": 0.94, "_stage_trig_block": 0.75,
+           "_load_block": 0.48, "_load_reference": 0.21, "_store_block": 0.20, "_final_block": 0.19,
+           "_log_block": 0.17,
            "step_block": 2.30, "load_block": 0.10, "store_block": 0.13, "log_block": 0.12}
 CHUNK_S = 1.44
 """_run_chunk's own compile: its LLVM passes over every block linked into it, after the blocks
@@ -706,13 +699,12 @@ def _run_sliced(n: int, n_blocks: int, workers: int, args: tuple, store: list, c
     K.run_in_pool([(task, i) for i in range(len(pieces))], workers, cancel)
 
 
-@njit_linked
+@njit_inline
 def _trig_field(w: np.ndarray, f: int, out: int) -> None:
     """Field ``out`` = the trig of the state at field ``f`` (:func:`.stages.store_trig`) on every
     lane: one test of the whole block, then one lane loop, reduction-free when every angle of
     the block allows it (:func:`.stages.small_angles`; the same bits), the full sincos else. A
-    branch on the block, not on a lane: the lanes stay in step. Compiled once (``njit_linked``)
-    and inlined by LLVM into both trig blocks, each with its fields as constants."""
+    branch on the block, not on a lane: the lanes stay in step."""
     small = 0
     for l in range(lanes(w)):  # a count LLVM cannot know: this small body vectorizes
         small += stages.small_angles(w, l, f)
