@@ -498,10 +498,12 @@ CHUNK_S = 1.44
 SAMPLE_S = {"fl": 2.6, "small-angle": 1.0, "se3": 1.2}
 """A family's control sample (fl: fl-pd's with its jets, the heaviest law; small-angle: pid's,
 scaled from fl's by their ratio in precompile's older VECTOR_S, not measured again)."""
-WORKER_START_S = 1.2
+WORKER_START_S = 1.7
 """A compile worker's start (an interpreter, numba, quadlaw, numba's registries: its CPU
-seconds before its first compile), less what this process spends after it starts the worker
-and before it compiles, in the units of BLOCK_S (``benchmarks/split_timeline.py``)."""
+seconds before its first compile), in the units of BLOCK_S: fitted to a first fl-pd batch's
+processes (``benchmarks/first_compile_ab.py``: the worker's CPU seconds against the costs of
+its jobs, scaled by the flight's process's CPU seconds against the costs of its own; the
+machine loaded, docs/simulator.md, "Compile")."""
 
 
 class Split(NamedTuple):
