@@ -8,8 +8,9 @@ and end and its CPU seconds.
 
 FLIGHT as ``compile_phases.py`` (``fl-pd``, ``se3``, ``so3``; default ``fl-pd``). Per run: the
 timeline of both processes in seconds since the flight's process started, the worker's start
-(its import until its first compile), and the flight's process's waits (the gaps in its
-compiles between its first and its last). On a shared machine the wall times move with the
+("started": when its recorder runs, after the interpreter's start and numba's import; then its
+first compile), and the flight's process's waits (the gaps in its compiles between its first
+and its last). On a shared machine the wall times move with the
 load: read the order and the waits, and print the load average beside them.
 """
 
@@ -23,7 +24,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from compile_phases import FLIGHTS  # noqa: E402
+from compile_phases import FLIGHTS
 
 # recorder of the outermost compiles, written to $QUADLAW_TIMELINE_OUT.<pid> at exit
 RECORDER = r"""
@@ -71,7 +72,7 @@ def run_once(flight: str) -> tuple[dict, list[dict]]:
                    QUADLAW_QUIET="1", QUADLAW_TIMELINE_OUT=out)
         code = (CHILD.replace("RECORDER_ESCAPED", repr(RECORDER))
                 .replace("RECORDER", RECORDER).replace("FLIGHT", FLIGHTS[flight]))
-        res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+        res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False)
         if res.returncode != 0:
             sys.stderr.write(res.stderr[-3000:])
             raise SystemExit(f"{flight}: failed")
