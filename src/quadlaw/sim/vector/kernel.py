@@ -484,10 +484,11 @@ def block_calls(call: tuple) -> list[BlockCall]:
 
 
 # Rough compile CPU seconds of the kernel's parts (the "own" column of ``python
-# benchmarks/compile_phases.py fl-pd se3 so3``: a first batch, every compile in one process;
-# the se3 and SO(3) runs scaled to the fl-pd run by _load_block, the same function in all
-# three; docs/simulator.md, "Compile"). Not the paper's: only their ratios decide the split of
-# ensure_kernel, and a wrong guess costs time, never a result. SO(3)'s blocks are so3_plant's.
+# benchmarks/compile_phases.py fl-pd``: a first batch, every compile in one process; SO(3)'s
+# blocks, which are so3_plant's, from ``compile_phases.py so3`` scaled to the fl-pd run by
+# _load_block, the same function in both; docs/simulator.md, "The split re-measured"). Not the
+# paper's: only their ratios decide the split of ensure_kernel, and a wrong guess costs time,
+# never a result.
 BLOCK_S = {"_step_block": 1.58, "_control_block": 0.86, "_trig_block": 0.94, "_stage_trig_block": 0.75,
            "_load_block": 0.48, "_load_reference": 0.21, "_store_block": 0.20, "_final_block": 0.19,
            "_log_block": 0.17,
@@ -496,8 +497,9 @@ CHUNK_S = 1.44
 """_run_chunk's own compile: its LLVM passes over every block linked into it, after the blocks
 (1.33 on SO(3))."""
 SAMPLE_S = {"fl": 2.6, "small-angle": 1.0, "se3": 1.2}
-"""A family's control sample (fl: fl-pd's with its jets, the heaviest law; small-angle: pid's,
-scaled from fl's by their ratio in precompile's older VECTOR_S, not measured again)."""
+"""A family's control sample (fl: fl-pd's with its jets, the heaviest law; se3: from
+``compile_phases.py se3`` scaled by _load_block; small-angle: pid's, scaled from fl's by their
+ratio in precompile's older VECTOR_S, not measured again)."""
 WORKER_START_S = 1.7
 """A compile worker's start (an interpreter, numba, quadlaw, numba's registries: its CPU
 seconds before its first compile), in the units of BLOCK_S: fitted to a first fl-pd batch's
