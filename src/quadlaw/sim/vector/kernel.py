@@ -434,9 +434,10 @@ def missing(call: tuple) -> bool:
 
 
 class BlockCall(NamedTuple):
-    """A compiled function that :func:`_run_chunk` calls (its module and name), the argument
-    types it is called with, and the blocks of this list it calls itself (``needs``: numba
-    compiles, or loads from the disk cache, a callee when it types the call)."""
+    """A compiled function of the kernel that :func:`_run_chunk` calls, or that one of those
+    calls (its module and name), the argument types it is called with, and the blocks of the
+    list it calls itself (``needs``: numba compiles, or loads from the disk cache, a callee
+    when it types the call)."""
 
     module: str
     name: str
