@@ -81,30 +81,53 @@ def _rotation_q(qw: float, qx: float, qy: float, qz: float):
 
 
 @njit_inline
-def euler_view(qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float, psi_prev: float):
-    """The Euler part of the view of an attitude: (phi, theta, psi (rad), phid, thetad, psid
-    (rad/s), cos phi, sin phi, cos theta, sin theta) of q_WB and w_B (rad/s). Z-X-Y angles from
-    R_WB: phi = asin R21 in [-90, 90] deg, theta = atan2(-R20, R22), psi = atan2(-R01, R11)
-    unwrapped to stay within pi of psi_prev; Euler rates R_omega^-1 w_B (eq. 3 inverted,
-    errata section 2; they grow without bound near phi = +-90 deg). Branch-free (blends and
-    :mod:`quadlaw._trig`), so it vectorizes; inlined into both kernels."""
-    r01 = 2.0 * (qx * qy - qw * qz)  # the entries of _rotation_q that the angles read
+def view_entries(qw: float, qx: float, qy: float, qz: float):
+    """(r01, r11, r20, r21, r22): the entries of R_WB (:func:`_rotation_q`) that the Euler
+    angles read, of q_WB; r21 clamped to [-1, 1] (rounding past +-1; nan stays nan)."""
+    r01 = 2.0 * (qx * qy - qw * qz)
     r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
     r20 = 2.0 * (qx * qz - qw * qy)
     r21 = 2.0 * (qy * qz + qw * qx)
     r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-    r21 = blend(r21 > 1.0, 1.0, blend(r21 < -1.0, -1.0, r21))  # rounding past +-1 (nan stays nan)
-    phi = asin(r21)
-    theta = atan2(-r20, r22)
-    psi = atan2(-r01, r11)
-    psi = psi_prev + (psi - psi_prev) - 2.0 * math.pi * np.floor((psi - psi_prev + math.pi) / (2.0 * math.pi))
-    sf, cf = sincos(phi)
-    st, ct = sincos(theta)
-    icf = 1.0 / cf  # R_omega^-1 w_B (model._inverse_euler_rates_cs, term for term)
+    r21 = blend(r21 > 1.0, 1.0, blend(r21 < -1.0, -1.0, r21))
+    return r01, r11, r20, r21, r22
+
+
+@njit_inline
+def unwrap_yaw(psi: float, psi_prev: float) -> float:
+    """psi (rad) moved by a multiple of 2 pi to within pi of psi_prev (yaw kept continuous)."""
+    return psi_prev + (psi - psi_prev) - 2.0 * math.pi * np.floor((psi - psi_prev + math.pi) / (2.0 * math.pi))
+
+
+@njit_inline
+def euler_rates(cf: float, sf: float, ct: float, st: float, wx: float, wy: float, wz: float):
+    """(phid, thetad, psid) (rad/s) = R_omega^-1 w_B from cos/sin of phi and theta (eq. 3
+    inverted, errata section 2; ``model._inverse_euler_rates_cs``, term for term; they grow
+    without bound near phi = +-90 deg)."""
+    icf = 1.0 / cf
     tf = sf * icf
     phid = ct * wx + st * wz
     thetad = st * tf * wx + wy - ct * tf * wz
     psid = (-st * wx + ct * wz) * icf
+    return phid, thetad, psid
+
+
+@njit_inline
+def euler_view(qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float, psi_prev: float):
+    """The Euler part of the view of an attitude: (phi, theta, psi (rad), phid, thetad, psid
+    (rad/s), cos phi, sin phi, cos theta, sin theta) of q_WB and w_B (rad/s). Z-X-Y angles from
+    R_WB (:func:`view_entries`): phi = asin R21 in [-90, 90] deg, theta = atan2(-R20, R22),
+    psi = atan2(-R01, R11) unwrapped to stay within pi of psi_prev (:func:`unwrap_yaw`); Euler
+    rates R_omega^-1 w_B (:func:`euler_rates`). Branch-free (blends and :mod:`quadlaw._trig`),
+    so it vectorizes; inlined into both kernels (the vector kernel's end of a step also has
+    these operations on the first ranges alone, ``sim/vector/so3_plant.py``: the same bits)."""
+    r01, r11, r20, r21, r22 = view_entries(qw, qx, qy, qz)
+    phi = asin(r21)
+    theta = atan2(-r20, r22)
+    psi = unwrap_yaw(atan2(-r01, r11), psi_prev)
+    sf, cf = sincos(phi)
+    st, ct = sincos(theta)
+    phid, thetad, psid = euler_rates(cf, sf, ct, st, wx, wy, wz)
     return phi, theta, psi, phid, thetad, psid, cf, sf, ct, st
 
 

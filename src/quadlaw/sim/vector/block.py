@@ -66,11 +66,12 @@ BLOCK = Layout(
         Field("za", 13, "", "SO(3) RK4 accumulated next state"),
         Field("tm", 1, "m/s^2", "T / m of the held wrench, once a step (both plants' RK4 stages read it)"),
         Field("at", 6, "", "the control sample's atan2 and asin arguments (quotient, y, x), loop to loop"),
+        Field("zv", 7, "", "the SO(3) end of step's Euler-view arguments (sim/vector/so3_plant.py V_*), loop to loop"),
     ],
 )
 (F_Y, F_YT, F_YA, F_TRIG, F_TRIG_T, F_U, F_UPREV, F_AUXPREV, F_OM, F_AUX, F_MT, F_REF, F_P, F_PN, F_GAINS, F_D, F_DP,
  F_ALIVE, F_WHY, F_SAT, F_FLOWN, F_CI, F_FILT, F_FREADY, F_LE, F_LU, F_JE, F_JU, F_CAS, F_LANES, F_Z, F_ZT, F_ZA,
- F_TM, F_AT) = (
+ F_TM, F_AT, F_ZV) = (
     BLOCK.offset(n) for n in BLOCK.names
 )
 BLOCK_SIZE = BLOCK.stop * LANES

@@ -15,7 +15,7 @@ import numpy as np
 from ...control.families.cascade import DERIV_BOUNDED
 from ...control.laws import LAW_PD
 from . import kernel, pipeline, so3_plant, stages
-from .block import F_TRIG_T, F_YA, F_YT, LANES, lanes, new_block
+from .block import F_TRIG_T, F_YA, F_YT, F_ZA, F_ZT, LANES, lanes, new_block
 
 L = LANES
 
@@ -66,12 +66,25 @@ def _sample_metrics(w, first, dtc):
 
 def _so3_stage(w, wgt, nxt):
     for l in range(L):
-        so3_plant.stage(w, l, wgt, nxt, 0.0, 0.0, 0.0)
+        so3_plant.stage(w, l, wgt, nxt, F_ZT, F_ZA, 0.0, 0.0, 0.0)
 
 
 def _so3_end(w):
+    first = 0
+    for l in range(L):
+        first += so3_plant.end_arguments(w, l)
     for l in range(L):
         so3_plant.end(w, l)
+    return first
+
+
+def _so3_end_first(w):
+    first = 0
+    for l in range(L):
+        first += so3_plant.end_arguments(w, l)
+    for l in range(L):
+        so3_plant.end_first_ranges(w, l)
+    return first
 
 
 def _so3_stage_view(w):
@@ -96,6 +109,7 @@ PROBES: dict[str, tuple[Callable, tuple]] = {
     "the stage trig (test, then either loop)": (kernel._stage_trig_block.py_func, ()),
     "so3: rk4 stage": (_so3_stage, (0.1, 0.2)),
     "so3: end of step (normalise, Euler view)": (_so3_end, ()),
+    "so3: end of step, first ranges": (_so3_end_first, ()),
     "so3: rk4 step (kernel: T/m, 4 stages, end, monitor)": (so3_plant.step_block.py_func, (
         0.0, 5e-4, 1e-3 / 6.0, 1e-3, None, -1.0, 0.0, 1e30, 1e30)),
     "so3: the stage's Euler view": (_so3_stage_view, ()),

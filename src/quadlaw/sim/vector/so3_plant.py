@@ -1,7 +1,8 @@
 """The SO(3) plant (``plant="so3"``, :mod:`quadlaw.plant.so3`) on the vector kernel's lanes: the
 RK4 stages of the quaternion state ``z`` (13,) in the block's z, zt, za fields, the quaternion
 renormalised after each step, and the 12-state Euler view ``y`` the controllers, the monitor
-and the log read. The same operations in the same order as the scalar kernel
+and the log read (by the first ranges of asin, atan2 and sincos alone when the whole block
+lies in them, the same bits). The same operations in the same order as the scalar kernel
 (``sim/_kernel.py`` with its ``plant`` group), so a vehicle's bits do not depend on the kernel.
 
 The stages need no trig: R_WB comes from the quaternion. Trig is in the Euler view alone
@@ -17,9 +18,9 @@ import math
 
 from ..._blend import blend
 from ..._jit import njit_borrow, njit_inline
-from ..._trig import sincos
+from ..._trig import ASIN_SMALL, ATAN_SMALL, asin, asin_small, atan2_of, atan2_small_of, sincos, sincos_small
 from ...plant.params import P_G, P_J, P_JINV, P_MASS
-from ...plant.so3 import Z_SIZE, euler_view
+from ...plant.so3 import Z_SIZE, euler_rates, euler_view, unwrap_yaw, view_entries
 from . import stages
 from .block import (
     F_ALIVE,
@@ -35,6 +36,7 @@ from .block import (
     F_Z,
     F_ZA,
     F_ZT,
+    F_ZV,
     LANES,
     lanes,
 )
@@ -86,13 +88,14 @@ def channels(w, l: int, ts: float, kind0: int, kind1: int):
 
 
 @njit_inline
-def derivative(w, l: int, t_over_m: float, ex: float, ey: float, ez: float):
-    """k = dz/dt (13 floats) of the stage state zt under the held wrench u (t_over_m: T / m,
-    m/s^2), the channel accelerations d and the Euler channels' body acceleration (ex, ey, ez)
-    (``plant.so3._so3_derivative_w_into`` term for term)."""
-    qw, qx, qy, qz = w[(F_ZT + 3) * L + l], w[(F_ZT + 4) * L + l], w[(F_ZT + 5) * L + l], w[(F_ZT + 6) * L + l]
-    wx, wy, wz = w[(F_ZT + 10) * L + l], w[(F_ZT + 11) * L + l], w[(F_ZT + 12) * L + l]
-    k0, k1, k2 = w[(F_ZT + 7) * L + l], w[(F_ZT + 8) * L + l], w[(F_ZT + 9) * L + l]
+def derivative(w, l: int, f_at: int, t_over_m: float, ex: float, ey: float, ez: float):
+    """k = dz/dt (13 floats) of the state in field f_at (z at the first stage, zt at a later
+    one) under the held wrench u (t_over_m: T / m, m/s^2), the channel accelerations d and the
+    Euler channels' body acceleration (ex, ey, ez) (``plant.so3._so3_derivative_w_into`` term
+    for term)."""
+    qw, qx, qy, qz = w[(f_at + 3) * L + l], w[(f_at + 4) * L + l], w[(f_at + 5) * L + l], w[(f_at + 6) * L + l]
+    wx, wy, wz = w[(f_at + 10) * L + l], w[(f_at + 11) * L + l], w[(f_at + 12) * L + l]
+    k0, k1, k2 = w[(f_at + 7) * L + l], w[(f_at + 8) * L + l], w[(f_at + 9) * L + l]
     k3 = 0.5 * (-qx * wx - qy * wy - qz * wz)  # q' = 1/2 q (x) (0, w)
     k4 = 0.5 * (qw * wx + qy * wz - qz * wy)
     k5 = 0.5 * (qw * wy + qz * wx - qx * wz)
@@ -117,25 +120,26 @@ def derivative(w, l: int, t_over_m: float, ex: float, ey: float, ez: float):
 
 
 @njit_inline
-def stage(w, l: int, wgt: float, nxt: float, ex: float, ey: float, ez: float) -> None:
-    """One RK4 stage, at zt: k = dz/dt (:func:`derivative`, T / m from the tm field),
-    za += wgt k, zt = z + nxt k (at the first stage zt = za = z, which the previous step's end
-    and :func:`load_block` leave)."""
-    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, w[F_TM * L + l], ex, ey, ez)
+def stage(w, l: int, wgt: float, nxt: float, f_at: int, f_from: int, ex: float, ey: float, ez: float) -> None:
+    """One RK4 stage at the state in field f_at: k = dz/dt (:func:`derivative`, T / m from the
+    tm field), za = from + wgt k, zt = z + nxt k. The first stage is at z and its sum starts
+    from z (f_at = f_from = F_Z: no copy of z into zt and za, the same sums), a later one at
+    zt, its sum from za (F_ZT, F_ZA)."""
+    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12 = derivative(w, l, f_at, w[F_TM * L + l], ex, ey, ez)
     # one call an entry: a loop over k's entries indexes the tuple at run time, and stays scalar
-    stages.accumulate(w, l, 0, k0, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 1, k1, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 2, k2, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 3, k3, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 4, k4, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 5, k5, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 6, k6, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 7, k7, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 8, k8, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 9, k9, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 10, k10, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 11, k11, wgt, nxt, F_Z, F_ZA, F_ZT)
-    stages.accumulate(w, l, 12, k12, wgt, nxt, F_Z, F_ZA, F_ZT)
+    stages.accumulate_from(w, l, 0, k0, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 1, k1, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 2, k2, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 3, k3, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 4, k4, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 5, k5, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 6, k6, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 7, k7, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 8, k8, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 9, k9, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 10, k10, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 11, k11, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
+    stages.accumulate_from(w, l, 12, k12, wgt, nxt, F_Z, F_ZA, F_ZT, f_from)
 
 
 @njit_inline
@@ -145,15 +149,86 @@ def thrust_accel(w, l: int) -> None:
     w[F_TM * L + l] = w[F_U * L + l] / w[(F_P + P_MASS) * L + l]
 
 
+# ------------------------------------------------------------------ the end of a step
+# Two lane loops: the first renormalises the quaternion and computes the Euler view's
+# arguments (the zv field), and says whether every flying lane of the block is in the first
+# ranges (asin's, atan's, a yaw whose unwrap moves nothing, angles below the sincos
+# reduction); the second computes the view by the first-range forms when all are (the same
+# operations on the same numbers as the full forms there: the same bits), else by the full
+# forms of plant.so3.euler_view. A branch on the block, not on a lane: the lanes stay in step.
+
+V_R21, V_Q_THETA, V_Y_THETA, V_X_THETA, V_Q_PSI, V_Y_PSI, V_X_PSI = range(7)
+"""Entries of the zv field: R21 (clamped), theta's atan2 quotient, numerator and denominator
+(-R20 / R22, -R20, R22), psi's (-R01 / R11, -R01, R11)."""
+
+YAW_FIRST_RANGE = 2.5
+"""|psi_prev| (rad) below which the unwrap of a yaw in atan's first range (|psi| < 0.413 rad)
+moves nothing: (psi - psi_prev) + pi then lies in [0.22, 6.06], inside [0, 2 pi), so the
+floor of its quotient by 2 pi is 0 (:func:`quadlaw.plant.so3.unwrap_yaw`)."""
+
+
 @njit_inline
-def _settle(w, l: int, c: int, v: float, on: bool) -> None:
-    """z[c] = v where on (a lane that flies), else unchanged; zt[c] = za[c] = z[c]: the next
-    step's first stage evaluates at z, its sum starts from z."""
-    q = (F_Z + c) * L + l
-    x = blend(on, v, w[q])
-    w[q] = x
-    w[(F_ZT + c) * L + l] = x
-    w[(F_ZA + c) * L + l] = x
+def end_arguments(w, l: int) -> int:
+    """za's quaternion renormalised in place (``plant.so3._normalize_quaternion``) and the zv
+    field = its Euler view's arguments (:func:`quadlaw.plant.so3.view_entries`, the atan2
+    quotients). Returns 1 if the lane's view is in the first ranges (|R21| < 0.5, both
+    quotients below 7/16 with a positive denominator, |psi_prev| < YAW_FIRST_RANGE: every angle
+    then below the sincos reduction, at most 0.53 rad) or if it does not fly (its view is not
+    kept), else 0."""
+    qw, qx, qy, qz = w[(F_ZA + 3) * L + l], w[(F_ZA + 4) * L + l], w[(F_ZA + 5) * L + l], w[(F_ZA + 6) * L + l]
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
+    w[(F_ZA + 3) * L + l] = qw
+    w[(F_ZA + 4) * L + l] = qx
+    w[(F_ZA + 5) * L + l] = qy
+    w[(F_ZA + 6) * L + l] = qz
+    r01, r11, r20, r21, r22 = view_entries(qw, qx, qy, qz)
+    q_theta = -r20 / r22  # atan2(y, x)'s y / x
+    q_psi = -r01 / r11
+    o = F_ZV * L + l
+    w[o + V_R21 * L] = r21
+    w[o + V_Q_THETA * L] = q_theta
+    w[o + V_Y_THETA * L] = -r20
+    w[o + V_X_THETA * L] = r22
+    w[o + V_Q_PSI * L] = q_psi
+    w[o + V_Y_PSI * L] = -r01
+    w[o + V_X_PSI * L] = r11
+    first = ((abs(r21) < ASIN_SMALL) & (abs(q_theta) < ATAN_SMALL) & (r22 > 0.0) & (abs(q_psi) < ATAN_SMALL)
+             & (r11 > 0.0) & (abs(w[(F_Y + 5) * L + l]) < YAW_FIRST_RANGE))
+    return blend(first | (w[F_ALIVE * L + l] == 0.0), 1, 0)
+
+
+@njit_inline
+def end(w, l: int) -> None:
+    """The end of a step on one lane from :func:`end_arguments`' zv: the Euler view by
+    ``plant.so3.euler_view``'s full forms (asin, atan2, the unwrap, the sincos with its
+    reduction), then :func:`_settle_lane`."""
+    o = F_ZV * L + l
+    psi_prev = w[(F_Y + 5) * L + l]
+    phi = asin(w[o + V_R21 * L])
+    theta = atan2_of(w[o + V_Q_THETA * L], w[o + V_Y_THETA * L], w[o + V_X_THETA * L])
+    psi = unwrap_yaw(atan2_of(w[o + V_Q_PSI * L], w[o + V_Y_PSI * L], w[o + V_X_PSI * L]), psi_prev)
+    sf, cf = sincos(phi)
+    st, ct = sincos(theta)
+    sp, cp = sincos(psi)
+    _settle_lane(w, l, phi, theta, psi, cf, sf, ct, st, cp, sp)
+
+
+@njit_inline
+def end_first_ranges(w, l: int) -> None:
+    """:func:`end` when every lane of the block is in the first ranges (:func:`end_arguments`),
+    the same bits: asin's and atan's first range alone, no clamp, an unwrap whose floor is 0
+    (``psi_prev + (psi - psi_prev) - 2 pi 0.0`` is ``psi_prev + (psi - psi_prev)``), sincos
+    without its reduction."""
+    o = F_ZV * L + l
+    psi_prev = w[(F_Y + 5) * L + l]
+    phi = asin_small(w[o + V_R21 * L])
+    theta = atan2_small_of(w[o + V_Q_THETA * L], w[o + V_Y_THETA * L], w[o + V_X_THETA * L])
+    psi = psi_prev + (atan2_small_of(w[o + V_Q_PSI * L], w[o + V_Y_PSI * L], w[o + V_X_PSI * L]) - psi_prev)
+    sf, cf = sincos_small(phi)
+    st, ct = sincos_small(theta)
+    sp, cp = sincos_small(psi)
+    _settle_lane(w, l, phi, theta, psi, cf, sf, ct, st, cp, sp)
 
 
 @njit_inline
@@ -163,31 +238,25 @@ def _keep(w, q: int, v: float, on: bool) -> None:
 
 
 @njit_inline
-def end(w, l: int) -> None:
-    """On a lane that flies: z = za with its quaternion renormalised
-    (``plant.so3._normalize_quaternion``), y = its Euler view (yaw continued from y's) and the
-    trig field = cos/sin of y's angles (phi's and theta's from the view: the same numbers);
-    zt = za = z for the next step. A stopped or padding lane keeps z, y and trig."""
+def _settle_lane(w, l: int, phi: float, theta: float, psi: float, cf: float, sf: float, ct: float, st: float,
+                 cp: float, sp: float) -> None:
+    """On a lane that flies: z = za (its quaternion renormalised by :func:`end_arguments`),
+    y = its Euler view (the angles given, the Euler rates from their cos/sin,
+    ``plant.so3.euler_rates``) and the trig field = the angles' cos/sin. A stopped or padding
+    lane keeps z, y and trig. The next step's first stage reads z; zt and za are scratch."""
     on = w[F_ALIVE * L + l] != 0.0
-    qw, qx, qy, qz = w[(F_ZA + 3) * L + l], w[(F_ZA + 4) * L + l], w[(F_ZA + 5) * L + l], w[(F_ZA + 6) * L + l]
-    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
     wx, wy, wz = w[(F_ZA + 10) * L + l], w[(F_ZA + 11) * L + l], w[(F_ZA + 12) * L + l]
-    phi, theta, psi, phid, thetad, psid, cf, sf, ct, st = euler_view(qw, qx, qy, qz, wx, wy, wz, w[(F_Y + 5) * L + l])
-    sp, cp = sincos(psi)
+    phid, thetad, psid = euler_rates(cf, sf, ct, st, wx, wy, wz)
     for c in range(3):
         pc, vc = w[(F_ZA + c) * L + l], w[(F_ZA + 7 + c) * L + l]
-        _settle(w, l, c, pc, on)
-        _settle(w, l, 7 + c, vc, on)
+        _keep(w, (F_Z + c) * L + l, pc, on)
+        _keep(w, (F_Z + 7 + c) * L + l, vc, on)
         _keep(w, (F_Y + c) * L + l, pc, on)
         _keep(w, (F_Y + 6 + c) * L + l, vc, on)
-    _settle(w, l, 3, qw, on)
-    _settle(w, l, 4, qx, on)
-    _settle(w, l, 5, qy, on)
-    _settle(w, l, 6, qz, on)
-    _settle(w, l, 10, wx, on)
-    _settle(w, l, 11, wy, on)
-    _settle(w, l, 12, wz, on)
+    for c in range(4):
+        _keep(w, (F_Z + 3 + c) * L + l, w[(F_ZA + 3 + c) * L + l], on)
+    for c in range(3):
+        _keep(w, (F_Z + 10 + c) * L + l, w[(F_ZA + 10 + c) * L + l], on)
     _keep(w, (F_Y + 3) * L + l, phi, on)
     _keep(w, (F_Y + 4) * L + l, theta, on)
     _keep(w, (F_Y + 5) * L + l, psi, on)
@@ -211,53 +280,56 @@ def step_block(w, t: float, h2: float, h6: float, dt: float, dist, tilt: float, 
     reason (bounds as sim/_kernel.py B_*, speed and distance squared); a stopped lane keeps its
     state. dist: the disturbance group with at least one term (evaluated at each stage on the
     stage's Euler view), or None (compiled out, and with it every stage's view). Returns the
-    number of lanes that stop. Three lane loops, as the Euler plant's ``kernel._step_block``:
-    T / m, the four stages in a loop over them (no copy of z: the previous step's end left
-    zt = za = z), the end of the step with the monitor. One copy of the stage: with the last
-    stage in the end's loop (its sum kept in registers) the step runs faster but compiles
-    longer (numba copies each inlined function's IR; docs/simulator.md has the numbers).
-    The last stage's zt is computed and not read."""
+    number of lanes that stop. As the Euler plant's ``kernel._step_block``: the first stage
+    at z with T / m (no copy of z), the later three in a loop over them, then the end of the
+    step (:func:`end_arguments`, then :func:`end_first_ranges` or :func:`end`) with the
+    monitor. The last stage's zt is computed and not read."""
     kind0, kind1 = -1, -1
     if dist is not None:
         kinds = dist[0]
         kind0, kind1 = kinds[0], kinds[1] if kinds.shape[0] > 1 else -1
-    for l in range(lanes(w)):  # not L: eight divisions of a known count stay scalar
-        thrust_accel(w, l)
-    for st in range(4):
-        ts = t if st == 0 else (t + dt if st == 3 else t + h2)
-        wgt = h6 if st == 0 or st == 3 else 2.0 * h6
-        nxt = h2 if st < 2 else dt
+    for l in range(L):
+        ex, ey, ez = 0.0, 0.0, 0.0
         if dist is not None:
-            if st == 0:
-                for l in range(L):
-                    view_of_y(w, l)
-            else:
-                for l in range(L):
-                    stage_view(w, l)
+            view_of_y(w, l)
+            ex, ey, ez = channels(w, l, t, kind0, kind1)
+        thrust_accel(w, l)
+        stage(w, l, h6, h2, F_Z, F_Z, ex, ey, ez)
+    for st in range(1, 4):
+        ts = t + h2 if st < 3 else t + dt
+        wgt = 2.0 * h6 if st < 3 else h6
+        nxt = h2 if st == 1 else dt
+        if dist is not None:
+            for l in range(L):
+                stage_view(w, l)
         for l in range(L):
             ex, ey, ez = 0.0, 0.0, 0.0
             if dist is not None:
                 ex, ey, ez = channels(w, l, ts, kind0, kind1)
-            stage(w, l, wgt, nxt, ex, ey, ez)
-    stopped = 0
+            stage(w, l, wgt, nxt, F_ZT, F_ZA, ex, ey, ez)
+    first = 0
     for l in range(L):
-        end(w, l)
-        stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+        first += end_arguments(w, l)
+    stopped = 0
+    if first == L:
+        for l in range(L):
+            end_first_ranges(w, l)
+            stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
+    else:
+        for l in range(L):
+            end(w, l)
+            stopped += stages.divergence(w, l, tilt, cos_phi, speed2, distance2)
     return stopped
 
 
 @njit_borrow
 def load_block(w, i0: int, n: int, zs) -> None:
-    """The z field of lanes 0 .. LANES - 1 from the SO(3) states zs (N, 13) of vehicles i0 ..,
-    and zt = za = z (:func:`step_block`'s first stage); a padding lane copies vehicle i0's (as
-    ``kernel._load_block``)."""
+    """The z field of lanes 0 .. LANES - 1 from the SO(3) states zs (N, 13) of vehicles i0 ..;
+    a padding lane copies vehicle i0's (as ``kernel._load_block``)."""
     for l in range(L):
         i = i0 + l if i0 + l < n else i0
         for c in range(Z_SIZE):
-            v = zs[i, c]
-            w[(F_Z + c) * L + l] = v
-            w[(F_ZT + c) * L + l] = v
-            w[(F_ZA + c) * L + l] = v
+            w[(F_Z + c) * L + l] = zs[i, c]
 
 
 @njit_borrow
