@@ -15,10 +15,11 @@ from test_vector_kernel import _fly as _fly_euler
 
 import quadlaw
 from quadlaw.disturbances import SinusoidDelta, StateSineDelta
-from quadlaw.plant.so3 import euler_state
+from quadlaw.plant.so3 import euler_state, so3_state
 from quadlaw.sim import _kernel as K
 from quadlaw.sim.vector import kernel as VK
-from quadlaw.sim.vector import probes
+from quadlaw.sim.vector import probes, so3_plant
+from quadlaw.sim.vector.block import F_ALIVE, F_TRIG, F_Y, F_Z, F_ZA, new_block
 
 
 def _fly(monkeypatch, vector: bool, *args, **kwargs):
@@ -157,3 +158,57 @@ def test_the_so3_stages_stay_vectorized():
         wide = ops[register]
         assert wide >= least * (8 // lanes), (name, ops)
         assert ops["scalar"] <= wide // 20, (name, ops)
+
+
+@numba.njit(error_model="numpy", _nrt=False, cache=False)
+def _both_ends(w, wf, flags) -> None:
+    """The end of a step on block w by the full forms and on its copy wf by the first-range
+    forms; flags[l] = end_arguments' verdict on lane l."""
+    for l in range(so3_plant.L):
+        flags[l] = so3_plant.end_arguments(w, l)
+        so3_plant.end_arguments(wf, l)
+    for l in range(so3_plant.L):
+        so3_plant.end(w, l)
+        so3_plant.end_first_ranges(wf, l)
+
+
+def test_the_end_s_first_ranges_give_the_full_forms_bits_wherever_the_lane_is_in_them():
+    """Attitudes on both sides of every first-range bound (|R21| about 0.5, the atan2 quotients
+    about 7/16 with either sign of their denominators, yaw and the previous yaw about
+    YAW_FIRST_RANGE and pi), quaternions off the unit sphere by rounding-size amounts, stopped
+    lanes: on every flying lane end_arguments counts in, end_first_ranges gives end's bits
+    (z, y, trig); both verdicts occur."""
+    rng = np.random.default_rng(7)
+    L = so3_plant.L
+    m = 4000  # blocks
+    n = m * L
+    angles = np.column_stack([rng.uniform(-0.65, 0.65, n), rng.uniform(-0.55, 0.55, n), rng.uniform(-0.55, 0.55, n)])
+    flip = rng.random(n) < 0.1  # theta or psi beyond pi/2: a negative denominator
+    angles[flip, 1] += np.pi
+    flip = rng.random(n) < 0.1
+    angles[flip, 2] -= np.pi
+    y = np.zeros((n, 12))
+    y[:, 3:6] = angles
+    z = so3_state(y)
+    z[:, 3:7] *= 1.0 + rng.uniform(-1e-12, 1e-12, (n, 1))
+    z[:, 10:13] = rng.uniform(-3.0, 3.0, (n, 3))
+    psi_prev = angles[:, 2] + rng.uniform(-3.2, 3.2, n)  # the unwrap's floor 0, -1 or 1
+    alive = rng.random(n) > 0.05
+    counted = 0
+    wrong = []
+    for b in range(m):
+        w = new_block()
+        s = slice(b * L, (b + 1) * L)
+        for c in range(13):
+            w[(F_ZA + c) * L:(F_ZA + c + 1) * L] = z[s, c]
+        w[(F_Y + 5) * L:(F_Y + 6) * L] = psi_prev[s]
+        w[F_ALIVE * L:(F_ALIVE + 1) * L] = alive[s]
+        wf, flags = w.copy(), np.zeros(L, dtype=np.int64)
+        _both_ends(w, wf, flags)
+        for l in np.flatnonzero((flags == 1) & alive[s]):
+            counted += 1
+            for f, size in ((F_Z, 13), (F_Y, 12), (F_TRIG, 6)):
+                if w[f * L + l:(f + size) * L:L].tobytes() != wf[f * L + l:(f + size) * L:L].tobytes():
+                    wrong.append((b, l, f))
+    assert wrong == []
+    assert 0.2 * n < counted < 0.8 * n  # both verdicts, many times each
