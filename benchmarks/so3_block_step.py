@@ -68,8 +68,20 @@ def block() -> np.ndarray:
 # Cumulative variants of each plant's step: each adds one part of the real step to the one
 # before, so the difference of two neighbours' times is that part's cost (in the company of
 # the rest: the parts overlap in the pipelines). The SO(3) end is written out here with every
-# part behind a compile-time level; its last level is so3_plant.end's work as of this script
-# (with today's step, "full step" beside it shows what the real one costs).
+# part behind a compile-time level, in the structure of 5544a84's step (every stage at zt, its
+# sum from za; the end writing z, zt and za; the full forms at its last level); "full step"
+# beside them is the real step of the tree that runs the script.
+
+@numba.njit(inline="always")
+def _settle(w, l, c, v, on):
+    """z[c] = v where on, and zt[c] = za[c] = z[c] (5544a84's structure: the next stage at zt,
+    its sum from za)."""
+    q = (F_Z + c) * L + l
+    x = blend(on, v, w[q])
+    w[q] = x
+    w[(F_ZT + c) * L + l] = x
+    w[(F_ZA + c) * L + l] = x
+
 
 def _so3_variant(level: int, first_range: bool):
     """The SO(3) block step with the end's parts up to ``level`` (0: z = za only; 1: + the
@@ -86,7 +98,7 @@ def _so3_variant(level: int, first_range: bool):
             wgt = h6 if st == 0 or st == 3 else 2.0 * h6
             nxt = h2 if st < 2 else dt
             for l in range(L):
-                so3_plant.stage(w, l, wgt, nxt, 0.0, 0.0, 0.0)
+                so3_plant.stage(w, l, wgt, nxt, F_ZT, F_ZA, 0.0, 0.0, 0.0)
         stopped = 0
         for l in range(L):
             on = w[F_ALIVE * L + l] != 0.0
@@ -133,17 +145,17 @@ def _so3_variant(level: int, first_range: bool):
                 sp, cp = _trig.sincos_small(psi) if first_range else _trig.sincos(psi)
             for c in range(3):
                 pc, vc = w[(F_ZA + c) * L + l], w[(F_ZA + 7 + c) * L + l]
-                so3_plant._settle(w, l, c, pc, on)
-                so3_plant._settle(w, l, 7 + c, vc, on)
+                _settle(w, l, c, pc, on)
+                _settle(w, l, 7 + c, vc, on)
                 so3_plant._keep(w, (F_Y + c) * L + l, pc, on)
                 so3_plant._keep(w, (F_Y + 6 + c) * L + l, vc, on)
-            so3_plant._settle(w, l, 3, qw, on)
-            so3_plant._settle(w, l, 4, qx, on)
-            so3_plant._settle(w, l, 5, qy, on)
-            so3_plant._settle(w, l, 6, qz, on)
-            so3_plant._settle(w, l, 10, wx, on)
-            so3_plant._settle(w, l, 11, wy, on)
-            so3_plant._settle(w, l, 12, wz, on)
+            _settle(w, l, 3, qw, on)
+            _settle(w, l, 4, qx, on)
+            _settle(w, l, 5, qy, on)
+            _settle(w, l, 6, qz, on)
+            _settle(w, l, 10, wx, on)
+            _settle(w, l, 11, wy, on)
+            _settle(w, l, 12, wz, on)
             so3_plant._keep(w, (F_Y + 3) * L + l, phi, on)
             so3_plant._keep(w, (F_Y + 4) * L + l, theta, on)
             so3_plant._keep(w, (F_Y + 5) * L + l, psi, on)
