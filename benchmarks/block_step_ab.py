@@ -9,8 +9,9 @@ steps over ``--rounds`` alternating rounds and reports the medians.
 ``--angles large`` gives each lane a yaw beyond 0.785 rad (the whole block then takes the
 full sincos with its reduction). Printed per plant: each revision's median ns of CPU time per
 vehicle-step over the pairs, B/A per pair (median, min, max) and each revision's fastest round
-(the least disturbed on a loaded machine), with the load average. On a shared machine only the
-ratios of one run mean anything.
+(the least disturbed on a loaded machine), with the load average. Each round's block starts on
+a 64-byte boundary in both revisions' processes (as ``block.new_block``'s do). On a shared
+machine only the ratios of one run mean anything.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from ab import Revision
 
 CHILD = r"""
 import json, statistics, sys, time
+import numpy as np
 sys.path.insert(0, "benchmarks")
 import quadlaw
 import so3_block_step as S
@@ -44,13 +46,19 @@ if large:  # yaw beyond the reduction's threshold on every lane (the SO(3) state
         for f in (F_Z, F_ZT, F_ZA):
             w0[f * LANES + l : (f + 13) * LANES : LANES] = so3_state(y)
     VK._trig_block(w0)
+def aligned_copy(w0):  # each round's block on a cache line (a misaligned copy is slower)
+    out = np.zeros(w0.size + 8)
+    k = (-out.ctypes.data % 64) // 8
+    out = out[k : k + w0.size]
+    out[:] = w0
+    return out
 cases = {"Euler plant": VK._step_block, "SO(3) plant": so3_plant.step_block}
 for step in cases.values():
-    S._fly(step, w0.copy(), 10)
+    S._fly(step, aligned_copy(w0), 10)
 ns = {k: [] for k in cases}
 for _ in range(rounds):
     for k, step in cases.items():
-        w = w0.copy()
+        w = aligned_copy(w0)
         t0 = time.process_time()
         if S._fly(step, w, steps) != 0:
             raise SystemExit(k + ": a lane stopped")

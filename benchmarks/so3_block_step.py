@@ -44,6 +44,16 @@ def _fly(step, w, steps):
     return stopped
 
 
+def aligned_copy(w0: np.ndarray) -> np.ndarray:
+    """A copy of block w0 on a 64-byte boundary, as the kernel's blocks (``w0.copy()`` lands on
+    whatever numpy's allocator gives: a misaligned copy is slower, by up to 15 % in one process)."""
+    out = np.zeros(w0.size + 8)
+    k = (-out.ctypes.data % 64) // 8
+    out = out[k : k + w0.size]
+    out[:] = w0
+    return out
+
+
 def block() -> np.ndarray:
     """One block of 8 flying vehicles (each lane's Euler state y and its SO(3) state z)."""
     p = quadlaw.preset("crazyflie")
@@ -231,11 +241,11 @@ def parts(rounds: int, steps: int) -> None:
             base[f"Euler {label}"] = f"Euler {EULER_PARTS[k - 1]}"
     cases["Euler full step (kernel._step_block)"] = VK._step_block
     for step in cases.values():
-        _fly(step, w0.copy(), 10)
+        _fly(step, aligned_copy(w0), 10)
     ns: dict[str, list[float]] = {label: [] for label in cases}
     for _ in range(rounds):
         for label, step in cases.items():
-            w = w0.copy()
+            w = aligned_copy(w0)
             t0 = time.process_time()
             _fly(step, w, steps)
             ns[label].append((time.process_time() - t0) / (steps * L) * 1e9)
@@ -259,11 +269,11 @@ def main(argv: list[str] | None = None) -> None:
     w0 = block()
     cases = {"SO(3) plant": so3_plant.step_block, "Euler plant": VK._step_block}
     for step in cases.values():  # compile (or load) before timing
-        _fly(step, w0.copy(), 10)
+        _fly(step, aligned_copy(w0), 10)
     ns: dict[str, list[float]] = {label: [] for label in cases}
     for _ in range(args.rounds):
         for label, step in cases.items():
-            w = w0.copy()
+            w = aligned_copy(w0)
             t0 = time.process_time()
             if _fly(step, w, args.steps) != 0:
                 raise SystemExit(f"{label}: a lane stopped; the benchmark's block is not a hovering one")

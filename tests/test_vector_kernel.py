@@ -350,6 +350,21 @@ def test_the_rk4_stage_stays_vectorized():
     assert ops[register] >= 12 * (8 // lanes), ops
 
 
+def test_a_block_starts_on_a_cache_line():
+    """Every block the kernel allocates starts on a 64-byte boundary (numpy alone gives 16:
+    a 512-bit access of a misaligned block straddles two cache lines), has BLOCK_SIZE zeros
+    but its lanes field, and keeps its own storage."""
+    from quadlaw.sim.vector.block import BLOCK_ALIGN, BLOCK_SIZE, F_LANES, LANES, new_block
+
+    blocks = [new_block() for _ in range(32)]
+    assert BLOCK_ALIGN == 64 and all(w.ctypes.data % 64 == 0 for w in blocks)
+    for w in blocks:
+        assert w.shape == (BLOCK_SIZE,) and w.flags.c_contiguous and w.flags.writeable
+        lanes = w[F_LANES * LANES:(F_LANES + 1) * LANES]
+        assert np.all(lanes == LANES) and np.count_nonzero(w) == LANES
+    assert len({w.ctypes.data for w in blocks}) == len(blocks)
+
+
 @pytest.mark.parametrize("controller", ["fl-pd", "se3", "fl-smc"])  # fl-smc: the filter mode
 def test_a_block_in_the_first_ranges_has_the_bits_of_a_blended_block(monkeypatch, controller):
     """A block whose lanes all command angles in atan's (se3: and asin's) first range takes

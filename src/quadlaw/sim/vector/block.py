@@ -77,9 +77,17 @@ BLOCK = Layout(
 BLOCK_SIZE = BLOCK.stop * LANES
 
 
+BLOCK_ALIGN = 64
+"""Bytes: a block starts on a cache line, so that no 512-bit access of a lane loop (a field's 8
+lanes) straddles two lines (numpy's own allocations are aligned to 16 bytes only)."""
+
+
 def new_block() -> np.ndarray:
-    """One block's storage (zeros: padding lanes compute on finite numbers)."""
-    w = np.zeros(BLOCK_SIZE)
+    """One block's storage (zeros: padding lanes compute on finite numbers), BLOCK_SIZE floats
+    from a BLOCK_ALIGN boundary (a view into a slightly larger array)."""
+    storage = np.zeros(BLOCK_SIZE + BLOCK_ALIGN // 8)
+    k = (-storage.ctypes.data % BLOCK_ALIGN) // 8
+    w = storage[k : k + BLOCK_SIZE]
     w[F_LANES * LANES : (F_LANES + 1) * LANES] = LANES
     return w
 
