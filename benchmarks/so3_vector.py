@@ -3,7 +3,7 @@ bench.py's plant rows (fl-pd on the paper preset's 1 m step, 1 s at 1 kHz, no lo
 N = 10 000 and N = 100, and the SO(3) plant on the scalar kernel (``QUADLAW_VECTOR``'s switch,
 ``vector.kernel.ENABLED`` off) for the ratio the vector kernel gives it.
 
-    python benchmarks/so3_vector.py [--rounds 5] [--n 10000] [--controller fl-pd] [--cpu]
+    python benchmarks/so3_vector.py [--rounds 5] [--n 10000] [--controller fl-pd] [--cpu] [--vector-only]
 
 Prints vehicle-steps/s per case (median of the rounds) and the ratios: of wall time, or with
 ``--cpu`` of the process's CPU time (every thread's; what other processes' load moves least).
@@ -56,6 +56,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--n", type=int, nargs="+", default=[10_000, 100])
     ap.add_argument("--controller", default="fl-pd")
     ap.add_argument("--cpu", action="store_true", help="rates of CPU time instead of wall time")
+    ap.add_argument("--vector-only", action="store_true",
+                    help="leave out the scalar kernel's SO(3) case (most of a round's time)")
     ap.add_argument("--duration", type=float, default=1.0, help="s per flight at N = 10 000 (10x that at N <= 100)")
     args = ap.parse_args(argv)
     params = quadlaw.preset("paper")
@@ -66,8 +68,11 @@ def main(argv: list[str] | None = None) -> None:
             "SO(3) plant": case(params, args.controller, n, duration, "so3"),
             "SO(3) plant, scalar kernel": case(params, args.controller, n, duration, "so3", vector=False),
         }
-        warm = {label: (lambda f=f: case(params, args.controller, n, 0.01, *f)[0]())
-                for label, f in (("e", ("euler",)), ("s", ("so3",)), ("q", ("so3", False)))}
+        kinds = [("e", ("euler",)), ("s", ("so3",)), ("q", ("so3", False))]
+        if args.vector_only:
+            del flights["SO(3) plant, scalar kernel"]
+            kinds.pop()
+        warm = {label: (lambda f=f: case(params, args.controller, n, 0.01, *f)[0]()) for label, f in kinds}
         timer = cpu_rate if args.cpu else rate
         rates = alternate({label: timer(fly, work) for label, (fly, work) in flights.items()}, args.rounds, warm=warm)
         print(f"N = {n:,}, {args.controller}, {duration:g} s at 1 kHz, {args.rounds} rounds, "
@@ -76,7 +81,8 @@ def main(argv: list[str] | None = None) -> None:
         for label, r in rates.items():
             print(f"  {label:28s} {r / 1e6:8.2f} M vehicle-steps/s{' of CPU' if args.cpu else ''}   "
                   f"x{r / rates['Euler plant']:.2f} the Euler plant")
-        print(f"  SO(3): vector / scalar kernel x{rates['SO(3) plant'] / rates['SO(3) plant, scalar kernel']:.2f}")
+        if not args.vector_only:
+            print(f"  SO(3): vector / scalar kernel x{rates['SO(3) plant'] / rates['SO(3) plant, scalar kernel']:.2f}")
 
 
 if __name__ == "__main__":
