@@ -1,14 +1,16 @@
 """The vector kernel's block step alone: the SO(3) plant's (``sim/vector/so3_plant.step_block``)
 against the Euler plant's (``sim/vector/kernel._step_block``), each with its monitor, on one
 block of 8 vehicles of the crazyflie preset (random small attitudes and velocities, no body
-rates, hover thrust: no lane stops; the arithmetic is the same whatever the numbers, branch-free),
-alternating in one process on one thread.
+rates, hover thrust: no lane stops, and both steps take their first-range and reduction-free
+trig; ``block_step_ab.py --angles large`` has the full forms), alternating in one process on
+one thread, each round on a copy of the block that starts on a cache line, as the kernel's do.
 
-    python benchmarks/so3_block_step.py [--rounds 7] [--steps 200000]
+    python benchmarks/so3_block_step.py [--rounds 7] [--steps 200000] [--parts]
 
 Prints ns of CPU time per vehicle-step (median of the rounds) and the ratio; no control
-sample, no reference, no log: the plant's share of a flight. On a shared machine only the
-ratio of one run means anything.
+sample, no reference, no log: the plant's share of a flight. ``--parts`` times cumulative
+variants of both steps instead (where a step's time goes; see the variants' comment). On a
+shared machine only the ratios of one run mean anything.
 """
 
 from __future__ import annotations
@@ -28,8 +30,23 @@ from quadlaw._blend import blend
 from quadlaw.plant.so3 import so3_state
 from quadlaw.sim.vector import kernel as VK
 from quadlaw.sim.vector import so3_plant, stages
-from quadlaw.sim.vector.block import (F_ALIVE, F_P, F_TM, F_TRIG, F_TRIG_T, F_U, F_Y, F_YA, F_YT, F_Z, F_ZA, F_ZT, LANES,
-                                      lanes, new_block)
+from quadlaw.sim.vector.block import (
+    F_ALIVE,
+    F_P,
+    F_TM,
+    F_TRIG,
+    F_TRIG_T,
+    F_U,
+    F_Y,
+    F_YA,
+    F_YT,
+    F_Z,
+    F_ZA,
+    F_ZT,
+    LANES,
+    lanes,
+    new_block,
+)
 
 L = LANES
 DT = 1e-3

@@ -38,7 +38,6 @@ from .block import (
     F_ZT,
     F_ZV,
     LANES,
-    lanes,
 )
 
 L = LANES
