@@ -148,12 +148,14 @@ def test_the_so3_stages_stay_vectorized():
     register, lanes = probes.vector_width()
     if lanes < 4:
         pytest.skip("no 256-bit vector unit on this CPU")
-    # the stage about 143 zmm instructions on 8 lanes, the end of the step (renormalisation,
-    # the Euler view: asin, 2 atan2, 3 sincos, the blends of a stopped lane) about 400, a
-    # stage's view about 320, the whole step as the kernel calls it (T/m, the stage loop, the
-    # end and the monitor) about 570; scalar code would show hundreds of ...sd instead
+    # the stage about 143 zmm instructions on 8 lanes, the end of the step (renormalisation and
+    # the view's arguments, then the Euler view: asin, 2 atan2, 3 sincos, the blends of a
+    # stopped lane) about 400, by the first ranges about 250, a stage's view about 320, the
+    # whole step as the kernel calls it (T/m, the stages, both ends and the monitor) about 950;
+    # scalar code would show hundreds of ...sd instead
     for name, least in (("so3: rk4 stage", 110), ("so3: end of step (normalise, Euler view)", 300),
-                        ("so3: the stage's Euler view", 240), ("so3: rk4 step (kernel: T/m, 4 stages, end, monitor)", 460)):
+                        ("so3: end of step, first ranges", 190),
+                        ("so3: the stage's Euler view", 240), ("so3: rk4 step (kernel: T/m, 4 stages, end, monitor)", 700)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
         assert wide >= least * (8 // lanes), (name, ops)
