@@ -18,7 +18,7 @@ from ...layout import Field, Layout
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 
-LANES = 8
+LANES = 16
 """Vehicles per block (the vector width in doubles on AVX-512; two registers on AVX2)."""
 
 MAX_TERMS = 2
