@@ -3,7 +3,7 @@ circle, flown by the vector kernel and by the scalar kernel, interleaved round b
 this process (medians of ``--rounds``), with the full log and without. The routing rule of
 ``quadlaw.sim.vector.kernel`` (``MIN_VEHICLES``) is read off this table (docs/simulator.md).
 
-    python benchmarks/vector_crossover.py [--controller se3] [--rounds 5] [--json]
+    python benchmarks/vector_crossover.py [--controller se3] [--rounds 5] [--sizes 1,2,4] [--json]
 """
 
 from __future__ import annotations
@@ -53,9 +53,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controller", default="se3")
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--sizes", default=",".join(map(str, SIZES)), help="the batch sizes N, comma-separated")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    rows = crossover(args.controller, args.rounds)
+    try:
+        sizes = tuple(int(v) for v in args.sizes.split(","))
+    except ValueError:
+        raise SystemExit(f"vector_crossover.py: error: --sizes must be integers >= 1, got {args.sizes!r}") from None
+    if args.rounds < 1 or min(sizes) < 1:
+        raise SystemExit("vector_crossover.py: error: --rounds and every --sizes entry must be >= 1")
+    rows = crossover(args.controller, args.rounds, sizes)
     if args.json:
         print(json.dumps(rows))
         return

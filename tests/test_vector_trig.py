@@ -124,9 +124,9 @@ def test_the_scalar_asin_has_the_lanes_bits():
 
 
 def _block_trig(angles: np.ndarray) -> np.ndarray:
-    """The vector kernel's trig of a block whose lanes have the given (8, 3) Euler angles: the
-    trig field (y's, :func:`_trig_block`) and trig_t (yt's, :func:`_stage_trig_block`), as
-    (2, 8, 6) [cos phi, sin phi, cos theta, sin theta, cos psi, sin psi] per lane."""
+    """The vector kernel's trig of a block whose lanes have the given (LANES, 3) Euler angles:
+    the trig field (y's, :func:`_trig_block`) and trig_t (yt's, :func:`_stage_trig_block`), as
+    (2, LANES, 6) [cos phi, sin phi, cos theta, sin theta, cos psi, sin psi] per lane."""
     from quadlaw.sim.vector import kernel as VK
     from quadlaw.sim.vector.block import F_TRIG, F_TRIG_T, F_Y, F_YT, LANES, new_block
 
@@ -145,23 +145,25 @@ def test_the_block_trig_has_the_lanes_bits():
     rad, the full sincos else) gives each lane the bits of the full sincos and of the scalar
     kernel's sincos_call: a block all below, one lane above the rest below, the boundary and
     just under pi/4, signed zeros, tiny angles, nan and inf."""
+    from quadlaw.sim.vector.block import LANES
+
     rng = np.random.default_rng(2626)
     edge = trig._NO_REDUCTION
     below = [np.nextafter(edge, 0.0), -np.nextafter(edge, 0.0), -0.0, 0.0, 1e-300, -5e-324, 0.3, -0.7]
-    blocks = [rng.uniform(-edge, edge, (8, 3)) for _ in range(200)]
-    blocks.append(np.array(below * 3).reshape(3, 8).T)
+    blocks = [rng.uniform(-edge, edge, (LANES, 3)) for _ in range(200)]
+    blocks.append(np.resize(np.array(below * 3).reshape(3, 8).T, (LANES, 3)))
     for odd in (2.0, -3.5, edge, -edge, np.pi / 4, np.nextafter(np.pi / 4, 0.0), 1e5, np.nan, np.inf, -np.inf):
         for c in range(3):
-            a = rng.uniform(-0.5, 0.5, (8, 3))
+            a = rng.uniform(-0.5, 0.5, (LANES, 3))
             a[5, c] = odd
             blocks.append(a)
     for a in blocks:
         got = _block_trig(a)
-        s, co = np.empty(24), np.empty(24)
+        s, co = np.empty(3 * LANES), np.empty(3 * LANES)
         trig.sin_into(a.ravel(), s)
         trig.cos_into(a.ravel(), co)
-        want = np.stack([co, s], axis=1).reshape(8, 6)  # per lane: cos, sin of each angle in turn
-        scalar = np.array([trig.sincos_call(v)[::-1] for v in a.ravel()]).reshape(8, 6)
+        want = np.stack([co, s], axis=1).reshape(LANES, 6)  # per lane: cos, sin of each angle in turn
+        scalar = np.array([trig.sincos_call(v)[::-1] for v in a.ravel()]).reshape(LANES, 6)
         for g in got:
             assert np.array_equal(g, want, equal_nan=True), a
             assert np.array_equal(np.signbit(g), np.signbit(want)), a
