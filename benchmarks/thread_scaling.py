@@ -4,14 +4,17 @@ kernel (crazyflie, 1 m circle at 0.2 Hz, 1 kHz, ``save_every=0``, as ``bench.lea
 N = 10 000 for 1 s, each on 1 and on 2 threads, the cases alternating round by round.
 
 Printed per case: vehicle-steps/s (wall) and ns of CPU a vehicle-step (the process's CPU
-time: every thread's), medians over the rounds; the 2-thread / 1-thread ratio of each; each
+time: every thread's), medians over the rounds; the 2-thread / 1-thread ratio of each; the
+share of a CPU the process got (CPU / wall: about 2 on two free cores at 2 threads); each
 quadlaw flight's ratio to the lean kernel on 1 and on 2 threads; the load average beside it.
 
 ``--pinned`` asks instead whether the two vCPUs share a core (SMT siblings share the vector
 units, the divider, the caches): each kernel on one thread pinned to vCPU 0, while a
 neighbour process pinned to vCPU 1 (the same kernel, an AVX-512 FMA loop, a division and
 square-root loop, a scalar FMA chain) is paused and running in alternate samples; the ratio
-of each pair's CPU time says what a busy sibling costs (1.0 on two cores).
+of each pair's CPU time says what a busy sibling costs (1.0 on two cores). The neighbour is
+of this session, so where the scheduler shares the CPUs by session (autogroups) it gets only
+what this process leaves of the session's share: its share of vCPU 1 is printed beside.
 
     python benchmarks/thread_scaling.py [--rounds 3] [--n 10000] [--duration 1.0]
     python benchmarks/thread_scaling.py --pinned [--pairs 10] [--duration 0.2]

@@ -1,5 +1,5 @@
-"""The struct-of-arrays batch kernel: 8 vehicles per block, flown side by side in the CPU's
-vector registers, for the plain flights it covers (:func:`.kernel.covers`); every other flight
+"""The struct-of-arrays batch kernel: 16 vehicles per block, flown side by side in the CPU's
+vector registers (two 512-bit registers a field), for the plain flights it covers (:func:`.kernel.covers`); every other flight
 flies on the scalar kernel (``sim/_kernel.py``), the reference it is tested against.
 
 * :mod:`.block`: the block's fields, declared once (one flat array, lane innermost);

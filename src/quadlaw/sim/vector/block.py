@@ -5,7 +5,10 @@ Every per-vehicle quantity the vector kernel touches in its inner loop is a fiel
 at ``(f + c) * LANES + l``. One array, not one per field: LLVM then sees every access as the
 same base at constant offsets, proves the lanes independent and vectorizes the loop over
 ``l`` without runtime alias checks (a 2-D ``a[c, l]`` or one array per field asks for them,
-and the small trip count then stays scalar). LANES = 8 fills a 512-bit register of doubles.
+and the small trip count then stays scalar). LANES = 16 fills two 512-bit registers of doubles
+a field: two independent chains of 8 vehicles, which the out-of-order core overlaps (a block of
+8, one register, is one chain of dependent operations, bound by their latency; docs/simulator.md
+measures 16 against 8).
 """
 
 from __future__ import annotations
@@ -19,7 +22,10 @@ from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 
 LANES = 16
-"""Vehicles per block (the vector width in doubles on AVX-512; two registers on AVX2)."""
+"""Vehicles per block (twice the vector width in doubles on AVX-512; four registers on AVX2).
+Not a choice of the paper: a block computes every lane whether it flies or not, so a larger
+block costs small batches padding (N = 100: 112 lanes for 100 vehicles, 104 at 8); measured
+against 8 at N = 10 000 and N = 100 (docs/simulator.md, "One thread or two")."""
 
 MAX_TERMS = 2
 """Disturbance terms a vector flight may carry (the paper's: z'' += sin x, or sin t, alone)."""
@@ -86,7 +92,7 @@ def new_block() -> np.ndarray:
 @njit_inline
 def lanes(w: np.ndarray) -> int:
     """LANES, read from the block: the trip count of a lane loop whose body is small. LLVM
-    unrolls a loop of a known 8 iterations with a small body completely, and the unrolled code
-    stays scalar; over a count it cannot know, it vectorizes the loop instead (the body runs
-    once, on all 8 lanes)."""
+    unrolls a loop of a known few iterations with a small body completely, and the unrolled
+    code stays scalar; over a count it cannot know, it vectorizes the loop instead (the body
+    runs once per 8 lanes, on all of them)."""
     return int(w[F_LANES * LANES])

@@ -9,7 +9,7 @@ vehicle with the same outer laws and mode): the Euler plant or the SO(3) plant
 but the paper's (:data:`VECTOR_KINDS`), no floor, exact state measurement, the controller's
 compiled step as the only source, every vehicle on the same clock, and at least
 :data:`MIN_VEHICLES` vehicles (one vehicle alone is faster on the scalar kernel: a block
-computes 8 lanes whether they fly or not). Every other
+computes its LANES lanes whether they fly or not). Every other
 flight goes to the scalar kernel (``sim/_kernel.py``), which stays the reference: the two
 agree to 1e-9 m (the tests), and the vector kernel reads and writes the same arrays, so the
 result object is the same. A vehicle's trajectory does not depend on its block, its lane, the
@@ -78,10 +78,9 @@ ENABLED = os.environ.get("QUADLAW_VECTOR", "1") != "0"
 the tests switch it to fly the scalar reference)."""
 MIN_VEHICLES = 3
 """Fewest vehicles a call must fly for this kernel to take it (fewer: the scalar kernel). A
-block costs what 8 vehicles cost, whatever its lanes fly: from 3 vehicles on the vector kernel
-is faster for both fl-pd and se3 (``benchmarks/vector_crossover.py``, docs/simulator.md; with
-today's block step fl-pd is already 1.08x at 2 vehicles and 0.96x at 1, se3 1.1x at both: one
-quiet run, the rule not re-derived)."""
+block costs what LANES vehicles cost, whatever its lanes fly: from 3 vehicles on the vector
+kernel is about as fast as the scalar one or faster, for fl-pd and se3, with blocks of 16
+(``benchmarks/vector_crossover.py``; its table in docs/simulator.md)."""
 SLICE_FEW_BLOCKS = True
 """Whether a call with fewer blocks than ``CHUNKS_PER_THREAD`` a thread, in a count the threads
 do not divide, cuts its blocks into slices in time (:func:`_run_sliced`; False: one chunk a
