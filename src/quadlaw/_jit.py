@@ -245,8 +245,11 @@ def decorator(**options: Any) -> Callable[[Callable], Any]:
     private options of :data:`PRIVATE_OPTIONS` if this numba refuses them; the on-disk cache
     (when there is one) is built on the function's first compile or load, not at decoration.
     With ``no_cpython_wrapper=True``, a call from Python goes to a twin that has the wrapper
-    (:class:`CompiledCallersDispatcher`)."""
-    options = {"nogil": True, "error_model": "numpy", **options}
+    (:class:`CompiledCallersDispatcher`). ``forceinline`` is always set (False unless given):
+    numba lets a function that does not set it inherit the value of the caller it first
+    compiles under, so a callee of an :data:`njit_hot` function would be inlined or not
+    depending on which caller compiled first."""
+    options = {"nogil": True, "error_model": "numpy", "forceinline": False, **options}
     if not accepts(options):
         options = {k: v for k, v in options.items() if k not in PRIVATE_OPTIONS}
     plain = numba.njit(**options)
@@ -282,6 +285,15 @@ a silent leak. numba builds neither a CPython nor a C wrapper for it (compiled c
 neither): a call from Python goes to a twin with the wrapper, compiled on the first such
 call. No change to the machine code compiled callers run."""
 
+njit_hot = decorator(_nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True, forceinline=True)
+"""Decorator: like :func:`njit_borrow`, and inlined by LLVM into every compiled caller (numba's
+``forceinline``: LLVM's ``alwaysinline``), for the scalar step's functions whose calls cost
+more than their bodies: numba's calling convention passes an array as seven scalars and a
+status code, and LLVM leaves calls of large bodies as calls. Cheaper to compile than
+numba's own inlining (:data:`njit_inline`, which types the body again at every call site);
+the machine code of scalar code only: the vector kernel's lanes keep their own functions
+(an inlined body there no longer vectorized, docs/simulator.md)."""
+
 njit_callee = decorator(no_cpython_wrapper=True, no_cfunc_wrapper=True)
 """Decorator: like :func:`njit_borrow`, reference counted (it may allocate)."""
 
@@ -296,6 +308,10 @@ kernel): the CPython wrapper and no C wrapper."""
 njit_pointer = decorator(_nrt=False, no_cpython_wrapper=True)
 """Decorator: like :func:`njit_borrow`, for a function compiled code calls through a function
 pointer (a controller step's entry): the C wrapper, which is what the pointer points to."""
+
+njit_pointer_hot = decorator(_nrt=False, no_cpython_wrapper=True, forceinline=True)
+"""Decorator: like :func:`njit_pointer`, inlined into its C wrapper (:data:`njit_hot`): a
+built-in family's scalar step, whose wrapper is then the one function the pointer calls."""
 
 
 _REGISTRIES_READY = False

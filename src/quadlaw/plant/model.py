@@ -171,10 +171,20 @@ def _derivative_trig_into(
     p: np.ndarray, delta: np.ndarray, out: np.ndarray,
 ) -> None:
     """:func:`_derivative_into` with the state's :func:`_euler_trig` given."""
+    _derivative_held_into(s, trig, wrench[0] / p[P_MASS], wrench, p, delta, out)
+
+
+@njit_inline
+def _derivative_held_into(
+    s: np.ndarray, trig: tuple[float, float, float, float, float, float], t_over_m: float, wrench: np.ndarray,
+    p: np.ndarray, delta: np.ndarray, out: np.ndarray,
+) -> None:
+    """:func:`_derivative_trig_into` with T / m (m/s^2) given: the loop divides once per step
+    for the four RK4 stages of a wrench held over the step (the same division, the same bits).
+    wrench[1:4] is read for the torques."""
     cf, sf, ct, st, cp, sp = trig
     phid, thetad, psid = s[9], s[10], s[11]
     b3x, b3y, b3z = _thrust_axis_cs(cf, sf, ct, st, cp, sp)  # b3 = R_WB e3, world frame
-    t_over_m = wrench[0] / p[P_MASS]
     for i in range(3):
         out[i] = s[6 + i]
         out[3 + i] = s[9 + i]

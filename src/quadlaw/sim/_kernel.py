@@ -33,14 +33,14 @@ import numpy as np
 import numba
 
 from .._compile import compile_first, ensure_compiled, fingerprint, kernel_variant
-from .._jit import njit_borrow, njit_entry
+from .._jit import njit_borrow, njit_entry, njit_hot
 from ..plant.actuators import ALLOC_SCRATCH, _allocate, _inverse4_into, _mixer_into, _motor_derivative, _wrench_from_speeds
 from ..control.layout import AUX_FLAGS, AUX_SIZE
 from ..disturbances._kernel import DIST_SCRATCH, disturbance_into
 from ..disturbances.user import add_wrench_into
 from ..plant.kinematics import coordinate, euler, euler_rate, position_W, velocity_W
-from ..plant.model import _derivative_trig_into, _euler_trig, _euler_trig_inlined
-from ..plant.params import P_WMAX, P_WMIN, PACKED_SIZE
+from ..plant.model import _derivative_held_into, _derivative_trig_into, _euler_trig, _euler_trig_inlined
+from ..plant.params import P_MASS, P_WMAX, P_WMIN, PACKED_SIZE
 from ..plant.so3 import (
     Z_BODY_RATE, Z_QUATERNION, Z_SIZE, _euler_channels_B, _euler_view_into, _normalize_quaternion,
     _so3_derivative_w_into,
@@ -113,7 +113,7 @@ def _normal(rng: np.ndarray, i: int) -> float:
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit_borrow
+@njit_hot
 def _divergence_reason(y: np.ndarray, rotor_speed: np.ndarray, bounds: np.ndarray, cphi: float, ctheta: float) -> int:
     """Divergence reason for state y and rotor speeds (0 = fine); cphi, ctheta: cos(phi),
     cos(theta) of y."""
@@ -263,7 +263,7 @@ def _any_positive(v: np.ndarray) -> bool:
     return False
 
 
-@njit_borrow
+@njit_hot
 def _position_error(y: np.ndarray, ref: np.ndarray, j: int) -> float:
     """|e|^2 of the position against reference row j (rows: (4, 5) samples)."""
     px, py, pz = position_W(y)
@@ -271,7 +271,7 @@ def _position_error(y: np.ndarray, ref: np.ndarray, j: int) -> float:
     return ex * ex + ey * ey + ez * ez
 
 
-@njit_borrow
+@njit_hot
 def _sample_metrics(
     mt: np.ndarray, k: int, e2: float, uc: np.ndarray, u_prev: np.ndarray, flags: float, sat: int, dtc: float
 ) -> None:
@@ -516,9 +516,8 @@ def _run_range(
             # classical RK4 with the wrench (or the rotor command) held over the step; one call
             # site of the (inlined) plant derivative, stage by stage. On SO(3) the stages step zs
             # and the disturbances read each stage's Euler view yt (so3_view).
-            for c in range(12):
+            for c in range(12):  # ya starts as y: the first stage writes y + h/6 k1 (the same addition)
                 yt[c] = y[c]
-                ya[c] = y[c]
             if plant is not None:
                 for c in range(13):
                     zs_t[c] = zs[c]
@@ -527,6 +526,8 @@ def _run_range(
                 for c in range(4):
                     om_t[c] = om[c]
                     om_a[c] = om[c]
+            # eq. (7)'s T / m of the wrench held over the step, once for the four stages
+            t_over_m = u_cmd[0] / p[P_MASS] if rotors is None else 0.0
             for st in range(4):
                 ts = t if st == 0 else (t + dt if st == 3 else t + h2)
                 if st > 0:
@@ -573,11 +574,11 @@ def _run_range(
                         zs_t[c] = zs[c] + nxt * k_zs[c]
                 else:
                     if rotors is None:
-                        _derivative_trig_into(yt, trig, u_cmd, p, d6, ky)
+                        _derivative_held_into(yt, trig, t_over_m, u_cmd, p, d6, ky)
                     else:
                         _derivative_trig_into(yt, trig, u_rot, p, d6, ky)
                     for c in range(12):
-                        ya[c] += wgt * ky[c]
+                        ya[c] = (y[c] if st == 0 else ya[c]) + wgt * ky[c]
                         yt[c] = y[c] + nxt * ky[c]
                 if lagged:
                     for c in range(4):
@@ -885,7 +886,7 @@ def rotor_group(mode: int, plant_p: np.ndarray) -> Rotors:
     return Rotors(mode, mixers, inverses)
 
 
-@njit_borrow
+@njit_hot
 def _log_sample(
     i: int, j: int, y: np.ndarray, om: np.ndarray, u_cmd: np.ndarray, u_rot: np.ndarray, ax: np.ndarray,
     M: np.ndarray, logs: tuple, rotors, plant, zs: np.ndarray,
@@ -922,7 +923,7 @@ def compiled_entry(*args: object) -> object | None:
         return None
 
 
-@njit_borrow
+@njit_hot
 def _log(
     i: int, j: int, y: np.ndarray, rotor_speed: np.ndarray, ucmd: np.ndarray, uapp: np.ndarray,
     aux: np.ndarray, logs: tuple,

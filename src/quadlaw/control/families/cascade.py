@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from ..._jit import njit_borrow, njit_pointer
-from ..._trig import sincos_call
+from ..._jit import njit_borrow, njit_hot, njit_pointer_hot
+from ..._trig import sincos_scalar
 from ...layout import Field, Layout
 from ...plant.kinematics import R_WB_columns, euler, euler_rate, position_W, velocity_W, w_B_trig
 from ...plant.params import P_G, P_J, P_MASS
@@ -90,13 +90,13 @@ C_FILT = STATE.offset("filter")
 C_INIT = STATE.offset("filter_ready")
 
 
-@njit_borrow
+@njit_hot
 def wrap_angle(a: float) -> float:
     """Wrap an angle to (-pi, pi] (yaw errors, errata section 4)."""
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
-@njit_borrow
+@njit_hot
 def _position_chain(
     small, gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray, cstate: np.ndarray, yaw: tuple[float, float]
 ):
@@ -136,7 +136,7 @@ def _position_chain(
     return phi, theta, T, ux, uy, uz, flags
 
 
-@njit_borrow
+@njit_hot
 def attitude_rates(small, ux, uy, uz, psi_c, yaw: tuple[float, float], g: float):
     """(phid, phidd, thetad, thetadd) of the family's attitude map applied to an acceleration
     jet; yaw is (cos, sin) of psi_c's value."""
@@ -145,7 +145,7 @@ def attitude_rates(small, ux, uy, uz, psi_c, yaw: tuple[float, float], g: float)
     return fl.attitude_rates(ux, uy, uz, psi_c, yaw, g)
 
 
-@njit_borrow
+@njit_hot
 def attitude_reference_derivatives(
     small, gains: np.ndarray, pn: np.ndarray, s: np.ndarray, r: np.ndarray,
     T_c: float, phi_c: float, theta_c: float, cstate: np.ndarray,
@@ -210,13 +210,13 @@ def attitude_reference_derivatives(
     return rates
 
 
-@njit_borrow
+@njit_hot
 def _clip(v: float, vmax: float) -> float:
     """v clipped to [-vmax, vmax]; a NaN stays NaN (the monitor reports it)."""
     return vmax if v > vmax else (max(v, -vmax))
 
 
-@njit_borrow
+@njit_hot
 def _bounded_rates(rate_max: float, accel_max: float, rates):
     """(phid, phidd, thetad, thetadd) with each rate clipped to rate_max (rad/s) and each
     acceleration to accel_max (rad/s^2): the feedforward never asks the attitude loop for
@@ -225,7 +225,7 @@ def _bounded_rates(rate_max: float, accel_max: float, rates):
     return (_clip(phid, rate_max), _clip(phidd, accel_max), _clip(thetad, rate_max), _clip(thetadd, accel_max))
 
 
-@njit_borrow
+@njit_hot
 def _clamped_rates(small, gains: np.ndarray, phi_c: float, theta_c: float, rates):
     """The rates with those of a commanded angle held at the small-angle family's clamp
     (``angle_max``, 0 for every other family) set to zero: a clamped command is constant."""
@@ -244,7 +244,7 @@ def _clamped_rates(small, gains: np.ndarray, phi_c: float, theta_c: float, rates
     return phid, phidd, thetad, thetadd
 
 
-@njit_borrow
+@njit_hot
 def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: float) -> tuple[float, float]:
     """One semi-implicit Euler step (stable for wn dt < 1) of the critically damped filter
     whose (position, velocity) live at cstate[k : k + 2]; returns the new pair."""
@@ -255,7 +255,7 @@ def _filter_update(cstate: np.ndarray, k: int, target: float, wn: float, dt: flo
     return p, v
 
 
-@njit_borrow
+@njit_hot
 def _cascade(
     small, ablated, gains: np.ndarray, pn: np.ndarray, t: float, s: np.ndarray, r: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray,
@@ -271,7 +271,7 @@ def _cascade(
     option groups, a branch on an argument that is None is pruned before typing, so each
     entry below compiles only its own family's maps (a quarter less compile than both).
     """
-    sp, cp = sincos_call(r[3, 0])
+    sp, cp = sincos_scalar(r[3, 0])
     yaw = (cp, sp)  # shared by the map and its derivatives
     phi_c, theta_c, T, ux, uy, uz, flags = _position_chain(small, gains, pn, s, r, cstate, yaw)
     phid_c, phidd_c, thetad_c, thetadd_c = attitude_reference_derivatives(
@@ -325,7 +325,7 @@ def cascade_step(
 # pointer), one per family and variant; trig (6,): quadlaw.plant.kinematics.euler_trig of s.
 
 
-@njit_pointer
+@njit_pointer_hot
 def step_fl(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
@@ -335,7 +335,7 @@ def step_fl(
     _cascade(None, None, gains, pn, t, s, r, cstate, wrench, aux, tr)
 
 
-@njit_pointer
+@njit_pointer_hot
 def step_fl_ablated(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
@@ -345,7 +345,7 @@ def step_fl_ablated(
     _cascade(None, True, gains, pn, t, s, r, cstate, wrench, aux, tr)
 
 
-@njit_pointer
+@njit_pointer_hot
 def step_small_angle(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..._jit import njit_borrow
+from ..._jit import njit_borrow, njit_hot
 from ..._trig import atan2_call, sincos_call
 from ...plant.kinematics import euler_rate, euler_trig, w_B_trig
 from ...plant.model import _euler_rate_bias_cs
@@ -36,7 +36,7 @@ def invert_thrust_attitude(ux: float, uy: float, uz: float, psi_c: float, m: flo
     return invert_thrust_attitude_cs(ux, uy, uz, cp, sp, m, g)
 
 
-@njit_borrow
+@njit_hot
 def invert_thrust_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: float, m: float, g: float):
     """:func:`invert_thrust_attitude` with (cos psi_c, sin psi_c) given."""
     az = uz + g
@@ -52,7 +52,7 @@ def invert_thrust_attitude_cs(ux: float, uy: float, uz: float, cp: float, sp: fl
     return phi, theta, T
 
 
-@njit_borrow
+@njit_hot
 def attitude_rates(ux: Jet, uy: Jet, uz: Jet, psi_c: Jet, yaw: tuple[float, float], g: float):
     """(phid, phidd, thetad, thetadd) of eq. (10)'s attitude map applied to an acceleration
     jet; yaw is (cos, sin) of psi_c's value."""
@@ -77,7 +77,7 @@ def invert_torque(s: np.ndarray, up: float, ut: float, us: float, J: np.ndarray,
     invert_torque_cs(s, euler_trig(s), up, ut, us, J, out, k)
 
 
-@njit_borrow
+@njit_hot
 def invert_torque_cs(
     s: np.ndarray, trig: tuple[float, float, float, float, float, float], up: float, ut: float, us: float,
     J: np.ndarray, out: np.ndarray, k: int,
@@ -98,7 +98,7 @@ def invert_torque_cs(
     out[k + 2] = (wBx * hy - wBy * hx) + J[6] * v0 + J[7] * v1 + J[8] * v2
 
 
-@njit_borrow
+@njit_hot
 def invert_torque_ablated_cs(
     s: np.ndarray, trig: tuple[float, float, float, float, float, float], up: float, ut: float, us: float,
     J: np.ndarray, out: np.ndarray, k: int, ablate: int,

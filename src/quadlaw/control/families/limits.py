@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..._jit import njit_borrow
+from ..._jit import njit_hot
 from .._jets import Jet, jadd, jdiv, jmul, jscale, jsqrt, jsub
 
 # Limit flags (bits), written to the diagnostics' ``flags``.
@@ -15,7 +15,7 @@ LIMIT_THRUST = 4
 LIMIT_ANGLE = 8  # the small-angle cascade's clamp on the commanded roll/pitch
 
 
-@njit_borrow
+@njit_hot
 def limit_acceleration(
     ux: float, uy: float, uz: float, g: float, vert_min: float, tan_tilt_max: float, accel_max: float
 ):
@@ -51,7 +51,7 @@ def limit_acceleration(
     return ux * scale, uy * scale, uz_out, flags
 
 
-@njit_borrow
+@njit_hot
 def limit_acceleration_jet(
     ux: Jet, uy: Jet, uz: Jet, g: float, vert_min: float, tan_tilt_max: float, accel_max: float
 ) -> tuple[Jet, Jet, Jet]:

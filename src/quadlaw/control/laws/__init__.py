@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..._jit import njit_borrow
+from ..._jit import njit_hot
 from .._jets import Jet
 from . import backstepping, pd, smc
 from .base import LAWS, LawRegistry, OuterLaw, sat
@@ -40,7 +40,7 @@ _smc_value, _smc_jet = smc.value, smc.jet
 _smc_eq_value, _smc_eq_jet = smc.value_eq, smc.jet_eq
 
 
-@njit_borrow
+@njit_hot
 def outer_law(law: int, gains: np.ndarray, k: int, e1: float, e2: float, sdd_d: float) -> float:
     """Command u for one channel s'' = u (+ delta), with e1 = s - s_d, e2 = s' - s_d', by the
     law with code ``law``, whose parameters are ``gains[k : k + CHAN_SIZE]``."""
@@ -53,7 +53,7 @@ def outer_law(law: int, gains: np.ndarray, k: int, e1: float, e2: float, sdd_d: 
     return _smc_eq_value(gains, k, e1, e2, sdd_d)
 
 
-@njit_borrow
+@njit_hot
 def outer_law_jet(law: int, gains: np.ndarray, k: int, e1: Jet, e2: Jet, sdd_d: Jet) -> Jet:
     """Jet of :func:`outer_law`: the command and its first two time derivatives, from the jets
     of e1, e2 and s_d'' (same laws, same parameters)."""
