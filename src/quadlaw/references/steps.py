@@ -104,7 +104,13 @@ class Step(Reference):
                 rows[k, 3, 0] = dyaw * s0 + self.yaw
                 rows[k, 3, 1:3] = dyaw * 0.0
             out = _buffers.empty((t.size, 4, REFERENCE_ORDER))  # every row written here
-            np.take(rows, (t >= self.t_step).astype(np.intp), axis=0, out=out)
+            after = t >= self.t_step
+            k = t.size - int(np.count_nonzero(after))
+            if after[k:].all():  # sorted times (the simulator's): two slices instead of a gather
+                out[:k] = rows[0]
+                out[k:] = rows[1]
+            else:
+                np.take(rows, after.astype(np.intp), axis=0, out=out)
             return out
         out = _zeros(t.size)
         s = smoothstep9((t - self.t_step) / self.rise_time)  # (5, n)

@@ -311,9 +311,10 @@ def check_reference_table(table: np.ndarray, times: np.ndarray, plan: Plan) -> N
             f"reference {ref.describe()}: its {what} of {('x', 'y', 'z', 'psi')[a]} is not finite at "
             f"t = {times[j]:g} s (its parameters overflow float64)"
         )
-    positions = table[:, :, :3, 0]
-    if positions.max() > refs.MAX_POSITION or positions.min() < -refs.MAX_POSITION:  # no temporary if within
-        far = np.abs(positions) > refs.MAX_POSITION
+    # x, y, z of every sample gathered into one small array (a strided view reduces slower)
+    positions = table.reshape(-1, table.shape[-2] * table.shape[-1])[:, [0, table.shape[-1], 2 * table.shape[-1]]]
+    if positions.max() > refs.MAX_POSITION or positions.min() < -refs.MAX_POSITION:
+        far = np.abs(table[:, :, :3, 0]) > refs.MAX_POSITION
         v, j, a = (int(q[0]) for q in np.nonzero(far))
         ref = plan.references[v if len(plan.references) > 1 else 0]
         raise ParameterError(
