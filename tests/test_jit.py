@@ -1,8 +1,7 @@
 """The numba decorators of ``quadlaw._jit``: functions compiled without numba's CPython
-wrapper (``njit_borrow``, ``njit_callee``, ``njit_pointer``, ``njit_hot``,
-``njit_pointer_hot``), which Python cannot call, are called from Python through a twin
-compiled with the wrapper; the package's own Python code calls none of them (each such call
-would compile its twin as well)."""
+wrapper (``njit_borrow``, ``njit_callee``, ``njit_pointer``, ``njit_hot``), which Python
+cannot call, are called from Python through a twin compiled with the wrapper; the package's
+own Python code calls none of them (each such call would compile its twin as well)."""
 
 from __future__ import annotations
 
@@ -16,7 +15,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
-NO_WRAPPER = ("njit_borrow", "njit_callee", "njit_pointer", "njit_hot", "njit_pointer_hot")
+NO_WRAPPER = ("njit_borrow", "njit_callee", "njit_pointer", "njit_hot")
 
 
 def _decorator_names(fn: ast.FunctionDef) -> list[str]:

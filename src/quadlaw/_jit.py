@@ -309,10 +309,6 @@ njit_pointer = decorator(_nrt=False, no_cpython_wrapper=True)
 """Decorator: like :func:`njit_borrow`, for a function compiled code calls through a function
 pointer (a controller step's entry): the C wrapper, which is what the pointer points to."""
 
-njit_pointer_hot = decorator(_nrt=False, no_cpython_wrapper=True, forceinline=True)
-"""Decorator: like :func:`njit_pointer`, inlined into its C wrapper (:data:`njit_hot`): a
-built-in family's scalar step, whose wrapper is then the one function the pointer calls."""
-
 
 _REGISTRIES_READY = False
 _OPTION_DEFAULTS: dict[type, dict[str, Any]] = {}

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..._jit import njit_borrow, njit_hot, njit_pointer_hot
+from ..._jit import njit_borrow, njit_hot, njit_pointer
 from ..._trig import sincos_scalar
 from ...layout import Field, Layout
 from ...plant.kinematics import R_WB_columns, euler, euler_rate, position_W, velocity_W, w_B_trig
@@ -325,7 +325,7 @@ def cascade_step(
 # pointer), one per family and variant; trig (6,): quadlaw.plant.kinematics.euler_trig of s.
 
 
-@njit_pointer_hot
+@njit_pointer
 def step_fl(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
@@ -335,7 +335,7 @@ def step_fl(
     _cascade(None, None, gains, pn, t, s, r, cstate, wrench, aux, tr)
 
 
-@njit_pointer_hot
+@njit_pointer
 def step_fl_ablated(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
@@ -345,7 +345,7 @@ def step_fl_ablated(
     _cascade(None, True, gains, pn, t, s, r, cstate, wrench, aux, tr)
 
 
-@njit_pointer_hot
+@njit_pointer
 def step_small_angle(
     t: float, s: np.ndarray, r: np.ndarray, pn: np.ndarray, gains: np.ndarray,
     cstate: np.ndarray, wrench: np.ndarray, aux: np.ndarray, trig: np.ndarray,
