@@ -49,10 +49,10 @@ def _keep_object(self, value):  # numba's cache hands each loaded library its ob
 
 _codegen.CodeLibrary._set_compiled_object = _keep_object
 
-import quadlaw  # noqa: E402 - after the wrapper: the kernel's library is loaded on first use
-from quadlaw.references import Step  # noqa: E402
-from quadlaw.sim.flight import Flight  # noqa: E402
-from quadlaw.sim.stepping import Simulation  # noqa: E402
+import quadlaw  # after the wrapper: the kernel's library is loaded on its first use
+from quadlaw.references import Step
+from quadlaw.sim.flight import Flight
+from quadlaw.sim.stepping import Simulation
 
 STEPS = 10_000  # a 10 s flight at 1 kHz
 
@@ -97,7 +97,7 @@ def write_perf_map(keep: Path | None) -> dict[str, tuple[int, int, Path]]:
             continue
         try:
             base = lib.get_pointer_to_function(anchor[1]) - anchor[0]
-        except Exception:  # noqa: BLE001 - a library whose code is not finalized
+        except Exception:  # noqa: BLE001, S112 - a library whose code is not finalized: left unnamed
             continue
         for value, size, _, name in funcs:
             short = short_name(name)
@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     if rec.returncode not in (0, -signal.SIGINT) or not data.exists():
         raise SystemExit(f"perf record failed: {err.decode()[-500:]}")
     script = subprocess.run(["perf", "script", "-i", str(data), "-F", "ip,sym", "--tid", str(os.getpid())],
-                            capture_output=True, text=True).stdout
+                            capture_output=True, text=True, check=True).stdout
     per_sym: collections.Counter[str] = collections.Counter()
     per_ip: dict[str, collections.Counter[int]] = collections.defaultdict(collections.Counter)
     for row in script.splitlines():
