@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import signal
+
 import numpy as np
 import pytest
 
 import quadlaw
+
+# A suite started in the background of a non-interactive shell (`pytest &`, nohup) inherits
+# SIGINT ignored (POSIX), and Python keeps it ignored: the Ctrl-C tests need Python's own
+# handler, here and in the processes they start (a Python handler is the default after exec).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # The files that take longest (docs/testing.md), handed out first: pytest-xdist gives a file
 # to the next free process in collection order (`--no-loadscope-reorder` in pyproject), so a
