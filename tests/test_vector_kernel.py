@@ -335,19 +335,21 @@ def test_the_rk4_stage_stays_vectorized():
                         ("after the sample (keep, check, metrics)", 40)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
-        # eq. (7) on 8 lanes is about 160 zmm instructions, 3 sincos about 190 (117 without the
+        # eq. (7) is about 160 vector instructions, 3 sincos about 190 (117 without the
         # reduction), the stage trig with the block's test and both loops about 320, the
         # kernel's whole step (its stages' lane loops and both trig functions, which LLVM
-        # inlines) about 980, the fl family's
-        # closed-loop rates about 215, se3's sample about 435 (twice as many on ymm); a stage
-        # that falls back to scalar code shows hundreds of ...sd instead
-        assert wide >= least * (8 // lanes), (name, ops)
+        # inlines) about 980, the fl family's closed-loop rates about 215, se3's sample 435 on
+        # zmm and 650 on ymm: a lane loop is one vector body, run 2 (zmm) or 4 (ymm) times
+        # over a block's 16 lanes, so the counts hold at both widths (AVX-512, and a Zen 3
+        # CPU's AVX2); a stage that falls back to xmm or scalar code shows its count here drop
+        # and hundreds of ...pd on xmm or ...sd instead
+        assert wide >= least, (name, ops)
         assert ops["scalar"] <= wide // 20, (name, ops)
     # the PD law's loop runs over block.lanes(w) (a small body over a known 8 lanes is unrolled
-    # and stays scalar): 12 packed instructions for its three channels, and a scalar remainder
-    # loop that never runs
+    # and stays scalar): 12 packed instructions for its three channels at either width, and a
+    # scalar remainder loop that never runs
     ops = probes.count_ops(probes.assembly("pd: position law"))
-    assert ops[register] >= 12 * (8 // lanes), ops
+    assert ops[register] >= 12, ops
 
 
 def test_a_block_starts_on_a_cache_line():

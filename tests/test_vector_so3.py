@@ -152,13 +152,14 @@ def test_the_so3_stages_stay_vectorized():
     # the view's arguments, then the Euler view: asin, 2 atan2, 3 sincos, the blends of a
     # stopped lane) about 400, by the first ranges about 250, a stage's view about 320, the
     # whole step as the kernel calls it (T/m, the stages, both ends and the monitor) about 950;
+    # the same counts on ymm (a lane loop is one vector body, run 2 or 4 times over a block);
     # scalar code would show hundreds of ...sd instead
     for name, least in (("so3: rk4 stage", 110), ("so3: end of step (normalise, Euler view)", 300),
                         ("so3: end of step, first ranges", 190),
                         ("so3: the stage's Euler view", 240), ("so3: rk4 step (kernel: T/m, 4 stages, end, monitor)", 700)):
         ops = probes.count_ops(probes.assembly(name))
         wide = ops[register]
-        assert wide >= least * (8 // lanes), (name, ops)
+        assert wide >= least, (name, ops)
         assert ops["scalar"] <= wide // 20, (name, ops)
 
 
