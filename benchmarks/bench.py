@@ -227,8 +227,9 @@ def vector_enabled(on: bool) -> bool:
     """Switch the struct-of-arrays kernel on or off (a tree without it: nothing); the old state."""
     if vector is None:
         return False
-    kept = vector.ENABLED
-    vector.ENABLED = on
+    switch = getattr(vector, "routing", vector)  # the switch's module (older trees: the kernel's)
+    kept = switch.ENABLED
+    switch.ENABLED = on
     return kept
 
 

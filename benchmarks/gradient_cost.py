@@ -7,7 +7,7 @@ N vehicles in one batch; alternating in one process, medians of ``--runs``:
 
 * ``flight (vector kernel)``: the compiled simulator's batch as ``simulate`` flies it (the
   struct-of-arrays kernel for these flights), per vehicle: the baseline of the ratios;
-* ``flight (scalar kernel)``: the same batch on the scalar kernel (``vector.ENABLED`` off);
+* ``flight (scalar kernel)``: the same batch on the scalar kernel (``vector.routing.ENABLED`` off);
 * ``symbolic flight``: one vehicle's flight through the CasADi loop (C JIT), no derivative;
 * ``reverse call``: one vehicle's differentiated loop (value and reverse sweep, C JIT);
 * ``flight_gradient reverse``: the whole batched call, every derivative (``method="reverse"``,
@@ -68,14 +68,14 @@ def bench(name: str, n: int, runs: int, threads: int) -> None:
     table = np.ascontiguousarray(ref.evaluate(np.arange(10001) * 1e-3).reshape(-1, 20).T)
     args = (gains, ref.initial_state(), G._phys(p), G._phys(p), table, np.zeros((1, 10000)))
     w = np.array([1.0 if m == "rmse" else 0.0 for m in G.METRICS])
-    from quadlaw.sim.vector import kernel as VK
+    from quadlaw.sim.vector import routing
 
     def flight(vector: bool) -> None:
-        VK.ENABLED = vector
+        routing.ENABLED = vector
         try:
             quadlaw.simulate(fl)
         finally:
-            VK.ENABLED = True
+            routing.ENABLED = True
 
     flight(True)
     flight(False)

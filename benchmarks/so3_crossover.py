@@ -5,11 +5,11 @@ interleaved, medians of 5 (``benchmarks/vector_crossover.py`` does the same for 
     python benchmarks/so3_crossover.py
 """
 import time, statistics, quadlaw
-from quadlaw.sim.vector import kernel as VK
+from quadlaw.sim.vector import routing
 from quadlaw.references import Circle
 p = quadlaw.preset("crazyflie")
 def f(n, vec, d=10.0, log=1):
-    VK.ENABLED = vec; VK.MIN_VEHICLES = 1
+    routing.ENABLED = vec; routing.MIN_VEHICLES = 1
     quadlaw.simulate(p, "fl-pd", Circle(radius=1.0, frequency=0.2), duration=d, n_vehicles=n, plant="so3", save_every=log)
 for n in (1, 2, 3):
     for v in (False, True): f(n, v, 0.01)

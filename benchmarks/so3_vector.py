@@ -1,7 +1,7 @@
 """The SO(3) plant against the Euler plant, in one process, cases interleaved round by round:
 bench.py's plant rows (fl-pd on the paper preset's 1 m step, 1 s at 1 kHz, no log) at
 N = 10 000 and N = 100, and the SO(3) plant on the scalar kernel (``QUADLAW_VECTOR``'s switch,
-``vector.kernel.ENABLED`` off) for the ratio the vector kernel gives it.
+``vector.routing.ENABLED`` off) for the ratio the vector kernel gives it.
 
     python benchmarks/so3_vector.py [--rounds 5] [--n 10000] [--controller fl-pd] [--cpu] [--vector-only]
 
@@ -22,7 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import quadlaw  # noqa: E402
 from alternate import alternate, rate  # noqa: E402
 from quadlaw.references import Step  # noqa: E402
-from quadlaw.sim.vector import kernel as VK  # noqa: E402
+from quadlaw.sim.vector import routing  # noqa: E402
 
 REFERENCE = Step(end=(1.0, 0.0, 0.0))
 DT = 1e-3
@@ -30,11 +30,11 @@ DT = 1e-3
 
 def case(params, controller, n: int, duration: float, plant: str, vector: bool = True):
     def fly():
-        VK.ENABLED = vector
+        routing.ENABLED = vector
         try:
             quadlaw.simulate(params, controller, REFERENCE, duration=duration, n_vehicles=n, save_every=0, plant=plant)
         finally:
-            VK.ENABLED = True
+            routing.ENABLED = True
 
     return fly, n * round(duration / DT)
 

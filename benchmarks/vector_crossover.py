@@ -1,7 +1,7 @@
 """Where the struct-of-arrays kernel starts to pay: N vehicles on the crazyflie preset's 1 m
 circle, flown by the vector kernel and by the scalar kernel, interleaved round by round in
 this process (medians of ``--rounds``), with the full log and without. The routing rule of
-``quadlaw.sim.vector.kernel`` (``MIN_VEHICLES``) is read off this table (docs/simulator.md).
+``quadlaw.sim.vector.routing`` (``MIN_VEHICLES_BY_WIDTH``) is read off this table (docs/simulator.md).
 
     python benchmarks/vector_crossover.py [--controller se3] [--rounds 5] [--sizes 1,2,4] [--json]
 """
@@ -14,20 +14,20 @@ import statistics
 import time
 
 import quadlaw
-from quadlaw.sim.vector import kernel as vector
+from quadlaw.sim.vector import routing
 
 SIZES = (1, 2, 4, 8, 16, 32, 64, 128)
 
 
 def _seconds(params, controller: str, circle, n: int, duration: float, save_every: int, on: bool) -> float:
-    kept_enabled, kept_min = vector.ENABLED, vector.MIN_VEHICLES
-    vector.ENABLED, vector.MIN_VEHICLES = on, 1
+    kept_enabled, kept_min = routing.ENABLED, routing.MIN_VEHICLES
+    routing.ENABLED, routing.MIN_VEHICLES = on, 1
     try:
         t0 = time.perf_counter()
         quadlaw.simulate(params, controller, circle, duration=duration, n_vehicles=n, save_every=save_every)
         return time.perf_counter() - t0
     finally:
-        vector.ENABLED, vector.MIN_VEHICLES = kept_enabled, kept_min
+        routing.ENABLED, routing.MIN_VEHICLES = kept_enabled, kept_min
 
 
 def crossover(controller: str, rounds: int, sizes=SIZES) -> list[dict]:

@@ -368,9 +368,10 @@ def test_precompile_compiles_the_vector_kernel_a_batch_flies(monkeypatch):
     ``vector`` job that compiles ``_run_chunk`` with the flight's arguments."""
     import quadlaw
     from quadlaw.sim.vector import kernel as VK
+    from quadlaw.sim.vector import routing
     from quadlaw.sim.vector.pipeline import BlockStage
 
-    n = VK.MIN_VEHICLES
+    n = routing.MIN_VEHICLES
     flight = dict(vehicle=quadlaw.preset("paper"), controller="fl-pd", reference="hover", duration=0.01,
                   save_every=0, n_vehicles=n)
     call = planner.vector_call(flight)

@@ -148,11 +148,11 @@ def test_bad_steps_are_refused(paper):
 def test_python_path_sees_the_compiled_measurement(paper, measurement, monkeypatch):
     """A Python controller computing fl-pd's law flies the compiled fl-pd's flight bit for bit,
     noise and delay included: it is handed the same draws from the same streams."""
-    from quadlaw.sim.vector import kernel as vector_kernel
+    from quadlaw.sim.vector import routing
 
     # the scalar kernel, whose libm trig the Python path's controller shares (the vector kernel
     # agrees with it to about 1e-16 m: tests/test_vector_kernel.py)
-    monkeypatch.setattr(vector_kernel, "ENABLED", False)
+    monkeypatch.setattr(routing, "ENABLED", False)
     builtin = quadlaw.make_controller("fl-pd")
 
     class Wrapped(quadlaw.PythonController):
@@ -170,9 +170,9 @@ def test_python_path_stepped_period_by_period_with_commands(paper, monkeypatch):
     """A Python controller stepped one period at a time (each call measures ahead at its end),
     with commands in between, flies the compiled controller's flight with the same commands
     bit for bit, noise and delay included: a command undoes the measurement taken ahead."""
-    from quadlaw.sim.vector import kernel as vector_kernel
+    from quadlaw.sim.vector import routing
 
-    monkeypatch.setattr(vector_kernel, "ENABLED", False)  # the scalar kernel's trig, as above
+    monkeypatch.setattr(routing, "ENABLED", False)  # the scalar kernel's trig, as above
     builtin = quadlaw.make_controller("fl-pd")
 
     class Wrapped(quadlaw.PythonController):

@@ -6,6 +6,8 @@ threads and chunks; the RK4 stage vectorized."""
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import numba
 import numpy as np
@@ -16,7 +18,7 @@ from quadlaw.disturbances import SinusoidDelta, StateSineDelta
 from quadlaw.references import Circle, Sinusoid, Step
 from quadlaw.sim import _kernel as K
 from quadlaw.sim.vector import kernel as VK
-from quadlaw.sim.vector import probes
+from quadlaw.sim.vector import probes, routing
 
 CIRCLE = Circle(radius=1.0, frequency=0.2)
 STEP = Step(end=(1.0, 0.0, 0.0))
@@ -31,8 +33,8 @@ def _arrays(result) -> dict[str, np.ndarray]:
 
 
 def _fly(monkeypatch, vector: bool, *args, **kwargs):
-    monkeypatch.setattr(VK, "ENABLED", vector)
-    monkeypatch.setattr(VK, "MIN_VEHICLES", 1)  # a lone vehicle through the vector kernel too
+    monkeypatch.setattr(routing, "ENABLED", vector)
+    monkeypatch.setattr(routing, "MIN_VEHICLES", 1)  # a lone vehicle through the vector kernel too
     calls = []
     real = VK.run
 
@@ -166,21 +168,33 @@ def test_a_non_finite_wrench_is_the_controller_s_fault_as_on_the_scalar_kernel(m
 
 def test_a_lone_vehicle_flies_on_the_scalar_kernel(monkeypatch):
     """The routing rule: fewer than MIN_VEHICLES vehicles go to the scalar kernel."""
-    monkeypatch.setattr(VK, "ENABLED", True)
+    monkeypatch.setattr(routing, "ENABLED", True)
     calls = []
     monkeypatch.setattr(VK, "run", lambda *a, **k: calls.append(a[6][0].shape[0]))
-    assert VK.MIN_VEHICLES >= 2
-    for n in range(1, VK.MIN_VEHICLES):
+    assert routing.MIN_VEHICLES >= 2
+    for n in range(1, routing.MIN_VEHICLES):
         quadlaw.simulate(quadlaw.preset("crazyflie"), "fl-pd", STEP, duration=0.05, n_vehicles=n)
     assert not calls
-    quadlaw.simulate(quadlaw.preset("crazyflie"), "fl-pd", STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES)
-    assert calls == [VK.MIN_VEHICLES]
+    quadlaw.simulate(quadlaw.preset("crazyflie"), "fl-pd", STEP, duration=0.05, n_vehicles=routing.MIN_VEHICLES)
+    assert calls == [routing.MIN_VEHICLES]
 
+
+
+def test_the_routing_threshold_is_this_cpus_and_a_lone_flight_leaves_the_vector_kernel_unimported():
+    """MIN_VEHICLES is the entry of this CPU's vector width, and a flight below it never
+    imports the vector kernel's modules (a warm start does not pay for them)."""
+    assert routing.MIN_VEHICLES == routing.MIN_VEHICLES_BY_WIDTH[routing.vector_width()[0]]
+    assert routing.MIN_VEHICLES_BY_WIDTH["zmm"] <= routing.MIN_VEHICLES_BY_WIDTH["ymm"] <= routing.MIN_VEHICLES_BY_WIDTH["xmm"]
+    script = ("import sys, quadlaw\n"
+              "quadlaw.simulate(quadlaw.preset('crazyflie'), 'fl-pd', 'hover', duration=0.01, save_every=0)\n"
+              "print('quadlaw.sim.vector.kernel' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr
 
 def _flock(monkeypatch, x0, threads: int = 2, chunks: int = K.CHUNKS_PER_THREAD, serial: bool = False,
            controller: str = "se3", reference=CIRCLE, **kw):
-    monkeypatch.setattr(VK, "ENABLED", True)
-    monkeypatch.setattr(VK, "MIN_VEHICLES", 1)
+    monkeypatch.setattr(routing, "ENABLED", True)
+    monkeypatch.setattr(routing, "MIN_VEHICLES", 1)
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", threads)
     monkeypatch.setattr(K, "_POOL", None)
     monkeypatch.setattr(K, "CHUNKS_PER_THREAD", chunks)
@@ -264,7 +278,7 @@ def test_a_vehicle_alone_has_its_bits_in_a_batch_across_the_routing_boundary(mon
 
 
 def test_stepping_in_chunks_gives_the_bits_of_one_call(monkeypatch):
-    monkeypatch.setattr(VK, "ENABLED", True)
+    monkeypatch.setattr(routing, "ENABLED", True)
     params = quadlaw.preset("crazyflie")
     x0 = _tipped(11)
     one = quadlaw.simulate(params, "se3", CIRCLE, duration=0.5, initial_state=x0)
@@ -279,23 +293,23 @@ def test_stepping_in_chunks_gives_the_bits_of_one_call(monkeypatch):
 
 def test_flights_it_does_not_cover_go_to_the_scalar_kernel(monkeypatch):
     params = quadlaw.preset("crazyflie")
-    monkeypatch.setattr(VK, "ENABLED", True)
+    monkeypatch.setattr(routing, "ENABLED", True)
     calls = []
     monkeypatch.setattr(VK, "run", lambda *a, **k: calls.append(1))
     for controller, kw in (("se3", {"actuators": "rotors"}), ("se3", {"plant": "so3", "floor": True}),
                            ("se3", {"disturbance": quadlaw.disturbances.ConstantDelta()}),
                            ("se3", {"measurement": quadlaw.sim.Measurement(position_std=0.01)})):
-        result = quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES, **kw)
+        result = quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=routing.MIN_VEHICLES, **kw)
         assert not calls, (controller, kw)
         assert result.status[0] == "ok"
     covered = ("se3", "fl-pd", "pid", "pid-ff", "fl-smc",  # closed-loop small-angle; the filter mode
                quadlaw.make_controller("pid", angle_clamp="tilt"),  # the total-tilt clamp
                quadlaw.make_controller("fl-pd", ablate="A"))  # Remark 1's ablated map
     for controller in covered:
-        quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES)
+        quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=routing.MIN_VEHICLES)
     assert calls == [1] * len(covered)  # and the plain flights of these are its
     for controller in ("se3", "fl-pd", "pid"):  # on the SO(3) plant too (tests/test_vector_so3.py)
-        quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=VK.MIN_VEHICLES, plant="so3")
+        quadlaw.simulate(params, controller, STEP, duration=0.05, n_vehicles=routing.MIN_VEHICLES, plant="so3")
     assert calls == [1] * (len(covered) + 3)
 
 
@@ -309,7 +323,7 @@ def test_one_kernel_for_every_family_and_one_sample_per_flight():
     sigs, samples, gains = set(), {}, {}
     for controller in ("se3", "fl-pd", "pid", "fl-smc"):
         call = precompile.vector_call({"vehicle": quadlaw.preset("crazyflie"), "controller": controller,
-                                       "reference": STEP, "duration": 0.01, "n_vehicles": VK.MIN_VEHICLES})
+                                       "reference": STEP, "duration": 0.01, "n_vehicles": routing.MIN_VEHICLES})
         sigs.add(_compile._signature(VK._run_chunk, call.args))
         samples[controller], gains[controller] = call.args[12], call.args[10].gains
     assert len(sigs) == 1

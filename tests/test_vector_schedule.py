@@ -15,6 +15,7 @@ import quadlaw
 from quadlaw.references import Circle
 from quadlaw.sim import _kernel as K
 from quadlaw.sim.vector import kernel as VK
+from quadlaw.sim.vector import routing
 from quadlaw.sim.vector.block import LANES
 from quadlaw.sim.vector.schedule import Handoff, Piece, slice_count, time_slices
 
@@ -76,7 +77,7 @@ def _arrays(result) -> dict[str, np.ndarray]:
 
 @pytest.mark.parametrize("controller, plant", [("fl-pd", "euler"), ("se3", "so3")])
 def test_a_flight_split_in_time_between_threads_has_the_bits_of_one_call(monkeypatch, controller, plant):
-    monkeypatch.setattr(VK, "ENABLED", True)
+    monkeypatch.setattr(routing, "ENABLED", True)
     params = quadlaw.preset("crazyflie")
     fleet = [params.scaled(mass=f) for f in np.linspace(0.8, 1.2, 2 * LANES + 4)]  # 3 blocks: 2 threads share one
     circle = Circle(radius=1.0, frequency=0.5)

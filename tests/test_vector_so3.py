@@ -18,7 +18,7 @@ from quadlaw.disturbances import SinusoidDelta, StateSineDelta
 from quadlaw.plant.so3 import euler_state, so3_state
 from quadlaw.sim import _kernel as K
 from quadlaw.sim.vector import kernel as VK
-from quadlaw.sim.vector import probes, so3_plant
+from quadlaw.sim.vector import probes, routing, so3_plant
 from quadlaw.sim.vector.block import F_ALIVE, F_TRIG, F_Y, F_Z, F_ZA, new_block
 
 
@@ -102,7 +102,7 @@ def test_a_vehicle_has_its_bits_alone_and_in_batches_of_3_8_9_at_1_and_2_threads
     rates are the same bits everywhere, at 1 and 2 threads, chunked over the threads."""
     monkeypatch.setattr(K, "SERIAL_WORK", 0)  # chunks over threads even for these short flights
     monkeypatch.setattr(K, "SERIAL_WORK_ONE", 0)
-    monkeypatch.setattr(VK, "ENABLED", True)
+    monkeypatch.setattr(routing, "ENABLED", True)
     x0 = _x0(9, seed=3)
     params = quadlaw.preset("crazyflie")
     runs = {}
@@ -132,7 +132,7 @@ def test_a_vehicle_has_its_bits_alone_and_in_batches_of_3_8_9_at_1_and_2_threads
 
 
 def test_stepping_in_chunks_gives_the_bits_of_one_call(monkeypatch):
-    monkeypatch.setattr(VK, "ENABLED", True)
+    monkeypatch.setattr(routing, "ENABLED", True)
     params = quadlaw.preset("crazyflie")
     x0 = _x0(11)
     one = quadlaw.simulate(params, "se3", CIRCLE, duration=0.5, initial_state=x0, plant="so3")

@@ -40,7 +40,17 @@ from .plan import (
 )
 from .result import SimResult, _vehicle_index
 from .seeds import Generators, Seeds
-from .vector import kernel as vector
+from .vector import routing
+
+
+def _vector_kernel(args: KernelArgs):
+    """``sim.vector.kernel`` if it may fly this call (:func:`quadlaw.sim.vector.routing.may_fly`:
+    imported then, at the first such call), None if the scalar kernel flies it."""
+    if not routing.may_fly(args.run.k_start.shape[0]):
+        return None
+    from .vector import kernel
+
+    return kernel
 
 
 class KernelCall(NamedTuple):
@@ -424,7 +434,8 @@ class Simulation:
         args = self._kernel_args(k0, k1, source)
         try:
             # the struct-of-arrays kernel flies the plain flights it covers, the scalar one the rest
-            if not vector.run_batch_if_covered(args, work=work):
+            vector = _vector_kernel(args)
+            if vector is None or not vector.run_batch_if_covered(args, work=work):
                 K.run_batch(*args, work=work)
         except BaseException:
             self._interrupted = True  # the vehicles may stand at different steps now
@@ -441,7 +452,8 @@ class Simulation:
             self._kernel(k0, k1, source, work=work)
             if source in self._prepared:  # the second call: prepared from now on
                 args = self._kernel_args(k0, k1, source)
-                self._prepared[source] = False if vector.accepts(args) else K.prepare(args)
+                vector = _vector_kernel(args)
+                self._prepared[source] = False if vector is not None and vector.accepts(args) else K.prepare(args)
             else:
                 self._prepared[source] = None
             return
@@ -568,7 +580,9 @@ class Simulation:
         is, if that kernel flies this simulation (None: the scalar kernel does); nothing runs."""
         plan = self.plan
         source = K.SOURCE_EXTERNAL if plan.external else K.SOURCE_CONTROLLER
-        found = vector.chunk_call(self._kernel_args(self._k, plan.n_steps, source, values=False))
+        args = self._kernel_args(self._k, plan.n_steps, source, values=False)
+        vector = _vector_kernel(args)
+        found = None if vector is None else vector.chunk_call(args)
         return None if found is None else KernelCall(*found)
 
     # -- results -------------------------------------------------------------------------------------

@@ -8,8 +8,9 @@ vehicle with the same outer laws and mode): the Euler plant or the SO(3) plant
 (:mod:`.so3_plant`), ideal actuators, no disturbance
 but the paper's (:data:`VECTOR_KINDS`), no floor, exact state measurement, the controller's
 compiled step as the only source, every vehicle on the same clock, and at least
-:data:`MIN_VEHICLES` vehicles (one vehicle alone is faster on the scalar kernel: a block
-computes its LANES lanes whether they fly or not). Every other
+:data:`.routing.MIN_VEHICLES` vehicles (a few vehicles are faster on the scalar kernel: a
+block computes its LANES lanes whether they fly or not; how few depends on the CPU's vector
+width). Every other
 flight goes to the scalar kernel (``sim/_kernel.py``), which stays the reference: the two
 agree to 1e-9 m (the tests), and the vector kernel reads and writes the same arrays, so the
 result object is the same. A vehicle's trajectory does not depend on its block, its lane, the
@@ -19,7 +20,6 @@ copies a real vehicle's rows and is never written back.
 
 from __future__ import annotations
 
-import os
 import sys
 import threading
 import time
@@ -40,7 +40,7 @@ from ...disturbances.kinds import sinusoid, state_sine
 from ...plant.params import PACKED_SIZE
 from .. import _kernel as K
 from ..groups import KernelArgs, Logs, ModelRows, Outcome, RunArrays
-from . import pipeline, schedule, so3_plant, stages
+from . import pipeline, routing, schedule, so3_plant, stages
 from .block import (
     F_ALIVE,
     F_AUX,
@@ -73,14 +73,6 @@ from .block import (
 )
 
 L = LANES
-ENABLED = os.environ.get("QUADLAW_VECTOR", "1") != "0"
-"""Whether run_batch sends the flights this kernel covers here (``QUADLAW_VECTOR=0``: never;
-the tests switch it to fly the scalar reference)."""
-MIN_VEHICLES = 3
-"""Fewest vehicles a call must fly for this kernel to take it (fewer: the scalar kernel). A
-block costs what LANES vehicles cost, whatever its lanes fly: from 3 vehicles on the vector
-kernel is about as fast as the scalar one or faster, for fl-pd and se3, with blocks of 16
-(``benchmarks/vector_crossover.py``; its table in docs/simulator.md)."""
 SLICE_FEW_BLOCKS = True
 """Whether a call with fewer blocks than ``CHUNKS_PER_THREAD`` a thread, in a count the threads
 do not divide, cuts its blocks into slices in time (:func:`_run_sliced`; False: one chunk a
@@ -342,9 +334,9 @@ def covers(
 ) -> bool:
     """Whether a ``run_batch`` call is a plain flight of a family this kernel implements (the
     module docstring), every vehicle on the same clock."""
-    if not ENABLED or numba.config.DISABLE_JIT or step_fn is None or sensing is not None:
-        return False
-    if k_start.shape[0] < MIN_VEHICLES:
+    if not routing.may_fly(k_start.shape[0]):
+        return False  # QUADLAW_VECTOR=0, or too few vehicles (routing.MIN_VEHICLES)
+    if numba.config.DISABLE_JIT or step_fn is None or sensing is not None:
         return False
     if floor is not None or measurement is not None:
         return False

@@ -16,6 +16,7 @@ from ...control.families.cascade import DERIV_BOUNDED
 from ...control.laws import LAW_PD
 from . import kernel, pipeline, so3_plant, stages
 from .block import F_TRIG_T, F_YA, F_YT, F_ZA, F_ZT, LANES, lanes, new_block
+from .routing import vector_width  # noqa: F401  (the probes' readers ask it here)
 
 L = LANES
 
@@ -152,23 +153,6 @@ def assembly(name: str) -> str:
     compiled = numba.njit(error_model="numpy", _nrt=False, cache=False)(fn)
     compiled(new_block(), *extra)
     return next(iter(compiled.inspect_asm().values()))
-
-
-def vector_width() -> tuple[str, int]:
-    """The widest vector register this CPU's numba target uses: ("zmm", 8), ("ymm", 4) or
-    ("xmm", 2) doubles."""
-    features = _host_features()
-    if "+avx512f" in features:
-        return "zmm", 8
-    if "+avx" in features:
-        return "ymm", 4
-    return "xmm", 2
-
-
-def _host_features() -> str:
-    from llvmlite import binding as ll
-
-    return ll.get_host_cpu_features().flatten()
 
 
 def count_ops(asm: str) -> dict[str, int]:
