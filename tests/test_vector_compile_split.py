@@ -15,10 +15,11 @@ import pytest
 
 from quadlaw import _compile
 from quadlaw.sim.vector import kernel as VK
+from quadlaw.sim.vector import routing
 
 JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
-FLIGHT = {"controller": "se3", "duration": 0.01, "n_vehicles": 8}
+FLIGHT = {"controller": "se3", "duration": 0.01, "n_vehicles": routing.MIN_VEHICLES}  # the fewest the vector kernel flies
 
 CHILD = r"""
 import json
@@ -26,6 +27,7 @@ import quadlaw
 from numba.core import event
 from quadlaw.disturbances import StateSineDelta
 from quadlaw.sim.vector import kernel as VK
+from quadlaw.sim.vector import routing
 
 compiled = []
 
@@ -52,7 +54,7 @@ def spy(blocks, sample_s):
 VK.split_blocks = spy
 event.register("numba:compile", Compiles())
 quadlaw.simulate(quadlaw.preset("crazyflie"), "se3", quadlaw.references.Circle(radius=1.0), StateSineDelta(),
-                 duration=0.01, n_vehicles=8, plant=PLANT)
+                 duration=0.01, n_vehicles=routing.MIN_VEHICLES, plant=PLANT)
 mine, theirs = seen["split"].mine, seen["split"].theirs
 print(json.dumps({
     "blocks": [bc.name for bc in seen["blocks"]],
