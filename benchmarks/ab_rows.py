@@ -4,6 +4,7 @@ source trees, alternated process by process, in absolute rates and CPU time as w
 
     python benchmarks/ab_rows.py TREE_A TREE_B [TREE_C ...]
         [--rows events,disturbance,python,diverging,lean,start] [--rounds 6] [--repeats 3] [--n 10000]
+        [--python-seconds 20]
 
 Rows: ``events``, ``disturbance`` and ``python`` as below; ``diverging``: bench.py's
 half-diverging batch (N vehicles, the first half tipped over at once, the default chunks);
@@ -44,6 +45,7 @@ from quadlaw.references import Step
 from quadlaw.disturbances import BodyTorque, ExternalForce
 
 rows, n, repeats = sys.argv[1].split(","), int(sys.argv[2]), int(sys.argv[3])
+PY_SECONDS = float(sys.argv[6])  # simulated seconds of a Python-path flight (1 kHz: periods / 1000)
 p = quadlaw.preset("paper")
 DT = 1e-3
 used = {}
@@ -101,8 +103,11 @@ if "python" in rows:
             return np.broadcast_to([p.hover_thrust, 0.0, 0.0, 0.0], (state.shape[0], 4))
     for m in (1, 100):
         # rate: control periods per second (bench.py prints its inverse, us/period)
+        # a period is mostly Python: PY_SECONDS (not 1 s) per timed flight, or one flight's rate
+        # moves 2x with the process
         cases[f"python path: do-nothing, N = {m} (periods/s)"] = (
-            lambda dur, m=m: quadlaw.simulate(p, Hover(), "hover", duration=dur, n_vehicles=m, save_every=0), 1000)
+            lambda dur, m=m: quadlaw.simulate(p, Hover(), "hover", duration=dur * PY_SECONDS, n_vehicles=m,
+                                              save_every=0), 1000 * PY_SECONDS)
 
 if "diverging" in rows:
     # bench.half_diverging_s with the default chunking: the first half tips over at once
@@ -162,13 +167,13 @@ print(json.dumps({"wall": {k: statistics.median(v) for k, v in wall.items()},
 ROWS = ("events", "disturbance", "python", "diverging", "lean", "start")
 
 
-def run(tree: Path, rows: str, n: int, repeats: int, examples: Path) -> dict:
+def run(tree: Path, rows: str, n: int, repeats: int, examples: Path, python_seconds: float = 20.0) -> dict:
     """One process of ``tree`` flying the cases of ``rows``: its JSON (rates, kernels, file)."""
     env = dict(os.environ, PYTHONPATH=str(tree / "src"), QUADLAW_CACHE_DIR=str(tree / ".cache-ab"),
                QUADLAW_QUIET="1")
     env.pop("NUMBA_DISABLE_JIT", None)
     out = subprocess.run([sys.executable, "-c", CHILD, rows, str(n), str(repeats), str(examples),
-                          str(Path(__file__).resolve().parent)], env=env,
+                          str(Path(__file__).resolve().parent), str(python_seconds)], env=env,
                          capture_output=True, text=True, cwd=tree, check=False)
     if out.returncode != 0:
         raise SystemExit(f"{tree}: {out.stderr[-2000:]}")
@@ -191,12 +196,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=6)
     ap.add_argument("--repeats", type=int, default=3, help="timed flights per case per process")
     ap.add_argument("--n", type=int, default=10_000, help="vehicles of the events and disturbance flights")
+    ap.add_argument("--python-seconds", type=float, default=20.0,
+                    help="simulated seconds of each timed Python-path flight (1000 control periods a second)")
     args = ap.parse_args(argv)
     trees = [t.resolve() for t in args.trees]
     if len(trees) < 2:
         raise SystemExit("trees: give at least two")
     if args.rounds < 1 or args.repeats < 1 or args.n < 1:
         raise SystemExit("--rounds, --repeats and --n: each at least 1")
+    if not 0.01 <= args.python_seconds <= 3600:
+        raise SystemExit("--python-seconds: between 0.01 and 3600")
     unknown = set(args.rows.split(",")) - set(ROWS)
     if unknown:
         raise SystemExit(f"--rows: {sorted(unknown)} not among {', '.join(ROWS)}")
@@ -204,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     for t in trees:
         if not (t / "src" / "quadlaw").is_dir():
             raise SystemExit(f"trees: {t} has no src/quadlaw")
-        got = run(t, args.rows, args.n, 1, examples)  # warms its compile cache
+        got = run(t, args.rows, args.n, 1, examples, 0.5)  # warms its compile cache
         print(f"{t.name}: threads {got['threads']}, kernels " + ", ".join(f"{k}: {v}" for k, v in got["kernel"].items()),
               flush=True)
     res: dict[Path, list[dict]] = {t: [] for t in trees}
@@ -213,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         order = trees[r % len(trees):] + trees[:r % len(trees)]
         for t in order:
             loads.append(os.getloadavg()[0])
-            res[t].append(run(t, args.rows, args.n, args.repeats, examples))
+            res[t].append(run(t, args.rows, args.n, args.repeats, examples, args.python_seconds))
         print(f"round {r + 1}/{args.rounds} done (load {os.getloadavg()[0]:.1f})", flush=True)
     a = trees[0]
     print(f"{args.rounds} rounds, {args.repeats} flights per case per process; load {min(loads):.1f}-{max(loads):.1f}")
