@@ -85,6 +85,18 @@ class Revision:
         return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def source_trees(paths: list[Path]) -> list[Path]:
+    """The trees of an A/B of edited copies (``ab_trees.py``, ``ab_rows.py``, ``ab_inprocess.py``),
+    resolved: at least two, each with ``src/quadlaw``; a clear exit otherwise."""
+    trees = [t.resolve() for t in paths]
+    if len(trees) < 2:
+        raise SystemExit("trees: give at least two")
+    for t in trees:
+        if not (t / "src" / "quadlaw").is_dir():
+            raise SystemExit(f"trees: {t} has no src/quadlaw")
+    return trees
+
+
 def flatten(d: dict, prefix: str = "") -> dict[str, float]:
     """Numeric leaves of a nested dict as {"a.b": value} (the config block is not numbers)."""
     rows: dict[str, float] = {}

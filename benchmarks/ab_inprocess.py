@@ -31,6 +31,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ab import source_trees  # benchmarks/ is on sys.path when this runs as a script
+
 CHILD = r"""
 import importlib, json, os, statistics, sys, time
 names, order = sys.argv[1].split(","), [int(k) for k in sys.argv[2].split(",")]
@@ -96,12 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--controller", default="fl-pd")
     ap.add_argument("--save-every", type=int, default=1, help="the log's period in steps (0: no log)")
     args = ap.parse_args(argv)
-    trees = [t.resolve() for t in args.trees]
-    if len(trees) < 2:
-        raise SystemExit("trees: give at least two")
-    for t in trees:
-        if not (t / "src" / "quadlaw").is_dir():
-            raise SystemExit(f"trees: {t} has no src/quadlaw")
+    trees = source_trees(args.trees)
     if min(args.procs, args.rounds, args.flights) < 1:
         raise SystemExit("--procs, --rounds and --flights must be >= 1")
     with tempfile.TemporaryDirectory(prefix="quadlaw-ab-inprocess-") as tmp:

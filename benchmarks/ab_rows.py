@@ -37,6 +37,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ab import source_trees  # benchmarks/ is on sys.path when this runs as a script
+
 CHILD = r"""
 import json, statistics, sys, time
 import numba, numpy as np
@@ -199,9 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--python-seconds", type=float, default=20.0,
                     help="simulated seconds of each timed Python-path flight (1000 control periods a second)")
     args = ap.parse_args(argv)
-    trees = [t.resolve() for t in args.trees]
-    if len(trees) < 2:
-        raise SystemExit("trees: give at least two")
+    trees = source_trees(args.trees)
     if args.rounds < 1 or args.repeats < 1 or args.n < 1:
         raise SystemExit("--rounds, --repeats and --n: each at least 1")
     if not 0.01 <= args.python_seconds <= 3600:
@@ -211,8 +211,6 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"--rows: {sorted(unknown)} not among {', '.join(ROWS)}")
     examples = Path(__file__).resolve().parents[1] / "examples" / "extending"
     for t in trees:
-        if not (t / "src" / "quadlaw").is_dir():
-            raise SystemExit(f"trees: {t} has no src/quadlaw")
         got = run(t, args.rows, args.n, 1, examples, 0.5)  # warms its compile cache
         print(f"{t.name}: threads {got['threads']}, kernels " + ", ".join(f"{k}: {v}" for k, v in got["kernel"].items()),
               flush=True)

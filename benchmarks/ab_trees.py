@@ -25,6 +25,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ab import source_trees  # benchmarks/ is on sys.path when this runs as a script
+
 CHILD = r"""
 import json, statistics, sys, time
 import quadlaw
@@ -65,12 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--flights", type=int, default=7)
     ap.add_argument("--controller", default="fl-pd", help="a built-in controller's name")
     args = ap.parse_args(argv)
-    trees = [t.resolve() for t in args.trees]
-    if len(trees) < 2:
-        raise SystemExit("trees: give at least two")
+    trees = source_trees(args.trees)
     for t in trees:
-        if not (t / "src" / "quadlaw").is_dir():
-            raise SystemExit(f"trees: {t} has no src/quadlaw")
         run(t, 1, args.controller)  # warm its compile cache
     got: dict[Path, list[dict]] = {t: [] for t in trees}
     for r in range(args.rounds):

@@ -9,6 +9,7 @@ import os
 import pickle
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -17,6 +18,9 @@ import pytest
 import quadlaw
 from quadlaw import _jit
 from quadlaw.references import Step
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from compiled_diff import _objects  # every ELF object of an unpickled cache entry
 
 JIT_OFF = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 pytestmark = pytest.mark.skipif(JIT_OFF, reason="compiled code only")
@@ -45,18 +49,6 @@ def test_njit_hot_is_forceinline_and_its_callees_do_not_inherit_it():
     inner = next(iter(_inner.overloads.values()))
     assert hot.fndesc.inline is True
     assert inner.fndesc.inline is False
-
-
-def _objects(obj, out):
-    if isinstance(obj, bytes) and obj[:4] == b"\x7fELF":
-        out.append(obj)
-    elif isinstance(obj, (tuple, list)):
-        for x in obj:
-            _objects(x, out)
-    elif isinstance(obj, dict):
-        for x in obj.values():
-            _objects(x, out)
-    return out
 
 
 def _functions(pattern: str) -> set[str]:
