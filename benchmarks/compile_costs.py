@@ -40,7 +40,7 @@ jobs = {
     "se3": ("step", (FAMILIES.by_name("se3").code, ("",)), "se3"),
 }
 batch = dict(vehicle=quadlaw.preset("crazyflie"), reference=quadlaw.references.Circle(radius=1.0), duration=0.01,
-             n_vehicles=8)
+             n_vehicles=16)
 for family, controller in (("fl", "fl-pd"), ("small-angle", "pid"), ("se3", "se3")):
     jobs["vector-" + family] = ("vector", dict(batch, controller=controller), f"the vector simulation kernel ({family}: ...)")
 out = []

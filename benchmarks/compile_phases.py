@@ -7,8 +7,8 @@ fresh process on an empty compile cache, every compile in that one process
 
     python benchmarks/compile_phases.py [FLIGHT ...] [--top N] [--passes]
 
-FLIGHT: ``fl-pd`` (a first batch of 8 vehicles, crazyflie, 1 m circle, 10 ms), ``se3`` (the
-same with se3), ``so3`` (fl-pd on the SO(3) plant), ``lone`` (one fl-pd vehicle: the scalar
+FLIGHT: ``fl-pd`` (a first batch of 16 vehicles, crazyflie, 1 m circle, 10 ms: one block,
+above every CPU's routing threshold), ``se3`` (the same with se3), ``so3`` (fl-pd on the SO(3) plant), ``lone`` (one fl-pd vehicle: the scalar
 kernel); default all four. Per flight: the process's CPU time and the compile's wall time,
 the phases' sums, then the N functions of the largest own time with their phases
 (own: the function's compile minus the compiles of its callees it started), and how many
@@ -32,9 +32,9 @@ import sys
 import tempfile
 
 FLIGHTS = {
-    "fl-pd": "quadlaw.simulate(quadlaw.preset('crazyflie'), 'fl-pd', Circle(radius=1.0), duration=0.01, n_vehicles=8)",
-    "se3": "quadlaw.simulate(quadlaw.preset('crazyflie'), 'se3', Circle(radius=1.0), duration=0.01, n_vehicles=8)",
-    "so3": ("quadlaw.simulate(quadlaw.preset('crazyflie'), 'fl-pd', Circle(radius=1.0), duration=0.01, n_vehicles=8, "
+    "fl-pd": "quadlaw.simulate(quadlaw.preset('crazyflie'), 'fl-pd', Circle(radius=1.0), duration=0.01, n_vehicles=16)",
+    "se3": "quadlaw.simulate(quadlaw.preset('crazyflie'), 'se3', Circle(radius=1.0), duration=0.01, n_vehicles=16)",
+    "so3": ("quadlaw.simulate(quadlaw.preset('crazyflie'), 'fl-pd', Circle(radius=1.0), duration=0.01, n_vehicles=16, "
             "plant='so3')"),
     "lone": "quadlaw.simulate(quadlaw.preset('crazyflie'), 'fl-pd', Circle(radius=1.0), duration=0.01, n_vehicles=1)",
 }

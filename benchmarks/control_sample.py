@@ -5,7 +5,7 @@ sample compiled with that branch forced to the blended forms, alternating in one
 
     python benchmarks/control_sample.py [--controllers fl-pd se3] [--rounds 9] [--kernel]
 
-The block: 8 vehicles on the crazyflie preset's 1 m circle at 0.2 Hz after 1 s (one thread),
+The block: 16 vehicles (one full block, above every CPU's routing threshold) on the crazyflie preset's 1 m circle at 0.2 Hz after 1 s (one thread),
 its storage as the kernel left it. ns per vehicle-step: the sample called through its function
 pointer, as the kernel calls it, 20 000 times on that block, CPU time of the thread, medians of
 ``--rounds``. ``--kernel``: also whole flights (N = 800, 1 s, no log) with each sample (the
@@ -53,7 +53,7 @@ def _se3_blended(w, in_range):
     _SE3_ATTITUDE(w, 0)
 
 
-def _flight_stage(controller: str, n: int = 8, **kw):
+def _flight_stage(controller: str, n: int = 16, **kw):
     """(the kernel's block storage after the flight, the flight's compiled sample, result)."""
     got = {}
     real = kernel._chunk_args

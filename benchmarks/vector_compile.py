@@ -4,8 +4,8 @@ its kernel), each in a fresh process on an empty compile cache, alternating, med
     python benchmarks/vector_compile.py [--repeats N] [--controller se3]
 
 Wall time and CPU time (the process and its children) from ``import quadlaw`` to the result
-of a 10 ms flight of 8 vehicles (crazyflie, circle: one vehicle alone flies on the scalar
-kernel); ``QUADLAW_VECTOR=0`` flies it on the scalar kernel. On an idle core the scalar path compiles
+of a 10 ms flight of 16 vehicles (crazyflie, circle; one block, above every CPU's routing
+threshold, ``sim.vector.routing``: one vehicle alone flies on the scalar kernel); ``QUADLAW_VECTOR=0`` flies it on the scalar kernel. On an idle core the scalar path compiles
 its step in a second process beside the kernel (``compile_first``), and the vector path its
 control sample beside its kernel (``sim.vector.kernel.ensure_kernel``). The machine may be
 shared: compare the pair, not the times.
@@ -23,7 +23,7 @@ import tempfile
 SCRIPT = (
     "import os, time; t0 = time.perf_counter(); c0 = os.times(); import quadlaw; "
     "quadlaw.simulate(quadlaw.preset('crazyflie'), {controller!r}, quadlaw.references.Circle(radius=1.0), "
-    "duration=0.01, n_vehicles=8); "
+    "duration=0.01, n_vehicles=16); "
     "c1 = os.times(); "
     "print(time.perf_counter() - t0, c1.user + c1.system + c1.children_user + c1.children_system "
     "- c0.user - c0.system - c0.children_user - c0.children_system)"
@@ -49,7 +49,7 @@ def main() -> None:
     for _ in range(args.repeats):
         runs["scalar kernel"].append(first_flight(False, args.controller))
         runs["vector kernel"].append(first_flight(True, args.controller))
-    print(f"{args.controller}, first flight of 8 vehicles on an empty cache")
+    print(f"{args.controller}, first flight of 16 vehicles on an empty cache")
     for label, times in runs.items():
         wall = statistics.median(t[0] for t in times)
         cpu = statistics.median(t[1] for t in times)
