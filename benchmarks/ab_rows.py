@@ -3,14 +3,15 @@ the half-diverging batch, fl-pd against the lean kernel, the warm start) across 
 source trees, alternated process by process, in absolute rates and CPU time as well as ratios.
 
     python benchmarks/ab_rows.py TREE_A TREE_B [TREE_C ...]
-        [--rows events,disturbance,python,diverging,lean,start] [--rounds 6] [--repeats 3] [--n 10000]
+        [--rows events,disturbance,python,diverging,lean,plant,start] [--rounds 6] [--repeats 3] [--n 10000]
         [--python-seconds 20]
 
 Rows: ``events``, ``disturbance`` and ``python`` as below; ``diverging``: bench.py's
 half-diverging batch (N vehicles, the first half tipped over at once, the default chunks);
 ``lean``: bench.py's lean-ratio circle at N vehicles, the lean kernel (this script's
 ``lean_kernel.py``, the same code for every tree) and fl-pd, so "of its group's first case" is
-fl-pd/lean; ``start``: bench.py's warm start (a fresh process importing quadlaw and flying
+fl-pd/lean; ``plant``: bench.py's plant rows, fl-pd on the 1 m step on the Euler and the SO(3)
+plant, one vehicle for 10 s a timed flight (the scalar kernel) and N vehicles for 1 s; ``start``: bench.py's warm start (a fresh process importing quadlaw and flying
 0.01 s, the compile cache warm), its CPU time the child process's (user + system).
 
 A tree is a directory with ``src/quadlaw`` (``git archive REV | tar -x -C DIR``); each gets
@@ -127,6 +128,16 @@ if "lean" in rows:
     cases["lean: lean scalar kernel, circle"] = (lambda dur: lean_kernel.rate(cf, n, dur), n * 1000)
     cases["lean: fl-pd, circle"] = (
         lambda dur: quadlaw.simulate(cf, "fl-pd", circle, duration=dur, n_vehicles=n, save_every=0), n * 1000)
+if "plant" in rows:
+    # bench.plant_rates: fl-pd on the 1 m step, no log, the Euler and the SO(3) plant; N = 1 for
+    # 10 s a timed flight (the scalar kernel), N vehicles for 1 s
+    ref3 = Step(end=(1.0, 0.0, 0.0))
+    for m, secs in ((1, 10.0), (n, 1.0)):
+        for plant in ("euler", "so3"):
+            cases[f"plant: {plant}, N = {m}"] = (
+                lambda dur, m=m, secs=secs, plant=plant: quadlaw.simulate(
+                    p, "fl-pd", ref3, duration=dur * secs, n_vehicles=m, save_every=0, plant=plant),
+                m * 1000 * secs)
 if "start" in rows:
     # bench.cold_start_s's warm start: a fresh process, import and a 0.01 s flight, the
     # compile cache warm; its CPU time is the child's (resource.RUSAGE_CHILDREN)
@@ -166,7 +177,7 @@ print(json.dumps({"wall": {k: statistics.median(v) for k, v in wall.items()},
 """
 
 
-ROWS = ("events", "disturbance", "python", "diverging", "lean", "start")
+ROWS = ("events", "disturbance", "python", "diverging", "lean", "plant", "start")
 
 
 def run(tree: Path, rows: str, n: int, repeats: int, examples: Path, python_seconds: float = 20.0) -> dict:
