@@ -6,11 +6,21 @@ conditional expressions costs seconds of compile; LLVM turns the blocks back int
 anyway. ``blend`` is one expression: no blocks, and a vector ``select`` (a masked blend on
 AVX-512) in the vectorized lane loops. Under ``NUMBA_DISABLE_JIT`` it is the conditional
 expression.
+
+``keep(cond, new, old)`` is ``blend`` for a store that keeps a field's old value where cond is
+false (``w[q] = keep(on, v, w[q])``): the old value passes through LLVM's ``freeze`` (a no-op
+on a loaded value: the same bits) before the select. Without it, LLVM's instruction selection
+folds ``store(select(m, x, load p), p)`` into a masked store, which on AVX2 is ``vmaskmovpd``:
+on AMD's Zen 1-3 many times the cost of a blend and a plain store (the SO(3) plant's block
+step, 60 masked stores a step, measured 50 against 41 ns a vehicle-step on Zen 3;
+docs/simulator.md, "Masked stores on AVX2"). The frozen operand is not the load node, so the
+fold does not apply.
 """
 
 from __future__ import annotations
 
 import numba
+from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
@@ -33,9 +43,30 @@ def _blend(typingctx, cond, a, b):
     return sig, codegen
 
 
+@intrinsic
+def _keep(typingctx, cond, a, b):
+    if not isinstance(cond, types.Boolean):
+        return None
+    ty = typingctx.unify_pairs(a, b)
+    if ty is None or not isinstance(ty, (types.Float, types.Integer)):
+        return None
+    sig = ty(cond, a, b)
+
+    def codegen(context, builder, signature, args):
+        c, x, y = args
+        x = context.cast(builder, x, signature.args[1], ty)
+        y = context.cast(builder, y, signature.args[2], ty)
+        frozen = ir.instructions.Instruction(builder.block, y.type, "freeze", [y])  # llvmlite has no builder.freeze
+        builder._insert(frozen)
+        return builder.select(c, x, frozen)
+
+    return sig, codegen
+
+
 def _blend_python(cond: bool, a, b):
     """a where cond, else b."""
     return a if cond else b
 
 
 blend = _blend_python if numba.config.DISABLE_JIT else _blend
+keep = _blend_python if numba.config.DISABLE_JIT else _keep

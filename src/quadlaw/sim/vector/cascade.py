@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from ..._blend import blend
+from ..._blend import blend, keep
 from ..._jit import njit_inline
 from ..._trig import ATAN_SMALL, atan2_of, atan2_small_of, sincos
 from ...control.families.base import (
@@ -495,7 +495,7 @@ def small_integrate(w, l: int) -> None:
         e = w[(F_Y + j) * L + l] - _r(w, l, j, 0)
         q = (F_CI + j) * L + l
         on = unlimited & (_g(w, l, G_KI + j) != 0.0) & ((band <= 0.0) | (abs(e) < band))
-        w[q] = blend(on, min(imax, max(-imax, w[q] + dt * e)), w[q])
+        w[q] = keep(on, min(imax, max(-imax, w[q] + dt * e)), w[q])
 
 
 @njit_inline

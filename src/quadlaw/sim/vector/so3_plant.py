@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ..._blend import blend
+from ..._blend import blend, keep
 from ..._jit import njit_borrow, njit_inline
 from ..._trig import ASIN_SMALL, ATAN_SMALL, asin, asin_small, atan2_of, atan2_small_of, sincos, sincos_small
 from ...plant.params import P_G, P_J, P_JINV, P_MASS
@@ -233,7 +233,7 @@ def end_first_ranges(w, l: int) -> None:
 @njit_inline
 def _keep(w, q: int, v: float, on: bool) -> None:
     """w[q] = v where on (a lane that flies), else unchanged."""
-    w[q] = blend(on, v, w[q])
+    w[q] = keep(on, v, w[q])
 
 
 @njit_inline

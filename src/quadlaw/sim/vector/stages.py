@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from ..._blend import blend
+from ..._blend import blend, keep
 from ..._jit import njit_inline
 from ..._trig import below_reduction, sin, sincos, sincos_small
 from ...control.layout import AUX_SIZE
@@ -188,7 +188,7 @@ def rk4_end(w, l: int) -> None:
     alive = w[F_ALIVE * L + l] != 0.0
     for c in range(12):
         v = w[(F_YA + c) * L + l]
-        w[(F_Y + c) * L + l] = blend(alive, v, w[(F_Y + c) * L + l])
+        w[(F_Y + c) * L + l] = keep(alive, v, w[(F_Y + c) * L + l])
 
 
 @njit_inline
@@ -245,10 +245,10 @@ def keep_stopped(w, l: int) -> None:
     on = w[F_ALIVE * L + l] != 0.0
     for c in range(4):
         q = (F_U + c) * L + l
-        w[q] = blend(on, w[q], w[(F_UPREV + c) * L + l])
+        w[q] = keep(not on, w[(F_UPREV + c) * L + l], w[q])
     for c in range(AUX_SIZE):
         q = (F_AUX + c) * L + l
-        w[q] = blend(on, w[q], w[(F_AUXPREV + c) * L + l])
+        w[q] = keep(not on, w[(F_AUXPREV + c) * L + l], w[q])
 
 
 @njit_inline
@@ -269,8 +269,8 @@ def control_check(w, l: int) -> int:
     for c in range(4):
         finite = finite & math.isfinite(w[(F_U + c) * L + l])
     bad = (w[F_ALIVE * L + l] != 0.0) & (not finite)
-    w[F_WHY * L + l] = blend(bad, float(K.REASON_CONTROL), w[F_WHY * L + l])
-    w[F_ALIVE * L + l] = blend(bad, 0.0, w[F_ALIVE * L + l])
+    w[F_WHY * L + l] = keep(bad, float(K.REASON_CONTROL), w[F_WHY * L + l])
+    w[F_ALIVE * L + l] = keep(bad, 0.0, w[F_ALIVE * L + l])
     return blend(bad, 1, 0)
 
 
@@ -287,14 +287,14 @@ def position_error2(w, l: int) -> float:
 def _add(w, l: int, m: int, v: float, on: bool) -> None:
     """mt[m] += v where on (a flying lane)."""
     q = (F_MT + m) * L + l
-    w[q] = blend(on, w[q] + v, w[q])
+    w[q] = keep(on, w[q] + v, w[q])
 
 
 @njit_inline
 def _put(w, l: int, m: int, v: float, on: bool) -> None:
     """mt[m] = v where on."""
     q = (F_MT + m) * L + l
-    w[q] = blend(on, v, w[q])
+    w[q] = keep(on, v, w[q])
 
 
 @njit_inline
