@@ -5,6 +5,8 @@ Each stage of ``quadlaw.sim.vector`` is compiled alone in a loop over one block'
 floating-point arithmetic on zmm (512-bit, 8 doubles), ymm (256-bit), packed xmm and scalar
 (``...sd``) registers. A stage LLVM vectorized shows hundreds of zmm (or ymm) instructions and
 next to no scalar ones; one that failed to vectorize shows the reverse (8x the scalar ones).
+The last column counts masked stores (``probes.masked_stores``), which a stage that keeps a
+field's old value by ``blend`` instead of ``quadlaw._blend.keep`` shows (slow on AVX2 on AMD).
 
     python benchmarks/vector_asm.py [--show STAGE]   (prints that stage's assembly)
 """
@@ -25,11 +27,12 @@ def main() -> None:
     args = ap.parse_args()
     register, lanes = probes.vector_width()
     print(f"numba {numba.__version__}, llvmlite {llvmlite.__version__}, widest register {register} ({lanes} doubles)")
-    print(f"{'stage':40} {'zmm':>6} {'ymm':>6} {'xmm':>6} {'scalar':>7}")
+    print(f"{'stage':40} {'zmm':>6} {'ymm':>6} {'xmm':>6} {'scalar':>7} {'masked stores':>14}")
     for name in probes.PROBES:
         asm = probes.assembly(name)
         ops = probes.count_ops(asm)
-        print(f"{name:40} {ops['zmm']:6d} {ops['ymm']:6d} {ops['xmm_packed']:6d} {ops['scalar']:7d}")
+        print(f"{name:40} {ops['zmm']:6d} {ops['ymm']:6d} {ops['xmm_packed']:6d} {ops['scalar']:7d} "
+              f"{probes.masked_stores(asm):14d}")
         if args.show and name.startswith(args.show):
             print(asm)
 

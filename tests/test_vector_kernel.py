@@ -366,6 +366,24 @@ def test_the_rk4_stage_stays_vectorized():
     assert ops[register] >= 12, ops
 
 
+def test_no_stage_keeps_a_field_by_a_masked_store():
+    """A store that keeps a lane's old value where it does not fly (the SO(3) plant's end of
+    step, the kept wrench and diagnostics, the metrics, pid's integrals) is a blend and a plain
+    store: with ``blend`` instead of ``_blend.keep`` LLVM makes it a masked store (vmaskmovpd on
+    AVX2, 60 of them in the SO(3) step; each many times a blend's cost on AMD's Zen 1-3)."""
+    register, lanes = probes.vector_width()
+    if lanes < 4:
+        pytest.skip("no 256-bit vector unit on this CPU")
+    for name in ("so3: rk4 step (kernel: T/m, 4 stages, end, monitor)", "so3: end of step (normalise, Euler view)",
+                 "after the sample (keep, check, metrics)", "pid: integrals", "rk4 step (kernel: 4 stages + trig)"):
+        asm = probes.assembly(name)
+        assert probes.count_ops(asm)[register] > 0, name  # vectorized: the count below means something
+        assert probes.masked_stores(asm) == 0, name
+    # the counter itself, on AT&T lines: a masked store of each kind, and a masked load, which is not one
+    assert probes.masked_stores("vmaskmovpd %ymm2, %ymm8, 29440(%r14,%rax,8)\nvmovupd %zmm0, 64(%rax) {%k1}") == 2
+    assert probes.masked_stores("vmaskmovpd 29440(%r14,%rax,8), %ymm8, %ymm2\nvmovupd 64(%rax), %zmm0 {%k1}") == 0
+
+
 def test_a_block_starts_on_a_cache_line():
     """Every block the kernel allocates starts on a 64-byte boundary (numpy alone gives 16:
     a 512-bit access of a misaligned block straddles two cache lines), has BLOCK_SIZE zeros

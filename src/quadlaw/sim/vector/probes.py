@@ -177,5 +177,19 @@ def count_ops(asm: str) -> dict[str, int]:
     return out
 
 
+_MASKED_STORE = re.compile(
+    r"vmaskmovp[sd]\s+%[xy]mm\d+,\s*%[xy]mm\d+,\s*[^%\s]"  # AVX: vmaskmovpd %ymm, %ymm(mask), mem
+    r"|vmov\w*\s+%[xyz]mm\d+,\s*[^%\s][^{]*\{%k\d\}"  # AVX-512: vmovupd %zmm, mem {%k}
+)
+
+
+def masked_stores(asm: str) -> int:
+    """Masked stores to memory in ``asm`` (AT&T syntax): ``vmaskmovpd`` with a memory destination
+    (AVX, AVX2) and a ``vmov...`` to memory under a ``{%k}`` mask (AVX-512). LLVM makes one of a
+    store that keeps a field's old value by a select (``quadlaw._blend.keep`` prevents it); on
+    AVX2 on AMD's Zen 1-3 each costs many times a blend and a plain store."""
+    return sum(1 for line in asm.splitlines() if _MASKED_STORE.search(line))
+
+
 def probe_block() -> np.ndarray:
     return new_block()
