@@ -384,6 +384,40 @@ def test_no_stage_keeps_a_field_by_a_masked_store():
     assert probes.masked_stores("vmaskmovpd 29440(%r14,%rax,8), %ymm8, %ymm2\nvmovupd 64(%rax), %zmm0 {%k1}") == 0
 
 
+def test_keep_is_blend_to_the_bit():
+    """``_blend.keep(cond, new, old)`` is new where cond, else old, to the bit (signed zeros,
+    nan payloads, infinities, integers): its freeze changes no value, in scalar code and in a
+    vectorized lane loop that stores into the field it reads."""
+    import numba
+
+    from quadlaw._blend import keep
+
+    @numba.njit(error_model="numpy", cache=False)
+    def one(c, a, b):
+        return keep(c, a, b)
+
+    @numba.njit(error_model="numpy", cache=False)
+    def lanes(on, new, old):
+        for l in range(old.shape[0]):
+            old[l] = keep(on[l], new[l], old[l])
+
+    nan_payload = np.frombuffer(np.uint64(0x7FF8DEADBEEF0001).tobytes(), dtype=np.float64)[0]
+    values = np.array([-0.0, 0.0, np.inf, -np.inf, nan_payload, 1.5, -2.25e-310])
+    for a in values:
+        for b in values:
+            assert np.float64(one(True, a, b)).tobytes() == a.tobytes()
+            assert np.float64(one(False, a, b)).tobytes() == b.tobytes()
+    assert one(True, 3, 4) == 3 and one(False, 3, 4) == 4
+    rng = np.random.default_rng(7)
+    n = 64
+    old = rng.choice(values, n)
+    new = rng.choice(values, n)
+    on = rng.random(n) < 0.5
+    want = np.where(on, new, old)
+    lanes(on, new, old)
+    assert old.tobytes() == want.tobytes()
+
+
 def test_a_block_starts_on_a_cache_line():
     """Every block the kernel allocates starts on a 64-byte boundary (numpy alone gives 16:
     a 512-bit access of a misaligned block straddles two cache lines), has BLOCK_SIZE zeros
