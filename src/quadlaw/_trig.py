@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ._blend import blend
 from ._jit import njit, njit_borrow, njit_inline
 
@@ -51,8 +53,11 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 
 
 @njit_inline
-def _reduce_pio2(x: float) -> tuple[float, float, int]:
-    """x = n pi/2 + (y0 + y1), |y0 + y1| <= pi/4 (double-double remainder); quadrant n & 3."""
+def _reduce_pio2(x: float) -> tuple[float, float, float]:
+    """x = n pi/2 + (y0 + y1), |y0 + y1| <= pi/4 (double-double remainder); the quadrant n mod 4
+    as a float in {0, 1, 2, 3} (0 where |n| >= 2^30, and for nan). A float, not ``int(n) & 3``:
+    AVX2 has no packed conversion of doubles to 64-bit integers, so the lane loop's conversion
+    was four scalar ones and back (``n - 4 floor(n / 4)`` is exact for these integers)."""
     fn = (x * _INVPIO2 + _ROUND) - _ROUND
     r = x - fn * _PIO2_1
     t = r
@@ -66,8 +71,8 @@ def _reduce_pio2(x: float) -> tuple[float, float, int]:
     y0 = r - w
     y1 = (r - y0) - w
     # fn is finite and exact here for |x| <= SINCOS_MAX; outside, the caller blends in nan
-    n = int(blend(abs(fn) < 2.0**30, fn, 0.0))
-    return y0, y1, n
+    q = blend(abs(fn) < 2.0**30, fn - 4.0 * np.floor(fn * 0.25), 0.0)
+    return y0, y1, q
 
 
 @njit_inline
@@ -94,15 +99,14 @@ def _kernel_cos(x: float, y: float) -> float:
 @njit_inline
 def sincos(x: float) -> tuple[float, float]:
     """(sin x, cos x), x in rad, |x| <= SINCOS_MAX (nan beyond, and for inf or nan)."""
-    y0, y1, n = _reduce_pio2(x)
+    y0, y1, q = _reduce_pio2(x)
     s = _kernel_sin(y0, y1)
     c = _kernel_cos(y0, y1)
-    q = n & 3
-    swap = (q & 1) != 0
+    swap = (q == 1.0) | (q == 3.0)  # an odd quadrant
     s1 = blend(swap, c, s)  # sin of the reduced angle's quadrant
     c1 = blend(swap, s, c)
-    s1 = blend((q & 2) != 0, -s1, s1)
-    c1 = blend(((q + 1) & 2) != 0, -c1, c1)
+    s1 = blend(q >= 2.0, -s1, s1)  # quadrants 2 and 3
+    c1 = blend((q == 1.0) | (q == 2.0), -c1, c1)
     ok = abs(x) <= SINCOS_MAX  # false for nan too
     return blend(ok, s1, math.nan), blend(ok, c1, math.nan)
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..._blend import blend, keep
 from ..._jit import njit_inline
 from ..._trig import ATAN_SMALL, atan2_of, atan2_small_of, sincos
@@ -361,8 +363,14 @@ def zero_rates(w, l: int) -> None:
 
 @njit_inline
 def wrap_angle(a: float) -> float:
-    """``cascade.wrap_angle``: a wrapped to (-pi, pi] (errata section 4)."""
-    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+    """``cascade.wrap_angle``: a wrapped to (-pi, pi] (errata section 4), to the bit. There
+    ``math.ceil`` returns an int64, converted back to a double: on x86 +0.0 for a ceiling of
+    -0.0, and -2^63 for nan and beyond +-2^63. Here the same numbers by blends of the double
+    ceiling: AVX2 has no packed conversion of doubles to 64-bit integers, and the lane loop's
+    round trip was eight scalar conversions."""
+    c = np.ceil((a - math.pi) / (2.0 * math.pi))
+    c = blend(abs(c) < 2.0**63, c + 0.0, -(2.0**63))
+    return a - 2.0 * math.pi * c
 
 
 @njit_inline
