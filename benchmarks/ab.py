@@ -9,8 +9,11 @@ another, e.g. a venv made with ``python -m venv V && V/bin/pip install -e .``) r
 ``experiments``), and the script checks that ``quadlaw.__file__`` lies inside that export
 before it times anything. Each revision gets its own compile cache (``QUADLAW_CACHE_DIR``),
 warmed once by a flight before the timed runs. Then ``benchmarks/bench.py --json`` of each
-revision's own tree (REV_B's if REV_A has none) runs N times, alternating A, B, A, B, so that
-a drift of the machine's speed hits both alike. Printed per row: median A, median B, B/A,
+revision's own tree (REV_B's if REV_A has none) runs N times, in the order A B, B A, A B, ...,
+so that a drift of the machine's speed hits both alike: each revision runs first in half the
+pairs (in A, B, A, B order, B always second, every B run of three ab.py runs on a Zen 3 VM
+took 8-15 % longer than the A run before it, and rows whose code was the same in both read
+0.67-0.86x). Printed per row: median A, median B, B/A,
 and the sense of the row (``hi``: higher is better, e.g. vehicle-steps/s; ``lo``: lower is
 better, e.g. ms), and whether B is better or worse by more than 3 %. A row one revision
 lacks is shown as missing.
@@ -202,7 +205,8 @@ def main(argv: list[str] | None = None) -> int:
         runs_a: list[dict] = []
         runs_b: list[dict] = []
         for k in range(args.runs):
-            for r, script, acc in ((a, script_a, runs_a), (b, script_b, runs_b)):
+            pair = ((a, script_a, runs_a), (b, script_b, runs_b))
+            for r, script, acc in (pair if k % 2 == 0 else pair[::-1]):  # A B, B A, A B, ...
                 t0 = time.perf_counter()
                 acc.append(r.bench(script, args.quick))
                 print(f"run {k + 1}/{args.runs} {r.label.upper()}: {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
