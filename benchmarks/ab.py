@@ -8,8 +8,10 @@ another, e.g. a venv made with ``python -m venv V && V/bin/pip install -e .``) r
 ``PYTHONPATH=<export>/src:<export>/.pkgs`` (``.pkgs/quadlaw_experiments`` links to the export's
 ``experiments``), and the script checks that ``quadlaw.__file__`` lies inside that export
 before it times anything. Each revision gets its own compile cache (``QUADLAW_CACHE_DIR``),
-warmed once by a flight before the timed runs. Then ``benchmarks/bench.py --json`` of each
-revision's own tree (REV_B's if REV_A has none) runs N times, in the order A B, B A, A B, ...,
+warmed by a flight. Then ``benchmarks/bench.py --json`` of each
+revision's own tree (REV_B's if REV_A has none) runs once untimed (``--quick``: it fills the
+cache with every kernel its rows fly; without it the first timed run compiled 16 of them, 178
+against 118 s for a second run), then N times, in the order A B, B A, A B, ...,
 so that a drift of the machine's speed hits both alike: each revision runs first in half the
 pairs (in A, B, A, B order, B always second, every B run of three ab.py runs on a Zen 3 VM
 took 8-15 % longer than the A run before it, and rows whose code was the same in both read
@@ -197,11 +199,15 @@ def main(argv: list[str] | None = None) -> int:
         if not script_a.exists():
             print(f"A ({args.rev_a}) has no benchmarks/bench.py: it runs B's", file=sys.stderr)
             script_a = script_b
-        for r in (a, b):
+        for r, script in ((a, script_a), (b, script_b)):
             t0 = time.perf_counter()
             where = r.warm()
+            # one untimed bench.py --quick run: it compiles every kernel its rows fly (16 beyond the
+            # warm-up flight's), which the first timed run would compile otherwise
+            r.bench(script, True)
             print(f"{r.label.upper()} = {r.rev} {r.commit[:10]} {r.subject[:50]}", flush=True)
-            print(f"    imports {where} (cache warmed in {time.perf_counter() - t0:.1f} s)", flush=True)
+            print(f"    imports {where} (cache warmed by a flight and a bench.py --quick run in "
+                  f"{time.perf_counter() - t0:.0f} s)", flush=True)
         runs_a: list[dict] = []
         runs_b: list[dict] = []
         for k in range(args.runs):
