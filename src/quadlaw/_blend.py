@@ -25,42 +25,44 @@ from numba.core import types
 from numba.extending import intrinsic
 
 
-@intrinsic
-def _blend(typingctx, cond, a, b):
+def _select_type(typingctx, cond, a, b):
+    """(signature, the common type) of a select of the numbers a and b under the bool cond, or
+    None (numba then tries another overload and reports the types)."""
     if not isinstance(cond, types.Boolean):
         return None
     ty = typingctx.unify_pairs(a, b)
     if ty is None or not isinstance(ty, (types.Float, types.Integer)):
         return None
-    sig = ty(cond, a, b)
+    return ty(cond, a, b), ty
+
+
+def _select_codegen(ty, freeze_old: bool):
+    """The select's code: both operands cast to ty; with freeze_old the false operand through
+    ``freeze`` first (llvmlite's builder has no freeze: the instruction is inserted raw)."""
 
     def codegen(context, builder, signature, args):
         c, x, y = args
         x = context.cast(builder, x, signature.args[1], ty)
         y = context.cast(builder, y, signature.args[2], ty)
+        if freeze_old:
+            frozen = ir.instructions.Instruction(builder.block, y.type, "freeze", [y])
+            builder._insert(frozen)
+            y = frozen
         return builder.select(c, x, y)
 
-    return sig, codegen
+    return codegen
+
+
+@intrinsic
+def _blend(typingctx, cond, a, b):
+    typed = _select_type(typingctx, cond, a, b)
+    return None if typed is None else (typed[0], _select_codegen(typed[1], freeze_old=False))
 
 
 @intrinsic
 def _keep(typingctx, cond, a, b):
-    if not isinstance(cond, types.Boolean):
-        return None
-    ty = typingctx.unify_pairs(a, b)
-    if ty is None or not isinstance(ty, (types.Float, types.Integer)):
-        return None
-    sig = ty(cond, a, b)
-
-    def codegen(context, builder, signature, args):
-        c, x, y = args
-        x = context.cast(builder, x, signature.args[1], ty)
-        y = context.cast(builder, y, signature.args[2], ty)
-        frozen = ir.instructions.Instruction(builder.block, y.type, "freeze", [y])  # llvmlite has no builder.freeze
-        builder._insert(frozen)
-        return builder.select(c, x, frozen)
-
-    return sig, codegen
+    typed = _select_type(typingctx, cond, a, b)
+    return None if typed is None else (typed[0], _select_codegen(typed[1], freeze_old=True))
 
 
 def _blend_python(cond: bool, a, b):
